@@ -1,0 +1,1 @@
+"""Topic contract of the hydraulic rig twin."""
