@@ -1,0 +1,353 @@
+"""rosbag2 files through ``rosbags``: a small typed writer and reader.
+
+The bags are rosbag2 version 9 with MCAP storage, the layout that ``ros2 bag play`` on
+Jazzy reads. Messages are ``rosbags`` message objects (``typestore().types[msgtype](...)``)
+serialised as CDR with the ROS 2 Jazzy type store. Every failure is a :class:`BagError`
+that names the bag and, where there is one, the topic.
+
+Typical use::
+
+    with BagWriter(path) as bag:
+        bag.add_connection("/cylinder/port_a/pressure", FLUID_PRESSURE)
+        bag.write("/cylinder/port_a/pressure", stamp_ns, msg)
+
+    data = read_bag(path, topics=["/cylinder/port_a/pressure"])
+    t_s, p_pa = read_fluid_pressure(path)["/cylinder/port_a/pressure"]
+"""
+
+from __future__ import annotations
+
+import struct
+from collections.abc import Iterable, Sequence
+from functools import lru_cache
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Final, Self
+
+import numpy as np
+from rosbags.rosbag2 import Reader, ReaderError, StoragePlugin, Writer, WriterError
+from rosbags.typesys import Stores, get_typestore
+
+from ..errors import BagError
+
+if TYPE_CHECKING:
+    from types import TracebackType
+
+    from rosbags.interfaces import Connection
+    from rosbags.typesys.store import Typestore
+
+FLUID_PRESSURE: Final = "sensor_msgs/msg/FluidPressure"
+FLOAT64: Final = "std_msgs/msg/Float64"
+
+__all__ = [
+    "FLOAT64",
+    "FLUID_PRESSURE",
+    "BagWriter",
+    "bag_topics",
+    "float64_cdr",
+    "fluid_pressure_cdr",
+    "read_bag",
+    "read_fluid_pressure",
+    "typestore",
+]
+
+
+@lru_cache(maxsize=1)
+def typestore() -> Typestore:
+    """The ROS 2 Jazzy type store (built once, then shared; it is immutable in use)."""
+    return get_typestore(Stores.ROS2_JAZZY)
+
+
+def _stamp_parts(stamp_ns: int) -> tuple[int, int]:
+    sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
+    return sec, nanosec
+
+
+class BagWriter:
+    """Write a new rosbag2 (version 9, MCAP storage) as a context manager.
+
+    ``path`` is the bag directory; it must not exist yet (a bag is never overwritten).
+    Register each topic once with :meth:`add_connection`, then :meth:`write` message
+    objects or :meth:`write_raw` CDR bytes. ``stamp_ns`` is the bag's receive time stamp in
+    nanoseconds (int, >= 0); for a replayed measurement use the measurement time.
+    """
+
+    def __init__(self, path: str | Path, *, storage: str = "mcap") -> None:
+        self.path = Path(path)
+        plugins = {"mcap": StoragePlugin.MCAP, "sqlite3": StoragePlugin.SQLITE3}
+        if storage not in plugins:
+            raise BagError(f"{self.path}: unknown storage {storage!r} (expected mcap or sqlite3)")
+        self._storage = plugins[storage]
+        self._writer: Writer | None = None
+        self._connections: dict[str, Connection] = {}
+
+    def __enter__(self) -> Self:
+        self.open()
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+    def open(self) -> None:
+        """Create the bag directory and open its storage."""
+        try:
+            self._writer = Writer(self.path, version=9, storage_plugin=self._storage)
+            self._writer.open()
+        except (WriterError, OSError) as exc:
+            self._writer = None
+            raise BagError(f"{self.path}: cannot create bag: {exc}") from exc
+
+    def close(self) -> None:
+        """Write the metadata and close the bag (safe to call twice)."""
+        if self._writer is not None:
+            writer, self._writer = self._writer, None
+            try:
+                writer.close()
+            except (WriterError, OSError) as exc:
+                raise BagError(f"{self.path}: cannot close bag: {exc}") from exc
+
+    @property
+    def topics(self) -> dict[str, str]:
+        """Registered topics: topic -> message type."""
+        return {topic: conn.msgtype for topic, conn in self._connections.items()}
+
+    def add_connection(self, topic: str, msgtype: str) -> None:
+        """Register ``topic`` carrying ``msgtype`` (e.g. ``'sensor_msgs/msg/FluidPressure'``)."""
+        writer = self._require_open(topic)
+        if topic in self._connections:
+            raise BagError(f"{self.path}: topic {topic} registered twice")
+        if msgtype not in typestore().types:
+            raise BagError(f"{self.path}: topic {topic}: unknown message type {msgtype!r}")
+        try:
+            self._connections[topic] = writer.add_connection(topic, msgtype, typestore=typestore())
+        except WriterError as exc:
+            raise BagError(f"{self.path}: topic {topic}: {exc}") from exc
+
+    def write(self, topic: str, stamp_ns: int, msg: object) -> None:
+        """Serialise the message object ``msg`` (of the topic's type) and write it."""
+        conn = self._connection(topic)
+        try:
+            data = typestore().serialize_cdr(msg, conn.msgtype)
+        except Exception as exc:  # rosbags raises plain errors for a wrong object
+            raise BagError(
+                f"{self.path}: topic {topic}: cannot serialise {type(msg).__name__} "
+                f"as {conn.msgtype}: {exc}"
+            ) from exc
+        self._write(conn, stamp_ns, data)
+
+    def write_raw(self, topic: str, stamp_ns: int, cdr: bytes | memoryview) -> None:
+        """Write already serialised CDR bytes (with the 4-byte encapsulation header)."""
+        self._write(self._connection(topic), stamp_ns, cdr)
+
+    def write_many_raw(self, topic: str, stamps_ns: Iterable[int], cdrs: Iterable[bytes]) -> None:
+        """Write pairs of stamps and CDR messages to one topic (the fast path for series)."""
+        conn = self._connection(topic)
+        for stamp, data in zip(stamps_ns, cdrs, strict=True):
+            self._write(conn, stamp, data)
+
+    def _require_open(self, topic: str) -> Writer:
+        if self._writer is None:
+            raise BagError(f"{self.path}: topic {topic}: bag is not open")
+        return self._writer
+
+    def _connection(self, topic: str) -> Connection:
+        self._require_open(topic)
+        try:
+            return self._connections[topic]
+        except KeyError:
+            raise BagError(
+                f"{self.path}: topic {topic} not registered (call add_connection first)"
+            ) from None
+
+    def _write(self, conn: Connection, stamp_ns: int, data: bytes | memoryview) -> None:
+        stamp = int(stamp_ns)
+        if stamp < 0:
+            raise BagError(f"{self.path}: topic {conn.topic}: negative stamp {stamp} ns")
+        assert self._writer is not None
+        try:
+            self._writer.write(conn, stamp, data)
+        except (WriterError, OSError) as exc:
+            raise BagError(f"{self.path}: topic {conn.topic}: {exc}") from exc
+
+
+def _cdr_header_prefix(frame_id: str) -> tuple[bytes, int]:
+    """CDR bytes of a std_msgs/Header's frame_id string and the padding to 8 after it.
+
+    Returns (string bytes, pad) where the layout is: encapsulation (4), sec (4), nanosec (4),
+    uint32 length, chars + NUL, pad to the next multiple of 8 (counted after encapsulation).
+    """
+    raw = frame_id.encode("utf-8") + b"\x00"
+    body = struct.pack("<I", len(raw)) + raw
+    used = 8 + len(body)  # after the encapsulation header: stamp (8) + string
+    pad = (-used) % 8
+    return body, pad
+
+
+def fluid_pressure_cdr(
+    stamps_ns: Sequence[int] | np.ndarray,
+    pressures_pa: Sequence[float] | np.ndarray,
+    frame_id: str,
+    variance: float = 0.0,
+) -> list[bytes]:
+    """CDR messages of ``sensor_msgs/msg/FluidPressure``, one per sample (little endian).
+
+    Equal to ``typestore().serialize_cdr`` of each message (a test holds them side by side),
+    but built with numpy for a whole series at once: 10 kHz exports have 10^5-10^6 samples.
+    """
+    stamps = np.asarray(stamps_ns, dtype=np.int64)
+    values = np.asarray(pressures_pa, dtype=np.float64)
+    body, pad = _cdr_header_prefix(frame_id)
+    n = len(stamps)
+    head = np.dtype([("enc", "V4"), ("sec", "<i4"), ("nsec", "<u4"), ("fid", f"V{len(body)}")])
+    fields: list[tuple[str, Any]] = [("head", head)]
+    if pad:
+        fields.append(("pad", f"V{pad}"))
+    fields += [("p", "<f8"), ("var", "<f8")]
+    rec = np.dtype(fields)
+    arr = np.zeros(n, dtype=rec)
+    arr["head"]["enc"] = np.void(b"\x00\x01\x00\x00")
+    sec, nsec = np.divmod(stamps, 1_000_000_000)
+    arr["head"]["sec"] = sec
+    arr["head"]["nsec"] = nsec
+    arr["head"]["fid"] = np.void(body)
+    arr["p"] = values
+    arr["var"] = variance
+    raw = arr.tobytes()
+    size = rec.itemsize
+    return [raw[i : i + size] for i in range(0, n * size, size)]
+
+
+def float64_cdr(values: Sequence[float] | np.ndarray) -> list[bytes]:
+    """CDR messages of ``std_msgs/msg/Float64``, one per value (little endian, 12 bytes)."""
+    arr = np.zeros(len(values), dtype=[("enc", "V4"), ("data", "<f8")])
+    arr["enc"] = np.void(b"\x00\x01\x00\x00")
+    arr["data"] = np.asarray(values, dtype=np.float64)
+    raw = arr.tobytes()
+    size = arr.dtype.itemsize
+    return [raw[i : i + size] for i in range(0, len(raw), size)]
+
+
+def _open_reader(path: Path) -> Reader:
+    try:
+        reader = Reader(path)
+        reader.open()
+    except FileNotFoundError as exc:
+        raise BagError(f"{path}: no such bag") from exc
+    except (ReaderError, OSError, ValueError, KeyError) as exc:
+        raise BagError(f"{path}: unreadable bag: {exc}") from exc
+    return reader
+
+
+def bag_topics(path: str | Path) -> dict[str, str]:
+    """Topics in the bag at ``path``: topic -> message type."""
+    path = Path(path)
+    reader = _open_reader(path)
+    try:
+        return {conn.topic: conn.msgtype for conn in reader.connections}
+    finally:
+        reader.close()
+
+
+def _select(path: Path, reader: Reader, topics: Iterable[str] | None) -> list[Connection]:
+    conns = list(reader.connections)
+    if topics is None:
+        return conns
+    wanted = list(topics)
+    present = {c.topic for c in conns}
+    missing = [t for t in wanted if t not in present]
+    if missing:
+        raise BagError(
+            f"{path}: topic {', '.join(missing)} not in bag (present: {', '.join(sorted(present))})"
+        )
+    return [c for c in conns if c.topic in set(wanted)]
+
+
+def read_bag(
+    path: str | Path, topics: Iterable[str] | None = None
+) -> dict[str, list[tuple[int, Any]]]:
+    """All messages of ``topics`` (default: every topic) as topic -> [(stamp_ns, msg)].
+
+    ``stamp_ns`` is the bag's time stamp; messages are deserialised ``rosbags`` objects in
+    bag order. A requested topic that the bag lacks is a :class:`BagError`.
+    """
+    path = Path(path)
+    reader = _open_reader(path)
+    store = typestore()
+    try:
+        conns = _select(path, reader, topics)
+        out: dict[str, list[tuple[int, Any]]] = {c.topic: [] for c in conns}
+        topic = ""
+        try:
+            for conn, stamp, raw in reader.messages(connections=conns):
+                topic = conn.topic
+                out[topic].append((stamp, store.deserialize_cdr(raw, conn.msgtype)))
+        except BagError:
+            raise
+        except Exception as exc:  # corrupt chunk, unknown type, short message
+            raise BagError(f"{path}: topic {topic or '?'}: unreadable message: {exc}") from exc
+        return out
+    finally:
+        reader.close()
+
+
+def read_fluid_pressure(
+    path: str | Path, topics: Iterable[str] | None = None
+) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """``sensor_msgs/msg/FluidPressure`` topics as topic -> (t [s], p [Pa absolute]).
+
+    ``t`` is taken from each message's ``header.stamp`` (float64 seconds), ``p`` from
+    ``fluid_pressure``. With ``topics=None`` every FluidPressure topic is returned; a named
+    topic that is missing or of another type is a :class:`BagError`.
+    """
+    path = Path(path)
+    if topics is None:
+        names = [t for t, mt in bag_topics(path).items() if mt == FLUID_PRESSURE]
+    else:
+        names = list(topics)
+        types = bag_topics(path)
+        for name in names:
+            if name in types and types[name] != FLUID_PRESSURE:
+                raise BagError(f"{path}: topic {name} is {types[name]}, expected {FLUID_PRESSURE}")
+    reader = _open_reader(path)
+    try:
+        conns = _select(path, reader, names)
+        raws: dict[str, list[bytes]] = {c.topic: [] for c in conns}
+        for conn, _, raw in reader.messages(connections=conns):
+            raws[conn.topic].append(bytes(raw))
+    except BagError:
+        raise
+    except Exception as exc:
+        raise BagError(f"{path}: unreadable messages: {exc}") from exc
+    finally:
+        reader.close()
+    return {topic: _decode_fluid_pressure(path, topic, msgs) for topic, msgs in raws.items()}
+
+
+def _decode_fluid_pressure(
+    path: Path, topic: str, raws: list[bytes]
+) -> tuple[np.ndarray, np.ndarray]:
+    """Decode FluidPressure CDR messages; vectorised when all share one little-endian layout."""
+    n = len(raws)
+    size = len(raws[0]) if n else 0
+    if n and size >= 32 and raws[0][1] == 1 and all(len(r) == size for r in raws):
+        buf = np.frombuffer(b"".join(raws), dtype=np.uint8).reshape(n, size)
+        slen = buf[:, 12:16].copy().view("<u4")[:, 0]
+        used = 8 + 4 + int(slen[0])
+        off = 4 + used + (-used) % 8
+        if off + 16 == size and bool(np.all(slen == slen[0])) and bool(np.all(buf[:, 1] == 1)):
+            sec = buf[:, 4:8].copy().view("<i4")[:, 0].astype(np.float64)
+            nsec = buf[:, 8:12].copy().view("<u4")[:, 0].astype(np.float64)
+            p = buf[:, off : off + 8].copy().view("<f8")[:, 0]
+            return sec + nsec * 1e-9, p
+    store = typestore()
+    try:
+        msgs = [store.deserialize_cdr(r, FLUID_PRESSURE) for r in raws]
+    except Exception as exc:
+        raise BagError(f"{path}: topic {topic}: unreadable FluidPressure message: {exc}") from exc
+    t = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in msgs], dtype=float)
+    p = np.array([m.fluid_pressure for m in msgs], dtype=np.float64)
+    return t, p

@@ -1,0 +1,125 @@
+"""io.bagfile: write real MCAP bags in tmp_path and read them back with rosbags."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hydraulic_sim_pkg.errors import BagError
+from hydraulic_sim_pkg.io.bagfile import (
+    FLOAT64,
+    FLUID_PRESSURE,
+    BagWriter,
+    bag_topics,
+    float64_cdr,
+    fluid_pressure_cdr,
+    read_bag,
+    read_fluid_pressure,
+    typestore,
+)
+from rosbags.rosbag2 import Reader
+
+
+def _fluid_pressure(stamp_ns: int, p_pa: float, frame_id: str):
+    ts = typestore()
+    sec, nsec = divmod(stamp_ns, 1_000_000_000)
+    return ts.types[FLUID_PRESSURE](
+        header=ts.types["std_msgs/msg/Header"](
+            stamp=ts.types["builtin_interfaces/msg/Time"](sec=sec, nanosec=nsec),
+            frame_id=frame_id,
+        ),
+        fluid_pressure=p_pa,
+        variance=0.0,
+    )
+
+
+@pytest.mark.parametrize("frame_id", ["", "a", "abc", "cylinder/port_a", "abcdefgh", "é/ü"])
+def test_fast_cdr_equals_typestore(frame_id: str) -> None:
+    ts = typestore()
+    stamps = [0, 1, 1_500_000_123, 7_000_000_001]
+    values = [101325.0, -1.0, 6.0e7, 1e-300]
+    fast = fluid_pressure_cdr(stamps, values, frame_id)
+    for stamp, value, raw in zip(stamps, values, fast, strict=True):
+        ref = bytes(ts.serialize_cdr(_fluid_pressure(stamp, value, frame_id), FLUID_PRESSURE))
+        assert raw == ref
+    for value, raw in zip(values, float64_cdr(values), strict=True):
+        assert raw == bytes(ts.serialize_cdr(ts.types[FLOAT64](data=value), FLOAT64))
+
+
+def test_write_read_round_trip(tmp_path: Path) -> None:
+    path = tmp_path / "run"
+    stamps = np.arange(1000, dtype=np.int64) * 100_000 + 5  # 10 kHz
+    p = 1.0e5 + np.sin(np.arange(1000) / 10.0) * 1e6
+    with BagWriter(path) as bag:
+        bag.add_connection("/cylinder/port_a/pressure", FLUID_PRESSURE)
+        bag.add_connection("/valve/command", FLOAT64)
+        bag.write_many_raw(
+            "/cylinder/port_a/pressure",
+            stamps.tolist(),
+            fluid_pressure_cdr(stamps, p, "cylinder/port_a"),
+        )
+        bag.write("/valve/command", 5, typestore().types[FLOAT64](data=0.5))
+        bag.write("/cylinder/port_a/pressure", 200_000_000, _fluid_pressure(200_000_000, 3.0, "x"))
+        assert bag.topics == {
+            "/cylinder/port_a/pressure": FLUID_PRESSURE,
+            "/valve/command": FLOAT64,
+        }
+    # metadata says MCAP, version 9: what ros2 bag play on Jazzy expects
+    meta = (path / "metadata.yaml").read_text()
+    assert "storage_identifier: mcap" in meta and "version: 9" in meta
+    with Reader(path) as reader:
+        assert reader.message_count == 1002
+    assert bag_topics(path) == {
+        "/cylinder/port_a/pressure": FLUID_PRESSURE,
+        "/valve/command": FLOAT64,
+    }
+    data = read_bag(path, ["/valve/command"])
+    assert [(s, m.data) for s, m in data["/valve/command"]] == [(5, 0.5)]
+    # mixed frame ids -> the slow decoding path; same values
+    t, pa = read_fluid_pressure(path)["/cylinder/port_a/pressure"]
+    assert np.array_equal(pa, np.append(p, 3.0))
+    np.testing.assert_allclose(t, np.append(stamps, 200_000_000) * 1e-9, rtol=0, atol=1e-12)
+    msgs = read_bag(path)["/cylinder/port_a/pressure"]
+    assert [s for s, _ in msgs][:3] == stamps[:3].tolist()
+    assert msgs[0][1].header.frame_id == "cylinder/port_a"
+
+
+def test_fast_pressure_decoding(tmp_path: Path) -> None:
+    path = tmp_path / "fast"
+    stamps = np.arange(500, dtype=np.int64) * 1_000_000 + 3_000_000_000
+    p = np.linspace(1e5, 2e7, 500)
+    with BagWriter(path) as bag:
+        bag.add_connection("/a/pressure", FLUID_PRESSURE)
+        bag.write_many_raw("/a/pressure", stamps.tolist(), fluid_pressure_cdr(stamps, p, "a"))
+    t, pa = read_fluid_pressure(path, ["/a/pressure"])["/a/pressure"]
+    assert np.array_equal(pa, p)
+    np.testing.assert_allclose(t, stamps * 1e-9, rtol=0, atol=1e-12)
+
+
+def test_errors_name_bag_and_topic(tmp_path: Path) -> None:
+    path = tmp_path / "b"
+    with BagWriter(path) as bag:
+        bag.add_connection("/x", FLOAT64)
+        with pytest.raises(BagError, match="topic /y not registered"):
+            bag.write("/y", 0, typestore().types[FLOAT64](data=1.0))
+        with pytest.raises(BagError, match="registered twice"):
+            bag.add_connection("/x", FLOAT64)
+        with pytest.raises(BagError, match="unknown message type"):
+            bag.add_connection("/z", "nope_msgs/msg/Nope")
+        with pytest.raises(BagError, match="negative stamp"):
+            bag.write_raw("/x", -1, float64_cdr([1.0])[0])
+        bag.write_raw("/x", 1, float64_cdr([1.0])[0])
+    with pytest.raises(BagError, match=r"exists already"):
+        BagWriter(path).open()
+    with pytest.raises(BagError, match=r"topic /missing not in bag"):
+        read_bag(path, ["/missing"])
+    with pytest.raises(BagError, match=r"expected sensor_msgs/msg/FluidPressure"):
+        read_fluid_pressure(path, ["/x"])
+    with pytest.raises(BagError, match="no such bag"):
+        read_bag(tmp_path / "nothing")
+    junk = tmp_path / "junk"
+    junk.mkdir()
+    (junk / "metadata.yaml").write_text("this: [is not a bag\n")
+    with pytest.raises(BagError, match=str(junk)):
+        read_bag(junk)
