@@ -27,6 +27,15 @@ _UNITS: Final[dict[str, tuple[str, float, float]]] = {
     "bar": ("Pa", BAR, 0.0),
     "mbar": ("Pa", 1.0e2, 0.0),
     "psi": ("Pa", PSI, 0.0),
+    # explicit gauge (g) / absolute (a) marks, as logger files write them; same factor
+    "barg": ("Pa", BAR, 0.0),
+    "bar(g)": ("Pa", BAR, 0.0),
+    "bara": ("Pa", BAR, 0.0),
+    "bar(a)": ("Pa", BAR, 0.0),
+    "barabs": ("Pa", BAR, 0.0),
+    "psig": ("Pa", PSI, 0.0),
+    "psia": ("Pa", PSI, 0.0),
+    "pa(a)": ("Pa", 1.0, 0.0),
     "m^3/s": ("m^3/s", 1.0, 0.0),
     "m3/s": ("m^3/s", 1.0, 0.0),
     "l/min": ("m^3/s", LPM, 0.0),
@@ -43,6 +52,11 @@ _UNITS: Final[dict[str, tuple[str, float, float]]] = {
     "kn": ("N", 1.0e3, 0.0),
     "s": ("s", 1.0, 0.0),
     "ms": ("s", 1.0e-3, 0.0),
+    "µs": ("s", 1.0e-6, 0.0),
+    "μs": ("s", 1.0e-6, 0.0),
+    "us": ("s", 1.0e-6, 0.0),
+    "min": ("s", 60.0, 0.0),
+    "h": ("s", 3600.0, 0.0),
     "k": ("K", 1.0, 0.0),
     "°c": ("K", 1.0, ZERO_CELSIUS),
     "c": ("K", 1.0, ZERO_CELSIUS),
@@ -58,6 +72,8 @@ _UNITS: Final[dict[str, tuple[str, float, float]]] = {
     "rpm": ("rad/s", 2.0 * np.pi / 60.0, 0.0),
     "1/min": ("rad/s", 2.0 * np.pi / 60.0, 0.0),
     "hz": ("Hz", 1.0, 0.0),
+    "khz": ("Hz", 1.0e3, 0.0),
+    "l/h": ("m^3/s", 1.0e-3 / 3600.0, 0.0),
 }
 
 
