@@ -20,6 +20,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Self
 
+from .. import units
 from ..errors import ConfigError
 
 
@@ -44,11 +45,7 @@ class ParamSpec:
             return tuple(self.check(name, v, source=source, key=f"{key}[{i}]")
                          for i, v in enumerate(value))
         if isinstance(value, str):
-            try:
-                value = float(value)
-            except ValueError:
-                raise ConfigError(f"expected a number in {self.unit}, got {value!r}",
-                                  source=source, key=key) from None
+            value = parse_quantity(value, self.unit, source=source, key=key)
         value = float(value)
         if not math.isfinite(value):
             raise ConfigError(f"must be finite, got {value!r}", source=source, key=key)
@@ -66,6 +63,44 @@ class ParamSpec:
         left = "(" if self.lo_open or self.lo is None else "["
         right = ")" if self.hi_open or self.hi is None else "]"
         return f"{left}{lo}, {hi}{right} {self.unit}"
+
+
+def parse_quantity(text: str, unit: str, *, source: str | None = None, key: str = "") -> float:
+    """``"200 bar"`` -> 2e7 for a parameter declared in Pa; a bare number is taken as SI.
+
+    ``"200 bar gauge"`` adds the standard atmosphere: inside, pressures are absolute.
+
+    The unit after the number is converted through :mod:`hydraulic_sim_pkg.units`; it must
+    convert to the declared unit (``"20 mm"`` for a length in m, not for a pressure).
+    """
+    parts = text.strip().split(None, 1)
+    try:
+        number = float(parts[0].replace(",", "."))
+    except (ValueError, IndexError):
+        raise ConfigError(f"expected a number in {unit}, got {text!r}", source=source,
+                          key=key) from None
+    if len(parts) == 1:
+        return number
+    written = parts[1].strip()
+    gauge = False
+    if written.lower().endswith(" gauge"):
+        written, gauge = written[: -len(" gauge")].strip(), True
+    try:
+        target = units.si_unit(written)
+    except KeyError as exc:
+        raise ConfigError(f"{text!r}: {exc.args[0]}", source=source, key=key) from None
+    if unit == "deg" and written.lower() in ("deg", "°"):
+        return number
+    if target != unit:
+        raise ConfigError(f"{text!r} is in {target}, but this parameter is in {unit}",
+                          source=source, key=key)
+    value = float(units.to_si(number, written))
+    if gauge:
+        if target != "Pa":
+            raise ConfigError(f"{text!r}: 'gauge' applies to pressures only", source=source,
+                              key=key)
+        value += units.P_ATM
+    return value
 
 
 def param(

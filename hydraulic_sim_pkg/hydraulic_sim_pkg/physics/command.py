@@ -1,0 +1,84 @@
+"""Valve command profiles: step, ramp, sine (seed 001) and PWM (seed 000).
+
+``u(t)`` in volts, written to output ``u`` at the end of each exchange step (so the valve,
+reading it one exchange later, sees ``u`` at the start of its own step):
+
+- ``step``:  u = offset + amplitude            for t >= start (and t < stop)
+- ``ramp``:  u = offset + amplitude * min((t - start) / ramp_time, 1)
+- ``sine``:  u = offset + amplitude * sin(2 pi f (t - start))
+- ``pwm``:   u = offset + amplitude * [((t - start) f mod 1) < duty]
+- ``sequence``: piecewise constant, ``times`` [s] and ``values`` [V] (extend then retract ...)
+
+Before ``start`` and after ``stop`` u = offset (0 V = centre, all ports closed).
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from dataclasses import dataclass
+
+from ..errors import ConfigError
+from .component import Component
+from .params import ParamSet, nonneg, param, positive
+
+PROFILES = ("step", "ramp", "sine", "pwm", "sequence")
+
+
+@dataclass(frozen=True)
+class CommandParams(ParamSet):
+    section = "command"
+    profile: str = param("step", "-", "one of step, ramp, sine, pwm, sequence")
+    amplitude: float = param(10.0, "V", "amplitude", lo=-10.0, hi=10.0)
+    offset: float = param(0.0, "V", "offset", lo=-10.0, hi=10.0)
+    start: float = nonneg(0.5, "s", "start time")
+    stop: float = positive(1.0e9, "s", "end time (back to the offset)")
+    ramp_time: float = positive(1.0, "s", "ramp duration")
+    frequency: float = positive(1.0, "Hz", "sine or PWM frequency")
+    duty: float = param(0.5, "1", "PWM duty cycle", lo=0.0, hi=1.0)
+    times: tuple = param((), "s", "sequence: switching times")
+    values: tuple = param((), "V", "sequence: value from each switching time on",
+                          lo=-10.0, hi=10.0)
+
+
+def command_value(p: CommandParams, t: float) -> float:
+    """u(t) [V] for the profile in ``p``."""
+    if p.profile == "sequence":
+        i = bisect.bisect_right(p.times, t) - 1
+        return p.offset if i < 0 else p.values[i]
+    if t < p.start or t >= p.stop:
+        return p.offset
+    tau = t - p.start
+    if p.profile == "step":
+        return p.offset + p.amplitude
+    if p.profile == "ramp":
+        return p.offset + p.amplitude * min(tau / p.ramp_time, 1.0)
+    if p.profile == "sine":
+        return p.offset + p.amplitude * math.sin(2.0 * math.pi * p.frequency * tau)
+    if p.profile == "pwm":
+        return p.offset + (p.amplitude if (tau * p.frequency) % 1.0 < p.duty else 0.0)
+    raise ConfigError(f"unknown profile {p.profile!r}; one of {', '.join(PROFILES)}",
+                      key="command.profile")
+
+
+class CommandSource(Component):
+    kind = "command"
+    Params = CommandParams
+
+    def __init__(self, name: str, params: CommandParams) -> None:
+        super().__init__(name)
+        if params.profile not in PROFILES:
+            raise ConfigError(f"unknown profile {params.profile!r}; one of "
+                              f"{', '.join(PROFILES)}", key=f"{name}.profile")
+        if params.profile == "sequence" and (
+            len(params.times) != len(params.values) or list(params.times) != sorted(params.times)
+        ):
+            raise ConfigError("sequence needs as many values as times, times increasing",
+                              key=f"{name}.times")
+        self.p = params
+
+    def initialize(self, t0: float) -> None:
+        self.outputs["u"] = command_value(self.p, t0)
+
+    def step(self, t: float, h: float) -> None:
+        self.outputs["u"] = command_value(self.p, t + h)

@@ -1,0 +1,94 @@
+"""The component contract: ports coupled by transmission lines, stepped in lockstep.
+
+A component is a plain Python object with named *ports*, scalar *inputs* and *outputs*, and
+a :meth:`Component.step` over one exchange interval ``[t, t + h]``. The same object is stepped
+by the in-process runner (``sim.runner``) and by its ROS node (``nodes``), so both produce the
+same numbers.
+
+Ports (TLM, after Hopsan; Krus and Braun). Each port has an effort ``e`` (pressure [Pa] or
+force [N]) and a flow ``f`` (volume flow [m^3/s] or velocity [m/s]), with ``f`` positive *into
+the component*. A line delivers, for the whole interval, the wave ``c`` and the characteristic
+impedance ``zc`` at this end; the port then obeys the line's boundary law
+
+    e = c - zc * f                                            (TLM boundary, lossless line)
+
+and the wave for the other end, one line delay later, is ``c_other = e - zc * f`` evaluated
+here (see ``physics.line``). Because ``c`` is known for the whole interval, each component
+steps on its own: the order in which components are stepped does not matter, which is what
+makes the ROS graph deterministic and equal to the in-process run.
+
+Inputs and outputs are scalar signals (valve command, positions, pressures) read and written
+once per exchange step; ``samples`` holds high-rate signals produced inside the step (the
+chamber pressure at 10 kHz for the transducer), as numpy arrays with a stated rate.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar, Literal
+
+import numpy as np
+
+Domain = Literal["hydraulic", "mechanical"]
+
+
+@dataclass
+class Port:
+    """One TLM port. ``c``/``zc`` are set by the line; ``e``/``f`` are written by the component."""
+
+    name: str
+    domain: Domain
+    description: str = ""
+    c: float = 0.0  # incoming wave [Pa] or [N]
+    zc: float = 0.0  # characteristic impedance at this end [Pa s/m^3] or [N s/m]
+    e: float = 0.0  # effort at the end of the step [Pa] or [N]
+    f: float = 0.0  # flow into the component at the end of the step [m^3/s] or [m/s]
+    connected: bool = False
+
+    def wave_out(self) -> float:
+        """The wave this end sends into the line: ``e - zc * f``."""
+        return self.e - self.zc * self.f
+
+
+class Component:
+    """Base class. Subclasses declare ``kind``, build their ports, and implement ``step``."""
+
+    kind: ClassVar[str] = "component"
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+        self.ports: dict[str, Port] = {}
+        self.inputs: dict[str, float] = {}
+        self.outputs: dict[str, float] = {}
+        self.samples: dict[str, np.ndarray] = {}
+        self.input_samples: dict[str, np.ndarray] = {}
+        self.sample_rate: dict[str, float] = {}
+        self.effects: list = []
+
+    # -- construction helpers -------------------------------------------------------------
+    def add_port(self, name: str, domain: Domain, description: str = "") -> Port:
+        port = Port(name, domain, description)
+        self.ports[name] = port
+        return port
+
+    def attach_effect(self, effect) -> None:
+        """Called by the rig builder for each enabled effect that targets this component."""
+        self.effects.append(effect)
+
+    # -- the contract -----------------------------------------------------------------
+    def initialize(self, t0: float) -> None:
+        """Set initial port efforts/flows and outputs; called once, after the lines are set."""
+
+    def step(self, t: float, h: float) -> None:
+        """Advance over ``[t, t + h]`` using ``port.c``/``port.zc`` and ``inputs``.
+
+        On return the ports' ``e``/``f``, ``outputs`` and ``samples`` hold end-of-step values.
+        """
+        raise NotImplementedError
+
+    def state(self) -> dict[str, float]:
+        """Named internal state, for logging and checks."""
+        return dict(self.outputs)
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.name!r})"

@@ -1,0 +1,90 @@
+"""The effect contract: a named, parameterised, switchable piece of physics.
+
+An effect declares its ``name``, the component ``target`` it acts on, a one-line physical
+``explanation``, the ``signature`` it leaves in a residual (what the diagnosis looks for), and
+its ``Params`` (a :class:`~hydraulic_sim_pkg.physics.params.ParamSet`, so every parameter has
+a unit, a default and physical bounds). It acts through the hooks below; a component calls
+only the hooks an effect overrides (see :func:`overrides`), so an effect costs nothing where it
+does not act.
+
+Targets and hooks:
+
+- ``fluid``: ``apply_fluid(FluidParams) -> FluidParams`` before the rig is built;
+- ``hose``: ``apply_hose_bulk_modulus(be, bore) -> be`` for each hose's wave speed;
+- ``pump``: ``configure_pump(pump)`` (set attributes such as the leakage conductance);
+- ``valve``: ``configure_valve(valve)`` (time constant, dead time, overlap);
+- ``cylinder`` (and ``telescopic``): ``force(x, v, pa, pb)`` [N, +x = extending] for loads and
+  kinetic friction, ``static_limit(pa, pb)`` [N] for stiction (Karnopp), ``leakage(x, pa, pb)``
+  -> ``(q_out_a, q_out_b)`` [m^3/s] leaving each chamber, ``bulk_modulus(p, be)`` [Pa],
+  ``advance(dt, x, v)`` for effects with their own state (LuGre bristles);
+- ``sensor``: ``transform(samples, dt) -> samples`` on the transducer's 10 kHz samples [Pa].
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, ClassVar
+
+import numpy as np
+
+from ..params import ParamSet
+
+if TYPE_CHECKING:
+    from ..fluid import FluidParams
+
+
+class Effect:
+    name: ClassVar[str] = ""
+    target: ClassVar[str] = ""
+    explanation: ClassVar[str] = ""
+    signature: ClassVar[str] = ""
+    Params: ClassVar[type[ParamSet]] = ParamSet
+    #: parameters the diagnosis fits (the rest keep their defaults); empty: all numeric ones
+    fit_params: ClassVar[tuple[str, ...]] = ()
+
+    def __init__(self, params: ParamSet, *, fluid=None) -> None:
+        self.params = params
+        self.fluid = fluid  # physics.fluid.Fluid of the run, set by the rig builder
+
+    # -- configuration hooks (once) -----------------------------------------------------
+    def apply_fluid(self, fluid: FluidParams) -> FluidParams:
+        return fluid
+
+    def apply_hose_bulk_modulus(self, bulk_modulus: float, bore: float) -> float:
+        return bulk_modulus
+
+    def configure_pump(self, pump) -> None:
+        pass
+
+    def configure_valve(self, valve) -> None:
+        pass
+
+    def configure_cylinder(self, cylinder) -> None:
+        pass
+
+    # -- run-time hooks (cylinder) --------------------------------------------------------
+    def force(self, x: float, v: float, pa: float, pb: float) -> float:
+        return 0.0
+
+    def static_limit(self, pa: float, pb: float) -> float:
+        return 0.0
+
+    def leakage(self, x: float, pa: float, pb: float) -> tuple[float, float]:
+        return 0.0, 0.0
+
+    def bulk_modulus(self, p: float, be: float) -> float:
+        return be
+
+    def advance(self, dt: float, x: float, v: float) -> None:
+        pass
+
+    # -- run-time hooks (sensor) ----------------------------------------------------------
+    def transform(self, samples: np.ndarray, dt: float) -> np.ndarray:
+        return samples
+
+    def __repr__(self) -> str:
+        return f"<effect {self.name} {self.params}>"
+
+
+def overrides(effect: Effect, hook: str) -> bool:
+    """True when ``effect``'s class overrides ``hook`` of :class:`Effect`."""
+    return getattr(type(effect), hook) is not getattr(Effect, hook)

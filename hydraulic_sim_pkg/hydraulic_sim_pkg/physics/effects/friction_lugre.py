@@ -1,0 +1,59 @@
+"""lugre_friction: the LuGre bristle model (Canudas de Wit et al., 1995; seed 004 fits it).
+
+    g(v)   = F_c + (F_s - F_c) exp(-(v/v_s)^2)
+    dz/dt  = v - sigma0 |v| z / g(v)
+    F      = -(sigma0 z + sigma1 dz/dt + sigma2 v)
+
+z is integrated implicitly (``z <- (z + dt v) / (1 + dt sigma0 |v| / g)``), stable at any step.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ..params import ParamSet, nonneg, positive
+from .base import Effect
+
+
+@dataclass(frozen=True)
+class LuGreParams(ParamSet):
+    coulomb_force: float = nonneg(300.0, "N", "Coulomb level F_c")
+    static_force: float = nonneg(600.0, "N", "static level F_s")
+    stribeck_velocity: float = positive(0.01, "m/s", "Stribeck velocity v_s")
+    bristle_stiffness: float = positive(1.0e6, "N/m", "sigma0")
+    bristle_damping: float = nonneg(1.0e3, "N s/m", "sigma1")
+    viscous_coefficient: float = nonneg(500.0, "N s/m", "sigma2")
+
+
+class LuGreFriction(Effect):
+    name = "lugre_friction"
+    target = "cylinder"
+    explanation = "seal friction with bristle dynamics: presliding spring, Stribeck, hysteresis"
+    signature = "Stribeck-like offset with a lag at reversals and a spring-like start"
+    Params = LuGreParams
+    fit_params = ("coulomb_force", "static_force", "viscous_coefficient")
+
+    def __init__(self, params: LuGreParams, **kw) -> None:
+        super().__init__(params, **kw)
+        self.z = 0.0
+        self.dz = 0.0
+
+    def _g(self, v: float) -> float:
+        p = self.params
+        return max(p.coulomb_force + (p.static_force - p.coulomb_force)
+                   * math.exp(-(v / p.stribeck_velocity) ** 2), 1e-9)
+
+    def force(self, x: float, v: float, pa: float, pb: float) -> float:
+        p = self.params
+        return -(p.bristle_stiffness * self.z + p.bristle_damping * self.dz
+                 + p.viscous_coefficient * v)
+
+    def advance(self, dt: float, x: float, v: float) -> None:
+        s0 = self.params.bristle_stiffness
+        z_new = (self.z + dt * v) / (1.0 + dt * s0 * abs(v) / self._g(v))
+        self.dz = (z_new - self.z) / dt
+        self.z = z_new
+
+
+EFFECT = LuGreFriction

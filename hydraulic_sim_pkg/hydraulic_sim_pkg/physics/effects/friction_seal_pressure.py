@@ -1,0 +1,45 @@
+"""seal_pressure_friction: seal friction that grows with the pressure it seals.
+
+Packing/lip seals press on the rod and bore harder as the pressure rises (Durfee-Xia, seed
+003, eq. 15-18; "packing drag friction", seed 001):
+
+    F = -sign(v) * (F_0 + k_p * (max(p_a - p_atm, 0) + max(p_b - p_atm, 0)))
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ...units import P_ATM
+from ..params import ParamSet, nonneg
+from .base import Effect
+
+
+@dataclass(frozen=True)
+class SealParams(ParamSet):
+    base_force: float = nonneg(100.0, "N", "friction at zero pressure F_0")
+    pressure_coefficient: float = nonneg(2.0e-4, "N/Pa", "k_p: friction per Pa sealed")
+
+
+class SealPressureFriction(Effect):
+    name = "seal_pressure_friction"
+    target = "cylinder"
+    explanation = "seal friction rising with the pressure behind the seal (packing drag)"
+    signature = "friction offset that grows with the chamber pressures; slows loaded motion"
+    Params = SealParams
+
+    def _mag(self, pa: float, pb: float) -> float:
+        p = self.params
+        return p.base_force + p.pressure_coefficient * (max(pa - P_ATM, 0.0)
+                                                        + max(pb - P_ATM, 0.0))
+
+    def force(self, x: float, v: float, pa: float, pb: float) -> float:
+        if v == 0.0:
+            return 0.0
+        return -self._mag(pa, pb) if v > 0.0 else self._mag(pa, pb)
+
+    def static_limit(self, pa: float, pb: float) -> float:
+        return self._mag(pa, pb)
+
+
+EFFECT = SealPressureFriction

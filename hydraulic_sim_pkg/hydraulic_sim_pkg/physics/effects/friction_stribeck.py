@@ -1,0 +1,43 @@
+"""stribeck_friction: the Stribeck curve of a lubricated seal (Armstrong-Helouvry, 1994).
+
+    F = -sign(v) * (F_c + (F_s - F_c) * exp(-(|v|/v_s)^2)) - b*v
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ..params import ParamSet, nonneg, positive
+from .base import Effect
+
+
+@dataclass(frozen=True)
+class StribeckParams(ParamSet):
+    coulomb_force: float = nonneg(300.0, "N", "Coulomb level F_c")
+    static_force: float = nonneg(800.0, "N", "static level F_s")
+    stribeck_velocity: float = positive(0.01, "m/s", "Stribeck velocity v_s")
+    viscous_coefficient: float = nonneg(1000.0, "N s/m", "viscous coefficient b")
+
+
+class StribeckFriction(Effect):
+    name = "stribeck_friction"
+    target = "cylinder"
+    explanation = "lubricated seal friction: high at breakaway, falling with speed, then viscous"
+    signature = "large pressure offset at low speed falling as the speed rises; stick-slip"
+    Params = StribeckParams
+    fit_params = ("coulomb_force", "static_force", "stribeck_velocity")
+
+    def force(self, x: float, v: float, pa: float, pb: float) -> float:
+        if v == 0.0:
+            return 0.0
+        p = self.params
+        mag = p.coulomb_force + (p.static_force - p.coulomb_force) * math.exp(
+            -(v / p.stribeck_velocity) ** 2)
+        return -math.copysign(mag, v) - p.viscous_coefficient * v
+
+    def static_limit(self, pa: float, pb: float) -> float:
+        return max(self.params.static_force, self.params.coulomb_force)
+
+
+EFFECT = StribeckFriction

@@ -1,0 +1,40 @@
+"""internal_leakage: laminar flow across the piston seal, chamber A to chamber B.
+
+    q = K_i * (p_a - p_b) * mu_ref / mu        (Hagen-Poiseuille gap flow, Merritt eq. 6-39)
+
+K_i at the reference viscosity; a thinner (hotter) oil leaks more.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..params import ParamSet, nonneg, positive
+from .base import Effect
+
+
+@dataclass(frozen=True)
+class InternalLeakageParams(ParamSet):
+    coefficient: float = nonneg(2.0e-12, "m^3/(s Pa)", "leakage conductance K_i")
+    reference_viscosity: float = positive(6.83e-5, "m^2/s", "viscosity at which K_i holds")
+
+
+class InternalLeakage(Effect):
+    name = "internal_leakage"
+    target = "cylinder"
+    explanation = "worn piston seal: oil flows from the high- to the low-pressure chamber"
+    signature = "speed lower than pump flow over area, in proportion to the load pressure; "\
+        "drift at rest"
+    Params = InternalLeakageParams
+    fit_params = ("coefficient",)
+
+    def configure_cylinder(self, cylinder) -> None:
+        nu = self.fluid.kinematic_viscosity if self.fluid else self.params.reference_viscosity
+        self._k = self.params.coefficient * self.params.reference_viscosity / nu
+
+    def leakage(self, x: float, pa: float, pb: float) -> tuple[float, float]:
+        q = self._k * (pa - pb)
+        return q, -q
+
+
+EFFECT = InternalLeakage

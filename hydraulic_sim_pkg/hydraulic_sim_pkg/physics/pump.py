@@ -1,0 +1,124 @@
+"""Fixed-displacement pump with relief valve (seed 000 rig: gear pump, 15 HP motor).
+
+Delivered flow (port ``P``, flow out of the pump is ``-f``):
+
+    Q_geo    = D * n_rev * eta_v                      D [m^3/rev], n_rev [rev/s]
+    Q_relief = G_r * max(p - p_crack, 0)              relief valve, pressure-flow gradient G_r
+    Q_leak   = K_leak * (p - p_tank)                  leakage (``pump_volumetric_efficiency``)
+    Q_out    = Q_geo - Q_relief - Q_leak
+
+With the TLM boundary ``p = c - Zc*f`` and ``f = -Q_out`` this is piecewise linear in ``p``
+and is solved exactly each step (no iteration, stable for any gradient):
+
+    p = (c + Zc*(Q_geo + G_r*p_crack*[open] + K_leak*p_tank)) / (1 + Zc*(G_r*[open] + K_leak))
+
+Option (seed 004, eq. for G_P): the displacement follows its command through a second-order
+lag with dead time, ``G_P(s) = exp(-Td s) / ((s/wn)^2 + 2 zeta s/wn + 1)``, wn = 24.85 rad/s,
+2 zeta = 1.63, Td = 0.06-0.08 s, integrated exactly per sub-step (zero-order hold).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+
+from ..units import P_ATM
+from .component import Component
+from .params import ParamSet, nonneg, param, positive
+
+
+@dataclass(frozen=True)
+class PumpParams(ParamSet):
+    section = "pump"
+    displacement: float = positive(7.5e-6, "m^3", "geometric displacement per revolution")
+    speed: float = param(150.8, "rad/s", "shaft speed (1440 rpm)", lo=0.0, hi=1.0e3)
+    volumetric_efficiency: float = param(1.0, "1", "constant volumetric efficiency",
+                                         lo=0.0, hi=1.0, lo_open=True)
+    relief_pressure: float = positive(200e5 + P_ATM, "Pa", "relief valve cracking pressure "
+                                      "(absolute)")
+    relief_gradient: float = positive(1.0e-9, "m^3/(s Pa)", "relief valve pressure-flow "
+                                      "gradient above cracking")
+    tank_pressure: float = positive(P_ATM, "Pa", "absolute pressure at the pump inlet")
+    start_time: float = nonneg(0.0, "s", "time the motor is switched on")
+    ramp_time: float = nonneg(0.05, "s", "time to reach full speed")
+    variable_displacement: bool = param(False, "1", "seed 004 displacement dynamics on")
+    displacement_command: float = param(1.0, "1", "displacement command as a fraction",
+                                        lo=0.0, hi=1.0)
+    natural_frequency: float = positive(24.85, "rad/s", "displacement dynamics wn (seed 004)")
+    damping_ratio: float = positive(0.815, "1", "displacement dynamics zeta (seed 004)")
+    dead_time: float = nonneg(0.07, "s", "displacement dynamics dead time (seed 004)")
+
+
+class FixedPump(Component):
+    """Flow source with a relief valve; Q-type (resistive) at its port."""
+
+    kind = "pump"
+    Params = PumpParams
+
+    def __init__(self, name: str, params: PumpParams) -> None:
+        super().__init__(name)
+        self.p = params
+        self.port = self.add_port("P", "hydraulic", "pressure port")
+        self.leak_conductance = 0.0  # set by pump_volumetric_efficiency
+        self.fraction = 1.0 if not params.variable_displacement else 0.0
+        self._rate = 0.0
+        self._delay: deque[float] = deque()
+        self.energy_out = 0.0  # hydraulic energy delivered, J
+
+    def initialize(self, t0: float) -> None:
+        for eff in self.effects:
+            eff.configure_pump(self)
+        self.port.f = 0.0
+        self.outputs.update(p=self.port.e, q=0.0, q_relief=0.0, fraction=self.fraction)
+        if self.p.variable_displacement:
+            self._delay.clear()
+
+    def _geometric_flow(self, t: float, h: float) -> float:
+        p = self.p
+        if t < p.start_time:
+            ramp = 0.0
+        elif p.ramp_time > 0.0:
+            ramp = min(1.0, (t + h - p.start_time) / p.ramp_time)
+        else:
+            ramp = 1.0
+        if p.variable_displacement:
+            n_delay = max(0, round(p.dead_time / h))
+            self._delay.append(p.displacement_command)
+            cmd = self._delay.popleft() if len(self._delay) > n_delay else 0.0
+            self._second_order(cmd, h)
+        return p.displacement * self.fraction * p.speed / (2.0 * math.pi) * ramp * \
+            p.volumetric_efficiency
+
+    def _second_order(self, u: float, h: float) -> None:
+        """x'' = wn^2 (u - x) - 2 zeta wn x', semi-implicit Euler in sub-steps."""
+        wn, z = self.p.natural_frequency, self.p.damping_ratio
+        n = max(1, math.ceil(h * wn / 0.05))
+        dt = h / n
+        x, v = self.fraction, self._rate
+        for _ in range(n):
+            v += dt * (wn * wn * (u - x) - 2.0 * z * wn * v)
+            x += dt * v
+        self.fraction, self._rate = x, v
+
+    def step(self, t: float, h: float) -> None:
+        prm, port = self.p, self.port
+        q_geo = self._geometric_flow(t, h)
+        zc, c = port.zc, port.c
+        k_leak = self.leak_conductance
+        # closed relief first
+        p = (c + zc * (q_geo + k_leak * prm.tank_pressure)) / (1.0 + zc * k_leak)
+        q_relief = 0.0
+        if p > prm.relief_pressure:
+            g = prm.relief_gradient
+            p = (c + zc * (q_geo + g * prm.relief_pressure + k_leak * prm.tank_pressure)) / (
+                1.0 + zc * (g + k_leak))
+            q_relief = g * (p - prm.relief_pressure)
+        q_out = q_geo - q_relief - k_leak * (p - prm.tank_pressure)
+        port.e = p
+        port.f = -q_out
+        self.energy_out += (p - prm.tank_pressure) * q_out * h
+        self.outputs["p"] = p
+        self.outputs["q"] = q_out
+        self.outputs["q_relief"] = q_relief
+        self.outputs["fraction"] = self.fraction

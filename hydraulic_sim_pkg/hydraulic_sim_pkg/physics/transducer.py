@@ -1,0 +1,126 @@
+"""Pressure transducer and its data acquisition (seed 000: 0-600 bar, sampled at 10 kHz).
+
+Signal chain, per 10 kHz sample ``n`` (dt = 1e-4 s), input ``p`` absolute [Pa]:
+
+    g[n] = p[n] - p_ref                                  gauge (HSI sensors read relative)
+    y[n] = a*y[n-1] + (1-a)*g[n],  a = exp(-dt/tau)      first-order response (exact ZOH)
+    y    = effects(y)                                    sensor_lag, sensor_gain, sensor_offset
+    y    = (1 + gain_error)*y + offset_error + noise     datasheet errors, white noise (seeded)
+    y    = clip(y, range_min, range_max)                 saturation
+    y    = range_min + LSB*round((y - range_min)/LSB)    quantisation, LSB = full scale / 2^bits
+    out  = FIR(y)[::M]                                   anti-alias filter, decimation M = fs/fo
+
+The FIR is a Hamming-windowed low-pass (``scipy.signal.firwin``) with cut-off 0.8 * fo/2 and
+4M+1 taps, so its group delay is 2M samples (2 ms at 10 kHz -> 1 kHz); ``group_delay`` says so.
+Every stage keeps its state across calls, so feeding the samples in chunks (one exchange step
+at a time, as the ROS node does) gives the same numbers as one call with the whole signal.
+
+Outputs (``samples``): ``raw`` at the sampling rate (what a 10 kHz logger records) and ``out``
+at the output rate, both as *absolute* pressure (``reading + p_ref``), the quantity
+``sensor_msgs/FluidPressure`` carries.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import signal
+
+from ..errors import ConfigError
+from ..units import P_ATM
+from .component import Component
+from .params import ParamSet, nonneg, param, positive
+
+
+@dataclass(frozen=True)
+class TransducerParams(ParamSet):
+    section = "transducer"
+    sample_rate: float = positive(1.0e4, "Hz", "sampling rate of the acquisition (seed 000)")
+    output_rate: float = positive(1.0e3, "Hz", "decimated output rate")
+    time_constant: float = positive(5.0e-4, "s", "first-order response time constant")
+    range_min: float = param(-1.0e5, "Pa", "lowest reading (gauge); vacuum")
+    range_max: float = positive(600.0e5, "Pa", "full scale (gauge), seed 000: 600 bar")
+    bits: float = param(12, "1", "ADC resolution over 0..full scale", lo=4, hi=24)
+    noise_std: float = nonneg(0.05e5, "Pa", "white noise, standard deviation")
+    offset_error: float = param(0.0, "Pa", "zero offset error", lo=-10e5, hi=10e5)
+    gain_error: float = param(0.0, "1", "relative gain error", lo=-0.1, hi=0.1)
+    reference_pressure: float = positive(P_ATM, "Pa", "reference of the gauge reading")
+    seed: float = param(0, "1", "noise generator seed", lo=0, hi=2**32 - 1)
+
+
+class PressureTransducer(Component):
+    kind = "sensor"
+    Params = TransducerParams
+
+    def __init__(self, name: str, params: TransducerParams) -> None:
+        super().__init__(name)
+        ratio = params.sample_rate / params.output_rate
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise ConfigError(f"sample_rate {params.sample_rate} Hz must be an integer "
+                              f"multiple of output_rate {params.output_rate} Hz",
+                              key=f"{name}.output_rate")
+        self.p = params
+        self.decimation = round(ratio)
+        self.dt = 1.0 / params.sample_rate
+        self.input_samples["pressure"] = np.empty(0)
+        self.sample_rate["raw"] = params.sample_rate
+        self.sample_rate["out"] = params.output_rate
+        m = self.decimation
+        self.taps = (signal.firwin(4 * m + 1, 0.8 * params.output_rate / 2.0,
+                                   fs=params.sample_rate) if m > 1 else np.ones(1))
+        self.group_delay = (len(self.taps) - 1) / 2.0 / params.sample_rate
+        self.lsb = params.range_max / 2 ** int(params.bits)
+        self.reset()
+
+    def reset(self) -> None:
+        prm = self.p
+        self._a = math.exp(-self.dt / prm.time_constant)
+        self._lag_state: np.ndarray | None = None
+        self._fir_state: np.ndarray | None = None
+        self._phase = 0  # samples since the last output sample
+        self._rng = np.random.default_rng(int(prm.seed))
+
+    def initialize(self, t0: float) -> None:
+        self.reset()
+        self.samples["raw"] = np.empty(0)
+        self.samples["out"] = np.empty(0)
+        self.outputs["p"] = self.p.reference_pressure
+
+    def process(self, pressure: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Absolute pressures at the sampling rate -> (raw, decimated), absolute [Pa]."""
+        prm = self.p
+        x = np.asarray(pressure, dtype=float) - prm.reference_pressure
+        if x.size == 0:
+            return x, x
+        if self._lag_state is None:  # start settled at the first value
+            self._lag_state = np.array([x[0] * self._a])
+        a = self._a
+        y, self._lag_state = signal.lfilter([1.0 - a], [1.0, -a], x, zi=self._lag_state)
+        for eff in self.effects:
+            y = eff.transform(y, self.dt)
+        y = (1.0 + prm.gain_error) * y + prm.offset_error
+        if prm.noise_std > 0.0:
+            y = y + self._rng.normal(0.0, prm.noise_std, y.size)
+        y = np.clip(y, prm.range_min, prm.range_max)
+        y = prm.range_min + self.lsb * np.round((y - prm.range_min) / self.lsb)
+        m = self.decimation
+        if m > 1:
+            if self._fir_state is None:
+                self._fir_state = signal.lfilter_zi(self.taps, 1.0) * y[0]
+            filtered, self._fir_state = signal.lfilter(self.taps, 1.0, y, zi=self._fir_state)
+            start = (m - 1 - self._phase) % m
+            out = filtered[start::m]
+            self._phase = (self._phase + y.size) % m
+        else:
+            out = y
+        ref = prm.reference_pressure
+        return y + ref, out + ref
+
+    def step(self, t: float, h: float) -> None:
+        raw, out = self.process(self.input_samples["pressure"])
+        self.samples["raw"] = raw
+        self.samples["out"] = out
+        if out.size:
+            self.outputs["p"] = float(out[-1])

@@ -1,0 +1,239 @@
+"""Build a rig (components, lines, signals, effects) from a :class:`RigConfig`.
+
+The builder is the one place that turns config mappings into objects, so the in-process
+runner and every ROS node build the same rig from the same file and then step their own part.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from ..errors import ConfigError
+from ..physics import line as tlm
+from ..physics.command import CommandSource
+from ..physics.component import Component, Port
+from ..physics.cylinder import Cylinder
+from ..physics.effects import registry
+from ..physics.effects.base import Effect
+from ..physics.fluid import Fluid, FluidParams, fluid_from_params
+from ..physics.pump import FixedPump
+from ..physics.tank import Tank
+from ..physics.valve import DirectionalValve43
+from ..units import P_ATM
+from .config import RigConfig
+
+
+def _component_types() -> dict[str, type[Component]]:
+    from ..physics.impact import ImpactLoad
+    from ..physics.telescopic import TelescopicCylinder
+    from ..physics.transducer import PressureTransducer
+
+    return {
+        "command": CommandSource,
+        "fixed_pump": FixedPump,
+        "valve_4_3": DirectionalValve43,
+        "tank": Tank,
+        "cylinder": Cylinder,
+        "telescopic_cylinder": TelescopicCylinder,
+        "pressure_transducer": PressureTransducer,
+        "impact": ImpactLoad,
+    }
+
+
+@dataclass
+class Connection:
+    """A line between two ports."""
+
+    line: tlm.Line
+    a: tuple[str, str]  # (component, port)
+    b: tuple[str, str]
+    kind: str
+
+
+@dataclass
+class Signal:
+    """A scalar (one exchange step late) or high-rate (same step) signal between components."""
+
+    src: tuple[str, str]
+    dst: tuple[str, str]
+    samples: bool = False
+
+
+@dataclass
+class Rig:
+    name: str
+    config: RigConfig
+    fluid: Fluid
+    exchange_step: float
+    duration: float
+    initial_pressure: float
+    components: dict[str, Component]
+    connections: list[Connection]
+    signals: list[Signal]
+    effects: list[tuple[Effect, str]] = field(default_factory=list)  # (effect, component)
+
+    def port(self, ref: tuple[str, str]) -> Port:
+        return self.components[ref[0]].ports[ref[1]]
+
+    def neighbours(self, name: str) -> set[str]:
+        out = {c.b[0] for c in self.connections if c.a[0] == name}
+        out |= {c.a[0] for c in self.connections if c.b[0] == name}
+        out |= {s.src[0] for s in self.signals if s.dst[0] == name}
+        return out
+
+
+def _ref(text: Any, what: str, source: str, index: int) -> tuple[str, str]:
+    if not isinstance(text, str) or text.count(".") != 1:
+        raise ConfigError(f"expected 'component.port', got {text!r}", source=source,
+                          key=f"{what}[{index}]")
+    comp, port = text.split(".")
+    return comp, port
+
+
+def _float(cfg: RigConfig, key: str, default: float, unit: str) -> float:
+    from ..physics.params import ParamSpec
+
+    spec = ParamSpec(unit, key, lo=0.0, lo_open=True)
+    return float(spec.check(key, cfg.get(key, default), source=cfg.source, key=key))
+
+
+def build_rig(cfg: RigConfig) -> Rig:
+    """Validate ``cfg`` and build every component, line, signal and effect."""
+    src = cfg.source
+    if cfg.model != "network":
+        raise ConfigError(f"model '{cfg.model}' is not a component network; run it with "
+                          "sim.simulate()", source=src, key="model")
+    h = _float(cfg, "exchange_step", 1e-3, "s")
+    duration = _float(cfg, "duration", 10.0, "s")
+    p0 = _float(cfg, "initial_pressure", P_ATM, "Pa")
+
+    # effects first: some act on the fluid or on the hoses
+    effects: list[tuple[Effect, str | None]] = []
+    for ename, entry in (cfg.get("effects") or {}).items():
+        entry = dict(entry or {})
+        enabled = entry.pop("enabled", False)
+        target = entry.pop("component", None)
+        cls = registry.get(ename, source=src)
+        if not isinstance(enabled, bool):
+            raise ConfigError(f"enabled must be true or false, got {enabled!r}", source=src,
+                              key=f"effects.{ename}.enabled")
+        params = cls.Params.from_mapping(entry, source=src, section=f"effects.{ename}")
+        if enabled:
+            effects.append((cls(params), target))
+
+    fparams = FluidParams.from_mapping(cfg.get("fluid"), source=src, section="fluid")
+    for eff, _ in effects:
+        if eff.target == "fluid":
+            fparams = eff.apply_fluid(fparams)
+    fluid = fluid_from_params(fparams)
+    for eff, _ in effects:
+        eff.fluid = fluid
+
+    types = _component_types()
+    comps: dict[str, Component] = {}
+    for cname, entry in (cfg.get("components") or {}).items():
+        if not isinstance(entry, dict) or "type" not in entry:
+            raise ConfigError("each component needs a 'type'", source=src,
+                              key=f"components.{cname}")
+        entry = dict(entry)
+        ctype = entry.pop("type")
+        if ctype not in types:
+            raise ConfigError(f"unknown component type {ctype!r}; known: "
+                              f"{', '.join(sorted(types))}", source=src,
+                              key=f"components.{cname}.type")
+        cls = types[ctype]
+        params = cls.Params.from_mapping(entry, source=src, section=f"components.{cname}")
+        try:
+            comps[cname] = cls.build(cname, params, fluid) if hasattr(cls, "build") else \
+                cls(cname, params)
+        except ConfigError as exc:
+            raise ConfigError(str(exc), source=src, key=f"components.{cname}") from None
+    if not comps:
+        raise ConfigError("no components", source=src, key="components")
+
+    attached: list[tuple[Effect, str]] = []
+    for eff, target in effects:
+        if eff.target in ("fluid", "hose"):
+            attached.append((eff, eff.target))
+            continue
+        names = [target] if target else [n for n, c in comps.items()
+                                         if c.kind == eff.target or
+                                         (eff.target == "cylinder" and c.kind == "telescopic")]
+        if not names or names[0] not in comps:
+            raise ConfigError(f"effect {eff.name} acts on a {eff.target}, and the rig has "
+                              f"none{f' named {target!r}' if target else ''}", source=src,
+                              key=f"effects.{eff.name}")
+        comps[names[0]].attach_effect(eff)
+        attached.append((eff, names[0]))
+
+    hose_effects = [e for e, t in attached if t == "hose"]
+    connections: list[Connection] = []
+    used: set[tuple[str, str]] = set()
+    for i, entry in enumerate(cfg.get("lines") or []):
+        if not isinstance(entry, dict):
+            raise ConfigError("expected a mapping", source=src, key=f"lines[{i}]")
+        a = _ref(entry.get("from"), "lines", src, i)
+        b = _ref(entry.get("to"), "lines", src, i)
+        for ref in (a, b):
+            if ref[0] not in comps or ref[1] not in comps[ref[0]].ports:
+                known = ", ".join(f"{c}.{p}" for c, k in comps.items() for p in k.ports)
+                raise ConfigError(f"no port {ref[0]}.{ref[1]} (ports: {known})", source=src,
+                                  key=f"lines[{i}]")
+            if ref in used:
+                raise ConfigError(f"port {ref[0]}.{ref[1]} is connected twice", source=src,
+                                  key=f"lines[{i}]")
+            used.add(ref)
+        kind = entry.get("kind", "hose")
+        name = entry.get("name", f"{a[0]}.{a[1]}-{b[0]}.{b[1]}")
+        from ..physics.params import ParamSpec
+
+        def num(key: str, default: float, unit: str, _i: int = i, _e: dict = entry) -> float:
+            spec = ParamSpec(unit, key, lo=0.0, lo_open=True)
+            return float(spec.check(key, _e.get(key, default), source=src,
+                                    key=f"lines[{_i}].{key}"))
+
+        pa, pb = comps[a[0]].ports[a[1]], comps[b[0]].ports[b[1]]
+        if pa.domain != pb.domain:
+            raise ConfigError(f"{a[0]}.{a[1]} is {pa.domain} and {b[0]}.{b[1]} is "
+                              f"{pb.domain}", source=src, key=f"lines[{i}]")
+        if kind == "hose":
+            bore = num("bore", 0.012, "m")
+            be = fluid.bulk_modulus
+            for eff in hose_effects:
+                be = eff.apply_hose_bulk_modulus(be, bore)
+            line = tlm.hose(name, num("length", 1.0, "m"), bore, fluid.density, be, h)
+            init = p0
+        elif kind == "rod":
+            line = tlm.rod_link(name, num("length", 0.5, "m"), num("diameter", 0.05, "m"), h)
+            init = 0.0
+        else:
+            raise ConfigError(f"unknown line kind {kind!r}; hose or rod", source=src,
+                              key=f"lines[{i}].kind")
+        line.attach(pa, pb, init)
+        connections.append(Connection(line, a, b, kind))
+
+    signals: list[Signal] = []
+    for i, entry in enumerate(cfg.get("signals") or []):
+        s = _ref(entry.get("from"), "signals", src, i)
+        d = _ref(entry.get("to"), "signals", src, i)
+        for ref in (s, d):
+            if ref[0] not in comps:
+                raise ConfigError(f"no component {ref[0]!r}", source=src, key=f"signals[{i}]")
+        signals.append(Signal(s, d, bool(entry.get("samples", False))))
+
+    rig = Rig(cfg.name, cfg, fluid, h, duration, p0, comps, connections, signals, attached)
+    for comp in comps.values():
+        comp.initialize(0.0)
+    for sig in signals:
+        src_c, dst_c = comps[sig.src[0]], comps[sig.dst[0]]
+        store = src_c.samples if sig.samples else src_c.outputs
+        if sig.src[1] not in store:
+            raise ConfigError(f"{sig.src[0]} has no {'sampled ' if sig.samples else ''}output "
+                              f"{sig.src[1]!r} (has: {', '.join(store)})", source=src,
+                              key="signals")
+        inputs = dst_c.input_samples if sig.samples else dst_c.inputs
+        if sig.dst[1] not in inputs:
+            raise ConfigError(f"{sig.dst[0]} has no input {sig.dst[1]!r} (has: "
+                              f"{', '.join(inputs)})", source=src, key="signals")
+    return rig

@@ -1,0 +1,168 @@
+"""In-process lockstep runner: every component steps once per exchange step.
+
+Semantics (the ROS graph follows the same rules, so both give the same numbers):
+
+- At step k (interval ``[t_k, t_k + h]``), a port's wave is ``c = e - Zc*f`` of the port at
+  the other end of its line, as that end left it at the end of step ``k - n`` (n = the line's
+  delay in exchange steps; before the start, the quiescent initial state).
+- A scalar signal reaches its destination one exchange step late (the value its source wrote
+  at the end of step k-1). A high-rate (``samples``) signal is consumed in the same step by a
+  sink (the transducer), which is stepped after its source.
+- Components are otherwise independent within a step, so their order does not matter.
+
+Returns a :class:`Result` with every output and port signal at the exchange rate and every
+high-rate sample stream, as numpy arrays.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import ConfigError
+from .config import RigConfig
+from .rig import Rig, build_rig
+
+
+@dataclass
+class Result:
+    """A run: time base ``t`` [s] (step ends, t[0] = 0 initial state) and named signals."""
+
+    rig: Rig
+    t: np.ndarray
+    signals: dict[str, np.ndarray]
+    samples: dict[str, np.ndarray]
+    sample_rate: dict[str, float]
+    wall_time: float = 0.0
+    info: dict = field(default_factory=dict)
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        if key in self.signals:
+            return self.signals[key]
+        if key in self.samples:
+            return self.samples[key]
+        raise KeyError(f"no signal {key!r}; signals: {', '.join(sorted(self.signals))}; "
+                       f"samples: {', '.join(sorted(self.samples))}")
+
+    def sample_time(self, key: str) -> np.ndarray:
+        """Time [s] of each high-rate sample of ``key`` (end of each sample interval)."""
+        n = len(self.samples[key])
+        return (np.arange(n) + 1.0) / self.sample_rate[key]
+
+
+def _order(rig: Rig) -> list[str]:
+    """Components with the consumers of same-step samples after their sources."""
+    names = list(rig.components)
+    after = {n: {s.src[0] for s in rig.signals if s.samples and s.dst[0] == n} for n in names}
+    out: list[str] = []
+    seen: set[str] = set()
+
+    def visit(n: str, stack: tuple[str, ...]) -> None:
+        if n in seen:
+            return
+        if n in stack:
+            raise ConfigError(f"high-rate signals form a loop through {n}", key="signals")
+        for m in sorted(after[n]):
+            visit(m, (*stack, n))
+        seen.add(n)
+        out.append(n)
+
+    for n in names:
+        visit(n, ())
+    return out
+
+
+def run(
+    rig: Rig | RigConfig,
+    duration: float | None = None,
+    *,
+    progress: Callable[[float, float], None] | None = None,
+) -> Result:
+    """Simulate ``rig`` for ``duration`` seconds (default: the config's)."""
+    if isinstance(rig, RigConfig):
+        rig = build_rig(rig)
+    h = rig.exchange_step
+    duration = rig.duration if duration is None else duration
+    n_steps = round(duration / h)
+    comps = [rig.components[n] for n in _order(rig)]
+
+    # line ends: for each port, a queue of the far end's outgoing waves (oldest first)
+    feeds = []
+    for con in rig.connections:
+        pa, pb = rig.port(con.a), rig.port(con.b)
+        n = con.line.delay_steps
+        qa = deque([pb.wave_out()] * n, maxlen=n)  # what reaches a
+        qb = deque([pa.wave_out()] * n, maxlen=n)
+        feeds.append((pa, pb, qa, qb))
+    scalar = [(rig.components[s.src[0]].outputs, s.src[1], rig.components[s.dst[0]].inputs,
+               s.dst[1]) for s in rig.signals if not s.samples]
+    sampled = [(rig.components[s.src[0]].samples, s.src[1],
+                rig.components[s.dst[0]].input_samples, s.dst[1])
+               for s in rig.signals if s.samples]
+
+    # recording layout
+    rec_keys: list[str] = []
+    for comp in comps:
+        rec_keys += [f"{comp.name}.{k}" for k in comp.outputs]
+        for pname, port in comp.ports.items():
+            if port.connected:
+                rec_keys += [f"{comp.name}.{pname}.e", f"{comp.name}.{pname}.f"]
+    rows = np.empty((n_steps + 1, len(rec_keys)))
+
+    def snapshot(k: int) -> None:
+        vals: list[float] = []
+        for comp in comps:
+            vals.extend(comp.outputs.values())
+            for port in comp.ports.values():
+                if port.connected:
+                    vals.append(port.e)
+                    vals.append(port.f)
+        if len(vals) != len(rec_keys):
+            raise RuntimeError("a component changed its outputs during the run")
+        rows[k] = vals
+
+    sample_chunks: dict[str, list[np.ndarray]] = {
+        f"{c.name}.{k}": [] for c in comps for k in c.sample_rate}
+    sample_rate = {f"{c.name}.{k}": r for c in comps for k, r in c.sample_rate.items()}
+
+    snapshot(0)
+    t0 = time.perf_counter()
+    report_every = max(1, n_steps // 20)
+    for k in range(n_steps):
+        t = k * h
+        for pa, pb, qa, qb in feeds:
+            pa.c = qa[0]
+            pb.c = qb[0]
+        for src, skey, dst, dkey in scalar:
+            dst[dkey] = src[skey]
+        for comp in comps:
+            for src, skey, dst, dkey in sampled:
+                if dst is comp.input_samples:
+                    dst[dkey] = src[skey]
+            comp.step(t, h)
+        for pa, pb, qa, qb in feeds:
+            qa.append(pb.wave_out())
+            qb.append(pa.wave_out())
+        snapshot(k + 1)
+        for comp in comps:
+            for key in comp.sample_rate:
+                sample_chunks[f"{comp.name}.{key}"].append(comp.samples[key])
+        if progress is not None and (k + 1) % report_every == 0:
+            progress((k + 1) * h, duration)
+    wall = time.perf_counter() - t0
+
+    signals = {key: rows[:, j] for j, key in enumerate(rec_keys)}
+    samples = {k: (np.concatenate(v) if v else np.empty(0)) for k, v in sample_chunks.items()}
+    return Result(rig, np.arange(n_steps + 1) * h, signals, samples, sample_rate, wall,
+                  {"steps": n_steps, "exchange_step": h})
+
+
+def print_progress(t: float, total: float) -> None:
+    """A progress callback for long command-line runs (to stderr)."""
+    print(f"\r  simulated {t:7.2f} / {total:.2f} s", end="" if t < total else "\n",
+          file=sys.stderr, flush=True)
