@@ -54,6 +54,10 @@ class Component:
     """Base class. Subclasses declare ``kind``, build their ports, and implement ``step``."""
 
     kind: ClassVar[str] = "component"
+    #: a pure sink of high-rate samples whose processing is chunk-invariant (the same numbers
+    #: whether fed step by step or in one block); the in-process runner then feeds it once,
+    #: after the run (the transducer). Its per-step outputs are then not recorded.
+    deferrable: ClassVar[bool] = False
 
     def __init__(self, name: str) -> None:
         self.name = name

@@ -20,9 +20,11 @@ End stops at x = 0 and x = S are inelastic: position clamped, velocity into the 
 Absolute pressure never falls below the vapour pressure (cavitation floor); the volume
 that the floor adds is counted in ``cavity_volume`` so the mass balance still closes.
 
-Sub-stepping: semi-implicit Euler with ``n_sub`` sub-steps per 10 kHz sample (velocity first,
-then position, then pressures with the new velocity). ``samples['p_a']``/``['p_b']`` hold the
-chamber pressures at the transducer rate for the last exchange step.
+Sub-stepping: semi-implicit Euler with ``substeps`` sub-steps per sample at ``sample_rate``
+(10 kHz), in the compiled :func:`physics.kernels.cylinder_substeps`. ``samples['p_a']`` and
+``['p_b']`` hold the chamber pressures at the sample rate for the last exchange step.
+Built-in effects act through the kernel's terms vector; effects added by users through entry
+points act through their Python hooks, sub-step by sub-step (slower, same semantics).
 
 Seed 000: A_a = 0.004948 m^2 and A_b = 0.001909 m^2 in the thesis code; the rig's 80 mm bore
 and 50 mm rod give 5.027e-3 and 3.063e-3 m^2. V0 = 8e-4 m^3, Be = 900 MPa, stroke 0.4 m.
@@ -35,8 +37,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ConfigError
+from ..errors import ConfigError, SimulationError
 from ..units import P_ATM, G
+from . import kernels as K
 from .component import Component
 from .effects.base import overrides
 from .params import ParamSet, nonneg, param, positive
@@ -72,157 +75,116 @@ class Cylinder(Component):
             raise ConfigError(f"initial_position {params.initial_position} m exceeds the "
                               f"stroke {params.stroke} m", key="cylinder.initial_position")
         self.p = params
-        self.bulk_modulus_oil = bulk_modulus
-        self.vapour_pressure = vapour_pressure
         self.A = self.add_port("A", "hydraulic", "cap-side chamber")
         self.B = self.add_port("B", "hydraulic", "rod-side chamber")
         self.rod = self.add_port("rod", "mechanical", "rod end: force [N] in the link, "
                                  "velocity into the cylinder = -dx/dt")
-        self.x = params.initial_position
-        self.v = 0.0
-        self.pa = self.pb = params.initial_pressure
         self.sample_rate["p_a"] = self.sample_rate["p_b"] = params.sample_rate
-        # mass-balance ledger [m^3]
-        self.volume_in_a = self.volume_in_b = 0.0
-        self.cavity_volume = 0.0
-        self.energy_hydraulic_in = 0.0  # sum over ports of p*q*dt [J]
-        self.energy_friction = 0.0  # dissipated by the effects' forces [J]
-        self._forces: list = []
-        self._static: list = []
-        self._leaks: list = []
-        self._moduli: list = []
-        self._stateful: list = []
+        g = np.zeros(K.N_GEOM)
+        g[K.G_AA], g[K.G_AB], g[K.G_S] = params.area_a, params.area_b, params.stroke
+        g[K.G_V0A], g[K.G_V0B], g[K.G_M] = (params.dead_volume_a, params.dead_volume_b,
+                                            params.mass)
+        g[K.G_FCONST] = (-params.ambient_pressure * (params.area_a - params.area_b)
+                         - params.mass * G * math.sin(math.radians(params.angle)))
+        g[K.G_VSTICK], g[K.G_PVAP], g[K.G_BE] = (params.stick_velocity, vapour_pressure,
+                                                 bulk_modulus)
+        self._geom = g
+        self._state = np.zeros(K.N_STATE)
+        self._state[K.S_X] = params.initial_position
+        self._state[K.S_PA] = self._state[K.S_PB] = params.initial_pressure
+        self._bound = np.zeros(K.N_BOUND)
+        self._flows = np.zeros(2)
+        self.terms = K.new_terms(params.ambient_pressure, params.stroke)
+        self.coupling_area = np.zeros(0)
+        self.coupling_end = np.zeros(0)
+        self._plugins: list = []
 
     @classmethod
     def build(cls, name: str, params: CylinderParams, fluid) -> Cylinder:
         return cls(name, params, fluid.bulk_modulus, fluid.vapour_pressure)
 
+    # -- state, read-only views -----------------------------------------------------------
+    x = property(lambda self: float(self._state[K.S_X]))
+    v = property(lambda self: float(self._state[K.S_V]))
+    pa = property(lambda self: float(self._state[K.S_PA]))
+    pb = property(lambda self: float(self._state[K.S_PB]))
+    volume_in_a = property(lambda self: float(self._state[K.S_VINA]))
+    volume_in_b = property(lambda self: float(self._state[K.S_VINB]))
+    cavity_volume = property(lambda self: float(self._state[K.S_CAV]))
+    energy_hydraulic_in = property(lambda self: float(self._state[K.S_EHYD]))
+    energy_friction = property(lambda self: float(self._state[K.S_EFRIC]))
+
     def initialize(self, t0: float) -> None:
+        self.terms = K.new_terms(self.p.ambient_pressure, self.p.stroke)
+        self._plugins = []
         for eff in self.effects:
             eff.configure_cylinder(self)
-            for hook, bucket in (("force", self._forces), ("static_limit", self._static),
-                                 ("leakage", self._leaks), ("bulk_modulus", self._moduli),
-                                 ("advance", self._stateful)):
-                if overrides(eff, hook):
-                    bucket.append(eff)
+            if eff.kernel_terms(self.terms, self):
+                continue
+            if overrides(eff, "bulk_modulus"):
+                raise ConfigError(f"effect {eff.name}: a plug-in cannot change the cylinder's "
+                                  "bulk modulus; use a built-in effect", key=f"effects.{eff.name}")
+            self._plugins.append(eff)
         self.A.e, self.B.e = self.pa, self.pb
         self._publish(np.empty(0), np.empty(0))
-
-    # -- helpers ------------------------------------------------------------------------
-    def _modulus(self, p: float) -> float:
-        be = self.bulk_modulus_oil
-        for eff in self._moduli:
-            be = eff.bulk_modulus(p, be)
-        return be
 
     def _publish(self, pa_samples: np.ndarray, pb_samples: np.ndarray) -> None:
         self.samples["p_a"] = pa_samples
         self.samples["p_b"] = pb_samples
+        s = self._state
         o = self.outputs
-        o["x"], o["v"], o["p_a"], o["p_b"] = self.x, self.v, self.pa, self.pb
+        o["x"], o["v"], o["p_a"], o["p_b"] = (float(s[K.S_X]), float(s[K.S_V]),
+                                              float(s[K.S_PA]), float(s[K.S_PB]))
         o["q_a"], o["q_b"] = self.A.f, self.B.f
-        o["volume_in_a"], o["volume_in_b"] = self.volume_in_a, self.volume_in_b
+        o["volume_in_a"], o["volume_in_b"] = float(s[K.S_VINA]), float(s[K.S_VINB])
 
-    # -- the step -------------------------------------------------------------------------
     def step(self, t: float, h: float) -> None:
         prm = self.p
         n_samples = max(1, round(h * prm.sample_rate))
         n_sub = int(prm.substeps)
         dt = h / (n_samples * n_sub)
-        A_a, A_b, S, m = prm.area_a, prm.area_b, prm.stroke, prm.mass
-        f_const = -prm.ambient_pressure * (A_a - A_b) - m * G * math.sin(math.radians(prm.angle))
-        ca, za, cb, zb = self.A.c, self.A.zc, self.B.c, self.B.zc
-        a_open, b_open = self.A.connected, self.B.connected
-        rod_c, rod_z = (self.rod.c, self.rod.zc) if self.rod.connected else (0.0, 0.0)
-        forces, static, leaks = self._forces, self._static, self._leaks
-        moduli, stateful = self._moduli, self._stateful
-        v_stick = prm.stick_velocity
-        p_vap = self.vapour_pressure
-        x, v, pa, pb = self.x, self.v, self.pa, self.pb
-        be_a = be_b = self.bulk_modulus_oil
-        va_in = vb_in = e_fric = e_hyd = 0.0
-        qa = qb = 0.0
+        bd = self._bound
+        bd[K.B_CA], bd[K.B_ZA], bd[K.B_AOPEN] = self.A.c, self.A.zc, float(self.A.connected)
+        bd[K.B_CB], bd[K.B_ZB], bd[K.B_BOPEN] = self.B.c, self.B.zc, float(self.B.connected)
+        if self.rod.connected:
+            bd[K.B_RODC], bd[K.B_RODZ] = self.rod.c, self.rod.zc
         pa_s = np.empty(n_samples)
         pb_s = np.empty(n_samples)
+        if self._plugins:
+            self._step_with_plugins(n_samples, n_sub, dt, pa_s, pb_s)
+        else:
+            K.cylinder_substeps(self._state, self._geom, self.terms, self.coupling_area,
+                                self.coupling_end, bd, n_samples, n_sub, dt, pa_s, pb_s,
+                                self._flows)
+        s = self._state
+        if not (math.isfinite(s[K.S_PA]) and math.isfinite(s[K.S_PB])
+                and math.isfinite(s[K.S_V])):
+            raise SimulationError(f"{self.name}: state left the finite range at t = {t:.6g} s "
+                                  f"(p_a={s[K.S_PA]}, p_b={s[K.S_PB]}, v={s[K.S_V]})")
+        self.A.f, self.B.f = float(self._flows[0]), float(self._flows[1])
+        self.A.e, self.B.e = float(s[K.S_PA]), float(s[K.S_PB])
+        v = float(s[K.S_V])
+        self.rod.f = -v
+        self.rod.e = bd[K.B_RODC] + bd[K.B_RODZ] * v
+        self._publish(pa_s, pb_s)
+
+    def _step_with_plugins(self, n_samples: int, n_sub: int, dt: float, pa_s: np.ndarray,
+                           pb_s: np.ndarray) -> None:
+        """Plug-in effects' Python hooks, evaluated every sub-step around the kernel."""
+        s, bd = self._state, self._bound
+        one = np.empty(1)
+        one_b = np.empty(1)
         for i in range(n_samples):
             for _ in range(n_sub):
-                # -- piston ---------------------------------------------------------------
-                f_drive = pa * A_a - pb * A_b + f_const - rod_c
-                f_eff = 0.0
-                for eff in forces:
-                    f_eff += eff.force(x, v, pa, pb)
-                v_old = v
-                if static and abs(v) < v_stick:
-                    limit = 0.0
-                    for eff in static:
-                        limit += eff.static_limit(pa, pb)
-                    if abs(f_drive) <= limit:
-                        v = 0.0
-                    else:
-                        v = (v + dt / m * (f_drive + f_eff)) / (1.0 + dt * rod_z / m)
-                else:
-                    v = (v + dt / m * (f_drive + f_eff)) / (1.0 + dt * rod_z / m)
-                    if static and v * v_old < 0.0:
-                        v = 0.0  # friction cannot reverse the motion within one step
-                e_fric -= f_eff * v * dt
-                x += v * dt
-                if x <= 0.0:
-                    x = 0.0
-                    v = max(v, 0.0)
-                elif x >= S:
-                    x = S
-                    v = min(v, 0.0)
-                for eff in stateful:
-                    eff.advance(dt, x, v)
-                # -- chambers -------------------------------------------------------------
-                la = lb = 0.0
-                for eff in leaks:
-                    dla, dlb = eff.leakage(x, pa, pb)
-                    la += dla
-                    lb += dlb
-                vol_a = prm.dead_volume_a + A_a * x
-                vol_b = prm.dead_volume_b + A_b * (S - x)
-                if moduli:
-                    be_a = self._modulus(pa)
-                    be_b = self._modulus(pb)
-                ka = dt * be_a / vol_a
-                kb = dt * be_b / vol_b
-                if a_open:
-                    pa_new = (pa + ka * (ca / za - A_a * v - la)) / (1.0 + ka / za)
-                    qa = (ca - pa_new) / za
-                else:
-                    pa_new = pa + ka * (-A_a * v - la)
-                    qa = 0.0
-                if b_open:
-                    pb_new = (pb + kb * (cb / zb + A_b * v - lb)) / (1.0 + kb / zb)
-                    qb = (cb - pb_new) / zb
-                else:
-                    pb_new = pb + kb * (A_b * v - lb)
-                    qb = 0.0
-                if pa_new < p_vap:
-                    self.cavity_volume += (p_vap - pa_new) / ka * dt
-                    pa_new = p_vap
-                if pb_new < p_vap:
-                    self.cavity_volume += (p_vap - pb_new) / kb * dt
-                    pb_new = p_vap
-                pa, pb = pa_new, pb_new
-                va_in += qa * dt
-                vb_in += qb * dt
-                e_hyd += (pa * qa + pb * qb) * dt
-            pa_s[i] = pa
-            pb_s[i] = pb
-        if not (math.isfinite(pa) and math.isfinite(pb) and math.isfinite(v)):
-            from ..errors import SimulationError
-
-            raise SimulationError(f"{self.name}: state left the finite range at t = {t:.6g} s "
-                                  f"(p_a={pa}, p_b={pb}, v={v}); reduce the step")
-        self.x, self.v, self.pa, self.pb = x, v, pa, pb
-        self.volume_in_a += va_in
-        self.volume_in_b += vb_in
-        self.energy_hydraulic_in += e_hyd
-        self.energy_friction += e_fric
-        self.A.f, self.B.f = qa, qb
-        self.A.e, self.B.e = pa, pb
-        self.rod.f = -v
-        self.rod.e = rod_c + rod_z * v
-        self._publish(pa_s, pb_s)
+                x, v, pa, pb = s[K.S_X], s[K.S_V], s[K.S_PA], s[K.S_PB]
+                bd[K.B_XF] = sum(e.force(x, v, pa, pb) for e in self._plugins)
+                bd[K.B_XSTATIC] = sum(e.static_limit(pa, pb) for e in self._plugins)
+                leaks = [e.leakage(x, pa, pb) for e in self._plugins]
+                bd[K.B_XLA] = sum(la for la, _ in leaks)
+                bd[K.B_XLB] = sum(lb for _, lb in leaks)
+                K.cylinder_substeps(s, self._geom, self.terms, self.coupling_area,
+                                    self.coupling_end, bd, 1, 1, dt, one, one_b, self._flows)
+                for e in self._plugins:
+                    e.advance(dt, s[K.S_X], s[K.S_V])
+            pa_s[i] = one[0]
+            pb_s[i] = one_b[0]

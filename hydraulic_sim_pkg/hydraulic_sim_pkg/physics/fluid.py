@@ -6,10 +6,8 @@
   ``log10(log10(nu_cSt + 0.7)) = A - B * log10(T_K)``. With one reference point and the
   viscosity index of a typical ISO VG 68 mineral oil, B = 3.6 (ASTM D341 slope), so
   ``A = log10(log10(nu_ref + 0.7)) + B * log10(T_ref)``.
-- Effective bulk modulus with entrained air (Merritt, Hydraulic Control Systems, eq. 2-27;
-  air as an isothermal ideal gas at volume fraction ``x0`` at ``p0``):
-  ``1/Be_eff = 1/Be_oil + (V_air/V_total) / (p)`` with ``V_air = x0 * V * p0 / p``.
-  Used by the ``entrained_air`` effect; the pure-oil ``Be`` is the seed 000 value, 900 MPa.
+- Effective bulk modulus: the pure-oil ``Be`` is the seed 000 value, 900 MPa; entrained air
+  (Merritt eq. 2-27) is the ``entrained_air`` effect, hose walls ``hose_compliance``.
 
 Seed 000: HP ENKLO 68, rho = 851.8 kg/m^3, nu = 6.83e-5 m^2/s at 40 C, run at 38 C.
 """
@@ -80,17 +78,3 @@ def fluid_from_params(p: FluidParams) -> Fluid:
         vapour_pressure=p.vapour_pressure,
         temperature=p.temperature,
     )
-
-
-def bulk_modulus_with_air(p: float, be_oil: float, air_fraction: float, p0: float) -> float:
-    """Effective bulk modulus [Pa] at absolute pressure ``p`` with ``air_fraction`` at ``p0``.
-
-    Merritt eq. 2-27 with isothermal air: ``1/Be = 1/Be_oil + x(p)/p``, where the air volume
-    fraction ``x(p) = x0 * (p0/p) / (1 - x0 + x0 * p0/p)``.
-    """
-    if air_fraction <= 0.0:
-        return be_oil
-    p = max(p, 1.0e3)
-    ratio = air_fraction * p0 / p
-    x = ratio / (1.0 - air_fraction + ratio)
-    return 1.0 / (1.0 / be_oil + x / p)

@@ -16,8 +16,9 @@ With the active area A_k (one chamber, x the total extension, V0 the dead volume
 At a stage change A_k steps, so at a steady load the pressure steps by ``F/A_k+1 - F/A_k``
 and, at a steady flow, the speed by ``q/A_k+1 - q/A_k``: the signature in a measured trace.
 The moving mass is lumped (stage masses are small beside the load; say so if yours are not).
-:class:`StagePack` holds the ordering logic; ``telescopic_coupling`` reuses it for the
-telescopic cylinder that the seed 000 rig couples to its main cylinder's rod.
+:class:`StagePack` holds the ordering logic. Friction and leakage effects act through the
+same terms as on the double-acting cylinder (``physics.kernels``); leakage here leaves the
+single chamber.
 """
 
 from __future__ import annotations
@@ -29,8 +30,8 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..units import P_ATM, G
+from . import kernels as K
 from .component import Component
-from .effects.base import overrides
 from .params import ParamSet, nonneg, param, positive
 
 _EPS = 1e-12
@@ -125,21 +126,22 @@ class TelescopicCylinder(Component):
         self.pa = params.initial_pressure
         self.sample_rate["p_a"] = params.sample_rate
         self.volume_in_a = 0.0
-        self._forces: list = []
-        self._static: list = []
-        self._leaks: list = []
+        self.terms = K.new_terms(params.ambient_pressure, self.stages.stroke)
+        self.coupling_area = np.zeros(0)
+        self.coupling_end = np.zeros(0)
 
     @classmethod
     def build(cls, name: str, params: TelescopicParams, fluid) -> TelescopicCylinder:
         return cls(name, params, fluid.bulk_modulus, fluid.vapour_pressure)
 
     def initialize(self, t0: float) -> None:
+        self.terms = K.new_terms(self.p.ambient_pressure, self.stages.stroke)
         for eff in self.effects:
             eff.configure_cylinder(self)
-            for hook, bucket in (("force", self._forces), ("static_limit", self._static),
-                                 ("leakage", self._leaks)):
-                if overrides(eff, hook):
-                    bucket.append(eff)
+            if not eff.kernel_terms(self.terms, self):
+                raise ConfigError(f"effect {eff.name} has no terms for a telescopic cylinder; "
+                                  "plug-in effects act on double-acting cylinders only",
+                                  key=f"effects.{eff.name}")
         self.A.e = self.pa
         self._publish(np.empty(0), self._active_area(0.0))
 
@@ -182,8 +184,10 @@ class TelescopicCylinder(Component):
                 a_ext, a_ret = self._active_area(1.0), self._active_area(-1.0)
                 area = a_ext if (pa - p_amb) * a_ext + f_g - rod_c > 0.0 else a_ret
             f_drive = (pa - p_amb) * area + f_g - rod_c
-            f_eff = sum(e.force(x, v, pa, p_amb) for e in self._forces)
-            limit = sum(e.static_limit(pa, p_amb) for e in self._static)
+            tm = self.terms
+            f_eff = K.effect_force(tm, self.coupling_area, self.coupling_end, x, v, pa, p_amb,
+                                   0.0, 0.0, 0.0)
+            limit = K.static_limit(tm, pa, p_amb)
             if limit > 0.0 and abs(v) < prm.stick_velocity and abs(f_drive) <= limit:
                 v = 0.0
             else:
@@ -191,7 +195,7 @@ class TelescopicCylinder(Component):
             moved = st.extend_by(v * dt)
             if abs(moved - v * dt) > 1e-15:  # reached an end of the whole stroke
                 v = 0.0
-            leak = sum(e.leakage(x, pa, p_amb)[0] for e in self._leaks)
+            leak = (tm[K.T_LEAK_I] + tm[K.T_LEAK_A]) * max(pa - p_amb, 0.0)
             vol = prm.dead_volume + st.volume()
             k = dt * self.be / vol
             if connected:

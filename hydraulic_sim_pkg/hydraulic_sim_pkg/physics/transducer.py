@@ -52,6 +52,7 @@ class TransducerParams(ParamSet):
 
 class PressureTransducer(Component):
     kind = "sensor"
+    deferrable = True
     Params = TransducerParams
 
     def __init__(self, name: str, params: TransducerParams) -> None:

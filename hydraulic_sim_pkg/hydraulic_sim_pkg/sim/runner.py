@@ -9,6 +9,9 @@ Semantics (the ROS graph follows the same rules, so both give the same numbers):
   at the end of step k-1). A high-rate (``samples``) signal is consumed in the same step by a
   sink (the transducer), which is stepped after its source.
 - Components are otherwise independent within a step, so their order does not matter.
+- A *deferrable* sink (the transducer: chunk-invariant, read by nobody) is fed its whole input
+  in one block after the loop, which gives the same numbers as feeding it step by step (a
+  test holds the two side by side) at a fraction of the cost.
 
 Returns a :class:`Result` with every output and port signal at the exchange rate and every
 high-rate sample stream, as numpy arrays.
@@ -82,14 +85,24 @@ def run(
     duration: float | None = None,
     *,
     progress: Callable[[float, float], None] | None = None,
+    stream: bool = False,
 ) -> Result:
-    """Simulate ``rig`` for ``duration`` seconds (default: the config's)."""
+    """Simulate ``rig`` for ``duration`` seconds (default: the config's).
+
+    ``stream=True`` steps deferrable sinks every exchange step too, as the ROS graph does.
+    """
     if isinstance(rig, RigConfig):
         rig = build_rig(rig)
     h = rig.exchange_step
     duration = rig.duration if duration is None else duration
     n_steps = round(duration / h)
-    comps = [rig.components[n] for n in _order(rig)]
+    referenced = {s.src[0] for s in rig.signals if not s.samples}
+    referenced |= {s.src[0] for s in rig.signals if s.samples
+                   and not rig.components[s.dst[0]].deferrable}
+    referenced |= {c.a[0] for c in rig.connections} | {c.b[0] for c in rig.connections}
+    deferred = [rig.components[n] for n in _order(rig)
+                if rig.components[n].deferrable and n not in referenced and not stream]
+    comps = [rig.components[n] for n in _order(rig) if rig.components[n] not in deferred]
 
     # line ends: for each port, a queue of the far end's outgoing waves (oldest first)
     feeds = []
@@ -103,7 +116,12 @@ def run(
                s.dst[1]) for s in rig.signals if not s.samples]
     sampled = [(rig.components[s.src[0]].samples, s.src[1],
                 rig.components[s.dst[0]].input_samples, s.dst[1])
-               for s in rig.signals if s.samples]
+               for s in rig.signals if s.samples and rig.components[s.dst[0]] not in deferred]
+    deferred_feeds = [(rig.components[s.src[0]].samples, s.src[1],
+                       rig.components[s.dst[0]], s.dst[1], [])
+                      for s in rig.signals if s.samples and rig.components[s.dst[0]] in deferred]
+    steppers = [(comp.step, [(src, skey, dst, dkey) for src, skey, dst, dkey in sampled
+                             if dst is comp.input_samples]) for comp in comps]
 
     # recording layout
     rec_keys: list[str] = []
@@ -126,9 +144,10 @@ def run(
             raise RuntimeError("a component changed its outputs during the run")
         rows[k] = vals
 
+    everyone = comps + deferred
     sample_chunks: dict[str, list[np.ndarray]] = {
-        f"{c.name}.{k}": [] for c in comps for k in c.sample_rate}
-    sample_rate = {f"{c.name}.{k}": r for c in comps for k, r in c.sample_rate.items()}
+        f"{c.name}.{k}": [] for c in everyone for k in c.sample_rate}
+    sample_rate = {f"{c.name}.{k}": r for c in everyone for k, r in c.sample_rate.items()}
 
     snapshot(0)
     t0 = time.perf_counter()
@@ -140,11 +159,12 @@ def run(
             pb.c = qb[0]
         for src, skey, dst, dkey in scalar:
             dst[dkey] = src[skey]
-        for comp in comps:
-            for src, skey, dst, dkey in sampled:
-                if dst is comp.input_samples:
-                    dst[dkey] = src[skey]
-            comp.step(t, h)
+        for step, feeds_in in steppers:
+            for src, skey, dst, dkey in feeds_in:
+                dst[dkey] = src[skey]
+            step(t, h)
+        for src, skey, _, _, chunks in deferred_feeds:
+            chunks.append(src[skey])
         for pa, pb, qa, qb in feeds:
             qa.append(pb.wave_out())
             qb.append(pa.wave_out())
@@ -154,6 +174,12 @@ def run(
                 sample_chunks[f"{comp.name}.{key}"].append(comp.samples[key])
         if progress is not None and (k + 1) % report_every == 0:
             progress((k + 1) * h, duration)
+    for src, skey, comp, dkey, chunks in deferred_feeds:
+        comp.input_samples[dkey] = np.concatenate(chunks) if chunks else np.empty(0)
+    for comp in deferred:
+        comp.step(0.0, duration)
+        for key in comp.sample_rate:
+            sample_chunks[f"{comp.name}.{key}"].append(comp.samples[key])
     wall = time.perf_counter() - t0
 
     signals = {key: rows[:, j] for j, key in enumerate(rec_keys)}

@@ -13,10 +13,12 @@ Targets and hooks:
 - ``hose``: ``apply_hose_bulk_modulus(be, bore) -> be`` for each hose's wave speed;
 - ``pump``: ``configure_pump(pump)`` (set attributes such as the leakage conductance);
 - ``valve``: ``configure_valve(valve)`` (time constant, dead time, overlap);
-- ``cylinder`` (and ``telescopic``): ``force(x, v, pa, pb)`` [N, +x = extending] for loads and
-  kinetic friction, ``static_limit(pa, pb)`` [N] for stiction (Karnopp), ``leakage(x, pa, pb)``
-  -> ``(q_out_a, q_out_b)`` [m^3/s] leaving each chamber, ``bulk_modulus(p, be)`` [Pa],
-  ``advance(dt, x, v)`` for effects with their own state (LuGre bristles);
+- ``cylinder`` (and ``telescopic``): built-in effects fill the compiled kernel's terms vector
+  in ``kernel_terms`` (``physics.kernels`` holds their one implementation). A plug-in effect
+  implements instead ``force(x, v, pa, pb)`` [N, +x = extending] for loads and kinetic
+  friction, ``static_limit(pa, pb)`` [N] for stiction (Karnopp), ``leakage(x, pa, pb)`` ->
+  ``(q_out_a, q_out_b)`` [m^3/s] leaving each chamber, and ``advance(dt, x, v)`` for its own
+  state; the cylinder calls them every sub-step;
 - ``sensor``: ``transform(samples, dt) -> samples`` on the transducer's 10 kHz samples [Pa].
 """
 
@@ -61,7 +63,13 @@ class Effect:
     def configure_cylinder(self, cylinder) -> None:
         pass
 
-    # -- run-time hooks (cylinder) --------------------------------------------------------
+    def kernel_terms(self, terms: np.ndarray, component) -> bool:
+        """Built-in cylinder effects add their coefficients to the compiled kernel's terms
+        vector (``physics.kernels``, ``T_*``) and return True. Plug-ins leave this alone
+        and implement the Python hooks below instead."""
+        return False
+
+    # -- run-time hooks for plug-in cylinder effects (Python, every sub-step) -------------
     def force(self, x: float, v: float, pa: float, pb: float) -> float:
         return 0.0
 

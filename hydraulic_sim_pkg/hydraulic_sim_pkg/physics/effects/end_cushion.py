@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .. import kernels as K
 from ..params import ParamSet, nonneg, positive
 from .base import Effect
 
@@ -28,20 +29,10 @@ class EndCushion(Effect):
     Params = CushionParams
     fit_params = ("damping",)
 
-    def configure_cylinder(self, cylinder) -> None:
-        self._stroke = getattr(cylinder.p, "stroke", None) or cylinder.stages.stroke
-
-    def force(self, x: float, v: float, pa: float, pb: float) -> float:
-        p = self.params
-        if v > 0.0:
-            depth = x - (self._stroke - p.length)
-        elif v < 0.0:
-            depth = p.length - x
-        else:
-            return 0.0
-        if depth <= 0.0:
-            return 0.0
-        return -p.damping * min(depth / p.length, 1.0) * v
+    def kernel_terms(self, t, component) -> bool:
+        t[K.T_CUSH_L] = self.params.length
+        t[K.T_CUSH_B] = self.params.damping
+        return True
 
 
 EFFECT = EndCushion

@@ -1,7 +1,8 @@
 """entrained_air: undissolved air in the oil softens it at low pressure (Merritt eq. 2-27).
 
-``1/Be_eff = 1/Be_oil + x(p)/p``, air fraction ``x0`` at ``p0`` compressed isothermally
-(``physics.fluid.bulk_modulus_with_air``); acts on the cylinder chambers.
+``1/Be_eff = 1/Be_oil + x(p)/p``, ``x(p) = x0 (p0/p) / (1 - x0 + x0 p0/p)``: air fraction
+``x0`` at ``p0`` compressed isothermally (``physics.kernels.bulk_modulus``); acts on the
+cylinder chambers.
 """
 
 from __future__ import annotations
@@ -9,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ...units import P_ATM
-from ..fluid import bulk_modulus_with_air
+from .. import kernels as K
 from ..params import ParamSet, param, positive
 from .base import Effect
 
@@ -27,9 +28,10 @@ class EntrainedAir(Effect):
     signature = "slow, rounded pressure build-up; delay before motion; lower frequency ringing"
     Params = AirParams
 
-    def bulk_modulus(self, p: float, be: float) -> float:
-        return bulk_modulus_with_air(p, be, self.params.air_fraction,
-                                     self.params.reference_pressure)
+    def kernel_terms(self, t, component) -> bool:
+        t[K.T_AIR_X0] = self.params.air_fraction
+        t[K.T_AIR_P0] = self.params.reference_pressure
+        return True
 
 
 EFFECT = EntrainedAir

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .. import kernels as K
 from ..params import ParamSet, nonneg
 from .base import Effect
 
@@ -29,15 +30,11 @@ class CoulombFriction(Effect):
     Params = CoulombParams
     fit_params = ("coulomb_force",)
 
-    def force(self, x: float, v: float, pa: float, pb: float) -> float:
-        if v > 0.0:
-            return -self.params.coulomb_force
-        if v < 0.0:
-            return self.params.coulomb_force
-        return 0.0
-
-    def static_limit(self, pa: float, pb: float) -> float:
-        return max(self.params.static_force, self.params.coulomb_force)
+    def kernel_terms(self, t, component) -> bool:
+        p = self.params
+        t[K.T_FC] += p.coulomb_force
+        t[K.T_FS] += max(p.static_force, p.coulomb_force)
+        return True
 
 
 EFFECT = CoulombFriction

@@ -9,9 +9,9 @@ z is integrated implicitly (``z <- (z + dt v) / (1 + dt sigma0 |v| / g)``), stab
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
+from .. import kernels as K
 from ..params import ParamSet, nonneg, positive
 from .base import Effect
 
@@ -34,26 +34,14 @@ class LuGreFriction(Effect):
     Params = LuGreParams
     fit_params = ("coulomb_force", "static_force", "viscous_coefficient")
 
-    def __init__(self, params: LuGreParams, **kw) -> None:
-        super().__init__(params, **kw)
-        self.z = 0.0
-        self.dz = 0.0
-
-    def _g(self, v: float) -> float:
+    def kernel_terms(self, t, component) -> bool:
         p = self.params
-        return max(p.coulomb_force + (p.static_force - p.coulomb_force)
-                   * math.exp(-(v / p.stribeck_velocity) ** 2), 1e-9)
-
-    def force(self, x: float, v: float, pa: float, pb: float) -> float:
-        p = self.params
-        return -(p.bristle_stiffness * self.z + p.bristle_damping * self.dz
-                 + p.viscous_coefficient * v)
-
-    def advance(self, dt: float, x: float, v: float) -> None:
-        s0 = self.params.bristle_stiffness
-        z_new = (self.z + dt * v) / (1.0 + dt * s0 * abs(v) / self._g(v))
-        self.dz = (z_new - self.z) / dt
-        self.z = z_new
+        t[K.T_LG_ON] = 1.0
+        t[K.T_LG_FC], t[K.T_LG_FS], t[K.T_LG_VS] = (p.coulomb_force, p.static_force,
+                                                   p.stribeck_velocity)
+        t[K.T_LG_S0], t[K.T_LG_S1], t[K.T_LG_S2] = (p.bristle_stiffness, p.bristle_damping,
+                                                   p.viscous_coefficient)
+        return True
 
 
 EFFECT = LuGreFriction

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ...units import P_ATM
+from .. import kernels as K
 from ..params import ParamSet, nonneg
 from .base import Effect
 
@@ -28,18 +28,10 @@ class SealPressureFriction(Effect):
     signature = "friction offset that grows with the chamber pressures; slows loaded motion"
     Params = SealParams
 
-    def _mag(self, pa: float, pb: float) -> float:
-        p = self.params
-        return p.base_force + p.pressure_coefficient * (max(pa - P_ATM, 0.0)
-                                                        + max(pb - P_ATM, 0.0))
-
-    def force(self, x: float, v: float, pa: float, pb: float) -> float:
-        if v == 0.0:
-            return 0.0
-        return -self._mag(pa, pb) if v > 0.0 else self._mag(pa, pb)
-
-    def static_limit(self, pa: float, pb: float) -> float:
-        return self._mag(pa, pb)
+    def kernel_terms(self, t, component) -> bool:
+        t[K.T_SEAL_F0] += self.params.base_force
+        t[K.T_SEAL_KP] += self.params.pressure_coefficient
+        return True
 
 
 EFFECT = SealPressureFriction

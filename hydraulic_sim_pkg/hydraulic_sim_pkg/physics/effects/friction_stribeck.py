@@ -5,9 +5,9 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
+from .. import kernels as K
 from ..params import ParamSet, nonneg, positive
 from .base import Effect
 
@@ -28,16 +28,14 @@ class StribeckFriction(Effect):
     Params = StribeckParams
     fit_params = ("coulomb_force", "static_force", "stribeck_velocity")
 
-    def force(self, x: float, v: float, pa: float, pb: float) -> float:
-        if v == 0.0:
-            return 0.0
+    def kernel_terms(self, t, component) -> bool:
         p = self.params
-        mag = p.coulomb_force + (p.static_force - p.coulomb_force) * math.exp(
-            -(v / p.stribeck_velocity) ** 2)
-        return -math.copysign(mag, v) - p.viscous_coefficient * v
-
-    def static_limit(self, pa: float, pb: float) -> float:
-        return max(self.params.static_force, self.params.coulomb_force)
+        t[K.T_FC] += p.coulomb_force
+        t[K.T_STR_DF] += p.static_force - p.coulomb_force
+        t[K.T_STR_VS] = p.stribeck_velocity
+        t[K.T_B] += p.viscous_coefficient
+        t[K.T_FS] += max(p.static_force, p.coulomb_force)
+        return True
 
 
 EFFECT = StribeckFriction

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .. import kernels as K
 from ..params import ParamSet, nonneg
 from .base import Effect
 
@@ -20,8 +21,9 @@ class ViscousFriction(Effect):
     signature = "pressure offset proportional to velocity, zero at rest"
     Params = ViscousParams
 
-    def force(self, x: float, v: float, pa: float, pb: float) -> float:
-        return -self.params.coefficient * v
+    def kernel_terms(self, t, component) -> bool:
+        t[K.T_B] += self.params.coefficient
+        return True
 
 
 EFFECT = ViscousFriction

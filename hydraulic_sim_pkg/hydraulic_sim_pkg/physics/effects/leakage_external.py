@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ...units import P_ATM
+from .. import kernels as K
 from ..params import ParamSet, nonneg
 from .base import Effect
 
@@ -27,9 +27,10 @@ class ExternalLeakage(Effect):
     Params = ExternalLeakageParams
     fit_params = ("coefficient_a",)
 
-    def leakage(self, x: float, pa: float, pb: float) -> tuple[float, float]:
-        p = self.params
-        return p.coefficient_a * max(pa - P_ATM, 0.0), p.coefficient_b * max(pb - P_ATM, 0.0)
+    def kernel_terms(self, t, component) -> bool:
+        t[K.T_LEAK_A] += self.params.coefficient_a
+        t[K.T_LEAK_B] += self.params.coefficient_b
+        return True
 
 
 EFFECT = ExternalLeakage

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .. import kernels as K
 from ..params import ParamSet, nonneg, positive
 from .base import Effect
 
@@ -28,13 +29,11 @@ class InternalLeakage(Effect):
     Params = InternalLeakageParams
     fit_params = ("coefficient",)
 
-    def configure_cylinder(self, cylinder) -> None:
-        nu = self.fluid.kinematic_viscosity if self.fluid else self.params.reference_viscosity
-        self._k = self.params.coefficient * self.params.reference_viscosity / nu
-
-    def leakage(self, x: float, pa: float, pb: float) -> tuple[float, float]:
-        q = self._k * (pa - pb)
-        return q, -q
+    def kernel_terms(self, t, component) -> bool:
+        p = self.params
+        nu = self.fluid.kinematic_viscosity if self.fluid else p.reference_viscosity
+        t[K.T_LEAK_I] += p.coefficient * p.reference_viscosity / nu
+        return True
 
 
 EFFECT = InternalLeakage

@@ -18,11 +18,12 @@ and the pressure rise at 9.3 s, of seed 000.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
+import numpy as np
+
+from .. import kernels as K
 from ..params import ParamSet, nonneg, positive
-from ..telescopic import StagePack
 from .base import Effect
 
 
@@ -48,35 +49,18 @@ class TelescopicCoupling(Effect):
     Params = CouplingParams
     fit_params = ("contact_position", "return_conductance", "seal_force")
 
-    def __init__(self, params: CouplingParams, **kw) -> None:
-        super().__init__(params, **kw)
-        p = params
-        self.stages = StagePack(p.stage_areas, p.stage_strokes, sum(p.stage_strokes))
-        self._a_max = max(p.stage_areas)
-        self._pushed = 0.0
-
-    def active_area(self) -> float | None:
-        i = self.stages.retracting_stage()
-        return None if i is None else self.stages.areas[i]
-
-    def force(self, x: float, v: float, pa: float, pb: float) -> float:
+    def kernel_terms(self, t, component) -> bool:
         p = self.params
-        travel = x - p.contact_position
-        if v <= 0.0 or travel < self._pushed - 1e-9:
-            return 0.0
-        area = self.active_area()
-        if area is None:
-            return 0.0
-        q = area * v
-        p_t = p.back_pressure + (q / p.return_conductance) ** 2
-        f_seal = p.seal_force * area / self._a_max
-        return -(area * p_t + f_seal) * math.tanh(v / p.regularisation_velocity)
-
-    def advance(self, dt: float, x: float, v: float) -> None:
-        travel = x - self.params.contact_position
-        if travel > self._pushed:
-            self.stages.extend_by(-(travel - self._pushed))
-            self._pushed = travel
+        t[K.T_TC_ON] = 1.0
+        t[K.T_TC_X0], t[K.T_TC_KR], t[K.T_TC_PB] = (p.contact_position, p.return_conductance,
+                                                   p.back_pressure)
+        t[K.T_TC_SEAL], t[K.T_TC_VR] = p.seal_force, p.regularisation_velocity
+        t[K.T_TC_AMAX] = max(p.stage_areas)
+        # pushed in smallest first: areas ascending, with the travel at which each ends
+        order = sorted(range(len(p.stage_areas)), key=lambda i: p.stage_areas[i])
+        component.coupling_area = np.array([p.stage_areas[i] for i in order])
+        component.coupling_end = np.cumsum([p.stage_strokes[i] for i in order])
+        return True
 
 
 EFFECT = TelescopicCoupling

@@ -1,0 +1,254 @@
+"""Compiled inner loops: the cylinder's sub-steps and the built-in cylinder effects' terms.
+
+The built-in cylinder effects (friction laws, leakage, entrained air, end cushions, the
+telescopic coupling) each add their coefficients to one *terms* vector (``T_*`` indices); the
+functions below evaluate the sum of all of them. Their equations are stated in each effect's
+module; this file is the one implementation of them, used by :class:`Cylinder` (inside
+:func:`cylinder_substeps`) and by :class:`TelescopicCylinder` (called from Python).
+
+With numba installed they are compiled (``njit``, cached on disk); ``HYDRIG_JIT=0`` runs the
+same functions as plain Python (same numbers to round-off; about 50x slower).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+
+# -- terms vector -------------------------------------------------------------------------
+T_FC = 0  # Coulomb sliding force [N] (sum)
+T_FS = 1  # static (breakaway) limit [N] (sum)
+T_STR_DF = 2  # Stribeck excess F_s - F_c [N]
+T_STR_VS = 3  # Stribeck velocity [m/s] (0: none)
+T_B = 4  # viscous coefficient [N s/m] (sum)
+T_SEAL_F0 = 5  # seal friction at zero pressure [N]
+T_SEAL_KP = 6  # seal friction per Pa [N/Pa]
+T_LEAK_I = 7  # internal leakage conductance A->B [m^3/(s Pa)]
+T_LEAK_A = 8  # external leakage conductance from A [m^3/(s Pa)]
+T_LEAK_B = 9  # external leakage conductance from B [m^3/(s Pa)]
+T_AIR_X0 = 10  # entrained air fraction at p0
+T_AIR_P0 = 11  # p0 [Pa]
+T_CUSH_L = 12  # cushion length [m]
+T_CUSH_B = 13  # cushion damping [N s/m]
+T_LG_ON = 14  # LuGre on (1.0)
+T_LG_FC = 15
+T_LG_FS = 16
+T_LG_VS = 17
+T_LG_S0 = 18
+T_LG_S1 = 19
+T_LG_S2 = 20
+T_TC_ON = 21  # telescopic coupling on (1.0)
+T_TC_X0 = 22  # contact position [m]
+T_TC_KR = 23  # return restriction conductance [m^3/(s Pa^0.5)]
+T_TC_PB = 24  # back pressure (gauge) [Pa]
+T_TC_SEAL = 25  # seal force of the largest stage [N]
+T_TC_VR = 26  # tanh regularisation velocity [m/s]
+T_TC_AMAX = 27  # largest stage area [m^2]
+T_P_AMB = 28  # ambient pressure [Pa]
+T_STROKE = 29  # stroke [m]
+N_TERMS = 30
+
+# -- cylinder state vector ----------------------------------------------------------------
+S_X, S_V, S_PA, S_PB, S_Z, S_DZ, S_PUSHED, S_CAV, S_VINA, S_VINB, S_EHYD, S_EFRIC = range(12)
+N_STATE = 12
+
+# -- geometry vector ----------------------------------------------------------------------
+G_AA, G_AB, G_S, G_V0A, G_V0B, G_M, G_FCONST, G_VSTICK, G_PVAP, G_BE = range(10)
+N_GEOM = 10
+
+# -- boundary vector (per exchange step) ---------------------------------------------------
+(B_CA, B_ZA, B_CB, B_ZB, B_AOPEN, B_BOPEN, B_RODC, B_RODZ, B_XF, B_XLA, B_XLB,
+ B_XSTATIC) = range(12)
+N_BOUND = 12
+
+
+def new_terms(ambient_pressure: float, stroke: float) -> np.ndarray:
+    t = np.zeros(N_TERMS)
+    t[T_P_AMB] = ambient_pressure
+    t[T_STROKE] = stroke
+    return t
+
+
+def coupling_area(tc_area: np.ndarray, tc_end: np.ndarray, pushed: float) -> float:
+    """Area of the telescopic stage being pushed in after ``pushed`` m (0: all in)."""
+    for i in range(tc_area.size):
+        if pushed < tc_end[i] - 1e-12:
+            return tc_area[i]
+    return 0.0
+
+
+def effect_force(tm: np.ndarray, tc_area: np.ndarray, tc_end: np.ndarray, x: float, v: float,
+                 pa: float, pb: float, z: float, dz: float, pushed: float) -> float:
+    """Sum of the built-in effects' forces on the piston [N], +x = extending."""
+    f = 0.0
+    p_amb = tm[T_P_AMB]
+    if v != 0.0:
+        sgn = 1.0 if v > 0.0 else -1.0
+        mag = tm[T_FC] + tm[T_SEAL_F0] + tm[T_SEAL_KP] * (max(pa - p_amb, 0.0)
+                                                          + max(pb - p_amb, 0.0))
+        if tm[T_STR_VS] > 0.0:
+            r = v / tm[T_STR_VS]
+            mag += tm[T_STR_DF] * math.exp(-r * r)
+        f -= sgn * mag
+        if tm[T_CUSH_B] > 0.0:
+            length = tm[T_CUSH_L]
+            depth = x - (tm[T_STROKE] - length) if v > 0.0 else length - x
+            if depth > 0.0:
+                f -= tm[T_CUSH_B] * min(depth / length, 1.0) * v
+    f -= tm[T_B] * v
+    if tm[T_LG_ON] > 0.0:
+        f -= tm[T_LG_S0] * z + tm[T_LG_S1] * dz + tm[T_LG_S2] * v
+    if tm[T_TC_ON] > 0.0 and v > 0.0:
+        travel = x - tm[T_TC_X0]
+        if travel >= pushed - 1e-9:
+            area = coupling_area(tc_area, tc_end, pushed)
+            if area > 0.0:
+                q = area * v / tm[T_TC_KR]
+                p_t = tm[T_TC_PB] + q * q
+                f_seal = tm[T_TC_SEAL] * area / tm[T_TC_AMAX]
+                f -= (area * p_t + f_seal) * math.tanh(v / tm[T_TC_VR])
+    return f
+
+
+def static_limit(tm: np.ndarray, pa: float, pb: float) -> float:
+    """Breakaway force of the built-in effects at rest [N]."""
+    p_amb = tm[T_P_AMB]
+    return tm[T_FS] + tm[T_SEAL_F0] + tm[T_SEAL_KP] * (max(pa - p_amb, 0.0)
+                                                       + max(pb - p_amb, 0.0))
+
+
+def bulk_modulus(tm: np.ndarray, p: float, be: float) -> float:
+    """Effective bulk modulus with entrained air (Merritt eq. 2-27, isothermal air)."""
+    x0 = tm[T_AIR_X0]
+    if x0 <= 0.0:
+        return be
+    p = max(p, 1.0e3)
+    ratio = x0 * tm[T_AIR_P0] / p
+    x = ratio / (1.0 - x0 + ratio)
+    return 1.0 / (1.0 / be + x / p)
+
+
+def lugre_z(tm: np.ndarray, z: float, v: float, dt: float) -> float:
+    """Implicit update of the LuGre bristle deflection."""
+    r = v / tm[T_LG_VS]
+    g = max(tm[T_LG_FC] + (tm[T_LG_FS] - tm[T_LG_FC]) * math.exp(-r * r), 1e-9)
+    return (z + dt * v) / (1.0 + dt * tm[T_LG_S0] * abs(v) / g)
+
+
+def cylinder_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, tc_area: np.ndarray,
+                      tc_end: np.ndarray, bd: np.ndarray, n_samples: int, n_sub: int,
+                      dt: float, out_pa: np.ndarray, out_pb: np.ndarray,
+                      flows_out: np.ndarray) -> None:
+    """Advance the double-acting cylinder ``n_samples * n_sub`` steps of ``dt`` (in place).
+
+    Equations: see ``physics.cylinder``. Semi-implicit Euler: velocity (rod impedance
+    implicit, Karnopp stiction), position with end stops, then the chamber pressures with the
+    line terms implicit; ``out_pa``/``out_pb`` get the pressures at each sample and
+    ``flows_out`` the port flows (into A, into B) of the last sub-step.
+    """
+    x, v, pa, pb = st[S_X], st[S_V], st[S_PA], st[S_PB]
+    z, dz, pushed = st[S_Z], st[S_DZ], st[S_PUSHED]
+    aa, ab, stroke, m = g[G_AA], g[G_AB], g[G_S], g[G_M]
+    fconst, v_stick, p_vap, be0 = g[G_FCONST], g[G_VSTICK], g[G_PVAP], g[G_BE]
+    ca, za, cb, zb = bd[B_CA], bd[B_ZA], bd[B_CB], bd[B_ZB]
+    a_open, b_open = bd[B_AOPEN] > 0.0, bd[B_BOPEN] > 0.0
+    rod_c, rod_z = bd[B_RODC], bd[B_RODZ]
+    xf, xla, xlb, xstatic = bd[B_XF], bd[B_XLA], bd[B_XLB], bd[B_XSTATIC]
+    has_static = tm[T_FS] > 0.0 or tm[T_SEAL_F0] > 0.0 or tm[T_SEAL_KP] > 0.0 or xstatic > 0.0
+    lugre = tm[T_LG_ON] > 0.0
+    coupled = tm[T_TC_ON] > 0.0
+    k_i, k_a, k_b, p_amb = tm[T_LEAK_I], tm[T_LEAK_A], tm[T_LEAK_B], tm[T_P_AMB]
+    air = tm[T_AIR_X0] > 0.0
+    cav, va_in, vb_in, e_hyd, e_fric = 0.0, 0.0, 0.0, 0.0, 0.0
+    qa = 0.0
+    qb = 0.0
+    for i in range(n_samples):
+        for _ in range(n_sub):
+            f_drive = pa * aa - pb * ab + fconst - rod_c + xf
+            f_eff = effect_force(tm, tc_area, tc_end, x, v, pa, pb, z, dz, pushed)
+            v_old = v
+            if has_static and abs(v) < v_stick and \
+                    abs(f_drive) <= static_limit(tm, pa, pb) + xstatic:
+                v = 0.0
+            else:
+                v = (v + dt / m * (f_drive + f_eff)) / (1.0 + dt * rod_z / m)
+                if has_static and v * v_old < 0.0:
+                    v = 0.0
+            e_fric -= f_eff * v * dt
+            x += v * dt
+            if x <= 0.0:
+                x = 0.0
+                if v < 0.0:
+                    v = 0.0
+            elif x >= stroke:
+                x = stroke
+                if v > 0.0:
+                    v = 0.0
+            if lugre:
+                z_new = lugre_z(tm, z, v, dt)
+                dz = (z_new - z) / dt
+                z = z_new
+            if coupled:
+                travel = x - tm[T_TC_X0]
+                if travel > pushed:
+                    pushed = travel
+            la = k_i * (pa - pb) + k_a * max(pa - p_amb, 0.0) + xla
+            lb = -k_i * (pa - pb) + k_b * max(pb - p_amb, 0.0) + xlb
+            vol_a = g[G_V0A] + aa * x
+            vol_b = g[G_V0B] + ab * (stroke - x)
+            be_a = bulk_modulus(tm, pa, be0) if air else be0
+            be_b = bulk_modulus(tm, pb, be0) if air else be0
+            ka = dt * be_a / vol_a
+            kb = dt * be_b / vol_b
+            if a_open:
+                pa_new = (pa + ka * (ca / za - aa * v - la)) / (1.0 + ka / za)
+                qa = (ca - pa_new) / za
+            else:
+                pa_new = pa + ka * (-aa * v - la)
+                qa = 0.0
+            if b_open:
+                pb_new = (pb + kb * (cb / zb + ab * v - lb)) / (1.0 + kb / zb)
+                qb = (cb - pb_new) / zb
+            else:
+                pb_new = pb + kb * (ab * v - lb)
+                qb = 0.0
+            if pa_new < p_vap:
+                cav += (p_vap - pa_new) * vol_a / be_a
+                pa_new = p_vap
+            if pb_new < p_vap:
+                cav += (p_vap - pb_new) * vol_b / be_b
+                pb_new = p_vap
+            pa = pa_new
+            pb = pb_new
+            va_in += qa * dt
+            vb_in += qb * dt
+            e_hyd += (pa * qa + pb * qb) * dt
+        out_pa[i] = pa
+        out_pb[i] = pb
+    st[S_X], st[S_V], st[S_PA], st[S_PB] = x, v, pa, pb
+    st[S_Z], st[S_DZ], st[S_PUSHED] = z, dz, pushed
+    st[S_CAV] += cav
+    st[S_VINA] += va_in
+    st[S_VINB] += vb_in
+    st[S_EHYD] += e_hyd
+    st[S_EFRIC] += e_fric
+    flows_out[0] = qa
+    flows_out[1] = qb
+
+
+JIT = os.environ.get("HYDRIG_JIT", "1") != "0"
+if JIT:
+    try:
+        from numba import njit
+    except ImportError:  # pragma: no cover - numba is in the requirements
+        JIT = False
+if JIT:
+    _jit = njit(cache=True, fastmath=False, nogil=True)
+    coupling_area = _jit(coupling_area)
+    effect_force = _jit(effect_force)
+    static_limit = _jit(static_limit)
+    bulk_modulus = _jit(bulk_modulus)
+    lugre_z = _jit(lugre_z)
+    cylinder_substeps = _jit(cylinder_substeps)
