@@ -1,0 +1,14 @@
+# HYDAC logger channel -> rig signal, for the reference rig.
+#
+# Keys under `channels` name a logger channel by its label ("A: P1"), its user name ("P1")
+# or its device letter ("A"), case-insensitive. Values are rig signal names: lower-case
+# words joined by "/", which become ROS topics (/<signal>/pressure for a pressure channel,
+# /<signal> otherwise) and the FluidPressure header.frame_id.
+#
+# The reference rig has one transducer (HDA 4748-H-0600, 0-600 bar) at the cylinder's port A.
+channels:
+  P1: cylinder/port_a
+
+# When none of the channels above is in the file, its first pressure channel becomes this
+# signal (remove the key to make a missing channel an error instead).
+first_pressure: cylinder/port_a
