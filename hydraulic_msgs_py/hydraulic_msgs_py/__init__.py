@@ -1,1 +1,62 @@
-"""Topic contract of the hydraulic rig twin."""
+"""Topic contract of the hydraulic rig twin: names, QoS profiles and CDR codecs.
+
+``topics`` and ``cdr`` import no ROS code; ``qos`` needs rclpy.
+"""
+
+from __future__ import annotations
+
+from .cdr import (
+    CdrError,
+    JointStateCodec,
+    JointStateData,
+    SampleBatch,
+    SampleBatchCodec,
+    clock_cdr,
+    decode_clock,
+    decode_float64,
+    decode_fluid_pressure,
+    decode_header_stamp,
+    decode_joint_state,
+    float64_cdr,
+    fluid_pressure_cdr,
+    stamp_ns_of_step,
+    step_of_stamp,
+)
+from .topics import (
+    CLOCK,
+    DIAGNOSTICS,
+    LOCKSTEP_START,
+    RESIDUAL,
+    TOPICS,
+    command_topic,
+    ports_topic,
+    pressure_topic,
+    samples_topic,
+)
+
+__all__ = [
+    "CLOCK",
+    "DIAGNOSTICS",
+    "LOCKSTEP_START",
+    "RESIDUAL",
+    "TOPICS",
+    "CdrError",
+    "JointStateCodec",
+    "JointStateData",
+    "SampleBatch",
+    "SampleBatchCodec",
+    "clock_cdr",
+    "command_topic",
+    "decode_clock",
+    "decode_float64",
+    "decode_fluid_pressure",
+    "decode_header_stamp",
+    "decode_joint_state",
+    "float64_cdr",
+    "fluid_pressure_cdr",
+    "ports_topic",
+    "pressure_topic",
+    "samples_topic",
+    "stamp_ns_of_step",
+    "step_of_stamp",
+]

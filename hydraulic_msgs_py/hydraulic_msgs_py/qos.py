@@ -1,0 +1,72 @@
+"""QoS profiles of the contract (after REP-2003).
+
+- Sensor drivers (the transducer emulator, a real driver, the bag player) publish with the
+  system default profile: reliable, volatile, keep last 10 (``SENSOR_PUBLISH``).
+- Consumers of sensor data (the residual monitor, plots) subscribe with the sensor-data
+  profile: best effort, volatile (``SENSOR_SUBSCRIBE``; depth raised to 100 so a 1 kHz stream
+  survives a slow consumer's hiccup). Best effort matches both reliable and best-effort
+  publishers, so a consumer never blocks or loses the match.
+- The co-simulation exchange (``<component>/ports``, ``<component>/samples/<signal>``,
+  ``lockstep/start``) is reliable, transient local, keep last 1000 (``EXCHANGE``): no message
+  may be lost in lockstep, a node that joins late still gets every step it missed (a node
+  runs at most ``LOCKSTEP_WINDOW`` steps ahead of its slowest consumer, far below the depth),
+  and an observer (recorder) that starts a little late still sees the run from step 1.
+- ``/clock`` is reliable, volatile, keep last 10 (``CLOCK``), what ``use_sim_time`` nodes
+  subscribe with.
+- ``/diagnostics`` uses the system default profile (``DIAGNOSTICS``).
+"""
+
+from __future__ import annotations
+
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+)
+
+EXCHANGE_DEPTH = 1000
+LOCKSTEP_WINDOW = 100  # steps a producer may run ahead of a consumer that does not feed back
+
+EXCHANGE = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=EXCHANGE_DEPTH,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+
+SENSOR_PUBLISH = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+SENSOR_SUBSCRIBE = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=100,
+    reliability=ReliabilityPolicy.BEST_EFFORT,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+CLOCK = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+DIAGNOSTICS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+PROFILES: dict[str, QoSProfile] = {
+    "exchange": EXCHANGE,
+    "sensor_publish": SENSOR_PUBLISH,
+    "sensor_subscribe": SENSOR_SUBSCRIBE,
+    "clock": CLOCK,
+    "diagnostics": DIAGNOSTICS,
+}

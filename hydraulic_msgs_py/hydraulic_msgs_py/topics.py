@@ -1,0 +1,117 @@
+"""Topic names of the contract, and the one table that documents them (see README.md).
+
+Names are relative (no leading ``/``) so that a namespace (``-r __ns:=/rig2``) or a remap
+moves a whole rig; ``/clock`` and ``/diagnostics`` are absolute by ROS convention.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+CLOCK = "/clock"
+DIAGNOSTICS = "/diagnostics"
+LOCKSTEP_START = "lockstep/start"
+RESIDUAL = "residual/pressure_error"
+
+JOINT_STATE = "sensor_msgs/msg/JointState"
+FLUID_PRESSURE = "sensor_msgs/msg/FluidPressure"
+FLOAT64 = "std_msgs/msg/Float64"
+FLOAT64_MULTI_ARRAY = "std_msgs/msg/Float64MultiArray"
+CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
+DIAGNOSTIC_ARRAY = "diagnostic_msgs/msg/DiagnosticArray"
+
+
+def ports_topic(component: str) -> str:
+    """Per-step exchange message of ``component`` (JointState)."""
+    return f"{component}/ports"
+
+
+def samples_topic(component: str, signal: str) -> str:
+    """High-rate batch of ``component``'s sampled signal (Float64MultiArray)."""
+    return f"{component}/samples/{signal}"
+
+
+def pressure_topic(sensor: str) -> str:
+    """The transducer's (or a real driver's) pressure (FluidPressure)."""
+    return f"{sensor}/pressure"
+
+
+def command_topic(valve: str) -> str:
+    """The valve's scalar command [V] (Float64)."""
+    return f"{valve}/command"
+
+
+@dataclass(frozen=True)
+class TopicSpec:
+    name: str
+    msgtype: str
+    units: str
+    qos: str
+    publisher: str
+    meaning: str
+
+
+TOPICS: tuple[TopicSpec, ...] = (
+    TopicSpec(
+        ports_topic("<component>"), JOINT_STATE,
+        "effort Pa or N; velocity m^3/s or m/s; position SI unit of the output", "exchange",
+        "every lockstep node, once per component per exchange step",
+        "One entry per connected port (name = port id; effort = e, velocity = f, positive "
+        "into the component; position = NaN) then one per scalar output (name = output name; "
+        "position = value; effort = velocity = NaN). header.stamp = sim time at the end of "
+        "step k = k * exchange_step (k = round(stamp / exchange_step), steps from 1); "
+        "header.frame_id = component name.",
+    ),
+    TopicSpec(
+        samples_topic("<component>", "<signal>"), FLOAT64_MULTI_ARRAY,
+        "data[0] s, data[1] Hz, samples in the signal's SI unit (Pa)", "exchange",
+        "a lockstep node whose sampled output feeds a node in the graph (cylinder p_a), and "
+        "the transducer emulator's raw 10 kHz batch on request (sensor/samples/raw)",
+        "One batch per exchange step: layout.dim[0] = (label = signal, size = stride = n), "
+        "layout.data_offset = 2, data[0] = sim time at the start of the step, data[1] = "
+        "sample rate, data[2+i] = sample i at data[0] + (i+1)/data[1].",
+    ),
+    TopicSpec(
+        pressure_topic("<sensor>"), FLUID_PRESSURE, "Pa absolute; variance Pa^2",
+        "sensor_publish (consumers: sensor_subscribe)",
+        "the transducer emulator, or a real driver in its place",
+        "The transducer output at its decimated rate (default 1 kHz); header.stamp = sample "
+        "time (sim time), header.frame_id = measuring point (e.g. cylinder.p_a).",
+    ),
+    TopicSpec(
+        command_topic("<valve>"), FLOAT64, "V", "sensor_publish",
+        "command_node", "Valve command u(t) as applied, one per exchange step (the lockstep "
+        "itself reads the stamped value from command/ports).",
+    ),
+    TopicSpec(
+        CLOCK, CLOCK_TYPE, "s (sim time)", "clock", "the clock master (command_node)",
+        "Sim time at the end of each exchange step; use_sim_time nodes follow it. The bag "
+        "player drives it from the recorded stamps.",
+    ),
+    TopicSpec(
+        LOCKSTEP_START, FLOAT64, "s (wall clock, Unix epoch)", "exchange",
+        "the clock master, once (transient local)",
+        "Wall time of sim time 0 in real-time mode: every node paces step k to "
+        "start + k * exchange_step and measures its lag against it.",
+    ),
+    TopicSpec(
+        RESIDUAL, FLOAT64, "Pa", "sensor_publish", "residual_monitor_node",
+        "Measured minus model pressure, one per measured sample.",
+    ),
+    TopicSpec(
+        DIAGNOSTICS, DIAGNOSTIC_ARRAY, "key/value strings (ms, Pa, 1)", "diagnostics",
+        "every lockstep node (lag, speed), residual_monitor_node (error, alarm)",
+        "Lockstep status (step, real-time factor, lag p50/p99/max in ms) at about 2 Hz and "
+        "at the end; the residual monitor's RMS/max error with level OK/WARN/ERROR.",
+    ),
+)
+
+
+def markdown_table() -> str:
+    """The README's topic table."""
+    rows = ["| topic | type | units | QoS | published by | meaning |",
+            "| --- | --- | --- | --- | --- | --- |"]
+    for t in TOPICS:
+        rows.append(f"| `{t.name}` | `{t.msgtype}` | {t.units} | {t.qos} | {t.publisher} | "
+                    f"{t.meaning} |")
+    return "\n".join(rows)
