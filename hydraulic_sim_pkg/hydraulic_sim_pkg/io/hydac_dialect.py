@@ -397,15 +397,13 @@ def detect(
         line = lines[j].rstrip("\r\n")
         if not line.strip():
             continue
-        cells = [c for c in _cells(line, sep)]
-        while len(cells) > 1 and not cells[-1]:
-            cells.pop()
-        if len(cells) == 1:
-            key, colon, value = cells[0].partition(":")
+        key, found, value = line.partition(sep)
+        value = value.rstrip(sep + " ")
+        if not found or not value.strip():
+            key, colon, value = line.rstrip(sep + " ").partition(":")
             if not colon:
-                key, value = f"line {j + 1}", cells[0]
-        else:
-            key, value = cells[0], sep.join(cells[1:])
+                key, value = f"line {j + 1}", line.strip()
+        key, value = key.strip().strip('"'), value.strip().strip('"')
         key, value = key.strip().rstrip(":").strip(), value.strip()
         metadata[key] = value
         if key.casefold() in _KEYS:
