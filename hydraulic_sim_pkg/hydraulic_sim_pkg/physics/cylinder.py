@@ -131,12 +131,11 @@ class Cylinder(Component):
     def _publish(self, pa_samples: np.ndarray, pb_samples: np.ndarray) -> None:
         self.samples["p_a"] = pa_samples
         self.samples["p_b"] = pb_samples
-        s = self._state
+        s = self._state.tolist()
         o = self.outputs
-        o["x"], o["v"], o["p_a"], o["p_b"] = (float(s[K.S_X]), float(s[K.S_V]),
-                                              float(s[K.S_PA]), float(s[K.S_PB]))
+        o["x"], o["v"], o["p_a"], o["p_b"] = s[K.S_X], s[K.S_V], s[K.S_PA], s[K.S_PB]
         o["q_a"], o["q_b"] = self.A.f, self.B.f
-        o["volume_in_a"], o["volume_in_b"] = float(s[K.S_VINA]), float(s[K.S_VINB])
+        o["volume_in_a"], o["volume_in_b"] = s[K.S_VINA], s[K.S_VINB]
 
     def step(self, t: float, h: float) -> None:
         prm = self.p
@@ -144,10 +143,9 @@ class Cylinder(Component):
         n_sub = int(prm.substeps)
         dt = h / (n_samples * n_sub)
         bd = self._bound
-        bd[K.B_CA], bd[K.B_ZA], bd[K.B_AOPEN] = self.A.c, self.A.zc, float(self.A.connected)
-        bd[K.B_CB], bd[K.B_ZB], bd[K.B_BOPEN] = self.B.c, self.B.zc, float(self.B.connected)
-        if self.rod.connected:
-            bd[K.B_RODC], bd[K.B_RODZ] = self.rod.c, self.rod.zc
+        A, B, rod = self.A, self.B, self.rod
+        bd[:8] = (A.c, A.zc, B.c, B.zc, A.connected, B.connected,
+                  rod.c if rod.connected else 0.0, rod.zc if rod.connected else 0.0)
         pa_s = np.empty(n_samples)
         pb_s = np.empty(n_samples)
         if self._plugins:
@@ -156,16 +154,14 @@ class Cylinder(Component):
             K.cylinder_substeps(self._state, self._geom, self.terms, self.coupling_area,
                                 self.coupling_end, bd, n_samples, n_sub, dt, pa_s, pb_s,
                                 self._flows)
-        s = self._state
-        if not (math.isfinite(s[K.S_PA]) and math.isfinite(s[K.S_PB])
-                and math.isfinite(s[K.S_V])):
+        v, pa, pb = self._state[K.S_V:K.S_PB + 1].tolist()
+        if not (math.isfinite(pa) and math.isfinite(pb) and math.isfinite(v)):
             raise SimulationError(f"{self.name}: state left the finite range at t = {t:.6g} s "
-                                  f"(p_a={s[K.S_PA]}, p_b={s[K.S_PB]}, v={s[K.S_V]})")
-        self.A.f, self.B.f = float(self._flows[0]), float(self._flows[1])
-        self.A.e, self.B.e = float(s[K.S_PA]), float(s[K.S_PB])
-        v = float(s[K.S_V])
-        self.rod.f = -v
-        self.rod.e = bd[K.B_RODC] + bd[K.B_RODZ] * v
+                                  f"(p_a={pa}, p_b={pb}, v={v})")
+        A.f, B.f = self._flows.tolist()
+        A.e, B.e = pa, pb
+        rod.f = -v
+        rod.e = (rod.c + rod.zc * v) if rod.connected else 0.0
         self._publish(pa_s, pb_s)
 
     def _step_with_plugins(self, n_samples: int, n_sub: int, dt: float, pa_s: np.ndarray,

@@ -89,9 +89,7 @@ class DirectionalValve43(Component):
             self._leak(g)
         for port in (P, T, A, B):
             port.e = port.c - port.zc * port.f
-        out = self.outputs
-        out["spool"] = u
-        out["q_pa"], out["q_bt"], out["q_pb"], out["q_at"] = q_pa, q_bt, q_pb, q_at
+        self.outputs.update(spool=u, q_pa=q_pa, q_bt=q_bt, q_pb=q_pb, q_at=q_at)
 
     def _leak(self, g: float) -> None:
         P, T, A, B = self.P, self.T, self.A, self.B

@@ -123,33 +123,22 @@ def run(
     steppers = [(comp.step, [(src, skey, dst, dkey) for src, skey, dst, dkey in sampled
                              if dst is comp.input_samples]) for comp in comps]
 
-    # recording layout
-    rec_keys: list[str] = []
-    for comp in comps:
-        rec_keys += [f"{comp.name}.{k}" for k in comp.outputs]
-        for pname, port in comp.ports.items():
-            if port.connected:
-                rec_keys += [f"{comp.name}.{pname}.e", f"{comp.name}.{pname}.f"]
-    rows = np.empty((n_steps + 1, len(rec_keys)))
+    # recording: one row of values per component (outputs) and per connected port (e, f)
+    out_rec = [(f"{c.name}.", list(c.outputs), c.outputs.values, []) for c in comps]
+    ports = [(f"{c.name}.{n}.", p) for c in comps for n, p in c.ports.items() if p.connected]
+    port_rows: list[tuple[float, ...]] = []
 
-    def snapshot(k: int) -> None:
-        vals: list[float] = []
-        for comp in comps:
-            vals.extend(comp.outputs.values())
-            for port in comp.ports.values():
-                if port.connected:
-                    vals.append(port.e)
-                    vals.append(port.f)
-        if len(vals) != len(rec_keys):
-            raise RuntimeError("a component changed its outputs during the run")
-        rows[k] = vals
+    def snapshot() -> None:
+        for _, _, values, rows in out_rec:
+            rows.append(tuple(values()))
+        port_rows.append(tuple([v for _, p in ports for v in (p.e, p.f)]))
 
     everyone = comps + deferred
     sample_chunks: dict[str, list[np.ndarray]] = {
         f"{c.name}.{k}": [] for c in everyone for k in c.sample_rate}
     sample_rate = {f"{c.name}.{k}": r for c in everyone for k, r in c.sample_rate.items()}
 
-    snapshot(0)
+    snapshot()
     t0 = time.perf_counter()
     report_every = max(1, n_steps // 20)
     for k in range(n_steps):
@@ -168,7 +157,7 @@ def run(
         for pa, pb, qa, qb in feeds:
             qa.append(pb.wave_out())
             qb.append(pa.wave_out())
-        snapshot(k + 1)
+        snapshot()
         for comp in comps:
             for key in comp.sample_rate:
                 sample_chunks[f"{comp.name}.{key}"].append(comp.samples[key])
@@ -182,7 +171,18 @@ def run(
             sample_chunks[f"{comp.name}.{key}"].append(comp.samples[key])
     wall = time.perf_counter() - t0
 
-    signals = {key: rows[:, j] for j, key in enumerate(rec_keys)}
+    signals: dict[str, np.ndarray] = {}
+    for prefix, keys, _, rows in out_rec:
+        try:
+            table = np.array(rows, dtype=float).reshape(len(rows), len(keys))
+        except ValueError:
+            raise RuntimeError(f"{prefix[:-1]} changed its outputs during the run") from None
+        signals.update({prefix + key: table[:, j] for j, key in enumerate(keys)})
+    if ports:
+        table = np.array(port_rows)
+        for j, (prefix, _) in enumerate(ports):
+            signals[prefix + "e"] = table[:, 2 * j]
+            signals[prefix + "f"] = table[:, 2 * j + 1]
     samples = {k: (np.concatenate(v) if v else np.empty(0)) for k, v in sample_chunks.items()}
     return Result(rig, np.arange(n_steps + 1) * h, signals, samples, sample_rate, wall,
                   {"steps": n_steps, "exchange_step": h})
