@@ -172,15 +172,21 @@ def _is_data(line: str, sep: str) -> int:
 
 
 def _find_data(lines: list[str], sep: str, complete: bool) -> int | None:
-    """Index of the first data line under ``sep``, or None."""
+    """Index of the first data line under ``sep``, or None.
+
+    A line starts the data when most of the non-empty lines after it (up to
+    :data:`_MIN_DATA_LINES` * 2) look like data with as many fields: a bad cell among the
+    first lines is then reported by the parser with its line number, not taken for header.
+    """
     for i, line in enumerate(lines):
         n = _is_data(line, sep)
         if not n:
             continue
-        following = [ln for ln in lines[i + 1 :] if ln.strip()][: _MIN_DATA_LINES - 1]
+        following = [ln for ln in lines[i + 1 :] if ln.strip()][: 2 * _MIN_DATA_LINES]
         if complete and following and not following[-1].endswith("\n"):
             following = following[:-1]  # a possibly truncated last line proves nothing
-        if all(_is_data(ln, sep) == n for ln in following):
+        agree = sum(_is_data(ln, sep) == n for ln in following)
+        if agree >= 0.6 * len(following):
             return i
     return None
 
@@ -229,7 +235,8 @@ def detect_decimal(cells: list[str], sep: str) -> tuple[str, str, list[str]]:
     numeric = [c for c in cells if _NUMBER.match(c)]
     thousands = ""
     for mark in (" ", "'"):
-        if any(mark in c for c in numeric):
+        grouped = re.compile(rf"^[+-]?\d{{1,3}}(?:{mark}\d{{3}})+(?:[.,]\d*)?$")
+        if any(grouped.match(c) for c in numeric):
             thousands = mark
     both = [c for c in numeric if "," in c and "." in c]
     if sep == ",":
@@ -243,8 +250,10 @@ def detect_decimal(cells: list[str], sep: str) -> tuple[str, str, list[str]]:
     else:
         with_comma = [c for c in numeric if "," in c]
         with_point = [c for c in numeric if "." in c]
-        if with_comma and with_point:
-            raise ValueError("some cells use ',' and others '.' as decimal mark")
+        if with_comma and with_point:  # the minority is wrong: the parser names its line
+            with_comma, with_point = (
+                (with_comma, []) if len(with_comma) >= len(with_point) else ([], with_point)
+            )
         marked = with_comma or with_point
         mark = "," if with_comma else "."
         if not marked:
