@@ -295,13 +295,15 @@ def read_bag(
 
 
 def read_fluid_pressure(
-    path: str | Path, topics: Iterable[str] | None = None
+    path: str | Path, topics: Iterable[str] | None = None, *, relative: bool = False
 ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """``sensor_msgs/msg/FluidPressure`` topics as topic -> (t [s], p [Pa absolute]).
 
     ``t`` is taken from each message's ``header.stamp`` (float64 seconds), ``p`` from
     ``fluid_pressure``. With ``topics=None`` every FluidPressure topic is returned; a named
-    topic that is missing or of another type is a :class:`BagError`.
+    topic that is missing or of another type is a :class:`BagError`. Epoch seconds in
+    float64 resolve only ~0.2 us; ``relative=True`` gives ``t`` from the topic's first
+    stamp instead (subtracted in integer nanoseconds, so exact to 1 ns).
     """
     path = Path(path)
     if topics is None:
@@ -324,13 +326,19 @@ def read_fluid_pressure(
         raise BagError(f"{path}: unreadable messages: {exc}") from exc
     finally:
         reader.close()
-    return {topic: _decode_fluid_pressure(path, topic, msgs) for topic, msgs in raws.items()}
+    out = {}
+    for topic, msgs in raws.items():
+        ns, p = _decode_fluid_pressure(path, topic, msgs)
+        if relative and ns.size:
+            ns = ns - ns[0]
+        out[topic] = (ns * 1e-9, p)
+    return out
 
 
 def _decode_fluid_pressure(
     path: Path, topic: str, raws: list[bytes]
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Decode FluidPressure CDR messages; vectorised when all share one little-endian layout."""
+    """(stamps [ns], p [Pa]) of FluidPressure CDR messages; vectorised for one LE layout."""
     n = len(raws)
     size = len(raws[0]) if n else 0
     if n and size >= 32 and raws[0][1] == 1 and all(len(r) == size for r in raws):
@@ -339,15 +347,17 @@ def _decode_fluid_pressure(
         used = 8 + 4 + int(slen[0])
         off = 4 + used + (-used) % 8
         if off + 16 == size and bool(np.all(slen == slen[0])) and bool(np.all(buf[:, 1] == 1)):
-            sec = buf[:, 4:8].copy().view("<i4")[:, 0].astype(np.float64)
-            nsec = buf[:, 8:12].copy().view("<u4")[:, 0].astype(np.float64)
+            sec = buf[:, 4:8].copy().view("<i4")[:, 0].astype(np.int64)
+            nsec = buf[:, 8:12].copy().view("<u4")[:, 0].astype(np.int64)
             p = buf[:, off : off + 8].copy().view("<f8")[:, 0]
-            return sec + nsec * 1e-9, p
+            return sec * 1_000_000_000 + nsec, p
     store = typestore()
     try:
         msgs = [store.deserialize_cdr(r, FLUID_PRESSURE) for r in raws]
     except Exception as exc:
         raise BagError(f"{path}: topic {topic}: unreadable FluidPressure message: {exc}") from exc
-    t = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in msgs], dtype=float)
+    t = np.array(
+        [m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec for m in msgs], dtype=np.int64
+    )
     p = np.array([m.fluid_pressure for m in msgs], dtype=np.float64)
     return t, p
