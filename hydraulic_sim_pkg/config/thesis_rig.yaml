@@ -28,6 +28,7 @@ components:
     type: fixed_pump
     displacement: 7.59e-6   # m^3/rev: 10.93 L/min at 1440 rpm, full stroke in 11 s
     speed: 1440 rpm
+    start_time: 0.5         # s, motor switched on with the valve (no pre-charged line)
     relief_pressure: 200 bar gauge
     relief_gradient: 1.0e-9
   valve:

@@ -45,6 +45,13 @@ class Port:
     f: float = 0.0  # flow into the component at the end of the step [m^3/s] or [m/s]
     connected: bool = False
 
+    def floor(self, p_min: float) -> None:
+        """Cavitation at a line end: the pressure cannot fall below ``p_min``; the line then
+        delivers only what keeps it there, ``f = (c - p_min) / zc`` (a vapour void forms)."""
+        if self.e < p_min and self.zc > 0.0:
+            self.e = p_min
+            self.f = (self.c - p_min) / self.zc
+
     def wave_out(self) -> float:
         """The wave this end sends into the line: ``e - zc * f``."""
         return self.e - self.zc * self.f
@@ -68,6 +75,8 @@ class Component:
         self.input_samples: dict[str, np.ndarray] = {}
         self.sample_rate: dict[str, float] = {}
         self.effects: list = []
+        #: absolute pressure floor at the ports [Pa]: the rig builder sets the fluid's
+        self.vapour_pressure = 2.0e3
 
     # -- construction helpers -------------------------------------------------------------
     def add_port(self, name: str, domain: Domain, description: str = "") -> Port:

@@ -143,9 +143,10 @@ def cylinder_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, tc_area: np
                       flows_out: np.ndarray) -> None:
     """Advance the double-acting cylinder ``n_samples * n_sub`` steps of ``dt`` (in place).
 
-    Equations: see ``physics.cylinder``. Semi-implicit Euler: velocity (rod impedance
-    implicit, Karnopp stiction), position with end stops, then the chamber pressures with the
-    line terms implicit; ``out_pa``/``out_pb`` get the pressures at each sample and
+    Equations: see ``physics.cylinder``. Semi-implicit Euler: velocity (rod impedance and the
+    effects' velocity-dependent forces implicit, linearised with ``b = -dF/dv`` from a probe;
+    Karnopp stiction), position with end stops, then the chamber pressures with the line
+    terms implicit; ``out_pa``/``out_pb`` get the pressures at each sample and
     ``flows_out`` the port flows (into A, into B) of the last sub-step.
     """
     x, v, pa, pb = st[S_X], st[S_V], st[S_PA], st[S_PB]
@@ -173,7 +174,16 @@ def cylinder_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, tc_area: np
                     abs(f_drive) <= static_limit(tm, pa, pb) + xstatic:
                 v = 0.0
             else:
-                v = (v + dt / m * (f_drive + f_eff)) / (1.0 + dt * rod_z / m)
+                # velocity-dependent forces linearised (implicit): b = -dF/dv >= 0
+                b_eff = 0.0
+                if v != 0.0:
+                    dv = 1e-3 * abs(v)
+                    f_probe = effect_force(tm, tc_area, tc_end, x, v + (dv if v > 0.0 else -dv),
+                                           pa, pb, z, dz, pushed)
+                    b_eff = -(f_probe - f_eff) / (dv if v > 0.0 else -dv)
+                    if b_eff < 0.0:
+                        b_eff = 0.0
+                v = (v + dt / m * (f_drive + f_eff + b_eff * v)) / (1.0 + dt * (rod_z + b_eff) / m)
                 if has_static and v * v_old < 0.0:
                     v = 0.0
             e_fric -= f_eff * v * dt

@@ -117,6 +117,9 @@ class FixedPump(Component):
         q_out = q_geo - q_relief - k_leak * (p - prm.tank_pressure)
         port.e = p
         port.f = -q_out
+        if p < self.vapour_pressure:  # suction side cavitates: the line takes less
+            port.floor(self.vapour_pressure)
+            p, q_out = port.e, -port.f
         self.energy_out += (p - prm.tank_pressure) * q_out * h
         self.outputs["p"] = p
         self.outputs["q"] = q_out

@@ -9,7 +9,8 @@ all closed. Each open path is an orifice ``Q = Cv*|U_eff|*sign(dp)*sqrt(|dp|)``
 (``physics.orifice``). A closed port reflects: ``f = 0``, ``e = c``.
 
 Effects that act here: ``valve_time_constant`` (tau), ``valve_dead_time`` (command delay),
-``valve_overlap`` (dead band of the spool: ``U_eff = sign(U)*max(|U| - U_ov, 0)``).
+``valve_overlap`` (dead band of the spool: ``U_eff = sign(U)*max(|U| - U_ov, 0)``). A port whose pressure would fall below the
+vapour pressure is held there (``Port.floor``: cavitation at the line end).
 """
 
 from __future__ import annotations
@@ -87,8 +88,11 @@ class DirectionalValve43(Component):
         g = self.p.leakage_conductance
         if g > 0.0:  # laminar centre leakage, P->A, P->B, A->T, B->T (linear, explicit)
             self._leak(g)
+        p_vap = self.vapour_pressure
         for port in (P, T, A, B):
             port.e = port.c - port.zc * port.f
+            if port.e < p_vap:
+                port.floor(p_vap)
         self.outputs.update(spool=u, q_pa=q_pa, q_bt=q_bt, q_pb=q_pb, q_at=q_at)
 
     def _leak(self, g: float) -> None:

@@ -149,6 +149,7 @@ def build_rig(cfg: RigConfig) -> Rig:
                 cls(cname, params)
         except ConfigError as exc:
             raise ConfigError(str(exc), source=src, key=f"components.{cname}") from None
+        comps[cname].vapour_pressure = fluid.vapour_pressure
     if not comps:
         raise ConfigError("no components", source=src, key="components")
 

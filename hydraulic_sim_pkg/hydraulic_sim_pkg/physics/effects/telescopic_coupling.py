@@ -29,10 +29,10 @@ from .base import Effect
 
 @dataclass(frozen=True)
 class CouplingParams(ParamSet):
-    contact_position: float = nonneg(0.04, "m", "main-cylinder position where the push starts")
-    stage_areas: tuple = positive((9.5e-3, 4.0e-3, 3.0e-3), "m^2", "telescopic stage areas")
+    contact_position: float = nonneg(0.02, "m", "main-cylinder position where the push starts")
+    stage_areas: tuple = positive((9.5e-3, 2.5e-3, 2.0e-3), "m^2", "telescopic stage areas")
     stage_strokes: tuple = positive((0.1, 0.15, 0.15), "m", "stroke of each stage, as areas")
-    return_conductance: float = positive(2.4e-7, "m^3/(s Pa^0.5)", "restriction K_r of the "
+    return_conductance: float = positive(5.3e-8, "m^3/(s Pa^0.5)", "restriction K_r of the "
                                          "telescopic cylinder's return path")
     back_pressure: float = nonneg(1.0e5, "Pa", "tank back pressure on the telescopic (gauge)")
     seal_force: float = nonneg(200.0, "N", "seal friction of a stage, per m^2 scaled: "
