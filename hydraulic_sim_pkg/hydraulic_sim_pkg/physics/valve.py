@@ -9,8 +9,9 @@ all closed. Each open path is an orifice ``Q = Cv*|U_eff|*sign(dp)*sqrt(|dp|)``
 (``physics.orifice``). A closed port reflects: ``f = 0``, ``e = c``.
 
 Effects that act here: ``valve_time_constant`` (tau), ``valve_dead_time`` (command delay),
-``valve_overlap`` (dead band of the spool: ``U_eff = sign(U)*max(|U| - U_ov, 0)``). A port whose pressure would fall below the
-vapour pressure is held there (``Port.floor``: cavitation at the line end).
+``valve_overlap`` (dead band of the spool: ``U_eff = sign(U)*max(|U| - U_ov, 0)``).
+A port whose pressure would fall below the vapour pressure is held there (``Port.floor``:
+cavitation at the line end).
 """
 
 from __future__ import annotations

@@ -163,7 +163,7 @@ def run(
                 sample_chunks[f"{comp.name}.{key}"].append(comp.samples[key])
         if progress is not None and (k + 1) % report_every == 0:
             progress((k + 1) * h, duration)
-    for src, skey, comp, dkey, chunks in deferred_feeds:
+    for _, _, comp, dkey, chunks in deferred_feeds:
         comp.input_samples[dkey] = np.concatenate(chunks) if chunks else np.empty(0)
     for comp in deferred:
         comp.step(0.0, duration)
