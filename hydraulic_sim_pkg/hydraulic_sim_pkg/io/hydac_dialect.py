@@ -37,6 +37,7 @@ from .hydac_model import DATE_FORMATS, ChannelInfo, Dialect, HeaderInfo, TimeFor
 SAMPLE_BYTES: Final = 256 * 1024
 _MIN_DATA_LINES: Final = 5  # data lines that must agree before the data block is believed
 SEPARATORS: Final = ("\t", ";", ",")
+_VOTE_LINES: Final = 400  # data lines at the start (and at the end) that vote on the decimal mark
 
 _NUMBER = re.compile(r"^[+-]?(?:\d[\d.,' ]*)?[.,]?\d+(?:[eE][+-]?\d+)?$")
 _DATE = r"(?:\d{1,2}[./-]\d{1,2}[./-]\d{2,4}|\d{4}-\d{1,2}-\d{1,2})"
@@ -351,7 +352,9 @@ def detect(
     if encoding == "utf-16" and text.startswith("\ufeff"):
         text = text[1:]
     lines = text.splitlines(keepends=True)
-    if not complete and lines:
+    if not complete and len(lines) > 2000:
+        lines = lines[:2000]  # enough for any header block and the first data lines
+    elif not complete and lines:
         lines = lines[:-1]  # the sample may end inside a line
     line_end = "\r\n" if lines and lines[0].endswith("\r\n") else "\n"
 
@@ -418,7 +421,7 @@ def detect(
         if key.casefold() in _KEYS:
             meaning.setdefault(_KEYS[key.casefold()], (value, j + 1))
 
-    data_lines = [ln for ln in lines[start:] if ln.strip()]
+    data_lines = [ln for ln in lines[start : start + 4 * _VOTE_LINES] if ln.strip()][:_VOTE_LINES]
     if data_lines and not data_lines[-1].endswith("\n"):
         data_lines = data_lines[:-1] or data_lines
     # columns: time first, then channels
@@ -462,7 +465,7 @@ def detect(
     if tail:
         codec = "utf-16-le" if encoding == "utf-16" and raw[:2] == codecs.BOM_UTF16_LE else encoding
         codec = "utf-16-be" if codec == "utf-16" else codec.replace("-sig", "")
-        tail_lines = tail.decode(codec, "replace").splitlines(keepends=True)[1:]
+        tail_lines = tail.decode(codec, "replace").splitlines(keepends=True)[1:][-_VOTE_LINES:]
         cells += [
             c
             for ln in tail_lines
