@@ -148,3 +148,32 @@ def test_write_measurement_back(tmp_path: Path) -> None:
     np.testing.assert_allclose(m2.channel("P1").values, m.channel("P1").values, rtol=1e-12)
     assert m2.header.serial_number == "12345678" and m2.start_time == m.start_time
     assert SYNTHETIC_COMMENT in (m2.header.comment or "")
+
+
+def test_compiled_parser_equals_general_path(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import hydraulic_sim_pkg.io.hydac as hydac_mod
+    from hydraulic_sim_pkg.io import hydac_fastparse
+    from hydraulic_sim_pkg.io.hydac_writer import ChannelSpec, write_hydac
+
+    n = 3000
+    rng = np.random.default_rng(3)
+    specs = [
+        ChannelSpec("P1", "bar", rng.uniform(-1e5, 6e7, n), decimals=3),
+        ChannelSpec("x", "mm", rng.uniform(-1, 1, n), decimals=6),
+    ]
+    path = tmp_path / "f.csv"
+    write_hydac(path, np.arange(n) * 1e-4, specs, time_decimals=4)
+    fast = read_hydac(path)
+    if hydac_fastparse.AVAILABLE:
+        raw = path.read_bytes()
+        body = raw[raw.index(b"\n", raw.index(b"Time [")) + 1 :]
+        assert hydac_fastparse.parse_numeric(body, ";", ",", 3) is not None
+        for bad in (b"1;2\n", b"1;;2\n", b"1;2e3;4\n", b"1;2 ;3\n", b"1;-;3\n", b"1;2,3,4;5\n"):
+            assert hydac_fastparse.parse_numeric(bad, ";", ",", 3) is None
+    monkeypatch.setattr(hydac_mod, "parse_numeric", lambda *a: None)
+    general = read_hydac(path)
+    np.testing.assert_array_equal(fast.time, general.time)
+    for a, b in zip(fast.channels, general.channels, strict=True):
+        np.testing.assert_array_equal(a.values, b.values)

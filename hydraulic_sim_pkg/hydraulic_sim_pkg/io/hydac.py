@@ -4,7 +4,9 @@
 file too large for memory block by block. The layout is detected, not assumed (see
 :mod:`.hydac_dialect`). The numeric block is parsed in chunks of a few MB: each chunk is
 checked for bytes that cannot be part of a number, its thousands separators are checked and
-removed, decimal commas become points (``bytes.translate``), and ``numpy.loadtxt`` parses the
+removed, then a compiled one-pass parser (:mod:`.hydac_fastparse`, numba) reads plain
+decimals; anything it does not take (exponents, spaces, any doubt) goes to the general
+path: decimal commas become points (``bytes.translate``) and ``numpy.loadtxt`` parses the
 whole chunk at once. Only when a chunk fails is it walked line by line, to name the line.
 
 Bad input ends in :class:`LoggerFileError` (file, line, what was expected), never in
@@ -30,6 +32,7 @@ import numpy as np
 from .. import units
 from ..errors import LoggerFileError
 from .hydac_dialect import SAMPLE_BYTES, clock_seconds, detect
+from .hydac_fastparse import parse_numeric
 from .hydac_model import Channel, ChannelInfo, Dialect, HeaderInfo, Measurement
 
 __all__ = ["Block", "HydacFile", "read_hydac"]
@@ -227,6 +230,10 @@ class HydacFile:
                 numeric = numeric.replace(self.dialect.thousands.encode(), b"")
         arr = None
         if ok:
+            arr = parse_numeric(
+                numeric, self.dialect.separator, self.dialect.decimal, self._numeric_cols
+            )
+        if ok and arr is None:
             if self._dec_table is not None:
                 numeric = numeric.translate(self._dec_table)
             try:
