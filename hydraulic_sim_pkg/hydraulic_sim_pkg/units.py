@@ -24,6 +24,7 @@ _UNITS: Final[dict[str, tuple[str, float, float]]] = {
     "pa": ("Pa", 1.0, 0.0),
     "kpa": ("Pa", 1.0e3, 0.0),
     "mpa": ("Pa", 1.0e6, 0.0),
+    "gpa": ("Pa", 1.0e9, 0.0),
     "bar": ("Pa", BAR, 0.0),
     "mbar": ("Pa", 1.0e2, 0.0),
     "psi": ("Pa", PSI, 0.0),

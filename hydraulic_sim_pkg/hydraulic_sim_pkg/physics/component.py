@@ -44,13 +44,26 @@ class Port:
     e: float = 0.0  # effort at the end of the step [Pa] or [N]
     f: float = 0.0  # flow into the component at the end of the step [m^3/s] or [m/s]
     connected: bool = False
+    void: float = 0.0  # vapour cavity at this line end [m^3]
 
-    def floor(self, p_min: float) -> None:
-        """Cavitation at a line end: the pressure cannot fall below ``p_min``; the line then
-        delivers only what keeps it there, ``f = (c - p_min) / zc`` (a vapour void forms)."""
-        if self.e < p_min and self.zc > 0.0:
-            self.e = p_min
-            self.f = (self.c - p_min) / self.zc
+    def floor(self, p_min: float, h: float) -> None:
+        """Cavitation at a line end, mass-conserving.
+
+        Call after setting ``e = c - zc*f`` for the flow ``f`` the component takes. If that
+        pressure is below ``p_min`` (or a cavity is still open), the line end holds ``p_min``
+        and delivers ``f_line = (c - p_min)/zc``; the difference ``(f - f_line)*h`` opens or
+        refills the cavity ``void``. Once the cavity is refilled the normal boundary law holds.
+        """
+        if self.zc <= 0.0 or (self.e >= p_min and self.void <= 0.0):
+            return
+        f_line = (self.c - p_min) / self.zc
+        void = self.void + (self.f - f_line) * h
+        if void <= 0.0:  # refilled within this step: back to the line law
+            self.void = 0.0
+            return
+        self.void = void
+        self.e = p_min
+        self.f = f_line
 
     def wave_out(self) -> float:
         """The wave this end sends into the line: ``e - zc * f``."""

@@ -11,14 +11,15 @@ for any line impedance). Be may depend on pressure (``entrained_air``).
 
 Piston (Newton), x from the retracted end, v = dx/dt, absolute pressures:
 
-    m dv/dt = p_a A_a - p_b A_b - p_atm (A_a - A_b) - m g sin(angle) + F_effects + F_rod
+    m dv/dt = p_a A_a - p_b A_b - p_atm (A_a - A_b) - m g sin(angle) + F_load + F_effects + F_rod
 
 F_effects are the loads and kinetic friction of the enabled effects; stiction follows Karnopp:
 while |v| < v_stick and the net driving force is within the effects' static limit, v = 0.
 The rod port (optional, mechanical TLM) pushes back with ``F_rod = -(c + Zc v)``, implicit in v.
 End stops at x = 0 and x = S are inelastic: position clamped, velocity into the stop zeroed.
-Absolute pressure never falls below the vapour pressure (cavitation floor); the volume
-that the floor adds is counted in ``cavity_volume`` so the mass balance still closes.
+Absolute pressure never falls below the vapour pressure: below it the chamber holds there
+and the missing oil becomes a vapour void that must be refilled before the pressure rises
+again (``kernels.cavitate``; ``cavity_volume`` is the current void), so mass is conserved.
 
 Sub-stepping: semi-implicit Euler with ``substeps`` sub-steps per sample at ``sample_rate``
 (10 kHz), in the compiled :func:`physics.kernels.cylinder_substeps`. ``samples['p_a']`` and
@@ -62,6 +63,8 @@ class CylinderParams(ParamSet):
     sample_rate: float = positive(1.0e4, "Hz", "rate of the chamber-pressure samples")
     substeps: float = param(1, "1", "integration sub-steps per sample", lo=1, hi=1000)
     stick_velocity: float = positive(1e-4, "m/s", "Karnopp stick window |v| < v_stick")
+    load_force: float = param(0.0, "N", "constant external force on the rod, +x = extending "
+                              "(a drag or a dead load not in the mass)", lo=-1e7, hi=1e7)
 
 
 class Cylinder(Component):
@@ -85,7 +88,8 @@ class Cylinder(Component):
         g[K.G_V0A], g[K.G_V0B], g[K.G_M] = (params.dead_volume_a, params.dead_volume_b,
                                             params.mass)
         g[K.G_FCONST] = (-params.ambient_pressure * (params.area_a - params.area_b)
-                         - params.mass * G * math.sin(math.radians(params.angle)))
+                         - params.mass * G * math.sin(math.radians(params.angle))
+                         + params.load_force)
         g[K.G_VSTICK], g[K.G_PVAP], g[K.G_BE] = (params.stick_velocity, vapour_pressure,
                                                  bulk_modulus)
         self._geom = g
@@ -110,7 +114,7 @@ class Cylinder(Component):
     pb = property(lambda self: float(self._state[K.S_PB]))
     volume_in_a = property(lambda self: float(self._state[K.S_VINA]))
     volume_in_b = property(lambda self: float(self._state[K.S_VINB]))
-    cavity_volume = property(lambda self: float(self._state[K.S_CAV]))
+    cavity_volume = property(lambda self: float(self._state[K.S_VOIDA] + self._state[K.S_VOIDB]))
     energy_hydraulic_in = property(lambda self: float(self._state[K.S_EHYD]))
     energy_friction = property(lambda self: float(self._state[K.S_EFRIC]))
 

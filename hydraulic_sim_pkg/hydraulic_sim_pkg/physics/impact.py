@@ -16,8 +16,10 @@ positive), taken implicitly. Contact with penetration ``d = z_p - (z_s - R) > 0`
 - ``linear`` (the thesis' option): ``F_c = K_lin d + C_lin dd/dt``, F_c >= 0,
   K_lin = 1.07e11 N/m, C_lin = 1.07e9 N s/m (seed 000, Table 1).
 
-Sub-stepping: ``contact_step`` while in contact or about to be (the contact lasts about a
-millisecond), ``free_step`` otherwise; velocities first (damping and the rod impedance
+Sub-stepping: ``free_step`` in flight; in contact, 1/20 of the contact's linearised period
+(``sqrt(k(d)/m)``, ``k = 1.5 K sqrt(d)`` for Hertz) and no less than ``contact_step``, so a
+millisecond-long impact gets thousands of steps and a sphere at rest on the plate a few per
+exchange; on approach, steps that land it within half the remaining gap; velocities first (damping and the rod impedance
 implicit), then positions. Energy ledger (J): sphere kinetic + potential, work done by the
 contact on the plate, energy dissipated in the contact and elastic energy stored in it; their
 sum stays equal to the sphere's initial energy (``energy_balance_error``).
@@ -50,7 +52,7 @@ class ImpactParams(ParamSet):
     model: str = param("hunt_crossley", "-", "hunt_crossley or linear")
     linear_stiffness: float = positive(1.07e11, "N/m", "K of the linear option (seed 000)")
     linear_damping: float = nonneg(1.07e9, "N s/m", "C of the linear option (seed 000)")
-    contact_step: float = positive(2e-7, "s", "integration step near and in contact")
+    contact_step: float = positive(2e-7, "s", "smallest integration step in contact")
     free_step: float = positive(1e-4, "s", "integration step in free flight")
     plate_initial_position: float = param(0.0, "m", "plate height at t = 0")
 
@@ -114,12 +116,18 @@ class ImpactLoad(Component):
         lam = 3.0 * (1.0 - p.restitution ** 2) / (4.0 * v_in)
         return max(fe * (1.0 + lam * dd), 0.0), fe
 
-    def _elastic_energy(self, d: float) -> float:
-        if d <= 0.0:
-            return 0.0
-        if self.p.model == "linear":
-            return 0.5 * self.p.linear_stiffness * d * d
-        return 0.4 * self.k_hertz * d ** 2.5
+    def _omega(self, d: float, m_eff: float) -> float:
+        """Angular frequency of the contact linearised at penetration ``d`` [rad/s], with the
+        damping's rate limit folded in (an explicit damper needs dt < 2 m/C)."""
+        p = self.p
+        if p.model == "linear":
+            k, c = p.linear_stiffness, p.linear_damping
+        else:
+            d = max(d, 1e-7)
+            k = 1.5 * self.k_hertz * math.sqrt(d)
+            c = self.k_hertz * d ** 1.5 * 3.0 * (1.0 - p.restitution ** 2) / (
+                4.0 * max(self.v_in, 1e-3))
+        return max(math.sqrt(k / m_eff), 0.1 * c / m_eff)
 
     def step(self, t: float, h: float) -> None:
         p = self.p
@@ -129,14 +137,19 @@ class ImpactLoad(Component):
         tau = 0.0
         f_c = 0.0
         f_max = 0.0
+        m_eff = ms * mp / (ms + mp)
         while tau < h - 1e-15:
             if not self.released and t + tau >= p.release_time:
                 self.released = True
             gap = (self.zs - r) - self.zp
             closing = self.vp - self.vs  # > 0 when approaching
-            near = gap < max(closing, 0.0) * p.free_step * 2.0 + 1e-6
-            dt = p.contact_step if (self.released and near) else p.free_step
-            dt = min(dt, h - tau)
+            dt = min(p.free_step, h - tau)
+            if self.released:
+                if gap <= 0.0:  # in contact: resolve the contact's own period
+                    dt = min(dt, max(p.contact_step, 0.05 / self._omega(-gap, m_eff)))
+                elif closing > 0.0 and gap < closing * p.free_step * 2.0 + 1e-6:
+                    # about to touch: land within a small fraction of the step
+                    dt = min(dt, max(p.contact_step, 0.5 * gap / closing))
             d = -gap
             if d > 0.0 and not self.in_contact:
                 self.in_contact = True

@@ -51,8 +51,9 @@ T_STROKE = 29  # stroke [m]
 N_TERMS = 30
 
 # -- cylinder state vector ----------------------------------------------------------------
-S_X, S_V, S_PA, S_PB, S_Z, S_DZ, S_PUSHED, S_CAV, S_VINA, S_VINB, S_EHYD, S_EFRIC = range(12)
-N_STATE = 12
+(S_X, S_V, S_PA, S_PB, S_Z, S_DZ, S_PUSHED, S_VOIDA, S_VINA, S_VINB, S_EHYD, S_EFRIC,
+ S_VOIDB) = range(13)
+N_STATE = 13
 
 # -- geometry vector ----------------------------------------------------------------------
 G_AA, G_AB, G_S, G_V0A, G_V0B, G_M, G_FCONST, G_VSTICK, G_PVAP, G_BE = range(10)
@@ -137,6 +138,23 @@ def lugre_z(tm: np.ndarray, z: float, v: float, dt: float) -> float:
     return (z + dt * v) / (1.0 + dt * tm[T_LG_S0] * abs(v) / g)
 
 
+def cavitate(p_new: float, void: float, p_vap: float, compliance: float) -> tuple[float, float]:
+    """Vapour cavity in a chamber: (pressure, void volume) after a step.
+
+    ``compliance = V / Be`` [m^3/Pa]. Below ``p_vap`` the chamber holds at ``p_vap`` and the
+    missing oil becomes void volume; compression first collapses the void, and the pressure
+    rises again only once it is gone. Mass is conserved through the event.
+    """
+    if p_new < p_vap:
+        return p_vap, void + (p_vap - p_new) * compliance
+    if void > 0.0:
+        excess = (p_new - p_vap) * compliance
+        if excess <= void:
+            return p_vap, void - excess
+        return p_vap + (excess - void) / compliance, 0.0
+    return p_new, void
+
+
 def cylinder_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, tc_area: np.ndarray,
                       tc_end: np.ndarray, bd: np.ndarray, n_samples: int, n_sub: int,
                       dt: float, out_pa: np.ndarray, out_pb: np.ndarray,
@@ -162,7 +180,8 @@ def cylinder_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, tc_area: np
     coupled = tm[T_TC_ON] > 0.0
     k_i, k_a, k_b, p_amb = tm[T_LEAK_I], tm[T_LEAK_A], tm[T_LEAK_B], tm[T_P_AMB]
     air = tm[T_AIR_X0] > 0.0
-    cav, va_in, vb_in, e_hyd, e_fric = 0.0, 0.0, 0.0, 0.0, 0.0
+    void_a, void_b = st[S_VOIDA], st[S_VOIDB]
+    va_in, vb_in, e_hyd, e_fric = 0.0, 0.0, 0.0, 0.0
     qa = 0.0
     qb = 0.0
     for i in range(n_samples):
@@ -224,14 +243,8 @@ def cylinder_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, tc_area: np
             else:
                 pb_new = pb + kb * (ab * v - lb)
                 qb = 0.0
-            if pa_new < p_vap:
-                cav += (p_vap - pa_new) * vol_a / be_a
-                pa_new = p_vap
-            if pb_new < p_vap:
-                cav += (p_vap - pb_new) * vol_b / be_b
-                pb_new = p_vap
-            pa = pa_new
-            pb = pb_new
+            pa, void_a = cavitate(pa_new, void_a, p_vap, vol_a / be_a)
+            pb, void_b = cavitate(pb_new, void_b, p_vap, vol_b / be_b)
             va_in += qa * dt
             vb_in += qb * dt
             e_hyd += (pa * qa + pb * qb) * dt
@@ -239,7 +252,8 @@ def cylinder_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, tc_area: np
         out_pb[i] = pb
     st[S_X], st[S_V], st[S_PA], st[S_PB] = x, v, pa, pb
     st[S_Z], st[S_DZ], st[S_PUSHED] = z, dz, pushed
-    st[S_CAV] += cav
+    st[S_VOIDA] = void_a
+    st[S_VOIDB] = void_b
     st[S_VINA] += va_in
     st[S_VINB] += vb_in
     st[S_EHYD] += e_hyd
@@ -261,4 +275,5 @@ if JIT:
     static_limit = _jit(static_limit)
     bulk_modulus = _jit(bulk_modulus)
     lugre_z = _jit(lugre_z)
+    cavitate = _jit(cavitate)
     cylinder_substeps = _jit(cylinder_substeps)

@@ -117,10 +117,8 @@ class FixedPump(Component):
         q_out = q_geo - q_relief - k_leak * (p - prm.tank_pressure)
         port.e = p
         port.f = -q_out
-        if p < self.vapour_pressure:  # suction side cavitates: the line takes less
-            port.floor(self.vapour_pressure)
-            p, q_out = port.e, -port.f
-        self.energy_out += (p - prm.tank_pressure) * q_out * h
+        port.floor(self.vapour_pressure, h)  # a cavity at the outlet if the line pulls harder
+        self.energy_out += (port.e - prm.tank_pressure) * q_out * h
         self.outputs["p"] = p
         self.outputs["q"] = q_out
         self.outputs["q_relief"] = q_relief

@@ -10,8 +10,8 @@ all closed. Each open path is an orifice ``Q = Cv*|U_eff|*sign(dp)*sqrt(|dp|)``
 
 Effects that act here: ``valve_time_constant`` (tau), ``valve_dead_time`` (command delay),
 ``valve_overlap`` (dead band of the spool: ``U_eff = sign(U)*max(|U| - U_ov, 0)``).
-A port whose pressure would fall below the vapour pressure is held there (``Port.floor``:
-cavitation at the line end).
+A port whose pressure would fall below the vapour pressure is held there while a vapour
+cavity opens at the line end (``Port.floor``, mass-conserving).
 """
 
 from __future__ import annotations
@@ -92,8 +92,7 @@ class DirectionalValve43(Component):
         p_vap = self.vapour_pressure
         for port in (P, T, A, B):
             port.e = port.c - port.zc * port.f
-            if port.e < p_vap:
-                port.floor(p_vap)
+            port.floor(p_vap, h)
         self.outputs.update(spool=u, q_pa=q_pa, q_bt=q_bt, q_pb=q_pb, q_at=q_at)
 
     def _leak(self, g: float) -> None:
