@@ -23,6 +23,21 @@ setup(
     entry_points={
         "console_scripts": [
             "hydrig = hydraulic_sim_pkg.cli:main",
+            # ROS 2 node suite (nodes/): lockstep nodes, recorder, player, monitor, launcher
+            "lockstep_node = hydraulic_sim_pkg.nodes.lockstep:main",
+            "pump_node = hydraulic_sim_pkg.nodes.entry:pump_node",
+            "valve_node = hydraulic_sim_pkg.nodes.entry:valve_node",
+            "actuator_node = hydraulic_sim_pkg.nodes.entry:actuator_node",
+            "pressure_sensor_node = hydraulic_sim_pkg.nodes.entry:pressure_sensor_node",
+            "impact_node = hydraulic_sim_pkg.nodes.entry:impact_node",
+            "command_node = hydraulic_sim_pkg.nodes.entry:command_node",
+            "tank_node = hydraulic_sim_pkg.nodes.entry:tank_node",
+            "residual_monitor_node = hydraulic_sim_pkg.nodes.residual:main",
+            "bag_recorder = hydraulic_sim_pkg.nodes.recorder:main",
+            "bag_player = hydraulic_sim_pkg.nodes.player:main",
+            "pressure_replay_driver = hydraulic_sim_pkg.nodes.replay_driver:main",
+            "rig_launch = hydraulic_sim_pkg.nodes.launcher:main",
+            "rig_params = hydraulic_sim_pkg.nodes.params:main",
         ],
         # Third-party effects register here (see README, "Adding an effect").
         "hydraulic_sim.effects": [],

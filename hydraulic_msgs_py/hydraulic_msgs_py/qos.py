@@ -1,7 +1,8 @@
 """QoS profiles of the contract (after REP-2003).
 
 - Sensor drivers (the transducer emulator, a real driver, the bag player) publish with the
-  system default profile: reliable, volatile, keep last 10 (``SENSOR_PUBLISH``).
+  system default policies: reliable, volatile (``SENSOR_PUBLISH``), with a depth of 1000
+  instead of 10 so that a recorder taking 1 kHz streams loses nothing.
 - Consumers of sensor data (the residual monitor, plots) subscribe with the sensor-data
   profile: best effort, volatile (``SENSOR_SUBSCRIBE``; depth raised to 100 so a 1 kHz stream
   survives a slow consumer's hiccup). Best effort matches both reliable and best-effort
@@ -11,7 +12,7 @@
   may be lost in lockstep, a node that joins late still gets every step it missed (a node
   runs at most ``LOCKSTEP_WINDOW`` steps ahead of its slowest consumer, far below the depth),
   and an observer (recorder) that starts a little late still sees the run from step 1.
-- ``/clock`` is reliable, volatile, keep last 10 (``CLOCK``), what ``use_sim_time`` nodes
+- ``/clock`` is reliable, volatile, keep last 1000 (``CLOCK``), what ``use_sim_time`` nodes
   subscribe with.
 - ``/diagnostics`` uses the system default profile (``DIAGNOSTICS``).
 """
@@ -37,7 +38,7 @@ EXCHANGE = QoSProfile(
 
 SENSOR_PUBLISH = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
-    depth=10,
+    depth=1000,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
@@ -51,7 +52,7 @@ SENSOR_SUBSCRIBE = QoSProfile(
 
 CLOCK = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
-    depth=10,
+    depth=1000,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )

@@ -1,0 +1,269 @@
+"""Start the rig's node graph, each node in its own process, and stop it cleanly.
+
+    rig_launch CONFIG [--record BAG] [--realtime] [--duration S] [--namespace NS]
+               [--absent sensor] [--monitor] [--set KEY=VALUE] [--log-dir DIR]
+
+Executables are resolved the way ``ros2 run`` does (``get_package_prefix`` then
+``lib/hydraulic_sim_pkg/``); parameters go through one generated params file
+(``nodes.params``). Order: the recorder (if any) and the residual monitor first, then the
+lockstep nodes. The run ends when every lockstep node has ended; a node that fails makes its
+neighbours stop by themselves (GraphError); what is left after ``--grace`` seconds is
+stopped. Ctrl-C or SIGTERM stops the lockstep nodes first, then the recorder (which closes
+the bag), escalating to SIGKILL after a timeout, so no process outlives the launcher.
+Exit code: 0 if every node ended well, 1 otherwise.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import IO, Any
+
+from ..errors import GraphError, HydrigError
+from ..sim.config import load_config
+from ..sim.rig import build_rig
+from .params import ProcessSpec, params_document, plan_processes, write_params
+
+PACKAGE = "hydraulic_sim_pkg"
+
+
+def executable(name: str) -> str:
+    """``lib/hydraulic_sim_pkg/<name>`` under the package prefix, as ``ros2 run`` finds it."""
+    from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+
+    try:
+        prefix = get_package_prefix(PACKAGE)
+    except PackageNotFoundError:
+        raise GraphError(f"package {PACKAGE} is not in the ament index (AMENT_PREFIX_PATH="
+                         f"{os.environ.get('AMENT_PREFIX_PATH', '')!r}); source "
+                         "ros_ws/install/setup.bash") from None
+    path = Path(prefix) / "lib" / PACKAGE / name
+    if not os.access(path, os.X_OK):
+        raise GraphError(f"no executable {path} (re-run bringup_scripts/setup.sh)")
+    return str(path)
+
+
+@dataclass
+class Child:
+    name: str
+    role: str  # lockstep | observer
+    proc: subprocess.Popen
+    log: Path
+    handle: IO[bytes]
+
+
+class Launcher:
+    def __init__(self, log_dir: Path) -> None:
+        self.log_dir = log_dir
+        self.children: list[Child] = []
+        self.stop_signal = 0
+
+    def start(self, name: str, role: str, argv: list[str]) -> Child:
+        log = self.log_dir / f"{name}.log"
+        handle = log.open("wb")
+        proc = subprocess.Popen(argv, stdout=handle, stderr=subprocess.STDOUT,
+                                stdin=subprocess.DEVNULL, start_new_session=True)
+        child = Child(name, role, proc, log, handle)
+        self.children.append(child)
+        return child
+
+    def signal_all(self, role: str, sig: int) -> None:
+        for c in self.children:
+            if c.role == role and c.proc.poll() is None:
+                try:
+                    os.killpg(c.proc.pid, sig)
+                except ProcessLookupError:
+                    pass
+
+    def wait_role(self, role: str, timeout: float) -> bool:
+        end = time.monotonic() + timeout
+        while any(c.proc.poll() is None for c in self.children if c.role == role):
+            if time.monotonic() > end:
+                return False
+            time.sleep(0.05)
+        return True
+
+    def stop_role(self, role: str, timeout: float = 10.0) -> None:
+        self.signal_all(role, signal.SIGINT)
+        if not self.wait_role(role, timeout):
+            self.signal_all(role, signal.SIGTERM)
+            if not self.wait_role(role, 3.0):
+                self.signal_all(role, signal.SIGKILL)
+                self.wait_role(role, 3.0)
+
+    def close(self) -> None:
+        for c in self.children:
+            if c.proc.poll() is None:
+                try:
+                    os.killpg(c.proc.pid, signal.SIGKILL)
+                except ProcessLookupError:
+                    pass
+                c.proc.wait()
+            c.handle.close()
+
+
+def summaries(log_dir: Path) -> dict[str, dict[str, Any]]:
+    """The ``HYDRIG_SUMMARY`` line of every node log in ``log_dir``."""
+    out: dict[str, dict[str, Any]] = {}
+    for log in sorted(log_dir.glob("*.log")):
+        for line in log.read_text(errors="replace").splitlines():
+            if line.startswith("HYDRIG_SUMMARY "):
+                out[log.stem] = json.loads(line.split(" ", 1)[1])
+    return out
+
+
+def recorder_topics(procs: Sequence[ProcessSpec], rig: Any) -> list[str]:
+    """``topic:type:qos`` entries of everything the graph publishes."""
+    from hydraulic_msgs_py import topics as t
+
+    out = [f"{t.CLOCK}:{t.CLOCK_TYPE}:clock", f"{t.DIAGNOSTICS}:{t.DIAGNOSTIC_ARRAY}:diagnostics"]
+    running = {c for p in procs for c in p.components}
+    for name in running:
+        comp = rig.components[name]
+        out.append(f"{t.ports_topic(name)}:{t.JOINT_STATE}:exchange")
+        if comp.kind == "sensor":
+            out.append(f"{t.pressure_topic(name)}:{t.FLUID_PRESSURE}:sensor_publish")
+    for s in rig.signals:
+        if s.src[0] in running and s.dst[0] in running:
+            if s.samples:
+                out.append(f"{t.samples_topic(*s.src)}:{t.FLOAT64_MULTI_ARRAY}:exchange")
+            else:
+                out.append(f"{s.dst[0]}/{s.dst[1]}:{t.FLOAT64}:sensor_publish")
+    return out
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="run_rig.sh", description=__doc__.splitlines()[0])
+    ap.add_argument("config", help="rig YAML")
+    ap.add_argument("--record", metavar="BAG", help="record every topic to this rosbag2 (MCAP)")
+    ap.add_argument("--realtime", action="store_true", help="pace to the wall clock")
+    ap.add_argument("--duration", type=float, default=0.0, help="s (default: the config's)")
+    ap.add_argument("--namespace", default="", help="run the rig under this namespace")
+    ap.add_argument("--absent", default="",
+                    help="components not run (comma separated), e.g. a sensor replaced by a "
+                         "real driver")
+    ap.add_argument("--monitor", action="store_true", help="start the residual monitor")
+    ap.add_argument("--no-clock", action="store_true", help="do not publish /clock")
+    ap.add_argument("--publish-raw", action="store_true",
+                    help="the transducer emulator also publishes its raw 10 kHz batches")
+    ap.add_argument("--separate-tanks", action="store_true")
+    ap.add_argument("--set", dest="overrides", action="append", default=[],
+                    metavar="KEY=VALUE", help="config override (as hydrig simulate --set)")
+    ap.add_argument("--log-dir", help="node logs (default: a new temporary directory)")
+    ap.add_argument("--grace", type=float, default=15.0,
+                    help="s to let the nodes stop by themselves after one failed")
+    ap.add_argument("--extra", action="append", default=[], metavar="EXE[:ARGS]",
+                    help="start another executable of the package with the graph "
+                         "(observer), e.g. 'pressure_replay_driver:-p file:=run.mcap'")
+    return ap
+
+
+def launch(a: argparse.Namespace) -> int:
+    rig = build_rig(load_config(a.config, a.overrides))
+    absent = [s for s in a.absent.split(",") if s]
+    procs = plan_processes(rig, absent=absent, separate_tanks=a.separate_tanks)
+    log_dir = Path(a.log_dir) if a.log_dir else Path(tempfile.mkdtemp(prefix="hydrig_graph_"))
+    log_dir.mkdir(parents=True, exist_ok=True)
+    extra: dict[str, Any] = {"publish_raw": bool(a.publish_raw),
+                             "wait_for_nodes": ",".join(p.name for p in procs)}
+    if a.no_clock:
+        extra["clock"] = "false"
+    doc = params_document(a.config, procs, namespace=a.namespace, duration=a.duration,
+                          realtime=a.realtime, absent=absent, overrides=a.overrides,
+                          extra=extra)
+    params_file = log_dir / "params.yaml"
+    write_params(params_file, doc)
+    ns_args = ["-r", f"__ns:=/{a.namespace.strip('/')}"] if a.namespace.strip("/") else []
+
+    launcher = Launcher(log_dir)
+
+    def on_signal(signum: int, _frame: Any) -> None:
+        launcher.stop_signal = signum
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    ok = True
+    try:
+        if a.record:
+            rec_topics = ",".join(recorder_topics(procs, rig))
+            launcher.start("bag_recorder", "observer", [
+                executable("bag_recorder"), "--ros-args", *ns_args, "-p",
+                f"bag:={Path(a.record).resolve()}", "-p", f"topics:={rec_topics}"])
+        if a.monitor:
+            launcher.start("residual_monitor", "observer", [
+                executable("residual_monitor_node"), "--ros-args", *ns_args, "-p",
+                f"config:={Path(a.config).resolve()}"])
+        for item in a.extra:
+            exe, _, rest = item.partition(":")
+            launcher.start(exe, "observer", [executable(exe), "--ros-args", *ns_args,
+                                             *rest.split()])
+        if a.record:
+            _wait_ready(launcher.children[0], 20.0)
+        for spec in procs:
+            launcher.start(spec.name, "lockstep", [
+                executable(spec.executable), "--ros-args", "-r", f"__node:={spec.name}",
+                *ns_args, "--params-file", str(params_file)])
+        print(f"run_rig: {len(procs)} lockstep nodes "
+              f"({', '.join(f'{p.name}[{p.executable}]' for p in procs)}); logs in {log_dir}",
+              file=sys.stderr, flush=True)
+        failed_at: float | None = None
+        while True:
+            if launcher.stop_signal:
+                print("run_rig: stopping (signal)", file=sys.stderr, flush=True)
+                ok = False
+                break
+            lock = [c for c in launcher.children if c.role == "lockstep"]
+            if all(c.proc.poll() is not None for c in lock):
+                break
+            if failed_at is None and any(c.proc.poll() not in (None, 0) for c in lock):
+                failed_at = time.monotonic()
+            if failed_at is not None and time.monotonic() - failed_at > a.grace:
+                print("run_rig: stopping the nodes left after a failure", file=sys.stderr)
+                break
+            time.sleep(0.05)
+        launcher.stop_role("lockstep")
+        launcher.stop_role("observer", timeout=20.0)
+    finally:
+        launcher.close()
+    for c in launcher.children:
+        rc = c.proc.returncode
+        if rc != 0:
+            ok = False
+            tail = c.log.read_text(errors="replace").strip().splitlines()[-3:]
+            print(f"run_rig: {c.name} exited with {rc}: " + " | ".join(tail), file=sys.stderr)
+    for name, s in summaries(log_dir).items():
+        print(f"run_rig: {name}: " + json.dumps(s), file=sys.stderr)
+    return 0 if ok else 1
+
+
+def _wait_ready(child: Child, timeout: float) -> None:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if "HYDRIG_READY" in child.log.read_text(errors="replace"):
+            return
+        if child.proc.poll() is not None:
+            raise GraphError(f"{child.name} ended at start: {child.log.read_text()[-500:]}")
+        time.sleep(0.05)
+    raise GraphError(f"{child.name} not ready within {timeout:g} s (log {child.log})")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    a = build_parser().parse_args(argv)
+    try:
+        return launch(a)
+    except HydrigError as exc:
+        print(f"run_rig: error: {exc}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

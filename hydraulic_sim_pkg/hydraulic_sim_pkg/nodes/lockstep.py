@@ -1,0 +1,504 @@
+"""The lockstep node: wraps any component(s) of a rig config and steps them as sim.runner does.
+
+    lockstep_node --ros-args -p config:=thesis_rig.yaml -p component:=cylinder
+    valve_node    --ros-args -p config:=thesis_rig.yaml -p components:=valve,tank
+
+Every node builds the whole rig from the same config with ``build_rig`` (so all agree on
+lines, delays and the initial state), keeps its own component(s) and reads the rest of the
+topology off ``rig.connections`` / ``rig.signals`` (``nodes.plan``). Per exchange step it
+publishes one ``sensor_msgs/JointState`` per component on ``<component>/ports`` (plus the
+high-rate batches a remote node consumes, the transducer's FluidPressure, the valve command
+and ``/clock`` if it is the clock master) and takes its neighbours' messages raw from an
+rclpy wait set, no executor in the loop. The node owns no equation: ``Component.step`` does.
+
+Modes: as fast as possible (default), or ``realtime:=true``: the clock master publishes the
+wall time of sim time 0 on ``lockstep/start`` and every node publishes step ``j`` not before
+``start + j h``; its lag (publish time minus that target) is measured and published on
+``/diagnostics`` (p50, p99, max).
+
+Failures: a neighbour that disappears (no publisher left on the topic it was waiting on) or
+sends nothing within ``step_timeout`` ends the node with a :class:`GraphError` naming it.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.duration import Duration
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import FluidPressure, JointState
+from std_msgs.msg import Float64, Float64MultiArray
+
+from hydraulic_msgs_py import cdr, qos, topics
+
+from ..errors import GraphError
+from ..sim.config import load_config
+from ..sim.rig import Rig, build_rig
+from .plan import Plan, is_pure_sink, make_plan, port_names, progress_topic, read_remotely
+from .rosutil import Interrupted, RawWaitSet, Stop, print_summary, publisher_nodes, run_main
+
+NAN = math.nan
+POLL_S = 0.1  # wait-set timeout: how often a waiting node checks its neighbours are alive
+
+
+def split_list(text: str, sep: str = ",") -> list[str]:
+    return [s.strip() for s in text.split(sep) if s.strip()]
+
+
+class LockstepNode(Node):
+    """One process of the graph: steps ``components`` of the rig in lockstep."""
+
+    def __init__(self, node_name: str = "lockstep", kinds: Sequence[str] = ()) -> None:
+        super().__init__(node_name)
+        self.declare_parameter("config", "")
+        self.declare_parameter("overrides", "")
+        self.declare_parameter("component", "")
+        self.declare_parameter("components", "")
+        self.declare_parameter("absent", "")
+        self.declare_parameter("duration", 0.0)
+        self.declare_parameter("realtime", False)
+        self.declare_parameter("window", qos.LOCKSTEP_WINDOW)
+        self.declare_parameter("step_timeout", 10.0)
+        self.declare_parameter("start_timeout", 60.0)
+        self.declare_parameter("publish_raw", False)
+        self.declare_parameter("clock", "auto")  # auto | true | false
+        self.declare_parameter("clock_every", 10)  # publish /clock every n steps
+        self.declare_parameter("publish_hosted", False)
+        self.declare_parameter("wait_for_nodes", "")
+        p = self.get_parameter
+        config = str(p("config").value)
+        if not config:
+            raise GraphError(f"node {self.get_name()}: parameter 'config' (a rig YAML) is "
+                             "required")
+        overrides = split_list(str(p("overrides").value), ";")
+        comps = split_list(str(p("components").value)) or split_list(str(p("component").value))
+        self.rig: Rig = build_rig(load_config(config, overrides))
+        self.me = self.get_fully_qualified_name()
+        if not comps:
+            comps = [default_component(self.rig, kinds, self.me)]
+        self.absent = frozenset(split_list(str(p("absent").value)))
+        self.window = int(p("window").value)
+        self.plan: Plan = make_plan(self.rig, comps, window=self.window, absent=self.absent,
+                                    node=self.me)
+        duration = float(p("duration").value) or self.rig.duration
+        self.h = self.rig.exchange_step
+        self.h_ns = round(self.h * 1e9)
+        self.n_steps = round(duration / self.h)
+        self.realtime = bool(p("realtime").value)
+        self.step_timeout = float(p("step_timeout").value)
+        self.start_timeout = float(p("start_timeout").value)
+        clock = str(p("clock").value).lower()
+        self.is_clock_master = (any(c.kind == "command" for c in self.plan.local)
+                                if clock == "auto" else clock in ("true", "1", "yes"))
+        self.publish_raw = bool(p("publish_raw").value)
+        self.publish_hosted = bool(p("publish_hosted").value)
+        self.clock_every = max(1, int(p("clock_every").value))
+        self.wait_for_nodes = split_list(str(p("wait_for_nodes").value))
+        self._make_io()
+
+    # -- set-up -------------------------------------------------------------------------------
+    def _make_io(self) -> None:
+        plan, rig = self.plan, self.rig
+        self.ws = RawWaitSet(self)
+        # remote ports messages we read
+        self.remote = sorted(plan.ports_offsets)
+        self.r_index = {c: i for i, c in enumerate(self.remote)}
+        self.r_topic = [progress_topic(rig, c) for c in self.remote]
+        self.r_sink = [is_pure_sink(rig, c) for c in self.remote]
+        self.r_codec = [None if sink else cdr.JointStateCodec(port_names(rig.components[c]), c)
+                        for c, sink in zip(self.remote, self.r_sink, strict=True)]
+        self.r_sub = [self.ws.add(FluidPressure, t, qos.SENSOR_PUBLISH) if sink
+                      else self.ws.add(JointState, t, qos.EXCHANGE)
+                      for t, sink in zip(self.r_topic, self.r_sink, strict=True)]
+        self.r_store: list[dict[int, tuple]] = [{} for _ in self.remote]
+        self.latest = [0 for _ in self.remote]
+        self.needs = [(self.r_index[c], off) for c, off in plan.ports_offsets.items()]
+        self.seen_publisher: dict[str, str] = {}  # topic -> node that published it
+        # what each remote port / scalar reads out of those messages
+        self.in_ports = []
+        for rp in plan.remote_ports:
+            ri = self.r_index[rp.remote_component]
+            idx = self.r_codec[ri].names.index(rp.remote_port)
+            self.in_ports.append((rp.local, ri, idx, rp.zc, rp.delay, rp.initial_wave))
+        self.in_scalars = []
+        for rs in plan.remote_scalars:
+            ri = self.r_index[rs.src_component]
+            idx = self.r_codec[ri].names.index(rs.src_output)
+            self.in_scalars.append((rs.dst, rs.dst_key, ri, idx, rs.initial))
+        # remote sample streams
+        self.s_sources = list(plan.sample_sources)
+        self.s_sub = [self.ws.add(Float64MultiArray, topics.samples_topic(c, s), qos.EXCHANGE)
+                      for c, s in self.s_sources]
+        self.s_store: list[dict[int, np.ndarray]] = [{} for _ in self.s_sources]
+        self.s_latest = [0 for _ in self.s_sources]
+        self.in_samples = [(rs.dst, rs.dst_key, self.s_sources.index((rs.src_component,
+                                                                       rs.src_signal)))
+                           for rs in plan.remote_samples]
+        self.start_sub = (self.ws.add(Float64, topics.LOCKSTEP_START, qos.EXCHANGE)
+                          if self.realtime and not self.is_clock_master else None)
+        # publishers
+        self.out_ports = []
+        local_names = {c.name for c in plan.local}
+        for i, comp in enumerate(plan.local):
+            if is_pure_sink(rig, comp.name):
+                continue
+            if i > 0 and not self.publish_hosted and not read_remotely(rig, comp.name,
+                                                                       local_names):
+                continue  # a hosted component (the tank) nobody else reads
+            names = port_names(comp)
+            ports = [comp.ports[n] for n in names if n in comp.ports]
+            codec = cdr.JointStateCodec(names, comp.name)
+            pub = self.create_publisher(JointState, topics.ports_topic(comp.name), qos.EXCHANGE)
+            self.out_ports.append((comp, ports, len(comp.outputs), codec, pub))
+        self.out_samples = []
+        for cname, sig in plan.sample_outputs:
+            comp = rig.components[cname]
+            pub = self.create_publisher(Float64MultiArray, topics.samples_topic(cname, sig),
+                                        qos.EXCHANGE)
+            self.out_samples.append((comp, sig, comp.sample_rate[sig],
+                                     cdr.SampleBatchCodec(sig), pub))
+        self.out_scalars = []
+        for cname, out, dst, dkey in plan.scalar_outputs:
+            pub = self.create_publisher(Float64, f"{dst}/{dkey}", qos.SENSOR_PUBLISH)
+            self.out_scalars.append((rig.components[cname].outputs, out, pub))
+        self.out_pressure = []
+        for comp in plan.local:
+            if comp.kind != "sensor" or "out" not in comp.sample_rate:
+                continue
+            src = next((f"{s.src[0]}.{s.src[1]}" for s in rig.signals
+                        if s.dst[0] == comp.name), comp.name)
+            noise = float(getattr(getattr(comp, "p", None), "noise_std", 0.0))
+            pub = self.create_publisher(FluidPressure, topics.pressure_topic(comp.name),
+                                        qos.SENSOR_PUBLISH)
+            raw = None
+            if self.publish_raw and "raw" in comp.sample_rate:
+                raw = (self.create_publisher(Float64MultiArray,
+                                             topics.samples_topic(comp.name, "raw"),
+                                             qos.EXCHANGE), cdr.SampleBatchCodec("raw"),
+                       comp.sample_rate["raw"])
+            self.out_pressure.append([comp, src, noise * noise, comp.sample_rate["out"], 0,
+                                      pub, raw])
+        self.clock_pub = (self.create_publisher(Clock, topics.CLOCK, qos.CLOCK)
+                          if self.is_clock_master else None)
+        self.start_pub = (self.create_publisher(Float64, topics.LOCKSTEP_START, qos.EXCHANGE)
+                          if self.is_clock_master else None)
+        self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
+                                              qos.DIAGNOSTICS)
+
+    # -- taking messages ------------------------------------------------------------------
+    def _take_ports(self, ri: int) -> bool:
+        data = self.ws.take(self.r_sub[ri])
+        if data is None:
+            return False
+        if self.r_sink[ri]:
+            j = cdr.decode_header_stamp(data) // self.h_ns
+        else:
+            stamp, pos, vel, eff = self.r_codec[ri].decode(data)
+            j = cdr.step_of_stamp(stamp, self.h_ns)
+            self.r_store[ri][j] = (pos, vel, eff)
+        if j > self.latest[ri]:
+            self.latest[ri] = j
+        return True
+
+    def _take_samples(self, si: int) -> bool:
+        data = self.ws.take(self.s_sub[si])
+        if data is None:
+            return False
+        batch = cdr.SampleBatchCodec.decode(data)
+        j = round(batch.t_start / self.h) + 1
+        self.s_store[si][j] = np.asarray(batch.values)
+        if j > self.s_latest[si]:
+            self.s_latest[si] = j
+        return True
+
+    def _drain(self) -> None:
+        for ri in range(len(self.r_sub)):
+            while self._take_ports(ri):
+                pass
+        for si in range(len(self.s_sub)):
+            while self._take_samples(si):
+                pass
+
+    def _wait_inputs(self, k: int) -> None:
+        """Take, from each input in turn, until loop ``k`` has what it needs.
+
+        Only the subscription being waited on is in the wait set, so messages left queued on
+        the others (a producer that runs ahead) do not wake the wait.
+        """
+        for ri, off in self.needs:
+            need = k + off
+            if self.latest[ri] >= need:
+                continue
+            start = 0.0
+            while self.latest[ri] < need:
+                if self._take_ports(ri):
+                    continue
+                if not start:
+                    start = time.monotonic()
+                self.ws.wait_one(self.r_sub[ri], POLL_S)
+                self._after_wait(start, self.remote[ri], self.r_topic[ri], need, k)
+        for si, (c, sig) in enumerate(self.s_sources):
+            start = 0.0
+            while self.s_latest[si] < k + 1:
+                if self._take_samples(si):
+                    continue
+                if not start:
+                    start = time.monotonic()
+                self.ws.wait_one(self.s_sub[si], POLL_S)
+                self._after_wait(start, c, topics.samples_topic(c, sig), k + 1, k)
+
+    def _after_wait(self, start: float, comp: str, topic: str, j: int, k: int) -> None:
+        if Stop.requested:
+            raise Interrupted
+        waited = time.monotonic() - start
+        if waited > POLL_S * 0.9:
+            self._check_alive((comp, topic, j), k, waited)
+
+    def _check_alive(self, missing: tuple[str, str, int], k: int, waited: float) -> None:
+        comp, topic, j = missing
+        ri = self.r_index.get(comp)
+        if self.count_publishers(topic) == 0 and topic in self.seen_publisher:
+            self._drain()  # it may have sent its last steps and left
+            if ri is not None and self.latest[ri] >= j:
+                return
+        pubs = self.count_publishers(topic)
+        if pubs and topic not in self.seen_publisher:
+            names = publisher_nodes(self, topic)
+            self.seen_publisher[topic] = names[0] if names else "?"
+        node = self.seen_publisher.get(topic, "")
+        who = comp + (f" (node {node})" if node and node != "?" else "")
+        got_any = ri is not None and self.latest[ri] > 0
+        if pubs == 0 and (topic in self.seen_publisher or got_any):
+            raise GraphError(f"node {self.me}: {who} is gone: no publisher left on "
+                             f"{self.resolve_topic_name(topic)}; waiting for its step {j} "
+                             f"(at step {k + 1} of {self.n_steps})")
+        limit = self.step_timeout if topic in self.seen_publisher else self.start_timeout
+        if waited > limit:
+            state = "has no publisher" if pubs == 0 else "sent nothing"
+            raise GraphError(f"node {self.me}: {who} {state} on "
+                             f"{self.resolve_topic_name(topic)} for {waited:.1f} s; waiting "
+                             f"for its step {j} (at step {k + 1} of {self.n_steps})")
+
+    # -- start -------------------------------------------------------------------------------
+    def _barrier(self) -> float:
+        """The clock master waits until every lockstep component publishes; returns t0."""
+        deadline = time.monotonic() + self.start_timeout
+        while True:
+            present = {f"{ns.rstrip('/')}/{n}" for n, ns in self.get_node_names_and_namespaces()}
+            ns = self.get_namespace().rstrip("/")
+            missing = [n for n in self.wait_for_nodes
+                       if (n if n.startswith("/") else f"{ns}/{n}") not in present]
+            missing += [t for t in self.r_topic if self.count_publishers(t) == 0]
+            if not missing:
+                break
+            if Stop.requested:
+                raise Interrupted
+            if time.monotonic() > deadline:
+                raise GraphError(f"node {self.me}: timed out after {self.start_timeout:g} s "
+                                 f"waiting for {', '.join(missing)} to start")
+            time.sleep(0.05)
+        # let the late joiners' subscriptions match (transient local covers the rest)
+        time.sleep(0.3)
+        t0 = time.time() + 0.2
+        if self.start_pub is not None:
+            self.start_pub.publish(cdr.float64_cdr(t0))
+        return t0
+
+    def _wait_start(self) -> float:
+        assert self.start_sub is not None
+        deadline = time.monotonic() + self.start_timeout
+        while True:
+            data = self.ws.take(self.start_sub)
+            if data is not None:
+                return cdr.decode_float64(data)
+            if Stop.requested:
+                raise Interrupted
+            if time.monotonic() > deadline:
+                raise GraphError(f"node {self.me}: no {topics.LOCKSTEP_START} from the clock "
+                                 f"master within {self.start_timeout:g} s (real-time mode)")
+            self.ws.wait_one(self.start_sub, POLL_S)
+
+    # -- the loop ------------------------------------------------------------------------------
+    def run(self) -> dict[str, Any]:
+        plan, h, h_ns = self.plan, self.h, self.h_ns
+        t0 = 0.0
+        if self.is_clock_master:
+            t0 = self._barrier()
+        elif self.realtime:
+            t0 = self._wait_start()
+        lags = np.zeros(self.n_steps) if self.realtime else None
+        local = plan.local
+        steppers = [c.step for c in local]
+        in_ports, in_scalars, in_samples = self.in_ports, self.in_scalars, self.in_samples
+        r_store, s_store = self.r_store, self.s_store
+        internal_lines, internal_signals = plan.internal_lines, plan.internal_signals
+        sample_feeds = [[(s.src, s.src_key, s.dst, s.dst_key) for s in internal_signals
+                         if s.samples and s.dst is c.input_samples] for c in local]
+        scalar_internal = [s for s in internal_signals if not s.samples]
+        realtime = self.realtime
+        wall0 = time.perf_counter()
+        last_diag = time.monotonic()
+        for k in range(self.n_steps):
+            if Stop.requested:
+                raise Interrupted
+            self._wait_inputs(k)
+            t = k * h
+            # inputs, by the runner's rules
+            for port, ri, idx, zc, n, init in in_ports:
+                j = k - n + 1
+                if j < 1:
+                    port.c = init
+                else:
+                    _, vel, eff = r_store[ri][j]
+                    port.c = eff[idx] - zc * vel[idx]
+            for dst, key, ri, idx, init in in_scalars:
+                dst[key] = init if k == 0 else r_store[ri][k][0][idx]
+            for dst, key, si in in_samples:
+                dst[key] = s_store[si].pop(k + 1)
+            for line in internal_lines:
+                line.a.c = line.to_a[0]
+                line.b.c = line.to_b[0]
+            for s in scalar_internal:
+                s.dst[s.dst_key] = s.src[s.src_key]
+            for step, feeds in zip(steppers, sample_feeds, strict=True):
+                for src, skey, dst, dkey in feeds:
+                    dst[dkey] = src[skey]
+                step(t, h)
+            for line in internal_lines:
+                line.to_a.append(line.b.wave_out())
+                line.to_b.append(line.a.wave_out())
+            j = k + 1
+            stamp = j * h_ns
+            if realtime:
+                target = t0 + j * h
+                delay = target - time.time()
+                if delay > 0:
+                    time.sleep(delay)
+            self._publish(k, t, stamp)
+            if realtime:
+                lags[k] = time.time() - target
+            if k % 200 == 0:
+                self._prune(k)
+                now = time.monotonic()
+                if now - last_diag > 0.5:
+                    last_diag = now
+                    self._diagnostics(j, time.perf_counter() - wall0, lags, final=False)
+        wall = time.perf_counter() - wall0
+        self._diagnostics(self.n_steps, wall, lags, final=True)
+        self._finish()
+        return self._summary(wall, lags)
+
+    def _publish(self, k: int, t: float, stamp: int) -> None:
+        for comp, ports, n_out, codec, pub in self.out_ports:
+            outs = list(comp.outputs.values())
+            pub.publish(codec.encode(stamp, [NAN] * len(ports) + outs,
+                                     [p.f for p in ports] + [NAN] * n_out,
+                                     [p.e for p in ports] + [NAN] * n_out))
+        for comp, sig, rate, codec, pub in self.out_samples:
+            pub.publish(codec.encode(t, rate, comp.samples[sig]))
+        if self.clock_pub is not None and (k + 1) % self.clock_every == 0:
+            self.clock_pub.publish(cdr.clock_cdr(stamp))
+        for outputs, key, pub in self.out_scalars:
+            pub.publish(cdr.float64_cdr(outputs[key]))
+        for entry in self.out_pressure:
+            comp, frame, var, rate, count, pub, raw = entry
+            for value in comp.samples["out"]:
+                count += 1
+                pub.publish(cdr.fluid_pressure_cdr(round(count * 1e9 / rate), float(value),
+                                                   frame, var))
+            entry[4] = count
+            if raw is not None:
+                rpub, rcodec, rrate = raw
+                rpub.publish(rcodec.encode(t, rrate, comp.samples["raw"]))
+
+    def _prune(self, k: int) -> None:
+        horizon = k - 2 * self.window - 10
+        for store in self.r_store:
+            for j in [j for j in store if j < horizon]:
+                del store[j]
+
+    def _stats(self, lags: np.ndarray | None, n: int) -> dict[str, float]:
+        if lags is None or n == 0:
+            return {}
+        done = lags[:n] * 1e3
+        return {"lag_p50_ms": float(np.percentile(done, 50)),
+                "lag_p99_ms": float(np.percentile(done, 99)),
+                "lag_max_ms": float(done.max())}
+
+    def _diagnostics(self, j: int, wall: float, lags: np.ndarray | None, final: bool) -> None:
+        stats = {"step": j, "steps": self.n_steps, "sim_time_s": j * self.h,
+                 "real_time_factor": (j * self.h / wall) if wall > 0 else 0.0,
+                 "mode": "realtime" if self.realtime else "fast", **self._stats(lags, j)}
+        status = DiagnosticStatus(
+            level=DiagnosticStatus.OK, name=f"{self.me}: lockstep",
+            hardware_id=",".join(c.name for c in self.plan.local),
+            message="done" if final else "running",
+            values=[KeyValue(key=key, value=f"{v:.6g}" if isinstance(v, float) else str(v))
+                    for key, v in stats.items()])
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(j * self.h_ns, 1_000_000_000)
+        self.diag_pub.publish(msg)
+
+    def _finish(self) -> None:
+        """Stay until every neighbour has its last step, and our data is acknowledged."""
+        end = time.monotonic() + self.step_timeout
+        while True:
+            self._drain()
+            behind = [self.remote[i] for i, j in enumerate(self.latest) if j < self.n_steps]
+            if not behind or time.monotonic() > end or Stop.requested:
+                break
+            if any(self.count_publishers(self.r_topic[self.r_index[c]]) == 0 for c in behind):
+                break  # it finished and left (its last step reached us) or died
+            self.ws.wait(POLL_S)
+        for pub in self.publishers:
+            pub.wait_for_all_acked(Duration(seconds=2.0))
+
+    def _summary(self, wall: float, lags: np.ndarray | None) -> dict[str, Any]:
+        return {"node": self.me, "components": [c.name for c in self.plan.local],
+                "steps": self.n_steps, "exchange_step": self.h, "wall_s": wall,
+                "real_time_factor": self.n_steps * self.h / wall if wall > 0 else 0.0,
+                "realtime": self.realtime, **self._stats(lags, self.n_steps)}
+
+
+def default_component(rig: Rig, kinds: Sequence[str], node: str) -> str:
+    """The one component of ``kinds`` in the rig (when parameter ``component`` is unset)."""
+    found = [n for n, c in rig.components.items() if c.kind in kinds]
+    if len(found) != 1 or not kinds:
+        what = f"of kind {'/'.join(kinds)} " if kinds else ""
+        raise GraphError(f"node {node}: set parameter 'component' (the rig has "
+                         f"{len(found) if kinds else 'no default'} component(s) {what}"
+                         f"{'(' + ', '.join(found) + ')' if found else ''})")
+    return found[0]
+
+
+def main_for(node_name: str, kinds: Sequence[str], args: Sequence[str] | None = None) -> int:
+    """The body of every lockstep executable (``pump_node``, ``valve_node``, ...)."""
+    def body(_argv: Sequence[str]) -> int:
+        node = LockstepNode(node_name, kinds)
+        try:
+            prof_dir = os.environ.get("HYDRIG_PROFILE_DIR")
+            if prof_dir:  # developer aid: a cProfile of the step loop per node
+                import cProfile
+
+                prof = cProfile.Profile()
+                summary = prof.runcall(node.run)
+                prof.dump_stats(os.path.join(prof_dir, node.get_name() + ".prof"))
+            else:
+                summary = node.run()
+            print_summary(summary)
+        finally:
+            node.destroy_node()
+        return 0
+
+    return run_main(f"{node_name}_node", body, args)
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    return main_for("lockstep", (), args)

@@ -1,0 +1,137 @@
+"""Rig YAML -> the graph's processes and a ROS 2 params file (``rig_params``).
+
+    rig_params hydraulic_sim_pkg/config/thesis_rig.yaml -o thesis_params.yaml [--realtime]
+
+One process per component, named after it, with the executable of its kind; a tank (a
+boundary condition with one line) is hosted in the node of the component it connects to,
+which saves a process and a DDS hop per step on a 2-core machine (``--separate-tanks`` gives it
+its own). ROS-free: the launcher and this command share it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from ..errors import HydrigError
+from ..sim.config import load_config
+from ..sim.rig import Rig, build_rig
+
+EXECUTABLE_OF_KIND = {
+    "command": "command_node",
+    "pump": "pump_node",
+    "valve": "valve_node",
+    "cylinder": "actuator_node",
+    "telescopic": "actuator_node",
+    "sensor": "pressure_sensor_node",
+    "impact": "impact_node",
+    "tank": "tank_node",
+}
+
+
+@dataclass
+class ProcessSpec:
+    """One lockstep process: its node name, executable and parameters."""
+
+    name: str
+    executable: str
+    components: list[str]
+    parameters: dict[str, Any] = field(default_factory=dict)
+
+
+def plan_processes(rig: Rig, *, absent: Sequence[str] = (), separate_tanks: bool = False
+                   ) -> list[ProcessSpec]:
+    host: dict[str, str] = {}
+    if not separate_tanks:
+        for name, comp in rig.components.items():
+            if comp.kind != "tank":
+                continue
+            peers = [c.b[0] if c.a[0] == name else c.a[0] for c in rig.connections
+                     if name in (c.a[0], c.b[0])]
+            if len(set(peers)) == 1 and rig.components[peers[0]].kind != "tank":
+                host[name] = peers[0]
+    procs: dict[str, ProcessSpec] = {}
+    for name, comp in rig.components.items():
+        if name in absent or name in host:
+            continue
+        exe = EXECUTABLE_OF_KIND.get(comp.kind, "lockstep_node")
+        procs[name] = ProcessSpec(name, exe, [name])
+    for tank, peer in host.items():
+        if peer in procs and tank not in absent:
+            procs[peer].components.append(tank)
+        elif tank not in absent:
+            procs[tank] = ProcessSpec(tank, "tank_node", [tank])
+    return list(procs.values())
+
+
+def node_parameters(config: str | Path, spec: ProcessSpec, *, duration: float = 0.0,
+                    realtime: bool = False, absent: Sequence[str] = (),
+                    overrides: Sequence[str] = (), extra: dict[str, Any] | None = None
+                    ) -> dict[str, Any]:
+    params: dict[str, Any] = {
+        "config": str(Path(config).resolve()),
+        "components": ",".join(spec.components),
+        "duration": float(duration),
+        "realtime": bool(realtime),
+        "absent": ",".join(absent),
+        "overrides": ";".join(overrides),
+    }
+    params.update(extra or {})
+    return params
+
+
+def params_document(config: str | Path, procs: Sequence[ProcessSpec], *,
+                    namespace: str = "", **kw: Any) -> dict[str, Any]:
+    """The params-file mapping: ``{/ns/node: {ros__parameters: {...}}}``."""
+    ns = "/" + namespace.strip("/") if namespace.strip("/") else ""
+    doc: dict[str, Any] = {}
+    for spec in procs:
+        spec.parameters = node_parameters(config, spec, **kw)
+        doc[f"{ns}/{spec.name}"] = {"ros__parameters": spec.parameters}
+    return doc
+
+
+def write_params(path: str | Path, doc: dict[str, Any]) -> None:
+    Path(path).write_text(yaml.safe_dump(doc, sort_keys=False))
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="rig_params", description=__doc__.splitlines()[0])
+    ap.add_argument("config")
+    ap.add_argument("-o", "--output", help="params file to write (default: stdout)")
+    ap.add_argument("--duration", type=float, default=0.0, help="s (0: the config's)")
+    ap.add_argument("--realtime", action="store_true")
+    ap.add_argument("--namespace", default="")
+    ap.add_argument("--absent", default="", help="components not run (comma separated)")
+    ap.add_argument("--separate-tanks", action="store_true")
+    ap.add_argument("--set", dest="overrides", action="append", default=[],
+                    metavar="KEY=VALUE")
+    a = ap.parse_args(argv)
+    try:
+        absent = [s for s in a.absent.split(",") if s]
+        rig = build_rig(load_config(a.config, a.overrides))
+        procs = plan_processes(rig, absent=absent, separate_tanks=a.separate_tanks)
+        doc = params_document(a.config, procs, namespace=a.namespace, duration=a.duration,
+                              realtime=a.realtime, absent=absent, overrides=a.overrides)
+    except HydrigError as exc:
+        print(f"rig_params: error: {exc}", file=sys.stderr)
+        return 1
+    text = yaml.safe_dump(doc, sort_keys=False)
+    if a.output:
+        Path(a.output).write_text(text)
+        for spec in procs:
+            print(f"{spec.name}: {spec.executable} ({', '.join(spec.components)})",
+                  file=sys.stderr)
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,7 @@
+"""placeholder"""
+
+from __future__ import annotations
+
+
+def main() -> int:
+    raise SystemExit("not yet")

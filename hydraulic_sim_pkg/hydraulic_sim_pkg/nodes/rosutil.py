@@ -1,0 +1,148 @@
+"""Small rclpy helpers shared by the nodes: a raw-message wait set, stop signals, main().
+
+The step loops do not use executors or ``spin_once`` (DESIGN.md, "Measured on this
+machine"): they wait on an rclpy wait set and take serialised messages straight from the
+subscriptions' handles.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import signal
+import sys
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+
+from ..errors import GraphError, HydrigError
+
+
+class Stop:
+    """SIGINT / SIGTERM set a flag that the loops poll (rclpy's own handlers are off)."""
+
+    requested = False
+    signum = 0
+
+    @classmethod
+    def install(cls) -> None:
+        def handler(signum: int, _frame: Any) -> None:
+            cls.requested = True
+            cls.signum = signum
+
+        signal.signal(signal.SIGINT, handler)
+        signal.signal(signal.SIGTERM, handler)
+
+
+class Interrupted(Exception):
+    """Raised inside a loop when a stop was requested."""
+
+
+def msg_class(msgtype: str) -> type:
+    """``'sensor_msgs/msg/JointState'`` -> the rclpy message class."""
+    pkg, kind, name = msgtype.split("/")
+    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+
+
+class RawWaitSet:
+    """Subscriptions taken raw (CDR bytes) through one rclpy wait set, no executor."""
+
+    def __init__(self, node: Node) -> None:
+        self.node = node
+        self.subs: list[Any] = []
+        self._handles: list[Any] = []
+        self._ws: Any = None
+        self._single: dict[int, Any] = {}
+
+    def add(self, msgtype: type, topic: str, qos: Any) -> int:
+        """Subscribe; returns the subscription's index (messages are taken with ``take``)."""
+        sub = self.node.create_subscription(msgtype, topic, lambda _m: None, qos, raw=True)
+        self.subs.append(sub)
+        self._handles.append(sub.handle)
+        self._ws = None
+        return len(self.subs) - 1
+
+    def take(self, index: int) -> bytes | None:
+        sub = self.subs[index]
+        got = self._handles[index].take_message(sub.msg_type, True)
+        return None if got is None else got[0]
+
+    def wait_one(self, index: int, timeout_s: float) -> None:
+        """Block until subscription ``index`` has data or ``timeout_s`` passes."""
+        ctx = self.node.context
+        ws = self._single.get(index)
+        h = self._handles[index]
+        with ctx.handle, h:
+            if ws is None:
+                ws = self._single[index] = _rclpy.WaitSet(1, 0, 0, 0, 0, 0, ctx.handle)
+            ws.clear_entities()
+            ws.add_subscription(h)
+            ws.wait(int(timeout_s * 1e9))
+
+    def wait(self, timeout_s: float) -> None:
+        """Block until a subscription has data or ``timeout_s`` passes."""
+        ctx = self.node.context
+        with ctx.handle:
+            if self._ws is None:
+                self._ws = _rclpy.WaitSet(len(self._handles), 0, 0, 0, 0, 0, ctx.handle)
+            ws = self._ws
+            ws.clear_entities()
+            for h in self._handles:
+                with h:
+                    ws.add_subscription(h)
+            ws.wait(int(timeout_s * 1e9))
+
+
+def wait_until(cond: Callable[[], bool], timeout_s: float, what: str, node: str,
+               poll_s: float = 0.05) -> None:
+    """Poll ``cond`` until true; GraphError naming ``node`` and ``what`` on timeout."""
+    end = time.monotonic() + timeout_s
+    while not cond():
+        if Stop.requested:
+            raise Interrupted
+        if time.monotonic() > end:
+            raise GraphError(f"node {node}: timed out after {timeout_s:g} s waiting for {what}")
+        time.sleep(poll_s)
+
+
+def publisher_nodes(node: Node, topic: str) -> list[str]:
+    """Names of the nodes publishing ``topic`` (resolved with the node's namespace)."""
+    name = node.resolve_topic_name(topic)
+    return [f"{i.node_namespace.rstrip('/')}/{i.node_name}"
+            for i in node.get_publishers_info_by_topic(name)]
+
+
+def print_summary(summary: dict[str, Any]) -> None:
+    """One JSON line on stdout, prefixed, for the launcher and the benchmark."""
+    print("HYDRIG_SUMMARY " + json.dumps(summary), flush=True)
+
+
+def run_main(name: str, body: Callable[[Sequence[str]], int | None],
+             args: Sequence[str] | None = None) -> int:
+    """main() of every node: rclpy init, Ctrl-C / SIGTERM and external shutdown as a normal
+    end, HydrigError (GraphError, ConfigError) reported on stderr with exit code 1."""
+    argv = list(sys.argv if args is None else args)
+    Stop.install()
+    try:
+        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    except Exception as exc:  # a bad --ros-args line
+        print(f"{name}: error: {exc}", file=sys.stderr, flush=True)
+        return 2
+    rc = 0
+    try:
+        rc = int(body(argv) or 0)
+    except (KeyboardInterrupt, ExternalShutdownException, Interrupted):
+        rc = 0
+    except HydrigError as exc:
+        print(f"{name}: error: {type(exc).__name__}: {exc}", file=sys.stderr, flush=True)
+        rc = 1
+    finally:
+        if rclpy.ok():
+            rclpy.try_shutdown()
+    return rc
