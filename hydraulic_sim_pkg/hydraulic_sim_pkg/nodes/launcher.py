@@ -212,6 +212,8 @@ def launch(a: argparse.Namespace) -> int:
             launcher.start(spec.name, "lockstep", [
                 executable(spec.executable), "--ros-args", "-r", f"__node:={spec.name}",
                 *ns_args, "--params-file", str(params_file)])
+        (log_dir / "pids.json").write_text(json.dumps(
+            {c.name: c.proc.pid for c in launcher.children}))
         print(f"run_rig: {len(procs)} lockstep nodes "
               f"({', '.join(f'{p.name}[{p.executable}]' for p in procs)}); logs in {log_dir}",
               file=sys.stderr, flush=True)

@@ -65,7 +65,7 @@ class LockstepNode(Node):
         self.declare_parameter("duration", 0.0)
         self.declare_parameter("realtime", False)
         self.declare_parameter("window", qos.LOCKSTEP_WINDOW)
-        self.declare_parameter("step_timeout", 10.0)
+        self.declare_parameter("step_timeout", 5.0)
         self.declare_parameter("start_timeout", 60.0)
         self.declare_parameter("publish_raw", False)
         self.declare_parameter("clock", "auto")  # auto | true | false
@@ -281,7 +281,8 @@ class LockstepNode(Node):
                              f"(at step {k + 1} of {self.n_steps})")
         limit = self.step_timeout if topic in self.seen_publisher else self.start_timeout
         if waited > limit:
-            state = "has no publisher" if pubs == 0 else "sent nothing"
+            state = ("has no publisher" if pubs == 0 else
+                     "sent nothing (stalled, or killed without leaving the graph)")
             raise GraphError(f"node {self.me}: {who} {state} on "
                              f"{self.resolve_topic_name(topic)} for {waited:.1f} s; waiting "
                              f"for its step {j} (at step {k + 1} of {self.n_steps})")

@@ -1,0 +1,177 @@
+"""The node graph (separate processes, real DDS) against the in-process runner."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+CONFIG = REPO / "hydraulic_sim_pkg" / "config" / "thesis_rig.yaml"
+DURATION = 1.5
+
+pytestmark = pytest.mark.ros
+
+
+def graph_env() -> dict[str, str]:
+    env = dict(os.environ)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env["ROS_DOMAIN_ID"] = str(1 + os.getpid() % 100)
+    return env
+
+
+def launch(tmp: Path, *args: str) -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, "-m", "hydraulic_sim_pkg.nodes.launcher", str(CONFIG),
+         "--log-dir", str(tmp / "logs"), *args],
+        env=graph_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+@pytest.fixture(scope="module")
+def graph_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path, str]:
+    tmp = tmp_path_factory.mktemp("graph")
+    bag = tmp / "run"
+    proc = launch(tmp, "--duration", str(DURATION), "--record", str(bag))
+    try:
+        out, _ = proc.communicate(timeout=90)
+    finally:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+            proc.wait(timeout=30)
+    assert proc.returncode == 0, out
+    return bag, tmp / "logs", out
+
+
+@pytest.fixture(scope="module")
+def reference():
+    from hydraulic_sim_pkg.sim.config import load_config
+    from hydraulic_sim_pkg.sim.runner import run
+
+    return run(load_config(CONFIG), DURATION, stream=True)
+
+
+def joint_series(bag: Path, topic: str) -> dict[str, np.ndarray]:
+    from hydraulic_sim_pkg.io.bagfile import read_bag
+
+    msgs = [m for _, m in read_bag(bag, [topic])[topic]]
+    names = list(msgs[0].name)
+    out: dict[str, np.ndarray] = {"stamp": np.array(
+        [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in msgs])}
+    for i, n in enumerate(names):
+        out[f"{n}.e"] = np.array([m.effort[i] for m in msgs])
+        out[f"{n}.f"] = np.array([m.velocity[i] for m in msgs])
+        out[n] = np.array([m.position[i] for m in msgs])
+    return out
+
+
+def close(a: np.ndarray, b: np.ndarray) -> None:
+    scale = max(float(np.max(np.abs(b))), 1e-12)
+    np.testing.assert_allclose(a, b, rtol=1e-6, atol=1e-6 * scale)
+
+
+def test_graph_equals_in_process(graph_run, reference) -> None:
+    bag, _, _ = graph_run
+    n = round(DURATION / 1e-3)
+    cyl = joint_series(bag, "/cylinder/ports")
+    assert len(cyl["stamp"]) == n
+    np.testing.assert_allclose(cyl["stamp"], np.arange(1, n + 1) * 1e-3, atol=1e-9)
+    for key in ("x", "v", "p_a", "p_b", "A.e", "A.f", "B.e"):
+        close(cyl[key], reference[f"cylinder.{key}"][1:])
+    assert np.ptp(cyl["x"]) > 1e-3 and np.ptp(cyl["p_a"]) > 1e5  # it moved
+    pump = joint_series(bag, "/pump/ports")
+    close(pump["P.e"], reference["pump.P.e"][1:])
+    valve = joint_series(bag, "/valve/ports")
+    for key in ("P.e", "A.f", "spool"):
+        close(valve[key], reference[f"valve.{key}"][1:])
+
+
+def test_transducer_emulator_equals_in_process(graph_run, reference) -> None:
+    from hydraulic_sim_pkg.io.bagfile import read_fluid_pressure
+
+    bag, _, _ = graph_run
+    t, p = read_fluid_pressure(bag, ["/sensor/pressure"])["/sensor/pressure"]
+    ref = reference["sensor.out"]
+    assert len(p) == len(ref) == round(DURATION * 1000)
+    close(p, ref)
+    np.testing.assert_allclose(t, reference.sample_time("sensor.out"), atol=1e-9)
+
+
+def test_bag_holds_published_values(graph_run) -> None:
+    from hydraulic_sim_pkg.io.bagfile import bag_topics, read_bag
+
+    bag, logs, _ = graph_run
+    types = bag_topics(bag)
+    assert types["/cylinder/ports"] == "sensor_msgs/msg/JointState"
+    assert types["/sensor/pressure"] == "sensor_msgs/msg/FluidPressure"
+    assert types["/clock"] == "rosgraph_msgs/msg/Clock"
+    assert types["/valve/command"] == "std_msgs/msg/Float64"
+    data = read_bag(bag, ["/valve/command", "/command/ports", "/cylinder/samples/p_a"])
+    cmd = [m.data for _, m in data["/valve/command"]]
+    u = [m.position[0] for _, m in data["/command/ports"]]
+    assert cmd == u and max(u) == 10.0  # the step command, as published
+    batches = data["/cylinder/samples/p_a"]
+    assert len(batches) == round(DURATION / 1e-3)
+    assert batches[0][1].layout.data_offset == 2 and len(batches[0][1].data) == 12
+    summary = {}
+    for line in (logs / "bag_recorder.log").read_text().splitlines():
+        if line.startswith("HYDRIG_SUMMARY "):
+            summary = json.loads(line.split(" ", 1)[1])
+    for topic, count in summary["messages"].items():
+        if topic != "/diagnostics":
+            assert len(read_bag(bag, [topic])[topic]) == count
+
+
+def test_killed_node_stops_its_neighbours(tmp_path: Path) -> None:
+    from hydraulic_sim_pkg.io.bagfile import read_bag
+
+    bag = tmp_path / "killed"
+    proc = launch(tmp_path, "--duration", "60", "--record", str(bag), "--grace", "20")
+    logs = tmp_path / "logs"
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not (logs / "pids.json").exists():
+            time.sleep(0.2)
+        time.sleep(8.0)  # the nodes started and are stepping
+        pid = json.loads((logs / "pids.json").read_text())["cylinder"]
+        os.kill(pid, signal.SIGKILL)
+        killed_at = time.monotonic()
+        out, _ = proc.communicate(timeout=60)
+        took = time.monotonic() - killed_at
+    finally:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGTERM)
+            proc.wait(timeout=30)
+    assert proc.returncode == 1, out
+    assert took < 20.0
+    for neighbour in ("valve", "sensor"):
+        text = (logs / f"{neighbour}.log").read_text()
+        assert "GraphError" in text and "cylinder" in text, text
+        assert "gone" in text or "sent nothing" in text, text
+    msgs = read_bag(bag, ["/valve/ports"])["/valve/ports"]
+    assert len(msgs) > 100  # what was written before the failure is readable
+
+
+def test_installed_layout_resolves_like_ros2_run() -> None:
+    from ament_index_python.packages import get_package_prefix, get_package_share_directory
+
+    prefix = Path(get_package_prefix("hydraulic_sim_pkg"))
+    assert (prefix / "share" / "ament_index" / "resource_index" / "packages" /
+            "hydraulic_sim_pkg").exists()
+    assert (Path(get_package_share_directory("hydraulic_sim_pkg")) / "package.xml").exists()
+    for exe in ("pump_node", "valve_node", "actuator_node", "pressure_sensor_node",
+                "impact_node", "command_node", "residual_monitor_node", "bag_recorder",
+                "bag_player", "lockstep_node", "pressure_replay_driver"):
+        path = prefix / "lib" / "hydraulic_sim_pkg" / exe
+        assert path.is_file() and os.access(path, os.X_OK), path
+    from hydraulic_sim_pkg.nodes.launcher import executable
+
+    assert executable("pump_node") == str(prefix / "lib" / "hydraulic_sim_pkg" / "pump_node")
+    msgs_prefix = Path(get_package_prefix("hydraulic_msgs_py"))
+    assert (msgs_prefix / "share" / "hydraulic_msgs_py" / "README.md").exists()
