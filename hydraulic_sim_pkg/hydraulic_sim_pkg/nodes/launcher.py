@@ -126,10 +126,17 @@ def recorder_topics(procs: Sequence[ProcessSpec], rig: Any) -> list[str]:
     from hydraulic_msgs_py import topics as t
 
     out = [f"{t.CLOCK}:{t.CLOCK_TYPE}:clock", f"{t.DIAGNOSTICS}:{t.DIAGNOSTIC_ARRAY}:diagnostics"]
+    from .plan import is_pure_sink, read_remotely
+
     running = {c for p in procs for c in p.components}
+    for proc in procs:
+        for i, name in enumerate(proc.components):
+            if is_pure_sink(rig, name) or (i > 0 and not read_remotely(rig, name,
+                                                                       set(proc.components))):
+                continue  # publishes no JointState (see LockstepNode)
+            out.append(f"{t.ports_topic(name)}:{t.JOINT_STATE}:exchange")
     for name in running:
         comp = rig.components[name]
-        out.append(f"{t.ports_topic(name)}:{t.JOINT_STATE}:exchange")
         if comp.kind == "sensor":
             out.append(f"{t.pressure_topic(name)}:{t.FLUID_PRESSURE}:sensor_publish")
     for s in rig.signals:

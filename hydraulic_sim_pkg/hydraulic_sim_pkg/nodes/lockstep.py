@@ -79,7 +79,8 @@ class LockstepNode(Node):
                              "required")
         overrides = split_list(str(p("overrides").value), ";")
         comps = split_list(str(p("components").value)) or split_list(str(p("component").value))
-        self.rig: Rig = build_rig(load_config(config, overrides))
+        cfg = load_config(config, overrides)
+        self.rig: Rig = build_rig(cfg)
         self.me = self.get_fully_qualified_name()
         if not comps:
             comps = [default_component(self.rig, kinds, self.me)]
@@ -97,11 +98,23 @@ class LockstepNode(Node):
         clock = str(p("clock").value).lower()
         self.is_clock_master = (any(c.kind == "command" for c in self.plan.local)
                                 if clock == "auto" else clock in ("true", "1", "yes"))
+        self._warm_up(cfg)
         self.publish_raw = bool(p("publish_raw").value)
         self.publish_hosted = bool(p("publish_hosted").value)
         self.clock_every = max(1, int(p("clock_every").value))
         self.wait_for_nodes = split_list(str(p("wait_for_nodes").value))
         self._make_io()
+
+    def _warm_up(self, cfg: Any) -> None:
+        """Step a throw-away copy of our components once, so that compiled kernels (numba)
+        are loaded before the run and the first real step is not seconds late."""
+        spare = build_rig(cfg)
+        for comp in self.plan.local:
+            twin = spare.components[comp.name]
+            for key, values in comp.input_samples.items():
+                twin.input_samples[key] = np.full(10, self.rig.initial_pressure)
+                del values
+            twin.step(0.0, self.rig.exchange_step)
 
     # -- set-up -------------------------------------------------------------------------------
     def _make_io(self) -> None:
