@@ -358,6 +358,7 @@ class LockstepNode(Node):
         scalar_internal = [s for s in internal_signals if not s.samples]
         realtime = self.realtime
         wall0 = time.perf_counter()
+        self.t_start = time.time()
         last_diag = time.monotonic()
         for k in range(self.n_steps):
             if Stop.requested:
@@ -405,6 +406,7 @@ class LockstepNode(Node):
                     last_diag = now
                     self._diagnostics(j, time.perf_counter() - wall0, lags, final=False)
         wall = time.perf_counter() - wall0
+        self.t_end = time.time()
         self._diagnostics(self.n_steps, wall, lags, final=True)
         self._finish()
         return self._summary(wall, lags)
@@ -478,7 +480,10 @@ class LockstepNode(Node):
         return {"node": self.me, "components": [c.name for c in self.plan.local],
                 "steps": self.n_steps, "exchange_step": self.h, "wall_s": wall,
                 "real_time_factor": self.n_steps * self.h / wall if wall > 0 else 0.0,
-                "realtime": self.realtime, **self._stats(lags, self.n_steps)}
+                "realtime": self.realtime, "clock_master": self.is_clock_master,
+                "t_start": self.t_start, "t_end": self.t_end,
+                "lag_std_ms": float(np.std(lags) * 1e3) if lags is not None else None,
+                **self._stats(lags, self.n_steps)}
 
 
 def default_component(rig: Rig, kinds: Sequence[str], node: str) -> str:
