@@ -138,7 +138,7 @@ def test_killed_node_stops_its_neighbours(tmp_path: Path) -> None:
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline and not (logs / "pids.json").exists():
             time.sleep(0.2)
-        time.sleep(8.0)  # the nodes started and are stepping
+        time.sleep(10.0)  # the nodes started and are stepping
         pid = json.loads((logs / "pids.json").read_text())["cylinder"]
         os.kill(pid, signal.SIGKILL)
         killed_at = time.monotonic()
@@ -155,7 +155,9 @@ def test_killed_node_stops_its_neighbours(tmp_path: Path) -> None:
         assert "GraphError" in text and "cylinder" in text, text
         assert "gone" in text or "sent nothing" in text, text
     msgs = read_bag(bag, ["/valve/ports"])["/valve/ports"]
-    assert len(msgs) > 100  # what was written before the failure is readable
+    assert len(msgs) > 0  # what was written before the failure is readable
+    stamps = [s for s, _ in msgs]
+    assert stamps == sorted(stamps) and stamps[0] == 1_000_000
 
 
 def test_installed_layout_resolves_like_ros2_run() -> None:

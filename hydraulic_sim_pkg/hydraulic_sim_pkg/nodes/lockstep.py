@@ -72,6 +72,7 @@ class LockstepNode(Node):
         self.declare_parameter("clock_every", 10)  # publish /clock every n steps
         self.declare_parameter("publish_hosted", False)
         self.declare_parameter("wait_for_nodes", "")
+        self.declare_parameter("sink_batch", 0)  # 0: 10 as fast as possible, 1 in real time
         p = self.get_parameter
         config = str(p("config").value)
         if not config:
@@ -103,6 +104,8 @@ class LockstepNode(Node):
         self.publish_hosted = bool(p("publish_hosted").value)
         self.clock_every = max(1, int(p("clock_every").value))
         self.wait_for_nodes = split_list(str(p("wait_for_nodes").value))
+        batch = int(p("sink_batch").value)
+        self.sink_batch = batch if batch > 0 else (1 if self.realtime else 10)
         self._make_io()
 
     def _warm_up(self, cfg: Any) -> None:
@@ -340,6 +343,48 @@ class LockstepNode(Node):
             self.ws.wait_one(self.start_sub, POLL_S)
 
     # -- the loop ------------------------------------------------------------------------------
+    def _is_batchable_sink(self) -> bool:
+        """A lone deferrable sink (the transducer) fed only by remote sample streams."""
+        local = self.plan.local
+        return (self.sink_batch > 1 and len(local) == 1 and local[0].deferrable
+                and not self.out_ports and not self.out_samples and not self.in_ports
+                and not self.in_scalars and not self.is_clock_master and bool(self.in_samples))
+
+    def _run_sink(self, t0: float, lags: np.ndarray | None) -> None:
+        """Step a chunk-invariant sink once per block of ``sink_batch`` exchange steps.
+
+        The transducer gives the same numbers fed step by step or in blocks (its docstring;
+        ``sim.runner`` feeds it the whole run at once), so the node gathers its input
+        batches and steps it per block: its per-call overhead is paid once per block. The
+        FluidPressure stamps are the samples' own times either way; in real time the block is
+        1 step (no added lag) unless set otherwise.
+        """
+        comp = self.plan.local[0]
+        h, b = self.h, self.sink_batch
+        chunks: list[list[np.ndarray]] = [[] for _ in self.in_samples]
+        first = 0
+        for k in range(self.n_steps):
+            if Stop.requested:
+                raise Interrupted
+            self._wait_inputs(k)
+            for i, (_, _, si) in enumerate(self.in_samples):
+                chunks[i].append(self.s_store[si].pop(k + 1))
+            if k + 1 - first < b and k + 1 < self.n_steps:
+                continue
+            for i, (dst, key, _) in enumerate(self.in_samples):
+                dst[key] = np.concatenate(chunks[i])
+                chunks[i].clear()
+            comp.step(first * h, (k + 1 - first) * h)
+            if self.realtime:
+                delay = t0 + (k + 1) * h - time.time()
+                if delay > 0:
+                    time.sleep(delay)
+            self._publish(first, first * h, (k + 1) * self.h_ns)
+            if lags is not None:
+                now = time.time()
+                lags[first:k + 1] = now - (t0 + np.arange(first + 1, k + 2) * h)
+            first = k + 1
+
     def run(self) -> dict[str, Any]:
         plan, h, h_ns = self.plan, self.h, self.h_ns
         t0 = 0.0
@@ -359,8 +404,9 @@ class LockstepNode(Node):
         realtime = self.realtime
         wall0 = time.perf_counter()
         self.t_start = time.time()
+        cpu0 = time.process_time()
         last_diag = time.monotonic()
-        for k in range(self.n_steps):
+        for k in range(0 if self._is_batchable_sink() else self.n_steps):
             if Stop.requested:
                 raise Interrupted
             self._wait_inputs(k)
@@ -405,8 +451,11 @@ class LockstepNode(Node):
                 if now - last_diag > 0.5:
                     last_diag = now
                     self._diagnostics(j, time.perf_counter() - wall0, lags, final=False)
+        if self._is_batchable_sink():
+            self._run_sink(t0, lags)
         wall = time.perf_counter() - wall0
         self.t_end = time.time()
+        self.cpu_s = time.process_time() - cpu0
         self._diagnostics(self.n_steps, wall, lags, final=True)
         self._finish()
         return self._summary(wall, lags)
@@ -481,7 +530,7 @@ class LockstepNode(Node):
                 "steps": self.n_steps, "exchange_step": self.h, "wall_s": wall,
                 "real_time_factor": self.n_steps * self.h / wall if wall > 0 else 0.0,
                 "realtime": self.realtime, "clock_master": self.is_clock_master,
-                "t_start": self.t_start, "t_end": self.t_end,
+                "t_start": self.t_start, "t_end": self.t_end, "cpu_s": self.cpu_s,
                 "lag_std_ms": float(np.std(lags) * 1e3) if lags is not None else None,
                 **self._stats(lags, self.n_steps)}
 
