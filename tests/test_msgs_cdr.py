@@ -7,6 +7,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.ros
+
 from hydraulic_msgs_py import cdr, topics
 
 rclpy_ser = pytest.importorskip("rclpy.serialization")
@@ -38,8 +40,7 @@ def test_joint_state_round_trip(frame: str, names: list[str]) -> None:
 
 
 def test_joint_state_other_order_and_missing() -> None:
-    msg = JointState(name=["B", "A"], position=[NAN, NAN], velocity=[2.0, 1.0],
-                     effort=[20.0, 10.0])
+    msg = JointState(name=["B", "A"], position=[NAN, NAN], velocity=[2.0, 1.0], effort=[20.0, 10.0])
     codec = cdr.JointStateCodec(["A", "B"])
     _, _, vel, eff = codec.decode(rclpy_ser.serialize_message(msg))
     assert vel == (1.0, 2.0) and eff == (10.0, 20.0)
@@ -72,7 +73,11 @@ def test_small_messages() -> None:
         m = rclpy_ser.deserialize_message(data, FluidPressure)
         assert (m.fluid_pressure, m.variance, m.header.frame_id) == (1.5e6, 4.0, frame)
         assert cdr.decode_fluid_pressure(rclpy_ser.serialize_message(m)) == (
-            2_500_000, frame, 1.5e6, 4.0)
+            2_500_000,
+            frame,
+            1.5e6,
+            4.0,
+        )
         assert cdr.decode_header_stamp(data) == 2_500_000
 
 

@@ -1,0 +1,64 @@
+"""The lockstep plan and the params file, read off the rig (ROS-free parts of nodes/)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+pytestmark = pytest.mark.ros  # imports the node package (rclpy-free parts only)
+import yaml
+
+from hydraulic_sim_pkg.errors import GraphError
+from hydraulic_sim_pkg.nodes.params import main as params_main
+from hydraulic_sim_pkg.nodes.params import plan_processes
+from hydraulic_sim_pkg.nodes.plan import is_pure_sink, make_plan, progress_topic
+from hydraulic_sim_pkg.sim.config import load_config
+from hydraulic_sim_pkg.sim.rig import build_rig
+
+CONFIG = Path(__file__).resolve().parents[1] / "hydraulic_sim_pkg" / "config" / "thesis_rig.yaml"
+
+
+@pytest.fixture(scope="module")
+def rig():
+    return build_rig(load_config(CONFIG))
+
+
+def test_plan_offsets_follow_the_runner_rules(rig) -> None:
+    valve = make_plan(rig, ["valve", "tank"], window=100)
+    # pump line has 2 steps of delay (j = k - 1), cylinder lines 1 (j = k), command scalar j = k
+    assert valve.ports_offsets == {"pump": -1, "cylinder": 0, "command": 0}
+    assert len(valve.internal_lines) == 1 and len(valve.remote_ports) == 3
+    cyl = make_plan(rig, ["cylinder"], window=100)
+    assert cyl.ports_offsets == {"valve": 0, "sensor": -100}  # the sensor: window only
+    assert cyl.sample_outputs == [("cylinder", "p_a")]
+    sensor = make_plan(rig, ["sensor"], window=100)
+    assert sensor.sample_sources == [("cylinder", "p_a")]
+    assert is_pure_sink(rig, "sensor") and progress_topic(rig, "sensor") == "sensor/pressure"
+    command = make_plan(rig, ["command"], window=100)
+    assert command.ports_offsets == {"valve": -100}
+    assert command.scalar_outputs == [("command", "u", "valve", "command")]
+
+
+def test_absent_sensor_and_needed_absent(rig) -> None:
+    cyl = make_plan(rig, ["cylinder"], window=100, absent=frozenset({"sensor"}))
+    assert "sensor" not in cyl.ports_offsets and not cyl.sample_outputs
+    with pytest.raises(GraphError, match="valve"):
+        make_plan(rig, ["cylinder"], window=100, absent=frozenset({"valve"}))
+
+
+def test_processes_and_params_file(rig, tmp_path: Path) -> None:
+    procs = plan_processes(rig)
+    assert [(p.name, p.executable, p.components) for p in procs] == [
+        ("command", "command_node", ["command"]), ("pump", "pump_node", ["pump"]),
+        ("valve", "valve_node", ["valve", "tank"]),
+        ("cylinder", "actuator_node", ["cylinder"]),
+        ("sensor", "pressure_sensor_node", ["sensor"])]
+    out = tmp_path / "params.yaml"
+    assert params_main([str(CONFIG), "-o", str(out), "--namespace", "rig2", "--realtime"]) == 0
+    doc = yaml.safe_load(out.read_text())
+    assert set(doc) == {"/rig2/command", "/rig2/pump", "/rig2/valve", "/rig2/cylinder",
+                        "/rig2/sensor"}
+    p = doc["/rig2/valve"]["ros__parameters"]
+    assert p["components"] == "valve,tank" and p["realtime"] is True
+    assert Path(p["config"]) == CONFIG.resolve()
