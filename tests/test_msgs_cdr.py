@@ -7,14 +7,14 @@ from pathlib import Path
 
 import pytest
 
-pytestmark = pytest.mark.ros
-
 from hydraulic_msgs_py import cdr, topics
 
 rclpy_ser = pytest.importorskip("rclpy.serialization")
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import FluidPressure, JointState  # noqa: E402
 from std_msgs.msg import Float64, Float64MultiArray  # noqa: E402
+
+pytestmark = pytest.mark.ros
 
 NAN = math.nan
 

@@ -5,8 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-
-pytestmark = pytest.mark.ros  # imports the node package (rclpy-free parts only)
 import yaml
 
 from hydraulic_sim_pkg.errors import GraphError
@@ -15,6 +13,8 @@ from hydraulic_sim_pkg.nodes.params import plan_processes
 from hydraulic_sim_pkg.nodes.plan import is_pure_sink, make_plan, progress_topic
 from hydraulic_sim_pkg.sim.config import load_config
 from hydraulic_sim_pkg.sim.rig import build_rig
+
+pytestmark = pytest.mark.ros  # imports the node package (rclpy-free parts only)
 
 CONFIG = Path(__file__).resolve().parents[1] / "hydraulic_sim_pkg" / "config" / "thesis_rig.yaml"
 
