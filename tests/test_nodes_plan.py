@@ -6,7 +6,6 @@ from pathlib import Path
 
 import pytest
 import yaml
-
 from hydraulic_sim_pkg.errors import GraphError
 from hydraulic_sim_pkg.nodes.params import main as params_main
 from hydraulic_sim_pkg.nodes.params import plan_processes

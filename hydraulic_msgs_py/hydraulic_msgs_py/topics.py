@@ -55,7 +55,8 @@ TOPICS: tuple[TopicSpec, ...] = (
     TopicSpec(
         ports_topic("<component>"), JOINT_STATE,
         "effort Pa or N; velocity m^3/s or m/s; position SI unit of the output", "exchange",
-        "every lockstep node, once per component per exchange step",
+        "every lockstep node, once per component per exchange step (not a pure sink such as "
+        "the transducer, whose FluidPressure is its progress, nor a hosted tank nobody reads)",
         "One entry per connected port (name = port id; effort = e, velocity = f, positive "
         "into the component; position = NaN) then one per scalar output (name = output name; "
         "position = value; effort = velocity = NaN). header.stamp = sim time at the end of "
@@ -85,8 +86,9 @@ TOPICS: tuple[TopicSpec, ...] = (
     ),
     TopicSpec(
         CLOCK, CLOCK_TYPE, "s (sim time)", "clock", "the clock master (command_node)",
-        "Sim time at the end of each exchange step; use_sim_time nodes follow it. The bag "
-        "player drives it from the recorded stamps.",
+        "Sim time at the end of every clock_every-th exchange step (default 10: 100 Hz at a "
+        "1 ms step); use_sim_time nodes follow it. The bag player drives it from the "
+        "recorded stamps.",
     ),
     TopicSpec(
         LOCKSTEP_START, FLOAT64, "s (wall clock, Unix epoch)", "exchange",
