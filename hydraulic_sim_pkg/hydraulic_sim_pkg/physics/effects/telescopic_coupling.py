@@ -47,7 +47,7 @@ class TelescopicCoupling(Effect):
         "at each of its stage changes"
     signature = "pressure steps at fixed stroke positions; slower extension after the last"
     Params = CouplingParams
-    fit_params = ("contact_position", "return_conductance", "seal_force")
+    fit_params = ("contact_position", "return_conductance")
 
     def kernel_terms(self, t, component) -> bool:
         p = self.params

@@ -1,0 +1,536 @@
+"""Compare the model with a measured run: replay, align, resample, metrics, failure windows.
+
+The steps (DESIGN.md, "the main job"):
+
+1. **Replay.** The measured valve command (``valve/command``) becomes the model's command as a
+   piecewise-constant sequence (and the config's other event times, such as the motor's
+   ``start_time``, move with the command's start); without one, the config's profile is used and the time axes
+   are aligned by cross-correlating the pressure gradients (an offset found that way also
+   absorbs any pure delay in the rig, such as a valve dead time; it is reported).
+2. **Model the measurement.** The model's transducer is run noise-free and unquantised (the
+   expected reading); a measured signal at the sampling rate is compared with the model's
+   raw transducer samples, a decimated one with its decimated output (same filter).
+3. **Common grid.** Both sides are low-pass filtered (moving mean over one grid interval) and
+   interpolated onto ``rate`` Hz.
+4. **Metrics** per signal: RMSE, NRMSE (by the measured range), fit % (``100 (1 - |r|/|y -
+   mean y|)``), R^2, maximum error; the *normalised error* ``RMSE / noise floor`` per signal
+   and combined (RMS over signals) is what the diagnosis minimises.
+5. **Noise floor** from the quiet phase before the command (standard deviation after removing
+   a linear trend), on the same grid.
+6. **Phases** from the model's own events: rest, build-up, motion, end of stroke, hold,
+   impact; errors are also given per phase.
+7. **Failure windows**: where the residual smoothed over ``smooth`` seconds exceeds
+   ``threshold`` noise floors, with time range, phase, size and the residual's *signature*
+   (offset; proportional to velocity, to pressure, to the rate of pressure change (a lag);
+   a step at a stroke position; an oscillation faster or slower than the model's).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..sim.config import RigConfig
+from ..sim.runner import Result, run
+from ..units import P_ATM
+from .measurement import DEFAULT_MODEL_SIGNALS, MeasuredRun, Series
+
+
+@dataclass
+class CompareOptions:
+    rate: float = 1000.0  # Hz, the comparison grid
+    threshold: float = 4.0  # noise floors, for failure windows
+    smooth: float = 0.02  # s, residual smoothing for the windows
+    min_window: float = 0.02  # s
+    skip_start: float = 0.05  # s left out at the start (initial transients)
+    signals: tuple[str, ...] | None = None  # measured signals to compare (default: all)
+    model_signals: dict[str, str] = field(default_factory=lambda: dict(DEFAULT_MODEL_SIGNALS))
+
+
+def smooth(y: np.ndarray, n: int) -> np.ndarray:
+    """Centred moving mean over ``n`` samples (edges use what is there)."""
+    if n <= 1:
+        return y
+    kernel = np.ones(n)
+    num = np.convolve(y, kernel, mode="same")
+    den = np.convolve(np.ones_like(y), kernel, mode="same")
+    return num / den
+
+
+def resample(t: np.ndarray, y: np.ndarray, grid: np.ndarray, rate: float) -> np.ndarray:
+    """Anti-alias (moving mean over one grid interval) and interpolate onto ``grid``."""
+    if t.size < 2:
+        return np.full(grid.shape, np.nan)
+    rate_in = 1.0 / float(np.median(np.diff(t)))
+    n = round(rate_in / rate)
+    ys = smooth(y, n) if n > 1 else y
+    return np.interp(grid, t, ys, left=np.nan, right=np.nan)
+
+
+def command_sequence(cmd: Series, tol: float = 5e-3) -> tuple[list[float], list[float]]:
+    """A measured command as change points (times, values) for the ``sequence`` profile.
+
+    A change first seen at sample ``t_i`` happened in ``(t_i-1, t_i]``; it is placed a
+    quarter sample before ``t_i`` so that rounding of the model's time grid cannot move it.
+    """
+    v = cmd.values
+    keep = np.flatnonzero(np.abs(np.diff(v)) > tol) + 1
+    idx = np.concatenate(([0], keep))
+    quarter = 0.25 / cmd.rate if cmd.t.size > 1 else 0.0
+    times = [max(0.0, float(cmd.t[i]) - (quarter if i else 0.0)) for i in idx]
+    return times, [float(v[i]) for i in idx]
+
+
+def _component(cfg: RigConfig, kind: str) -> str | None:
+    for name, entry in (cfg.get("components") or {}).items():
+        if (entry or {}).get("type") == kind:
+            return name
+    return None
+
+
+def model_config(cfg: RigConfig, measured: MeasuredRun, replay: bool = True) -> RigConfig:
+    """The config for simulating ``measured``: replayed command, duration, ideal sensor."""
+    new = cfg.copy()
+    comps = new.raw["components"]
+    cmd = _component(new, "command")
+    if replay and "valve/command" in measured.signals and cmd is not None:
+        times, values = command_sequence(measured.signals["valve/command"])
+        # times in the config (the motor's start, a release) follow the command's start
+        old = comps[cmd]
+        t_old = float(old.get("start", 0.5)) if old.get("profile", "step") != "sequence" \
+            else float((old.get("times") or [0.0])[0])
+        active = [t for t, v in zip(times, values, strict=True) if abs(v) > 1e-6]
+        shift = (active[0] - t_old) if active else 0.0
+        for name, entry in comps.items():
+            for key in ("start_time", "release_time"):
+                if name != cmd and key in entry:
+                    entry[key] = max(0.0, float(entry[key]) + shift)
+        comps[cmd] = {"type": "command", "profile": "sequence", "times": times,
+                      "values": values}
+    sensor = _component(new, "pressure_transducer")
+    if sensor is not None:
+        comps[sensor] = {**comps[sensor], "noise_std": 0.0, "bits": 24}
+    h = float(new.get("exchange_step", 1e-3))
+    new.raw["duration"] = round(measured.duration / h) * h
+    return new
+
+
+@dataclass
+class Target:
+    """A measured run prepared for repeated comparison (the diagnosis evaluates many models)."""
+
+    measured: MeasuredRun
+    config: RigConfig  # the base config as given
+    options: CompareOptions
+    grid: np.ndarray
+    names: list[str]
+    observed: dict[str, np.ndarray]
+    noise: dict[str, float]
+    replayed: bool
+    notes: list[str] = field(default_factory=list)
+
+    def model_config(self, cfg: RigConfig | None = None) -> RigConfig:
+        return model_config(cfg or self.config, self.measured, self.replayed)
+
+    def model_on_grid(self, res: Result, offset: float = 0.0) -> dict[str, np.ndarray]:
+        out: dict[str, np.ndarray] = {}
+        for name in self.names:
+            key = self.options.model_signals[name]
+            meas = self.measured.signals[name]
+            if key.startswith("sensor:"):
+                comp = res.rig.components[key.split(":", 1)[1]]
+                raw = meas.rate > 0.5 * comp.p.sample_rate
+                k = f"{comp.name}.{'raw' if raw else 'out'}"
+                t, y = res.sample_time(k), res.samples[k]
+            else:
+                t, y = res.t, res.signals[key]
+            out[name] = resample(t + offset, y, self.grid, self.options.rate)
+        return out
+
+    def align(self, model: dict[str, np.ndarray], res: Result) -> float:
+        """Offset [s] to add to model time, by cross-correlating the primary gradients."""
+        if self.replayed:
+            return 0.0
+        name = self.names[0]
+        a = np.nan_to_num(np.gradient(self.observed[name]))
+        b = np.nan_to_num(np.gradient(model[name]))
+        n = a.size
+        max_lag = min(n - 1, int(2.0 * self.options.rate))
+        corr = np.correlate(a, b, mode="full")[n - 1 - max_lag: n + max_lag]
+        lag = int(np.argmax(corr)) - max_lag
+        return lag / self.options.rate
+
+    def evaluate(self, cfg: RigConfig | None = None) -> Evaluation:
+        """Simulate the model for this measurement and compare."""
+        mcfg = self.model_config(cfg)
+        res = run(mcfg)
+        model = self.model_on_grid(res)
+        offset = self.align(model, res)
+        if offset:
+            model = self.model_on_grid(res, offset)
+        resid = {n: self.observed[n] - model[n] for n in self.names}
+        return Evaluation(self, mcfg, res, offset, model, resid)
+
+
+def _noise_floor(t: np.ndarray, y: np.ndarray, quiet: np.ndarray) -> float:
+    sel = quiet & np.isfinite(y)
+    if sel.sum() < 20:
+        return float("nan")
+    coef = np.polyfit(t[sel], y[sel], 1)
+    return float(np.std(y[sel] - np.polyval(coef, t[sel])))
+
+
+def prepare(measured: MeasuredRun, cfg: RigConfig, options: CompareOptions | None = None
+            ) -> Target:
+    """Pick the signals, build the grid, estimate the noise floors."""
+    opt = options or CompareOptions()
+    if cfg.model != "network":
+        raise ConfigError("compare needs a component-network config", source=cfg.source,
+                          key="model")
+    names = [n for n in (opt.signals or measured.signals) if n != "valve/command"]
+    unknown = [n for n in names if n not in opt.model_signals]
+    if unknown:
+        raise ConfigError(f"no model signal for measured {', '.join(unknown)}; known: "
+                          f"{', '.join(opt.model_signals)}", source=measured.source)
+    names = [n for n in names if n in measured.signals]
+    if not names:
+        raise ConfigError(f"nothing to compare: the measurement has {', '.join(measured.signals)}"
+                          f"; the model offers {', '.join(opt.model_signals)}",
+                          source=measured.source)
+    names.sort(key=lambda n: (n != "cylinder/port_a", n))  # the transducer first
+    grid = np.arange(0.0, measured.duration, 1.0 / opt.rate)
+    observed = {n: resample(measured.signals[n].t, measured.signals[n].values, grid, opt.rate)
+                for n in names}
+    replayed = "valve/command" in measured.signals
+    notes: list[str] = []
+    if replayed:
+        cmd = measured.signals["valve/command"]
+        active = np.flatnonzero(np.abs(cmd.values) > 1e-3)
+        t_cmd = float(cmd.t[active[0]]) if active.size else float(grid[-1])
+    else:
+        notes.append("no valve command in the measurement: the config's command profile is "
+                     "used and the time axes are aligned by cross-correlation")
+        t_cmd = None
+    if t_cmd is None:  # quiet part: before the primary signal starts to change
+        y = observed[names[0]]
+        base = np.nanmedian(y[: max(10, int(0.1 * opt.rate))])
+        spread = np.nanstd(y[: max(10, int(0.1 * opt.rate))])
+        moving = np.flatnonzero(np.abs(y - base) > 10 * spread + 1e3)
+        t_cmd = float(grid[moving[0]]) if moving.size else float(grid[-1])
+    quiet = (grid > opt.skip_start) & (grid < t_cmd - 0.02)
+    noise = {}
+    for n in names:
+        sigma = _noise_floor(grid, observed[n], quiet)
+        if not np.isfinite(sigma) or sigma <= 0.0:
+            sigma = 1e3 if measured.signals[n].unit == "Pa" else 1e-4
+            notes.append(f"{n}: no quiet phase before the command; noise floor assumed "
+                         f"{sigma:g} {measured.signals[n].unit}")
+        noise[n] = sigma
+    return Target(measured, cfg, opt, grid, names, observed, noise, replayed, notes)
+
+
+@dataclass
+class Evaluation:
+    target: Target
+    config: RigConfig
+    result: Result
+    offset: float
+    model: dict[str, np.ndarray]
+    residual: dict[str, np.ndarray]
+
+    def mask(self, extra: np.ndarray | None = None) -> np.ndarray:
+        g = self.target.grid
+        m = g >= self.target.options.skip_start
+        for r in self.residual.values():
+            m &= np.isfinite(r)
+        return m if extra is None else m & extra
+
+    def rmse(self, name: str, sel: np.ndarray | None = None) -> float:
+        m = self.mask(sel)
+        r = self.residual[name][m]
+        return float(np.sqrt(np.mean(r * r))) if r.size else float("nan")
+
+    def error(self, sel: np.ndarray | None = None) -> float:
+        """Combined normalised error: RMS over signals of RMSE / noise floor."""
+        vals = [self.rmse(n, sel) / self.target.noise[n] for n in self.target.names]
+        return float(np.sqrt(np.mean(np.square(vals))))
+
+    def stacked_residual(self, sel: np.ndarray | None = None) -> np.ndarray:
+        """All signals' residuals over noise floor, one vector (for least squares)."""
+        m = self.mask(sel)
+        return np.concatenate([self.residual[n][m] / self.target.noise[n]
+                               for n in self.target.names])
+
+
+# -- phases -------------------------------------------------------------------------------
+PHASES = ("rest", "build-up", "motion", "end of stroke", "hold", "retraction", "impact")
+
+
+def phases(ev: Evaluation) -> np.ndarray:
+    """Phase label of every grid point, from the model's own events (see module doc)."""
+    g = ev.target.grid
+    res = ev.result
+    t = res.t + ev.offset
+    labels = np.full(g.shape, "hold", dtype=object)
+    u = next((res.signals[k] for k in res.signals if k.endswith(".u")), None)
+    cyl = next((n for n, c in res.rig.components.items() if c.kind == "cylinder"), None)
+    if u is None or cyl is None:
+        return labels
+    ug = np.interp(g, t, u)
+    on = np.flatnonzero(np.abs(ug) > 1e-6)
+    t_cmd = float(g[on[0]]) if on.size else float(g[-1]) + 1.0
+    x = np.interp(g, t, res.signals[f"{cyl}.x"])
+    v = np.interp(g, t, res.signals[f"{cyl}.v"])
+    stroke = res.rig.components[cyl].p.stroke
+    vmax = max(float(np.max(np.abs(v))), 1e-9)
+    labels[g < t_cmd] = "rest"
+    after = g >= t_cmd
+    moving = np.abs(v) > 0.3 * vmax
+    first_move = np.flatnonzero(after & moving)
+    t_move = float(g[first_move[0]]) if first_move.size else float(g[-1])
+    labels[after & (g < t_move)] = "build-up"
+    labels[after & (g >= t_move) & (v > 0.3 * vmax)] = "motion"
+    labels[after & (g >= t_move) & (v < -0.3 * vmax)] = "retraction"
+    at_end = np.flatnonzero(after & (x >= stroke - 1e-3))
+    if at_end.size:
+        t_end = float(g[at_end[0]])
+        labels[(g >= t_end) & (g < t_end + 0.6) & ~moving] = "end of stroke"
+    imp = next((n for n, c in res.rig.components.items() if c.kind == "impact"), None)
+    if imp is not None:
+        f = np.interp(g, t, res.signals[f"{imp}.contact_force"])
+        hit = np.flatnonzero(f > 0)
+        if hit.size:
+            t_hit = float(g[hit[0]])
+            labels[(g >= t_hit - 0.02) & (g < t_hit + 0.5)] = "impact"
+    return labels
+
+
+# -- failure windows and signatures -----------------------------------------------------------
+def _r2(r: np.ndarray, g: np.ndarray) -> float:
+    """R^2 of r against a*g + b."""
+    if np.std(g) < 1e-15 or np.std(r) < 1e-15:
+        return 0.0
+    c = np.corrcoef(r, g)[0, 1]
+    return float(c * c)
+
+
+def signature(ev: Evaluation, name: str, sel: np.ndarray) -> dict[str, Any]:
+    """What the residual in ``sel`` looks like, from least-squares fits of simple shapes."""
+    g = ev.target.grid[sel]
+    r = ev.residual[name][sel]
+    res = ev.result
+    t = res.t + ev.offset
+    cyl = next((n for n, c in res.rig.components.items() if c.kind == "cylinder"), None)
+    out: dict[str, Any] = {}
+    if r.size < 8:
+        return {"kind": "spike", "text": "a short spike"}
+    mean, spread = float(np.mean(r)), float(np.std(r))
+    scores: dict[str, float] = {}
+    if abs(mean) > 2.0 * spread:
+        scores["offset"] = 0.95
+    if cyl is not None:
+        v = np.interp(g, t, res.signals[f"{cyl}.v"])
+        pa = np.interp(g, t, res.signals[f"{cyl}.p_a"]) - P_ATM
+        x = np.interp(g, t, res.signals[f"{cyl}.x"])
+        scores["proportional to velocity"] = _r2(r, v)
+        scores["proportional to pressure"] = _r2(r, pa)
+        scores["lag (proportional to the rate of pressure change)"] = _r2(r, np.gradient(pa))
+        # a step: best split into two constant levels
+        n = r.size
+        cs = np.cumsum(r)
+        k = np.arange(1, n)
+        left = cs[:-1] / k
+        right = (cs[-1] - cs[:-1]) / (n - k)
+        gain = k * (n - k) / n * (left - right) ** 2
+        j = int(np.argmax(gain))
+        sse_step = float(np.sum((r - np.where(np.arange(n) <= j, left[j], right[j])) ** 2))
+        sse0 = float(np.sum((r - mean) ** 2)) or 1e-30
+        scores["step"] = 1.0 - sse_step / sse0
+        out["step_at_s"] = float(g[j])
+        out["step_at_position_m"] = float(x[j])
+        out["step_size"] = float(right[j] - left[j])
+    # oscillation: dominant frequency of the residual against the model's
+    if r.size >= 64:
+        spec = np.abs(np.fft.rfft(r - mean))
+        freqs = np.fft.rfftfreq(r.size, 1.0 / ev.target.options.rate)
+        i = int(np.argmax(spec[1:])) + 1
+        share = float(spec[i] ** 2 / max(np.sum(spec[1:] ** 2), 1e-30))
+        if share > 0.3 and freqs[i] > 2.0:
+            mspec = np.abs(np.fft.rfft(ev.model[name][sel] - np.mean(ev.model[name][sel])))
+            fm = float(freqs[int(np.argmax(mspec[1:])) + 1])
+            scores["oscillation"] = share
+            out["frequency_hz"] = float(freqs[i])
+            out["model_frequency_hz"] = fm
+    kind = max(scores, key=scores.get) if scores else "unclear"
+    if scores.get(kind, 0.0) < 0.3:
+        kind = "unclear"
+    text = {
+        "offset": f"a constant offset of {mean / 1e5:+.3g} bar" if ev.target.measured.signals[
+            name].unit == "Pa" else f"a constant offset of {mean:+.3g}",
+        "step": (f"a step of {out.get('step_size', 0) / 1e5:+.3g} bar at t = "
+                 f"{out.get('step_at_s', 0):.2f} s (stroke position "
+                 f"{out.get('step_at_position_m', 0) * 1e3:.0f} mm)"),
+        "oscillation": (f"an oscillation at {out.get('frequency_hz', 0):.1f} Hz, "
+                        f"{'faster' if out.get('frequency_hz', 0) > out.get('model_frequency_hz', 0) else 'slower'}"
+                        f" than the model's {out.get('model_frequency_hz', 0):.1f} Hz"),
+    }.get(kind, kind)
+    out.update(kind=kind, text=text, scores={k: round(v, 3) for k, v in scores.items()})
+    return out
+
+
+def failure_windows(ev: Evaluation, labels: np.ndarray) -> list[dict[str, Any]]:
+    opt = ev.target.options
+    n_s = max(1, round(opt.smooth * opt.rate))
+    out = []
+    for name in ev.target.names:
+        r = np.nan_to_num(ev.residual[name])
+        sigma = ev.target.noise[name]
+        bad = np.abs(smooth(r, n_s)) > opt.threshold * sigma
+        bad &= ev.target.grid >= opt.skip_start
+        # merge gaps shorter than the smoothing window, drop short runs
+        idx = np.flatnonzero(bad)
+        if not idx.size:
+            continue
+        splits = np.flatnonzero(np.diff(idx) > 2 * n_s) + 1
+        for run_idx in np.split(idx, splits):
+            i0, i1 = int(run_idx[0]), int(run_idx[-1]) + 1
+            if (i1 - i0) / opt.rate < opt.min_window:
+                continue
+            sel = np.zeros(r.shape, bool)
+            sel[i0:i1] = True
+            vals, counts = np.unique(labels[i0:i1], return_counts=True)
+            seg = r[i0:i1]
+            unit = ev.target.measured.signals[name].unit
+            scale = 1e5 if unit == "Pa" else 1.0
+            out.append({
+                "signal": name,
+                "t_start": round(float(ev.target.grid[i0]), 4),
+                "t_end": round(float(ev.target.grid[i1 - 1]), 4),
+                "phase": str(vals[int(np.argmax(counts))]),
+                "peak": round(float(seg[np.argmax(np.abs(seg))]) / scale, 5),
+                "rms": round(float(np.sqrt(np.mean(seg ** 2))) / scale, 5),
+                "unit": "bar" if unit == "Pa" else unit,
+                "noise_floors": round(float(np.sqrt(np.mean(seg ** 2))) / sigma, 2),
+                "signature": signature(ev, name, sel),
+            })
+    out.sort(key=lambda w: -w["noise_floors"])
+    return out
+
+
+# -- timing ---------------------------------------------------------------------------------
+def timing(ev: Evaluation) -> dict[str, Any]:
+    """Extension time and pressure build-up delay, measured against model."""
+    tg = ev.target
+    g = tg.grid
+    out: dict[str, Any] = {}
+    res = ev.result
+    u = next((res.signals[k] for k in res.signals if k.endswith(".u")), None)
+    if u is None:
+        return out
+    ug = np.interp(g, res.t + ev.offset, u)
+    on = np.flatnonzero(np.abs(ug) > 1e-6)
+    if not on.size:
+        return out
+    t_cmd = float(g[on[0]])
+    name = tg.names[0]
+    for side, y in (("measured", tg.observed[name]), ("model", ev.model[name])):
+        base = float(np.nanmedian(y[(g < t_cmd) & (g > tg.options.skip_start)])) if np.any(
+            g < t_cmd) else float(y[0])
+        rise = np.flatnonzero((g >= t_cmd) & (y > base + 0.5e5))
+        out[f"buildup_delay_s_{side}"] = round(float(g[rise[0]]) - t_cmd, 4) if rise.size \
+            else None
+    cyl = next((n for n, c in res.rig.components.items() if c.kind == "cylinder"), None)
+    if cyl is not None:
+        stroke = res.rig.components[cyl].p.stroke
+        xm = np.interp(g, res.t + ev.offset, res.signals[f"{cyl}.x"])
+        end = np.flatnonzero((g >= t_cmd) & (xm >= stroke - 1e-3))
+        out["extension_time_s_model"] = round(float(g[end[0]]) - t_cmd, 3) if end.size \
+            else None
+        if "cylinder/position" in tg.observed:
+            xo = tg.observed["cylinder/position"]
+            endo = np.flatnonzero((g >= t_cmd) & (xo >= stroke - 1e-3))
+            out["extension_time_s_measured"] = round(float(g[endo[0]]) - t_cmd, 3) \
+                if endo.size else None
+        else:  # end of stroke seen in the pressure: it climbs to the relief setting
+            pump = next((c for c in res.rig.components.values() if c.kind == "pump"), None)
+            if pump is not None:
+                y = tg.observed[name]
+                high = np.flatnonzero((g >= t_cmd) & (y > 0.9 * (pump.p.relief_pressure - P_ATM)
+                                                      + P_ATM))
+                if high.size:
+                    # back off to where the final climb started (last time below 30 % of it)
+                    low = np.flatnonzero((g < g[high[0]]) & (y < 0.3 * (
+                        pump.p.relief_pressure - P_ATM) + P_ATM))
+                    i = low[-1] if low.size else high[0]
+                    out["extension_time_s_measured"] = round(float(g[i]) - t_cmd, 3)
+                    out["extension_time_note"] = "measured end of stroke from the pressure " \
+                        "climbing to the relief setting (no position channel)"
+    return out
+
+
+@dataclass
+class Comparison:
+    evaluation: Evaluation
+    labels: np.ndarray
+    metrics: dict[str, Any]
+    windows: list[dict[str, Any]]
+
+    def summary(self) -> dict[str, Any]:
+        return {**self.metrics, "failure_windows": self.windows}
+
+
+def signal_metrics(ev: Evaluation, labels: np.ndarray) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for name in ev.target.names:
+        m = ev.mask()
+        y = ev.target.observed[name][m]
+        r = ev.residual[name][m]
+        unit = ev.target.measured.signals[name].unit
+        scale = 1e5 if unit == "Pa" else 1.0
+        rng = float(np.ptp(y)) or 1.0
+        rmse = float(np.sqrt(np.mean(r * r)))
+        ss = float(np.sum((y - y.mean()) ** 2)) or 1e-30
+        per_phase = {}
+        for ph in PHASES:
+            sel = labels == ph
+            if sel.any() and np.any(ev.mask(sel)):
+                per_phase[ph] = round(ev.rmse(name, sel) / scale, 5)
+        out[name] = {
+            "unit": "bar" if unit == "Pa" else unit,
+            "rmse": round(rmse / scale, 5),
+            "nrmse": round(rmse / rng, 6),
+            "fit_percent": round(100.0 * (1.0 - np.linalg.norm(r) / np.sqrt(ss)), 3),
+            "r2": round(1.0 - float(np.sum(r * r)) / ss, 6),
+            "max_error": round(float(np.max(np.abs(r))) / scale, 5),
+            "noise_floor": round(ev.target.noise[name] / scale, 6),
+            "error_noise_floors": round(rmse / ev.target.noise[name], 3),
+            "rmse_by_phase": per_phase,
+        }
+    return out
+
+
+def compare(measured: MeasuredRun, cfg: RigConfig, options: CompareOptions | None = None
+            ) -> Comparison:
+    """The whole comparison of ``cfg`` against ``measured``."""
+    target = prepare(measured, cfg, options)
+    ev = target.evaluate()
+    labels = phases(ev)
+    windows = failure_windows(ev, labels)
+    metrics = {
+        "measured": measured.source,
+        "config": cfg.source,
+        "config_hash": ev.config.digest(),
+        "enabled_effects": cfg.enabled_effects(),
+        "time_offset_s": ev.offset,
+        "time_offset_note": "0: the measured valve command was replayed" if target.replayed
+        else "model time shifted by this to match the measurement",
+        "error": round(ev.error(), 4),
+        "error_unit": "noise floors (RMS over signals of RMSE / noise floor)",
+        "signals": signal_metrics(ev, labels),
+        "timing": timing(ev),
+        "notes": target.notes + measured.notes,
+    }
+    return Comparison(ev, labels, metrics, windows)
