@@ -4,9 +4,10 @@ The steps (DESIGN.md, "the main job"):
 
 1. **Replay.** The measured valve command (``valve/command``) becomes the model's command as a
    piecewise-constant sequence (and the config's other event times, such as the motor's
-   ``start_time``, move with the command's start); without one, the config's profile is used and the time axes
-   are aligned by cross-correlating the pressure gradients (an offset found that way also
-   absorbs any pure delay in the rig, such as a valve dead time; it is reported).
+   ``start_time``, move with the command's start); without one, the config's profile is
+   used and the time axes are aligned by cross-correlating the pressure gradients (an
+   offset found that way also absorbs any pure delay in the rig, such as a valve dead
+   time; it is reported).
 2. **Model the measurement.** The model's transducer is run noise-free and unquantised (the
    expected reading); a measured signal at the sampling rate is compared with the model's
    raw transducer samples, a decimated one with its decimated output (same filter).
@@ -27,6 +28,7 @@ The steps (DESIGN.md, "the main job"):
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -317,6 +319,10 @@ def _r2(r: np.ndarray, g: np.ndarray) -> float:
     return float(c * c)
 
 
+def _fmt(value: float, unit: str) -> str:
+    return f"{value / 1e5:+.3g} bar" if unit == "Pa" else f"{value:+.3g} {unit}"
+
+
 def signature(ev: Evaluation, name: str, sel: np.ndarray) -> dict[str, Any]:
     """What the residual in ``sel`` looks like, from least-squares fits of simple shapes."""
     g = ev.target.grid[sel]
@@ -364,24 +370,50 @@ def signature(ev: Evaluation, name: str, sel: np.ndarray) -> dict[str, Any]:
             scores["oscillation"] = share
             out["frequency_hz"] = float(freqs[i])
             out["model_frequency_hz"] = fm
+    unit = ev.target.measured.signals[name].unit
+    faster = out.get("frequency_hz", 0.0) > out.get("model_frequency_hz", 0.0)
     kind = max(scores, key=scores.get) if scores else "unclear"
     if scores.get(kind, 0.0) < 0.3:
         kind = "unclear"
     text = {
-        "offset": f"a constant offset of {mean / 1e5:+.3g} bar" if ev.target.measured.signals[
-            name].unit == "Pa" else f"a constant offset of {mean:+.3g}",
-        "step": (f"a step of {out.get('step_size', 0) / 1e5:+.3g} bar at t = "
+        "offset": f"a constant offset of {_fmt(mean, unit)}",
+        "step": (f"a step of {_fmt(out.get('step_size', 0), unit)} at t = "
                  f"{out.get('step_at_s', 0):.2f} s (stroke position "
                  f"{out.get('step_at_position_m', 0) * 1e3:.0f} mm)"),
         "oscillation": (f"an oscillation at {out.get('frequency_hz', 0):.1f} Hz, "
-                        f"{'faster' if out.get('frequency_hz', 0) > out.get('model_frequency_hz', 0) else 'slower'}"
+                        f"{'faster' if faster else 'slower'}"
                         f" than the model's {out.get('model_frequency_hz', 0):.1f} Hz"),
     }.get(kind, kind)
     out.update(kind=kind, text=text, scores={k: round(v, 3) for k, v in scores.items()})
     return out
 
 
+def _split(r: np.ndarray, i0: int, i1: int, min_len: int, depth: int = 0) -> list[tuple[int, int]]:
+    """Split ``[i0, i1)`` at the step that best explains ``r`` there, while it explains most
+    of it (more than 85 % of the variance; a ramp, 75 %, stays whole) and both parts stay
+    longer than ``min_len``."""
+    seg = r[i0:i1]
+    n = seg.size
+    if depth >= 4 or n < 2 * min_len:
+        return [(i0, i1)]
+    cs = np.cumsum(seg)
+    k = np.arange(1, n)
+    left = cs[:-1] / k
+    right = (cs[-1] - cs[:-1]) / (n - k)
+    gain = k * (n - k) / n * (left - right) ** 2
+    gain[: min_len] = 0.0
+    gain[n - min_len:] = 0.0
+    j = int(np.argmax(gain))
+    total = float(np.sum((seg - seg.mean()) ** 2)) or 1e-30
+    if gain[j] / total < 0.85:
+        return [(i0, i1)]
+    cut = i0 + j + 1
+    return _split(r, i0, cut, min_len, depth + 1) + _split(r, cut, i1, min_len, depth + 1)
+
+
 def failure_windows(ev: Evaluation, labels: np.ndarray) -> list[dict[str, Any]]:
+    """Windows where the smoothed residual exceeds the threshold; a window is cut where the
+    phase changes and where the residual steps (so each window has one signature)."""
     opt = ev.target.options
     n_s = max(1, round(opt.smooth * opt.rate))
     out = []
@@ -395,8 +427,13 @@ def failure_windows(ev: Evaluation, labels: np.ndarray) -> list[dict[str, Any]]:
         if not idx.size:
             continue
         splits = np.flatnonzero(np.diff(idx) > 2 * n_s) + 1
+        spans = []
         for run_idx in np.split(idx, splits):
-            i0, i1 = int(run_idx[0]), int(run_idx[-1]) + 1
+            a, b = int(run_idx[0]), int(run_idx[-1]) + 1
+            cuts = [a] + [i for i in range(a + 1, b) if labels[i] != labels[i - 1]] + [b]
+            for c0, c1 in itertools.pairwise(cuts):
+                spans += _split(r, c0, c1, max(int(0.2 * opt.rate), 2 * n_s))
+        for i0, i1 in spans:
             if (i1 - i0) / opt.rate < opt.min_window:
                 continue
             sel = np.zeros(r.shape, bool)
@@ -465,9 +502,10 @@ def timing(ev: Evaluation) -> dict[str, Any]:
                     low = np.flatnonzero((g < g[high[0]]) & (y < 0.3 * (
                         pump.p.relief_pressure - P_ATM) + P_ATM))
                     i = low[-1] if low.size else high[0]
-                    out["extension_time_s_measured"] = round(float(g[i]) - t_cmd, 3)
-                    out["extension_time_note"] = "measured end of stroke from the pressure " \
-                        "climbing to the relief setting (no position channel)"
+                    out["extension_time_s_measured_estimate"] = round(float(g[i]) - t_cmd, 3)
+                    out["extension_time_note"] = "estimated from the pressure climbing to the " \
+                        "relief setting (no position channel): the end of stroke, unless the " \
+                        "relief opened earlier for another reason"
     return out
 
 

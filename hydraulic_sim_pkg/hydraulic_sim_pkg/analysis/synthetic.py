@@ -132,17 +132,21 @@ def write_bag(syn: Synthetic, path: str | Path) -> Path:
     base_ns = 1_700_000_000 * 10**9
     stamps = base_ns + np.round((t_out[keep] - syn.offset) * 1e9).astype(np.int64)
     p = res.samples[f"{sensor}.out"][keep]
-    u = res.signals["command.u"]
     tc = res.t
     kc = tc >= syn.offset
     stamps_c = base_ns + np.round((tc[kc] - syn.offset) * 1e9).astype(np.int64)
+    scalars = {"/valve/command": res.signals["command.u"]}
+    if "cylinder/position" in syn.measured.signals:
+        scalars["/cylinder/position"] = res.signals["cylinder.x"]
     path = Path(path)
     with BagWriter(path) as bag:
         bag.add_connection("/cylinder/port_a/pressure", "sensor_msgs/msg/FluidPressure")
-        bag.add_connection("/valve/command", "std_msgs/msg/Float64")
+        for topic in scalars:
+            bag.add_connection(topic, "std_msgs/msg/Float64")
         for s, raw in zip(stamps.tolist(), fluid_pressure_cdr(stamps, p, "cylinder/port_a"),
                           strict=True):
             bag.write_raw("/cylinder/port_a/pressure", s, raw)
-        for s, raw in zip(stamps_c.tolist(), float64_cdr(u[kc]), strict=True):
-            bag.write_raw("/valve/command", s, raw)
+        for topic, values in scalars.items():
+            for s, raw in zip(stamps_c.tolist(), float64_cdr(values[kc]), strict=True):
+                bag.write_raw(topic, s, raw)
     return path

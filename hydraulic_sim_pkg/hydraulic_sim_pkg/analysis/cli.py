@@ -1,0 +1,223 @@
+"""``hydrig compare``, ``hydrig diagnose``, ``hydrig report``, ``hydrig example``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from ..sim.config import load_config
+from . import ledger
+
+_MEASURED_HELP = "measured run: a HYDAC logger export (CSV/TXT) or a rosbag2 directory"
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--measured", required=True, metavar="FILE_OR_BAG", help=_MEASURED_HELP)
+    p.add_argument("--config", required=True, help="rig YAML of the model")
+    p.add_argument("--map", metavar="MAP", help="channel map YAML for a logger file "
+                   "(default: the reference rig's)")
+    p.add_argument("--set", dest="overrides", action="append", default=[],
+                   metavar="KEY=VALUE", help="override a config value (repeatable)")
+    p.add_argument("--out", metavar="DIR", default="out/compare",
+                   help="where comparisons, the diagnosis and the ledger go (default: %(default)s)")
+    p.add_argument("--rate", type=float, default=1000.0, help="comparison grid [Hz]")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    c = sub.add_parser(
+        "compare", help="compare the model with a measured run",
+        description="Replay the measured valve command into the model, align the time axes, "
+        "and report per signal RMSE, NRMSE, fit %%, R^2, maximum error, timing figures, the "
+        "error per phase, and the failure windows with their signatures.",
+        epilog="example:\n  hydrig compare --measured bags/thesis_hidden_coupling.csv "
+        "--map bags/thesis_map.yaml --config hydraulic_sim_pkg/config/thesis_rig.yaml",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    _common(c)
+    c.add_argument("--label", help="name of this model version in the report")
+    c.set_defaults(func=cmd_compare)
+    d = sub.add_parser(
+        "diagnose", help="find which physical effect the model is missing",
+        description="Fit every registered effect that the config does not enable (bounded "
+        "least squares on the simulation), rank them by the error each removes on held-out "
+        "data, and say which one is missing, or that none in the library explains the error. "
+        "Candidates are fitted in parallel across the cores.",
+        epilog="example:\n  hydrig diagnose --measured bags/thesis_hidden_coupling.csv "
+        "--map bags/thesis_map.yaml --config hydraulic_sim_pkg/config/thesis_rig.yaml --apply",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    _common(d)
+    d.add_argument("--apply", action="store_true", help="write a new config with the leading "
+                   "effect enabled at its fitted values, and compare it")
+    d.add_argument("--candidates", nargs="+", metavar="EFFECT", help="only these effects")
+    d.add_argument("--workers", type=int, default=0, help="processes (default: one per core)")
+    d.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    d.set_defaults(func=cmd_diagnose)
+    r = sub.add_parser("report", help="write the HTML report of a compare/diagnose directory",
+                       description="One self-contained HTML file: measured against model with "
+                       "the failure windows shaded, residuals, the candidate ranking, and the "
+                       "error across model versions.")
+    r.add_argument("dir", nargs="?", default="out/compare", help="the --out of compare/diagnose")
+    r.add_argument("--output", help="HTML file (default: DIR/report.html)")
+    r.set_defaults(func=cmd_report)
+    e = sub.add_parser("example", help="make a synthetic measurement with a hidden effect",
+                       description="Simulate a config with effects the model lacks, through "
+                       "the transducer (noise, 12-bit quantisation) and a logger that starts "
+                       "late; write a HYDAC export, its channel map and a rosbag2. The files "
+                       "say they are synthetic.")
+    e.add_argument("--config", default="hydraulic_sim_pkg/config/thesis_rig.yaml")
+    e.add_argument("--hide", action="append", default=[], metavar="EFFECT[.param=value]",
+                   help="effect to hide (repeatable); parameters as effect.param=value")
+    e.add_argument("--offset", type=float, default=0.23, help="logger start after t = 0 [s]")
+    e.add_argument("--seed", type=int, default=1)
+    e.add_argument("--channels", nargs="+", default=["cylinder/port_a", "valve/command"])
+    e.add_argument("--name", default="example", help="file stem")
+    e.add_argument("--out", default="bags", help="directory")
+    e.set_defaults(func=cmd_example)
+
+
+def _load(args):
+    from .measurement import load_measured
+
+    cfg = load_config(args.config, args.overrides)
+    measured = load_measured(args.measured, args.map)
+    return cfg, measured
+
+
+def _options(args):
+    from .compare import CompareOptions
+
+    return CompareOptions(rate=args.rate)
+
+
+def run_compare(measured, cfg, out: Path, label: str, options=None) -> dict[str, Any]:
+    """Compare, save the arrays for the report, append to the ledger; returns the summary."""
+    from .compare import compare
+    from .report import save_comparison
+
+    comp = compare(measured, cfg, options)
+    summary = comp.summary()
+    save_comparison(out / f"compare-{summary['config_hash']}.npz", comp, label)
+    ledger.append(out / "ledger.jsonl", "compare", ledger.compare_record(comp.metrics))
+    return summary
+
+
+def _print_compare(s: dict[str, Any]) -> None:
+    print(f"model {s['config']} ({', '.join(s['enabled_effects']) or 'no effects'}) "
+          f"against {s['measured']}")
+    print(f"  error: {s['error']:.4g} noise floors; time offset {s['time_offset_s']:+.4f} s")
+    for name, m in s["signals"].items():
+        print(f"  {name}: RMSE {m['rmse']:.4g} {m['unit']}, NRMSE {m['nrmse']:.3g}, fit "
+              f"{m['fit_percent']:.2f} %, R^2 {m['r2']:.5f}, max {m['max_error']:.4g} "
+              f"{m['unit']}, noise floor {m['noise_floor']:.3g} {m['unit']}")
+        print("    by phase: " + ", ".join(f"{k} {v:.3g}" for k, v in m["rmse_by_phase"].items()))
+    t = s["timing"]
+    if t:
+        print("  timing: " + ", ".join(f"{k} {v}" for k, v in t.items() if not k.endswith(
+            "note")))
+    if s["failure_windows"]:
+        print(f"  failure windows ({len(s['failure_windows'])}):")
+        for w in s["failure_windows"][:8]:
+            print(f"    {w['t_start']:7.3f}-{w['t_end']:7.3f} s  {w['phase']:13s} "
+                  f"{w['noise_floors']:8.3g} noise floors  {w['signature']['text']}")
+    else:
+        print("  no failure window: the model is within the noise of the measurement")
+    for n in s["notes"]:
+        print(f"  note: {n}")
+
+
+def cmd_compare(args) -> int:
+    cfg, measured = _load(args)
+    out = Path(args.out)
+    s = run_compare(measured, cfg, out, args.label or (", ".join(cfg.enabled_effects())
+                                                         or "base"), _options(args))
+    if args.json:
+        json.dump(s, sys.stdout, indent=2, default=float)
+        print()
+    else:
+        _print_compare(s)
+    return 0
+
+
+def cmd_diagnose(args) -> int:
+    from .diagnose import DiagnoseOptions, apply, diagnose
+
+    cfg, measured = _load(args)
+    out = Path(args.out)
+    opt = DiagnoseOptions(workers=args.workers,
+                          candidates=tuple(args.candidates) if args.candidates else None)
+    run_compare(measured, cfg, out, "before", _options(args))
+    diag = diagnose(measured, cfg, opt, _options(args), progress=not (args.quiet or args.json))
+    result = diag.as_dict()
+    if args.apply and diag.ranking and diag.verdict in ("explained", "partly explained"):
+        best = diag.ranking[0]
+        path = out / f"{Path(cfg.source).stem}+{best['effect']}.yaml"
+        new = apply(cfg, best, path)
+        after = run_compare(measured, new, out, f"with {best['effect']}", _options(args))
+        result["applied"] = {"effect": best["effect"], "config": str(path),
+                             "error_after": after["error"],
+                             "failure_windows_after": len(after["failure_windows"])}
+    (out / "diagnose.json").write_text(json.dumps(result, indent=1, default=float))
+    ledger.append(out / "ledger.jsonl", "diagnose", {
+        "config": cfg.source, "config_hash": cfg.digest(), "verdict": result["verdict"],
+        "ranking": [{k: r[k] for k in ("effect", "error_after", "params")}
+                    for r in result["ranking"][:5]], "timing": result["timing"]})
+    if args.json:
+        json.dump(result, sys.stdout, indent=2, default=float)
+        print()
+        return 0
+    print(f"diagnosis: {result['verdict']}: {result['summary']}")
+    print(f"  {'rank':>4s}  {'effect':28s} {'error after':>12s} {'removed':>8s}  fitted")
+    for i, r in enumerate(result["ranking"][:8], 1):
+        print(f"  {i:4d}  {r['effect']:28s} {r['error_after']:12.4g} "
+              f"{r['error_removed_percent']:7.1f}%  {r['params']}")
+    if "applied" in result:
+        a = result["applied"]
+        print(f"applied {a['effect']}: {a['config']}; error now {a['error_after']:.4g} noise "
+              f"floors, {a['failure_windows_after']} failure windows")
+    print(f"  ({result['timing']['candidates']} candidates, "
+          f"{result['timing']['simulations']} simulations, {result['timing']['total_s']} s)")
+    return 0
+
+
+def cmd_report(args) -> int:
+    from .report import write_report
+
+    path = write_report(args.dir, args.output)
+    print(f"report: {path}")
+    return 0
+
+
+def parse_hidden(items: list[str]) -> dict[str, dict[str, Any]]:
+    import yaml
+
+    hidden: dict[str, dict[str, Any]] = {}
+    for item in items:
+        key, _, value = item.partition("=")
+        name, _, param = key.partition(".")
+        hidden.setdefault(name, {})
+        if param:
+            hidden[name][param] = yaml.safe_load(value)
+    return hidden
+
+
+def cmd_example(args) -> int:
+    from .synthetic import measure, write_bag, write_hydac_file, write_map
+
+    cfg = load_config(args.config)
+    syn = measure(cfg, parse_hidden(args.hide), offset=args.offset, seed=args.seed,
+                  channels=tuple(args.channels))
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    csv = write_hydac_file(syn, out / f"{args.name}.csv")
+    cmap = write_map(out / f"{args.name}_map.yaml", syn.measured.signals)
+    bag = out / f"{args.name}_bag"
+    if bag.exists():
+        import shutil
+
+        shutil.rmtree(bag)
+    write_bag(syn, bag)
+    print(f"wrote {csv}, {cmap}, {bag} (synthetic; hidden: {', '.join(syn.hidden) or 'none'})")
+    return 0

@@ -1,0 +1,158 @@
+"""One self-contained HTML report: measured against model with the failure windows shaded,
+residuals, the candidate ranking, and the error across model versions (from the ledger)."""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import ledger
+
+
+def _png(fig) -> str:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=100)
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+    return "data:image/png;base64," + base64.b64encode(buf.getvalue()).decode()
+
+
+def save_comparison(path: str | Path, comparison, label: str) -> Path:
+    """The arrays a report needs from one comparison (``.npz``) beside its metrics."""
+    ev = comparison.evaluation
+    arrays = {"grid": ev.target.grid}
+    for n in ev.target.names:
+        key = n.replace("/", "__")
+        arrays[f"observed:{key}"] = ev.target.observed[n]
+        arrays[f"model:{key}"] = ev.model[n]
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(path, **arrays)
+    meta = {"label": label, **comparison.summary()}
+    path.with_suffix(".json").write_text(json.dumps(meta, indent=1, default=float))
+    return path
+
+
+def _load(path: Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    meta = json.loads(path.with_suffix(".json").read_text())
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files}
+    return meta, arrays
+
+
+def write_report(out_dir: str | Path, output: str | Path | None = None) -> Path:
+    """Build ``report.html`` from the comparisons, diagnosis and ledger in ``out_dir``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out_dir = Path(out_dir)
+    comps = sorted(out_dir.glob("compare-*.npz"), key=lambda p: p.stat().st_mtime)
+    if not comps:
+        from ..errors import ConfigError
+
+        raise ConfigError("no comparison found (run hydrig compare --out DIR first)",
+                          source=str(out_dir))
+    loaded = [_load(p) for p in comps]
+    diag_path = out_dir / "diagnose.json"
+    diag = json.loads(diag_path.read_text()) if diag_path.is_file() else None
+    entries = ledger.read(out_dir / "ledger.jsonl")
+    parts: list[str] = []
+    first_meta, first = loaded[0]
+    names = [k.split(":", 1)[1] for k in first if k.startswith("observed:")]
+    # 1. measured against each model version, windows of the first shaded
+    for key in names:
+        name = key.replace("__", "/")
+        unit = first_meta["signals"][name]["unit"]
+        scale = 1e5 if unit == "bar" else 1.0
+        off = 1.01325 if unit == "bar" else 0.0
+        fig, (ax, axr) = plt.subplots(2, 1, figsize=(11, 7), sharex=True,
+                                      gridspec_kw={"height_ratios": [2, 1]})
+        g = first["grid"]
+        ax.plot(g, first[f"observed:{key}"] / scale - off, color="k", lw=1.0, label="measured")
+        for meta, arr in loaded:
+            ax.plot(arr["grid"], arr[f"model:{key}"] / scale - off, lw=1.0,
+                    label=f"model: {meta['label']} (error {meta['error']:.3g})")
+            axr.plot(arr["grid"], (arr[f"observed:{key}"] - arr[f"model:{key}"]) / scale, lw=0.8,
+                     label=meta["label"])
+        for w in first_meta.get("failure_windows", []):
+            if w["signal"] == name:
+                for a in (ax, axr):
+                    a.axvspan(w["t_start"], w["t_end"], color="tab:red", alpha=0.15)
+        ax.set_ylabel(f"{name} [{unit}{' gauge' if unit == 'bar' else ''}]")
+        axr.set_ylabel(f"residual [{unit}]")
+        axr.set_xlabel("time [s]")
+        for a in (ax, axr):
+            a.grid(True, alpha=0.3)
+            a.legend(fontsize=8, loc="best")
+        ax.set_title(f"{name}: measured against the model (failure windows of the first "
+                     "model shaded)")
+        fig.tight_layout()
+        parts.append(f'<img src="{_png(fig)}" alt="{html.escape(name)}">')
+    # 2. failure windows table
+    rows = "".join(
+        f"<tr><td>{html.escape(w['signal'])}</td><td>{w['t_start']:.3f}–{w['t_end']:.3f}</td>"
+        f"<td>{html.escape(w['phase'])}</td><td>{w['rms']:.4g} {w['unit']}</td>"
+        f"<td>{w['noise_floors']:.3g}</td><td>{html.escape(w['signature']['text'])}</td></tr>"
+        for w in first_meta.get("failure_windows", []))
+    parts.append("<h2>Where the first model fails</h2><table><tr><th>signal</th><th>time [s]"
+                 "</th><th>phase</th><th>RMS</th><th>noise floors</th><th>signature</th></tr>"
+                 f"{rows or '<tr><td colspan=6>no failure window</td></tr>'}</table>")
+    # 3. the ranking
+    if diag:
+        rk = diag["ranking"]
+        fig, ax = plt.subplots(figsize=(11, 0.35 * len(rk) + 1.5))
+        ax.barh([r["effect"] for r in rk][::-1], [r["error_after"] for r in rk][::-1],
+                color=["tab:green" if i == 0 else "tab:gray" for i in range(len(rk))][::-1])
+        ax.axvline(diag["error_before"], color="tab:red", ls="--", label="without any")
+        ax.axvline(1.0, color="k", ls=":", label="noise floor")
+        ax.set_xscale("log")
+        ax.set_xlabel("held-out error after fitting [noise floors]")
+        ax.legend(fontsize=8)
+        ax.set_title("Which effect is missing: each candidate fitted, ranked on held-out data")
+        fig.tight_layout()
+        rows = "".join(
+            f"<tr><td>{i + 1}</td><td>{html.escape(r['effect'])}</td>"
+            f"<td>{r['error_after']:.4g}</td><td>{r['error_removed_percent']:.1f} %</td>"
+            f"<td>{html.escape(json.dumps(r['params']))}</td>"
+            f"<td>{html.escape(json.dumps(r.get('uncertainty', {})))}</td>"
+            f"<td>{html.escape(r['explanation'])}</td></tr>" for i, r in enumerate(rk))
+        parts.append(f"<h2>Diagnosis: {html.escape(diag['verdict'])}</h2><p>"
+                     f"{html.escape(diag['summary'])}</p><img src=\"{_png(fig)}\">"
+                     "<table><tr><th>#</th><th>effect</th><th>error after</th><th>removed</th>"
+                     f"<th>fitted</th><th>± (1 sd)</th><th>physics</th></tr>{rows}</table>")
+    # 4. the ledger
+    errs = [e for e in entries if e.get("kind") == "compare"]
+    if errs:
+        fig, ax = plt.subplots(figsize=(11, 3.5))
+        labels = [", ".join(e["enabled_effects"]) or "(none)" for e in errs]
+        ax.plot(range(len(errs)), [e["error"] for e in errs], "o-")
+        ax.set_yscale("log")
+        ax.axhline(1.0, color="k", ls=":", label="noise floor")
+        ax.set_xticks(range(len(errs)), [f"{i + 1}: {lab}" for i, lab in enumerate(labels)],
+                      rotation=15, ha="right", fontsize=8)
+        ax.set_ylabel("error [noise floors]")
+        ax.set_title("The error across model versions (error ledger)")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        parts.append(f"<h2>The error ledger</h2><img src=\"{_png(fig)}\">")
+    css = ("body{font-family:sans-serif;max-width:1150px;margin:auto}table{border-collapse:"
+           "collapse;font-size:13px}td,th{border:1px solid #ccc;padding:3px 6px;text-align:left}"
+           "img{max-width:100%}")
+    title = f"Model against measurement: {first_meta['measured']}"
+    doc = (f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title)}"
+           f"</title><style>{css}</style></head><body><h1>{html.escape(title)}</h1>"
+           f"<p>config: {html.escape(first_meta['config'])}; error "
+           f"{first_meta['error']:.4g} noise floors ({html.escape(first_meta['error_unit'])})"
+           "</p>" + "".join(parts) + "</body></html>")
+    output = Path(output) if output else out_dir / "report.html"
+    output.write_text(doc, encoding="utf-8")
+    return output
