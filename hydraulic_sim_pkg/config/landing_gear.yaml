@@ -102,7 +102,8 @@ effects:
   # the 299 N aerodynamic drag, against the motion in both strokes (see the header)
   coulomb_friction: {enabled: true, coulomb_force: 299.0, static_force: 299.0}
   # Packing drag friction (seed 001's explanation of the slower bench times), disabled by
-  # default. With it on (relief cracking at 50 bar, 5 bar override) the measured run gives:
+  # default. With it on (relief cracking at 50 bar, 5 bar override) the run gives (hydrig
+  # metrics, 1 mm end tolerance):
   #                         extension      retraction     pump pressure ext / ret
   #   without (drag only)   12.48 s        8.26 s          2.4 / 3.6 bar
   #   with this setting     12.48 s        9.46 s         33.7 / 50.6 bar
