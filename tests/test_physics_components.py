@@ -49,20 +49,11 @@ def test_orifice_known_values():
     assert orifice_flow(0.0, 1e6, 1e10, 2e3) == 0.0
 
 
-@pytest.mark.xfail(strict=True, raises=ZeroDivisionError,
-                   reason="orifice_flow divides 0/0 when k > 0 is so small that k*k underflows "
-                   "(k < ~1e-162), which happens ~36 exchange steps after the valve is "
-                   "commanded back to centre (spool decays by exp(-h/tau) = exp(-10) per "
-                   "step): thesis_rig with --set command.stop=5 raises ZeroDivisionError "
-                   "in physics/orifice.py line 37 shortly after 5 s")
 def test_orifice_with_a_vanishing_opening_gives_no_flow():
     q = orifice_flow(1e-170, 1e5, 7.7e10, 2e3)
     assert math.isfinite(q) and abs(q) < 1e-150
 
 
-@pytest.mark.xfail(strict=True, raises=ZeroDivisionError,
-                   reason="same bug at rig level: closing the valve while the lines are "
-                   "pressurised crashes the run (ZeroDivisionError in orifice_flow)")
 def test_valve_back_to_centre_under_pressure_runs_on():
     res = run(load_config(CONFIG_DIR / "thesis_rig.yaml", ["command.stop=3.0"]), duration=3.5)
     x = res.signals["cylinder.x"]

@@ -88,10 +88,6 @@ def test_gauge_readings_never_below_vacuum_raw(impact_run):
     assert (res.samples["sensor.raw"].min() - P_ATM) / 1e5 >= -P_ATM / 1e5
 
 
-@pytest.mark.xfail(strict=True, reason="transducer: the 1 kHz output (FIR after clipping and "
-                   "quantisation) rings below the clipped range on the cavitation edges: "
-                   "sensor.out min -1.226 bar g, below -1.013 bar (vacuum) and below "
-                   "range_min -1.0 bar; sensor.raw is clipped correctly at -1.0 bar")
 def test_gauge_reading_never_below_vacuum_decimated(impact_run):
     _res, m = impact_run
     assert m["sensor_bar"]["min"] >= -P_ATM / 1e5

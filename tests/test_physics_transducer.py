@@ -77,10 +77,6 @@ def test_saturation_at_range_max_and_range_min():
     assert np.all(np.abs(_gauge(raw) - s.p.range_min) <= 0.5 * s.lsb)
 
 
-@pytest.mark.xfail(strict=True, reason="transducer: the quantiser's grid starts at range_min "
-                   "(-1 bar) with LSB = full scale / 2^bits, so (range_max - range_min) is not "
-                   "a whole number of steps and a saturated reading rounds to 600.0247 bar, "
-                   "above the 600 bar full scale (an ADC cannot read above its top code)")
 def test_saturated_reading_never_exceeds_full_scale():
     s = _sensor(noise_std=0.0)
     raw, out = s.process(np.full(5000, P_ATM + 900 * BAR))

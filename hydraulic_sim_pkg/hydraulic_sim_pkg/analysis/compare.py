@@ -72,17 +72,18 @@ def resample(t: np.ndarray, y: np.ndarray, grid: np.ndarray, rate: float) -> np.
     return np.interp(grid, t, ys, left=np.nan, right=np.nan)
 
 
-def command_sequence(cmd: Series, tol: float = 5e-3) -> tuple[list[float], list[float]]:
+def command_sequence(cmd: Series, tol: float = 5e-3, shift: float = 0.0
+                     ) -> tuple[list[float], list[float]]:
     """A measured command as change points (times, values) for the ``sequence`` profile.
 
-    A change first seen at sample ``t_i`` happened in ``(t_i-1, t_i]``; it is placed a
-    quarter sample before ``t_i`` so that rounding of the model's time grid cannot move it.
+    A change first seen at sample ``t_i`` happened somewhere in ``(t_i-1, t_i]``; it is
+    placed at ``t_i + shift`` (``shift`` in ``[-1 sample, 0]``: the diagnosis refits it with
+    each leading candidate, as the one baseline parameter a logger always leaves uncertain).
     """
     v = cmd.values
     keep = np.flatnonzero(np.abs(np.diff(v)) > tol) + 1
     idx = np.concatenate(([0], keep))
-    quarter = 0.25 / cmd.rate if cmd.t.size > 1 else 0.0
-    times = [max(0.0, float(cmd.t[i]) - (quarter if i else 0.0)) for i in idx]
+    times = [max(0.0, float(cmd.t[i]) + (shift if i else 0.0)) for i in idx]
     return times, [float(v[i]) for i in idx]
 
 
@@ -93,17 +94,22 @@ def _component(cfg: RigConfig, kind: str) -> str | None:
     return None
 
 
-def model_config(cfg: RigConfig, measured: MeasuredRun, replay: bool = True) -> RigConfig:
+def model_config(cfg: RigConfig, measured: MeasuredRun, replay: bool = True,
+                 shift: float = 0.0) -> RigConfig:
     """The config for simulating ``measured``: replayed command, duration, ideal sensor."""
     new = cfg.copy()
     comps = new.raw["components"]
     cmd = _component(new, "command")
     if replay and "valve/command" in measured.signals and cmd is not None:
-        times, values = command_sequence(measured.signals["valve/command"])
+        times, values = command_sequence(measured.signals["valve/command"], shift=shift)
         # times in the config (the motor's start, a release) follow the command's start
         old = comps[cmd]
-        t_old = float(old.get("start", 0.5)) if old.get("profile", "step") != "sequence" \
-            else float((old.get("times") or [0.0])[0])
+        if old.get("profile", "step") == "sequence":
+            on = [t for t, v in zip(old.get("times", []), old.get("values", []), strict=False)
+                  if abs(float(v)) > 1e-6]
+            t_old = float(on[0]) if on else 0.0
+        else:
+            t_old = float(old.get("start", 0.5))
         active = [t for t, v in zip(times, values, strict=True) if abs(v) > 1e-6]
         shift = (active[0] - t_old) if active else 0.0
         for name, entry in comps.items():
@@ -133,9 +139,11 @@ class Target:
     noise: dict[str, float]
     replayed: bool
     notes: list[str] = field(default_factory=list)
+    command_shift: float = 0.0  # s, fitted sub-sample timing of the replayed command
 
     def model_config(self, cfg: RigConfig | None = None) -> RigConfig:
-        return model_config(cfg or self.config, self.measured, self.replayed)
+        return model_config(cfg or self.config, self.measured, self.replayed,
+                            self.command_shift)
 
     def model_on_grid(self, res: Result, offset: float = 0.0) -> dict[str, np.ndarray]:
         out: dict[str, np.ndarray] = {}
@@ -147,6 +155,8 @@ class Target:
                 raw = meas.rate > 0.5 * comp.p.sample_rate
                 k = f"{comp.name}.{'raw' if raw else 'out'}"
                 t, y = res.sample_time(k), res.samples[k]
+            elif key in res.samples:  # a high-rate stream (the chamber at 10 kHz)
+                t, y = res.sample_time(key), res.samples[key]
             else:
                 t, y = res.t, res.signals[key]
             out[name] = resample(t + offset, y, self.grid, self.options.rate)
@@ -231,7 +241,8 @@ def prepare(measured: MeasuredRun, cfg: RigConfig, options: CompareOptions | Non
             notes.append(f"{n}: no quiet phase before the command; noise floor assumed "
                          f"{sigma:g} {measured.signals[n].unit}")
         noise[n] = sigma
-    return Target(measured, cfg, opt, grid, names, observed, noise, replayed, notes)
+    target = Target(measured, cfg, opt, grid, names, observed, noise, replayed, notes)
+    return target
 
 
 @dataclass
@@ -563,6 +574,7 @@ def compare(measured: MeasuredRun, cfg: RigConfig, options: CompareOptions | Non
         "config_hash": ev.config.digest(),
         "enabled_effects": cfg.enabled_effects(),
         "time_offset_s": ev.offset,
+        "command_shift_s": target.command_shift,
         "time_offset_note": "0: the measured valve command was replayed" if target.replayed
         else "model time shifted by this to match the measurement",
         "error": round(ev.error(), 4),

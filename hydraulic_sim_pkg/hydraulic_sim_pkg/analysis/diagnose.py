@@ -7,7 +7,9 @@ enable and that have something to act on in the rig. For each:
    when the range spans more than a decade), the others at their defaults.
 2. **Refine** the most promising candidates (``refine`` of them) with bounded least squares
    (``scipy.optimize.least_squares``, trust-region reflective, finite differences) over
-   their ``fit_params``, started from the best scan point.
+   their ``fit_params`` and, when the command was replayed, its timing within one logger
+   sample (the baseline parameter a 10 kHz logger leaves uncertain), started from the best
+   scan point.
 3. **Score on held-out data.** The run is cut into blocks of ``block`` seconds; the fit sees
    the even blocks, the ranking the odd ones, so a candidate is credited only with error it
    removes on samples it was not fitted on.
@@ -125,14 +127,22 @@ def _init(target: Target, masks: tuple[np.ndarray, np.ndarray]) -> None:
     _TARGET, _MASKS = target, masks
 
 
+SHIFT = "command_shift"  # the baseline knob refitted with each candidate
+
+
 def _evaluate(effect: str | None, values: dict[str, float]):
     """(fit residual vector, fit error, held-out error) of the model with ``effect``."""
     target, (fit, held) = _TARGET, _MASKS
+    values = dict(values)
+    shift = values.pop(SHIFT, 0.0)
     cfg = target.config if effect is None else target.config.with_effect(effect, True, **values)
+    target.command_shift = shift
     try:
         ev = target.evaluate(cfg)
     except (SimulationError, ConfigError):
         return None
+    finally:
+        target.command_shift = 0.0
     r = ev.stacked_residual(fit)
     return r, ev.error(fit), ev.error(held), ev
 
@@ -162,6 +172,10 @@ def _fit(cand: Candidate, opt: DiagnoseOptions, refine: bool, start: dict | None
     else:
         best = dict(start)
     jac_info: dict[str, float] = {}
+    if refine and "params" in best and _TARGET.replayed:
+        period = 1.0 / _TARGET.measured.signals["valve/command"].rate
+        knobs = [*knobs, Knob(SHIFT, -period, 0.0, -0.5 * period, False)]
+        best["params"].setdefault(SHIFT, -0.5 * period)
     if refine and "params" in best:
         u0 = np.array([k.to_u(min(max(best["params"][k.name], k.lo), k.hi)) for k in knobs])
         lo = np.array([k.to_u(k.lo) for k in knobs])
@@ -270,7 +284,8 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
             "error_after": round(res["error_after"], 4),
             "error_removed_percent": round(100 * (1 - res["error_after"] / e_before_held), 2)
             if e_before_held > 0 else 0.0,
-            "params": {k: float(f"{v:.6g}") for k, v in res["params"].items()},
+            "params": {k: float(f"{v:.6g}") for k, v in res["params"].items() if k != SHIFT},
+            "command_shift_s": float(f"{res['params'].get(SHIFT, 0.0):.4g}"),
             "uncertainty": {k: float(f"{v:.3g}") for k, v in res.get("uncertainty", {}).items()},
             "refined": res["refined"],
             "sims": res["sims"],
@@ -281,7 +296,7 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
     ranking.sort(key=lambda r: r["error_after"])
     # which baseline failure windows the leading candidates fix
     for entry in ranking[: opt.refine]:
-        out = _evaluate(entry["effect"], entry["params"])
+        out = _evaluate(entry["effect"], {**entry["params"], SHIFT: entry["command_shift_s"]})
         if out is None:
             continue
         ev = out[3]

@@ -53,6 +53,13 @@ def measure(cfg: RigConfig, hidden: dict[str, dict[str, Any]], *, offset: float 
     richer test data: the chamber pressure plus the same noise), ``cylinder/position``,
     ``valve/command``.
     """
+    h = float(cfg.get("exchange_step", 1e-3))
+    # The logger's start is put on the model's exchange grid. Off the grid, the replayed model
+    # samples the same fast transients (valve switching, line waves of 1-2 ms) at another
+    # phase of its 1 ms grid, and that discretisation difference (up to ~0.5 bar in the
+    # transients) is 25-100 noise floors of a 0.05 bar transducer: it would be reported as
+    # model error, which it is, but not the error these datasets are made to test.
+    offset = round(offset / h) * h
     res = run(hide(cfg, hidden, noise=noise, seed=seed))
     sensor = next(n for n, c in res.rig.components.items() if c.kind == "sensor")
     t_raw = res.sample_time(f"{sensor}.raw")

@@ -1,7 +1,10 @@
 """Valve command profiles: step, ramp, sine (seed 001) and PWM (seed 000).
 
-``u(t)`` in volts, written to output ``u`` at the end of each exchange step (so the valve,
-reading it one exchange later, sees ``u`` at the start of its own step):
+``u(t)`` in volts. At the end of each exchange step the source writes to output ``u`` the
+command for the valve's next interval ``[t_k, t_k + h]``: for the piecewise-constant profiles
+(step, sequence, PWM) its *mean over that interval* (so a switch between two exchange instants,
+as a replayed logger channel has, keeps its timing to first order), for ramp and sine its value
+at ``t_k``:
 
 - ``step``:  u = offset + amplitude            for t >= start (and t < stop)
 - ``ramp``:  u = offset + amplitude * min((t - start) / ramp_time, 1)
@@ -39,6 +42,28 @@ class CommandParams(ParamSet):
     times: tuple = param((), "s", "sequence: switching times")
     values: tuple = param((), "V", "sequence: value from each switching time on",
                           lo=-10.0, hi=10.0)
+
+
+def _edges(p: CommandParams) -> list[tuple[float, float]]:
+    """(time, value from then on) of a piecewise-constant profile, from t = -inf."""
+    if p.profile == "sequence":
+        return [(-math.inf, p.offset), *zip(p.times, p.values, strict=True)]
+    return [(-math.inf, p.offset), (p.start, p.offset + p.amplitude), (p.stop, p.offset)]
+
+
+def interval_mean(p: CommandParams, t0: float, t1: float) -> float:
+    """Mean of u over ``[t0, t1]`` (exact for step and sequence; PWM sampled finely)."""
+    if p.profile == "pwm":
+        n = 16
+        return sum(command_value(p, t0 + (i + 0.5) * (t1 - t0) / n) for i in range(n)) / n
+    edges = _edges(p)
+    total = 0.0
+    for i, (ts, value) in enumerate(edges):
+        te = edges[i + 1][0] if i + 1 < len(edges) else math.inf
+        lo, hi = max(ts, t0), min(te, t1)
+        if hi > lo:
+            total += value * (hi - lo)
+    return total / (t1 - t0)
 
 
 def command_value(p: CommandParams, t: float) -> float:
@@ -81,4 +106,7 @@ class CommandSource(Component):
         self.outputs["u"] = command_value(self.p, t0)
 
     def step(self, t: float, h: float) -> None:
-        self.outputs["u"] = command_value(self.p, t + h)
+        if self.p.profile in ("step", "sequence", "pwm"):
+            self.outputs["u"] = interval_mean(self.p, t + h, t + 2.0 * h)
+        else:
+            self.outputs["u"] = command_value(self.p, t + h)

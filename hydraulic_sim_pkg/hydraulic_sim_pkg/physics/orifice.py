@@ -34,5 +34,7 @@ def orifice_flow(k: float, dc: float, zs: float, dp_t: float) -> float:
         return q
     adc = abs(dc)
     k2 = k * k
+    if k2 * adc == 0.0:  # an opening so small that k^2 underflows: the laminar value
+        return q
     q = 2.0 * k2 * adc / (k2 * zs + math.sqrt(k2 * k2 * zs * zs + 4.0 * k2 * adc))
     return q if dc > 0.0 else -q

@@ -50,6 +50,26 @@ class PumpParams(ParamSet):
     dead_time: float = nonneg(0.07, "s", "displacement dynamics dead time (seed 004)")
 
 
+def _ramp_mean(a: float, h: float, ramp: float) -> float:
+    """Mean over ``[a, a + h]`` of the motor's speed fraction ``clip(tau / ramp, 0, 1)``
+    (tau: time since switch-on), so a start between exchange instants keeps its timing."""
+    if a + h <= 0.0:
+        return 0.0
+    if ramp <= 0.0:
+        return min(1.0, (a + h) / h) if a < 0.0 else 1.0
+    if a >= ramp:
+        return 1.0
+
+    def integral(x: float) -> float:  # of clip(tau/ramp, 0, 1) from 0 to x
+        if x <= 0.0:
+            return 0.0
+        if x <= ramp:
+            return 0.5 * x * x / ramp
+        return 0.5 * ramp + (x - ramp)
+
+    return (integral(a + h) - integral(a)) / h
+
+
 class FixedPump(Component):
     """Flow source with a relief valve; Q-type (resistive) at its port."""
 
@@ -76,12 +96,7 @@ class FixedPump(Component):
 
     def _geometric_flow(self, t: float, h: float) -> float:
         p = self.p
-        if t < p.start_time:
-            ramp = 0.0
-        elif p.ramp_time > 0.0:
-            ramp = min(1.0, (t + h - p.start_time) / p.ramp_time)
-        else:
-            ramp = 1.0
+        ramp = _ramp_mean(t - p.start_time, h, p.ramp_time)
         if p.variable_displacement:
             n_delay = max(0, round(p.dead_time / h))
             self._delay.append(p.displacement_command)

@@ -8,7 +8,8 @@ Signal chain, per 10 kHz sample ``n`` (dt = 1e-4 s), input ``p`` absolute [Pa]:
     y    = (1 + gain_error)*y + offset_error + noise     datasheet errors, white noise (seeded)
     y    = clip(y, range_min, range_max)                 saturation
     y    = range_min + LSB*round((y - range_min)/LSB)    quantisation, LSB = full scale / 2^bits
-    out  = FIR(y)[::M]                                   anti-alias filter, decimation M = fs/fo
+                                                         (clipped again to the range)
+    out  = clip(FIR(y)[::M], range_min, range_max)       anti-alias filter, decimation M = fs/fo
 
 The FIR is a Hamming-windowed low-pass (``scipy.signal.firwin``) with cut-off 0.8 * fo/2 and
 4M+1 taps, so its group delay is 2M samples (2 ms at 10 kHz -> 1 kHz); ``group_delay`` says so.
@@ -105,7 +106,8 @@ class PressureTransducer(Component):
         if prm.noise_std > 0.0:
             y = y + self._rng.normal(0.0, prm.noise_std, y.size)
         y = np.clip(y, prm.range_min, prm.range_max)
-        y = prm.range_min + self.lsb * np.round((y - prm.range_min) / self.lsb)
+        y = np.clip(prm.range_min + self.lsb * np.round((y - prm.range_min) / self.lsb),
+                    prm.range_min, prm.range_max)
         m = self.decimation
         if m > 1:
             if self._fir_state is None:
@@ -114,6 +116,7 @@ class PressureTransducer(Component):
             start = (m - 1 - self._phase) % m
             out = filtered[start::m]
             self._phase = (self._phase + y.size) % m
+            out = np.clip(out, prm.range_min, prm.range_max)  # the FIR rings at clipped edges
         else:
             out = y
         ref = prm.reference_pressure
