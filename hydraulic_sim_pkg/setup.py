@@ -18,7 +18,8 @@ setup(
     zip_safe=True,
     maintainer="Hydraulic twin maintainers",
     maintainer_email="hydraulic-twin@example.com",
-    description="Digital twin of a hydraulic test rig: physics, lockstep runner, rclpy nodes, comparison.",
+    description="Digital twin of a hydraulic test rig: physics, lockstep runner, rclpy nodes, "
+    "comparison with measurements.",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [

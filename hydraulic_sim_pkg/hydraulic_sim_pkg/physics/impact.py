@@ -19,10 +19,11 @@ positive), taken implicitly. Contact with penetration ``d = z_p - (z_s - R) > 0`
 Sub-stepping: ``free_step`` in flight; in contact, 1/20 of the contact's linearised period
 (``sqrt(k(d)/m)``, ``k = 1.5 K sqrt(d)`` for Hertz) and no less than ``contact_step``, so a
 millisecond-long impact gets thousands of steps and a sphere at rest on the plate a few per
-exchange; on approach, steps that land it within half the remaining gap; velocities first (damping and the rod impedance
-implicit), then positions. Energy ledger (J): sphere kinetic + potential, work done by the
-contact on the plate, energy dissipated in the contact and elastic energy stored in it; their
-sum stays equal to the sphere's initial energy (``energy_balance_error``).
+exchange; on approach, steps that land it within half the remaining gap; velocities first
+(damping and the rod impedance implicit), then positions. Energy ledger (J): sphere kinetic +
+potential, work done by the contact on the plate, energy dissipated in the contact and
+elastic energy stored in it; their sum stays equal to the sphere's initial energy
+(``energy_balance_error``).
 """
 
 from __future__ import annotations
