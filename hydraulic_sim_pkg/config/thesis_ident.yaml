@@ -22,7 +22,7 @@ components:
     type: command
     profile: sequence
     times: [0.0, 0.3, 4.6, 5.0]
-    values: [0.0, 10.0, 0.0, -10.0]
+    values: [0.0, 10.0, 0.0, -4.0]
   pump:
     type: fixed_pump
     displacement: 2.277e-5   # m^3/rev: 32.8 L/min at 1440 rpm

@@ -100,8 +100,15 @@ def model_config(cfg: RigConfig, measured: MeasuredRun, replay: bool = True,
     new = cfg.copy()
     comps = new.raw["components"]
     cmd = _component(new, "command")
+    h = float(new.get("exchange_step", 1e-3))
+
+    def snap(t: float) -> float:  # onto the exchange grid when it is there to round-off
+        k = round(t / h)
+        return k * h if abs(t - k * h) < 1e-9 else t
+
     if replay and "valve/command" in measured.signals and cmd is not None:
         times, values = command_sequence(measured.signals["valve/command"], shift=shift)
+        times = [snap(t) for t in times]
         # times in the config (the motor's start, a release) follow the command's start
         old = comps[cmd]
         if old.get("profile", "step") == "sequence":
@@ -111,17 +118,16 @@ def model_config(cfg: RigConfig, measured: MeasuredRun, replay: bool = True,
         else:
             t_old = float(old.get("start", 0.5))
         active = [t for t, v in zip(times, values, strict=True) if abs(v) > 1e-6]
-        shift = (active[0] - t_old) if active else 0.0
+        moved = (active[0] - t_old) if active else 0.0
         for name, entry in comps.items():
             for key in ("start_time", "release_time"):
                 if name != cmd and key in entry:
-                    entry[key] = max(0.0, float(entry[key]) + shift)
+                    entry[key] = snap(max(0.0, float(entry[key]) + moved))
         comps[cmd] = {"type": "command", "profile": "sequence", "times": times,
                       "values": values}
     sensor = _component(new, "pressure_transducer")
     if sensor is not None:
         comps[sensor] = {**comps[sensor], "noise_std": 0.0, "bits": 24}
-    h = float(new.get("exchange_step", 1e-3))
     new.raw["duration"] = round(measured.duration / h) * h
     return new
 

@@ -82,7 +82,8 @@ def measure(cfg: RigConfig, hidden: dict[str, dict[str, Any]], *, offset: float 
         elif name == "valve/command":
             u = res.signals["command.u"]
             # the valve's input during [t_k, t_k+1) is u[k]: what a logger samples then
-            idx = np.clip(np.searchsorted(res.t, t_raw[keep], side="right") - 1, 0, u.size - 1)
+            # (in integer steps: the float time grid k*h need not round like the samples)
+            idx = np.clip(np.floor(t_raw[keep] / h + 1e-6).astype(int), 0, u.size - 1)
             signals[name] = Series(t, u[idx], "V")
         else:
             raise KeyError(f"unknown channel {name}")
