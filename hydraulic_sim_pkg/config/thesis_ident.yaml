@@ -1,13 +1,13 @@
 # Identification experiment on the seed 000 rig: the same cylinder, valve, lines and oil as
 # thesis_rig.yaml, a pump three times larger so that one test covers extension to the end of
-# stroke, a hold against the relief valve, and retraction in 7.5 s; instruments: P1 (port A,
-# the HDA transducer at 10 kHz), P2 (port B), the rod position and the valve command.
+# stroke, a hold against the relief valve, and retraction (at 4 V, meter-out) in 8.2 s;
+# instruments: P1 (port A, the HDA transducer at 10 kHz), P2 (port B), the rod position and the valve command.
 # Used by the hidden-effect tests and bringup_scripts/bench_identify.py.
 name: thesis_ident
 description: Seed 000 rig, identification run (extend, hold at relief, retract)
 source: seed 000 (rig); pump and command profile chosen for identification
 exchange_step: 1.0e-3
-duration: 7.5
+duration: 8.2
 initial_pressure: 0 bar gauge
 
 fluid:
@@ -21,7 +21,7 @@ components:
   command:
     type: command
     profile: sequence
-    times: [0.0, 0.3, 4.6, 5.0]
+    times: [0.0, 1.0, 5.3, 5.7]
     values: [0.0, 10.0, 0.0, -4.0]
   pump:
     type: fixed_pump
@@ -29,7 +29,7 @@ components:
     speed: 1440 rpm
     relief_pressure: 200 bar gauge
     relief_gradient: 1.0e-9
-    start_time: 0.3
+    start_time: 1.0
   valve: {type: valve_4_3, flow_coefficient: 7.0e-8, time_constant: 1.0e-4}
   tank: {type: tank, pressure: 0 bar gauge}
   cylinder:

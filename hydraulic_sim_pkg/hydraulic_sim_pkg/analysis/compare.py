@@ -234,11 +234,14 @@ def prepare(measured: MeasuredRun, cfg: RigConfig, options: CompareOptions | Non
         t_cmd = None
     if t_cmd is None:  # quiet part: before the primary signal starts to change
         y = observed[names[0]]
-        base = np.nanmedian(y[: max(10, int(0.1 * opt.rate))])
-        spread = np.nanstd(y[: max(10, int(0.1 * opt.rate))])
-        moving = np.flatnonzero(np.abs(y - base) > 10 * spread + 1e3)
+        first = np.flatnonzero(np.isfinite(y))
+        head = y[first[0]: first[0] + max(10, int(0.1 * opt.rate))] if first.size else y[:1]
+        base, spread = float(np.median(head)), float(np.std(head))
+        moving = np.flatnonzero(np.isfinite(y) & (np.abs(y - base) > 10 * spread + 1e3))
         t_cmd = float(grid[moving[0]]) if moving.size else float(grid[-1])
-    quiet = (grid > opt.skip_start) & (grid < t_cmd - 0.02)
+    finite = np.isfinite(observed[names[0]])
+    t_first = float(grid[np.argmax(finite)]) if finite.any() else 0.0
+    quiet = (grid > t_first + opt.skip_start) & (grid < t_cmd - 0.02)
     noise = {}
     for n in names:
         sigma = _noise_floor(grid, observed[n], quiet)

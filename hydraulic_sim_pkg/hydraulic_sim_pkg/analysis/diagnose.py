@@ -7,9 +7,10 @@ enable and that have something to act on in the rig. For each:
    when the range spans more than a decade), the others at their defaults.
 2. **Refine** the most promising candidates (``refine`` of them) with bounded least squares
    (``scipy.optimize.least_squares``, trust-region reflective, finite differences) over
-   their ``fit_params`` and, when the command was replayed, its timing within one logger
-   sample (the baseline parameter a 10 kHz logger leaves uncertain), started from the best
-   scan point.
+   their ``fit_params``, started from the best scan point; then, when the command was
+   replayed, its timing within one logger sample (the baseline parameter a 10 kHz logger
+   leaves uncertain: the change happened somewhere in the sample interval before it was
+   seen) is tried at a quarter, half and three quarters of a sample earlier.
 3. **Score on held-out data.** The run is cut into blocks of ``block`` seconds; the fit sees
    the even blocks, the ranking the odd ones, so a candidate is credited only with error it
    removes on samples it was not fitted on.
@@ -34,7 +35,7 @@ from multiprocessing import get_context
 from typing import Any
 
 import numpy as np
-from scipy.optimize import least_squares
+from scipy.optimize import least_squares, minimize_scalar
 
 from ..errors import ConfigError, SimulationError
 from ..physics.effects import registry
@@ -154,10 +155,13 @@ def _fit(cand: Candidate, opt: DiagnoseOptions, refine: bool, start: dict | None
     sims = 0
     best: dict[str, Any] = {"error_fit": math.inf}
 
+    last = {"error": math.inf}
+
     def consider(values: dict[str, float]) -> np.ndarray | None:
         nonlocal sims, best
         sims += 1
         out = _evaluate(cand.effect, values)
+        last["error"] = math.inf if out is None else out[1]
         if out is None:
             return None
         r, e_fit, e_held, _ = out
@@ -172,10 +176,6 @@ def _fit(cand: Candidate, opt: DiagnoseOptions, refine: bool, start: dict | None
     else:
         best = dict(start)
     jac_info: dict[str, float] = {}
-    if refine and "params" in best and _TARGET.replayed:
-        period = 1.0 / _TARGET.measured.signals["valve/command"].rate
-        knobs = [*knobs, Knob(SHIFT, -period, 0.0, -0.5 * period, False)]
-        best["params"].setdefault(SHIFT, -0.5 * period)
     if refine and "params" in best:
         u0 = np.array([k.to_u(min(max(best["params"][k.name], k.lo), k.hi)) for k in knobs])
         lo = np.array([k.to_u(k.lo) for k in knobs])
@@ -204,6 +204,31 @@ def _fit(cand: Candidate, opt: DiagnoseOptions, refine: bool, start: dict | None
                 jac_info[k.name] = k.from_u(float(x)) * sd_u if k.log else sd_u
         except (ValueError, np.linalg.LinAlgError) as exc:
             best["fit_note"] = f"refinement stopped: {exc}"
+        # polish each parameter with a bounded scalar search on the fit error: near the
+        # optimum the error is V-shaped (an event's timing moves linearly with a parameter),
+        # and finite-difference least squares can stop short of its bottom
+        for k in knobs:
+            if "params" not in best:
+                break
+            u_best = k.to_u(best["params"][k.name])
+            span = 0.15 if k.log else 0.05 * (k.hi - k.lo)
+            lo_u, hi_u = max(k.to_u(k.lo), u_best - span), min(k.to_u(k.hi), u_best + span)
+            if hi_u <= lo_u:
+                continue
+            fixed = dict(best["params"])
+
+            def err(u: float, _k: Knob = k, _fixed: dict = fixed) -> float:
+                consider({**_fixed, _k.name: _k.from_u(u)})
+                return last["error"]
+
+            minimize_scalar(err, bounds=(lo_u, hi_u), method="bounded",
+                            options={"xatol": 2e-4 * max(abs(u_best), 1e-12) if not k.log
+                                     else 2e-4, "maxiter": 14})
+        if _TARGET.replayed:  # the command's timing within one logger sample, last
+            period = 1.0 / _TARGET.measured.signals["valve/command"].rate
+            params = {k: v for k, v in best["params"].items() if k != SHIFT}
+            for frac in (0.25, 0.5, 0.75):
+                consider({**params, SHIFT: -frac * period})
     best.update(effect=cand.effect, sims=sims, seconds=round(time.perf_counter() - t0, 2),
                 uncertainty=jac_info, refined=refine, explanation=cand.explanation,
                 signature=cand.signature)
@@ -259,6 +284,13 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
 
     log(f"baseline error {base.metrics['error']:.3g} noise floors; {len(cands)} candidates, "
         f"{workers} workers")
+    if adequate:  # nothing to explain: no candidate is fitted
+        return Diagnosis(base, [], "adequate",
+                         f"the model is adequate: its error is {base.metrics['error']:.3g} "
+                         "noise floors and no failure window is open; no candidate was fitted",
+                         noise, {"total_s": round(time.perf_counter() - t_start, 2),
+                                 "workers": workers, "candidates": len(cands),
+                                 "simulations": 0})
     ctx = get_context("fork")
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init,
                              initargs=(target, masks)) as pool:

@@ -1,0 +1,117 @@
+"""Compare: a model against measurements made with and without a hidden effect."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from conftest import BAGS_DIR, CONFIG_DIR
+
+from hydraulic_sim_pkg.analysis.compare import compare, command_sequence
+from hydraulic_sim_pkg.analysis.identify import CHANNELS
+from hydraulic_sim_pkg.analysis.measurement import Series, from_bag, load_measured
+from hydraulic_sim_pkg.analysis.synthetic import measure
+from hydraulic_sim_pkg.cli import main
+from hydraulic_sim_pkg.errors import BagError, ConfigError
+from hydraulic_sim_pkg.sim.config import load_config
+
+EXAMPLE = BAGS_DIR / "thesis_hidden_coupling.csv"
+EXAMPLE_MAP = BAGS_DIR / "thesis_hidden_coupling_map.yaml"
+EXAMPLE_BAG = BAGS_DIR / "thesis_hidden_coupling_bag"
+
+
+@pytest.fixture(scope="module")
+def ident_cfg():
+    return load_config(CONFIG_DIR / "thesis_ident.yaml")
+
+
+@pytest.fixture(scope="module")
+def thesis_cfg():
+    return load_config(CONFIG_DIR / "thesis_rig.yaml")
+
+
+@pytest.fixture(scope="module")
+def example_comparison(thesis_cfg):
+    return compare(load_measured(EXAMPLE, EXAMPLE_MAP), thesis_cfg)
+
+
+def test_model_without_a_hidden_effect_is_within_the_noise(ident_cfg):
+    syn = measure(ident_cfg, {}, offset=0.131, seed=5, channels=CHANNELS)
+    c = compare(syn.measured, ident_cfg)
+    assert c.metrics["error"] < 1.5, c.metrics["signals"]
+    assert c.windows == []
+    # the noise floor is what the transducer puts there: 0.05 bar white noise, averaged
+    # over the 10 samples of one 1 kHz grid interval, plus 12-bit quantisation
+    nf = c.metrics["signals"]["cylinder/port_a"]["noise_floor"]
+    assert 0.05 / np.sqrt(10) * 0.8 < nf < 0.05 / np.sqrt(10) * 1.8
+
+
+def test_shipped_example_shows_where_and_how_the_thesis_model_fails(example_comparison):
+    m = example_comparison.metrics
+    w = example_comparison.windows
+    assert m["error"] > 100
+    t = m["timing"]
+    assert t["extension_time_s_model"] == pytest.approx(11.0, abs=0.5)
+    assert t["extension_time_s_measured"] == pytest.approx(13.0, abs=0.6)
+    port_a = [x for x in w if x["signal"] == "cylinder/port_a"]
+    assert port_a and all(x["noise_floors"] > 4 for x in port_a)
+    # the pressure rises above the model's from the first stage on, during the motion
+    motion = [x for x in port_a if x["phase"] == "motion"]
+    assert motion and min(x["t_start"] for x in motion) < 2.0
+    assert any(x["peak"] > 50 for x in port_a)  # bar: the relief opens early in the data
+    phases = m["signals"]["cylinder/port_a"]["rmse_by_phase"]
+    assert phases["rest"] < 0.05 and phases["motion"] > 10  # bar
+
+
+def test_bag_and_logger_file_of_the_same_run_compare_alike(thesis_cfg, example_comparison):
+    from_b = compare(from_bag(EXAMPLE_BAG), thesis_cfg)
+    a = example_comparison.metrics["signals"]["cylinder/port_a"]
+    b = from_b.metrics["signals"]["cylinder/port_a"]
+    assert b["rmse"] == pytest.approx(a["rmse"], rel=0.02)
+    assert from_b.metrics["timing"]["extension_time_s_measured"] == pytest.approx(
+        example_comparison.metrics["timing"]["extension_time_s_measured"], abs=0.01)
+
+
+def test_time_axes_aligned_by_cross_correlation_without_a_command(thesis_cfg):
+    syn = measure(thesis_cfg, {}, offset=0.0, seed=2, channels=("cylinder/port_a",))
+    # shift the record: the logger started 0.3 s before the model's t = 0
+    s = syn.measured.signals["cylinder/port_a"]
+    syn.measured.signals["cylinder/port_a"] = Series(s.t + 0.3, s.values, s.unit)
+    c = compare(syn.measured, thesis_cfg)
+    assert c.metrics["time_offset_s"] == pytest.approx(0.3, abs=2e-3)
+    assert c.metrics["signals"]["cylinder/port_a"]["r2"] > 0.999
+
+
+def test_command_replay_keeps_the_switching_times():
+    t = np.arange(0, 1.0, 1e-4)
+    u = np.where((t >= 0.25) & (t < 0.6), 10.0, 0.0) + np.where(t >= 0.8, -4.0, 0.0)
+    times, values = command_sequence(Series(t, u, "V"))
+    assert values == [0.0, 10.0, 0.0, -4.0]
+    assert times[1:] == pytest.approx([0.25, 0.6, 0.8], abs=1e-9)
+
+
+def test_compare_command_line_prints_metrics_as_json(tmp_path, capsys):
+    rc = main(["compare", "--measured", str(EXAMPLE), "--map", str(EXAMPLE_MAP), "--config",
+               str(CONFIG_DIR / "thesis_rig.yaml"), "--out", str(tmp_path), "--json"])
+    assert rc == 0
+    out = json.loads(capsys.readouterr().out)
+    assert set(out["signals"]) == {"cylinder/port_a", "cylinder/position"}
+    for key in ("rmse", "nrmse", "fit_percent", "r2", "max_error"):
+        assert key in out["signals"]["cylinder/port_a"]
+    assert (tmp_path / "ledger.jsonl").read_text().count("\n") == 1
+
+
+def test_a_bag_without_pressure_or_scalars_is_refused_by_name(tmp_path):
+    from hydraulic_sim_pkg.io.bagfile import BagWriter
+
+    with BagWriter(tmp_path / "empty") as bag:
+        bag.add_connection("/other", "std_msgs/msg/String")
+    with pytest.raises(BagError, match="no FluidPressure or Float64"):
+        from_bag(tmp_path / "empty")
+
+
+def test_a_measurement_missing_the_compared_signal_is_refused(thesis_cfg):
+    syn = measure(thesis_cfg, {}, offset=0.0, seed=2, channels=("valve/command",))
+    with pytest.raises(ConfigError, match="nothing to compare"):
+        compare(syn.measured, thesis_cfg)
