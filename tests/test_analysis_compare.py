@@ -7,8 +7,7 @@ import json
 import numpy as np
 import pytest
 from conftest import BAGS_DIR, CONFIG_DIR
-
-from hydraulic_sim_pkg.analysis.compare import compare, command_sequence
+from hydraulic_sim_pkg.analysis.compare import command_sequence, compare
 from hydraulic_sim_pkg.analysis.identify import CHANNELS
 from hydraulic_sim_pkg.analysis.measurement import Series, from_bag, load_measured
 from hydraulic_sim_pkg.analysis.synthetic import measure

@@ -5,7 +5,8 @@ enable and that have something to act on in the rig. For each:
 
 1. **Scan** its first fitted parameter over its physical range (``scan`` points; log-spaced
    when the range spans more than a decade), the others at their defaults.
-2. **Refine** the most promising candidates (``refine`` of them) with bounded least squares
+2. **Refine** the most promising candidates (``refine`` of them): a finer scan of the first
+   parameter around the best point (``local_scan`` points), then bounded least squares
    (``scipy.optimize.least_squares``, trust-region reflective, finite differences) over
    their ``fit_params``, started from the best scan point; then, when the command was
    replayed, its timing within one logger sample (the baseline parameter a 10 kHz logger
@@ -46,6 +47,7 @@ from .compare import CompareOptions, Comparison, Target, compare, failure_window
 @dataclass
 class DiagnoseOptions:
     scan: int = 5
+    local_scan: int = 7
     refine: int = 2
     max_nfev: int = 24
     block: float = 0.5  # s
@@ -177,6 +179,15 @@ def _fit(cand: Candidate, opt: DiagnoseOptions, refine: bool, start: dict | None
         best = dict(start)
     jac_info: dict[str, float] = {}
     if refine and "params" in best:
+        # a finer scan around the best point first: some parameters move an integer
+        # quantity (a line's delay in exchange steps), which least squares cannot see
+        k0 = knobs[0]
+        u_b = k0.to_u(best["params"][k0.name])
+        span = 0.5 if k0.log else 0.1 * (k0.hi - k0.lo)
+        centre = dict(best["params"])
+        for u in np.linspace(u_b - span, u_b + span, opt.local_scan):
+            if k0.to_u(k0.lo) <= u <= k0.to_u(k0.hi):
+                consider({**centre, k0.name: k0.from_u(float(u))})
         u0 = np.array([k.to_u(min(max(best["params"][k.name], k.lo), k.hi)) for k in knobs])
         lo = np.array([k.to_u(k.lo) for k in knobs])
         hi = np.array([k.to_u(k.hi) for k in knobs])

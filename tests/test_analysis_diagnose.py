@@ -1,0 +1,111 @@
+"""Diagnose: find the hidden effect, apply it, watch the error fall; no false alarms.
+
+The identification cases hide a representative effect of each family (a load, a leak, valve
+timing, a sensor fault, friction, fluid stiffness) with random plausible parameters, noise,
+quantisation and a logger offset; every registered effect is then a candidate.
+``bringup_scripts/bench_identify.py`` runs the same for every registered effect.
+"""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from conftest import BAGS_DIR, CONFIG_DIR
+from hydraulic_sim_pkg.analysis.compare import compare
+from hydraulic_sim_pkg.analysis.diagnose import DiagnoseOptions, apply, diagnose
+from hydraulic_sim_pkg.analysis.identify import CHANNELS, run_case
+from hydraulic_sim_pkg.analysis.measurement import load_measured
+from hydraulic_sim_pkg.analysis.report import write_report
+from hydraulic_sim_pkg.analysis.synthetic import measure
+from hydraulic_sim_pkg.cli import main
+from hydraulic_sim_pkg.sim.config import load_config
+
+IDENT = CONFIG_DIR / "thesis_ident.yaml"
+CASES = ("telescopic_coupling", "internal_leakage", "valve_dead_time", "sensor_lag",
+         "viscous_friction", "entrained_air")
+
+
+@pytest.fixture(scope="module")
+def ident_cfg():
+    return load_config(IDENT)
+
+
+@pytest.fixture(scope="module")
+def cases(ident_cfg):
+    return [run_case(ident_cfg, effect, seed=1000 + i) for i, effect in enumerate(CASES)]
+
+
+@pytest.mark.slow
+def test_hidden_effects_rank_first_and_their_fit_brings_the_error_to_the_noise(cases):
+    table = "\n".join(f"{c.hidden:24s} rank {c.rank} {c.verdict:16s} before {c.error_before:9.3g}"
+                      f" after {c.error_after}" for c in cases)
+    print(table)
+    first = sum(c.rank == 1 for c in cases)
+    assert first >= 0.9 * len(cases), table
+    assert all(c.rank is not None and c.rank <= 3 for c in cases), table
+    for c in cases:
+        if c.rank == 1:
+            assert c.error_after <= 1.5, table
+            assert c.verdict == "explained", table
+
+
+def test_no_hidden_effect_is_no_false_alarm(ident_cfg):
+    syn = measure(ident_cfg, {}, offset=0.17, seed=77, channels=CHANNELS)
+    d = diagnose(syn.measured, ident_cfg)
+    assert d.verdict == "adequate", d.summary
+    assert d.ranking == []
+
+
+@pytest.mark.slow
+def test_an_effect_outside_the_library_is_reported_as_such(ident_cfg):
+    # valve overlap hidden, but not among the candidates: nothing may claim to explain it
+    syn = measure(ident_cfg, {"valve_overlap": {"overlap": 3.0}}, offset=0.12, seed=5,
+                  channels=CHANNELS)
+    opt = DiagnoseOptions(candidates=("internal_leakage", "sensor_offset", "viscous_friction",
+                                      "valve_dead_time"))
+    d = diagnose(syn.measured, ident_cfg, opt)
+    assert d.verdict in ("not in library", "partly explained"), d.summary
+    if d.verdict == "not in library":
+        assert "not in the library" in d.summary
+
+
+@pytest.mark.slow
+def test_shipped_example_names_the_coupling_applies_it_and_the_error_falls(tmp_path):
+    cfg = load_config(CONFIG_DIR / "thesis_rig.yaml")
+    measured = load_measured(BAGS_DIR / "thesis_hidden_coupling.csv",
+                             BAGS_DIR / "thesis_hidden_coupling_map.yaml")
+    opt = DiagnoseOptions(candidates=("telescopic_coupling", "internal_leakage",
+                                      "sensor_offset", "valve_dead_time"))
+    d = diagnose(measured, cfg, opt)
+    assert d.ranking[0]["effect"] == "telescopic_coupling"
+    assert d.verdict == "explained"
+    new = apply(cfg, d.ranking[0], tmp_path / "fixed.yaml")
+    assert load_config(tmp_path / "fixed.yaml").enabled_effects() == [
+        "coulomb_friction", "telescopic_coupling"]
+    after = compare(measured, new)
+    assert after.metrics["error"] <= 1.5
+    assert after.metrics["error"] < d.baseline.metrics["error"] / 100
+    assert after.windows == []
+    # what the thesis saw: 11 s in the model, 13 s measured; now the model agrees
+    assert after.metrics["timing"]["extension_time_s_model"] == pytest.approx(
+        after.metrics["timing"]["extension_time_s_measured"], abs=0.05)
+
+
+@pytest.mark.slow
+def test_diagnose_command_writes_ranking_ledger_and_report(tmp_path, capsys):
+    rc = main(["diagnose", "--measured", str(BAGS_DIR / "thesis_hidden_coupling_bag"),
+               "--config", str(CONFIG_DIR / "thesis_rig.yaml"), "--out", str(tmp_path),
+               "--candidates", "telescopic_coupling", "sensor_offset", "--apply", "--json"])
+    assert rc == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["ranking"][0]["effect"] == "telescopic_coupling"
+    for key in ("effect", "error_before", "error_after", "params"):
+        assert key in out["ranking"][0]
+    assert out["applied"]["error_after"] <= 1.5
+    kinds = [json.loads(line)["kind"] for line in
+             (tmp_path / "ledger.jsonl").read_text().splitlines()]
+    assert kinds == ["compare", "compare", "diagnose"]
+    report = write_report(tmp_path)
+    html = report.read_text()
+    assert html.count("<img") >= 3 and "telescopic_coupling" in html
