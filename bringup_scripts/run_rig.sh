@@ -6,6 +6,7 @@
 #   bringup_scripts/run_rig.sh --help
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+bash "$root/bringup_scripts/setup.sh" >&2
 # shellcheck disable=SC1091
 source "$root/bringup_scripts/env.sh"
 exec python -m hydraulic_sim_pkg.nodes.launcher "$@"
