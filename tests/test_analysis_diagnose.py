@@ -37,6 +37,7 @@ def cases(ident_cfg):
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(2400)
 def test_hidden_effects_rank_first_and_their_fit_brings_the_error_to_the_noise(cases):
     table = "\n".join(f"{c.hidden:24s} rank {c.rank} {c.verdict:16s} before {c.error_before:9.3g}"
                       f" after {c.error_after}" for c in cases)
@@ -71,6 +72,7 @@ def test_an_effect_outside_the_library_is_reported_as_such(ident_cfg):
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(1200)
 def test_shipped_example_names_the_coupling_applies_it_and_the_error_falls(tmp_path):
     cfg = load_config(CONFIG_DIR / "thesis_rig.yaml")
     measured = load_measured(BAGS_DIR / "thesis_hidden_coupling.csv",
@@ -93,6 +95,7 @@ def test_shipped_example_names_the_coupling_applies_it_and_the_error_falls(tmp_p
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(1200)
 def test_diagnose_command_writes_ranking_ledger_and_report(tmp_path, capsys):
     rc = main(["diagnose", "--measured", str(BAGS_DIR / "thesis_hidden_coupling_bag"),
                "--config", str(CONFIG_DIR / "thesis_rig.yaml"), "--out", str(tmp_path),
