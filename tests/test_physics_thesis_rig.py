@@ -43,8 +43,10 @@ def frictionless_mid():
 @pytest.fixture(scope="module")
 def loaded_mid():
     """8 s against a 10 kN load (20 bar at port A): the compression term is 0.35 % of the
-    inflow, so a 0.1 % check sees it (30 kN would make the breakaway lurch cavitate B)."""
+    inflow, so a 0.1 % check sees it. Viscous friction damps the breakaway lurch, which
+    without any damping drops chamber B to the vapour pressure for a moment."""
     res = run(load_config(RIG, ["coulomb_friction.enabled=false",
+                                "viscous_friction.enabled=true",
                                 "cylinder.load_force=-10000"]), duration=8.0)
     return res
 
