@@ -48,7 +48,7 @@ from .compare import CompareOptions, Comparison, Target, compare, failure_window
 class DiagnoseOptions:
     scan: int = 5
     local_scan: int = 7
-    refine: int = 2
+    refine: int = 3
     max_nfev: int = 24
     block: float = 0.5  # s
     adequate: float = 1.5  # noise floors
@@ -84,17 +84,21 @@ class Candidate:
 
 
 def _knob(name: str, spec, default: float) -> Knob:
-    lo = spec.lo
-    hi = spec.hi
+    """The search range of one parameter: its declared bounds, narrowed to a decade either
+    side of the default for a positive parameter (searched in log space); one that may be
+    zero from a hundredth to ten times its default (log space); one that may be negative,
+    linearly within its bounds."""
+    lo = -math.inf if spec.lo is None else float(spec.lo)
+    hi = math.inf if spec.hi is None else float(spec.hi)
+    if default > 0.0 and (lo > 0.0 or spec.lo_open):
+        lo, hi = max(lo, default / 10.0), min(hi, default * 10.0)
+        return Knob(name, lo, hi, default, True)
+    if default > 0.0 and lo == 0.0:  # may be zero, but spans decades: log from default/100
+        return Knob(name, default / 100.0, min(hi, default * 10.0), default, True)
     base = abs(default) if default else 1.0
-    if lo is None:
-        lo = default - 10 * base
-    if hi is None:
-        hi = default + 30 * base if lo <= 0 < default else max(default * 30.0, lo + 30 * base)
-    if lo <= 0.0 and default > 0.0:
-        lo = default / 100.0
-    log = lo > 0.0 and hi / lo > 20.0
-    return Knob(name, float(lo), float(hi), float(min(max(default, lo), hi)), log)
+    lo = lo if math.isfinite(lo) else default - 10.0 * base
+    hi = hi if math.isfinite(hi) else default + 10.0 * base
+    return Knob(name, lo, hi, min(max(default, lo), hi), False)
 
 
 def candidates(cfg: RigConfig, options: DiagnoseOptions | None = None) -> list[Candidate]:

@@ -26,6 +26,7 @@ class EntrainedAir(Effect):
     target = "cylinder"
     explanation = "air bubbles in the oil: a much softer fluid until the pressure is high"
     signature = "slow, rounded pressure build-up; delay before motion; lower frequency ringing"
+    fit_params = ("air_fraction",)
     Params = AirParams
 
     def kernel_terms(self, t, component) -> bool:

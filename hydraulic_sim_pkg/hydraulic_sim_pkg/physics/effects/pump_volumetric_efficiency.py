@@ -26,6 +26,7 @@ class PumpVolumetricEfficiency(Effect):
     target = "pump"
     explanation = "internal slip in the pump: delivered flow falls as the pressure rises"
     signature = "speed falls when the pressure rises; timing drift under load"
+    fit_params = ("efficiency_at_rated",)
     Params = PumpEfficiencyParams
 
     def configure_pump(self, pump) -> None:
