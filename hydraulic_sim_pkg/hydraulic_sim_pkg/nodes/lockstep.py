@@ -42,7 +42,15 @@ from ..errors import GraphError
 from ..sim.config import load_config
 from ..sim.rig import Rig, build_rig
 from .plan import Plan, is_pure_sink, make_plan, port_names, progress_topic, read_remotely
-from .rosutil import Interrupted, RawWaitSet, Stop, print_summary, publisher_nodes, run_main
+from .rosutil import (
+    Interrupted,
+    RawWaitSet,
+    ServiceThread,
+    Stop,
+    print_summary,
+    publisher_nodes,
+    run_main,
+)
 
 NAN = math.nan
 POLL_S = 0.1  # wait-set timeout: how often a waiting node checks its neighbours are alive
@@ -551,15 +559,16 @@ def main_for(node_name: str, kinds: Sequence[str], args: Sequence[str] | None = 
     def body(_argv: Sequence[str]) -> int:
         node = LockstepNode(node_name, kinds)
         try:
-            prof_dir = os.environ.get("HYDRIG_PROFILE_DIR")
-            if prof_dir:  # developer aid: a cProfile of the step loop per node
-                import cProfile
+            with ServiceThread(node):  # ros2 param list/get are answered meanwhile
+                prof_dir = os.environ.get("HYDRIG_PROFILE_DIR")
+                if prof_dir:  # developer aid: a cProfile of the step loop per node
+                    import cProfile
 
-                prof = cProfile.Profile()
-                summary = prof.runcall(node.run)
-                prof.dump_stats(os.path.join(prof_dir, node.get_name() + ".prof"))
-            else:
-                summary = node.run()
+                    prof = cProfile.Profile()
+                    summary = prof.runcall(node.run)
+                    prof.dump_stats(os.path.join(prof_dir, node.get_name() + ".prof"))
+                else:
+                    summary = node.run()
             print_summary(summary)
         finally:
             node.destroy_node()

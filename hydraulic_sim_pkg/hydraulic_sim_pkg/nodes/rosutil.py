@@ -11,6 +11,7 @@ import importlib
 import json
 import signal
 import sys
+import threading
 import time
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -48,6 +49,54 @@ def msg_class(msgtype: str) -> type:
     """``'sensor_msgs/msg/JointState'`` -> the rclpy message class."""
     pkg, kind, name = msgtype.split("/")
     return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+
+
+class ServiceThread:
+    """Serve a node's services (the parameter services ``ros2 param`` calls) from a daemon
+    thread with a wait set of their own, so that the lockstep loop keeps its raw wait set and
+    no executor ever takes the exchange subscriptions' messages."""
+
+    def __init__(self, node: Node, period_s: float = 0.2) -> None:
+        self.node = node
+        self.period_s = period_s
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._serve, name="services", daemon=True)
+
+    def __enter__(self) -> ServiceThread:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        self._thread.join(timeout=2.0 * self.period_s + 1.0)
+
+    def _serve(self) -> None:
+        ctx = self.node.context
+        srvs = list(self.node.services)
+        if not srvs:
+            return
+        ws = None
+        while not self._stop.is_set() and ctx.ok():
+            try:
+                with ctx.handle:
+                    if ws is None:
+                        ws = _rclpy.WaitSet(0, 0, 0, 0, len(srvs), 0, ctx.handle)
+                    ws.clear_entities()
+                    for srv in srvs:
+                        with srv.handle:
+                            ws.add_service(srv.handle)
+                    ws.wait(int(self.period_s * 1e9))
+                for srv in srvs:
+                    with srv.handle:
+                        got = srv.handle.service_take_request(srv.srv_type.Request)
+                    if got and got[0] is not None:
+                        request, header = got
+                        srv.send_response(srv.callback(request, srv.srv_type.Response()),
+                                          header)
+            except Exception:  # the node or context is going down
+                if self._stop.is_set() or not ctx.ok():
+                    return
+                raise
 
 
 class RawWaitSet:
