@@ -1,9 +1,10 @@
 """Diagnose: find the hidden effect, apply it, watch the error fall; no false alarms.
 
-The identification cases hide a representative effect of each family (a load, a leak, valve
-timing, a sensor fault, friction, fluid stiffness) with random plausible parameters, noise,
-quantisation and a logger offset; every registered effect is then a candidate.
-``bringup_scripts/bench_identify.py`` runs the same for every registered effect.
+The identification cases hide one effect at a time (a coupled load, two leaks, an end
+cushion, the oil's temperature, compliant hoses) with random plausible parameters, noise,
+quantisation and a logger offset; every registered effect is then a candidate. The subset
+keeps CI within its time; ``bringup_scripts/bench_identify.py`` runs every registered effect
+the same way (same seed for its first draw) and prints the rates.
 """
 
 from __future__ import annotations
@@ -22,8 +23,9 @@ from hydraulic_sim_pkg.cli import main
 from hydraulic_sim_pkg.sim.config import load_config
 
 IDENT = CONFIG_DIR / "thesis_ident.yaml"
-CASES = ("telescopic_coupling", "internal_leakage", "valve_dead_time", "sensor_lag",
-         "viscous_friction", "entrained_air")
+CASES = ("telescopic_coupling", "internal_leakage", "external_leakage", "end_cushion",
+         "oil_temperature", "hose_compliance")
+SEED = 108  # the seed bench_identify.py gives its first draw
 
 
 @pytest.fixture(scope="module")
@@ -33,7 +35,7 @@ def ident_cfg():
 
 @pytest.fixture(scope="module")
 def cases(ident_cfg):
-    return [run_case(ident_cfg, effect, seed=1000 + i) for i, effect in enumerate(CASES)]
+    return [run_case(ident_cfg, effect, seed=SEED) for effect in CASES]
 
 
 @pytest.mark.slow

@@ -6,7 +6,8 @@ enable and that have something to act on in the rig. For each:
 1. **Scan** its first fitted parameter over its physical range (``scan`` points; log-spaced
    when the range spans more than a decade), the others at their defaults.
 2. **Refine** the most promising candidates (``refine`` of them): a finer scan of the first
-   parameter around the best point (``local_scan`` points), then bounded least squares
+   parameter over one coarse spacing either side of the best point (``local_scan``
+   points), then bounded least squares
    (``scipy.optimize.least_squares``, trust-region reflective, finite differences) over
    their ``fit_params``, started from the best scan point; then, when the command was
    replayed, its timing within one logger sample (the baseline parameter a 10 kHz logger
@@ -46,8 +47,8 @@ from .compare import CompareOptions, Comparison, Target, compare, failure_window
 
 @dataclass
 class DiagnoseOptions:
-    scan: int = 5
-    local_scan: int = 7
+    scan: int = 7
+    local_scan: int = 9
     refine: int = 3
     max_nfev: int = 24
     block: float = 0.5  # s
@@ -187,8 +188,10 @@ def _fit(cand: Candidate, opt: DiagnoseOptions, refine: bool, start: dict | None
         # quantity (a line's delay in exchange steps), which least squares cannot see
         k0 = knobs[0]
         u_b = k0.to_u(best["params"][k0.name])
-        span = 0.5 if k0.log else 0.1 * (k0.hi - k0.lo)
+        # one coarse-scan spacing either side, so the true value is inside whatever point won
+        span = (k0.to_u(k0.hi) - k0.to_u(k0.lo)) / max(opt.scan - 1, 1)
         centre = dict(best["params"])
+        local_step = 2.0 * span / max(opt.local_scan - 1, 1)
         for u in np.linspace(u_b - span, u_b + span, opt.local_scan):
             if k0.to_u(k0.lo) <= u <= k0.to_u(k0.hi):
                 consider({**centre, k0.name: k0.from_u(float(u))})
@@ -226,7 +229,7 @@ def _fit(cand: Candidate, opt: DiagnoseOptions, refine: bool, start: dict | None
             if "params" not in best:
                 break
             u_best = k.to_u(best["params"][k.name])
-            span = 0.15 if k.log else 0.05 * (k.hi - k.lo)
+            span = local_step if k is knobs[0] else (0.15 if k.log else 0.05 * (k.hi - k.lo))
             lo_u, hi_u = max(k.to_u(k.lo), u_best - span), min(k.to_u(k.hi), u_best + span)
             if hi_u <= lo_u:
                 continue
@@ -238,7 +241,7 @@ def _fit(cand: Candidate, opt: DiagnoseOptions, refine: bool, start: dict | None
 
             minimize_scalar(err, bounds=(lo_u, hi_u), method="bounded",
                             options={"xatol": 2e-4 * max(abs(u_best), 1e-12) if not k.log
-                                     else 2e-4, "maxiter": 14})
+                                     else 2e-4, "maxiter": 20})
         if _TARGET.replayed:  # the command's timing within one logger sample, last
             period = 1.0 / _TARGET.measured.signals["valve/command"].rate
             params = {k: v for k, v in best["params"].items() if k != SHIFT}
