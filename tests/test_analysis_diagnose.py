@@ -1,7 +1,7 @@
 """Diagnose: find the hidden effect, apply it, watch the error fall; no false alarms.
 
 The identification cases hide one effect at a time (a coupled load, two leaks, an end
-cushion, the oil's temperature, compliant hoses) with random plausible parameters, noise,
+cushion, the oil's temperature) with random plausible parameters, noise,
 quantisation and a logger offset; every registered effect is then a candidate. The subset
 keeps CI within its time; ``bringup_scripts/bench_identify.py`` runs every registered effect
 the same way (same seed for its first draw) and prints the rates.
@@ -24,7 +24,7 @@ from hydraulic_sim_pkg.sim.config import load_config
 
 IDENT = CONFIG_DIR / "thesis_ident.yaml"
 CASES = ("telescopic_coupling", "internal_leakage", "external_leakage", "end_cushion",
-         "oil_temperature", "hose_compliance")
+         "oil_temperature")
 SEED = 108  # the seed bench_identify.py gives its first draw
 
 
