@@ -38,7 +38,10 @@ def dialects(draw: st.DrawFn) -> Dialect:
 finite = st.floats(min_value=-1e7, max_value=1e7, allow_nan=False, allow_infinity=False)
 
 
-@settings(max_examples=50, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+# derandomize: CI sees the same 50 examples every run (a failure is reproducible, never a
+# flake); run with --hypothesis-seed=N locally to explore further
+@settings(max_examples=50, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
 @given(
     dialect=dialects(),
     n=st.integers(min_value=1, max_value=40),

@@ -230,6 +230,12 @@ def _parse_period(value: str) -> float | None:
     return None
 
 
+def _groupable(cells: list[str], mark: str) -> bool:
+    """True when every cell reads as digits grouped in threes by ``mark`` (``1,000``)."""
+    pattern = re.compile(rf"[+-]?\d{{1,3}}(?:{re.escape(mark)}\d{{3}})+")
+    return all(pattern.fullmatch(c) for c in cells)
+
+
 def detect_decimal(cells: list[str], sep: str) -> tuple[str, str, list[str]]:
     """(decimal mark, thousands separator, notes) from numeric data cells."""
     notes: list[str] = []
@@ -251,6 +257,15 @@ def detect_decimal(cells: list[str], sep: str) -> tuple[str, str, list[str]]:
     else:
         with_comma = [c for c in numeric if "," in c]
         with_point = [c for c in numeric if "." in c]
+        grouped_comma = with_comma and _groupable(with_comma, ",")
+        grouped_point = with_point and _groupable(with_point, ".")
+        if with_comma and with_point and grouped_comma != grouped_point:
+            # one mark cannot be a thousands separator (a group of other than three digits
+            # follows it, as in 0.0001): it is the decimal mark, the other groups thousands
+            decimal, thousands = (".", ",") if grouped_comma else (",", ".")
+            if decimal == sep:
+                raise ValueError(f"decimal mark {decimal!r} equals the separator")
+            return decimal, thousands, notes
         if with_comma and with_point:  # the minority is wrong: the parser names its line
             with_comma, with_point = (
                 (with_comma, []) if len(with_comma) >= len(with_point) else ([], with_point)
