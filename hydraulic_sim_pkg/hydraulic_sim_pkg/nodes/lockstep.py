@@ -47,6 +47,7 @@ from .rosutil import (
     RawWaitSet,
     ServiceThread,
     Stop,
+    declare_fixed,
     print_summary,
     publisher_nodes,
     run_main,
@@ -65,22 +66,25 @@ class LockstepNode(Node):
 
     def __init__(self, node_name: str = "lockstep", kinds: Sequence[str] = ()) -> None:
         super().__init__(node_name)
-        self.declare_parameter("config", "")
-        self.declare_parameter("overrides", "")
-        self.declare_parameter("component", "")
-        self.declare_parameter("components", "")
-        self.declare_parameter("absent", "")
-        self.declare_parameter("duration", 0.0)
-        self.declare_parameter("realtime", False)
-        self.declare_parameter("window", qos.LOCKSTEP_WINDOW)
-        self.declare_parameter("step_timeout", 5.0)
-        self.declare_parameter("start_timeout", 60.0)
-        self.declare_parameter("publish_raw", False)
-        self.declare_parameter("clock", "auto")  # auto | true | false
-        self.declare_parameter("clock_every", 10)  # publish /clock every n steps
-        self.declare_parameter("publish_hosted", False)
-        self.declare_parameter("wait_for_nodes", "")
-        self.declare_parameter("sink_batch", 0)  # 0: 10 as fast as possible, 1 in real time
+        # read once, here: read-only, so that ros2 param set on a running node is refused
+        for name, default, text in (
+                ("config", "", "rig YAML"),
+                ("overrides", "", "config overrides KEY=VALUE, ';' separated"),
+                ("component", "", "the one component this node steps"),
+                ("components", "", "the components this node steps (comma separated)"),
+                ("absent", "", "components not run (comma separated)"),
+                ("duration", 0.0, "s; 0: the config's"),
+                ("realtime", False, "pace to the wall clock"),
+                ("window", qos.LOCKSTEP_WINDOW, "steps a producer may run ahead of a consumer"),
+                ("step_timeout", 5.0, "s without a neighbour's step before a GraphError"),
+                ("start_timeout", 60.0, "s to wait for the other nodes at start"),
+                ("publish_raw", False, "publish the transducer's raw sample batches"),
+                ("clock", "auto", "publish /clock: auto | true | false"),
+                ("clock_every", 10, "publish /clock every n exchange steps"),
+                ("publish_hosted", False, "also publish hosted components no other node reads"),
+                ("wait_for_nodes", "", "nodes to wait for before the start (comma separated)"),
+                ("sink_batch", 0, "exchange steps per sink block; 0: 10 fast, 1 real time")):
+            declare_fixed(self, name, default, text)
         p = self.get_parameter
         config = str(p("config").value)
         if not config:

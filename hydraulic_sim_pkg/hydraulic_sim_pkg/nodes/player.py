@@ -13,15 +13,27 @@ message (or on Ctrl-C) and prints a summary.
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from rosbags.rosbag2 import Reader
 
 from hydraulic_msgs_py import cdr, qos, topics
 
 from ..errors import BagError, GraphError
-from .rosutil import Interrupted, Stop, msg_class, print_summary, run_main
+from .rosutil import (
+    Interrupted,
+    ServiceThread,
+    Stop,
+    fixed_declarer,
+    msg_class,
+    print_summary,
+    run_main,
+)
+
+if TYPE_CHECKING:
+    from rclpy.node import Node
 
 
 def qos_for(topic: str) -> object:
@@ -34,14 +46,27 @@ def qos_for(topic: str) -> object:
 
 def body(_argv: Sequence[str]) -> int:
     from rclpy.node import Node
-    from rosgraph_msgs.msg import Clock
 
     node = Node("bag_player")
-    bag = Path(str(node.declare_parameter("bag", "").value))
-    rate = float(node.declare_parameter("rate", 1.0).value)
-    wanted = {t for t in str(node.declare_parameter("topics", "").value).split(",") if t}
-    drive_clock = bool(node.declare_parameter("clock", True).value)
-    wait_s = float(node.declare_parameter("wait_for_subscribers_s", 1.0).value)
+    services = ServiceThread(node)  # ros2 param list/get are answered meanwhile
+    try:
+        return play(node, services.start)
+    finally:
+        services.stop()
+        node.destroy_node()
+
+
+def play(node: Node, serve: Callable[[], None]) -> int:
+    from rosgraph_msgs.msg import Clock
+
+    par = fixed_declarer(node)
+    bag = Path(str(par("bag", "", "the bag to play").value))
+    rate = float(par("rate", 1.0, "playback rate; 0: as fast as possible").value)
+    wanted = {t for t in str(par("topics", "", "topics played (comma separated); "
+                                 "empty: all").value).split(",") if t}
+    drive_clock = bool(par("clock", True, "publish /clock from the bag's stamps").value)
+    wait_s = float(par("wait_for_subscribers_s", 1.0, "s to let subscribers match").value)
+    serve()  # every parameter declared
     if not str(bag) or not bag.exists():
         raise GraphError(f"bag_player: no bag at {bag!s} (parameter 'bag')")
     try:
@@ -82,7 +107,6 @@ def body(_argv: Sequence[str]) -> int:
         pub.wait_for_all_acked(Duration(seconds=2.0))
     print_summary({"node": "bag_player", "bag": str(bag), "messages": counts,
                    "wall_s": time.monotonic() - start, "rate": rate})
-    node.destroy_node()
     return 0
 
 

@@ -15,15 +15,27 @@ readable whenever the recorder stops; it prints ``HYDRIG_READY`` once subscribed
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 from hydraulic_msgs_py import cdr, qos, topics
 
 from ..errors import GraphError
 from ..io.bagfile import BagWriter
-from .rosutil import RawWaitSet, Stop, msg_class, print_summary, run_main
+from .rosutil import (
+    RawWaitSet,
+    ServiceThread,
+    Stop,
+    fixed_declarer,
+    msg_class,
+    print_summary,
+    run_main,
+)
 
 STAMPED = {topics.JOINT_STATE, topics.FLUID_PRESSURE, topics.DIAGNOSTIC_ARRAY}
+
+if TYPE_CHECKING:
+    from rclpy.node import Node
 
 
 def parse_topics(text: str) -> list[tuple[str, str, str]]:
@@ -41,8 +53,19 @@ def body(_argv: Sequence[str]) -> int:
     from rclpy.node import Node
 
     node = Node("bag_recorder")
-    bag = str(node.declare_parameter("bag", "").value)
-    spec = parse_topics(str(node.declare_parameter("topics", "").value))
+    services = ServiceThread(node)  # ros2 param list/get are answered meanwhile
+    try:
+        return record(node, services.start)
+    finally:
+        services.stop()
+        node.destroy_node()
+
+
+def record(node: Node, serve: Callable[[], None]) -> int:
+    par = fixed_declarer(node)
+    bag = str(par("bag", "", "the new bag directory").value)
+    spec = parse_topics(str(par("topics", "", "name:type:qos profile, comma separated").value))
+    serve()  # every parameter declared
     if not bag or not spec:
         raise GraphError("bag_recorder: parameters 'bag' (a new directory) and 'topics' are "
                          "required")
@@ -85,7 +108,6 @@ def body(_argv: Sequence[str]) -> int:
             pass
     print_summary({"node": "bag_recorder", "bag": bag, "messages": counts,
                    "wall_s": time.perf_counter() - t0})
-    node.destroy_node()
     return 0
 
 

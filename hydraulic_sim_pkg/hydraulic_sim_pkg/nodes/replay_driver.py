@@ -18,15 +18,27 @@ absolute by that reader's units; a gauge channel gets ``gauge_offset_pa`` added)
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from hydraulic_msgs_py import cdr, qos, topics
 
 from ..errors import GraphError
-from .rosutil import Interrupted, RawWaitSet, Stop, print_summary, run_main
+from .rosutil import (
+    Interrupted,
+    RawWaitSet,
+    ServiceThread,
+    Stop,
+    fixed_declarer,
+    print_summary,
+    run_main,
+)
+
+if TYPE_CHECKING:
+    from rclpy.node import Node
 
 
 def load_series(path: Path, source_topic: str, channel: str, gauge_offset: float
@@ -54,11 +66,21 @@ def load_series(path: Path, source_topic: str, channel: str, gauge_offset: float
 
 def body(_argv: Sequence[str]) -> int:
     from rclpy.node import Node
+
+    node = Node("pressure_replay_driver")
+    services = ServiceThread(node)  # ros2 param list/get are answered meanwhile
+    try:
+        return replay(node, services.start)
+    finally:
+        services.stop()
+        node.destroy_node()
+
+
+def replay(node: Node, serve: Callable[[], None]) -> int:
     from sensor_msgs.msg import FluidPressure
     from std_msgs.msg import Float64
 
-    node = Node("pressure_replay_driver")
-    par = node.declare_parameter
+    par = fixed_declarer(node)
     path = Path(str(par("file", "").value))
     topic = str(par("topic", "sensor/pressure").value)
     source_topic = str(par("source_topic", "").value)
@@ -67,6 +89,7 @@ def body(_argv: Sequence[str]) -> int:
     align = bool(par("align", True).value)
     timeout = float(par("start_timeout", 60.0).value)
     gauge = float(par("gauge_offset_pa", 0.0).value)
+    serve()  # every parameter declared
     if not path.exists():
         raise GraphError(f"pressure_replay_driver: no file {path} (parameter 'file')")
     t, p = load_series(path, source_topic, channel, gauge)
@@ -97,7 +120,6 @@ def body(_argv: Sequence[str]) -> int:
         sent += 1
     print_summary({"node": "pressure_replay_driver", "file": str(path), "sent": sent,
                    "lag_p99_ms": float(np.percentile(lags, 99) * 1e3) if lags else None})
-    node.destroy_node()
     return 0
 
 

@@ -20,7 +20,8 @@ import bisect
 import math
 import time
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from sensor_msgs.msg import FluidPressure, JointState
@@ -29,7 +30,10 @@ from std_msgs.msg import Float64
 from hydraulic_msgs_py import cdr, qos, topics
 
 from ..errors import GraphError
-from .rosutil import RawWaitSet, Stop, print_summary, run_main
+from .rosutil import RawWaitSet, ServiceThread, Stop, fixed_declarer, print_summary, run_main
+
+if TYPE_CHECKING:
+    from rclpy.node import Node
 
 
 def defaults_from_config(path: str) -> tuple[str, str, str]:
@@ -48,7 +52,16 @@ def body(_argv: Sequence[str]) -> int:
     from rclpy.node import Node
 
     node = Node("residual_monitor")
-    par = node.declare_parameter
+    services = ServiceThread(node)  # ros2 param list/get are answered meanwhile
+    try:
+        return monitor(node, services.start)
+    finally:
+        services.stop()
+        node.destroy_node()
+
+
+def monitor(node: Node, serve: Callable[[], None]) -> int:
+    par = fixed_declarer(node)
     config = str(par("config", "").value)
     measured, model, name = (defaults_from_config(config) if config
                              else ("sensor/pressure", "cylinder/ports", "p_a"))
@@ -58,6 +71,7 @@ def body(_argv: Sequence[str]) -> int:
     warn = float(par("warn_pa", 5.0e5).value)
     error = float(par("error_pa", 2.0e6).value)
     window = float(par("window_s", 1.0).value)
+    serve()  # every parameter declared
     ws = RawWaitSet(node)
     s_meas = ws.add(FluidPressure, measured, qos.SENSOR_SUBSCRIBE)
     s_model = ws.add(JointState, model, qos.SENSOR_SUBSCRIBE)
@@ -144,7 +158,6 @@ def body(_argv: Sequence[str]) -> int:
                    "rms_pa": math.sqrt(total["sq"] / n) if n else None,
                    "max_abs_pa": total["max"], "measured": measured,
                    "model": f"{model}[{name}]"})
-    node.destroy_node()
     return 0
 
 

@@ -1,4 +1,5 @@
-"""Small rclpy helpers shared by the nodes: a raw-message wait set, stop signals, main().
+"""Small rclpy helpers shared by the nodes: a raw-message wait set, a service thread for the
+parameter services, read-only parameters, stop signals, main().
 
 The step loops do not use executors or ``spin_once`` (DESIGN.md, "Measured on this
 machine"): they wait on an rclpy wait set and take serialised messages straight from the
@@ -20,6 +21,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
 from ..errors import GraphError, HydrigError
@@ -51,10 +53,35 @@ def msg_class(msgtype: str) -> type:
     return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
 
 
+def declare_fixed(node: Node, name: str, default: Any, description: str = "") -> Parameter:
+    """Declare a parameter that the node reads once, at start, as read-only: its value comes
+    from the command line or a params file, and ``ros2 param set`` on a running node is
+    refused ("read-only") instead of answering "successful" and changing nothing."""
+    from rcl_interfaces.msg import ParameterDescriptor
+
+    return node.declare_parameter(
+        name, default, ParameterDescriptor(read_only=True, description=description))
+
+
+def fixed_declarer(node: Node) -> Callable[..., Parameter]:
+    """``par = fixed_declarer(node); par("bag", "").value`` — ``declare_fixed`` bound to a node."""
+    def par(name: str, default: Any, description: str = "") -> Parameter:
+        return declare_fixed(node, name, default, description)
+
+    return par
+
+
 class ServiceThread:
     """Serve a node's services (the parameter services ``ros2 param`` calls) from a daemon
     thread with a wait set of their own, so that the lockstep loop keeps its raw wait set and
-    no executor ever takes the exchange subscriptions' messages."""
+    no executor ever takes the exchange subscriptions' messages.
+
+    Every node of the package that has a loop of its own (lockstep nodes, recorder, player,
+    residual monitor, replay driver) starts it once all its parameters are declared (before,
+    ``list_parameters`` would answer a partial list; a request that comes earlier waits in the
+    service's queue) and stops it before the node is destroyed: ``with ServiceThread(node):``
+    or ``start()`` / ``stop()``. A request whose callback fails is logged and not answered;
+    the thread goes on serving."""
 
     def __init__(self, node: Node, period_s: float = 0.2) -> None:
         self.node = node
@@ -62,13 +89,21 @@ class ServiceThread:
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._serve, name="services", daemon=True)
 
+    def start(self) -> None:
+        if self._thread.ident is None:
+            self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread.ident is not None:
+            self._thread.join(timeout=2.0 * self.period_s + 1.0)
+
     def __enter__(self) -> ServiceThread:
-        self._thread.start()
+        self.start()
         return self
 
     def __exit__(self, *exc: object) -> None:
-        self._stop.set()
-        self._thread.join(timeout=2.0 * self.period_s + 1.0)
+        self.stop()
 
     def _serve(self) -> None:
         ctx = self.node.context
@@ -91,8 +126,13 @@ class ServiceThread:
                         got = srv.handle.service_take_request(srv.srv_type.Request)
                     if got and got[0] is not None:
                         request, header = got
-                        srv.send_response(srv.callback(request, srv.srv_type.Response()),
-                                          header)
+                        try:
+                            response = srv.callback(request, srv.srv_type.Response())
+                        except Exception as exc:  # a bad request must not end the service
+                            self.node.get_logger().error(
+                                f"service {srv.srv_name}: {type(exc).__name__}: {exc}")
+                            continue
+                        srv.send_response(response, header)
             except Exception:  # the node or context is going down
                 if self._stop.is_set() or not ctx.ok():
                     return
