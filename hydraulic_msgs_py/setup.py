@@ -10,7 +10,8 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml", "README.md"]),
     ],
-    install_requires=["setuptools"],
+    # numpy only for the vectorised series codecs (cdr.*_many, imported there)
+    install_requires=["setuptools", "numpy"],
     zip_safe=True,
     maintainer="Hydraulic twin maintainers",
     maintainer_email="hydraulic-twin@example.com",

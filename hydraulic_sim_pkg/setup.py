@@ -14,7 +14,8 @@ setup(
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", glob("config/*.yaml")),
     ],
-    install_requires=["setuptools", "numpy", "scipy", "pyyaml"],
+    # hydraulic_msgs_py: the topic contract (topics, QoS, CDR codecs), installed beside it
+    install_requires=["setuptools", "hydraulic_msgs_py", "numpy", "scipy", "pyyaml"],
     zip_safe=True,
     maintainer="Hydraulic twin maintainers",
     maintainer_email="hydraulic-twin@example.com",

@@ -81,6 +81,32 @@ def test_small_messages() -> None:
         assert cdr.decode_header_stamp(data) == 2_500_000
 
 
+@pytest.mark.parametrize("frame", ["", "a", "cylinder.p_a", "abcdefgh", "é/ü"])
+def test_series_codecs_equal_the_single_message_codecs(frame: str) -> None:
+    np = pytest.importorskip("numpy")
+    stamps = np.array([0, 1, 1_500_000_123, 7_000_000_001, -1], dtype=np.int64)
+    values = np.array([101325.0, -1.0, 6.0e7, 1e-300, NAN])
+    many = cdr.fluid_pressure_cdr_many(stamps, values, frame, 2.5)
+    single = [cdr.fluid_pressure_cdr(int(s), float(v), frame, 2.5)
+              for s, v in zip(stamps.tolist(), values.tolist(), strict=True)]
+    assert many == single
+    m = rclpy_ser.deserialize_message(many[2], FluidPressure)
+    assert (m.header.stamp.sec, m.header.stamp.nanosec, m.header.frame_id) == (1, 500_000_123,
+                                                                                frame)
+    ns, p = cdr.decode_fluid_pressure_many(many)
+    assert ns.tolist() == stamps.tolist() and np.array_equal(p, values, equal_nan=True)
+    # mixed layouts (two frames) are decoded message by message, to the same numbers
+    ns2, p2 = cdr.decode_fluid_pressure_many(many + single[:1] + [
+        cdr.fluid_pressure_cdr(9, 3.0, frame + "x")])
+    assert ns2.tolist() == [*stamps.tolist(), 0, 9] and p2[-1] == 3.0
+    assert cdr.float64_cdr_many(values) == [cdr.float64_cdr(float(v)) for v in values]
+    assert cdr.fluid_pressure_cdr_many([], [], frame) == [] == cdr.float64_cdr_many([])
+    with pytest.raises(cdr.CdrError):
+        cdr.fluid_pressure_cdr_many([1, 2], [1.0], frame)
+    with pytest.raises(cdr.CdrError):
+        cdr.decode_fluid_pressure_many([b"\x00\x00\x00\x00" + many[0][4:]])  # big endian
+
+
 def test_step_stamps() -> None:
     h = 1_000_000
     for k in (0, 1, 7, 123_456):

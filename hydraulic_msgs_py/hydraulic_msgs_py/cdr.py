@@ -9,6 +9,10 @@ are zero here), so any ROS 2 subscriber, ``ros2 bag`` and ``rosbags`` read them;
 hold each codec against rclpy's own serialisation.
 
 Alignment is counted from the end of the encapsulation header (offset 4), as CDR does.
+
+Series (a HYDAC export or a synthetic run written to a bag: 10^5-10^6 samples) go through
+the ``*_many`` functions, which fill the same layouts with numpy for a whole series at once
+(numpy is imported only there); one message at a time, the ``struct`` codecs are faster.
 """
 
 from __future__ import annotations
@@ -17,6 +21,10 @@ import math
 import struct
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    import numpy as np
 
 ENCAPSULATION = b"\x00\x01\x00\x00"  # CDR, little endian
 NS_PER_S = 1_000_000_000
@@ -31,10 +39,13 @@ __all__ = [
     "decode_clock",
     "decode_float64",
     "decode_fluid_pressure",
+    "decode_fluid_pressure_many",
     "decode_header_stamp",
     "decode_joint_state",
     "float64_cdr",
+    "float64_cdr_many",
     "fluid_pressure_cdr",
+    "fluid_pressure_cdr_many",
     "stamp_ns_of_step",
     "step_of_stamp",
 ]
@@ -343,6 +354,20 @@ def float64_cdr(value: float) -> bytes:
     return ENCAPSULATION + struct.pack("<d", value)
 
 
+def float64_cdr_many(values: Sequence[float] | np.ndarray) -> list[bytes]:
+    """``std_msgs/msg/Float64`` messages, one per value: ``float64_cdr`` of each, vectorised."""
+    import numpy as np
+
+    arr = np.zeros(len(values), dtype=[("enc", "V4"), ("data", "<f8")])
+    arr["enc"] = np.void(ENCAPSULATION)
+    arr["data"] = np.asarray(values, dtype=np.float64)
+    return _split(arr.tobytes(), arr.dtype.itemsize)
+
+
+def _split(raw: bytes, size: int) -> list[bytes]:
+    return [raw[i:i + size] for i in range(0, len(raw), size)]
+
+
 def decode_float64(data: bytes | memoryview) -> float:
     if len(data) < 12:
         raise CdrError(f"std_msgs/msg/Float64: {len(data)} bytes, expected 12")
@@ -358,6 +383,9 @@ def decode_header_stamp(data: bytes | memoryview) -> int:
 
 
 class _FluidPressureLayout:
+    """The bytes of a FluidPressure with one ``frame_id``: stamp at 4, the two doubles at
+    ``at``; the scalar and the vectorised encoders both fill this template."""
+
     def __init__(self, frame_id: str) -> None:
         w = _Writer()
         w.i32(0)
@@ -372,17 +400,46 @@ class _FluidPressureLayout:
 _FP_LAYOUTS: dict[str, _FluidPressureLayout] = {}
 
 
-def fluid_pressure_cdr(stamp_ns: int, pressure_pa: float, frame_id: str,
-                       variance: float = 0.0) -> bytes:
-    """``sensor_msgs/msg/FluidPressure`` (pressure absolute [Pa], variance [Pa^2])."""
+def _fp_layout(frame_id: str) -> _FluidPressureLayout:
     lay = _FP_LAYOUTS.get(frame_id)
     if lay is None:
         lay = _FP_LAYOUTS[frame_id] = _FluidPressureLayout(frame_id)
+    return lay
+
+
+def fluid_pressure_cdr(stamp_ns: int, pressure_pa: float, frame_id: str,
+                       variance: float = 0.0) -> bytes:
+    """``sensor_msgs/msg/FluidPressure`` (pressure absolute [Pa], variance [Pa^2])."""
+    lay = _fp_layout(frame_id)
     buf = bytearray(lay.template)
     sec, nsec = divmod(int(stamp_ns), NS_PER_S)
     struct.pack_into("<iI", buf, 4, sec, nsec)
     struct.pack_into("<dd", buf, lay.at, pressure_pa, variance)
     return bytes(buf)
+
+
+def fluid_pressure_cdr_many(stamps_ns: Sequence[int] | np.ndarray,
+                            pressures_pa: Sequence[float] | np.ndarray, frame_id: str,
+                            variance: float = 0.0) -> list[bytes]:
+    """``fluid_pressure_cdr`` of each (stamp [ns], pressure [Pa]) pair, vectorised: the
+    same bytes, built with numpy for a whole series at once."""
+    import numpy as np
+
+    stamps = np.asarray(stamps_ns, dtype=np.int64).reshape(-1)
+    values = np.asarray(pressures_pa, dtype=np.float64).reshape(-1)
+    if len(stamps) != len(values):
+        raise CdrError(f"sensor_msgs/msg/FluidPressure: {len(stamps)} stamps but "
+                       f"{len(values)} pressures")
+    lay = _fp_layout(frame_id)
+    rec = np.dtype([("head", "V4"), ("sec", "<i4"), ("nsec", "<u4"),
+                    ("frame", f"V{lay.at - 12}"), ("p", "<f8"), ("var", "<f8")])
+    arr = np.zeros(len(stamps), dtype=rec)
+    arr["head"] = np.void(lay.template[:4])
+    arr["frame"] = np.void(lay.template[12:lay.at])
+    arr["sec"], arr["nsec"] = np.divmod(stamps, NS_PER_S)
+    arr["p"] = values
+    arr["var"] = variance
+    return _split(arr.tobytes(), rec.itemsize)
 
 
 def decode_fluid_pressure(data: bytes | memoryview) -> tuple[int, str, float, float]:
@@ -394,3 +451,28 @@ def decode_fluid_pressure(data: bytes | memoryview) -> tuple[int, str, float, fl
     p = r.double()
     var = r.double()
     return sec * NS_PER_S + nsec, frame, p, var
+
+
+def decode_fluid_pressure_many(raws: Sequence[bytes]) -> tuple[np.ndarray, np.ndarray]:
+    """(stamps [ns] int64, fluid_pressure [Pa] float64) of a series of FluidPressure CDR
+    messages: in one numpy pass when they share one little-endian layout (one frame_id, as
+    a recorded topic has), else message by message with ``decode_fluid_pressure``
+    (:class:`CdrError` for bytes that are not little-endian FluidPressure)."""
+    import numpy as np
+
+    n = len(raws)
+    size = len(raws[0]) if n else 0
+    if n and size >= 32 and all(len(r) == size for r in raws):
+        buf = np.frombuffer(b"".join(raws), dtype=np.uint8).reshape(n, size)
+        slen = buf[:, 12:16].copy().view("<u4")[:, 0]
+        used = 8 + 4 + int(slen[0])
+        off = 4 + used + (-used) % 8
+        if (off + 16 == size and bool(np.all(slen == slen[0]))
+                and bool(np.all(buf[:, 1] == 1))):
+            sec = buf[:, 4:8].copy().view("<i4")[:, 0].astype(np.int64)
+            nsec = buf[:, 8:12].copy().view("<u4")[:, 0].astype(np.int64)
+            p = buf[:, off:off + 8].copy().view("<f8")[:, 0]
+            return sec * NS_PER_S + nsec, p
+    decoded: list[Any] = [decode_fluid_pressure(r) for r in raws]
+    return (np.array([d[0] for d in decoded], dtype=np.int64),
+            np.array([d[2] for d in decoded], dtype=np.float64))

@@ -17,8 +17,7 @@ Typical use::
 
 from __future__ import annotations
 
-import struct
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable
 from functools import lru_cache
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Final, Self
@@ -26,6 +25,8 @@ from typing import TYPE_CHECKING, Any, Final, Self
 import numpy as np
 from rosbags.rosbag2 import Reader, ReaderError, StoragePlugin, Writer, WriterError
 from rosbags.typesys import Stores, get_typestore
+
+from hydraulic_msgs_py import cdr
 
 from ..errors import BagError
 
@@ -37,6 +38,14 @@ if TYPE_CHECKING:
 
 FLUID_PRESSURE: Final = "sensor_msgs/msg/FluidPressure"
 FLOAT64: Final = "std_msgs/msg/Float64"
+
+# Series of CDR messages for ``write_many_raw``: the topic contract's vectorised encoders
+# (one implementation of the wire layout, in ``hydraulic_msgs_py.cdr``), under the names
+# this module has always exported:
+#   fluid_pressure_cdr(stamps_ns, pressures_pa, frame_id, variance=0.0) -> list[bytes]
+#   float64_cdr(values) -> list[bytes]
+fluid_pressure_cdr = cdr.fluid_pressure_cdr_many
+float64_cdr = cdr.float64_cdr_many
 
 __all__ = [
     "FLOAT64",
@@ -174,63 +183,6 @@ class BagWriter:
             raise BagError(f"{self.path}: topic {conn.topic}: {exc}") from exc
 
 
-def _cdr_header_prefix(frame_id: str) -> tuple[bytes, int]:
-    """CDR bytes of a std_msgs/Header's frame_id string and the padding to 8 after it.
-
-    Returns (string bytes, pad) where the layout is: encapsulation (4), sec (4), nanosec (4),
-    uint32 length, chars + NUL, pad to the next multiple of 8 (counted after encapsulation).
-    """
-    raw = frame_id.encode("utf-8") + b"\x00"
-    body = struct.pack("<I", len(raw)) + raw
-    used = 8 + len(body)  # after the encapsulation header: stamp (8) + string
-    pad = (-used) % 8
-    return body, pad
-
-
-def fluid_pressure_cdr(
-    stamps_ns: Sequence[int] | np.ndarray,
-    pressures_pa: Sequence[float] | np.ndarray,
-    frame_id: str,
-    variance: float = 0.0,
-) -> list[bytes]:
-    """CDR messages of ``sensor_msgs/msg/FluidPressure``, one per sample (little endian).
-
-    Equal to ``typestore().serialize_cdr`` of each message (a test holds them side by side),
-    but built with numpy for a whole series at once: 10 kHz exports have 10^5-10^6 samples.
-    """
-    stamps = np.asarray(stamps_ns, dtype=np.int64)
-    values = np.asarray(pressures_pa, dtype=np.float64)
-    body, pad = _cdr_header_prefix(frame_id)
-    n = len(stamps)
-    head = np.dtype([("enc", "V4"), ("sec", "<i4"), ("nsec", "<u4"), ("fid", f"V{len(body)}")])
-    fields: list[tuple[str, Any]] = [("head", head)]
-    if pad:
-        fields.append(("pad", f"V{pad}"))
-    fields += [("p", "<f8"), ("var", "<f8")]
-    rec = np.dtype(fields)
-    arr = np.zeros(n, dtype=rec)
-    arr["head"]["enc"] = np.void(b"\x00\x01\x00\x00")
-    sec, nsec = np.divmod(stamps, 1_000_000_000)
-    arr["head"]["sec"] = sec
-    arr["head"]["nsec"] = nsec
-    arr["head"]["fid"] = np.void(body)
-    arr["p"] = values
-    arr["var"] = variance
-    raw = arr.tobytes()
-    size = rec.itemsize
-    return [raw[i : i + size] for i in range(0, n * size, size)]
-
-
-def float64_cdr(values: Sequence[float] | np.ndarray) -> list[bytes]:
-    """CDR messages of ``std_msgs/msg/Float64``, one per value (little endian, 12 bytes)."""
-    arr = np.zeros(len(values), dtype=[("enc", "V4"), ("data", "<f8")])
-    arr["enc"] = np.void(b"\x00\x01\x00\x00")
-    arr["data"] = np.asarray(values, dtype=np.float64)
-    raw = arr.tobytes()
-    size = arr.dtype.itemsize
-    return [raw[i : i + size] for i in range(0, len(raw), size)]
-
-
 def _open_reader(path: Path) -> Reader:
     try:
         reader = Reader(path)
@@ -338,19 +290,13 @@ def read_fluid_pressure(
 def _decode_fluid_pressure(
     path: Path, topic: str, raws: list[bytes]
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(stamps [ns], p [Pa]) of FluidPressure CDR messages; vectorised for one LE layout."""
-    n = len(raws)
-    size = len(raws[0]) if n else 0
-    if n and size >= 32 and raws[0][1] == 1 and all(len(r) == size for r in raws):
-        buf = np.frombuffer(b"".join(raws), dtype=np.uint8).reshape(n, size)
-        slen = buf[:, 12:16].copy().view("<u4")[:, 0]
-        used = 8 + 4 + int(slen[0])
-        off = 4 + used + (-used) % 8
-        if off + 16 == size and bool(np.all(slen == slen[0])) and bool(np.all(buf[:, 1] == 1)):
-            sec = buf[:, 4:8].copy().view("<i4")[:, 0].astype(np.int64)
-            nsec = buf[:, 8:12].copy().view("<u4")[:, 0].astype(np.int64)
-            p = buf[:, off : off + 8].copy().view("<f8")[:, 0]
-            return sec * 1_000_000_000 + nsec, p
+    """(stamps [ns], p [Pa]) of FluidPressure CDR messages: the contract's decoder
+    (``hydraulic_msgs_py.cdr``, vectorised), ``rosbags`` for what it does not read
+    (big-endian CDR)."""
+    try:
+        return cdr.decode_fluid_pressure_many(raws)
+    except cdr.CdrError:
+        pass
     store = typestore()
     try:
         msgs = [store.deserialize_cdr(r, FLUID_PRESSURE) for r in raws]
