@@ -101,12 +101,25 @@ class CommandSource(Component):
             raise ConfigError("sequence needs as many values as times, times increasing",
                               key=f"{name}.times")
         self.p = params
+        self._edges = _edges(params) if params.profile in ("step", "sequence") else []
+        self._seg = 0  # index of the edge segment the last interval lay in
 
     def initialize(self, t0: float) -> None:
+        self._seg = 0
         self.outputs["u"] = command_value(self.p, t0)
 
     def step(self, t: float, h: float) -> None:
+        t0, t1 = t + h, t + 2.0 * h
+        edges = self._edges
+        if edges:  # step, sequence: inside one constant segment, the mean is its value
+            i = self._seg
+            while i + 1 < len(edges) and edges[i + 1][0] <= t0:
+                i += 1
+            self._seg = i
+            if edges[i][0] <= t0 and (i + 1 == len(edges) or t1 <= edges[i + 1][0]):
+                self.outputs["u"] = float(edges[i][1])
+                return
         if self.p.profile in ("step", "sequence", "pwm"):
-            self.outputs["u"] = interval_mean(self.p, t + h, t + 2.0 * h)
+            self.outputs["u"] = interval_mean(self.p, t0, t1)
         else:
-            self.outputs["u"] = command_value(self.p, t + h)
+            self.outputs["u"] = command_value(self.p, t0)

@@ -102,6 +102,7 @@ class Cylinder(Component):
         self.coupling_area = np.zeros(0)
         self.coupling_end = np.zeros(0)
         self._plugins: list = []
+        self._split = (0.0, 1, 1, 0.0)  # (h, samples per step, sub-steps per sample, dt)
 
     @classmethod
     def build(cls, name: str, params: CylinderParams, fluid) -> Cylinder:
@@ -142,10 +143,11 @@ class Cylinder(Component):
         o["volume_in_a"], o["volume_in_b"] = s[K.S_VINA], s[K.S_VINB]
 
     def step(self, t: float, h: float) -> None:
-        prm = self.p
-        n_samples = max(1, round(h * prm.sample_rate))
-        n_sub = int(prm.substeps)
-        dt = h / (n_samples * n_sub)
+        if self._split[0] != h:
+            n_samples = max(1, round(h * self.p.sample_rate))
+            n_sub = int(self.p.substeps)
+            self._split = (h, n_samples, n_sub, h / (n_samples * n_sub))
+        _, n_samples, n_sub, dt = self._split
         bd = self._bound
         A, B, rod = self.A, self.B, self.rod
         bd[:8] = (A.c, A.zc, B.c, B.zc, A.connected, B.connected,

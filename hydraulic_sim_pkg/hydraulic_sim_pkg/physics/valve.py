@@ -52,6 +52,7 @@ class DirectionalValve43(Component):
         self.dead_time = 0.0
         self.overlap = 0.0
         self._queue: deque[float] = deque()
+        self._decay = (0.0, 0.0, 0.0)  # (h, tau, exp(-h/tau)), recomputed when either changes
 
     def initialize(self, t0: float) -> None:
         for eff in self.effects:
@@ -69,7 +70,11 @@ class DirectionalValve43(Component):
 
     def step(self, t: float, h: float) -> None:
         u_in = self._command(h)
-        self.spool = u_in + (self.spool - u_in) * math.exp(-h / self.tau)
+        h_c, tau_c, decay = self._decay
+        if h_c != h or tau_c != self.tau:
+            decay = math.exp(-h / self.tau)
+            self._decay = (h, self.tau, decay)
+        self.spool = u_in + (self.spool - u_in) * decay
         u = self.spool
         u_eff = math.copysign(max(abs(u) - self.overlap, 0.0), u)
         k = self.p.flow_coefficient * abs(u_eff)
@@ -93,7 +98,8 @@ class DirectionalValve43(Component):
         for port in (P, T, A, B):
             port.e = port.c - port.zc * port.f
             port.floor(p_vap, h)
-        self.outputs.update(spool=u, q_pa=q_pa, q_bt=q_bt, q_pb=q_pb, q_at=q_at)
+        o = self.outputs
+        o["spool"], o["q_pa"], o["q_bt"], o["q_pb"], o["q_at"] = u, q_pa, q_bt, q_pb, q_at
 
     def _leak(self, g: float) -> None:
         P, T, A, B = self.P, self.T, self.A, self.B

@@ -19,6 +19,7 @@ high-rate sample stream, as numpy arrays.
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from collections import deque
@@ -28,6 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ConfigError
+from . import compiled
 from .config import RigConfig
 from .rig import Rig, build_rig
 
@@ -86,11 +88,21 @@ def run(
     *,
     progress: Callable[[float, float], None] | None = None,
     stream: bool = False,
+    engine: str = "auto",
 ) -> Result:
     """Simulate ``rig`` for ``duration`` seconds (default: the config's).
 
     ``stream=True`` steps deferrable sinks every exchange step too, as the ROS graph does.
+    ``engine``: ``"python"`` steps the Python components (the reference, what the ROS nodes
+    run); ``"compiled"`` runs the whole network in one compiled loop (``sim.compiled``: the
+    same numbers, several times faster; an error if the rig has a part it does not cover);
+    ``"auto"`` (default) takes the compiled loop when it covers the rig. ``HYDRIG_ENGINE``
+    in the environment overrides ``"auto"``.
     """
+    if engine not in ("auto", "python", "compiled"):
+        raise ValueError(f"engine must be auto, python or compiled, not {engine!r}")
+    if engine == "auto":
+        engine = os.environ.get("HYDRIG_ENGINE", "auto") or "auto"
     if isinstance(rig, RigConfig):
         rig = build_rig(rig)
     h = rig.exchange_step
@@ -117,6 +129,7 @@ def run(
     sampled = [(rig.components[s.src[0]].samples, s.src[1],
                 rig.components[s.dst[0]].input_samples, s.dst[1])
                for s in rig.signals if s.samples and rig.components[s.dst[0]] not in deferred]
+    src_name = {id(c.samples): c.name for c in rig.components.values()}
     deferred_feeds = [(rig.components[s.src[0]].samples, s.src[1],
                        rig.components[s.dst[0]], s.dst[1], [])
                       for s in rig.signals if s.samples and rig.components[s.dst[0]] in deferred]
@@ -138,6 +151,26 @@ def run(
         f"{c.name}.{k}": [] for c in everyone for k in c.sample_rate}
     sample_rate = {f"{c.name}.{k}": r for c in everyone for k, r in c.sample_rate.items()}
 
+    why = compiled.plan(rig, comps, deferred) if engine != "python" else "python asked for"
+    if engine == "compiled" and why is not None:
+        raise ConfigError(f"the compiled loop does not cover this rig: {why}", key="engine")
+    if why is None:
+        signals, streams_out, wall = compiled.run_compiled(rig, comps, n_steps, h, progress,
+                                                           duration)
+        t0 = time.perf_counter()
+        for src, skey, comp, dkey, _ in deferred_feeds:
+            comp.input_samples[dkey] = streams_out[f"{src_name[id(src)]}.{skey}"]
+        for comp in deferred:
+            comp.step(0.0, duration)
+            for key in comp.sample_rate:
+                streams_out[f"{comp.name}.{key}"] = comp.samples[key]
+        samples = {k: streams_out.get(k, np.empty(0)) for k in sample_chunks}
+        return Result(rig, np.arange(n_steps + 1) * h, signals, samples, sample_rate,
+                      wall + time.perf_counter() - t0,
+                      {"steps": n_steps, "exchange_step": h, "engine": "compiled"})
+
+    streams = [(sample_chunks[f"{c.name}.{k}"], c.samples, k) for c in comps
+               for k in c.sample_rate]
     snapshot()
     t0 = time.perf_counter()
     report_every = max(1, n_steps // 20)
@@ -154,13 +187,12 @@ def run(
             step(t, h)
         for src, skey, _, _, chunks in deferred_feeds:
             chunks.append(src[skey])
-        for pa, pb, qa, qb in feeds:
-            qa.append(pb.wave_out())
-            qb.append(pa.wave_out())
+        for pa, pb, qa, qb in feeds:  # Port.wave_out, inlined (the hot loop)
+            qa.append(pb.e - pb.zc * pb.f)
+            qb.append(pa.e - pa.zc * pa.f)
         snapshot()
-        for comp in comps:
-            for key in comp.sample_rate:
-                sample_chunks[f"{comp.name}.{key}"].append(comp.samples[key])
+        for chunks, comp_samples, key in streams:
+            chunks.append(comp_samples[key])
         if progress is not None and (k + 1) % report_every == 0:
             progress((k + 1) * h, duration)
     for _, _, comp, dkey, chunks in deferred_feeds:
@@ -185,7 +217,8 @@ def run(
             signals[prefix + "f"] = table[:, 2 * j + 1]
     samples = {k: (np.concatenate(v) if v else np.empty(0)) for k, v in sample_chunks.items()}
     return Result(rig, np.arange(n_steps + 1) * h, signals, samples, sample_rate, wall,
-                  {"steps": n_steps, "exchange_step": h})
+                  {"steps": n_steps, "exchange_step": h, "engine": "python",
+                   "python_because": why})
 
 
 def print_progress(t: float, total: float) -> None:
