@@ -83,3 +83,24 @@ def test_a_rig_it_does_not_cover_runs_in_python_and_says_why():
     assert "impact" in res.info["python_because"]
     with pytest.raises(ConfigError, match="does not cover"):
         run(cfg, engine="compiled")
+
+
+@pytest.mark.parametrize("profile", ["sequence", "step", "pwm", "ramp"])
+def test_command_block_equals_its_steps(profile):
+    from hydraulic_sim_pkg.physics.command import CommandParams, CommandSource
+
+    kw = {"profile": profile, "start": 0.01234, "stop": 0.0377, "frequency": 70.0}
+    if profile == "sequence":  # change points between exchange instants, and two at once
+        kw = {"profile": "sequence", "times": (0.0, 0.00125, 0.0207, 0.0207, 0.03333),
+              "values": (0.0, 10.0, -3.0, 4.0, 0.0)}
+    h, n = 1e-3, 50
+    a, b = CommandSource("a", CommandParams(**kw)), CommandSource("b", CommandParams(**kw))
+    a.initialize(0.0)
+    b.initialize(0.0)
+    one = []
+    for k in range(n):
+        a.step(k * h, h)
+        one.append(a.outputs["u"])
+    block = b.steps(n, h)
+    assert block.tolist() == one
+    assert b.outputs == a.outputs

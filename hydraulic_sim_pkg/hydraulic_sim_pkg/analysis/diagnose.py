@@ -5,11 +5,13 @@ enable and that have something to act on in the rig. For each:
 
 1. **Scan** its first fitted parameter over its physical range (``scan`` points; log-spaced
    when the range spans more than a decade), the others at their defaults.
-2. **Refine** the most promising candidates (``refine`` of them): a finer scan of the first
+2. **Refine** the most promising candidates (``refine`` of them; once the best one is within
+   ``clear`` noise floors, none ``refine_factor`` times worse than it): a finer scan of the first
    parameter over one coarse spacing either side of the best point (``local_scan``
    points), then bounded least squares
-   (``scipy.optimize.least_squares``, trust-region reflective, finite differences) over
-   their ``fit_params``, started from the best scan point; then, when the command was
+   (``scipy.optimize.least_squares``, trust-region reflective, forward differences) over
+   their ``fit_params``, started from the best scan point, then a bounded scalar polish of
+   each parameter; then, when the command was
    replayed, its timing within one logger sample (the baseline parameter a 10 kHz logger
    leaves uncertain: the change happened somewhere in the sample interval before it was
    seen) is tried at a quarter, half and three quarters of a sample earlier.
@@ -22,7 +24,12 @@ enable and that have something to act on in the rig. For each:
 Verdicts: the model is *adequate* when its error is within ``adequate`` noise floors and no
 failure window is open; a candidate *explains* the error when its held-out error falls within
 ``explained`` noise floors; otherwise the best candidate is reported as partial, or none: then
-the missing effect is not in the library. Candidates are fitted in parallel across the cores.
+the missing effect is not in the library.
+
+Parallel work: every stage hands all the simulations it can run at once to a process pool
+(all candidates' scan points together; a local scan's points; a Jacobian's columns), and the
+refined candidates run side by side in threads that share the pool, so the cores stay busy
+while one candidate's least squares is sequential.
 """
 
 from __future__ import annotations
@@ -31,7 +38,7 @@ import math
 import os
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from multiprocessing import get_context
 from typing import Any
@@ -50,6 +57,8 @@ class DiagnoseOptions:
     scan: int = 7
     local_scan: int = 9
     refine: int = 3
+    clear: float = 20.0  # noise floors: a leader this good ...
+    refine_factor: float = 10.0  # ... stops the refinement of candidates this much worse
     max_nfev: int = 24
     block: float = 0.5  # s
     adequate: float = 1.5  # noise floors
@@ -139,7 +148,8 @@ SHIFT = "command_shift"  # the baseline knob refitted with each candidate
 
 
 def _evaluate(effect: str | None, values: dict[str, float]):
-    """(fit residual vector, fit error, held-out error) of the model with ``effect``."""
+    """(fit residual vector, fit error, held-out error, evaluation) of the model with
+    ``effect`` at ``values``, or None when that model cannot be simulated."""
     target, (fit, held) = _TARGET, _MASKS
     values = dict(values)
     shift = values.pop(SHIFT, 0.0)
@@ -155,63 +165,133 @@ def _evaluate(effect: str | None, values: dict[str, float]):
     return r, ev.error(fit), ev.error(held), ev
 
 
-def _fit(cand: Candidate, opt: DiagnoseOptions, refine: bool, start: dict | None = None
-         ) -> dict[str, Any]:
-    t0 = time.perf_counter()
-    knobs = cand.knobs
-    sims = 0
-    best: dict[str, Any] = {"error_fit": math.inf}
+def _sim_task(args: tuple[str | None, dict[str, float]]):
+    """One simulation in a worker: (residual, fit error, held-out error, CPU seconds)."""
+    t0 = time.process_time()
+    out = _evaluate(*args)
+    if out is None:
+        return None
+    r, e_fit, e_held, _ = out
+    return r, e_fit, e_held, time.process_time() - t0
 
-    last = {"error": math.inf}
 
-    def consider(values: dict[str, float]) -> np.ndarray | None:
-        nonlocal sims, best
-        sims += 1
-        out = _evaluate(cand.effect, values)
-        last["error"] = math.inf if out is None else out[1]
-        if out is None:
-            return None
-        r, e_fit, e_held, _ = out
-        if e_fit < best["error_fit"]:
-            best = {"params": dict(values), "error_fit": e_fit, "error_after": e_held}
-        return r
+class _Sims:
+    """Runs simulations: on the process pool when there is one (every stage submits all the
+    simulations it can run at once, so both cores stay busy), else in this process."""
 
-    if start is None:
-        k0 = knobs[0]
-        for u in np.linspace(k0.to_u(k0.lo), k0.to_u(k0.hi), opt.scan):
-            consider({k0.name: k0.from_u(float(u)), **{k.name: k.default for k in knobs[1:]}})
-    else:
-        best = dict(start)
-    jac_info: dict[str, float] = {}
-    if refine and "params" in best:
-        # a finer scan around the best point first: some parameters move an integer
-        # quantity (a line's delay in exchange steps), which least squares cannot see
-        k0 = knobs[0]
-        u_b = k0.to_u(best["params"][k0.name])
-        # one coarse-scan spacing either side, so the true value is inside whatever point won
-        span = (k0.to_u(k0.hi) - k0.to_u(k0.lo)) / max(opt.scan - 1, 1)
-        centre = dict(best["params"])
-        local_step = 2.0 * span / max(opt.local_scan - 1, 1)
-        for u in np.linspace(u_b - span, u_b + span, opt.local_scan):
-            if k0.to_u(k0.lo) <= u <= k0.to_u(k0.hi):
-                consider({**centre, k0.name: k0.from_u(float(u))})
-        u0 = np.array([k.to_u(min(max(best["params"][k.name], k.lo), k.hi)) for k in knobs])
+    def __init__(self, pool: ProcessPoolExecutor | None) -> None:
+        self.pool = pool
+
+    def map(self, effect: str, points: list[dict[str, float]]) -> list:
+        tasks = [(effect, p) for p in points]
+        if self.pool is None:
+            return [_sim_task(t) for t in tasks]
+        return list(self.pool.map(_sim_task, tasks))
+
+
+class _Fit:
+    """The search for one candidate's parameters (module doc, steps 1-2)."""
+
+    def __init__(self, cand: Candidate, opt: DiagnoseOptions) -> None:
+        self.cand, self.opt = cand, opt
+        self.sims = 0
+        self.seconds = 0.0  # CPU seconds of this candidate's simulations
+        self.best: dict[str, Any] = {"error_fit": math.inf}
+        self.uncertainty: dict[str, float] = {}
+        self.refined = False
+
+    def record(self, points: list[dict[str, float]], outs: list) -> list:
+        """Book simulations run at ``points``; keep the best; return their residuals."""
+        residuals = []
+        for values, out in zip(points, outs, strict=True):
+            self.sims += 1
+            if out is None:
+                residuals.append(None)
+                continue
+            r, e_fit, e_held, cpu = out
+            self.seconds += cpu
+            if e_fit < self.best["error_fit"]:
+                self.best = {"params": dict(values), "error_fit": e_fit, "error_after": e_held}
+            residuals.append((r, e_fit))
+        return residuals
+
+    def run(self, sims: _Sims, points: list[dict[str, float]]) -> list:
+        return self.record(points, sims.map(self.cand.effect, points))
+
+    def scan_points(self) -> list[dict[str, float]]:
+        """The coarse scan of the first parameter, the others at their defaults."""
+        k0, rest = self.cand.knobs[0], self.cand.knobs[1:]
+        return [{k0.name: k0.from_u(float(u)), **{k.name: k.default for k in rest}}
+                for u in np.linspace(k0.to_u(k0.lo), k0.to_u(k0.hi), self.opt.scan)]
+
+    def local_points(self) -> list[dict[str, float]]:
+        """A finer scan of the first parameter over one coarse spacing either side of the
+        best scan point (so the true value is inside whatever point won): some parameters
+        move an integer quantity (a line's delay in exchange steps), which least squares
+        cannot see."""
+        if "params" not in self.best:
+            return []
+        self.refined = True
+        k0 = self.cand.knobs[0]
+        u_b = k0.to_u(self.best["params"][k0.name])
+        span = self._spacing()
+        centre = dict(self.best["params"])
+        return [{**centre, k0.name: k0.from_u(float(u))}
+                for u in np.linspace(u_b - span, u_b + span, self.opt.local_scan)
+                if k0.to_u(k0.lo) <= u <= k0.to_u(k0.hi)]
+
+    def _spacing(self) -> float:
+        k0 = self.cand.knobs[0]
+        return (k0.to_u(k0.hi) - k0.to_u(k0.lo)) / max(self.opt.scan - 1, 1)
+
+    def refine(self, sims: _Sims) -> None:
+        """Least squares from the best point so far (Jacobian columns in parallel), a scalar
+        polish of each parameter, and the command's sub-sample timing."""
+        if "params" not in self.best:
+            return
+        opt, knobs = self.opt, self.cand.knobs
+        local_step = 2.0 * self._spacing() / max(opt.local_scan - 1, 1)
         lo = np.array([k.to_u(k.lo) for k in knobs])
         hi = np.array([k.to_u(k.hi) for k in knobs])
+        u0 = np.array([k.to_u(min(max(self.best["params"][k.name], k.lo), k.hi))
+                       for k in knobs])
         u0 = np.clip(u0, lo + 1e-9 * (hi - lo), hi - 1e-9 * (hi - lo))
-        n_fit = None
+        n_fit = [1]
+        cache: dict[tuple[float, ...], np.ndarray] = {}
+
+        def values_at(u: np.ndarray) -> dict[str, float]:
+            return {k.name: k.from_u(float(x)) for k, x in zip(knobs, u, strict=True)}
+
+        def residual(out) -> np.ndarray:
+            if out is None:
+                return np.full(n_fit[0], 1e6)
+            n_fit[0] = out[0].size
+            return out[0]
 
         def fun(u: np.ndarray) -> np.ndarray:
-            nonlocal n_fit
-            r = consider({k.name: k.from_u(float(x)) for k, x in zip(knobs, u, strict=True)})
-            if r is None:
-                return np.full(n_fit or 1, 1e6)
-            n_fit = r.size
-            return r
+            key = tuple(u.tolist())
+            if key not in cache:
+                cache[key] = residual(self.run(sims, [values_at(u)])[0])
+            return cache[key]
+
+        def jac(u: np.ndarray) -> np.ndarray:
+            # forward differences as scipy's '2-point' with diff_step 1e-3 (a step that
+            # would leave the bounds goes the other way), all columns simulated at once
+            f0 = fun(u)
+            steps = 1e-3 * np.where(u >= 0, 1.0, -1.0) * np.maximum(1.0, np.abs(u))
+            steps = np.where(u + steps > hi, -steps, steps)
+            steps = (u + steps) - u  # exactly representable
+            pts = [u + np.eye(u.size)[i] * steps[i] for i in range(u.size)]
+            outs = self.run(sims, [values_at(p) for p in pts])
+            J = np.empty((f0.size, u.size))
+            for i, out in enumerate(outs):
+                fi = residual(out)
+                J[:, i] = (fi - f0) / steps[i] if fi.size == f0.size else 0.0
+            return J
 
         try:
-            sol = least_squares(fun, u0, bounds=(lo, hi), x_scale=(hi - lo) / 10.0,
-                                diff_step=1e-3, max_nfev=opt.max_nfev, method="trf")
+            sol = least_squares(fun, u0, jac=jac, bounds=(lo, hi), x_scale=(hi - lo) / 10.0,
+                                max_nfev=opt.max_nfev, method="trf")
             J = sol.jac
             dof = max(sol.fun.size - len(knobs), 1)
             s2 = float(sol.fun @ sol.fun) / dof
@@ -219,42 +299,82 @@ def _fit(cand: Candidate, opt: DiagnoseOptions, refine: bool, start: dict | None
             for k, x, var in zip(knobs, sol.x, np.diag(cov), strict=True):
                 sd_u = math.sqrt(max(var, 0.0))
                 # in the parameter's own unit (log-space: relative x value)
-                jac_info[k.name] = k.from_u(float(x)) * sd_u if k.log else sd_u
+                self.uncertainty[k.name] = k.from_u(float(x)) * sd_u if k.log else sd_u
         except (ValueError, np.linalg.LinAlgError) as exc:
-            best["fit_note"] = f"refinement stopped: {exc}"
+            self.best["fit_note"] = f"refinement stopped: {exc}"
         # polish each parameter with a bounded scalar search on the fit error: near the
         # optimum the error is V-shaped (an event's timing moves linearly with a parameter),
         # and finite-difference least squares can stop short of its bottom
         for k in knobs:
-            if "params" not in best:
-                break
-            u_best = k.to_u(best["params"][k.name])
+            u_best = k.to_u(self.best["params"][k.name])
             span = local_step if k is knobs[0] else (0.15 if k.log else 0.05 * (k.hi - k.lo))
             lo_u, hi_u = max(k.to_u(k.lo), u_best - span), min(k.to_u(k.hi), u_best + span)
             if hi_u <= lo_u:
                 continue
-            fixed = dict(best["params"])
+            fixed = dict(self.best["params"])
 
             def err(u: float, _k: Knob = k, _fixed: dict = fixed) -> float:
-                consider({**_fixed, _k.name: _k.from_u(u)})
-                return last["error"]
+                out = self.run(sims, [{**_fixed, _k.name: _k.from_u(u)}])[0]
+                return math.inf if out is None else out[1]
 
             minimize_scalar(err, bounds=(lo_u, hi_u), method="bounded",
                             options={"xatol": 2e-4 * max(abs(u_best), 1e-12) if not k.log
                                      else 2e-4, "maxiter": 20})
         if _TARGET.replayed:  # the command's timing within one logger sample, last
             period = 1.0 / _TARGET.measured.signals["valve/command"].rate
-            params = {k: v for k, v in best["params"].items() if k != SHIFT}
-            for frac in (0.25, 0.5, 0.75):
-                consider({**params, SHIFT: -frac * period})
-    best.update(effect=cand.effect, sims=sims, seconds=round(time.perf_counter() - t0, 2),
-                uncertainty=jac_info, refined=refine, explanation=cand.explanation,
-                signature=cand.signature)
-    return best
+            params = {k: v for k, v in self.best["params"].items() if k != SHIFT}
+            self.run(sims, [{**params, SHIFT: -frac * period} for frac in (0.25, 0.5, 0.75)])
+
+    def result(self) -> dict[str, Any]:
+        return {**self.best, "effect": self.cand.effect, "sims": self.sims,
+                "seconds": round(self.seconds, 2), "uncertainty": self.uncertainty,
+                "refined": self.refined, "explanation": self.cand.explanation,
+                "signature": self.cand.signature}
 
 
-def _fit_task(args) -> dict[str, Any]:
-    return _fit(*args)
+def _leaders(fits: list[_Fit], opt: DiagnoseOptions) -> list[_Fit]:
+    """Candidates worth refining, best first: all with a fitted point, except that once the
+    best one is within ``clear`` noise floors, those more than ``refine_factor`` times
+    worse are dropped (they cannot overtake a candidate that already explains the run)."""
+    order = sorted((f for f in fits if "params" in f.best), key=lambda f: f.best["error_fit"])
+    if order and order[0].best["error_fit"] <= opt.clear:
+        lead = order[0].best["error_fit"]
+        order = [f for f in order if f.best["error_fit"] <= opt.refine_factor * lead]
+    return order
+
+
+def _search(cands: list[Candidate], opt: DiagnoseOptions, sims: _Sims, log) -> list[dict]:
+    """Scan every candidate (all scan simulations at once), then refine the leaders, each
+    in its own thread so that their simulations share the pool."""
+    fits = [_Fit(c, opt) for c in cands]
+    points = [(f, p) for f in fits for p in f.scan_points()]
+    tasks = [(f.cand.effect, p) for f, p in points]
+    outs = ([_sim_task(t) for t in tasks] if sims.pool is None
+            else list(sims.pool.map(_sim_task, tasks)))
+    for (f, p), out in zip(points, outs, strict=True):
+        f.record([p], [out])
+    for f in fits:
+        log(f"scanned {f.cand.effect:28s} error {f.best.get('error_after', math.inf):10.4g}")
+    top = _leaders(fits, opt)[: opt.refine]
+    points = [(f, p) for f in top for p in f.local_points()]
+    tasks = [(f.cand.effect, p) for f, p in points]
+    outs = ([_sim_task(t) for t in tasks] if sims.pool is None
+            else list(sims.pool.map(_sim_task, tasks)))
+    for (f, p), out in zip(points, outs, strict=True):
+        f.record([p], [out])
+    for f in top:
+        log(f"local scan {f.cand.effect:25s} error {f.best.get('error_after', math.inf):10.4g}"
+            f" (fit {f.best['error_fit']:.4g})")
+    top = _leaders(top, opt)
+    if sims.pool is None:
+        for f in top:
+            f.refine(sims)
+    else:
+        with ThreadPoolExecutor(max_workers=max(len(top), 1)) as threads:
+            list(threads.map(lambda f: f.refine(sims), top))
+    for f in top:
+        log(f"refined {f.cand.effect:28s} error {f.best.get('error_after', math.inf):10.4g}")
+    return [f.result() for f in fits]
 
 
 @dataclass
@@ -309,21 +429,12 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
                          noise, {"total_s": round(time.perf_counter() - t_start, 2),
                                  "workers": workers, "candidates": len(cands),
                                  "simulations": 0})
-    ctx = get_context("fork")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init,
-                             initargs=(target, masks)) as pool:
-        scans = []
-        for res in pool.map(_fit_task, [(c, opt, False) for c in cands]):
-            scans.append(res)
-            log(f"scanned {res['effect']:28s} error {res.get('error_after', math.inf):10.4g}")
-        order = sorted(range(len(cands)), key=lambda i: scans[i].get("error_fit", math.inf))
-        top = [i for i in order[: opt.refine] if "params" in scans[i]]
-        refined = list(pool.map(_fit_task, [(cands[i], opt, True, scans[i]) for i in top]))
-        for i, res in zip(top, refined, strict=True):
-            res["sims"] += scans[i]["sims"]
-            res["seconds"] += scans[i]["seconds"]
-            scans[i] = res
-            log(f"refined {res['effect']:28s} error {res.get('error_after', math.inf):10.4g}")
+    if workers > 1:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("fork"),
+                                 initializer=_init, initargs=(target, masks)) as pool:
+            scans = _search(cands, opt, _Sims(pool), log)
+    else:
+        scans = _search(cands, opt, _Sims(None), log)
     ranking = []
     for res in scans:
         if "params" not in res:

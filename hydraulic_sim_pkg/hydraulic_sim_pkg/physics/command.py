@@ -21,6 +21,8 @@ import bisect
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..errors import ConfigError
 from .component import Component
 from .params import ParamSet, nonneg, param, positive
@@ -123,3 +125,27 @@ class CommandSource(Component):
             self.outputs["u"] = interval_mean(self.p, t0, t1)
         else:
             self.outputs["u"] = command_value(self.p, t0)
+
+    def steps(self, n: int, h: float) -> np.ndarray:
+        """``u`` after each of the first ``n`` steps, as :meth:`step` gives it (the same
+        numbers), vectorised for step and sequence profiles; leaves the source stepped."""
+        out = np.empty(n)
+        edges = self._edges
+        if edges and n:
+            t = np.arange(n) * h
+            t0, t1 = t + h, t + 2.0 * h
+            starts = np.array([e[0] for e in edges])
+            i = np.searchsorted(starts, t0, side="right") - 1
+            nxt = np.append(starts[1:], np.inf)[i]
+            inside = t1 <= nxt
+            out[:] = np.array([float(e[1]) for e in edges])[i]
+            for k in np.flatnonzero(~inside):  # an edge inside the interval: its mean
+                out[k] = interval_mean(self.p, float(t0[k]), float(t1[k]))
+            self._seg = int(i[-1])
+            self.outputs["u"] = float(out[-1])
+            return out
+        for k in range(n):
+            self.step(k * h, h)
+            out[k] = self.outputs["u"]
+        return out
+

@@ -273,11 +273,9 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
     # command: no inputs, so its outputs for every step come first, from the Python object
     cmd_out: dict[str, np.ndarray] = {}
     for c in by["command"]:
-        rows = np.empty((n_steps + 1, len(c.outputs)))
-        rows[0] = list(c.outputs.values())
-        for k in range(n_steps):
-            c.step(k * h, h)
-            rows[k + 1] = list(c.outputs.values())
+        rows = np.empty((n_steps + 1, 1))
+        rows[0, 0] = c.outputs["u"]
+        rows[1:, 0] = c.steps(n_steps, h)
         cmd_out[c.name] = rows
     valves = by["valve"]
     u_in = np.zeros((len(valves), n_steps))
