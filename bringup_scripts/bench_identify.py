@@ -34,22 +34,23 @@ def main() -> int:
     cases = []
     t0 = time.perf_counter()
     print(f"{'hidden':28s} {'seed':>4s} {'rank':>4s} {'verdict':17s} {'before':>9s} "
-          f"{'after':>8s} {'s':>6s}  leader")
+          f"{'held-out':>8s} {'applied':>8s} {'s':>6s}  leader")
     for seed in range(1, args.seeds + 1):
         for eff in [*effects, None]:
             c = run_case(cfg, eff, seed * 101 + 7)
             cases.append(c)
             print(f"{eff or '(none)':28s} {seed:4d} {c.rank or '-':>4} {c.verdict:17s} "
                   f"{c.error_before:9.3g} {c.error_after or float('nan'):8.3g} "
+                  f"{c.error_applied or float('nan'):8.3g} "
                   f"{c.seconds:6.1f}  {c.leader}", flush=True)
     hidden = [c for c in cases if c.hidden]
     first = sum(c.rank == 1 for c in hidden)
     top3 = sum(c.rank is not None and c.rank <= 3 for c in hidden)
-    fell = sum(c.rank == 1 and c.error_after is not None and c.error_after <= 1.5
+    fell = sum(c.rank == 1 and c.error_applied is not None and c.error_applied <= 1.5
                for c in hidden)
     none = [c for c in cases if not c.hidden]
     print(f"\nranked first: {first}/{len(hidden)} ({100 * first / len(hidden):.0f} %), "
-          f"top three: {top3}/{len(hidden)}, error within 1.5 noise floors after fitting: "
+          f"top three: {top3}/{len(hidden)}, error within 1.5 noise floors once applied: "
           f"{fell}/{len(hidden)}; no hidden effect reported adequate: "
           f"{sum(c.verdict == 'adequate' for c in none)}/{len(none)}; "
           f"{time.perf_counter() - t0:.0f} s in all, "

@@ -112,12 +112,18 @@ def main() -> int:
     stroke, t_cmd = 0.4, cfg.raw["components"]["command"]["start"]
     run(cfg, 0.05)  # load the compiled kernel outside the timing
     rows = []
-    for label, overrides in (("lockstep TLM, h = 1 ms", []),
-                             ("lockstep TLM, h = 0.5 ms, 2 sub-steps",
-                              ["exchange_step=5e-4", "cylinder.substeps=2"])):
+    run(cfg, 0.05, engine="compiled")
+    for label, overrides, engine in (
+            ("lockstep TLM, h = 1 ms, Python loop", [], "python"),
+            ("lockstep TLM, h = 1 ms, compiled loop", [], "compiled"),
+            ("lockstep TLM, h = 0.5 ms, 2 sub-steps, Python", ["exchange_step=5e-4",
+                                                              "cylinder.substeps=2"], "python"),
+            ("lockstep TLM, h = 0.5 ms, 2 sub-steps, compiled", ["exchange_step=5e-4",
+                                                                "cylinder.substeps=2"],
+             "compiled")):
         c = load_config(CONFIG, overrides)
         w0 = time.perf_counter()
-        res = run(c, args.duration)
+        res = run(c, args.duration, engine=engine)
         wall = time.perf_counter() - w0
         n_sensor = res.samples["sensor.raw"].size
         rows.append((label, wall, res.t, res.signals["cylinder.p_a"], res.signals["cylinder.x"],
@@ -127,25 +133,26 @@ def main() -> int:
           f"{kernels.JIT}")
     print(f"reference: Radau rtol 1e-8 on the lumped equations: {w_ref:.2f} s wall, "
           f"extension {ext_time(t_ref, x_ref, stroke, t_cmd):.4f} s\n")
-    print(f"{'run':44s} {'wall s':>8s} {'x real time':>11s} {'vs ref':>7s} "
+    print(f"{'run':48s} {'wall s':>8s} {'x real time':>11s} {'vs ref':>7s} "
           f"{'p_a RMS err':>12s} {'ext. time':>10s}")
     moving = (t_ref > t_cmd + 0.2) & (x_ref < stroke - 2e-3)
     for label, wall, t, pa, x, n_sensor in rows:
         pa_i = np.interp(t_ref, t, pa)
         err = float(np.sqrt(np.mean((pa_i[moving] - p_ref[moving]) ** 2))) / 1e5
-        print(f"{label:44s} {wall:8.3f} {args.duration / wall:11.1f} {w_ref / wall:6.1f}x "
+        print(f"{label:48s} {wall:8.3f} {args.duration / wall:11.1f} {w_ref / wall:6.1f}x "
               f"{err:9.4f} bar {ext_time(t, x, stroke, t_cmd):10.4f}   "
               f"({n_sensor} transducer samples)")
     for rtol in (1e-3, 1e-4, 1e-6):
         t, pa, x, wall = reference(cfg, args.duration, rtol)
         err = float(np.sqrt(np.mean((pa[moving] - p_ref[moving]) ** 2))) / 1e5
-        print(f"{'scipy Radau, rtol ' + format(rtol, 'g'):44s} {wall:8.3f} "
+        print(f"{'scipy Radau, rtol ' + format(rtol, 'g'):48s} {wall:8.3f} "
               f"{args.duration / wall:11.1f} {w_ref / wall:6.1f}x {err:9.4f} bar "
               f"{ext_time(t, x, stroke, t_cmd):10.4f}")
     print("\nThe lockstep run's error against the lumped reference is the line model's (TLM "
           "wave transit against lumped hoses), not integration error: halving both steps "
-          "leaves it unchanged. For scale: Hopsan (C++, TLM) runs an equivalent rig for 20 s "
-          "at 1e-4 s in about 0.05 s on this machine (395x real time).")
+          "leaves it unchanged. The compiled loop gives the Python loop's numbers to the bit "
+          "(tests/test_compiled_runner.py). For scale: Hopsan (C++, TLM) runs an equivalent "
+          "rig for 20 s at 1e-4 s in about 0.05 s on this machine (395x real time).")
     return 0
 
 

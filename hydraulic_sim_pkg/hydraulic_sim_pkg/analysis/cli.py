@@ -24,6 +24,9 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", metavar="DIR", default="out/compare",
                    help="where comparisons, the diagnosis and the ledger go (default: %(default)s)")
     p.add_argument("--rate", type=float, default=1000.0, help="comparison grid [Hz]")
+    p.add_argument("--command-shift", type=float, default=0.0, metavar="S",
+                   help="move the replayed command's change points by S seconds, within one "
+                   "logger sample (<= 0; diagnose fits it and reports command_shift_s)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
 
 
@@ -89,7 +92,7 @@ def _load(args):
 def _options(args):
     from .compare import CompareOptions
 
-    return CompareOptions(rate=args.rate)
+    return CompareOptions(rate=args.rate, command_shift=args.command_shift)
 
 
 def run_compare(measured, cfg, out: Path, label: str, options=None) -> dict[str, Any]:
@@ -155,7 +158,9 @@ def cmd_diagnose(args) -> int:
         best = diag.ranking[0]
         path = out / f"{Path(cfg.source).stem}+{best['effect']}.yaml"
         new = apply(cfg, best, path)
-        after = run_compare(measured, new, out, f"with {best['effect']}", _options(args))
+        opt_after = _options(args)
+        opt_after.command_shift = best.get("command_shift_applied_s", best["command_shift_s"])
+        after = run_compare(measured, new, out, f"with {best['effect']}", opt_after)
         result["applied"] = {"effect": best["effect"], "config": str(path),
                              "error_after": after["error"],
                              "failure_windows_after": len(after["failure_windows"])}

@@ -50,6 +50,7 @@ class CompareOptions:
     skip_start: float = 0.05  # s left out at the start (initial transients)
     signals: tuple[str, ...] | None = None  # measured signals to compare (default: all)
     model_signals: dict[str, str] = field(default_factory=lambda: dict(DEFAULT_MODEL_SIGNALS))
+    command_shift: float = 0.0  # s, the replayed command's sub-sample timing (diagnose fits it)
 
 
 def smooth(y: np.ndarray, n: int) -> np.ndarray:
@@ -250,7 +251,8 @@ def prepare(measured: MeasuredRun, cfg: RigConfig, options: CompareOptions | Non
             notes.append(f"{n}: no quiet phase before the command; noise floor assumed "
                          f"{sigma:g} {measured.signals[n].unit}")
         noise[n] = sigma
-    target = Target(measured, cfg, opt, grid, names, observed, noise, replayed, notes)
+    target = Target(measured, cfg, opt, grid, names, observed, noise, replayed, notes,
+                    command_shift=opt.command_shift)
     return target
 
 

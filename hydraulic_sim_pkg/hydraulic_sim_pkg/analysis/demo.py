@@ -15,6 +15,7 @@ from pathlib import Path
 
 from ..sim.config import load_config
 from .cli import run_compare
+from .compare import CompareOptions
 from .diagnose import DiagnoseOptions, apply, diagnose
 from .measurement import load_measured
 from .report import write_report
@@ -62,7 +63,8 @@ def main(argv: list[str] | None = None) -> int:
     best = diag.ranking[0]
     new_cfg = apply(cfg, best, out / f"thesis_rig+{best['effect']}.yaml")
     print(f"4. add it ({best['effect']}, fitted {best['params']}) and compare again")
-    after = run_compare(measured, new_cfg, out, f"with {best['effect']}")
+    after = run_compare(measured, new_cfg, out, f"with {best['effect']}", CompareOptions(
+        command_shift=best.get("command_shift_applied_s", best["command_shift_s"])))
     ta = after["timing"]
     report = write_report(out)
     rows = [("error [noise floors]", before["error"], after["error"]),

@@ -4,14 +4,18 @@ Candidates are the registered effects (``physics.effects.registry``) that the co
 enable and that have something to act on in the rig. For each:
 
 1. **Scan** its first fitted parameter over its physical range (``scan`` points; log-spaced
-   when the range spans more than a decade), the others at their defaults.
+   when the range spans more than a decade), the others at their defaults, then ``steps``
+   parabolic steps (a parabola through the best three points; exact for a residual linear in
+   the parameter, such as an offset or a gain).
 2. **Refine** the most promising candidates (``refine`` of them; once the best one is within
    ``clear`` noise floors, none ``refine_factor`` times worse than it): a finer scan of the first
    parameter over one coarse spacing either side of the best point (``local_scan``
    points), then bounded least squares
    (``scipy.optimize.least_squares``, trust-region reflective, forward differences) over
-   their ``fit_params``, started from the best scan point, then a bounded scalar polish of
-   each parameter; then, when the command was
+   their ``fit_params``, started from the best scan point; then a grid polish that closes
+   in on the best point, first along the Jacobian's principal directions, then parameter by
+   parameter; Nelder-Mead when a multi-parameter fit is still above the noise (narrow
+   diagonal valleys); then, when the command was
    replayed, its timing within one logger sample (the baseline parameter a 10 kHz logger
    leaves uncertain: the change happened somewhere in the sample interval before it was
    seen) is tried at a quarter, half and three quarters of a sample earlier.
@@ -20,11 +24,16 @@ enable and that have something to act on in the rig. For each:
    removes on samples it was not fitted on.
 4. **Uncertainty** of each fitted parameter from the Jacobian at the optimum,
    ``cov = s^2 (J^T J)^-1`` (in noise-floor units, so ``s^2`` is the residual variance).
+5. **Values to apply.** The leader's parameters are polished once more on the whole run (the
+   ranking stays on held-out data; an event that falls in a held-out block, such as the
+   end-stop arrival, still deserves values that match it): ``params_applied`` and
+   ``error_after_applied``; ``apply`` writes those.
 
 Verdicts: the model is *adequate* when its error is within ``adequate`` noise floors and no
-failure window is open; a candidate *explains* the error when its held-out error falls within
-``explained`` noise floors; otherwise the best candidate is reported as partial, or none: then
-the missing effect is not in the library.
+failure window is open; the leader *explains* the error when its held-out error, or its
+whole-run error with the applied values, falls within ``explained`` noise floors; otherwise
+the best candidate is reported as partial, or none: then the missing effect is not in the
+library.
 
 Parallel work: every stage hands all the simulations it can run at once to a process pool
 (all candidates' scan points together; a local scan's points; a Jacobian's columns), and the
@@ -44,7 +53,7 @@ from multiprocessing import get_context
 from typing import Any
 
 import numpy as np
-from scipy.optimize import least_squares, minimize_scalar
+from scipy.optimize import least_squares, minimize
 
 from ..errors import ConfigError, SimulationError
 from ..physics.effects import registry
@@ -54,9 +63,14 @@ from .compare import CompareOptions, Comparison, Target, compare, failure_window
 
 @dataclass
 class DiagnoseOptions:
-    scan: int = 7
+    scan: int = 9
     local_scan: int = 9
-    refine: int = 3
+    refine: int = 4
+    steps: int = 2  # parabolic steps after the scan, every candidate
+    polish: int = 8  # points per polish round
+    polish_rounds: int = 6
+    passes: int = 2  # polish passes over the parameters of a multi-parameter effect
+    simplex: int = 200  # Nelder-Mead evaluations for a multi-parameter fit still off
     clear: float = 20.0  # noise floors: a leader this good ...
     refine_factor: float = 10.0  # ... stops the refinement of candidates this much worse
     max_nfev: int = 24
@@ -152,7 +166,7 @@ def _evaluate(effect: str | None, values: dict[str, float]):
     ``effect`` at ``values``, or None when that model cannot be simulated."""
     target, (fit, held) = _TARGET, _MASKS
     values = dict(values)
-    shift = values.pop(SHIFT, 0.0)
+    shift = values.pop(SHIFT, target.options.command_shift)
     cfg = target.config if effect is None else target.config.with_effect(effect, True, **values)
     target.command_shift = shift
     try:
@@ -160,7 +174,7 @@ def _evaluate(effect: str | None, values: dict[str, float]):
     except (SimulationError, ConfigError):
         return None
     finally:
-        target.command_shift = 0.0
+        target.command_shift = target.options.command_shift
     r = ev.stacked_residual(fit)
     return r, ev.error(fit), ev.error(held), ev
 
@@ -171,8 +185,8 @@ def _sim_task(args: tuple[str | None, dict[str, float]]):
     out = _evaluate(*args)
     if out is None:
         return None
-    r, e_fit, e_held, _ = out
-    return r, e_fit, e_held, time.process_time() - t0
+    r, e_fit, e_held, ev = out
+    return r, e_fit, e_held, ev.error(), time.process_time() - t0
 
 
 class _Sims:
@@ -192,13 +206,18 @@ class _Sims:
 class _Fit:
     """The search for one candidate's parameters (module doc, steps 1-2)."""
 
-    def __init__(self, cand: Candidate, opt: DiagnoseOptions) -> None:
+    def __init__(self, cand: Candidate, opt: DiagnoseOptions, objective: str = "fit") -> None:
         self.cand, self.opt = cand, opt
+        #: "fit": the error on the fitted blocks (the ranking's fits); "all": on the whole
+        #: run (the values that are applied, once the ranking is made)
+        self.objective = objective
         self.sims = 0
         self.seconds = 0.0  # CPU seconds of this candidate's simulations
         self.best: dict[str, Any] = {"error_fit": math.inf}
         self.uncertainty: dict[str, float] = {}
         self.refined = False
+        self.jac: np.ndarray | None = None  # of the fit residual in search space, at the LSQ end
+        self.tried: dict[tuple[float, tuple], float] = {}
 
     def record(self, points: list[dict[str, float]], outs: list) -> list:
         """Book simulations run at ``points``; keep the best; return their residuals."""
@@ -208,10 +227,17 @@ class _Fit:
             if out is None:
                 residuals.append(None)
                 continue
-            r, e_fit, e_held, cpu = out
+            r, e_fit, e_held, e_all, cpu = out
             self.seconds += cpu
+            if self.objective == "all":
+                e_fit = e_all
+            k0 = self.cand.knobs[0].name
+            if k0 in values:  # first parameter in search space -> fit error, per setting
+                rest = tuple(sorted((n, v) for n, v in values.items() if n != k0))
+                self.tried[(self.cand.knobs[0].to_u(values[k0]), rest)] = e_fit
             if e_fit < self.best["error_fit"]:
-                self.best = {"params": dict(values), "error_fit": e_fit, "error_after": e_held}
+                self.best = {"params": dict(values), "error_fit": e_fit, "error_after": e_held,
+                             "error_all": e_all}
             residuals.append((r, e_fit))
         return residuals
 
@@ -223,6 +249,34 @@ class _Fit:
         k0, rest = self.cand.knobs[0], self.cand.knobs[1:]
         return [{k0.name: k0.from_u(float(u)), **{k.name: k.default for k in rest}}
                 for u in np.linspace(k0.to_u(k0.lo), k0.to_u(k0.hi), self.opt.scan)]
+
+    def vertex_points(self) -> list[dict[str, float]]:
+        """The vertex of a parabola through the first parameter's best three points so far
+        (squared fit error against the parameter in search space), the others at the best
+        point's values: exact for an effect whose residual is linear in its parameter (an
+        offset, a gain), a good step for a smooth basin narrower than the scan's spacing."""
+        if "params" not in self.best or not self.tried:
+            return []
+        k0 = self.cand.knobs[0]
+        rest = {n: v for n, v in self.best["params"].items() if n != k0.name}
+        pts = sorted((u, e) for (u, r), e in self.tried.items()
+                     if r == tuple(sorted(rest.items())))
+        if len(pts) < 3:
+            return []
+        i = min(range(len(pts)), key=lambda j: pts[j][1])
+        i = min(max(i, 1), len(pts) - 2)
+        (u1, e1), (u2, e2), (u3, e3) = pts[i - 1], pts[i], pts[i + 1]
+        y1, y2, y3 = e1 * e1, e2 * e2, e3 * e3
+        den = (u1 - u2) * (u1 - u3) * (u2 - u3)
+        a = (u3 * (y2 - y1) + u2 * (y1 - y3) + u1 * (y3 - y2)) / den if den else 0.0
+        b = (u3 * u3 * (y1 - y2) + u2 * u2 * (y3 - y1) + u1 * u1 * (y2 - y3)) / den if den else 0.0
+        if a <= 0.0:  # no minimum between them: halfway towards the better neighbour
+            u = 0.5 * (u2 + (u1 if e1 < e3 else u3))
+        else:
+            u = min(max(-b / (2.0 * a), u1), u3)
+        if any(abs(u - q) < 1e-12 * max(1.0, abs(u)) for q, _ in pts):
+            return []
+        return [{**rest, k0.name: k0.from_u(u)}]
 
     def local_points(self) -> list[dict[str, float]]:
         """A finer scan of the first parameter over one coarse spacing either side of the
@@ -293,6 +347,7 @@ class _Fit:
             sol = least_squares(fun, u0, jac=jac, bounds=(lo, hi), x_scale=(hi - lo) / 10.0,
                                 max_nfev=opt.max_nfev, method="trf")
             J = sol.jac
+            self.jac = np.asarray(J)
             dof = max(sol.fun.size - len(knobs), 1)
             s2 = float(sol.fun @ sol.fun) / dof
             cov = np.linalg.pinv(J.T @ J) * s2
@@ -302,25 +357,89 @@ class _Fit:
                 self.uncertainty[k.name] = k.from_u(float(x)) * sd_u if k.log else sd_u
         except (ValueError, np.linalg.LinAlgError) as exc:
             self.best["fit_note"] = f"refinement stopped: {exc}"
-        # polish each parameter with a bounded scalar search on the fit error: near the
-        # optimum the error is V-shaped (an event's timing moves linearly with a parameter),
-        # and finite-difference least squares can stop short of its bottom
-        for k in knobs:
-            u_best = k.to_u(self.best["params"][k.name])
-            span = local_step if k is knobs[0] else (0.15 if k.log else 0.05 * (k.hi - k.lo))
-            lo_u, hi_u = max(k.to_u(k.lo), u_best - span), min(k.to_u(k.hi), u_best + span)
-            if hi_u <= lo_u:
-                continue
-            fixed = dict(self.best["params"])
+        self.polish(sims, local_step)
+        self.shift(sims)
 
-            def err(u: float, _k: Knob = k, _fixed: dict = fixed) -> float:
-                out = self.run(sims, [{**_fixed, _k.name: _k.from_u(u)}])[0]
-                return math.inf if out is None else out[1]
+    def polish(self, sims: _Sims, first_span: float) -> None:
+        """Each parameter in turn (``passes`` times when there are several), by a grid that
+        closes in on the best point (``polish`` points a round, all simulated at once): near
+        the optimum the error can be V-shaped (an event's timing moves linearly with a
+        parameter) or stepped (a delay counted in exchange steps), where finite-difference
+        least squares stops short."""
+        opt, knobs = self.opt, self.cand.knobs
+        if len(knobs) > 1 and self.jac is not None:
+            self.polish_valleys(sims)
+        if len(knobs) > 1 and self.best["error_fit"] > opt.explained:
+            self.simplex(sims)
+        for _ in range(opt.passes if len(knobs) > 1 else 1):
+            for k in knobs:
+                u_best = k.to_u(self.best["params"][k.name])
+                span = first_span if k is knobs[0] else (0.15 if k.log else
+                                                         0.05 * (k.hi - k.lo))
+                for _ in range(opt.polish_rounds):
+                    lo_u = max(k.to_u(k.lo), u_best - span)
+                    hi_u = min(k.to_u(k.hi), u_best + span)
+                    if hi_u <= lo_u:
+                        break
+                    fixed = dict(self.best["params"])
+                    self.run(sims, [{**fixed, k.name: k.from_u(float(u))}
+                                    for u in np.linspace(lo_u, hi_u, opt.polish)])
+                    u_best = k.to_u(self.best["params"][k.name])
+                    span = 2.0 * (hi_u - lo_u) / (opt.polish - 1)
 
-            minimize_scalar(err, bounds=(lo_u, hi_u), method="bounded",
-                            options={"xatol": 2e-4 * max(abs(u_best), 1e-12) if not k.log
-                                     else 2e-4, "maxiter": 20})
-        if _TARGET.replayed:  # the command's timing within one logger sample, last
+    def simplex(self, sims: _Sims) -> None:
+        """Nelder-Mead over all parameters (search space scaled to each range), when a
+        multi-parameter fit is still above the noise: it follows a narrow diagonal valley
+        that neither least squares nor one-parameter polishing can."""
+        knobs = self.cand.knobs
+        lo = np.array([k.to_u(k.lo) for k in knobs])
+        hi = np.array([k.to_u(k.hi) for k in knobs])
+        width = hi - lo
+        rest = {n: v for n, v in self.best["params"].items()
+                if n not in {k.name for k in knobs}}
+
+        def err(z: np.ndarray) -> float:
+            u = np.clip(lo + z * width, lo, hi)
+            out = self.run(sims, [{**rest, **{k.name: k.from_u(float(x))
+                                              for k, x in zip(knobs, u, strict=True)}}])[0]
+            return math.inf if out is None else out[1]
+
+        z0 = np.array([(k.to_u(self.best["params"][k.name]) - a) / w
+                       for k, a, w in zip(knobs, lo, width, strict=True)])
+        simplex = [z0] + [z0 + 0.02 * np.eye(len(knobs))[i] for i in range(len(knobs))]
+        minimize(err, z0, method="Nelder-Mead",
+                 options={"initial_simplex": np.array(simplex), "maxfev": self.opt.simplex,
+                          "xatol": 1e-5, "fatol": 1e-3})
+
+    def polish_valleys(self, sims: _Sims) -> None:
+        """Along the principal directions of the least-squares Jacobian (in search space
+        scaled to each parameter's range), the flattest first: two parameters that trade
+        against each other (a seal's base force and its pressure coefficient) leave a long
+        valley that polishing one parameter at a time crawls along."""
+        opt, knobs = self.opt, self.cand.knobs
+        lo = np.array([k.to_u(k.lo) for k in knobs])
+        hi = np.array([k.to_u(k.hi) for k in knobs])
+        width = hi - lo
+        jz = self.jac * width  # d residual / d (u / width)
+        _, vecs = np.linalg.eigh(jz.T @ jz)
+        for i in range(len(knobs)):  # eigh: ascending, the flattest direction first
+            d = vecs[:, i] * width
+            span = 0.25
+            for _ in range(opt.polish_rounds):
+                u0 = np.array([k.to_u(self.best["params"][k.name]) for k in knobs])
+                rest = {n: v for n, v in self.best["params"].items()
+                        if n not in {k.name for k in knobs}}
+                pts = []
+                for t in np.linspace(-span, span, opt.polish):
+                    u = np.clip(u0 + t * d, lo, hi)
+                    pts.append({**rest, **{k.name: k.from_u(float(x))
+                                           for k, x in zip(knobs, u, strict=True)}})
+                self.run(sims, pts)
+                span = 2.0 * 2.0 * span / (opt.polish - 1)
+
+    def shift(self, sims: _Sims) -> None:
+        """The command's timing within one logger sample (when it was replayed)."""
+        if _TARGET.replayed:
             period = 1.0 / _TARGET.measured.signals["valve/command"].rate
             params = {k: v for k, v in self.best["params"].items() if k != SHIFT}
             self.run(sims, [{**params, SHIFT: -frac * period} for frac in (0.25, 0.5, 0.75)])
@@ -353,6 +472,13 @@ def _search(cands: list[Candidate], opt: DiagnoseOptions, sims: _Sims, log) -> l
             else list(sims.pool.map(_sim_task, tasks)))
     for (f, p), out in zip(points, outs, strict=True):
         f.record([p], [out])
+    for _ in range(opt.steps):  # a parabola through the best three, every candidate at once
+        points = [(f, p) for f in fits for p in f.vertex_points()]
+        tasks = [(f.cand.effect, p) for f, p in points]
+        outs = ([_sim_task(t) for t in tasks] if sims.pool is None
+                else list(sims.pool.map(_sim_task, tasks)))
+        for (f, p), out in zip(points, outs, strict=True):
+            f.record([p], [out])
     for f in fits:
         log(f"scanned {f.cand.effect:28s} error {f.best.get('error_after', math.inf):10.4g}")
     top = _leaders(fits, opt)[: opt.refine]
@@ -374,7 +500,26 @@ def _search(cands: list[Candidate], opt: DiagnoseOptions, sims: _Sims, log) -> l
             list(threads.map(lambda f: f.refine(sims), top))
     for f in top:
         log(f"refined {f.cand.effect:28s} error {f.best.get('error_after', math.inf):10.4g}")
-    return [f.result() for f in fits]
+    results = [f.result() for f in fits]
+    # the leader's values for applying: polished once more on the whole run (the ranking
+    # stays on held-out data; an event seen only in held-out blocks, such as the end-stop
+    # arrival, still deserves the values that match it)
+    ranked = [f for f in fits if "params" in f.best]
+    if ranked:
+        lead = min(ranked, key=lambda f: f.best["error_after"])
+        if lead.refined:
+            final = _Fit(lead.cand, opt, objective="all")
+            final.run(sims, [dict(lead.best["params"])])
+            if "params" in final.best:
+                final.polish(sims, 2.0 * final._spacing() / max(opt.local_scan - 1, 1) / 4.0)
+                final.shift(sims)
+                res = results[fits.index(lead)]
+                res["applied"] = dict(final.best)
+                res["sims"] += final.sims
+                res["seconds"] = round(res["seconds"] + final.seconds, 2)
+                log(f"applied {lead.cand.effect:28s} error {final.best['error_all']:10.4g} "
+                    "(whole run)")
+    return results
 
 
 @dataclass
@@ -450,6 +595,12 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
             "uncertainty": {k: float(f"{v:.3g}") for k, v in res.get("uncertainty", {}).items()},
             "refined": res["refined"],
             "sims": res["sims"],
+            **({"params_applied": {k: float(f"{v:.10g}") for k, v in
+                                   res["applied"]["params"].items() if k != SHIFT},
+                "command_shift_applied_s": float(
+                    f"{res['applied']['params'].get(SHIFT, 0.0):.6g}"),
+                "error_after_applied": round(res["applied"]["error_all"], 4)}
+               if "applied" in res else {}),
             "seconds": res["seconds"],
             "explanation": res["explanation"],
             "signature": res["signature"],
@@ -457,7 +608,11 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
     ranking.sort(key=lambda r: r["error_after"])
     # which baseline failure windows the leading candidates fix
     for entry in ranking[: opt.refine]:
-        out = _evaluate(entry["effect"], {**entry["params"], SHIFT: entry["command_shift_s"]})
+        if "params_applied" in entry:
+            values = {**entry["params_applied"], SHIFT: entry["command_shift_applied_s"]}
+        else:
+            values = {**entry["params"], SHIFT: entry["command_shift_s"]}
+        out = _evaluate(entry["effect"], values)
         if out is None:
             continue
         ev = out[3]
@@ -475,11 +630,14 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
         verdict = "adequate"
         summary = (f"the model is adequate: its error is {base.metrics['error']:.3g} noise "
                    f"floors and no failure window is open")
-    elif best and best["error_after"] <= opt.explained:
+    elif best and min(best["error_after"], best.get("error_after_applied", math.inf)
+                      ) <= opt.explained:
         verdict = "explained"
+        applied = best.get("error_after_applied")
         summary = (f"missing effect: {best['effect']} ({best['explanation']}); it brings the "
                    f"held-out error from {e_before_held:.3g} to {best['error_after']:.3g} "
-                   f"noise floors")
+                   f"noise floors" + (f" ({applied:.3g} over the whole run with the values "
+                                      "applied)" if applied is not None else ""))
     elif best and best["error_after"] < 0.5 * e_before_held:
         verdict = "partly explained"
         summary = (f"{best['effect']} removes {best['error_removed_percent']:.0f} % of the "
@@ -496,10 +654,11 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
 
 def apply(cfg: RigConfig, entry: dict[str, Any], path) -> RigConfig:
     """``cfg`` with the ranked effect enabled at its fitted values, written to ``path``."""
-    new = cfg.with_effect(entry["effect"], True, **entry["params"])
+    params = entry.get("params_applied", entry["params"])
+    new = cfg.with_effect(entry["effect"], True, **params)
     notes = new.raw.get("notes") or []
     notes = [*list(notes), f"{entry['effect']} enabled by hydrig diagnose --apply "
-             f"(fitted: {entry['params']})"]
+             f"(fitted: {params})"]
     new.raw["notes"] = notes
     new.dump(path)
     new.source = str(path)

@@ -76,6 +76,7 @@ class Case:
     leader: str | None
     error_before: float
     error_after: float | None  # held-out error of the hidden effect, fitted
+    error_applied: float | None  # whole-run error once applied (when it leads)
     seconds: float
     ranking: list[dict[str, Any]]
 
@@ -92,8 +93,9 @@ def run_case(cfg: RigConfig, hidden: str | None, seed: int,
     names = [r["effect"] for r in diag.ranking]
     rank = names.index(hidden) + 1 if hidden in names else None
     after = diag.ranking[rank - 1]["error_after"] if rank else None
+    applied = diag.ranking[0].get("error_after_applied") if rank == 1 else None
     return Case(hidden, params, rank, diag.verdict, names[0] if names else None,
-                diag.baseline.metrics["error"], after, time.perf_counter() - t0,
+                diag.baseline.metrics["error"], after, applied, time.perf_counter() - t0,
                 diag.ranking[:5])
 
 
