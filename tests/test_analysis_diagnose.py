@@ -1,10 +1,10 @@
 """Diagnose: find the hidden effect, apply it, watch the error fall; no false alarms.
 
-The identification cases hide one effect at a time (a coupled load, two leaks, an end
-cushion, the oil's temperature) with random plausible parameters, noise,
-quantisation and a logger offset; every registered effect is then a candidate. The subset
-keeps CI within its time; ``bringup_scripts/bench_identify.py`` runs every registered effect
-the same way (same seed for its first draw) and prints the rates.
+The identification cases hide every registered effect in turn (``identify.hideable``) with
+random plausible parameters (``identify.PLAUSIBLE``), transducer noise, 12-bit quantisation
+and a logger offset; every registered effect the config does not enable is then a candidate.
+``bringup_scripts/bench_identify.py`` runs the same cases (same seed for its first draw) and
+more seeds, and prints the rates.
 """
 
 from __future__ import annotations
@@ -13,9 +13,9 @@ import json
 
 import pytest
 from conftest import BAGS_DIR, CONFIG_DIR
-from hydraulic_sim_pkg.analysis.compare import compare
+from hydraulic_sim_pkg.analysis.compare import CompareOptions, compare
 from hydraulic_sim_pkg.analysis.diagnose import DiagnoseOptions, apply, diagnose
-from hydraulic_sim_pkg.analysis.identify import CHANNELS, run_case
+from hydraulic_sim_pkg.analysis.identify import CHANNELS, hideable, run_case
 from hydraulic_sim_pkg.analysis.measurement import load_measured
 from hydraulic_sim_pkg.analysis.report import write_report
 from hydraulic_sim_pkg.analysis.synthetic import measure
@@ -23,8 +23,6 @@ from hydraulic_sim_pkg.cli import main
 from hydraulic_sim_pkg.sim.config import load_config
 
 IDENT = CONFIG_DIR / "thesis_ident.yaml"
-CASES = ("telescopic_coupling", "internal_leakage", "external_leakage", "end_cushion",
-         "oil_temperature")
 SEED = 108  # the seed bench_identify.py gives its first draw
 
 
@@ -35,21 +33,22 @@ def ident_cfg():
 
 @pytest.fixture(scope="module")
 def cases(ident_cfg):
-    return [run_case(ident_cfg, effect, seed=SEED) for effect in CASES]
+    return [run_case(ident_cfg, effect, seed=SEED) for effect in hideable(ident_cfg)]
 
 
 @pytest.mark.slow
 @pytest.mark.timeout(2400)
 def test_hidden_effects_rank_first_and_their_fit_brings_the_error_to_the_noise(cases):
-    table = "\n".join(f"{c.hidden:24s} rank {c.rank} {c.verdict:16s} before {c.error_before:9.3g}"
-                      f" after {c.error_after}" for c in cases)
+    table = "\n".join(f"{c.hidden:28s} rank {c.rank} {c.verdict:16s} before {c.error_before:9.3g}"
+                      f" held-out {c.error_after} applied {c.error_applied}" for c in cases)
     print(table)
+    assert len(cases) >= 18  # every registered effect but the config's own friction
     first = sum(c.rank == 1 for c in cases)
     assert first >= 0.9 * len(cases), table
     assert all(c.rank is not None and c.rank <= 3 for c in cases), table
     for c in cases:
-        if c.rank == 1:
-            assert c.error_after <= 1.5, table
+        if c.rank == 1:  # once applied, the error is within 1.5 noise floors
+            assert c.error_applied <= 1.5, table
             assert c.verdict == "explained", table
 
 
@@ -87,7 +86,8 @@ def test_shipped_example_names_the_coupling_applies_it_and_the_error_falls(tmp_p
     new = apply(cfg, d.ranking[0], tmp_path / "fixed.yaml")
     assert load_config(tmp_path / "fixed.yaml").enabled_effects() == [
         "coulomb_friction", "telescopic_coupling"]
-    after = compare(measured, new)
+    shift = d.ranking[0].get("command_shift_applied_s", d.ranking[0]["command_shift_s"])
+    after = compare(measured, new, CompareOptions(command_shift=shift))
     assert after.metrics["error"] <= 1.5
     assert after.metrics["error"] < d.baseline.metrics["error"] / 100
     assert after.windows == []

@@ -197,7 +197,15 @@ class _Sims:
         self.pool = pool
 
     def map(self, effect: str, points: list[dict[str, float]]) -> list:
-        tasks = [(effect, p) for p in points]
+        return self._run([(effect, p) for p in points])
+
+    def batch(self, work: list[tuple[_Fit, dict[str, float]]]) -> None:
+        """Simulate points of several candidates at once; each fit books its own."""
+        outs = self._run([(f.cand.effect, p) for f, p in work])
+        for (f, p), out in zip(work, outs, strict=True):
+            f.record([p], [out])
+
+    def _run(self, tasks: list) -> list:
         if self.pool is None:
             return [_sim_task(t) for t in tasks]
         return list(self.pool.map(_sim_task, tasks))
@@ -466,28 +474,13 @@ def _search(cands: list[Candidate], opt: DiagnoseOptions, sims: _Sims, log) -> l
     """Scan every candidate (all scan simulations at once), then refine the leaders, each
     in its own thread so that their simulations share the pool."""
     fits = [_Fit(c, opt) for c in cands]
-    points = [(f, p) for f in fits for p in f.scan_points()]
-    tasks = [(f.cand.effect, p) for f, p in points]
-    outs = ([_sim_task(t) for t in tasks] if sims.pool is None
-            else list(sims.pool.map(_sim_task, tasks)))
-    for (f, p), out in zip(points, outs, strict=True):
-        f.record([p], [out])
+    sims.batch([(f, p) for f in fits for p in f.scan_points()])
     for _ in range(opt.steps):  # a parabola through the best three, every candidate at once
-        points = [(f, p) for f in fits for p in f.vertex_points()]
-        tasks = [(f.cand.effect, p) for f, p in points]
-        outs = ([_sim_task(t) for t in tasks] if sims.pool is None
-                else list(sims.pool.map(_sim_task, tasks)))
-        for (f, p), out in zip(points, outs, strict=True):
-            f.record([p], [out])
+        sims.batch([(f, p) for f in fits for p in f.vertex_points()])
     for f in fits:
         log(f"scanned {f.cand.effect:28s} error {f.best.get('error_after', math.inf):10.4g}")
     top = _leaders(fits, opt)[: opt.refine]
-    points = [(f, p) for f in top for p in f.local_points()]
-    tasks = [(f.cand.effect, p) for f, p in points]
-    outs = ([_sim_task(t) for t in tasks] if sims.pool is None
-            else list(sims.pool.map(_sim_task, tasks)))
-    for (f, p), out in zip(points, outs, strict=True):
-        f.record([p], [out])
+    sims.batch([(f, p) for f in top for p in f.local_points()])
     for f in top:
         log(f"local scan {f.cand.effect:25s} error {f.best.get('error_after', math.inf):10.4g}"
             f" (fit {f.best['error_fit']:.4g})")

@@ -270,6 +270,7 @@ if JIT:
         JIT = False
 if JIT:
     _jit = njit(cache=True, fastmath=False, nogil=True)
+    jit = _jit  # for the other physics modules' compiled functions
     coupling_area = _jit(coupling_area)
     effect_force = _jit(effect_force)
     static_limit = _jit(static_limit)

@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import math
 
+from . import kernels as K
+
 
 def orifice_flow(k: float, dc: float, zs: float, dp_t: float) -> float:
     """Flow [m^3/s] from end 1 to end 2 for conductance ``k`` [m^3/(s Pa^0.5)].
@@ -38,3 +40,8 @@ def orifice_flow(k: float, dc: float, zs: float, dp_t: float) -> float:
         return q
     q = 2.0 * k2 * adc / (k2 * zs + math.sqrt(k2 * k2 * zs * zs + 4.0 * k2 * adc))
     return q if dc > 0.0 else -q
+
+
+if K.JIT:  # compiled: the valve's Python step and the compiled network loop call the same
+    orifice_flow = K.jit(orifice_flow)
+

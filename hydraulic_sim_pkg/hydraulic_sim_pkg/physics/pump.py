@@ -24,6 +24,7 @@ from collections import deque
 from dataclasses import dataclass
 
 from ..units import P_ATM
+from . import kernels as K
 from .component import Component
 from .params import ParamSet, nonneg, param, positive
 
@@ -50,6 +51,15 @@ class PumpParams(ParamSet):
     dead_time: float = nonneg(0.07, "s", "displacement dynamics dead time (seed 004)")
 
 
+def _ramp_integral(x: float, ramp: float) -> float:
+    """Integral of ``clip(tau / ramp, 0, 1)`` from 0 to ``x``."""
+    if x <= 0.0:
+        return 0.0
+    if x <= ramp:
+        return 0.5 * x * x / ramp
+    return 0.5 * ramp + (x - ramp)
+
+
 def _ramp_mean(a: float, h: float, ramp: float) -> float:
     """Mean over ``[a, a + h]`` of the motor's speed fraction ``clip(tau / ramp, 0, 1)``
     (tau: time since switch-on), so a start between exchange instants keeps its timing."""
@@ -59,15 +69,12 @@ def _ramp_mean(a: float, h: float, ramp: float) -> float:
         return min(1.0, (a + h) / h) if a < 0.0 else 1.0
     if a >= ramp:
         return 1.0
+    return (_ramp_integral(a + h, ramp) - _ramp_integral(a, ramp)) / h
 
-    def integral(x: float) -> float:  # of clip(tau/ramp, 0, 1) from 0 to x
-        if x <= 0.0:
-            return 0.0
-        if x <= ramp:
-            return 0.5 * x * x / ramp
-        return 0.5 * ramp + (x - ramp)
 
-    return (integral(a + h) - integral(a)) / h
+if K.JIT:  # also called from the compiled network loop (sim.compiled)
+    _ramp_integral = K.jit(_ramp_integral)
+    _ramp_mean = K.jit(_ramp_mean)
 
 
 class FixedPump(Component):

@@ -7,7 +7,9 @@ built-in effects, transducer) spends most of its time in Python's per-step overh
 (~45 us/step for six components), so this module runs the same lockstep loop
 (``sim.runner``: line waves delayed ``n`` exchange steps, scalar signals one step late) with
 the pump, valve and tank steps transcribed operation for operation and the cylinder's own
-compiled kernel (``physics.kernels.cylinder_substeps``) called directly. A test holds every
+compiled kernel (``physics.kernels.cylinder_substeps``), the orifice law
+(``physics.orifice.orifice_flow``) and the motor ramp (``physics.pump._ramp_mean``) called
+directly, compiled from the same source the Python components use. A test holds every
 signal and every 10 kHz sample against the Python loop (``tests/test_compiled_runner.py``);
 any component, effect hook or signal that is not covered here makes :func:`plan` say why,
 and the runner falls back to the Python loop.
@@ -30,6 +32,8 @@ import numpy as np
 
 from ..errors import SimulationError
 from ..physics import kernels as K
+from ..physics.orifice import orifice_flow
+from ..physics.pump import _ramp_mean
 
 # port table columns
 P_C, P_ZC, P_E, P_F, P_VOID, P_CONN = range(6)
@@ -53,36 +57,6 @@ def _floor(pt: np.ndarray, i: int, p_min: float, h: float) -> None:
     pt[i, P_VOID] = void
     pt[i, P_E] = p_min
     pt[i, P_F] = f_line
-
-
-def _orifice(k: float, dc: float, zs: float, dp_t: float) -> float:
-    """``physics.orifice.orifice_flow``."""
-    if k <= 0.0:
-        return 0.0
-    kl = k / math.sqrt(dp_t)
-    q = kl * dc / (1.0 + kl * zs)
-    if abs(dc - zs * q) < dp_t:
-        return q
-    adc = abs(dc)
-    k2 = k * k
-    if k2 * adc == 0.0:
-        return q
-    q = 2.0 * k2 * adc / (k2 * zs + math.sqrt(k2 * k2 * zs * zs + 4.0 * k2 * adc))
-    return q if dc > 0.0 else -q
-
-
-def _ramp_mean(a: float, h: float, ramp: float) -> float:
-    """``physics.pump._ramp_mean``."""
-    if a + h <= 0.0:
-        return 0.0
-    if ramp <= 0.0:
-        return min(1.0, (a + h) / h) if a < 0.0 else 1.0
-    if a >= ramp:
-        return 1.0
-    x1 = a + h
-    i1 = 0.0 if x1 <= 0.0 else (0.5 * x1 * x1 / ramp if x1 <= ramp else 0.5 * ramp + (x1 - ramp))
-    i0 = 0.0 if a <= 0.0 else (0.5 * a * a / ramp if a <= ramp else 0.5 * ramp + (a - ramp))
-    return (i1 - i0) / h
 
 
 def _pump(pt, pp, rec, j, t, h):
@@ -126,12 +100,12 @@ def _valve(pt, vp, vs, dead, rec, j, k, u_cmd, h):
     iP, iT, iA, iB = int(vp[j, V_P]), int(vp[j, V_T]), int(vp[j, V_A]), int(vp[j, V_B])
     q_pa = q_bt = q_pb = q_at = 0.0
     if u_eff > 0.0:
-        q_pa = _orifice(kk, pt[iP, P_C] - pt[iA, P_C], pt[iP, P_ZC] + pt[iA, P_ZC], dp_t)
-        q_bt = _orifice(kk, pt[iB, P_C] - pt[iT, P_C], pt[iB, P_ZC] + pt[iT, P_ZC], dp_t)
+        q_pa = orifice_flow(kk, pt[iP, P_C] - pt[iA, P_C], pt[iP, P_ZC] + pt[iA, P_ZC], dp_t)
+        q_bt = orifice_flow(kk, pt[iB, P_C] - pt[iT, P_C], pt[iB, P_ZC] + pt[iT, P_ZC], dp_t)
         pt[iP, P_F], pt[iA, P_F], pt[iB, P_F], pt[iT, P_F] = q_pa, -q_pa, q_bt, -q_bt
     elif u_eff < 0.0:
-        q_pb = _orifice(kk, pt[iP, P_C] - pt[iB, P_C], pt[iP, P_ZC] + pt[iB, P_ZC], dp_t)
-        q_at = _orifice(kk, pt[iA, P_C] - pt[iT, P_C], pt[iA, P_ZC] + pt[iT, P_ZC], dp_t)
+        q_pb = orifice_flow(kk, pt[iP, P_C] - pt[iB, P_C], pt[iP, P_ZC] + pt[iB, P_ZC], dp_t)
+        q_at = orifice_flow(kk, pt[iA, P_C] - pt[iT, P_C], pt[iA, P_ZC] + pt[iT, P_ZC], dp_t)
         pt[iP, P_F], pt[iB, P_F], pt[iA, P_F], pt[iT, P_F] = q_pb, -q_pb, q_at, -q_at
     else:
         pt[iP, P_F] = pt[iA, P_F] = pt[iB, P_F] = pt[iT, P_F] = 0.0
@@ -210,8 +184,6 @@ if K.JIT:
 
     _jit = njit(cache=True, fastmath=False, nogil=True)
     _floor = _jit(_floor)
-    _orifice = _jit(_orifice)
-    _ramp_mean = _jit(_ramp_mean)
     _pump = _jit(_pump)
     _valve = _jit(_valve)
     _loop = _jit(_loop)
