@@ -114,3 +114,18 @@ def test_a_measurement_missing_the_compared_signal_is_refused(thesis_cfg):
     syn = measure(thesis_cfg, {}, offset=0.0, seed=2, channels=("valve/command",))
     with pytest.raises(ConfigError, match="nothing to compare"):
         compare(syn.measured, thesis_cfg)
+
+
+def test_compare_reports_the_models_numerical_error_against_a_finer_step():
+    # data from a 0.1 ms model with the logger off the 1 ms grid: the 1 ms model's residual
+    # is mostly its own discretisation, and compare says so instead of calling it physics
+    path = CONFIG_DIR / "thesis_ident.yaml"
+    truth = load_config(path, ["exchange_step=1e-4"])
+    syn = measure(truth, {}, offset=0.1234, seed=5, channels=CHANNELS)
+    coarse = compare(syn.measured, load_config(path))
+    m = coarse.metrics
+    assert m["numerical_error"] > 5.0
+    assert m["numerical_error"] > 0.5 * m["error"]
+    assert any("discretisation" in n for n in m["notes"])
+    fine = compare(syn.measured, truth)
+    assert fine.metrics["error"] < 1.5

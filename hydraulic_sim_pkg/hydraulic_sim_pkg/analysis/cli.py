@@ -110,7 +110,10 @@ def run_compare(measured, cfg, out: Path, label: str, options=None) -> dict[str,
 def _print_compare(s: dict[str, Any]) -> None:
     print(f"model {s['config']} ({', '.join(s['enabled_effects']) or 'no effects'}) "
           f"against {s['measured']}")
-    print(f"  error: {s['error']:.4g} noise floors; time offset {s['time_offset_s']:+.4f} s")
+    num = s.get("numerical_error")
+    print(f"  error: {s['error']:.4g} noise floors; time offset {s['time_offset_s']:+.4f} s"
+          + (f"; numerical error of the model {num:.3g} noise floors (finer step)"
+             if num is not None else ""))
     for name, m in s["signals"].items():
         print(f"  {name}: RMSE {m['rmse']:.4g} {m['unit']}, NRMSE {m['nrmse']:.3g}, fit "
               f"{m['fit_percent']:.2f} %, R^2 {m['r2']:.5f}, max {m['max_error']:.4g} "

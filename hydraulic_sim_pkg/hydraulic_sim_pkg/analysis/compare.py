@@ -51,6 +51,7 @@ class CompareOptions:
     signals: tuple[str, ...] | None = None  # measured signals to compare (default: all)
     model_signals: dict[str, str] = field(default_factory=lambda: dict(DEFAULT_MODEL_SIGNALS))
     command_shift: float = 0.0  # s, the replayed command's sub-sample timing (diagnose fits it)
+    check_step: bool = True  # estimate the model's numerical error (one run at half the step)
 
 
 def smooth(y: np.ndarray, n: int) -> np.ndarray:
@@ -594,4 +595,38 @@ def compare(measured: MeasuredRun, cfg: RigConfig, options: CompareOptions | Non
         "timing": timing(ev),
         "notes": target.notes + measured.notes,
     }
+    if target.options.check_step:
+        metrics.update(numerical_error(target, ev))
+        if (metrics.get("numerical_error") or 0.0) > 1.0:
+            metrics["notes"] = [*metrics["notes"], metrics["numerical_error_note"]]
     return Comparison(ev, labels, metrics, windows)
+
+
+def numerical_error(target: Target, ev: Evaluation) -> dict[str, Any]:
+    """How much the model's output moves with a finer exchange step (half, else a fifth or a
+    tenth, the first that is a whole number of samples), in noise floors
+    (combined as the error is): the part of any residual that is the model's discretisation
+    (integration over the step, line delays rounded to whole steps), not missing physics."""
+    h = float(ev.config.get("exchange_step", 1e-3))
+    half, why = None, ""
+    for div in (2, 5, 10):  # the first finer step that is a whole number of samples
+        cfg = target.config.copy()
+        cfg.raw["exchange_step"] = h / div
+        try:
+            half = target.evaluate(cfg)
+            break
+        except ConfigError as exc:
+            why = str(exc)
+    if half is None:
+        return {"numerical_error": None, "numerical_error_note": f"not estimated: {why}"}
+    m = ev.mask() & half.mask()
+    vals = [float(np.sqrt(np.mean((ev.model[n][m] - half.model[n][m]) ** 2)))
+            / target.noise[n] for n in target.names]
+    err = round(float(np.sqrt(np.mean(np.square(vals)))), 3)
+    note = (f"a {div}x finer exchange step than {h:g} s moves the model by {err:.3g} noise "
+            "floors: that much of the error is the model's discretisation (the step, line "
+            "delays rounded to it), not missing physics")
+    if err > 1.0:
+        note += f"; compare with exchange_step={h / div:g} or finer to see past it"
+    return {"numerical_error": err, "numerical_error_step_s": h / div,
+            "numerical_error_note": note}

@@ -223,6 +223,22 @@ def build_rig(cfg: RigConfig) -> Rig:
                 raise ConfigError(f"no component {ref[0]!r}", source=src, key=f"signals[{i}]")
         signals.append(Signal(s, d, bool(entry.get("samples", False))))
 
+    for name, comp in comps.items():  # a stepped producer makes whole samples every step
+        for key, rate in comp.sample_rate.items():
+            n = h * rate
+            if not comp.deferrable and (round(n) < 1 or abs(n - round(n)) > 1e-6):
+                raise ConfigError(f"{name} samples {key} at {rate:g} Hz, which is not a whole "
+                                  f"number of samples per exchange step of {h:g} s (choose "
+                                  f"exchange_step as a multiple of {1.0 / rate:g} s)",
+                                  source=src, key="exchange_step")
+    for sig in signals:
+        if sig.samples and sig.src[0] in comps and sig.dst[0] in comps:
+            rate_src = comps[sig.src[0]].sample_rate.get(sig.src[1])
+            rate_dst = getattr(getattr(comps[sig.dst[0]], "p", None), "sample_rate", None)
+            if rate_src and rate_dst and abs(rate_src - rate_dst) > 1e-6 * rate_src:
+                raise ConfigError(f"{sig.src[0]}.{sig.src[1]} is sampled at {rate_src:g} Hz "
+                                  f"but {sig.dst[0]} expects {rate_dst:g} Hz", source=src,
+                                  key="signals")
     rig = Rig(cfg.name, cfg, fluid, h, duration, p0, comps, connections, signals, attached)
     for comp in comps.values():
         comp.initialize(0.0)
