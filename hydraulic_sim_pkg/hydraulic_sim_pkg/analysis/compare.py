@@ -623,10 +623,11 @@ def numerical_error(target: Target, ev: Evaluation) -> dict[str, Any]:
     vals = [float(np.sqrt(np.mean((ev.model[n][m] - half.model[n][m]) ** 2)))
             / target.noise[n] for n in target.names]
     err = round(float(np.sqrt(np.mean(np.square(vals)))), 3)
-    note = (f"a {div}x finer exchange step than {h:g} s moves the model by {err:.3g} noise "
-            "floors: that much of the error is the model's discretisation (the step, line "
-            "delays rounded to it), not missing physics")
+    note = (f"the model's discretisation is worth {err:.3g} noise floors (its output moves "
+            f"that much with a {div}x finer exchange step than {h:g} s: the step, line delays "
+            "rounded to it): residuals of that size, in fast transients, may be numerical "
+            "rather than missing physics")
     if err > 1.0:
-        note += f"; compare with exchange_step={h / div:g} or finer to see past it"
+        note += f"; compare with exchange_step={h / div:g} to tell"
     return {"numerical_error": err, "numerical_error_step_s": h / div,
             "numerical_error_note": note}

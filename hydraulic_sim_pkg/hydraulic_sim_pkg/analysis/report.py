@@ -152,7 +152,9 @@ def write_report(out_dir: str | Path, output: str | Path | None = None) -> Path:
            f"</title><style>{css}</style></head><body><h1>{html.escape(title)}</h1>"
            f"<p>config: {html.escape(first_meta['config'])}; error "
            f"{first_meta['error']:.4g} noise floors ({html.escape(first_meta['error_unit'])})"
-           "</p>" + "".join(parts) + "</body></html>")
+           "</p>" + "".join(f"<p>note: {html.escape(str(n))}</p>"
+                            for n in first_meta.get("notes", []))
+           + "".join(parts) + "</body></html>")
     output = Path(output) if output else out_dir / "report.html"
     output.write_text(doc, encoding="utf-8")
     return output
