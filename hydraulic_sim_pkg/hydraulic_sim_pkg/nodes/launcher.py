@@ -149,7 +149,10 @@ def recorder_topics(procs: Sequence[ProcessSpec], rig: Any) -> list[str]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="run_rig.sh", description=__doc__.splitlines()[0])
+    # the name it was started by: rig_launch (ros2 run, console script) or run_rig.sh
+    name = os.path.basename(sys.argv[0] or "")
+    prog = name if name and not name.endswith(".py") else "run_rig.sh"
+    ap = argparse.ArgumentParser(prog=prog, description=__doc__.splitlines()[0])
     ap.add_argument("config", help="rig YAML")
     ap.add_argument("--record", metavar="BAG", help="record every topic to this rosbag2 (MCAP)")
     ap.add_argument("--realtime", action="store_true", help="pace to the wall clock")
