@@ -105,8 +105,10 @@ def test_diagnose_command_writes_ranking_ledger_and_report(tmp_path, capsys):
     assert rc == 0
     out = json.loads(capsys.readouterr().out)
     assert out["ranking"][0]["effect"] == "telescopic_coupling"
-    for key in ("effect", "error_before", "error_after", "params"):
+    for key in ("effect", "error_before", "error_after", "params", "params_applied",
+                "error_after_applied", "uncertainty", "at_bound"):
         assert key in out["ranking"][0]
+    assert out["ranking"][0]["at_bound"] == []  # both coupling parameters identified
     assert out["applied"]["error_after"] <= 1.5
     kinds = [json.loads(line)["kind"] for line in
              (tmp_path / "ledger.jsonl").read_text().splitlines()]

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 from conftest import CONFIG_DIR
+from hydraulic_sim_pkg.errors import ConfigError
 from hydraulic_sim_pkg.sim.config import load_config
 from hydraulic_sim_pkg.sim.metrics import summarize
 from hydraulic_sim_pkg.sim.rig import build_rig
@@ -101,5 +102,9 @@ def test_single_line_delay_is_the_exchange_step():
         for con in rig.connections:
             assert con.line.delay_steps == max(1, round(con.line.physical_delay / h))
     cfg.raw["exchange_step"] = 1e-5  # now the 0.3 m hoses are resolved: 29 steps
+    with pytest.raises(ConfigError, match="whole number of samples"):
+        build_rig(cfg)  # the 10 kHz chamber samples do not fit a 10 us step
+    for name in ("cylinder", "sensor"):  # sampled at 100 kHz, they do
+        cfg.raw["components"][name]["sample_rate"] = 1e5
     rig = build_rig(cfg)
     assert all(c.line.delay_steps == round(0.3 / 1028.0 / 1e-5) for c in rig.connections)

@@ -180,7 +180,9 @@ def cmd_diagnose(args) -> int:
     print(f"  {'rank':>4s}  {'effect':28s} {'error after':>12s} {'removed':>8s}  fitted")
     for i, r in enumerate(result["ranking"][:8], 1):
         print(f"  {i:4d}  {r['effect']:28s} {r['error_after']:12.4g} "
-              f"{r['error_removed_percent']:7.1f}%  {r['params']}")
+              f"{r['error_removed_percent']:7.1f}%  {r['params']}"
+              + (f"  (at the bound of its range, not identified: {', '.join(r['at_bound'])})"
+                 if r.get("at_bound") else ""))
     if "applied" in result:
         a = result["applied"]
         print(f"applied {a['effect']}: {a['config']}; error now {a['error_after']:.4g} noise "

@@ -452,9 +452,22 @@ class _Fit:
             params = {k: v for k, v in self.best["params"].items() if k != SHIFT}
             self.run(sims, [{**params, SHIFT: -frac * period} for frac in (0.25, 0.5, 0.75)])
 
+    def at_bounds(self) -> list[str]:
+        """Fitted parameters that ended on a bound of their search range: the run does not
+        identify them (or the range is too narrow), whatever their uncertainty says."""
+        out = []
+        for k in self.cand.knobs:
+            v = self.best.get("params", {}).get(k.name)
+            if v is not None and min(abs(k.to_u(v) - k.to_u(k.lo)),
+                                     abs(k.to_u(v) - k.to_u(k.hi))) < 1e-6 * max(
+                                         1.0, abs(k.to_u(k.hi) - k.to_u(k.lo))):
+                out.append(k.name)
+        return out
+
     def result(self) -> dict[str, Any]:
         return {**self.best, "effect": self.cand.effect, "sims": self.sims,
                 "seconds": round(self.seconds, 2), "uncertainty": self.uncertainty,
+                "at_bound": self.at_bounds() if self.refined else [],
                 "refined": self.refined, "explanation": self.cand.explanation,
                 "signature": self.cand.signature}
 
@@ -586,6 +599,7 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
             "params": {k: float(f"{v:.6g}") for k, v in res["params"].items() if k != SHIFT},
             "command_shift_s": float(f"{res['params'].get(SHIFT, 0.0):.4g}"),
             "uncertainty": {k: float(f"{v:.3g}") for k, v in res.get("uncertainty", {}).items()},
+            "at_bound": res.get("at_bound", []),
             "refined": res["refined"],
             "sims": res["sims"],
             **({"params_applied": {k: float(f"{v:.10g}") for k, v in
