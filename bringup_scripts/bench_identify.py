@@ -4,6 +4,7 @@ transducer noise and quantisation, a logger start offset), diagnose, and print w
 hidden effect ranks, the error after fitting it, and the time per case.
 
     python bringup_scripts/bench_identify.py [--seeds 1] [--effects E ...] [--json FILE]
+        [--truth-step 1e-4 --model-step 1e-4]
 """
 
 from __future__ import annotations
@@ -28,8 +29,17 @@ def main() -> int:
     ap.add_argument("--seeds", type=int, default=1, help="random draws per effect")
     ap.add_argument("--effects", nargs="+", help="only these (default: every hideable one)")
     ap.add_argument("--json", help="write the cases to this file")
+    ap.add_argument("--truth-step", type=float, metavar="S",
+                    help="make the data with this exchange step (a finer one than the "
+                    "model's puts the model's discretisation into the data, as a real rig "
+                    "would)")
+    ap.add_argument("--model-step", type=float, metavar="S",
+                    help="diagnose with this exchange step (default: the config's)")
     args = ap.parse_args()
-    cfg = load_config(args.config)
+    cfg = load_config(args.config, [f"exchange_step={args.model_step}"]
+                      if args.model_step else None)
+    truth = load_config(args.config, [f"exchange_step={args.truth_step}"]) \
+        if args.truth_step else None
     effects = args.effects or hideable(cfg)
     cases = []
     t0 = time.perf_counter()
@@ -37,7 +47,7 @@ def main() -> int:
           f"{'held-out':>8s} {'applied':>8s} {'s':>6s}  leader")
     for seed in range(1, args.seeds + 1):
         for eff in [*effects, None]:
-            c = run_case(cfg, eff, seed * 101 + 7)
+            c = run_case(cfg, eff, seed * 101 + 7, truth=truth)
             cases.append(c)
             print(f"{eff or '(none)':28s} {seed:4d} {c.rank or '-':>4} {c.verdict:17s} "
                   f"{c.error_before:9.3g} {c.error_after or float('nan'):8.3g} "

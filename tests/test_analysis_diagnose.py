@@ -52,6 +52,23 @@ def test_hidden_effects_rank_first_and_their_fit_brings_the_error_to_the_noise(c
             assert c.verdict == "explained", table
 
 
+@pytest.mark.slow
+@pytest.mark.timeout(1200)
+def test_data_from_a_finer_model_need_the_finer_step(ident_cfg):
+    # the data's rig is simulated at 0.1 ms with the logger off the 1 ms grid: the 1 ms model
+    # still names the leak, but its own discretisation stays in the residual; at 0.1 ms the
+    # leak explains the run to the noise
+    truth = load_config(IDENT, ["exchange_step=1e-4"])
+    coarse = run_case(ident_cfg, "internal_leakage", seed=SEED, truth=truth)
+    assert coarse.rank == 1
+    assert coarse.error_applied > 5.0
+    fine = run_case(truth, "internal_leakage", seed=SEED, truth=truth)
+    assert fine.rank == 1 and fine.verdict == "explained"
+    assert fine.error_applied <= 1.5
+    fitted = fine.ranking[0]["params_applied"]["coefficient"]
+    assert fitted == pytest.approx(fine.params["coefficient"], rel=1e-3)
+
+
 def test_no_hidden_effect_is_no_false_alarm(ident_cfg):
     syn = measure(ident_cfg, {}, offset=0.17, seed=77, channels=CHANNELS)
     d = diagnose(syn.measured, ident_cfg)

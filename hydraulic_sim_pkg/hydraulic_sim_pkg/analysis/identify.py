@@ -82,12 +82,17 @@ class Case:
 
 
 def run_case(cfg: RigConfig, hidden: str | None, seed: int,
-             options: DiagnoseOptions | None = None) -> Case:
+             options: DiagnoseOptions | None = None, truth: RigConfig | None = None) -> Case:
+    """Hide ``hidden`` in ``truth`` (default: ``cfg`` itself), measure, diagnose with ``cfg``.
+
+    A ``truth`` with a finer exchange step than ``cfg`` makes data the model's own
+    discretisation does not reproduce, as a real rig's would not (the logger's start is then
+    on the truth's grid, off the model's)."""
     rng = np.random.default_rng(seed)
     params = draw(hidden, rng) if hidden else {}
     offset = float(rng.uniform(0.05, 0.25))
     t0 = time.perf_counter()
-    syn = measure(cfg, {hidden: params} if hidden else {}, offset=offset, seed=seed,
+    syn = measure(truth or cfg, {hidden: params} if hidden else {}, offset=offset, seed=seed,
                   channels=CHANNELS)
     diag = diagnose(syn.measured, cfg, options or DiagnoseOptions())
     names = [r["effect"] for r in diag.ranking]
