@@ -24,12 +24,12 @@ from hydraulic_msgs_py import cdr, qos, topics
 from ..errors import BagError, GraphError
 from .rosutil import (
     Interrupted,
-    ServiceThread,
     Stop,
     fixed_declarer,
     msg_class,
     print_summary,
     run_main,
+    serve_node,
 )
 
 if TYPE_CHECKING:
@@ -45,15 +45,7 @@ def qos_for(topic: str) -> object:
 
 
 def body(_argv: Sequence[str]) -> int:
-    from rclpy.node import Node
-
-    node = Node("bag_player")
-    services = ServiceThread(node)  # ros2 param list/get are answered meanwhile
-    try:
-        return play(node, services.start)
-    finally:
-        services.stop()
-        node.destroy_node()
+    return serve_node("bag_player", play)
 
 
 def play(node: Node, serve: Callable[[], None]) -> int:

@@ -24,12 +24,12 @@ from ..errors import GraphError
 from ..io.bagfile import BagWriter
 from .rosutil import (
     RawWaitSet,
-    ServiceThread,
     Stop,
     fixed_declarer,
     msg_class,
     print_summary,
     run_main,
+    serve_node,
 )
 
 STAMPED = {topics.JOINT_STATE, topics.FLUID_PRESSURE, topics.DIAGNOSTIC_ARRAY}
@@ -50,15 +50,7 @@ def parse_topics(text: str) -> list[tuple[str, str, str]]:
 
 
 def body(_argv: Sequence[str]) -> int:
-    from rclpy.node import Node
-
-    node = Node("bag_recorder")
-    services = ServiceThread(node)  # ros2 param list/get are answered meanwhile
-    try:
-        return record(node, services.start)
-    finally:
-        services.stop()
-        node.destroy_node()
+    return serve_node("bag_recorder", record)
 
 
 def record(node: Node, serve: Callable[[], None]) -> int:

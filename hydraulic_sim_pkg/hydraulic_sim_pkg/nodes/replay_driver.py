@@ -30,11 +30,11 @@ from ..errors import GraphError
 from .rosutil import (
     Interrupted,
     RawWaitSet,
-    ServiceThread,
     Stop,
     fixed_declarer,
     print_summary,
     run_main,
+    serve_node,
 )
 
 if TYPE_CHECKING:
@@ -65,15 +65,7 @@ def load_series(path: Path, source_topic: str, channel: str, gauge_offset: float
 
 
 def body(_argv: Sequence[str]) -> int:
-    from rclpy.node import Node
-
-    node = Node("pressure_replay_driver")
-    services = ServiceThread(node)  # ros2 param list/get are answered meanwhile
-    try:
-        return replay(node, services.start)
-    finally:
-        services.stop()
-        node.destroy_node()
+    return serve_node("pressure_replay_driver", replay)
 
 
 def replay(node: Node, serve: Callable[[], None]) -> int:

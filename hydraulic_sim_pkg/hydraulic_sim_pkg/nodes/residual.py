@@ -30,7 +30,7 @@ from std_msgs.msg import Float64
 from hydraulic_msgs_py import cdr, qos, topics
 
 from ..errors import GraphError
-from .rosutil import RawWaitSet, ServiceThread, Stop, fixed_declarer, print_summary, run_main
+from .rosutil import RawWaitSet, Stop, fixed_declarer, print_summary, run_main, serve_node
 
 if TYPE_CHECKING:
     from rclpy.node import Node
@@ -49,15 +49,7 @@ def defaults_from_config(path: str) -> tuple[str, str, str]:
 
 
 def body(_argv: Sequence[str]) -> int:
-    from rclpy.node import Node
-
-    node = Node("residual_monitor")
-    services = ServiceThread(node)  # ros2 param list/get are answered meanwhile
-    try:
-        return monitor(node, services.start)
-    finally:
-        services.stop()
-        node.destroy_node()
+    return serve_node("residual_monitor", monitor)
 
 
 def monitor(node: Node, serve: Callable[[], None]) -> int:

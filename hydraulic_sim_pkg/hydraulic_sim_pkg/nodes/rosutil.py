@@ -212,6 +212,19 @@ def print_summary(summary: dict[str, Any]) -> None:
     print("HYDRIG_SUMMARY " + json.dumps(summary), flush=True)
 
 
+def serve_node(node_name: str, loop: Callable[[Node, Callable[[], None]], int]) -> int:
+    """The body of a node with a loop of its own (recorder, player, residual monitor, replay
+    driver): a ``Node`` whose parameter services a :class:`ServiceThread` answers; ``loop``
+    gets the node and the thread's ``start``, to call once every parameter is declared."""
+    node = Node(node_name)
+    services = ServiceThread(node)
+    try:
+        return loop(node, services.start)
+    finally:
+        services.stop()
+        node.destroy_node()
+
+
 def run_main(name: str, body: Callable[[Sequence[str]], int | None],
              args: Sequence[str] | None = None) -> int:
     """main() of every node: rclpy init, Ctrl-C / SIGTERM and external shutdown as a normal

@@ -129,7 +129,6 @@ def run(
     sampled = [(rig.components[s.src[0]].samples, s.src[1],
                 rig.components[s.dst[0]].input_samples, s.dst[1])
                for s in rig.signals if s.samples and rig.components[s.dst[0]] not in deferred]
-    src_name = {id(c.samples): c.name for c in rig.components.values()}
     deferred_feeds = [(rig.components[s.src[0]].samples, s.src[1],
                        rig.components[s.dst[0]], s.dst[1], [])
                       for s in rig.signals if s.samples and rig.components[s.dst[0]] in deferred]
@@ -158,8 +157,10 @@ def run(
         signals, streams_out, wall = compiled.run_compiled(rig, comps, n_steps, h, progress,
                                                            duration)
         t0 = time.perf_counter()
-        for src, skey, comp, dkey, _ in deferred_feeds:
-            comp.input_samples[dkey] = streams_out[f"{src_name[id(src)]}.{skey}"]
+        for s in rig.signals:  # the deferred sinks' whole input, from the loop's streams
+            if s.samples and rig.components[s.dst[0]] in deferred:
+                comp = rig.components[s.dst[0]]
+                comp.input_samples[s.dst[1]] = streams_out[f"{s.src[0]}.{s.src[1]}"]
         for comp in deferred:
             comp.step(0.0, duration)
             for key in comp.sample_rate:
