@@ -129,3 +129,46 @@ def test_compare_reports_the_models_numerical_error_against_a_finer_step():
     assert any("discretisation" in n for n in m["notes"])
     fine = compare(syn.measured, truth)
     assert fine.metrics["error"] < 1.5
+
+
+def _analogue(u: np.ndarray, rng: np.random.Generator, noise: float = 2e-3,
+              gain: float = 1.0005) -> np.ndarray:
+    """A command logged through an analogue input: a slight gain error (so 10 V reads
+    10.005 V), white noise, and 12-bit quantisation over +-10.24 V."""
+    lsb = 20.48 / 4096
+    return np.round((gain * u + rng.normal(0.0, noise, u.size)) / lsb) * lsb
+
+
+def test_a_noisy_logged_command_replays_as_its_clean_levels():
+    t = np.arange(0, 1.0, 1e-4)
+    u = np.where((t >= 0.25) & (t < 0.6), 10.0, 0.0) + np.where(t >= 0.8, -4.0, 0.0)
+    noisy = _analogue(u, np.random.default_rng(3))
+    assert noisy.max() > 10.0  # beyond the range: clipped, not refused
+    times, values = command_sequence(Series(t, noisy, "V"))
+    assert len(values) == 4
+    assert values == pytest.approx([0.0, 10.0, 0.0, -4.0], abs=5e-3)
+    assert values[0] == 0.0 and values[2] == 0.0  # closed centre exactly
+    assert times[1:] == pytest.approx([0.25, 0.6, 0.8], abs=1.5e-4)
+
+
+def test_compare_with_a_noisy_command_channel_and_no_quiet_phase(ident_cfg):
+    syn = measure(ident_cfg, {}, offset=0.131, seed=5, channels=CHANNELS)
+    cmd = syn.measured.signals["valve/command"]
+    clean = compare(syn.measured, ident_cfg)
+    syn.measured.signals["valve/command"] = Series(
+        cmd.t, _analogue(cmd.values, np.random.default_rng(4)), "V")
+    noisy = compare(syn.measured, ident_cfg)
+    assert noisy.metrics["error"] < 1.5
+    assert noisy.metrics["error"] == pytest.approx(clean.metrics["error"], rel=0.15)
+    notes = " ".join(noisy.metrics["notes"])
+    assert "channel valve/command" in notes and "clipped" in notes  # a fact of the file
+    # the record starts after the command: no quiet phase; the noise floor still comes out
+    # as the transducer's (robust estimate over the whole record)
+    late = {k: Series(s.t[s.t > 1.2] - 1.2, s.values[s.t > 1.2], s.unit)
+            for k, s in syn.measured.signals.items()}
+    nf_clean = clean.metrics["signals"]["cylinder/port_a"]["noise_floor"]
+    from hydraulic_sim_pkg.analysis.compare import prepare
+    from hydraulic_sim_pkg.analysis.measurement import MeasuredRun
+    target = prepare(MeasuredRun("late", late), ident_cfg)
+    assert any("robust" in n for n in target.notes)
+    assert 0.6 * nf_clean < target.noise["cylinder/port_a"] / 1e5 < 1.6 * nf_clean

@@ -74,19 +74,120 @@ def resample(t: np.ndarray, y: np.ndarray, grid: np.ndarray, rate: float) -> np.
     return np.interp(grid, t, ys, left=np.nan, right=np.nan)
 
 
+def robust_sigma(y: np.ndarray) -> float:
+    """Standard deviation of the white noise on ``y``, from its second differences
+    (``var(y[i+1] - 2 y[i] + y[i-1]) = 6 sigma^2`` for white noise; a linear trend cancels)
+    through their median absolute deviation (``1.4826 MAD`` estimates a Gaussian's sigma):
+    steps and transients, a small part of the samples, do not move it. Needs no quiet phase."""
+    y = y[np.isfinite(y)]
+    if y.size < 8:
+        return float("nan")
+    d2 = y[2:] - 2.0 * y[1:-1] + y[:-2]
+    mad = float(1.4826 * np.median(np.abs(d2 - np.median(d2))) / np.sqrt(6.0))
+    if mad > 0.0:
+        return mad
+    # quantised to coarser steps than the noise (most differences are exactly 0): the RMS of
+    # the differences without their largest 2 % (the switchings), corrected for the trim
+    a = np.sort(np.abs(d2))[: max(1, int(0.98 * d2.size))]
+    return float(np.sqrt(np.mean(a * a) / 6.0) / np.sqrt(0.873))
+
+
+@dataclass(frozen=True)
+class CommandChanges:
+    """A logged command as a piecewise-constant profile (see :func:`command_changes`)."""
+
+    index: np.ndarray  # sample index at which each level is first seen (index[0] = 0)
+    values: np.ndarray  # V, the level from there on
+    threshold: float  # V, the smallest change taken as a switching
+    noise: float  # V, the channel's noise (robust_sigma)
+    over_range: tuple[int, float, float] | None  # (samples, worst value, its time) beyond
+    # the command's range, clipped to it
+
+
+#: the valve command's range [V] (the command source's declared bounds)
+COMMAND_RANGE = (-10.0, 10.0)
+
+
+def command_changes(cmd: Series, tol: float = 5e-3) -> CommandChanges:
+    """Denoise a logged valve command into its switching points and levels.
+
+    A command written by the rig's controller into the log is exact, but one logged through an
+    analogue input carries noise and quantisation (a few mV, 12 bit over +-10 V) and may sit
+    slightly beyond the range. The channel's noise ``sigma`` is estimated robustly
+    (:func:`robust_sigma`); a switching is a change larger than ``max(tol, 8 sigma)`` that
+    *persists* (the next ``m`` samples stay beyond it on the same side, ``m`` = 3, or 8 when
+    the channel is noisy); a level is the median of its samples; a level within the threshold
+    of 0 V is exactly 0 (closed centre); values beyond the range are clipped to it and
+    reported. Cached on the series, since the diagnosis replays the same command thousands
+    of times."""
+    cached = getattr(cmd, "_changes", None)
+    if cached is not None and cached[0] == tol:
+        return cached[1]
+    v = np.asarray(cmd.values, dtype=float)
+    lo, hi = COMMAND_RANGE
+    over = np.flatnonzero((v < lo) | (v > hi))
+    over_range = None
+    if over.size:
+        worst = int(over[np.argmax(np.abs(v[over]))])
+        over_range = (int(over.size), float(v[worst]), float(cmd.t[worst]))
+        v = np.clip(v, lo, hi)
+    dv = np.diff(v)
+    if np.count_nonzero(dv) <= max(2, v.size // 1000):  # a clean channel: every change
+        sigma = 0.0                                       # is a switching
+    else:
+        sigma = robust_sigma(v)
+        sigma = sigma if np.isfinite(sigma) else 0.0
+        steps = np.abs(dv[dv != 0.0])
+        quantum = float(np.min(steps)) if steps.size else 0.0
+        sigma = max(sigma, quantum / np.sqrt(12.0))
+    thr = max(tol, 8.0 * sigma)
+    if sigma == 0.0:
+        keep = np.flatnonzero(np.abs(np.diff(v)) > tol) + 1
+        idx = np.concatenate(([0], keep)).astype(int)
+        levels = v[idx]
+    else:
+        m = 8
+        idx_list, lvl_list = [0], []
+        start, n = 0, v.size
+        level = float(np.median(v[: m]))
+        i = 1
+        while i < n:
+            dev = v[i:] - level
+            out = np.flatnonzero(np.abs(dev) > thr)
+            if not out.size:
+                break
+            j = i + int(out[0])
+            seg = v[j: j + m] - level
+            if seg.size == m and (np.all(seg > thr) or np.all(seg < -thr)):
+                lvl_list.append(float(np.median(v[start:j])))
+                idx_list.append(j)
+                start = j
+                # the new level from its first samples; refined as its median below
+                level = float(np.median(v[j: j + 4 * m]))
+                i = j + 1
+            else:
+                i = j + 1
+        lvl_list.append(float(np.median(v[start:])))
+        idx = np.array(idx_list, dtype=int)
+        levels = np.array(lvl_list)
+    levels = np.where(np.abs(levels) < thr, 0.0, levels)
+    out = CommandChanges(idx, levels, thr, sigma, over_range)
+    object.__setattr__(cmd, "_changes", (tol, out))
+    return out
+
+
 def command_sequence(cmd: Series, tol: float = 5e-3, shift: float = 0.0
                      ) -> tuple[list[float], list[float]]:
-    """A measured command as change points (times, values) for the ``sequence`` profile.
+    """A measured command as change points (times, values) for the ``sequence`` profile
+    (denoised and clipped to its range by :func:`command_changes`).
 
     A change first seen at sample ``t_i`` happened somewhere in ``(t_i-1, t_i]``; it is
     placed at ``t_i + shift`` (``shift`` in ``[-1 sample, 0]``: the diagnosis refits it with
     each leading candidate, as the one baseline parameter a logger always leaves uncertain).
     """
-    v = cmd.values
-    keep = np.flatnonzero(np.abs(np.diff(v)) > tol) + 1
-    idx = np.concatenate(([0], keep))
-    times = [max(0.0, float(cmd.t[i]) + (shift if i else 0.0)) for i in idx]
-    return times, [float(v[i]) for i in idx]
+    ch = command_changes(cmd, tol)
+    times = [max(0.0, float(cmd.t[i]) + (shift if i else 0.0)) for i in ch.index]
+    return times, [float(x) for x in ch.values]
 
 
 def _component(cfg: RigConfig, kind: str) -> str | None:
@@ -203,6 +304,15 @@ def _noise_floor(t: np.ndarray, y: np.ndarray, quiet: np.ndarray) -> float:
     return float(np.std(y[sel] - np.polyval(coef, t[sel])))
 
 
+def _noise_floor_robust(series: Series, rate: float) -> float:
+    """The noise floor on the comparison grid without a quiet phase: the raw samples' white
+    noise (:func:`robust_sigma`), divided by the square root of the samples that the grid's
+    moving mean averages (as :func:`resample` does)."""
+    sigma = robust_sigma(np.asarray(series.values, dtype=float))
+    n = max(1, round(series.rate / rate)) if np.isfinite(series.rate) else 1
+    return sigma / np.sqrt(n)
+
+
 def prepare(measured: MeasuredRun, cfg: RigConfig, options: CompareOptions | None = None
             ) -> Target:
     """Pick the signals, build the grid, estimate the noise floors."""
@@ -228,8 +338,18 @@ def prepare(measured: MeasuredRun, cfg: RigConfig, options: CompareOptions | Non
     notes: list[str] = []
     if replayed:
         cmd = measured.signals["valve/command"]
-        active = np.flatnonzero(np.abs(cmd.values) > 1e-3)
+        ch = command_changes(cmd)
+        active = ch.index[ch.values != 0.0]
         t_cmd = float(cmd.t[active[0]]) if active.size else float(grid[-1])
+        if ch.over_range is not None:
+            count, worst, at = ch.over_range
+            notes.append(f"{measured.source}, channel valve/command: {count} samples beyond "
+                         f"the command range {COMMAND_RANGE[0]:g}..{COMMAND_RANGE[1]:g} V "
+                         f"(worst {worst:.4g} V at t = {at:.4f} s), clipped to it")
+        if ch.noise > 0.0:
+            notes.append(f"valve/command is noisy ({ch.noise * 1e3:.2g} mV): replayed as "
+                         f"{ch.index.size} levels (changes over {ch.threshold * 1e3:.2g} mV "
+                         "that persist)")
     else:
         notes.append("no valve command in the measurement: the config's command profile is "
                      "used and the time axes are aligned by cross-correlation")
@@ -248,9 +368,16 @@ def prepare(measured: MeasuredRun, cfg: RigConfig, options: CompareOptions | Non
     for n in names:
         sigma = _noise_floor(grid, observed[n], quiet)
         if not np.isfinite(sigma) or sigma <= 0.0:
-            sigma = 1e3 if measured.signals[n].unit == "Pa" else 1e-4
-            notes.append(f"{n}: no quiet phase before the command; noise floor assumed "
-                         f"{sigma:g} {measured.signals[n].unit}")
+            sigma = _noise_floor_robust(measured.signals[n], opt.rate)
+            unit = measured.signals[n].unit
+            if np.isfinite(sigma) and sigma > 0.0:
+                notes.append(f"{n}: no quiet phase before the command; noise floor "
+                             f"{sigma:.3g} {unit} from the whole record (robust: MAD of "
+                             "second differences)")
+            else:
+                sigma = 1e3 if unit == "Pa" else 1e-4
+                notes.append(f"{n}: no quiet phase and no measurable noise; noise floor "
+                             f"assumed {sigma:g} {unit}")
         noise[n] = sigma
     target = Target(measured, cfg, opt, grid, names, observed, noise, replayed, notes,
                     command_shift=opt.command_shift)
