@@ -49,7 +49,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         "data, and say which one is missing, or that none in the library explains the error. "
         "Candidates are fitted in parallel across the cores.",
         epilog="example:\n  hydrig diagnose --measured bags/thesis_hidden_coupling.csv "
-        "--map bags/thesis_map.yaml --config hydraulic_sim_pkg/config/thesis_rig.yaml --apply",
+        "--map bags/thesis_hidden_coupling_map.yaml \\\n      "
+        "--config hydraulic_sim_pkg/config/thesis_rig.yaml --apply\n\n"
+        "verdicts: adequate; explained (with the structural mismatch left); partly "
+        "explained;\n  no effect found (what is left is line transients or numerical); "
+        "not in library",
         formatter_class=argparse.RawDescriptionHelpFormatter)
     _common(d)
     d.add_argument("--apply", action="store_true", help="write a new config with the leading "
@@ -157,8 +161,8 @@ def cmd_diagnose(args) -> int:
     run_compare(measured, cfg, out, "before", _options(args))
     diag = diagnose(measured, cfg, opt, _options(args), progress=not (args.quiet or args.json))
     result = diag.as_dict()
-    if args.apply and diag.ranking and diag.verdict in ("explained", "partly explained"):
-        best = diag.ranking[0]
+    if args.apply and diag.chosen and diag.verdict in ("explained", "partly explained"):
+        best = diag.chosen
         path = out / f"{Path(cfg.source).stem}+{best['effect']}.yaml"
         new = apply(cfg, best, path)
         opt_after = _options(args)
@@ -177,6 +181,20 @@ def cmd_diagnose(args) -> int:
         print()
         return 0
     print(f"diagnosis: {result['verdict']}: {result['summary']}")
+    for st in result.get("selection_steps", []):
+        print(f"  selection: {st['effects']:40s} held-out {st['error_before']:.4g} -> "
+              f"{st['error_after']:.4g} noise floors, removes {100 * st['gain']:.0f} % of the "
+              f"squared error (>= {100 * st['gain_lower']:.0f} % at 95 %): "
+              f"{'kept' if st['significant'] else 'not significant'}")
+    mm = result.get("mismatch") or {}
+    if mm:
+        print(f"  left: {mm['error']:.4g} noise floors ({mm['error_in_line_transients']:.4g} in "
+              f"the line transients, {mm['error_elsewhere']:.4g} elsewhere)")
+        for w in mm.get("windows", [])[:8]:
+            print(f"    {w['signal']:18s} {w['t_start']:7.3f}-{w['t_end']:7.3f} s "
+                  f"{w['phase']:14s} {w['noise_floors']:8.3g} nf: {w['status']}"
+                  + (f", {w['kind']} ({w['noise_floors_left']:.3g} nf left)"
+                     if w["status"] == "remaining" else ""))
     print(f"  {'rank':>4s}  {'effect':28s} {'error after':>12s} {'removed':>8s}  fitted")
     for i, r in enumerate(result["ranking"][:8], 1):
         print(f"  {i:4d}  {r['effect']:28s} {r['error_after']:12.4g} "

@@ -60,7 +60,7 @@ def main(argv: list[str] | None = None) -> int:
     if diag.verdict not in ("explained", "partly explained"):
         print("   nothing to apply", file=sys.stderr)
         return 1
-    best = diag.ranking[0]
+    best = diag.chosen or diag.ranking[0]
     new_cfg = apply(cfg, best, out / f"thesis_rig+{best['effect']}.yaml")
     print(f"4. add it ({best['effect']}, fitted {best['params']}) and compare again")
     after = run_compare(measured, new_cfg, out, f"with {best['effect']}", CompareOptions(

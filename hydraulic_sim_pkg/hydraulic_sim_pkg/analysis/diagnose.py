@@ -1,12 +1,16 @@
-"""Which physical effect is missing? Fit every candidate effect, rank by held-out error.
+"""Which physical effects are missing? Fit every candidate, rank by held-out error, select.
 
 Candidates are the registered effects (``physics.effects.registry``) that the config does not
 enable and that have something to act on in the rig. For each:
 
-1. **Scan** its first fitted parameter over its physical range (``scan`` points; log-spaced
-   when the range spans more than a decade), the others at their defaults, then ``steps``
-   parabolic steps (a parabola through the best three points; exact for a residual linear in
-   the parameter, such as an offset or a gain).
+1. **Global stage.** One fitted parameter: a scan over its physical range (``scan`` points;
+   log-spaced when the range spans more than a decade) and ``steps`` parabolic steps (a
+   parabola through the best three points; exact for a residual linear in the parameter,
+   such as an offset or a gain). Several: a Latin hypercube over all their ranges (``lhs``
+   points per parameter, and the library's defaults), so that no parameter is judged with
+   the others at their defaults. Parameters the user marks ``unknown`` in the config's
+   effect entry are fitted too (a tuple such as the telescopic stage areas element by
+   element, from half to twice its value).
 2. **Refine** the most promising candidates (``refine`` of them; once the best one is within
    ``clear`` noise floors, none ``refine_factor`` times worse than it): a finer scan of the first
    parameter over one coarse spacing either side of the best point (``local_scan``
@@ -28,12 +32,24 @@ enable and that have something to act on in the rig. For each:
    ranking stays on held-out data; an event that falls in a held-out block, such as the
    end-stop arrival, still deserves values that match it): ``params_applied`` and
    ``error_after_applied``; ``apply`` writes those.
+6. **Forward selection.** A model is never exact, so "the leader's error is at the noise" is
+   no test on real data. The leader is *selected* when it removes a significant share of
+   the held-out squared error: at least ``min_gain`` at ``confidence`` in a block bootstrap
+   (the held-out blocks drawn with replacement; the residual is correlated within a block).
+   Then the next ``second`` candidates are fitted on top of it, all parameters of the
+   chosen effects refitted together, and the best is selected when it in turn removes a
+   significant share of what is left; this goes on up to ``max_effects`` effects.
 
 Verdicts: the model is *adequate* when its error is within ``adequate`` noise floors and no
-failure window is open; the leader *explains* the error when its held-out error, or its
-whole-run error with the applied values, falls within ``explained`` noise floors; otherwise
-the best candidate is reported as partial, or none: then the missing effect is not in the
-library.
+failure window is open. Otherwise the selected effects *explain* the run when their error is
+within ``explained`` noise floors, or when every failure window that remains lies in the
+line transients (``event_window`` seconds after a valve switching or an end stop, where hose
+and valve dynamics differ most between any model and a rig) or is numerical: "explained,
+with N noise floors of structural mismatch left". Selected effects that leave failure
+windows of unknown kind elsewhere are *partly explained*. With nothing selected: *no effect
+found* when what remains lies in the line transients (model form, not a missing effect), else
+*not in library* (see the failure windows for its signature). ``mismatch`` attributes every
+baseline failure window: explained by the selected effects, or remaining, and of what kind.
 
 Parallel work: every stage hands all the simulations it can run at once to a process pool
 (all candidates' scan points together; a local scan's points; a Jacobian's columns), and the
@@ -79,6 +95,16 @@ class DiagnoseOptions:
     explained: float = 1.5  # noise floors
     workers: int = 0  # 0: one per core
     candidates: tuple[str, ...] | None = None  # restrict to these effects
+    lhs: int = 9  # global stage of a multi-parameter candidate: this many points per parameter
+    event_window: float = 0.4  # s after a valve switching or an end stop: line transients
+    min_gain: float = 0.3  # share of the held-out squared error an effect must remove ...
+    min_gain_outside: float = 0.1  # ... and this much outside the line transients,
+    strong_gain: float = 0.75  # ... unless it removes this much in all
+    consistency_tolerance: float = 0.25  # see consistency()
+    confidence: float = 0.95  # ... with this confidence (block bootstrap)
+    max_effects: int = 3  # forward selection: at most this many effects together
+    second: int = 4  # candidates tried on top of the current selection
+    bootstrap: int = 2000  # resamplings of the held-out blocks
 
 
 @dataclass
@@ -101,10 +127,43 @@ class Knob:
 
 @dataclass
 class Candidate:
+    """An effect to fit (or ``"a+b"``: effects fitted together, knobs named ``"a:param"``);
+    the first ``n_new`` knobs are searched globally, the others start at their defaults
+    (for a combination: the values already fitted)."""
+
     effect: str
     knobs: list[Knob]
     explanation: str
     signature: str
+    n_new: int = 0
+
+    def __post_init__(self) -> None:
+        if not self.n_new:
+            self.n_new = len(self.knobs)
+
+
+def parts(effect: str, values: dict[str, float], config: RigConfig | None = None
+          ) -> dict[str, dict[str, Any]]:
+    """``{effect: {param: value}}`` of a (combined) candidate's values; knobs ``param[i]``
+    set element ``i`` of a tuple parameter (the rest as the config, or the effect's
+    default, gives them)."""
+    names = effect.split("+")
+    out: dict[str, dict[str, Any]] = {n: {} for n in names}
+    for key, v in values.items():
+        name, _, param = key.rpartition(":")
+        name = name or names[0]
+        if param.endswith("]"):
+            param, _, index = param[:-1].partition("[")
+            if param not in out[name]:
+                given = ((config.raw.get("effects") or {}).get(name) or {}).get(param) \
+                    if config is not None else None
+                base = given if given is not None else \
+                    registry.get(name).Params.specs()[param][1]
+                out[name][param] = [float(b) for b in base]
+            out[name][param][int(index)] = v
+        else:
+            out[name][param] = v
+    return out
 
 
 def _knob(name: str, spec, default: float) -> Knob:
@@ -144,18 +203,64 @@ def candidates(cfg: RigConfig, options: DiagnoseOptions | None = None) -> list[C
                                           if isinstance(d, (int, float))
                                           and not isinstance(d, bool)][:2]
         knobs = [_knob(n, specs[n][0], float(specs[n][1])) for n in names]
+        # parameters the user marks unknown in the config are fitted too (a tuple, such as
+        # the telescopic stage areas, element by element)
+        entry = (cfg.get("effects") or {}).get(name) or {}
+        for n in entry.get("unknown") or ():
+            if n not in specs:
+                raise ConfigError(f"effect {name} has no parameter {n!r} (it has: "
+                                  f"{', '.join(specs)})", source=cfg.source,
+                                  key=f"effects.{name}.unknown")
+            if n in names:
+                continue
+            d = entry.get(n, specs[n][1])
+            if isinstance(d, (tuple, list)):  # each element, from half to twice its value
+                knobs += [Knob(f"{n}[{i}]", 0.5 * float(x), 2.0 * float(x), float(x), True)
+                          for i, x in enumerate(d)]
+            else:
+                knobs.append(_knob(n, specs[n][0], float(d)))
         out.append(Candidate(name, knobs, cls.explanation, cls.signature))
     return out
+
+
+def combine(current: Candidate, best: dict[str, float], new: Candidate) -> Candidate:
+    """``new`` fitted on top of ``current`` (whose knobs start at their fitted ``best``
+    values): one candidate ``"current+new"`` whose refinement fits all knobs together."""
+    def prefixed(c: Candidate, fitted: dict[str, float] | None) -> list[Knob]:
+        out = []
+        for k in c.knobs:
+            name = k.name if ":" in k.name else f"{c.effect}:{k.name}"
+            default = k.default if fitted is None else fitted[k.name]
+            out.append(Knob(name, k.lo, k.hi, min(max(default, k.lo), k.hi), k.log))
+        return out
+    knobs = prefixed(new, None) + prefixed(current, best)
+    return Candidate(f"{current.effect}+{new.effect}", knobs,
+                     f"{current.explanation}; and {new.explanation}",
+                     f"{current.signature}; {new.signature}", n_new=len(new.knobs))
 
 
 # -- evaluation in worker processes -----------------------------------------------------------
 _TARGET: Target | None = None
 _MASKS: tuple[np.ndarray, np.ndarray] | None = None
+_BINS: np.ndarray | None = None  # per grid point: 2 * block + (1 in a line transient)
 
 
-def _init(target: Target, masks: tuple[np.ndarray, np.ndarray]) -> None:
-    global _TARGET, _MASKS
-    _TARGET, _MASKS = target, masks
+def _init(target: Target, masks: tuple[np.ndarray, np.ndarray],
+          bins: np.ndarray | None = None) -> None:
+    global _TARGET, _MASKS, _BINS
+    _TARGET, _MASKS, _BINS = target, masks, bins
+
+
+def _bin_sse(ev) -> np.ndarray | None:
+    """Squared residual (in noise floors) summed per bin (block x in/out of a transient)."""
+    if _BINS is None:
+        return None
+    m = ev.mask()
+    z = np.zeros(m.shape)
+    for n in ev.target.names:
+        z += np.nan_to_num(ev.residual[n] / ev.target.noise[n]) ** 2
+    n_bins = 2 * (int(_BINS.max()) // 2 + 1)  # (outside, inside) for every block
+    return np.bincount(_BINS[m], weights=z[m], minlength=n_bins)
 
 
 SHIFT = "command_shift"  # the baseline knob refitted with each candidate
@@ -167,7 +272,10 @@ def _evaluate(effect: str | None, values: dict[str, float]):
     target, (fit, held) = _TARGET, _MASKS
     values = dict(values)
     shift = values.pop(SHIFT, target.options.command_shift)
-    cfg = target.config if effect is None else target.config.with_effect(effect, True, **values)
+    cfg = target.config
+    if effect is not None:
+        for name, params in parts(effect, values, target.config).items():
+            cfg = cfg.with_effect(name, True, **params)
     target.command_shift = shift
     try:
         ev = target.evaluate(cfg)
@@ -186,7 +294,7 @@ def _sim_task(args: tuple[str | None, dict[str, float]]):
     if out is None:
         return None
     r, e_fit, e_held, ev = out
-    return r, e_fit, e_held, ev.error(), time.process_time() - t0
+    return r, e_fit, e_held, ev.error(), time.process_time() - t0, _bin_sse(ev)
 
 
 class _Sims:
@@ -226,6 +334,8 @@ class _Fit:
         self.refined = False
         self.jac: np.ndarray | None = None  # of the fit residual in search space, at the LSQ end
         self.tried: dict[tuple[float, tuple], float] = {}
+        #: every simulated point with its per-bin squared error (the consistency check)
+        self.history: list[tuple[dict[str, float], np.ndarray]] = []
 
     def record(self, points: list[dict[str, float]], outs: list) -> list:
         """Book simulations run at ``points``; keep the best; return their residuals."""
@@ -235,8 +345,10 @@ class _Fit:
             if out is None:
                 residuals.append(None)
                 continue
-            r, e_fit, e_held, e_all, cpu = out
+            r, e_fit, e_held, e_all, cpu, bins = out
             self.seconds += cpu
+            if bins is not None:
+                self.history.append((dict(values), bins))
             if self.objective == "all":
                 e_fit = e_all
             k0 = self.cand.knobs[0].name
@@ -245,7 +357,7 @@ class _Fit:
                 self.tried[(self.cand.knobs[0].to_u(values[k0]), rest)] = e_fit
             if e_fit < self.best["error_fit"]:
                 self.best = {"params": dict(values), "error_fit": e_fit, "error_after": e_held,
-                             "error_all": e_all}
+                             "error_all": e_all, "bins": bins}
             residuals.append((r, e_fit))
         return residuals
 
@@ -253,10 +365,26 @@ class _Fit:
         return self.record(points, sims.map(self.cand.effect, points))
 
     def scan_points(self) -> list[dict[str, float]]:
-        """The coarse scan of the first parameter, the others at their defaults."""
-        k0, rest = self.cand.knobs[0], self.cand.knobs[1:]
-        return [{k0.name: k0.from_u(float(u)), **{k.name: k.default for k in rest}}
-                for u in np.linspace(k0.to_u(k0.lo), k0.to_u(k0.hi), self.opt.scan)]
+        """The global stage: one parameter by a coarse scan over its range; several by a
+        Latin hypercube over all their ranges (``lhs`` points per parameter, seeded), so no
+        parameter is judged at a default; knobs beyond ``n_new`` (an effect already fitted
+        in a combination) stay at their values."""
+        new, rest = self.cand.knobs[: self.cand.n_new], self.cand.knobs[self.cand.n_new:]
+        fixed = {k.name: k.default for k in rest}
+        k0 = new[0]
+        if len(new) == 1:
+            return [{k0.name: k0.from_u(float(u)), **fixed}
+                    for u in np.linspace(k0.to_u(k0.lo), k0.to_u(k0.hi), self.opt.scan)]
+        from scipy.stats import qmc
+
+        n = self.opt.lhs * min(len(new), 3)
+        z = qmc.LatinHypercube(d=len(new), seed=len(new) * 7919 + n).random(n)
+        pts = [{k.name: k.default for k in new} | fixed]  # the library's defaults too
+        for row in z:
+            pts.append({k.name: k.from_u(k.to_u(k.lo) + float(x) * (k.to_u(k.hi) -
+                                                                      k.to_u(k.lo)))
+                        for k, x in zip(new, row, strict=True)} | fixed)
+        return pts
 
     def vertex_points(self) -> list[dict[str, float]]:
         """The vertex of a parabola through the first parameter's best three points so far
@@ -469,7 +597,7 @@ class _Fit:
                 "seconds": round(self.seconds, 2), "uncertainty": self.uncertainty,
                 "at_bound": self.at_bounds() if self.refined else [],
                 "refined": self.refined, "explanation": self.cand.explanation,
-                "signature": self.cand.signature}
+                "signature": self.cand.signature, "history": self.history}
 
 
 def _leaders(fits: list[_Fit], opt: DiagnoseOptions) -> list[_Fit]:
@@ -536,31 +664,208 @@ class Diagnosis:
     summary: str
     noise_floor: dict[str, float]
     timings: dict[str, Any] = field(default_factory=dict)
+    #: the effects chosen by forward selection, fitted together (an empty list claims none)
+    selected: list[dict[str, Any]] = field(default_factory=list)
+    #: what is left once they are in: error in and outside the line transients, and each
+    #: baseline failure window attributed (explained by, or remaining and of what kind)
+    mismatch: dict[str, Any] = field(default_factory=dict)
+    steps: list[dict[str, Any]] = field(default_factory=list)  # the forward selection
+    #: the selected effects as one fit (``"a+b"``, knobs ``"a:param"``): what ``apply`` writes
+    chosen: dict[str, Any] | None = None
 
     def as_dict(self) -> dict[str, Any]:
         return {
             "verdict": self.verdict,
             "summary": self.summary,
+            "selected": self.selected,
             "error_before": self.baseline.metrics["error"],
             "error_unit": self.baseline.metrics["error_unit"],
             "noise_floor": self.noise_floor,
+            "mismatch": self.mismatch,
+            "selection_steps": self.steps,
+            "chosen": self.chosen,
             "ranking": self.ranking,
             "failure_windows": self.baseline.windows,
             "timing": self.timings,
         }
 
 
+def _step(res: dict[str, Any], current_bins: np.ndarray, current_err: float,
+          held_blocks: np.ndarray, rng: np.random.Generator, opt: DiagnoseOptions
+          ) -> dict[str, Any]:
+    """One forward-selection step's figures and decision for the fit ``res``."""
+    g = {k: gain(current_bins, res["bins"], sel, rng, opt.bootstrap, opt.confidence)
+         for k, sel in (("all", held_blocks), ("outside", held_blocks[:, :1]),
+                        ("inside", held_blocks[:, 1:]))}
+    cons = consistency(res.get("history", []), opt.consistency_tolerance)
+    step = {"effects": res["effect"], "error_before": round(current_err, 4),
+            "error_after": round(res["error_after"], 4),
+            "gain": round(g["all"][0], 4), "gain_lower": round(g["all"][1], 4),
+            "gain_outside_transients": round(g["outside"][0], 4),
+            "gain_outside_lower": round(g["outside"][1], 4),
+            "gain_in_transients": round(g["inside"][0], 4), "consistency": cons}
+    # significant: a share of the held-out error removed with confidence, and either outside
+    # the line transients too, or by far (an effect acting only in the transients must do
+    # better than a mismatched line model's compensation); and one parameter value that
+    # serves the transients and the rest alike (else: compensation, not a finding)
+    step["significant"] = bool(g["all"][1] >= opt.min_gain and (
+        g["outside"][1] >= opt.min_gain_outside or g["all"][1] >= opt.strong_gain)
+        and cons["consistent"])
+    if g["all"][1] >= opt.min_gain and not cons["consistent"]:
+        step["note"] = ("compensation: the line transients and the rest of the run want "
+                        "different values of it")
+    return step
+
+
+def event_mask(ev, labels: np.ndarray, window: float) -> np.ndarray:
+    """Grid points within ``window`` seconds after a valve switching (a change of the
+    model's command) or an end stop (the rod arriving at either end): where the hoses'
+    water hammer and the valve's transients live, and where a lumped or lossless line model
+    differs most from a real rig (the structural mismatch that no effect should absorb)."""
+    g = ev.target.grid
+    res = ev.result
+    t = res.t + ev.offset
+    times: list[float] = []
+    u = next((res.signals[k] for k in res.signals if k.endswith(".u")), None)
+    if u is not None:
+        times += [float(t[i + 1]) for i in np.flatnonzero(np.abs(np.diff(u)) > 1e-9)]
+    for i in np.flatnonzero(np.diff((labels == "end of stroke").astype(int)) > 0):
+        times.append(float(g[i + 1]))
+    cyl = next((n for n, c in res.rig.components.items() if c.kind == "cylinder"), None)
+    if cyl is not None:  # back at the bottom after a retraction
+        x = res.signals[f"{cyl}.x"]
+        low = (x <= 1e-3).astype(int)
+        times += [float(t[i + 1]) for i in np.flatnonzero(np.diff(low) > 0)]
+    out = np.zeros(g.shape, bool)
+    for t0 in times:
+        out |= (g >= t0) & (g < t0 + window)
+    return out
+
+
+def gain(base: np.ndarray, cand: np.ndarray, blocks: np.ndarray, rng: np.random.Generator,
+         n_boot: int, confidence: float) -> tuple[float, float]:
+    """Share of the squared error that ``cand`` removes from ``base`` over ``blocks`` (bin
+    sums, pairs of bins per block), and its lower confidence bound from a block bootstrap
+    (blocks drawn with replacement: the residual is correlated within a block, not across)."""
+    b = base[blocks].sum(axis=1)
+    c = cand[blocks].sum(axis=1)
+    total = float(b.sum())
+    if total <= 0.0 or b.size == 0:
+        return 0.0, 0.0
+    g = 1.0 - float(c.sum()) / total
+    idx = rng.integers(0, b.size, (n_boot, b.size))
+    boot = 1.0 - c[idx].sum(axis=1) / np.maximum(b[idx].sum(axis=1), 1e-300)
+    return g, float(np.quantile(boot, 1.0 - confidence))
+
+
+def consistency(history: list[tuple[dict[str, float], np.ndarray]], tolerance: float
+                ) -> dict[str, Any]:
+    """Do the line transients and the rest of the run ask for the same parameter values?
+
+    Of all the points a fit simulated, the best for the samples outside the line transients
+    and the best for those inside are each judged by the other part: a physical effect has
+    one value that serves both (or one part does not care); a candidate that absorbs a
+    mismatch of the model's form (a softer fluid standing in for a lossy hose) is pulled to
+    another value by the transients than by the rest, and the rest is made worse by the
+    transients' choice. ``consistent`` is False when either part's error at the other's
+    best exceeds its own best by more than ``tolerance`` (relative) plus one noise floor
+    squared per 100 samples."""
+    if len(history) < 3:
+        return {"consistent": True, "note": "too few points to tell"}
+    sse = np.array([b for _, b in history])
+    out_sse, in_sse = sse[:, 0::2].sum(axis=1), sse[:, 1::2].sum(axis=1)
+    i_out, i_in = int(np.argmin(out_sse)), int(np.argmin(in_sse))
+    slack = 0.01 * sse.shape[1]
+
+    def worse(part: np.ndarray, at: int, own: int) -> float:
+        return float(part[at] / max(part[own] * (1.0 + tolerance) + slack, 1e-300))
+
+    w_out, w_in = worse(out_sse, i_in, i_out), worse(in_sse, i_out, i_in)
+    return {"consistent": bool(w_out <= 1.0 and w_in <= 1.0),
+            "best_outside": {k: float(f"{v:.4g}") for k, v in history[i_out][0].items()},
+            "best_inside": {k: float(f"{v:.4g}") for k, v in history[i_in][0].items()},
+            "outside_at_inside_best": round(w_out * (1.0 + tolerance), 3),
+            "inside_at_outside_best": round(w_in * (1.0 + tolerance), 3)}
+
+
+def _entry(res: dict[str, Any], e_before_held: float) -> dict[str, Any]:
+    """One row of the ranking, from a fit's result."""
+    return {
+        "effect": res["effect"],
+        "error_before": round(e_before_held, 4),
+        "error_after": round(res["error_after"], 4),
+        "error_removed_percent": round(100 * (1 - res["error_after"] / e_before_held), 2)
+        if e_before_held > 0 else 0.0,
+        "params": {k: float(f"{v:.6g}") for k, v in res["params"].items() if k != SHIFT},
+        "command_shift_s": float(f"{res['params'].get(SHIFT, 0.0):.4g}"),
+        "uncertainty": {k: float(f"{v:.3g}") for k, v in res.get("uncertainty", {}).items()},
+        "at_bound": res.get("at_bound", []),
+        "refined": res["refined"],
+        "sims": res["sims"],
+        **({"params_applied": {k: float(f"{v:.10g}") for k, v in
+                               res["applied"]["params"].items() if k != SHIFT},
+            "command_shift_applied_s": float(
+                f"{res['applied']['params'].get(SHIFT, 0.0):.6g}"),
+            "error_after_applied": round(res["applied"]["error_all"], 4)}
+           if "applied" in res else {}),
+        "seconds": res["seconds"],
+        "explanation": res["explanation"],
+        "signature": res["signature"],
+    }
+
+
+def _values(entry: dict[str, Any]) -> dict[str, float]:
+    if "params_applied" in entry:
+        return {**entry["params_applied"], SHIFT: entry["command_shift_applied_s"]}
+    return {**entry["params"], SHIFT: entry["command_shift_s"]}
+
+
+def attribute(base: Comparison, ev, labels: np.ndarray, events: np.ndarray,
+              numerical: float | None, explained_by: str | None) -> list[dict[str, Any]]:
+    """Each baseline failure window: explained (no window of the final model overlaps it)
+    or remaining, and then of what kind: line dynamics after a valve switching or at an end
+    stop (it lies in a line transient), numerical (the model's own discretisation error is
+    as large), or unknown."""
+    g = base.evaluation.target.grid
+    new = failure_windows(ev, labels)
+    out = []
+    for w in base.windows:
+        overlap = [n for n in new if n["signal"] == w["signal"] and n["t_start"] <= w["t_end"]
+                   and n["t_end"] >= w["t_start"]]
+        item = {k: w[k] for k in ("signal", "t_start", "t_end", "phase", "noise_floors")}
+        if not overlap:
+            item["status"] = f"explained by {explained_by}" if explained_by else "gone"
+        else:
+            left = max(n["noise_floors"] for n in overlap)
+            sel = (g >= w["t_start"]) & (g <= w["t_end"])
+            share = float(np.mean(events[sel])) if sel.any() else 0.0
+            if share >= 0.5:
+                kind = ("line dynamics at an end stop" if w["phase"] in ("end of stroke",
+                                                                          "impact")
+                        else "line dynamics after a valve switching")
+            elif numerical is not None and numerical >= 0.5 * left:
+                kind = "numerical (the model's step)"
+            else:
+                kind = "unknown"
+            item.update(status="remaining", kind=kind, noise_floors_left=left)
+        out.append(item)
+    return out
+
+
 def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
              compare_options: CompareOptions | None = None, progress: bool = False
              ) -> Diagnosis:
-    """Fit every candidate effect to ``measured`` and rank them (see the module doc)."""
+    """Fit every candidate effect to ``measured``, rank them, select the missing ones
+    (see the module doc)."""
     opt = options or DiagnoseOptions()
     t_start = time.perf_counter()
     base = compare(measured, cfg, compare_options)
     target = base.evaluation.target
     blocks = np.floor(target.grid / opt.block).astype(int)
     masks = (blocks % 2 == 0, blocks % 2 == 1)
-    _init(target, masks)
+    events = event_mask(base.evaluation, base.labels, opt.event_window)
+    bins = 2 * blocks + events.astype(int)
+    _init(target, masks, bins)
     e_before_held = base.evaluation.error(masks[1])
     cands = candidates(cfg, opt)
     noise = {n: v for n, v in target.noise.items()}
@@ -580,46 +885,73 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
                          noise, {"total_s": round(time.perf_counter() - t_start, 2),
                                  "workers": workers, "candidates": len(cands),
                                  "simulations": 0})
-    if workers > 1:
-        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("fork"),
-                                 initializer=_init, initargs=(target, masks)) as pool:
-            scans = _search(cands, opt, _Sims(pool), log)
-    else:
-        scans = _search(cands, opt, _Sims(None), log)
-    ranking = []
-    for res in scans:
-        if "params" not in res:
-            continue
-        ranking.append({
-            "effect": res["effect"],
-            "error_before": round(e_before_held, 4),
-            "error_after": round(res["error_after"], 4),
-            "error_removed_percent": round(100 * (1 - res["error_after"] / e_before_held), 2)
-            if e_before_held > 0 else 0.0,
-            "params": {k: float(f"{v:.6g}") for k, v in res["params"].items() if k != SHIFT},
-            "command_shift_s": float(f"{res['params'].get(SHIFT, 0.0):.4g}"),
-            "uncertainty": {k: float(f"{v:.3g}") for k, v in res.get("uncertainty", {}).items()},
-            "at_bound": res.get("at_bound", []),
-            "refined": res["refined"],
-            "sims": res["sims"],
-            **({"params_applied": {k: float(f"{v:.10g}") for k, v in
-                                   res["applied"]["params"].items() if k != SHIFT},
-                "command_shift_applied_s": float(
-                    f"{res['applied']['params'].get(SHIFT, 0.0):.6g}"),
-                "error_after_applied": round(res["applied"]["error_all"], 4)}
-               if "applied" in res else {}),
-            "seconds": res["seconds"],
-            "explanation": res["explanation"],
-            "signature": res["signature"],
-        })
-    ranking.sort(key=lambda r: r["error_after"])
+    pool = (ProcessPoolExecutor(max_workers=workers, mp_context=get_context("fork"),
+                                initializer=_init, initargs=(target, masks, bins))
+            if workers > 1 else None)
+    try:
+        sims = _Sims(pool)
+        scans = _search(cands, opt, sims, log)
+        found = [r for r in scans if "params" in r]
+        ranking = sorted((_entry(r, e_before_held) for r in found),
+                         key=lambda r: r["error_after"])
+        by_name = {r["effect"]: r for r in found}
+        cand_by_name = {c.effect: c for c in cands}
+        # -- forward selection: add an effect while it removes a significant share of the
+        # held-out error that is left, refitting all chosen effects together
+        n_blocks = int(blocks.max()) + 1
+        held_blocks = np.array([[2 * k, 2 * k + 1] for k in range(1, n_blocks, 2)])
+        rng = np.random.default_rng(12345)
+        current_bins, current_err = _bin_sse(base.evaluation), e_before_held
+        current: Candidate | None = None
+        current_res: dict[str, Any] | None = None
+        steps: list[dict[str, Any]] = []
+        pool_order = [r["effect"] for r in ranking]
+        for _ in range(opt.max_effects):
+            if current is None:
+                trial = [by_name[n] for n in pool_order[:1]]
+            else:
+                others = [n for n in pool_order if n not in current.effect.split("+")]
+                joint = [combine(current, current_res["params"], cand_by_name[n])
+                         for n in others[: opt.second]]
+                if not joint:
+                    break
+                cand_by_name.update({c.effect: c for c in joint})
+                log(f"on top of {current.effect}: {', '.join(c.effect for c in joint)}")
+                sub = DiagnoseOptions(**{**opt.__dict__, "refine": 2})
+                trial = [r for r in _search(joint, sub, sims, log) if "params" in r]
+            if not trial:
+                break
+            best, step = None, None
+            for res in sorted(trial, key=lambda r: r["error_after"])[:2]:
+                step = _step(res, current_bins, current_err, held_blocks, rng, opt)
+                steps.append(step)
+                log(f"selection: {res['effect']} gain {step['gain']:.3f} (lower "
+                    f"{step['gain_lower']:.3f}, outside the transients "
+                    f"{step['gain_outside_lower']:.3f}; consistent "
+                    f"{step['consistency']['consistent']}) -> "
+                    f"{'kept' if step['significant'] else 'not kept'}")
+                if step["significant"]:
+                    best = res
+                    break
+                if step["gain_lower"] < opt.min_gain:
+                    break  # the next one removes less: no need to look at it
+            if best is None:
+                break
+            current, current_res = cand_by_name[best["effect"]], best
+            current_bins, current_err = best["bins"], best["error_after"]
+            if current_err <= opt.explained:
+                break
+        selected_entry = _entry(current_res, e_before_held) if current_res else None
+        final_ev = None
+        if selected_entry is not None:
+            out = _evaluate(selected_entry["effect"], _values(selected_entry))
+            final_ev = out[3] if out is not None else None
+    finally:
+        if pool is not None:
+            pool.shutdown()
     # which baseline failure windows the leading candidates fix
     for entry in ranking[: opt.refine]:
-        if "params_applied" in entry:
-            values = {**entry["params_applied"], SHIFT: entry["command_shift_applied_s"]}
-        else:
-            values = {**entry["params"], SHIFT: entry["command_shift_s"]}
-        out = _evaluate(entry["effect"], values)
+        out = _evaluate(entry["effect"], _values(entry))
         if out is None:
             continue
         ev = out[3]
@@ -632,40 +964,79 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
                 fixed.append(i)
         entry["fixes_windows"] = fixed
         entry["error_after_full_run"] = round(ev.error(), 4)
-    best = ranking[0] if ranking else None
-    if adequate:
-        verdict = "adequate"
-        summary = (f"the model is adequate: its error is {base.metrics['error']:.3g} noise "
-                   f"floors and no failure window is open")
-    elif best and min(best["error_after"], best.get("error_after_applied", math.inf)
-                      ) <= opt.explained:
-        verdict = "explained"
-        applied = best.get("error_after_applied")
-        summary = (f"missing effect: {best['effect']} ({best['explanation']}); it brings the "
-                   f"held-out error from {e_before_held:.3g} to {best['error_after']:.3g} "
-                   f"noise floors" + (f" ({applied:.3g} over the whole run with the values "
-                                      "applied)" if applied is not None else ""))
-    elif best and best["error_after"] < 0.5 * e_before_held:
-        verdict = "partly explained"
-        summary = (f"{best['effect']} removes {best['error_removed_percent']:.0f} % of the "
-                   f"error, but {best['error_after']:.3g} noise floors remain: something else "
-                   f"is missing as well")
-    else:
-        verdict = "not in library"
-        summary = ("no candidate explains the error: the missing effect is not in the "
-                   "library yet (see the failure windows for its signature)")
+    verdict, summary, selected, mismatch = _verdict(
+        base, opt, ranking, selected_entry, final_ev, events, e_before_held)
     timings = {"total_s": round(time.perf_counter() - t_start, 2), "workers": workers,
-               "candidates": len(cands), "simulations": sum(r["sims"] for r in ranking)}
-    return Diagnosis(base, ranking, verdict, summary, noise, timings)
+               "candidates": len(cands),
+               "simulations": sum(r["sims"] for r in ranking)}
+    return Diagnosis(base, ranking, verdict, summary, noise, timings, selected, mismatch,
+                     steps, selected_entry if selected else None)
+
+
+def _verdict(base: Comparison, opt: DiagnoseOptions, ranking: list[dict[str, Any]],
+             chosen: dict[str, Any] | None, final_ev, events: np.ndarray,
+             e_before_held: float) -> tuple[str, str, list[dict[str, Any]], dict[str, Any]]:
+    """The verdict from the forward selection (module doc, "Verdicts")."""
+    numerical = base.metrics.get("numerical_error")
+    ev0 = base.evaluation
+    labels = base.labels
+    if chosen is None or final_ev is None:
+        attr = attribute(base, ev0, labels, events, numerical, None)
+        unknown = [w for w in attr if w.get("kind") == "unknown"]
+        mismatch = {"error": base.metrics["error"],
+                    "error_in_line_transients": round(ev0.error(events), 3),
+                    "error_elsewhere": round(ev0.error(~events), 3), "windows": attr}
+        best = ranking[0] if ranking else None
+        if unknown or not attr:
+            summary = ("no candidate removes a significant share of the error: the missing "
+                       "effect is not in the library yet (see the failure windows for its "
+                       "signature)")
+            if best:
+                summary += f"; the best candidate, {best['effect']}, is not significant"
+            return "not in library", summary, [], mismatch
+        return ("no effect found",
+                f"no candidate removes a significant share of the error; what remains "
+                f"({base.metrics['error']:.3g} noise floors) lies in the line transients after "
+                "valve switchings and end stops (the model's form: hoses, line losses) or is "
+                "numerical: no missing effect is claimed", [], mismatch)
+    names = chosen["effect"].split("+")
+    params = parts(chosen["effect"], _values(chosen))
+    selected = [{"effect": n, "params": {k: v for k, v in params[n].items() if k != SHIFT},
+                 "explanation": registry.get(n).explanation} for n in names]
+    attr = attribute(base, final_ev, phases(final_ev), events, numerical, " + ".join(names))
+    err_all = round(final_ev.error(), 3)
+    mismatch = {"error": err_all, "error_in_line_transients": round(final_ev.error(events), 3),
+                "error_elsewhere": round(final_ev.error(~events), 3), "windows": attr}
+    unknown = [w for w in attr if w.get("kind") == "unknown"]
+    what = " + ".join(names)
+    expl = "; ".join(f"{s['effect']}: {s['explanation']}" for s in selected)
+    if err_all <= opt.explained or min(chosen["error_after"], chosen.get(
+            "error_after_applied", math.inf)) <= opt.explained:
+        return ("explained", f"missing: {what} ({expl}); it brings the held-out error from "
+                f"{e_before_held:.3g} to {chosen['error_after']:.3g} noise floors",
+                selected, mismatch)
+    if not unknown:
+        return ("explained", f"missing: {what} ({expl}); the held-out error falls from "
+                f"{e_before_held:.3g} to {chosen['error_after']:.3g} noise floors, with "
+                f"{err_all:.3g} noise floors of structural mismatch left (in the line "
+                "transients after valve switchings and end stops, or numerical)",
+                selected, mismatch)
+    return ("partly explained", f"{what} ({expl}) removes a significant share of the "
+            f"error (held-out {e_before_held:.3g} -> {chosen['error_after']:.3g} noise "
+            f"floors), but {len(unknown)} failure window(s) of unknown kind remain outside "
+            "the line transients: something else is missing as well", selected, mismatch)
 
 
 def apply(cfg: RigConfig, entry: dict[str, Any], path) -> RigConfig:
-    """``cfg`` with the ranked effect enabled at its fitted values, written to ``path``."""
-    params = entry.get("params_applied", entry["params"])
-    new = cfg.with_effect(entry["effect"], True, **params)
+    """``cfg`` with the effect(s) of ``entry`` (a ranking row, or ``Diagnosis.chosen``)
+    enabled at their fitted values, written to ``path``."""
+    values = entry.get("params_applied", entry["params"])
+    new = cfg
+    for name, params in parts(entry["effect"], values, cfg).items():
+        new = new.with_effect(name, True, **params)
     notes = new.raw.get("notes") or []
     notes = [*list(notes), f"{entry['effect']} enabled by hydrig diagnose --apply "
-             f"(fitted: {params})"]
+             f"(fitted: {values})"]
     new.raw["notes"] = notes
     new.dump(path)
     new.source = str(path)

@@ -115,6 +115,11 @@ def build_rig(cfg: RigConfig) -> Rig:
         enabled = entry.pop("enabled", False)
         target = entry.pop("component", None)
         cls = registry.get(ename, source=src)
+        # parameters the user does not know: the diagnosis fits them (analysis.diagnose)
+        for n in entry.pop("unknown", None) or ():
+            if n not in cls.Params.specs():
+                raise ConfigError(f"unknown: {ename} has no parameter {n!r}", source=src,
+                                  key=f"effects.{ename}.unknown")
         if not isinstance(enabled, bool):
             raise ConfigError(f"enabled must be true or false, got {enabled!r}", source=src,
                               key=f"effects.{ename}.enabled")
