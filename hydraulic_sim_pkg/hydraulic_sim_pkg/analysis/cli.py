@@ -185,7 +185,8 @@ def cmd_diagnose(args) -> int:
         print(f"  selection: {st['effects']:40s} held-out {st['error_before']:.4g} -> "
               f"{st['error_after']:.4g} noise floors, removes {100 * st['gain']:.0f} % of the "
               f"squared error (>= {100 * st['gain_lower']:.0f} % at 95 %): "
-              f"{'kept' if st['significant'] else 'not significant'}")
+              f"{'kept' if st['significant'] else 'not kept'}"
+              + (f" ({st['note']})" if st.get("note") else ""))
     mm = result.get("mismatch") or {}
     if mm:
         print(f"  left: {mm['error']:.4g} noise floors ({mm['error_in_line_transients']:.4g} in "

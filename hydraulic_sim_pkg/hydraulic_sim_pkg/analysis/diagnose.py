@@ -503,16 +503,17 @@ class _Fit:
         parameter) or stepped (a delay counted in exchange steps), where finite-difference
         least squares stops short."""
         opt, knobs = self.opt, self.cand.knobs
+        many = len(knobs) > 3  # a stage geometry: the budget grows with each parameter
         if len(knobs) > 1 and self.jac is not None:
             self.polish_valleys(sims)
-        if len(knobs) > 1 and self.best["error_fit"] > opt.explained:
+        if 1 < len(knobs) <= 3 and self.best["error_fit"] > opt.explained:
             self.simplex(sims)
-        for _ in range(opt.passes if len(knobs) > 1 else 1):
+        for _ in range(opt.passes if 1 < len(knobs) <= 3 else 1):
             for k in knobs:
                 u_best = k.to_u(self.best["params"][k.name])
                 span = first_span if k is knobs[0] else (0.15 if k.log else
                                                          0.05 * (k.hi - k.lo))
-                for _ in range(opt.polish_rounds):
+                for _ in range(opt.polish_rounds // 2 if many else opt.polish_rounds):
                     lo_u = max(k.to_u(k.lo), u_best - span)
                     hi_u = min(k.to_u(k.hi), u_best + span)
                     if hi_u <= lo_u:
@@ -558,7 +559,8 @@ class _Fit:
         width = hi - lo
         jz = self.jac * width  # d residual / d (u / width)
         _, vecs = np.linalg.eigh(jz.T @ jz)
-        for i in range(len(knobs)):  # eigh: ascending, the flattest direction first
+        # eigh: ascending, the flattest direction first (the three flattest of a geometry)
+        for i in range(min(len(knobs), 3)):
             d = vecs[:, i] * width
             span = 0.25
             for _ in range(opt.polish_rounds):
