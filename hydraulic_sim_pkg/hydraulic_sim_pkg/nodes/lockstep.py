@@ -39,6 +39,7 @@ from std_msgs.msg import Float64, Float64MultiArray
 from hydraulic_msgs_py import cdr, qos, topics
 
 from ..errors import GraphError
+from ..physics.line import half_arrive, half_push, line_arrive, line_push
 from ..sim.config import load_config
 from ..sim.rig import Rig, build_rig
 from .plan import Plan, is_pure_sink, make_plan, port_names, progress_topic, read_remotely
@@ -130,6 +131,12 @@ class LockstepNode(Node):
                 twin.input_samples[key] = np.full(10, self.rig.initial_pressure)
                 del values
             twin.step(0.0, self.rig.exchange_step)
+        for con in spare.connections[:1]:  # the line kernels (physics.line)
+            st, par = con.line.state(0.0, 0.0)
+            line_push(st, par, 0, 0.0, 0.0, 0.0, 0.0, con.line.zs)
+            line_arrive(st, par, 0)
+            half_push(st[0], par[0], 0, 0.0)
+            half_arrive(st[0], par[0], 0)
 
     # -- set-up -------------------------------------------------------------------------------
     def _make_io(self) -> None:
@@ -150,11 +157,24 @@ class LockstepNode(Node):
         self.needs = [(self.r_index[c], off) for c, off in plan.ports_offsets.items()]
         self.seen_publisher: dict[str, str] = {}  # topic -> node that published it
         # what each remote port / scalar reads out of those messages
+        # lines (physics.line): a remote end's direction towards us is stepped here, from
+        # the far port's (e, f); a line inside the node is stepped whole, as sim.runner does
+        line_of = {id(rig.port(end)): con for con in rig.connections for end in (con.a, con.b)}
         self.in_ports = []
         for rp in plan.remote_ports:
             ri = self.r_index[rp.remote_component]
             idx = self.r_codec[ri].names.index(rp.remote_port)
-            self.in_ports.append((rp.local, ri, idx, rp.zc, rp.delay, rp.initial_wave))
+            line = line_of[id(rp.local)].line
+            far = rig.port((rp.remote_component, rp.remote_port))
+            st = line.half_state(far.e - line.zs * far.f)
+            self.in_ports.append((rp.local, ri, idx, line.zs, rp.delay, st, line.half_params()))
+        self.in_lines = []
+        for il in plan.internal_lines:
+            line = line_of[id(il.a)].line
+            a_end = line_of[id(il.a)].a
+            pa, pb = (il.a, il.b) if rig.port(a_end) is il.a else (il.b, il.a)
+            st, par = line.state(pb.e - line.zs * pb.f, pa.e - line.zs * pa.f)
+            self.in_lines.append((pa, pb, st, par, line.zs))
         self.in_scalars = []
         for rs in plan.remote_scalars:
             ri = self.r_index[rs.src_component]
@@ -409,7 +429,7 @@ class LockstepNode(Node):
         steppers = [c.step for c in local]
         in_ports, in_scalars, in_samples = self.in_ports, self.in_scalars, self.in_samples
         r_store, s_store = self.r_store, self.s_store
-        internal_lines, internal_signals = plan.internal_lines, plan.internal_signals
+        in_lines, internal_signals = self.in_lines, plan.internal_signals
         sample_feeds = [[(s.src, s.src_key, s.dst, s.dst_key) for s in internal_signals
                          if s.samples and s.dst is c.input_samples] for c in local]
         scalar_internal = [s for s in internal_signals if not s.samples]
@@ -424,29 +444,26 @@ class LockstepNode(Node):
             self._wait_inputs(k)
             t = k * h
             # inputs, by the runner's rules
-            for port, ri, idx, zc, n, init in in_ports:
-                j = k - n + 1
-                if j < 1:
-                    port.c = init
-                else:
+            for port, ri, idx, zs, n, lst, lpar in in_ports:
+                j = k - n + 1  # the far end's step j = end of its loop k - n
+                if j >= 1:
                     _, vel, eff = r_store[ri][j]
-                    port.c = eff[idx] - zc * vel[idx]
+                    half_push(lst, lpar, k - n, eff[idx] - zs * vel[idx])
+                port.c = half_arrive(lst, lpar, k)
             for dst, key, ri, idx, init in in_scalars:
                 dst[key] = init if k == 0 else r_store[ri][k][0][idx]
             for dst, key, si in in_samples:
                 dst[key] = s_store[si].pop(k + 1)
-            for line in internal_lines:
-                line.a.c = line.to_a[0]
-                line.b.c = line.to_b[0]
+            for pa, pb, lst, lpar, _ in in_lines:
+                pa.c, pb.c = line_arrive(lst, lpar, k)
             for s in scalar_internal:
                 s.dst[s.dst_key] = s.src[s.src_key]
             for step, feeds in zip(steppers, sample_feeds, strict=True):
                 for src, skey, dst, dkey in feeds:
                     dst[dkey] = src[skey]
                 step(t, h)
-            for line in internal_lines:
-                line.to_a.append(line.b.wave_out())
-                line.to_b.append(line.a.wave_out())
+            for pa, pb, lst, lpar, zs in in_lines:
+                line_push(lst, lpar, k, pa.e, pa.f, pb.e, pb.f, zs)
             j = k + 1
             stamp = j * h_ns
             if realtime:

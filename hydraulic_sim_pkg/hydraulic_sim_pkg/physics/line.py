@@ -1,45 +1,175 @@
-"""Transmission lines: the couplings between components (TLM).
+"""Transmission lines: the couplings between components (TLM), with fractional delays and
+laminar wall friction.
 
-Hydraulic hose, lossless (Krus, Jansson and Palmberg; Hopsan ``HydraulicTLMlossless``):
+Hydraulic hose, lossless core (Krus, Jansson and Palmberg; Hopsan ``HydraulicTLMlossless``)::
 
     a   = sqrt(Be_eff / rho)                speed of sound [m/s]
     Zc  = rho * a / A_line                  characteristic impedance [Pa s/m^3]
     T   = L / a                             transit time [s]
-    c1(t) = p2(t - T) - Zc * q2(t - T),     p1 = c1 - Zc * q1     (q positive into the component)
+    c1(t) = w2(t - T),  w2 = p2 - Zc * q2,  p1 = c1 - Zc * q1    (q positive into the component)
 
-and the same with 1 and 2 exchanged. The transit time becomes the communication delay between
-the two components, an integer number ``n`` of exchange steps ``h``: ``n = max(1, round(T/h))``.
-When the hose is shorter than ``a*h`` the delay is lengthened to one step and the line holds
-``A_line * a * n*h`` of oil instead of ``A_line * L`` (its capacitance ``n*h/Zc``); this is the
-usual TLM trade and is reported by :meth:`Hose.summary`.
+and the same with 1 and 2 exchanged. A port sees, for the whole exchange step ``k``, the wave
+its far end sent ``T`` earlier; each direction of a line is a :data:`half line` (a delay ring,
+a fractional-delay section and a wall-friction section), stepped by the compiled kernels
+:func:`half_arrive` / :func:`half_push`. The in-process loops (``sim.runner``,
+``sim.compiled``) and the ROS nodes (``nodes.lockstep``) call the same two kernels, so every
+loop runs the same line.
+
+**Fractional delay.** ``T/h = n + alpha`` with ``n = floor(T/h) >= 1`` whole exchange steps
+in the ring and ``0 <= alpha < 1``. The far-end wave is interpolated linearly between the two
+ring entries around ``T/h``:
+
+    c(k) = (1 - alpha) * w(k - n) + alpha * w(k - n - 1)
+
+Its group delay at low frequency is exactly ``n + alpha`` steps, so the line holds
+``A_line * L`` of oil (capacitance ``T / Zc``) and has its own inertance: the quasi-static
+behaviour is that of the real hose, where rounding to ``round(T/h)`` steps changed both by
+up to half a step (the 1.5 m hoses of the thesis configs are 1.46 ms long: at h = 1 ms
+rounding made them 1 ms, a third less oil). The price is at high frequency: the interpolator
+``(1 - alpha) + alpha z^-1`` has ``|H| = sqrt(1 - 2 alpha (1 - alpha) (1 - cos wh)) <= 1``, a
+numerical damping of the line's ringing (largest at alpha = 1/2 and near the Nyquist
+frequency) and a phase delay that departs from ``alpha`` above about ``w h ~ 1``
+(dispersion: the higher line modes come out slightly late). It never adds energy (a convex
+combination of two waves). A hose shorter than one exchange step (``T < h``) is still
+lengthened to one step (``alpha = 0``): it then holds ``A_line * a * h`` of oil instead of
+``A_line * L`` (capacitance ``h / Zc``); :meth:`Line.summary` reports it.
+
+**Laminar wall friction** (optional, the ``line_friction`` effect; after Krus, Jansson and
+Palmberg, "Fast pipeline models for simulation of hydraulic systems", ASME J. Dyn. Syst. Meas.
+Control 116 (1994), whose distributed-friction TLM is Hopsan's ``HydraulicHose``). Two parts:
+
+1. Steady laminar resistance (Hagen-Poiseuille), ``R = f_R * 128 mu L / (pi d^4)``, as
+   ``R/2`` in series at each end of the lossless core: the port sees the impedance
+   ``Zc + R/2`` and sends the wave ``w = p - (Zc - R/2) q``. In steady flow the pressure drop
+   is exactly ``p1 - p2 = R Q``; a quarter-wave mode (a line from a stiff volume to a closed
+   end) decays at ``sigma = R / (2 rho L / A_line) = 16 f_R nu / d^2`` (the telegraph line
+   with resistance R per length), as ``R/(2 Zc)`` per pass.
+2. Frequency-dependent friction: at the line's frequencies the viscous boundary layer is
+   thinner than the bore (``omega r^2 / nu >> 1``), the wall shear larger than the steady
+   one, and the waves are attenuated more (roughly as ``sqrt(omega nu / 2) / r`` per
+   second). The exact laminar propagation constant (Brown, "The transient response of fluid
+   lines", J. Basic Eng. 84 (1962); D'Souza and Oldenburger (1964))::
+
+       Gamma(s) = (s / a) / sqrt(1 - 2 I1(k) / (k I0(k))),    k = r sqrt(s / nu)
+
+   gives the attenuation per pass ``A(omega) = Re Gamma(j omega) L``. Each arriving wave
+   goes through Krus' first-order lead-lag ``H(s) = (1 + s/W2) / (1 + s/W1)`` with
+   ``W1 = 1 / (kappa T)``, ``kappa = 1.25`` (Krus et al.): gain 1 in steady state (the steady
+   drop stays ``R Q``), falling to ``W1/W2`` at high frequency. ``W2`` is set so that at the
+   line's first quarter-wave frequency ``omega_1 = pi / (2 T)`` the filter takes
+   ``f_F * (A(omega_1) - R_lam / (2 Zc))``, the part of the laminar attenuation that the
+   steady resistance does not already give. It is discretised with Tustin's rule prewarped
+   at ``omega_1`` (so its gain there is exact; ``|H| <= 1`` at every frequency, so it is
+   passive), and its low-frequency group delay is taken off the ring delay, so the hose
+   keeps its capacitance. ``f_R`` (``resistance_factor``) and ``f_F``
+   (``frequency_factor``) are the effect's parameters; 1 and 1 are laminar flow in a smooth
+   hose.
+
+   What it does not do: the attenuation is matched at ``omega_1`` only (the lead-lag is
+   first order, the exact one grows as ``sqrt(omega)``); the phase of the lead-lag is less
+   than the laminar line's dispersion; turbulent friction (Re > 2300) is not modelled; a line
+   closed at both ends is damped by part 2 only (its end resistances carry no flow).
 
 Mechanical rod link: the same law for force and velocity, with ``Zc = A_rod * sqrt(E * rho)``
-(a steel rod as an elastic wave guide) and ``T = L / sqrt(E / rho)``; lengthened to ``n*h`` in
-the same way, which makes the link's stiffness ``Zc / (n*h)``.
+(a steel rod as an elastic wave guide) and ``T = L / sqrt(E / rho)``; lengthened to ``h`` when
+shorter, which makes the link's stiffness ``Zc / h``.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
+import numpy as np
+
+from . import kernels as K
 from .component import Port
+
+# half-line parameter row: ring length n, fractional-delay section (b0, b1, a1), friction
+# section (b0, b1, a1) -- each section y = b0 x + b1 x_prev - a1 y_prev
+H_N, H_B0D, H_B1D, H_A1D, H_B0F, H_B1F, H_A1F = range(7)
+N_HPAR = 7
+# half-line state row: delay-section (x_prev, y_prev), friction-section (x_prev, y_prev),
+# then the ring of the far end's outgoing waves (slot k % n written at the end of step k)
+S_XD, S_YD, S_XF, S_YF = range(4)
+S_RING = 4
+KAPPA = 1.25  # Krus et al.: corner of the friction filter, W1 = 1 / (KAPPA T)
+
+
+def half_arrive(st: np.ndarray, par: np.ndarray, k: int) -> float:
+    """The wave that reaches this end during step ``k``: ring entry ``k - n``, interpolated
+    with the one before it, through the wall-friction filter. Call once per step."""
+    n = int(par[H_N])
+    d = st[S_RING + k % n]
+    y = par[H_B0D] * d + par[H_B1D] * st[S_XD] - par[H_A1D] * st[S_YD]
+    st[S_XD] = d
+    st[S_YD] = y
+    c = par[H_B0F] * y + par[H_B1F] * st[S_XF] - par[H_A1F] * st[S_YF]
+    st[S_XF] = y
+    st[S_YF] = c
+    return c
+
+
+def half_push(st: np.ndarray, par: np.ndarray, k: int, wave: float) -> None:
+    """Store the far end's outgoing wave of step ``k`` (``w = e - zs * f`` at its end)."""
+    st[S_RING + k % int(par[H_N])] = wave
+
+
+def line_arrive(st: np.ndarray, par: np.ndarray, k: int) -> tuple[float, float]:
+    """Both ends of one line (rows 0: towards end a, 1: towards end b) at step ``k``."""
+    return half_arrive(st[0], par[0], k), half_arrive(st[1], par[1], k)
+
+
+def line_push(st: np.ndarray, par: np.ndarray, k: int, e_a: float, f_a: float, e_b: float,
+              f_b: float, zs: float) -> None:
+    """The waves both ends send at the end of step ``k`` (to b from a, to a from b)."""
+    half_push(st[0], par[0], k, e_b - zs * f_b)
+    half_push(st[1], par[1], k, e_a - zs * f_a)
+
+
+if K.JIT:
+    half_arrive = K.jit(half_arrive)
+    half_push = K.jit(half_push)
+    line_arrive = K.jit(line_arrive)
+    line_push = K.jit(line_push)
 
 
 @dataclass
 class Line:
-    """A lossless TLM line between two ports, with a delay of ``delay_steps`` exchange steps."""
+    """A TLM line between two ports.
+
+    ``zc`` is the impedance a port sees, ``zs`` the one its outgoing wave is formed with
+    (equal for a lossless line; ``Zc -+ R/2`` with wall friction); ``delay_steps`` the whole
+    steps in the ring (the lookahead a graph node has), ``frac`` the interpolated part.
+    """
 
     name: str
     zc: float
     delay_steps: int
     physical_delay: float
+    frac: float = 0.0
+    zs: float = 0.0
+    friction: tuple[float, float, float] = (1.0, 0.0, 0.0)  # b0, b1, a1 of the wall filter
+    resistance: float = 0.0  # steady resistance R [Pa s/m^3]
+    exchange_step: float = 0.0
+    notes: list[str] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         if not (self.zc > 0.0 and math.isfinite(self.zc)):
             raise ValueError(f"line {self.name}: characteristic impedance must be > 0")
         if self.delay_steps < 1:
             raise ValueError(f"line {self.name}: delay must be at least one exchange step")
+        if not 0.0 <= self.frac < 1.0:
+            raise ValueError(f"line {self.name}: fractional delay {self.frac} not in [0, 1)")
+        if self.zs == 0.0:
+            self.zs = self.zc
+        if not 0.0 < self.zs <= self.zc:
+            raise ValueError(f"line {self.name}: send impedance {self.zs} not in (0, Zc]")
+
+    @property
+    def delay(self) -> float:
+        """The line's delay [exchange steps] at low frequency (ring, interpolation, filter)."""
+        return self.delay_steps + self.frac + _group_delay(*self.friction)
 
     def attach(self, end_a: Port, end_b: Port, initial_effort: float) -> None:
         """Set both ends' impedance and a quiescent initial state (e = p0, f = 0)."""
@@ -50,27 +180,125 @@ class Line:
             port.f = 0.0
             port.connected = True
 
+    def half_params(self) -> np.ndarray:
+        """The parameter row of each direction (both the same)."""
+        b0, b1, a1 = self.friction
+        return np.array([self.delay_steps, 1.0 - self.frac, self.frac, 0.0, b0, b1, a1])
+
+    def half_state(self, wave: float) -> np.ndarray:
+        """A quiescent state row of one direction: every stored wave ``wave``."""
+        return np.full(S_RING + self.delay_steps, wave, dtype=float)
+
+    def state(self, wave_to_a: float, wave_to_b: float) -> tuple[np.ndarray, np.ndarray]:
+        """(state, params) arrays of both directions, rows 0: towards a, 1: towards b."""
+        st = np.vstack([self.half_state(wave_to_a), self.half_state(wave_to_b)])
+        par = np.vstack([self.half_params(), self.half_params()])
+        return st, par
+
+    def summary(self) -> str:
+        h = self.exchange_step
+        text = (f"{self.name}: T = {self.physical_delay * 1e3:.4g} ms, delay "
+                f"{self.delay:.4g} steps" + (f" of {h * 1e3:g} ms" if h else ""))
+        if self.resistance:
+            text += f", R = {self.resistance:.3g} Pa s/m^3"
+        return "; ".join([text, *self.notes])
+
+
+def _group_delay(b0: float, b1: float, a1: float) -> float:
+    """Low-frequency group delay [steps] of ``(b0 + b1 z^-1) / (1 + a1 z^-1)``."""
+    return b1 / (b0 + b1) - a1 / (1.0 + a1)
+
+
+def _split_delay(name: str, t_phys: float, exchange_step: float, fractional: bool,
+                 extra: float = 0.0) -> tuple[int, float, list[str]]:
+    """(whole steps n >= 1, fraction) for a delay of ``t_phys`` of which ``extra`` steps are
+    taken by a filter; a note when the line had to be lengthened."""
+    d = t_phys / exchange_step - extra
+    notes = []
+    if d < 1.0:
+        notes.append(f"lengthened from {t_phys / exchange_step + 0.0:.3g} to {1.0 + extra:.3g} "
+                     f"exchange steps (shorter than one step)")
+        return 1, 0.0, notes
+    if not fractional:
+        return max(1, round(d)), 0.0, notes
+    n = math.floor(d)
+    frac = d - n
+    if frac >= 1.0 - 1e-12:
+        n, frac = n + 1, 0.0
+    return n, frac, notes
+
+
+def laminar_attenuation(omega: float, length: float, radius: float, nu: float,
+                        a: float) -> complex:
+    """``Gamma(j omega) * L`` of a laminar line (Brown 1962): real part the attenuation per
+    pass [Np], imaginary part the phase [rad]."""
+    from scipy.special import ive  # lazy: only friction lines need it
+
+    s = 1j * omega
+    k = radius * np.sqrt(s / nu)
+    ratio = ive(1, k) / ive(0, k)  # I1/I0, exponentially scaled alike
+    return complex((s / a) / np.sqrt(1.0 - 2.0 * ratio / k) * length)
+
+
+def friction_filter(zc: float, r_lam: float, resistance_factor: float,
+                    frequency_factor: float, t_line: float, h: float, length: float,
+                    radius: float, nu: float, a: float) -> tuple[float, float, float]:
+    """(b0, b1, a1) of the wall-friction lead-lag (module docstring, part 2)."""
+    w1_t = max(t_line, h)
+    omega1 = math.pi / (2.0 * w1_t)
+    lam = laminar_attenuation(omega1, length, radius, nu, a).real
+    steady = 0.5 * math.log((zc + r_lam / 2.0) / (zc - r_lam / 2.0))
+    target = frequency_factor * max(0.0, lam - steady)
+    if target <= 0.0:
+        return 1.0, 0.0, 0.0
+    w1 = 1.0 / (KAPPA * w1_t)
+    x2 = (omega1 / w1) ** 2
+    g2 = (math.exp(-2.0 * target) * (1.0 + x2) - 1.0) / x2  # |H(j w1)| = exp(-target)
+    g = math.sqrt(max(g2, 1e-6))
+    w2 = w1 / g
+    kk = omega1 / math.tan(omega1 * h / 2.0)  # Tustin, prewarped at omega1
+    den = 1.0 + kk / w1
+    return (1.0 + kk / w2) / den, (1.0 - kk / w2) / den, (1.0 - kk / w1) / den
+
 
 def hose(name: str, length: float, bore: float, density: float, bulk_modulus: float,
-         exchange_step: float) -> Line:
-    """A hydraulic hose of ``length`` [m] and inner diameter ``bore`` [m]."""
+         exchange_step: float, *, fractional: bool = True, viscosity: float | None = None,
+         resistance_factor: float = 1.0, frequency_factor: float = 1.0) -> Line:
+    """A hydraulic hose of ``length`` [m] and inner diameter ``bore`` [m].
+
+    ``viscosity`` (kinematic [m^2/s]) switches the wall friction on, scaled by
+    ``resistance_factor`` (steady) and ``frequency_factor`` (frequency-dependent part);
+    ``fractional=False`` rounds the delay to whole steps (the former line).
+    """
     if length <= 0.0 or bore <= 0.0:
         raise ValueError(f"hose {name}: length and bore must be > 0 (got {length}, {bore})")
     a = math.sqrt(bulk_modulus / density)
     area = math.pi * bore * bore / 4.0
     zc = density * a / area
     t_phys = length / a
-    n = max(1, round(t_phys / exchange_step))
-    return Line(name, zc, n, t_phys)
+    h = exchange_step
+    if viscosity is None:
+        n, frac, notes = _split_delay(name, t_phys, h, fractional)
+        return Line(name, zc, n, t_phys, frac, zc, exchange_step=h, notes=notes)
+    r_lam = 128.0 * density * viscosity * length / (math.pi * bore ** 4)
+    r = resistance_factor * r_lam
+    if r / 2.0 >= 0.5 * zc:
+        raise ValueError(f"hose {name}: steady resistance {r:.3g} Pa s/m^3 is not small "
+                         f"against the line impedance {zc:.3g} (a capillary, not a hose)")
+    filt = friction_filter(zc, r_lam, resistance_factor, frequency_factor, t_phys, h, length,
+                           bore / 2.0, viscosity, a)
+    n, frac, notes = _split_delay(name, t_phys, h, fractional, _group_delay(*filt))
+    return Line(name, zc + r / 2.0, n, t_phys, frac, zc - r / 2.0, filt, r, h, notes)
 
 
 def rod_link(name: str, length: float, diameter: float, exchange_step: float,
-             youngs_modulus: float = 210e9, density: float = 7850.0) -> Line:
+             youngs_modulus: float = 210e9, density: float = 7850.0, *,
+             fractional: bool = True) -> Line:
     """A steel rod as a mechanical TLM link."""
     if length <= 0.0 or diameter <= 0.0:
         raise ValueError(f"rod {name}: length and diameter must be > 0")
     area = math.pi * diameter * diameter / 4.0
     zc = area * math.sqrt(youngs_modulus * density)
     t_phys = length / math.sqrt(youngs_modulus / density)
-    n = max(1, round(t_phys / exchange_step))
-    return Line(name, zc, n, t_phys)
+    n, frac, notes = _split_delay(name, t_phys, exchange_step, fractional)
+    return Line(name, zc, n, t_phys, frac, zc, exchange_step=exchange_step, notes=notes)

@@ -32,6 +32,7 @@ import numpy as np
 
 from ..errors import SimulationError
 from ..physics import kernels as K
+from ..physics import line as L
 from ..physics.orifice import orifice_flow
 from ..physics.pump import _ramp_mean
 
@@ -121,7 +122,7 @@ def _valve(pt, vp, vs, dead, rec, j, k, u_cmd, h):
     rec[0], rec[1], rec[2], rec[3], rec[4] = spool, q_pa, q_bt, q_pb, q_at
 
 
-def _loop(k0, k1, h, pt, conn, ring_a, ring_b, u_in, pp, p_energy, prec, vp, vs, dead, vrec,
+def _loop(k0, k1, h, pt, conn, lst, lpar, lzs, u_in, pp, p_energy, prec, vp, vs, dead, vrec,
           tk, tvol, trec, cports, cst, cgeo, cterms, carea, cend, cbound, cflows, n_samples,
           n_sub, dt, crec, csa, csb, port_rec):
     """Steps ``k0 .. k1-1``. Returns -1, or the index of the cylinder whose state left the
@@ -129,10 +130,9 @@ def _loop(k0, k1, h, pt, conn, ring_a, ring_b, u_in, pp, p_energy, prec, vp, vs,
     n_conn = conn.shape[0]
     for k in range(k0, k1):
         t = k * h
-        for m in range(n_conn):
-            n = conn[m, 2]
-            pt[conn[m, 0], P_C] = ring_a[m, k % n]
-            pt[conn[m, 1], P_C] = ring_b[m, k % n]
+        for m in range(n_conn):  # line m: rows 2m (towards end a), 2m + 1 (towards b)
+            pt[conn[m, 0], P_C] = L.half_arrive(lst[2 * m], lpar[2 * m], k)
+            pt[conn[m, 1], P_C] = L.half_arrive(lst[2 * m + 1], lpar[2 * m + 1], k)
         for j in range(pp.shape[0]):
             p_energy[j] += _pump(pt, pp, prec[j, k + 1], j, t, h)
         for j in range(vp.shape[0]):
@@ -168,10 +168,9 @@ def _loop(k0, k1, h, pt, conn, ring_a, ring_b, u_in, pp, p_energy, prec, vp, vs,
             r[0], r[1], r[2], r[3] = st[K.S_X], v, pa, pb
             r[4], r[5], r[6], r[7] = cflows[j, 0], cflows[j, 1], st[K.S_VINA], st[K.S_VINB]
         for m in range(n_conn):
-            n = conn[m, 2]
             ia, ib = conn[m, 0], conn[m, 1]
-            ring_a[m, k % n] = pt[ib, P_E] - pt[ib, P_ZC] * pt[ib, P_F]
-            ring_b[m, k % n] = pt[ia, P_E] - pt[ia, P_ZC] * pt[ia, P_F]
+            L.half_push(lst[2 * m], lpar[2 * m], k, pt[ib, P_E] - lzs[m] * pt[ib, P_F])
+            L.half_push(lst[2 * m + 1], lpar[2 * m + 1], k, pt[ia, P_E] - lzs[m] * pt[ia, P_F])
         for m in range(port_rec.shape[1] // 2):
             i = conn[m // 2, m % 2]
             port_rec[k + 1, 2 * m] = pt[i, P_E]
@@ -233,12 +232,14 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
     conn = np.array([[index[id(rig.port(c.a))], index[id(rig.port(c.b))], c.line.delay_steps]
                      for c in rig.connections], dtype=np.int64).reshape(-1, 3)
     n_max = max([c.line.delay_steps for c in rig.connections], default=1)
-    ring_a = np.empty((len(rig.connections), n_max))
-    ring_b = np.empty((len(rig.connections), n_max))
+    lst = np.zeros((2 * len(rig.connections), L.S_RING + n_max))  # physics.line half lines
+    lpar = np.zeros((2 * len(rig.connections), L.N_HPAR))
+    lzs = np.array([c.line.zs for c in rig.connections], dtype=float)
     for m, c in enumerate(rig.connections):  # quiescent: the far end's initial wave
         pa, pb = rig.port(c.a), rig.port(c.b)
-        ring_a[m, :] = pb.wave_out()
-        ring_b[m, :] = pa.wave_out()
+        st, par = c.line.state(pb.e - c.line.zs * pb.f, pa.e - c.line.zs * pa.f)
+        lst[2 * m:2 * m + 2, :st.shape[1]] = st
+        lpar[2 * m:2 * m + 2] = par
     by = {kind: [c for c in comps if c.kind == kind] for kind in
           ("command", "pump", "valve", "tank", "cylinder")}
 
@@ -328,7 +329,7 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
     chunk = max(1, n_steps // 20) if progress is not None else n_steps
     for k0 in range(0, n_steps, max(chunk, 1)):
         k1 = min(n_steps, k0 + chunk)
-        code = _loop(k0, k1, h, pt, conn, ring_a, ring_b, u_in, pp, p_energy, prec, vp, vs,
+        code = _loop(k0, k1, h, pt, conn, lst, lpar, lzs, u_in, pp, p_energy, prec, vp, vs,
                      dead, vrec, tk, tvol, trec, cports, cst, cgeo, cterms, carea, cend,
                      cbound, cflows, n_samples, n_sub, dt, crec, csa, csb, port_rec)
         if code >= 0:

@@ -38,7 +38,7 @@ from ..errors import ConfigError
 
 _TOP_KEYS = {"name", "description", "source", "model", "exchange_step", "duration",
              "initial_pressure", "fluid", "components", "lines", "signals", "effects",
-             "metrics", "servo", "notes"}
+             "metrics", "servo", "notes", "fractional_delays"}
 
 
 @dataclass

@@ -169,6 +169,11 @@ def build_rig(cfg: RigConfig) -> Rig:
         attached.append((eff, names[0]))
 
     hose_effects = [e for e, t in attached if t == "hose"]
+    friction = [e.hose_friction() for e in hose_effects if hasattr(e, "hose_friction")]
+    fractional = cfg.get("fractional_delays", True)
+    if not isinstance(fractional, bool):
+        raise ConfigError(f"fractional_delays must be true or false, got {fractional!r}",
+                          source=src, key="fractional_delays")
     connections: list[Connection] = []
     used: set[tuple[str, str]] = set()
     for i, entry in enumerate(cfg.get("lines") or []):
@@ -203,10 +208,18 @@ def build_rig(cfg: RigConfig) -> Rig:
             be = fluid.bulk_modulus
             for eff in hose_effects:
                 be = eff.apply_hose_bulk_modulus(be, bore)
-            line = tlm.hose(name, num("length", 1.0, "m"), bore, fluid.density, be, h)
+            f_r, f_f = friction[0] if friction else (1.0, 1.0)
+            try:
+                line = tlm.hose(name, num("length", 1.0, "m"), bore, fluid.density, be, h,
+                                fractional=fractional,
+                                viscosity=fluid.kinematic_viscosity if friction else None,
+                                resistance_factor=f_r, frequency_factor=f_f)
+            except ValueError as exc:
+                raise ConfigError(str(exc), source=src, key=f"lines[{i}]") from None
             init = p0
         elif kind == "rod":
-            line = tlm.rod_link(name, num("length", 0.5, "m"), num("diameter", 0.05, "m"), h)
+            line = tlm.rod_link(name, num("length", 0.5, "m"), num("diameter", 0.05, "m"), h,
+                                fractional=fractional)
             init = 0.0
         else:
             raise ConfigError(f"unknown line kind {kind!r}; hose or rod", source=src,

@@ -2,9 +2,11 @@
 
 Semantics (the ROS graph follows the same rules, so both give the same numbers):
 
-- At step k (interval ``[t_k, t_k + h]``), a port's wave is ``c = e - Zc*f`` of the port at
+- At step k (interval ``[t_k, t_k + h]``), a port's wave is ``c = e - Zs*f`` of the port at
   the other end of its line, as that end left it at the end of step ``k - n`` (n = the line's
-  delay in exchange steps; before the start, the quiescent initial state).
+  whole delay steps; before the start, the quiescent initial state), interpolated with step
+  ``k - n - 1`` for the fractional part of the delay and filtered by the wall friction
+  (``physics.line``: ``half_arrive`` / ``half_push``, the kernels every loop calls).
 - A scalar signal reaches its destination one exchange step late (the value its source wrote
   at the end of step k-1). A high-rate (``samples``) signal is consumed in the same step by a
   sink (the transducer), which is stepped after its source.
@@ -22,13 +24,13 @@ from __future__ import annotations
 import os
 import sys
 import time
-from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..errors import ConfigError
+from ..physics.line import line_arrive, line_push
 from . import compiled
 from .config import RigConfig
 from .rig import Rig, build_rig
@@ -116,14 +118,13 @@ def run(
                 if rig.components[n].deferrable and n not in referenced and not stream]
     comps = [rig.components[n] for n in _order(rig) if rig.components[n] not in deferred]
 
-    # line ends: for each port, a queue of the far end's outgoing waves (oldest first)
+    # lines: the state of both directions (physics.line: ring, fractional delay, friction)
     feeds = []
     for con in rig.connections:
         pa, pb = rig.port(con.a), rig.port(con.b)
-        n = con.line.delay_steps
-        qa = deque([pb.wave_out()] * n, maxlen=n)  # what reaches a
-        qb = deque([pa.wave_out()] * n, maxlen=n)
-        feeds.append((pa, pb, qa, qb))
+        zs = con.line.zs
+        st, par = con.line.state(pb.e - zs * pb.f, pa.e - zs * pa.f)
+        feeds.append((pa, pb, st, par, zs))
     scalar = [(rig.components[s.src[0]].outputs, s.src[1], rig.components[s.dst[0]].inputs,
                s.dst[1]) for s in rig.signals if not s.samples]
     sampled = [(rig.components[s.src[0]].samples, s.src[1],
@@ -177,9 +178,8 @@ def run(
     report_every = max(1, n_steps // 20)
     for k in range(n_steps):
         t = k * h
-        for pa, pb, qa, qb in feeds:
-            pa.c = qa[0]
-            pb.c = qb[0]
+        for pa, pb, st, par, _ in feeds:
+            pa.c, pb.c = line_arrive(st, par, k)
         for src, skey, dst, dkey in scalar:
             dst[dkey] = src[skey]
         for step, feeds_in in steppers:
@@ -188,9 +188,8 @@ def run(
             step(t, h)
         for src, skey, _, _, chunks in deferred_feeds:
             chunks.append(src[skey])
-        for pa, pb, qa, qb in feeds:  # Port.wave_out, inlined (the hot loop)
-            qa.append(pb.e - pb.zc * pb.f)
-            qb.append(pa.e - pa.zc * pa.f)
+        for pa, pb, st, par, zs in feeds:
+            line_push(st, par, k, pa.e, pa.f, pb.e, pb.f, zs)
         snapshot()
         for chunks, comp_samples, key in streams:
             chunks.append(comp_samples[key])

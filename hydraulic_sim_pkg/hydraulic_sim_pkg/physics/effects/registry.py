@@ -36,6 +36,7 @@ _BUILTIN = {
     "valve_overlap": "valve_overlap",
     "entrained_air": "entrained_air",
     "hose_compliance": "hose_compliance",
+    "line_friction": "line_friction",
     "telescopic_coupling": "telescopic_coupling",
     "end_cushion": "end_cushion",
     "sensor_offset": "sensor_offset",
