@@ -26,6 +26,7 @@ EFFECTS = [
     ("telescopic_coupling", {}),
     ("oil_temperature", {"temperature": 330.0}),
     ("hose_compliance", {"wall_modulus": 1e8}),
+    ("line_friction", {"resistance_factor": 2.0}),
     ("entrained_air", {"air_fraction": 0.02}),
     ("lugre_friction", {}),
     ("stribeck_friction", {}),

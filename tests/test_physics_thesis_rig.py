@@ -44,9 +44,13 @@ def frictionless_mid():
 def loaded_mid():
     """8 s against a 10 kN load (20 bar at port A): the compression term is 0.35 % of the
     inflow, so a 0.1 % check sees it. Viscous friction damps the breakaway lurch, which
-    without any damping drops chamber B to the vapour pressure for a moment."""
+    without any damping drops chamber B to the vapour pressure for a moment; so does the
+    water hammer in the 1.5 m B hose at its true transit time (1.46 ms; it cavitated at
+    h = 1e-4 and only the delay rounded to 1 ms at h = 1 ms hid it), so the hoses have their
+    wall friction (line_friction), which keeps B above 0.45 bar."""
     res = run(load_config(RIG, ["coulomb_friction.enabled=false",
                                 "viscous_friction.enabled=true",
+                                "line_friction.enabled=true",
                                 "cylinder.load_force=-10000"]), duration=8.0)
     return res
 

@@ -52,13 +52,17 @@ Control 116 (1994), whose distributed-friction TLM is Hopsan's ``HydraulicHose``
 
        Gamma(s) = (s / a) / sqrt(1 - 2 I1(k) / (k I0(k))),    k = r sqrt(s / nu)
 
-   gives the attenuation per pass ``A(omega) = Re Gamma(j omega) L``. Each arriving wave
-   goes through Krus' first-order lead-lag ``H(s) = (1 + s/W2) / (1 + s/W1)`` with
-   ``W1 = 1 / (kappa T)``, ``kappa = 1.25`` (Krus et al.): gain 1 in steady state (the steady
-   drop stays ``R Q``), falling to ``W1/W2`` at high frequency. ``W2`` is set so that at the
-   line's first quarter-wave frequency ``omega_1 = pi / (2 T)`` the filter takes
-   ``f_F * (A(omega_1) - R_lam / (2 Zc))``, the part of the laminar attenuation that the
-   steady resistance does not already give. It is discretised with Tustin's rule prewarped
+   and so the decay of the line's first (quarter-wave) mode: the root ``s1 = -sigma1 + j w``
+   of ``cosh(Gamma(s) L) = 0`` (a line from a stiff volume to a closed end), which loses
+   ``sigma1 T`` [Np] per pass. Each arriving wave goes through Krus' first-order lead-lag
+   ``H(s) = (1 + s/W2) / (1 + s/W1)`` with ``W1 = 1 / (kappa T)``, ``kappa = 1.25`` (Krus et
+   al.): gain 1 in steady state (the steady drop stays ``R Q``), falling to ``W1/W2`` at high
+   frequency. ``W2`` is set so that at the quarter-wave frequency ``omega_1 = pi / (2 T)``
+   the filter takes ``f_F * (sigma1 T - R_lam / (2 Zc))``, the part of the laminar mode
+   damping that the steady resistance does not already give, less what the linear
+   interpolation of the
+   fractional delay already takes there (at coarse steps the interpolation alone may damp
+   more than the wall: then the filter is off). It is discretised with Tustin's rule prewarped
    at ``omega_1`` (so its gain there is exact; ``|H| <= 1`` at every frequency, so it is
    passive), and its low-frequency group delay is taken off the ring delay, so the hose
    keeps its capacitance. ``f_R`` (``resistance_factor``) and ``f_F``
@@ -240,25 +244,59 @@ def laminar_attenuation(omega: float, length: float, radius: float, nu: float,
     return complex((s / a) / np.sqrt(1.0 - 2.0 * ratio / k) * length)
 
 
-def friction_filter(zc: float, r_lam: float, resistance_factor: float,
-                    frequency_factor: float, t_line: float, h: float, length: float,
-                    radius: float, nu: float, a: float) -> tuple[float, float, float]:
-    """(b0, b1, a1) of the wall-friction lead-lag (module docstring, part 2)."""
-    w1_t = max(t_line, h)
-    omega1 = math.pi / (2.0 * w1_t)
-    lam = laminar_attenuation(omega1, length, radius, nu, a).real
-    steady = 0.5 * math.log((zc + r_lam / 2.0) / (zc - r_lam / 2.0))
-    target = frequency_factor * max(0.0, lam - steady)
-    if target <= 0.0:
-        return 1.0, 0.0, 0.0
-    w1 = 1.0 / (KAPPA * w1_t)
-    x2 = (omega1 / w1) ** 2
-    g2 = (math.exp(-2.0 * target) * (1.0 + x2) - 1.0) / x2  # |H(j w1)| = exp(-target)
-    g = math.sqrt(max(g2, 1e-6))
-    w2 = w1 / g
-    kk = omega1 / math.tan(omega1 * h / 2.0)  # Tustin, prewarped at omega1
-    den = 1.0 + kk / w1
-    return (1.0 + kk / w2) / den, (1.0 - kk / w2) / den, (1.0 - kk / w1) / den
+def quarter_wave_mode(length: float, radius: float, nu: float, a: float) -> complex:
+    """The first mode ``s1 = -sigma + j omega`` [1/s] of a laminar line from a stiff volume
+    to a closed end: the root of ``cosh(Gamma(s) L) = 0`` next to ``j pi a / (2 L)``
+    (complex Newton iteration on ``Gamma(s) L = j pi / 2``)."""
+    s = 0.5j * math.pi * a / length
+    for _ in range(30):
+        f = laminar_attenuation(s / 1j, length, radius, nu, a) - 0.5j * math.pi
+        ds = 1e-7 * abs(s)
+        slope = (laminar_attenuation((s + ds) / 1j, length, radius, nu, a)
+                 - laminar_attenuation(s / 1j, length, radius, nu, a)) / ds
+        step = f / slope
+        s -= step
+        if abs(step) < 1e-10 * abs(s):
+            break
+    return s
+
+
+def interpolation_attenuation(frac: float, omega: float, h: float) -> float:
+    """Attenuation [Np] of the linear interpolator ``(1 - frac) + frac z^-1`` at ``omega``."""
+    gain2 = 1.0 - 2.0 * frac * (1.0 - frac) * (1.0 - math.cos(omega * h))
+    return -0.5 * math.log(gain2)
+
+
+def friction_filter(zc: float, r_lam: float, frequency_factor: float, t_line: float,
+                    h: float, length: float, radius: float, nu: float, a: float,
+                    frac: float = 0.0) -> tuple[tuple[float, float, float], float]:
+    """The wall-friction lead-lag (module docstring, part 2): its (b0, b1, a1), and the delay
+    [exchange steps] the ring and the interpolation must have for the first mode to ring at
+    the laminar line's frequency. ``frac``: the interpolation's fraction (its attenuation at
+    the mode frequency is taken off the filter's)."""
+    omega0 = math.pi / (2.0 * t_line)
+    s1 = quarter_wave_mode(length, radius, nu, a)
+    steady = 0.5 * math.log((zc + r_lam / 2.0) / (zc - r_lam / 2.0))  # per pass [Np]
+    excess = max(0.0, -s1.real * t_line - steady)
+    omega_t = omega0 + frequency_factor * (s1.imag - omega0)  # the mode to reproduce
+    if t_line < h:  # lengthened to one step: its own quarter-wave frequency
+        omega_t = math.pi / (2.0 * h)
+    target = frequency_factor * excess - interpolation_attenuation(frac, omega_t, h)
+    filt = (1.0, 0.0, 0.0)
+    if target > 0.0:
+        w1 = 1.0 / (KAPPA * max(t_line, h))
+        x2 = (omega_t / w1) ** 2
+        g2 = (math.exp(-2.0 * target) * (1.0 + x2) - 1.0) / x2  # |H(j w_t)| = exp(-target)
+        w2 = w1 / math.sqrt(max(g2, 1e-6))
+        kk = omega_t / math.tan(omega_t * h / 2.0)  # Tustin, prewarped at omega_t
+        den = 1.0 + kk / w1
+        filt = ((1.0 + kk / w2) / den, (1.0 - kk / w2) / den, (1.0 - kk / w1) / den)
+    if t_line < h:
+        return filt, 1.0
+    z = complex(math.cos(omega_t * h), -math.sin(omega_t * h))  # z^-1 at omega_t
+    lag = -math.atan2(((filt[0] + filt[1] * z) / (1.0 + filt[2] * z)).imag,
+                      ((filt[0] + filt[1] * z) / (1.0 + filt[2] * z)).real)
+    return filt, (0.5 * math.pi - lag) / (omega_t * h)
 
 
 def hose(name: str, length: float, bore: float, density: float, bulk_modulus: float,
@@ -285,9 +323,15 @@ def hose(name: str, length: float, bore: float, density: float, bulk_modulus: fl
     if r / 2.0 >= 0.5 * zc:
         raise ValueError(f"hose {name}: steady resistance {r:.3g} Pa s/m^3 is not small "
                          f"against the line impedance {zc:.3g} (a capillary, not a hose)")
-    filt = friction_filter(zc, r_lam, resistance_factor, frequency_factor, t_phys, h, length,
-                           bore / 2.0, viscosity, a)
-    n, frac, notes = _split_delay(name, t_phys, h, fractional, _group_delay(*filt))
+    frac = 0.0
+    for _ in range(3):  # the filter's attenuation depends on the interpolation, and back
+        filt, delay = friction_filter(zc, r_lam, frequency_factor, t_phys, h, length,
+                                      bore / 2.0, viscosity, a, frac)
+        n, frac, notes = _split_delay(name, t_phys, h, fractional, t_phys / h - delay)
+    volume = (n + frac + _group_delay(*filt)) * h / t_phys
+    if abs(volume - 1.0) > 1e-3:
+        notes = [*notes, f"holds {volume:.4g} times the hose's oil at low frequency (the "
+                 "friction filter's delay)"]
     return Line(name, zc + r / 2.0, n, t_phys, frac, zc - r / 2.0, filt, r, h, notes)
 
 
