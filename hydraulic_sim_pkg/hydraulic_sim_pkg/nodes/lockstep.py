@@ -9,7 +9,9 @@ topology off ``rig.connections`` / ``rig.signals`` (``nodes.plan``). Per exchang
 publishes one ``sensor_msgs/JointState`` per component on ``<component>/ports`` (plus the
 high-rate batches a remote node consumes, the transducer's FluidPressure, the valve command
 and ``/clock`` if it is the clock master) and takes its neighbours' messages raw from an
-rclpy wait set, no executor in the loop. The node owns no equation: ``Component.step`` does.
+rclpy wait set, no executor in the loop. The node owns no equation: ``Component.step`` does,
+and each line end's incoming direction is stepped by ``physics.line``'s kernels from the far
+port's (e, f) (fractional delay, wall friction), as in the in-process loops.
 
 Modes: as fast as possible (default), or ``realtime:=true``: the clock master publishes the
 wall time of sim time 0 on ``lockstep/start`` and every node publishes step ``j`` not before

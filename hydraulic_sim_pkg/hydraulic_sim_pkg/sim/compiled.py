@@ -5,7 +5,8 @@ nodes step them one exchange step at a time. An in-process run of a network buil
 the common components (command, fixed pump with relief, 4/3 valve, tank, cylinder with
 built-in effects, transducer) spends most of its time in Python's per-step overhead
 (~45 us/step for six components), so this module runs the same lockstep loop
-(``sim.runner``: line waves delayed ``n`` exchange steps, scalar signals one step late) with
+(``sim.runner``: every line stepped by the kernels of ``physics.line``, ``half_arrive`` and
+``half_push``, which the Python loop and the nodes call too; scalar signals one step late) with
 the pump, valve and tank steps transcribed operation for operation and the cylinder's own
 compiled kernel (``physics.kernels.cylinder_substeps``), the orifice law
 (``physics.orifice.orifice_flow``) and the motor ramp (``physics.pump._ramp_mean``) called
