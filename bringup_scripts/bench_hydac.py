@@ -1,10 +1,14 @@
 #!/usr/bin/env python3
-"""Benchmark the HYDAC reader beside pandas.read_csv on a 60 s, 4-channel, 10 kHz export.
+"""Benchmark the HYDAC writer and reader on a 60 s, 4-channel, 10 kHz export.
 
-Writes the export once (2.4 million channel values plus the time column, decimal comma,
-';'), then in the same run times ``read_hydac`` and ``pandas.read_csv`` given the dialect
-(best of ``--repeat``), and prints seconds, MB/s and the ratio. Targets: under 1 s and no
-more than 1.5x pandas' time. pandas is needed for this script only (requirements.txt).
+Writer: the same export (2.4 million channel values plus the time column, decimal comma,
+';') written by the Python formatter (``engine="python"``, the writer before the compiled
+one) and by the compiled formatter (``engine="auto"``), in the same run, both files checked
+equal byte for byte; target: the compiled writer at least 10x faster. The same for a
+clock-time export (``Time`` = ``hh:mm:ss,ffff``, tab-separated UTF-16).
+Reader: ``read_hydac`` beside ``pandas.read_csv`` given the dialect (best of ``--repeat``),
+seconds, MB/s and the ratio; targets: under 1 s and no more than 1.5x pandas' time; and the
+clock-time export read back. pandas is needed for this script only (requirements.txt).
 
     python bringup_scripts/bench_hydac.py [--seconds 60] [--rate 10000] [--repeat 3]
 """
@@ -15,6 +19,7 @@ import argparse
 import sys
 import tempfile
 import time
+from datetime import datetime
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +28,9 @@ from hydraulic_sim_pkg.io.hydac_model import Dialect
 from hydraulic_sim_pkg.io.hydac_writer import ChannelSpec, write_hydac
 
 
-def make_export(path: Path, seconds: float, rate: float) -> tuple[int, int]:
+def make_export(
+    path: Path, seconds: float, rate: float, engine: str = "auto", dialect: Dialect | None = None
+) -> tuple[int, int]:
     """Write the benchmark file; returns (rows, header lines before the column header)."""
     n = round(seconds * rate)
     t = np.arange(n) / rate
@@ -37,10 +44,12 @@ def make_export(path: Path, seconds: float, rate: float) -> tuple[int, int]:
             "Q", "l/min", 1e-4 * np.cos(t) + rng.normal(0, 1e-6, n), logger_id="D", decimals=3
         ),
     ]
-    write_hydac(path, t, chans, dialect=Dialect(), time_decimals=4)
-    with open(path, encoding="utf-8") as fh:
+    d = dialect or Dialect()
+    write_hydac(path, t, chans, dialect=d, time_decimals=4, engine=engine,
+                start_time=datetime(2024, 5, 24, 9, 26, 53))
+    with open(path, encoding=d.encoding) as fh:
         for k, line in enumerate(fh):
-            if line.startswith("Time ["):
+            if line.startswith("Time"):
                 return n, k
     raise RuntimeError("no column header written")
 
@@ -67,13 +76,32 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "bench.csv"
-        t0 = time.perf_counter()
-        rows, skip = make_export(path, args.seconds, args.rate)
+        slow_path = Path(tmp) / "python" / "bench.csv"
+        slow_path.parent.mkdir()
+        t_slow, _ = best(lambda: make_export(slow_path, args.seconds, args.rate, "python"), 1)
+        t_first, _ = best(lambda: make_export(path, args.seconds, args.rate), 1)
+        t_fast, (rows, skip) = best(lambda: make_export(path, args.seconds, args.rate),
+                                    args.repeat)
         size_mb = path.stat().st_size / 1e6
-        print(
-            f"export: {rows} rows x 4 channels ({rows * 4} values), {size_mb:.1f} MB, "
-            f"written in {time.perf_counter() - t0:.2f} s"
-        )
+        same = path.read_bytes() == slow_path.read_bytes()
+        print(f"export: {rows} rows x 4 channels ({rows * 4} values), {size_mb:.1f} MB")
+        print(f"writer, Python formatter (before): {t_slow:.2f} s")
+        print(f"writer, compiled formatter:        {t_fast:.2f} s  ({t_slow / t_fast:.1f}x, "
+              f"same bytes: {same}; target >= 10x: {'met' if t_slow / t_fast >= 10 else 'MISSED'})")
+        print(f"  its first call in this process:  {t_first:.2f} s  ({t_slow / t_first:.1f}x; "
+              "includes numba's one-time start-up, paid once by any compiled code)")
+        clock = Dialect(encoding="utf-16", separator="\t", decimal=".", time_format="clock")
+        clock_path = Path(tmp) / "clock.txt"
+        slow_clock = Path(tmp) / "python" / "clock.txt"
+        tc_slow, _ = best(lambda: make_export(slow_clock, args.seconds, args.rate, "python",
+                                              clock), 1)
+        tc_fast, _ = best(lambda: make_export(clock_path, args.seconds, args.rate, "auto",
+                                              clock), 1)
+        same_c = clock_path.read_bytes() == slow_clock.read_bytes()
+        tc_read, mc = best(lambda: read_hydac(clock_path), 1)
+        print(f"clock-time export (UTF-16, tab): written {tc_slow:.2f} s -> {tc_fast:.2f} s "
+              f"({tc_slow / tc_fast:.1f}x, same bytes: {same_c}); read {tc_read:.2f} s")
+        same = same and same_c and mc.n_samples == rows  # type: ignore[attr-defined]
         t_ours, m = best(lambda: read_hydac(path), args.repeat)
         t_pd, df = best(
             lambda: pd.read_csv(
@@ -96,7 +124,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"ratio read_hydac / pandas: {ratio:.2f}  values agree: {ok}")
     target = t_ours < 1.0 and ratio <= 1.5
     print(f"target (< 1 s and <= 1.5x pandas): {'met' if target else 'MISSED'}")
-    return 0 if ok else 1
+    return 0 if ok and same else 1
 
 
 if __name__ == "__main__":

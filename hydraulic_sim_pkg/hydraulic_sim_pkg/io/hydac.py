@@ -9,6 +9,10 @@ decimals; anything it does not take (exponents, spaces, any doubt) goes to the g
 path: decimal commas become points (``bytes.translate``) and ``numpy.loadtxt`` parses the
 whole chunk at once. Only when a chunk fails is it walked line by line, to name the line.
 
+A clock-time column (``09:26:53.0001``) is read as three more numeric fields (``:`` taken
+for the separator) and continues past midnight on the next day; double quotes around
+fields are checked (each opens or closes a field) and removed before parsing.
+
 Bad input ends in :class:`LoggerFileError` (file, line, what was expected), never in
 silently wrong numbers. The one repair made, and listed in ``Measurement.repairs``: a last
 line without a line end (a recording cut off while writing) is dropped, since its last
@@ -93,8 +97,11 @@ class HydacFile:
         self._numeric_cols = (
             ncols if d.time_format in ("s", "ms") else ncols - self.header.time_columns
         )
+        if d.time_format == "clock":  # hh:mm:ss read as three numeric fields (':' -> separator)
+            self._numeric_cols = ncols + 2
         allowed = b"0123456789+-eE \r\n" + self._sep + d.decimal.encode() + d.thousands.encode()
-        self._allowed = allowed
+        self._allowed = allowed + (b":" if d.time_format == "clock" else b"")
+        self._colon_table = bytes.maketrans(b":", self._sep)
         self._dec_table = bytes.maketrans(b",", b".") if d.decimal == "," else None
         if d.thousands:
             t, dm = re.escape(d.thousands.encode()), re.escape(d.decimal.encode())
@@ -108,7 +115,9 @@ class HydacFile:
         ]
         self._offsets = [units.to_si(0.0, c.unit) for c in self.header.channels]
         self._time_scale = 1e-3 if d.time_format == "ms" else 1.0
-        self._absolute_time = d.time_format in ("datetime", "date+time")
+        self._absolute_time = d.time_format in ("clock", "datetime", "date+time")
+        self._clock_last: float | None = None  # clock column: the last clock time read [s]
+        self._clock_days = 0  # midnights passed
         self._ref_ordinal: int | None = None  # date of the first sample (date/time columns)
         self._t0: float | None = None  # its seconds after that midnight
 
@@ -208,11 +217,16 @@ class HydacFile:
         d = self.dialect
         nt = self.header.time_columns
         time_s: np.ndarray | None = None
+        original = buf
+        if d.quote or b'"' in buf:
+            buf = self._unquote(buf, first_line)
         numeric = buf
+        rows = buf.count(b"\n")
+        if d.time_format == "clock":
+            return self._parse_clock(buf, rows, first_line, original)
         if d.time_format in ("datetime", "date+time"):
             time_s, numeric = self._split_datetime(buf, first_line)
-        rows = buf.count(b"\n")
-        arr = self._parse_numeric(numeric, rows, first_line, buf)
+        arr = self._parse_numeric(numeric, rows, first_line, original)
         if time_s is None:
             time_s = arr[:, 0] * self._time_scale
             values = arr[:, nt:]
@@ -220,9 +234,99 @@ class HydacFile:
             values = arr
         return np.ascontiguousarray(time_s), np.array(values, dtype=np.float64, order="F")
 
+    def _unquote(self, buf: bytes, first_line: int) -> bytes:
+        """``buf`` without the double quotes around its fields.
+
+        Every quote must open a field (after a separator or at a line start) or close one
+        (before a separator or the line end), as many opening as closing; anything else is
+        named with its line by the line walk.
+        """
+        sep = self._sep
+        quotes = buf.count(b'"')
+        opening = buf.count(sep + b'"') + buf.count(b'\n"') + buf.startswith(b'"')
+        closing = buf.count(b'"' + sep) + buf.count(b'"\n') + buf.count(b'"\r\n')
+        if quotes != opening + closing or opening != closing:
+            self._locate_error(buf, first_line)
+            raise LoggerFileError(
+                f"lines {first_line}-{first_line + buf.count(b'\n') - 1}: unbalanced double "
+                "quotes (expected each field either in quotes or not)",
+                path=self.path,
+                line=first_line,
+            )
+        return buf.replace(b'"', b"")
+
+    def _parse_clock(
+        self, buf: bytes, rows: int, first_line: int, original: bytes
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Lines ``hh:mm:ss.ffff;values...``: (time [s after the first date's midnight], values).
+
+        Fast path: ``:`` becomes the separator and the clock three numeric fields. Where that
+        does not parse (a clock written with another decimal mark than the values, a clock
+        without seconds), each clock is read on its own (:func:`clock_seconds`).
+        """
+        arr = None
+        numeric = buf.translate(self._colon_table)
+        if not numeric.translate(None, self._allowed) and self._bad_grouping is None:
+            arr = parse_numeric(numeric, self.dialect.separator, self.dialect.decimal,
+                                self._numeric_cols)
+        if arr is not None:
+            hh, mm, ss = arr[:, 0], arr[:, 1], arr[:, 2]
+            bad = ~((hh >= 0) & (hh < 24) & (hh == np.floor(hh)) & (mm >= 0) & (mm < 60)
+                    & (mm == np.floor(mm)) & (ss >= 0) & (ss < 61))
+            if bad.any():
+                arr = None  # the line walk names the line
+            else:
+                clock = hh * 3600.0 + mm * 60.0 + ss
+                values = arr[:, 3:]
+        if arr is None:
+            clock, rest = self._split_clock(buf, first_line)
+            values = self._parse_numeric(rest, rows, first_line, original,
+                                         len(self.header.channels))
+        return self._unwrap_midnight(clock), np.array(values, dtype=np.float64, order="F")
+
+    def _split_clock(self, buf: bytes, first_line: int) -> tuple[np.ndarray, bytes]:
+        """The clock column [s after midnight] and the numeric rest, line by line."""
+        sep = self.dialect.separator
+        text = buf.decode("utf-8", "replace")
+        clock = np.empty(text.count("\n"), dtype=np.float64)
+        rest: list[str] = []
+        for k, line in enumerate(text.splitlines()):
+            cell, found, tail = line.partition(sep)
+            if not found:
+                self._locate_error(buf, first_line)
+            try:
+                clock[k] = clock_seconds(cell)
+            except ValueError as exc:
+                raise LoggerFileError(
+                    f"clock time {cell.strip()!r} in column 'time': {exc} (expected "
+                    "hh:mm:ss.ffff, a time of day)",
+                    path=self.path,
+                    line=first_line + k,
+                ) from None
+            rest.append(tail)
+        return clock, ("\n".join(rest) + "\n").encode("utf-8")
+
+    def _unwrap_midnight(self, clock: np.ndarray) -> np.ndarray:
+        """Clock times [s of day] as seconds after the first day's midnight.
+
+        A clock that steps back by more than 12 h has passed midnight (a day is added from
+        there on); a smaller step back stays and is refused as time going back.
+        """
+        prev = np.empty_like(clock)
+        prev[0] = clock[0] if self._clock_last is None else self._clock_last
+        prev[1:] = clock[:-1]
+        wraps = np.cumsum(clock - prev < -43200.0)
+        time_s = clock + 86400.0 * (self._clock_days + wraps)
+        self._clock_days += int(wraps[-1]) if wraps.size else 0
+        self._clock_last = float(clock[-1]) if clock.size else self._clock_last
+        return time_s
+
     def _parse_numeric(
-        self, numeric: bytes, rows: int, first_line: int, original: bytes
+        self, numeric: bytes, rows: int, first_line: int, original: bytes,
+        ncols: int | None = None,
     ) -> np.ndarray:
+        """``rows`` lines of ``ncols`` numbers (default: the file's numeric columns)."""
+        ncols = self._numeric_cols if ncols is None else ncols
         ok = not numeric.translate(None, self._allowed)
         if ok and self._bad_grouping is not None:
             ok = self._bad_grouping.search(numeric) is None
@@ -230,9 +334,7 @@ class HydacFile:
                 numeric = numeric.replace(self.dialect.thousands.encode(), b"")
         arr = None
         if ok:
-            arr = parse_numeric(
-                numeric, self.dialect.separator, self.dialect.decimal, self._numeric_cols
-            )
+            arr = parse_numeric(numeric, self.dialect.separator, self.dialect.decimal, ncols)
         if ok and arr is None:
             if self._dec_table is not None:
                 numeric = numeric.translate(self._dec_table)
@@ -246,11 +348,11 @@ class HydacFile:
                 )
             except ValueError:
                 arr = None
-        if arr is None or arr.shape != (rows, self._numeric_cols) or not np.isfinite(arr).all():
+        if arr is None or arr.shape != (rows, ncols) or not np.isfinite(arr).all():
             self._locate_error(original, first_line)
             raise LoggerFileError(  # the line walk found nothing: still refuse the chunk
                 f"lines {first_line}-{first_line + rows - 1} cannot be parsed as "
-                f"{self._numeric_cols} numbers per line",
+                f"{ncols} numbers per line",
                 path=self.path,
                 line=first_line,
             )
@@ -313,7 +415,31 @@ class HydacFile:
                 )
             first = 0 if d.time_format in ("s", "ms") else self.header.time_columns
             for col in range(first, self._ncols):
-                self._check_cell(cells[col].strip(), names[col], lineno)
+                self._check_cell(self._field(cells[col], names[col], lineno), names[col], lineno)
+            if d.time_format == "clock":
+                try:
+                    clock_seconds(self._field(cells[0], names[0], lineno))
+                except ValueError as exc:
+                    raise LoggerFileError(
+                        f"clock time {cells[0].strip()!r} in column 'time': {exc} (expected "
+                        "hh:mm:ss.ffff, a time of day)",
+                        path=self.path,
+                        line=lineno,
+                    ) from None
+
+    def _field(self, cell: str, name: str, lineno: int) -> str:
+        """A cell without its surrounding blanks and double quotes (misplaced quotes refused)."""
+        text = cell.strip()
+        if len(text) >= 2 and text[0] == text[-1] == '"':
+            text = text[1:-1].strip()
+        if '"' in text:
+            raise LoggerFileError(
+                f"misplaced double quote in {cell.strip()!r} in column {name!r} (expected "
+                'a field either in quotes, "12,5", or not)',
+                path=self.path,
+                line=lineno,
+            )
+        return text
 
     def _check_cell(self, cell: str, name: str, lineno: int) -> None:
         d = self.dialect
@@ -450,7 +576,7 @@ class HydacFile:
         ]
         period = self._sample_period(time)
         start = self.header.start_time
-        if self.dialect.time_format in ("datetime", "date+time"):
+        if self.dialect.time_format in ("clock", "datetime", "date+time"):
             start = self._first_stamp()
         return Measurement(
             path=self.path,
@@ -465,6 +591,15 @@ class HydacFile:
         )
 
     def _first_stamp(self) -> datetime | None:
+        if self.dialect.time_format == "clock" and self._t0 is not None:
+            start = self.header.start_time
+            if start is None:
+                return None
+            midnight = datetime(start.year, start.month, start.day)
+            # the header's start may be a moment before the first sample, across midnight
+            header_clock = (start - midnight).total_seconds()
+            day = 1 if header_clock - self._t0 > 43200.0 else 0
+            return midnight + timedelta(days=day, seconds=self._t0)
         if self._ref_ordinal is None or self._t0 is None:
             return None
         return datetime.fromordinal(self._ref_ordinal) + timedelta(seconds=self._t0)

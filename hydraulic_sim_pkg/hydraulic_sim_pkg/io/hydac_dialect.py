@@ -14,6 +14,10 @@ nothing is assumed. The layout this module recognises::
     0,0000;12,5;41,2                     <- data: one sample per line
     ...
 
+The time column is a number (``Time [s]``, ``Time [ms]``), a clock time (``Time`` with
+``09:26:53.0001``, the date in the header block's ``Start`` or ``Date``), a date and time
+(``Date/Time``) or two columns ``Date`` and ``Time``. Any field may be in double quotes.
+
 The order of detection: encoding (BOM, NUL pattern, strict UTF-8, else cp1252), the
 separator (the one of tab, ``;``, ``,`` that splits the column header and the first data
 lines into the same number of fields), the decimal mark and thousands separator (from the
@@ -439,6 +443,8 @@ def detect(
     data_lines = [ln for ln in lines[start : start + 4 * _VOTE_LINES] if ln.strip()][:_VOTE_LINES]
     if data_lines and not data_lines[-1].endswith("\n"):
         data_lines = data_lines[:-1] or data_lines
+    quote = any(c.strip().startswith('"') for ln in data_lines[:_MIN_DATA_LINES]
+                for c in ln.rstrip("\r\n").split(sep))
     # columns: time first, then channels
     first = names[0].casefold()
     _, first_name, first_unit = _split_unit(names[0])
@@ -447,7 +453,11 @@ def detect(
         first_name = names[0]
     first_cells = _cells(data_lines[0], sep)
     time_format: TimeFormat
-    if first_unit is not None and first_name.casefold() in _TIME_NAMES:
+    clock_unit = first_unit is None or not units.is_known(first_unit)  # e.g. [hh:mm:ss]
+    if (first_name.casefold() in _TIME_NAMES | _CLOCK_NAMES and clock_unit
+            and _CLOCK_ONLY.match(first_cells[0])):
+        time_format, time_columns, time_unit = "clock", 1, ""
+    elif first_unit is not None and first_name.casefold() in _TIME_NAMES:
         if not units.is_known(first_unit) or units.si_unit(first_unit) != "s":
             raise LoggerFileError(
                 f"time column {names[0]!r}: unit {first_unit!r} is not a time unit (s or ms)",
@@ -469,7 +479,8 @@ def detect(
     else:
         raise LoggerFileError(
             f"first column {names[0]!r} is not a time column (expected 'Time [s]', "
-            "'Time [ms]', 'Date/Time', or 'Date' and 'Time')",
+            "'Time [ms]', 'Time' with clock times hh:mm:ss.ffff, 'Date/Time', or 'Date' and "
+            "'Time')",
             path=path,
             line=header_line,
         )
@@ -563,7 +574,7 @@ def detect(
         start_clock = meaning["start_clock"][0]
     if start_date:
         date_cells.append((start_date, start_line))
-    if time_format != "s" and time_format != "ms":
+    if time_format in ("datetime", "date+time"):
         for k, ln in enumerate(data_lines[:_MIN_DATA_LINES]):
             date_cells.append((_split_datetime(_cells(ln, sep)[0])[0], start + k + 1))
     date_format = "%d.%m.%Y"
@@ -580,6 +591,10 @@ def detect(
             raise LoggerFileError(
                 f"start time {start_date} {start_clock}: {exc}", path=path, line=start_line
             ) from None
+
+    if time_format == "clock" and start_time is None:
+        notes.append("clock times without a date in the header block: the start time is "
+                     "unknown (time counts from the first sample)")
 
     period = None
     period_line = None
@@ -612,6 +627,7 @@ def detect(
         date_format=date_format,
         header_block=header_idx > 0,
         line_end=line_end,
+        quote=quote,
     )
     header = HeaderInfo(
         metadata=metadata,

@@ -13,8 +13,8 @@ from typing import Final, Literal
 
 import numpy as np
 
-TimeFormat = Literal["s", "ms", "datetime", "date+time"]
-TIME_FORMATS: Final[tuple[TimeFormat, ...]] = ("s", "ms", "datetime", "date+time")
+TimeFormat = Literal["s", "ms", "clock", "datetime", "date+time"]
+TIME_FORMATS: Final[tuple[TimeFormat, ...]] = ("s", "ms", "clock", "datetime", "date+time")
 
 # strftime patterns of the date formats a logger user can choose (HMG 3010 / 4000 settings)
 DATE_FORMATS: Final[tuple[str, ...]] = ("%d.%m.%Y", "%Y-%m-%d", "%m/%d/%Y", "%d/%m/%Y")
@@ -33,10 +33,13 @@ class Dialect:
     ``separator``: ``;``, ``,`` or ``\\t``. ``decimal``: ``.`` or ``,`` (never equal to the
     separator). ``thousands``: ``''`` (none), ``.``, ``,``, ``' '`` or ``'`` (never equal to
     the decimal mark). ``time_format``: ``s`` or ``ms`` (one numeric column, time since the
-    start), ``datetime`` (one column ``<date> <hh:mm:ss.ffff>``) or ``date+time`` (two
-    columns). ``date_format``: strftime pattern of the dates, one of :data:`DATE_FORMATS`.
+    start), ``clock`` (one column ``Time`` of clock times ``hh:mm:ss.ffff``, the date in the
+    header block, a clock running past midnight continuing on the next day), ``datetime``
+    (one column ``<date> <hh:mm:ss.ffff>``) or ``date+time`` (two columns).
+    ``date_format``: strftime pattern of the dates, one of :data:`DATE_FORMATS`.
     ``header_block``: key/value lines before the column header. ``line_end``: ``\\n`` or
-    ``\\r\\n``.
+    ``\\r\\n``. ``quote``: every field of the column header and the data is in double quotes
+    (``"12,5"``), as spreadsheet-style exports write them.
     """
 
     encoding: str = "utf-8"
@@ -47,6 +50,7 @@ class Dialect:
     date_format: str = "%d.%m.%Y"
     header_block: bool = True
     line_end: str = "\n"
+    quote: bool = False
 
     def __post_init__(self) -> None:
         if self.separator not in (";", ",", "\t"):
@@ -77,6 +81,7 @@ class Dialect:
             "date_format": self.date_format,
             "header_block": self.header_block,
             "line_end": {"\n": "LF", "\r\n": "CRLF"}[self.line_end],
+            "quote": self.quote,
         }
 
 
