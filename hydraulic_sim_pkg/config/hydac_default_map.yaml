@@ -12,3 +12,14 @@ channels:
 # When none of the channels above is in the file, its first pressure channel becomes this
 # signal (remove the key to make a missing channel an error instead).
 first_pressure: cylinder/port_a
+
+# The topic column: where `hydrig compare --model BAG` finds each rig signal in a bag the
+# node graph recorded (the topic contract, hydraulic_msgs_py/README.md). Alternatives in a
+# list, the first one in the bag is used; a 10 kHz raw batch only for a logger sampling at
+# 10 kHz (else the 1 kHz FluidPressure). `TOPIC:NAME` is entry NAME of a JointState.
+# `cylinder/port_a/pressure` and `valve/command` are also what `hydrig hydac to-bag` writes.
+topics:
+  cylinder/port_a: [sensor/samples/raw, sensor/pressure, cylinder/port_a/pressure]
+  cylinder/port_b: [cylinder/ports:p_b, cylinder/port_b/pressure]
+  cylinder/position: [cylinder/ports:x, cylinder/position]
+  valve/command: [command/ports:u, valve/command]

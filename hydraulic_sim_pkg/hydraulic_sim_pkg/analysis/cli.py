@@ -14,9 +14,10 @@ from . import ledger
 _MEASURED_HELP = "measured run: a HYDAC logger export (CSV/TXT) or a rosbag2 directory"
 
 
-def _common(p: argparse.ArgumentParser) -> None:
+def _common(p: argparse.ArgumentParser, config_required: bool = True) -> None:
     p.add_argument("--measured", required=True, metavar="FILE_OR_BAG", help=_MEASURED_HELP)
-    p.add_argument("--config", required=True, help="rig YAML of the model")
+    p.add_argument("--config", required=config_required, help="rig YAML of the model" + (
+        "" if config_required else " (re-simulated; with --model, beside the recorded run)"))
     p.add_argument("--map", metavar="MAP", help="channel map YAML for a logger file "
                    "(default: the reference rig's)")
     p.add_argument("--set", dest="overrides", action="append", default=[],
@@ -35,11 +36,27 @@ def register(sub: argparse._SubParsersAction) -> None:
         "compare", help="compare the model with a measured run",
         description="Replay the measured valve command into the model, align the time axes, "
         "and report per signal RMSE, NRMSE, fit %%, R^2, maximum error, timing figures, the "
-        "error per phase, and the failure windows with their signatures.",
-        epilog="example:\n  hydrig compare --measured bags/thesis_hidden_coupling.csv "
-        "--map bags/thesis_map.yaml --config hydraulic_sim_pkg/config/thesis_rig.yaml",
+        "error per phase, and the failure windows with their signatures. With --model BAG "
+        "the model's run is the one the node graph recorded (no --config needed): its topics "
+        "are mapped to the logger's channels (the channel map's 'topics' column), the two "
+        "time bases aligned (offset and clock drift found and reported), then compared the "
+        "same way; --model with --config puts the recorded and the re-simulated run side by "
+        "side in one report.",
+        epilog="examples:\n  hydrig compare --measured bags/thesis_hidden_coupling.csv "
+        "--map bags/thesis_hidden_coupling_map.yaml "
+        "--config hydraulic_sim_pkg/config/thesis_rig.yaml\n"
+        "  run_rig.sh hydraulic_sim_pkg/config/thesis_rig.yaml --record out/run1\n"
+        "  hydrig compare --model out/run1 --measured bags/thesis_hidden_coupling.csv "
+        "--map bags/thesis_hidden_coupling_map.yaml",
         formatter_class=argparse.RawDescriptionHelpFormatter)
-    _common(c)
+    _common(c, config_required=False)
+    c.add_argument("--model", metavar="BAG", help="the model's run as the node graph "
+                   "recorded it (a rosbag2), instead of or beside re-simulating --config")
+    c.add_argument("--time-offset", type=float, metavar="S", help="with --model: the model "
+                   "time of the logger's first sample, when a common event gives it (default: "
+                   "from the clocks or by cross-correlation); refined within a few samples")
+    c.add_argument("--no-drift", action="store_true", help="with --model: do not fit a "
+                   "clock drift between the bag and the logger")
     c.add_argument("--label", help="name of this model version in the report")
     c.set_defaults(func=cmd_compare)
     d = sub.add_parser(
@@ -135,6 +152,13 @@ def _print_compare(s: dict[str, Any]) -> None:
 
 
 def cmd_compare(args) -> int:
+    if args.model:
+        return cmd_compare_recorded(args)
+    if not args.config:
+        from ..errors import ConfigError
+
+        raise ConfigError("compare needs --config (the model to simulate) or --model BAG "
+                          "(the model's recorded run)", source="hydrig compare")
     cfg, measured = _load(args)
     out = Path(args.out)
     s = run_compare(measured, cfg, out, args.label or (", ".join(cfg.enabled_effects())
@@ -144,6 +168,45 @@ def cmd_compare(args) -> int:
         print()
     else:
         _print_compare(s)
+    return 0
+
+
+def cmd_compare_recorded(args) -> int:
+    """``compare --model BAG``: the recorded run, and the re-simulated one with --config."""
+    from .compare import CompareOptions
+    from .recorded import compare_recorded, load_logger
+    from .report import save_comparison
+
+    cfg = load_config(args.config, args.overrides) if args.config else None
+    logger = load_logger(args.measured, args.map)
+    out = Path(args.out)
+    comp = compare_recorded(args.model, logger, cfg, CompareOptions(rate=args.rate,
+                            check_step=False), args.map, offset=args.time_offset,
+                            drift=not args.no_drift)
+    s = comp.summary()
+    label = args.label or f"recorded run ({Path(args.model).name})"
+    save_comparison(out / f"compare-{s['config_hash']}.npz", comp, label)
+    ledger.append(out / "ledger.jsonl", "compare", {**ledger.compare_record(comp.metrics),
+                                                    "model_bag": str(args.model),
+                                                    "alignment": comp.metrics["alignment"]})
+    result: dict[str, Any] = {"recorded": s}
+    if cfg is not None:  # the re-simulated run beside it, on the same logger file
+        result["simulated"] = run_compare(logger.run, cfg, out, "re-simulated: " + (
+            ", ".join(cfg.enabled_effects()) or "base"), _options(args))
+    if args.json:
+        json.dump(result if cfg is not None else s, sys.stdout, indent=2, default=float)
+        print()
+        return 0
+    a = s["alignment"]
+    print(f"alignment: logger's first sample at model time {a['offset_s']:+.6f} s, logger "
+          f"clock {a['drift_ppm']:+.2f} ppm against the bag's ({a['method']}; model topics "
+          + ", ".join(f"{k} <- {v}" for k, v in a["topics"].items()) + ")")
+    _print_compare(s)
+    if cfg is not None:
+        print("beside it, the model re-simulated from the config:")
+        _print_compare(result["simulated"])
+        print(f"  recorded run {s['error']:.4g} against re-simulated "
+              f"{result['simulated']['error']:.4g} noise floors")
     return 0
 
 

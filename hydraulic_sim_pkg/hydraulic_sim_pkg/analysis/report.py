@@ -147,6 +147,19 @@ def write_report(out_dir: str | Path, output: str | Path | None = None) -> Path:
     css = ("body{font-family:sans-serif;max-width:1150px;margin:auto}table{border-collapse:"
            "collapse;font-size:13px}td,th{border:1px solid #ccc;padding:3px 6px;text-align:left}"
            "img{max-width:100%}")
+    # 5. recorded runs: how their time base was put on the logger's
+    rows = "".join(
+        f"<tr><td>{html.escape(meta['label'])}</td><td>{a['offset_s']:+.6f}</td>"
+        f"<td>{a['drift_ppm']:+.2f}</td><td>{html.escape(a['model_clock'])}</td>"
+        f"<td>{html.escape(a['method'])}</td><td>"
+        f"{html.escape(', '.join(f'{k} <- {v}' for k, v in a['topics'].items()))}</td></tr>"
+        for meta, _ in loaded if (a := meta.get("alignment")))
+    if rows:
+        parts.append("<h2>Recorded runs: the bag's time base on the logger's</h2><p>model time "
+                     "= offset + logger time x (1 - drift); drift: how much faster the "
+                     "logger's clock runs than the bag's</p><table><tr><th>run</th><th>offset "
+                     "[s]</th><th>drift [ppm]</th><th>bag clock</th><th>found by</th><th>"
+                     f"topics</th></tr>{rows}</table>")
     title = f"Model against measurement: {first_meta['measured']}"
     doc = (f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title)}"
            f"</title><style>{css}</style></head><body><h1>{html.escape(title)}</h1>"

@@ -6,6 +6,16 @@ The file (see ``config/hydac_default_map.yaml``, the reference rig's map)::
       P1: cylinder/port_a
       T: tank/temperature
     first_pressure: cylinder/port_a # optional: used when no listed channel is in the file
+    topics:                         # optional: rig signal -> bag topic(s) of the model's run
+      cylinder/port_a: [sensor/samples/raw, sensor/pressure]
+      valve/command: [command/ports:u, valve/command]
+
+``topics`` is the topic column: where ``hydrig compare --model BAG`` finds each rig signal in
+a bag the node graph recorded. A topic is written relative (as in the topic contract,
+``hydraulic_msgs_py``) and matches the bag's ``/<topic>`` or, for a namespaced rig, one
+``/<ns>/<topic>``; ``TOPIC:NAME`` reads entry ``NAME`` of a ``JointState`` topic (a scalar
+output such as ``x``, or a port's effort ``A.e``). A list gives alternatives, first found
+first. A map without ``topics`` takes the default map's.
 
 A listed channel that the file lacks is a :class:`ConfigError` naming the map and the key,
 unless no listed channel is present and ``first_pressure`` is set: then the file's first
@@ -29,7 +39,10 @@ from .hydac_model import Channel, Measurement
 __all__ = ["ChannelMap", "MappedChannel", "default_map_path", "load_channel_map", "map_channels"]
 
 _SIGNAL: Final = re.compile(r"^[a-z][a-z0-9_]*(?:/[a-z][a-z0-9_]*)*$")
-_TOP_KEYS: Final = frozenset({"channels", "first_pressure"})
+_TOP_KEYS: Final = frozenset({"channels", "first_pressure", "topics"})
+_TOPIC: Final = re.compile(
+    r"^/?[A-Za-z][A-Za-z0-9_]*(?:/[A-Za-z][A-Za-z0-9_]*)*(?::[A-Za-z0-9_.]+)?$"
+)
 
 
 @dataclass(frozen=True)
@@ -39,6 +52,7 @@ class ChannelMap:
     channels: dict[str, str] = field(default_factory=dict)
     first_pressure: str | None = None
     source: str = "<built-in>"
+    topics: dict[str, tuple[str, ...]] = field(default_factory=dict)  # signal -> topic[:name]
 
 
 @dataclass(frozen=True)
@@ -120,7 +134,31 @@ def load_channel_map(path: str | Path | None = None) -> ChannelMap:
         first = _signal(first, source, "first_pressure")
     if not channels and first is None:
         raise ConfigError("maps no channel (give 'channels' or 'first_pressure')", source=source)
-    return ChannelMap(channels=channels, first_pressure=first, source=source)
+    return ChannelMap(channels=channels, first_pressure=first, source=source,
+                      topics=_topics(data.get("topics"), source))
+
+
+def _topics(raw: object, source: str) -> dict[str, tuple[str, ...]]:
+    """The ``topics`` column: rig signal -> bag topics (``topic`` or ``topic:entry``)."""
+    if raw is None:
+        return {}
+    if not isinstance(raw, dict):
+        raise ConfigError("expected a mapping rig signal -> bag topic(s)", source=source,
+                          key="topics")
+    out: dict[str, tuple[str, ...]] = {}
+    for key, value in raw.items():
+        name = f"topics.{key}"
+        signal = _signal(key, source, name)
+        items = value if isinstance(value, list) else [value]
+        if not items or not all(isinstance(v, str) and _TOPIC.match(v) for v in items):
+            raise ConfigError(
+                f"{value!r}: expected a topic or a list of topics such as 'sensor/pressure' "
+                "or 'cylinder/ports:x' (JointState entry x)",
+                source=source,
+                key=name,
+            )
+        out[signal] = tuple(v.lstrip("/") for v in items)
+    return out
 
 
 def map_channels(cmap: ChannelMap, measurement: Measurement) -> list[MappedChannel]:
