@@ -1,8 +1,11 @@
 #!/usr/bin/env bash
 # The main job, on the shipped example: simulate the seed 000 reference rig as the thesis
 # modelled it and with the telescopic coupling it left out, compare them, and write plots
-# and a summary under out/demo/. Sets everything up on first use.
-#   bringup_scripts/demo.sh [OUT_DIR]
+# and a summary under out/demo/. Then the same model as the ROS 2 node graph: run it on the
+# example's config, record it, and compare the bag with the shipped HYDAC file
+# (hydrig compare --model BAG), beside the re-simulated model, in one report
+# (out/demo/recorded/report.html). Sets everything up on first use.
+#   bringup_scripts/demo.sh [OUT_DIR]          HYDRIG_DEMO_GRAPH=0 leaves the graph step out
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 bash "$root/bringup_scripts/setup.sh"
@@ -13,7 +16,23 @@ mkdir -p "$out"
 cd "$root"
 if python -c "import hydraulic_sim_pkg.analysis.cli" 2>/dev/null && \
    [ -f "$root/bags/thesis_hidden_coupling.csv" ]; then
-  exec python -m hydraulic_sim_pkg.analysis.demo --out "$out"
+  python -m hydraulic_sim_pkg.analysis.demo --out "$out"
+  [ "${HYDRIG_DEMO_GRAPH:-1}" = 0 ] && exit 0
+  cfg=hydraulic_sim_pkg/config/thesis_rig.yaml
+  example=(--measured bags/thesis_hidden_coupling.csv --map bags/thesis_hidden_coupling_map.yaml)
+  echo
+  echo "5. the same model as the ROS 2 node graph (one process per component), recorded"
+  rm -rf "$out/graph_run" "$out/recorded"
+  python -m hydraulic_sim_pkg.nodes.launcher "$cfg" --record "$out/graph_run" \
+    --log-dir "$out/graph_logs" 2>"$out/graph_logs.txt" || {
+      echo "   the graph failed; its logs: $out/graph_logs" >&2; tail -n 5 "$out/graph_logs.txt" >&2
+      exit 1; }
+  echo "   bag: $out/graph_run"
+  echo "6. the recorded run against the shipped HYDAC file (and the re-simulated model beside it)"
+  hydrig compare --model "$out/graph_run" "${example[@]}" --config "$cfg" \
+    --out "$out/recorded" | sed 's/^/   /'
+  hydrig report "$out/recorded" | sed 's/^/   /'
+  exit 0
 fi
 cfg=hydraulic_sim_pkg/config/thesis_rig.yaml
 echo "demo: the thesis' model of the rig (no telescopic coupling)"

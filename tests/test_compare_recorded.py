@@ -28,7 +28,7 @@ EPOCH = datetime(2026, 12, 14, 10, 0, 0)  # the wall clock of a bag stamped in w
 
 
 def write_logger_file(path: Path, res, first_sample: float, drift_ppm: float = 0.0,
-                      start: datetime = LOGGER_START) -> float:
+                      start: datetime = LOGGER_START, command: bool = False) -> float:
     """The in-process run's 10 kHz transducer samples as a HYDAC export whose first sample is
     at model time ``first_sample``, on a clock running ``drift_ppm`` fast; returns the model
     time of its first sample."""
@@ -38,8 +38,12 @@ def write_logger_file(path: Path, res, first_sample: float, drift_ppm: float = 0
     t_log = np.arange(n) * 1e-4  # the logger's clock
     t_model = first_sample + t_log / (1.0 + drift_ppm * 1e-6)
     p = np.interp(t_model, t_raw, p_raw)
-    write_hydac(path, t_log, [ChannelSpec("P1", "bar", p - P_ATM, logger_id="A", decimals=4)],
-                start_time=start, time_decimals=4, sample_period=1e-4)
+    chans = [ChannelSpec("P1", "bar", p - P_ATM, logger_id="A", decimals=4)]
+    if command:  # the valve's input during [t_k, t_k+1) is u[k]
+        u = res.signals["command.u"]
+        idx = np.clip(np.floor(t_model / 1e-3 + 1e-6).astype(int), 0, u.size - 1)
+        chans.append(ChannelSpec("U", "V", u[idx], logger_id="D", decimals=3))
+    write_hydac(path, t_log, chans, start_time=start, time_decimals=4, sample_period=1e-4)
     return first_sample
 
 
@@ -179,3 +183,21 @@ def test_topic_column_of_the_channel_map(tmp_path) -> None:
     bad.write_text("channels: {P1: cylinder/port_a}\ntopics: {cylinder/port_a: 'not a topic'}\n")
     with pytest.raises(ConfigError, match=r"topics\.cylinder/port_a"):
         load_channel_map(bad)
+
+
+def test_the_valve_command_is_the_common_event_when_both_hold_it(tmp_path, full_run) -> None:
+    from hydraulic_sim_pkg.analysis.recorded import compare_recorded, load_logger
+
+    bag = tmp_path / "wall"
+    write_wall_clock_bag(bag, full_run)
+    log = tmp_path / "with_command.csv"
+    write_logger_file(log, full_run, 0.2, command=True, start=EPOCH + timedelta(hours=-3))
+    map_file = tmp_path / "map.yaml"
+    map_file.write_text("channels: {P1: cylinder/port_a, U: valve/command}\n")
+    comp = compare_recorded(bag, load_logger(log, map_file), map_path=map_file)
+    m = comp.metrics
+    # the logger's clock is 3 h off, so the clocks are not used: the command's change is
+    assert "valve command" in m["alignment"]["method"]
+    assert m["alignment"]["topics"]["valve/command"] == "/valve/command"
+    assert abs(m["time_offset_s"] - (0.2 - 1e-3)) < 1e-4
+    assert m["error"] < 1.5

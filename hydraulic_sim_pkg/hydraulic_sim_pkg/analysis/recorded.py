@@ -20,7 +20,11 @@ time) instead of re-simulating it from a config. The steps:
    leave the two records overlapping; without one (sim-time stamps) it is found by
    cross-correlating the pressure gradients over all lags. Both are then refined together by
    least squares on the primary signal (the transducer), sub-sample: the logger's samples
-   against the model's record interpolated at ``offset + (1 + rate) t_log``.
+   against the model's record interpolated at ``offset + (1 + rate) t_log``. A fit on the
+   pressure takes any timing error of the model (a missing effect that slows the stroke) for
+   clock drift; so when both records hold the valve command, its changes are the common
+   events instead (offset from the first, drift from a line through them if they span more
+   than a second) and the pressure is not used to align.
 3. **Compare** (:func:`compare_recorded`): the model's record is put into logger time and the
    rest is :mod:`.compare`'s: the grid and noise floors (``prepare``), metrics, phases,
    failure windows and timing, the same summary, report arrays and ledger entry.
@@ -135,14 +139,15 @@ def _unit(signal: str, msgtype: str) -> str:
 
 
 def read_recorded(path: str | Path, cmap: ChannelMap | None = None,
-                  signals: list[str] | None = None, rates: dict[str, float] | None = None
-                  ) -> RecordedRun:
+                  signals: list[str] | None = None, rates: dict[str, float] | None = None,
+                  *, optional: list[str] | None = None) -> RecordedRun:
     """Read the model's run from the bag at ``path`` (see the module docstring, step 1).
 
     ``signals``: the rig signals wanted (default: every signal of the map's topic column);
     one the bag has none of the topics for is a :class:`BagError` naming the topics looked
     for and the bag's topics. ``rates``: the measured rate per signal: a high-rate batch
     (``samples/raw``) is taken only for a measurement sampled at least half as fast.
+    ``optional``: more signals, read when the bag has them.
     """
     from ..io.bagfile import bag_topics, read_bag
 
@@ -153,8 +158,11 @@ def read_recorded(path: str | Path, cmap: ChannelMap | None = None,
     wanted = signals if signals is not None else list(topics)
     chosen: dict[str, tuple[str, str | None]] = {}
     candidates: dict[str, list[tuple[str, str | None]]] = {}
-    for signal in wanted:
+    for signal in wanted + [s for s in optional or [] if s not in wanted]:
+        required = signal in wanted
         specs = topics.get(signal)
+        if not specs and not required:
+            continue
         if not specs:
             raise ConfigError(f"no topic for rig signal {signal!r} in the channel map's "
                               "'topics' column", source=cmap.source if cmap else None,
@@ -165,6 +173,8 @@ def read_recorded(path: str | Path, cmap: ChannelMap | None = None,
             topic = _find_topic(name, types)
             if topic is not None:
                 present.append((topic, entry or None))
+        if not present and not required:
+            continue
         if not present:
             raise BagError(
                 f"{path}: the model's {signal} is on none of the topics "
@@ -338,6 +348,52 @@ def _xcorr_offset(model: Series, meas: Series, rate: float, window: tuple[float,
     return float(lags[ok][int(np.argmax(corr[ok]))])
 
 
+def _edges(series: Series, tol: float = 5e-3) -> np.ndarray:
+    """Times of the first sample after each change of a piecewise-constant command."""
+    return series.t[np.flatnonzero(np.abs(np.diff(series.values)) > tol) + 1]
+
+
+def _command_edges(recorded: RecordedRun, logger: LoggerRun
+                   ) -> tuple[np.ndarray, np.ndarray] | None:
+    """(model times, logger times) of the valve command's changes, when both records hold
+    the command and change it equally often; None otherwise."""
+    name = "valve/command"
+    if name not in recorded.series or name not in logger.run.signals:
+        return None
+    model, meas = _edges(recorded.series[name]), _edges(logger.run.signals[name])
+    if not model.size or model.size != meas.size:
+        return None
+    return model, meas
+
+
+def _align_on_command(recorded: RecordedRun, logger: LoggerRun,
+                      edges: tuple[np.ndarray, np.ndarray], drift: bool,
+                      model_range: tuple[float, float], duration: float) -> Alignment:
+    """The command's changes as the common events: a change first seen at logger sample
+    ``t_i`` happened in ``(t_i-1, t_i]`` and is taken at ``t_i``; the model applies command
+    ``u_k`` from its stamp. One change gives the offset; changes spread over more than a
+    second also give the drift (a straight line through them)."""
+    model, meas = edges
+    notes = []
+    spread = float(meas[-1] - meas[0])
+    if drift and model.size >= 2 and spread > 1.0:
+        slope, off = np.polyfit(meas, model, 1)
+        rate = float(slope) - 1.0
+        method = f"the valve command's {model.size} changes (common events)"
+    else:
+        rate, off = 0.0, float(model[0] - meas[0])
+        method = "the valve command's first change (a common event)"
+        if drift:
+            notes.append("clock drift not measurable from the command's changes (fewer than "
+                         "two, or within a second): taken as 0")
+    m0, m1 = model_range
+    if off > m1 or off + duration < m0:
+        raise ConfigError(f"no overlap in time: the model's record covers {m0:.4f} to "
+                          f"{m1:.4f} s, the logger's, placed by the command at {off:.4f} s, "
+                          f"{off:.4f} to {off + duration:.4f} s", source=logger.run.source)
+    return Alignment(float(off), rate, method, model_range, (0.0, duration), notes)
+
+
 def align(recorded: RecordedRun, logger: LoggerRun, signal: str, *,
           offset: float | None = None, drift: bool = True, rate: float = 1000.0
           ) -> Alignment:
@@ -354,6 +410,9 @@ def align(recorded: RecordedRun, logger: LoggerRun, signal: str, *,
     m0, m1 = recorded.time_range
     duration = float(meas.t[-1])
     notes: list[str] = []
+    edges = _command_edges(recorded, logger)
+    if offset is None and edges is not None:
+        return _align_on_command(recorded, logger, edges, drift, (m0, m1), duration)
     if offset is not None:
         coarse, method = offset, "given offset"
     elif recorded.clock == "wall clock" and logger.start_ns is not None:
@@ -498,7 +557,9 @@ def compare_recorded(model_bag: str | Path, logger: LoggerRun, cfg: Any | None =
         raise ConfigError(f"nothing to compare: the measurement has "
                           f"{', '.join(measured.signals)}", source=measured.source)
     rates = {n: measured.signals[n].rate for n in names}
-    recorded = read_recorded(model_bag, cmap, names, rates)
+    # the valve command, if both records hold it, is a common event for the alignment
+    optional = ["valve/command"] if "valve/command" in measured.signals else []
+    recorded = read_recorded(model_bag, cmap, names, rates, optional=optional)
     filter_notes: list[str] = []
     signals = dict(measured.signals)
     for n in names:
