@@ -201,3 +201,15 @@ def test_the_valve_command_is_the_common_event_when_both_hold_it(tmp_path, full_
     assert m["alignment"]["topics"]["valve/command"] == "/valve/command"
     assert abs(m["time_offset_s"] - (0.2 - 1e-3)) < 1e-4
     assert m["error"] < 1.5
+
+
+def test_a_second_bag_as_the_measurement(tmp_path, full_run) -> None:
+    from hydraulic_sim_pkg.analysis.recorded import compare_recorded, load_logger
+
+    bag = tmp_path / "wall"
+    write_wall_clock_bag(bag, full_run)
+    measured = load_logger(bag)  # through the topic column, its wall clock kept
+    assert set(measured.run.signals) == {"cylinder/port_a", "valve/command"}
+    assert measured.start_ns == calendar.timegm(EPOCH.timetuple()) * 10**9 + 1_000_000
+    m = compare_recorded(bag, measured).metrics
+    assert abs(m["time_offset_s"]) < 1e-6 and m["error"] < 1e-3

@@ -35,7 +35,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     c = sub.add_parser(
         "compare", help="compare the model with a measured run",
         description="Replay the measured valve command into the model, align the time axes, "
-        "and report per signal RMSE, NRMSE, fit %%, R^2, maximum error, timing figures, the "
+        "and report per signal RMSE, NRMSE, fit %, R^2, maximum error, timing figures, the "
         "error per phase, and the failure windows with their signatures. With --model BAG "
         "the model's run is the one the node graph recorded (no --config needed): its topics "
         "are mapped to the logger's channels (the channel map's 'topics' column), the two "

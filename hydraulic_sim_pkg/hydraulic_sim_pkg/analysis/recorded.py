@@ -200,6 +200,8 @@ def read_recorded(path: str | Path, cmap: ChannelMap | None = None,
         else:
             raise BagError(f"{path}: no message on {', '.join(t for t, _ in present)} "
                            f"(the model's {signal})")
+    if not decoded:
+        return RecordedRun(str(path), {}, {}, "sim time", 0, {})
     first = min(int(s[0]) for s, _, _ in decoded.values())
     wall = first > WALL_CLOCK_NS
     epoch = first if wall else 0
@@ -245,9 +247,21 @@ def load_logger(path: str | Path, map_path: str | Path | None = None) -> LoggerR
     if not path.exists():
         raise ConfigError("no such measurement file or bag", source=str(path))
     if path.is_dir() or path.suffix in (".mcap", ".db3"):
-        run = load_measured(path, map_path)
+        # a second bag (a real driver's, or another run): its signals through the same
+        # topic column; a bag that follows none of it, as measurement.from_bag reads it
+        cmap = load_channel_map(map_path) if map_path is not None else None
+        rec = read_recorded(path, cmap, [], optional=list(
+            (cmap.topics if cmap is not None and cmap.topics else None)
+            or load_channel_map(None).topics))
+        if rec.series:
+            t0 = min(float(s.t[0]) for s in rec.series.values())
+            signals = {k: Series(v.t - t0, v.values, v.unit) for k, v in rec.series.items()}
+            run = MeasuredRun(str(path), signals)
+            start = rec.epoch_ns + round(t0 * 1e9) if rec.clock == "wall clock" else None
+        else:
+            run, start = load_measured(path, map_path), None
         t = next(iter(run.signals.values())).t
-        return LoggerRun(run, None, float(np.median(np.diff(t))) if t.size > 1 else 1e-3)
+        return LoggerRun(run, start, float(np.median(np.diff(t))) if t.size > 1 else 1e-3)
     from ..io.channel_map import map_channels
     from ..io.hydac import read_hydac
 
