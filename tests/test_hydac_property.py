@@ -28,10 +28,11 @@ def dialects(draw: st.DrawFn) -> Dialect:
         separator=sep,
         decimal=dec,
         thousands=thousands,
-        time_format=draw(st.sampled_from(["s", "ms", "datetime", "date+time"])),
+        time_format=draw(st.sampled_from(["s", "ms", "clock", "datetime", "date+time"])),
         date_format=draw(st.sampled_from(DATE_FORMATS)),
         header_block=draw(st.booleans()),
         line_end=draw(st.sampled_from(["\n", "\r\n"])),
+        quote=draw(st.booleans()),
     )
 
 
@@ -70,6 +71,7 @@ def test_random_dialects_read_back(
     same = {"cp1252", "utf-8"} if dialect.encoding == "cp1252" else {dialect.encoding}
     assert m.dialect.encoding in same
     assert m.dialect.time_format == dialect.time_format
+    assert m.dialect.quote == dialect.quote
     assert m.n_samples == n and m.repairs == []
     np.testing.assert_allclose(m.time, t, rtol=0, atol=1e-9)
     for spec, ch in zip(specs, m.channels, strict=True):
