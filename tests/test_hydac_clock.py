@@ -167,3 +167,12 @@ def test_compiled_writer_writes_the_python_writers_text(tmp_path: Path, dialect)
     write_hydac(slow, t, chans, dialect=dialect, start_time=start, time_decimals=4,
                 engine="python")
     assert fast.read_bytes() == slow.read_bytes()
+
+
+def test_clock_times_without_a_date_keep_relative_time_and_say_so(tmp_path: Path) -> None:
+    text = "Time;P1 [bar]\n" + "".join(f"23:59:59,{9995 + k:04d};1,5\n" for k in range(5))
+    text += "".join(f"00:00:00,{k:04d};2,5\n" for k in range(5))
+    m = read_hydac(text_file(tmp_path / "nodate.csv", text))
+    assert m.start_time is None
+    assert any("without a date" in n for n in m.notes)
+    np.testing.assert_allclose(m.time, np.arange(10) * 1e-4, atol=1e-9)  # across midnight
