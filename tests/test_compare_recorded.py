@@ -138,6 +138,8 @@ def test_clock_drift_of_100_ppm_is_found_and_corrected(full_run, tmp_path) -> No
     assert m["alignment"]["model_clock"] == "wall clock"
     assert m["alignment"]["method"].startswith("wall clocks")
     assert m["clock_drift_ppm"] == pytest.approx(100.0, abs=10.0)
+    assert m["alignment"]["drift_resolution_ppm"] < 10.0  # 0.1 ms over 13.7 s
+    assert not any("not significant" in n for n in m["notes"])
     # wall-clock model time counts from the bag's first stamp (sim time 1 ms)
     assert abs(m["time_offset_s"] - (t_first - 1e-3)) < 1e-4
     assert m["error"] < 1.5  # corrected: at the noise floor

@@ -321,6 +321,7 @@ class Alignment:
     model_range: tuple[float, float]
     logger_range: tuple[float, float]
     notes: list[str] = field(default_factory=list)
+    drift_resolution_ppm: float | None = None  # one logger sample over the overlap
 
     @property
     def drift_ppm(self) -> float:
@@ -333,7 +334,9 @@ class Alignment:
         return (t_model - self.offset) / (1.0 + self.rate)
 
     def as_dict(self) -> dict[str, Any]:
+        res = self.drift_resolution_ppm
         return {"offset_s": round(self.offset, 7), "drift_ppm": round(self.drift_ppm, 2),
+                **({"drift_resolution_ppm": round(res, 2)} if res is not None else {}),
                 "method": self.method,
                 "model_range_s": [round(v, 6) for v in self.model_range],
                 "logger_range_s": [round(v, 6) for v in self.logger_range]}
@@ -428,7 +431,7 @@ def align(recorded: RecordedRun, logger: LoggerRun, signal: str, *,
     if offset is None and edges is not None:
         return _align_on_command(recorded, logger, edges, drift, (m0, m1), duration)
     if offset is not None:
-        coarse, method = offset, "given offset"
+        coarse, method = offset, "the given offset (--time-offset), refined by least squares"
     elif recorded.clock == "wall clock" and logger.start_ns is not None:
         coarse = (logger.start_ns - recorded.epoch_ns) * 1e-9
         if coarse > m1 or coarse + duration < m0:
@@ -475,7 +478,15 @@ def align(recorded: RecordedRun, logger: LoggerRun, signal: str, *,
         sol = least_squares(lambda p: residual(np.array([p[0], 0.0])), [coarse],
                             x_scale=[1e-4], diff_step=[1e-7])
         off, rate_fit = float(sol.x[0]), 0.0
-    return Alignment(off, rate_fit, method, (m0, m1), (0.0, duration), notes)
+    overlap = min(m1, off + duration) - max(m0, off)
+    resolution = logger.period / overlap * 1e6 if fit_drift else None
+    al = Alignment(off, rate_fit, method, (m0, m1), (0.0, duration), notes,
+                   drift_resolution_ppm=resolution)
+    if resolution is not None and abs(al.drift_ppm) < resolution:
+        notes.append(f"clock drift {al.drift_ppm:+.1f} ppm is below the resolution of one "
+                     f"logger sample over the {overlap:.1f} s overlap ({resolution:.0f} ppm): "
+                     "not significant")
+    return al
 
 
 # -- the comparison ---------------------------------------------------------------------------
