@@ -215,3 +215,23 @@ def test_a_second_bag_as_the_measurement(tmp_path, full_run) -> None:
     assert measured.start_ns == calendar.timegm(EPOCH.timetuple()) * 10**9 + 1_000_000
     m = compare_recorded(bag, measured).metrics
     assert abs(m["time_offset_s"]) < 1e-6 and m["error"] < 1e-3
+
+
+def test_a_bag_mixing_wall_clock_and_sim_time_is_refused_by_topic(tmp_path, full_run) -> None:
+    from hydraulic_sim_pkg.analysis.recorded import read_recorded
+
+    bag = tmp_path / "mixed"
+    t_out = full_run.sample_time("sensor.out")[:100]
+    wall = calendar.timegm(EPOCH.timetuple()) * 10**9 + np.round(t_out * 1e9).astype(np.int64)
+    sim = np.round(t_out * 1e9).astype(np.int64)
+    with BagWriter(bag) as w:  # a driver stamping wall time, the model's command in sim time
+        w.add_connection("/sensor/pressure", "sensor_msgs/msg/FluidPressure")
+        w.add_connection("/valve/command", "std_msgs/msg/Float64")
+        for s, raw in zip(wall.tolist(), fluid_pressure_cdr(wall, np.full(100, 2e5), "p_a"),
+                          strict=True):
+            w.write_raw("/sensor/pressure", s, raw)
+        for s, raw in zip(sim.tolist(), float64_cdr(np.zeros(100)), strict=True):
+            w.write_raw("/valve/command", s, raw)
+    with pytest.raises(BagError, match="/sensor/pressure stamped in wall-clock time but "
+                       "/valve/command in sim time"):
+        read_recorded(bag, None, ["cylinder/port_a", "valve/command"])

@@ -202,6 +202,14 @@ def read_recorded(path: str | Path, cmap: ChannelMap | None = None,
                            f"(the model's {signal})")
     if not decoded:
         return RecordedRun(str(path), {}, {}, "sim time", 0, {})
+    clocks = {sig: int(st[0]) > WALL_CLOCK_NS for sig, (st, _, _) in decoded.items()}
+    if len(set(clocks.values())) > 1:  # e.g. a real driver in wall time beside the sim time
+        def listing(wall: bool) -> str:
+            return ", ".join(chosen[s][0] for s, w in clocks.items() if w == wall)
+
+        raise BagError(f"{path}: {listing(True)} stamped in wall-clock time but "
+                       f"{listing(False)} in sim time: one record needs one time base "
+                       "(compare them in separate runs, or map only one clock's topics)")
     first = min(int(s[0]) for s, _, _ in decoded.values())
     wall = first > WALL_CLOCK_NS
     epoch = first if wall else 0
@@ -217,6 +225,8 @@ def read_recorded(path: str | Path, cmap: ChannelMap | None = None,
         if not msgs:
             continue
         comp = topic.rsplit("/", 2)[-2]
+        if (int(_stamps(msgs[:1])[0]) > WALL_CLOCK_NS) != wall:
+            continue  # another time base than the compared signals: not the same record
         names = list(msgs[0][1].name)
         entries: dict[str, np.ndarray] = {"t": (_stamps(msgs) - epoch) * 1e-9}
         for i, n in enumerate(names):
