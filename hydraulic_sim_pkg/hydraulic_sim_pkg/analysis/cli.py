@@ -246,8 +246,9 @@ def cmd_diagnose(args) -> int:
     print(f"diagnosis: {result['verdict']}: {result['summary']}")
     for st in result.get("selection_steps", []):
         print(f"  selection: {st['effects']:40s} held-out {st['error_before']:.4g} -> "
-              f"{st['error_after']:.4g} noise floors, removes {100 * st['gain']:.0f} % of the "
-              f"squared error (>= {100 * st['gain_lower']:.0f} % at 95 %): "
+              f"{st['error_after']:.4g} noise floors; leaves {100 * st['part_score']:.0f} % "
+              f"of the typical part's squared error (<= {100 * st['part_score_upper']:.0f} % "
+              f"at 95 %), {100 * (1 - st['gain']):.0f} % of the whole: "
               f"{'kept' if st['significant'] else 'not kept'}"
               + (f" ({st['note']})" if st.get("note") else ""))
     mm = result.get("mismatch") or {}

@@ -25,7 +25,12 @@ enable and that have something to act on in the rig. For each:
    seen) is tried at a quarter, half and three quarters of a sample earlier.
 3. **Score on held-out data.** The run is cut into blocks of ``block`` seconds; the fit sees
    the even blocks, the ranking the odd ones, so a candidate is credited only with error it
-   removes on samples it was not fitted on.
+   removes on samples it was not fitted on. Each block is split into its line transients
+   (``event_window`` seconds after a valve switching or an end stop) and the rest, and the
+   ranking is by :func:`part_score`: the geometric mean over these parts of the squared
+   error a candidate leaves, so that a few transients where the model's form is wrong
+   (water hammer no effect removes) cannot outvote an effect that removes the error from
+   every other part of the run, as they would in the plain sum of squares.
 4. **Uncertainty** of each fitted parameter from the Jacobian at the optimum,
    ``cov = s^2 (J^T J)^-1`` (in noise-floor units, so ``s^2`` is the residual variance).
 5. **Values to apply.** The leader's parameters are polished once more on the whole run (the
@@ -33,12 +38,15 @@ enable and that have something to act on in the rig. For each:
    end-stop arrival, still deserves values that match it): ``params_applied`` and
    ``error_after_applied``; ``apply`` writes those.
 6. **Forward selection.** A model is never exact, so "the leader's error is at the noise" is
-   no test on real data. The leader is *selected* when it removes a significant share of
-   the held-out squared error: at least ``min_gain`` at ``confidence`` in a block bootstrap
-   (the held-out blocks drawn with replacement; the residual is correlated within a block).
-   Then the next ``second`` candidates are fitted on top of it, all parameters of the
-   chosen effects refitted together, and the best is selected when it in turn removes a
-   significant share of what is left; this goes on up to ``max_effects`` effects.
+   no test on real data. The leader is *selected* when the typical part of the run keeps at
+   most ``max_part_score`` of its squared error at ``confidence`` (a block bootstrap: the
+   held-out blocks drawn with replacement, as the residual is correlated within a block)
+   and the whole run's error falls, unless its fit is inconsistent (:func:`consistency`: the
+   line transients and the rest of the run ask for different values, the mark of a
+   candidate absorbing the model's form) and it removes less than ``strong_gain`` of the
+   squared error. Then the next ``second`` candidates are fitted on top of it, all
+   parameters of the chosen effects refitted together, and the best is selected by the same
+   test against what is left; up to ``max_effects`` effects.
 
 Verdicts: the model is *adequate* when its error is within ``adequate`` noise floors and no
 failure window is open. Otherwise the selected effects *explain* the run when their error is
@@ -97,9 +105,9 @@ class DiagnoseOptions:
     candidates: tuple[str, ...] | None = None  # restrict to these effects
     lhs: int = 9  # global stage of a multi-parameter candidate: this many points per parameter
     event_window: float = 0.4  # s after a valve switching or an end stop: line transients
-    min_gain: float = 0.3  # share of the held-out squared error an effect must remove ...
-    min_gain_outside: float = 0.1  # ... and this much outside the line transients,
-    strong_gain: float = 0.75  # ... unless it removes this much in all
+    max_part_score: float = 0.75  # an effect must leave at most this share of the typical
+    #                               part's squared error (part_score), with confidence ...
+    strong_gain: float = 0.75  # ... and, when inconsistent, remove this share of all of it
     consistency_tolerance: float = 0.25  # see consistency()
     confidence: float = 0.95  # ... with this confidence (block bootstrap)
     max_effects: int = 3  # forward selection: at most this many effects together
@@ -243,6 +251,8 @@ def combine(current: Candidate, best: dict[str, float], new: Candidate) -> Candi
 _TARGET: Target | None = None
 _MASKS: tuple[np.ndarray, np.ndarray] | None = None
 _BINS: np.ndarray | None = None  # per grid point: 2 * block + (1 in a line transient)
+#: (baseline bin SSE, samples per bin, fit blocks' bins) for ranking by parts (parent only)
+_PARTS: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
 
 def _init(target: Target, masks: tuple[np.ndarray, np.ndarray],
@@ -610,6 +620,18 @@ def _leaders(fits: list[_Fit], opt: DiagnoseOptions) -> list[_Fit]:
     if order and order[0].best["error_fit"] <= opt.clear:
         lead = order[0].best["error_fit"]
         order = [f for f in order if f.best["error_fit"] <= opt.refine_factor * lead]
+    elif _PARTS is not None and order:
+        # far from the noise (a model-form mismatch dominates the sum of squares): the
+        # candidates best by what they leave of every part of the run come first, then the
+        # best by the sum of squares, alternately
+        base_bins, counts, fit_blocks = _PARTS
+        by_part = sorted(order, key=lambda f: part_score(
+            base_bins, f.best["bins"], counts, fit_blocks)[0]
+            if f.best.get("bins") is not None else math.inf)
+        mixed: list[_Fit] = []
+        for a, b in zip(by_part, order, strict=True):
+            mixed += [f for f in (a, b) if f not in mixed]
+        order = mixed
     return order
 
 
@@ -693,29 +715,42 @@ class Diagnosis:
 
 
 def _step(res: dict[str, Any], current_bins: np.ndarray, current_err: float,
-          held_blocks: np.ndarray, rng: np.random.Generator, opt: DiagnoseOptions
-          ) -> dict[str, Any]:
-    """One forward-selection step's figures and decision for the fit ``res``."""
+          all_blocks: np.ndarray, counts: np.ndarray, rng: np.random.Generator,
+          opt: DiagnoseOptions) -> dict[str, Any]:
+    """One forward-selection step's figures and decision for the fit ``res``.
+
+    The confidence bounds resample all blocks (the fit has one to a few parameters against
+    thousands of samples, so the fitted blocks are no optimistic sample; the held-out ones
+    alone are too few for a stable bound)."""
     g = {k: gain(current_bins, res["bins"], sel, rng, opt.bootstrap, opt.confidence)
-         for k, sel in (("all", held_blocks), ("outside", held_blocks[:, :1]),
-                        ("inside", held_blocks[:, 1:]))}
+         for k, sel in (("all", all_blocks), ("outside", all_blocks[:, :1]),
+                        ("inside", all_blocks[:, 1:]))}
+    score, upper = part_score(current_bins, res["bins"], counts, all_blocks, rng,
+                              opt.bootstrap, opt.confidence)
+    s_out, up_out = part_score(current_bins, res["bins"], counts, all_blocks[:, :1], rng,
+                               opt.bootstrap, opt.confidence)
     cons = consistency(res.get("history", []), opt.consistency_tolerance)
     step = {"effects": res["effect"], "error_before": round(current_err, 4),
             "error_after": round(res["error_after"], 4),
+            "part_score": round(score, 4), "part_score_upper": round(upper, 4),
+            "part_score_outside_transients": round(s_out, 4),
+            "part_score_outside_upper": round(up_out, 4),
             "gain": round(g["all"][0], 4), "gain_lower": round(g["all"][1], 4),
             "gain_outside_transients": round(g["outside"][0], 4),
-            "gain_outside_lower": round(g["outside"][1], 4),
             "gain_in_transients": round(g["inside"][0], 4), "consistency": cons}
-    # significant: a share of the held-out error removed with confidence, and either outside
-    # the line transients too, or by far (an effect acting only in the transients must do
-    # better than a mismatched line model's compensation); and one parameter value that
-    # serves the transients and the rest alike (else: compensation, not a finding)
-    step["significant"] = bool(g["all"][1] >= opt.min_gain and (
-        g["outside"][1] >= opt.min_gain_outside or g["all"][1] >= opt.strong_gain)
-        and cons["consistent"])
-    if g["all"][1] >= opt.min_gain and not cons["consistent"]:
-        step["note"] = ("compensation: the line transients and the rest of the run want "
-                        "different values of it")
+    # significant: the typical part of the run loses a share of its error, with confidence
+    # (part_score), and so does the typical part outside the line transients, where the
+    # model's form is good; an effect that acts in the transients only must remove most of
+    # the whole run's squared error (strong_gain), with one value that serves the
+    # transients and the rest alike (else it absorbs the model's form: compensation)
+    found = upper <= opt.max_part_score and g["all"][0] > 0.0
+    outside = up_out <= opt.max_part_score
+    strong = g["all"][1] >= opt.strong_gain and cons["consistent"]
+    step["significant"] = bool(found and (outside or strong))
+    if found and not step["significant"]:
+        step["note"] = ("compensation: it improves the line transients only"
+                        + ("" if cons["consistent"] else ", and they ask for another value "
+                           "than the rest of the run"))
     return step
 
 
@@ -742,6 +777,33 @@ def event_mask(ev, labels: np.ndarray, window: float) -> np.ndarray:
     for t0 in times:
         out |= (g >= t0) & (g < t0 + window)
     return out
+
+
+def part_score(base: np.ndarray, cand: np.ndarray, counts: np.ndarray, held: np.ndarray,
+               rng: np.random.Generator | None = None, n_boot: int = 0,
+               confidence: float = 0.95) -> tuple[float, float]:
+    """How much of each part's error ``cand`` leaves, every part of the run counted alike.
+
+    Parts are the held-out blocks, each split into its line transients and the rest (bins);
+    a bin's ratio is ``(SSE_cand + n) / (SSE_base + n)`` (``n`` its samples: one noise floor
+    squared each, so a bin already at the noise counts for nothing either way); the score
+    is their geometric mean. A residual the model's form leaves in a few transients (water
+    hammer that no effect removes) then cannot outvote an effect that removes the error
+    from every other part of the run, as it does in the plain sum of squares. Returns the
+    score and its upper confidence bound (block bootstrap, blocks drawn with replacement).
+    """
+    ok = counts[held] >= 20  # (blocks, 2)
+    logr = np.where(ok, np.log((cand[held] + counts[held]) / (base[held] + counts[held])),
+                    0.0)
+    per_block, n_per_block = logr.sum(axis=1), ok.sum(axis=1)
+    if n_per_block.sum() == 0:
+        return 1.0, 1.0
+    score = float(np.exp(per_block.sum() / n_per_block.sum()))
+    if rng is None or n_boot <= 0:
+        return score, score
+    idx = rng.integers(0, per_block.size, (n_boot, per_block.size))
+    boot = np.exp(per_block[idx].sum(axis=1) / np.maximum(n_per_block[idx].sum(axis=1), 1))
+    return score, float(np.quantile(boot, confidence))
 
 
 def gain(base: np.ndarray, cand: np.ndarray, blocks: np.ndarray, rng: np.random.Generator,
@@ -798,6 +860,7 @@ def _entry(res: dict[str, Any], e_before_held: float) -> dict[str, Any]:
         "error_after": round(res["error_after"], 4),
         "error_removed_percent": round(100 * (1 - res["error_after"] / e_before_held), 2)
         if e_before_held > 0 else 0.0,
+        **({"part_score": round(res["part_score"], 4)} if "part_score" in res else {}),
         "params": {k: float(f"{v:.6g}") for k, v in res["params"].items() if k != SHIFT},
         "command_shift_s": float(f"{res['params'].get(SHIFT, 0.0):.4g}"),
         "uncertainty": {k: float(f"{v:.3g}") for k, v in res.get("uncertainty", {}).items()},
@@ -887,6 +950,15 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
                          noise, {"total_s": round(time.perf_counter() - t_start, 2),
                                  "workers": workers, "candidates": len(cands),
                                  "simulations": 0})
+    global _PARTS
+    n_blocks = int(blocks.max()) + 1
+    held_blocks = np.array([[2 * k, 2 * k + 1] for k in range(1, n_blocks, 2)])
+    fit_blocks = np.array([[2 * k, 2 * k + 1] for k in range(0, n_blocks, 2)])
+    all_blocks = np.array([[2 * k, 2 * k + 1] for k in range(n_blocks)])
+    counts = np.bincount(bins[base.evaluation.mask()], minlength=2 * n_blocks) * len(
+        target.names)
+    base_bins = _bin_sse(base.evaluation)
+    _PARTS = (base_bins, counts, fit_blocks)
     pool = (ProcessPoolExecutor(max_workers=workers, mp_context=get_context("fork"),
                                 initializer=_init, initargs=(target, masks, bins))
             if workers > 1 else None)
@@ -894,23 +966,23 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
         sims = _Sims(pool)
         scans = _search(cands, opt, sims, log)
         found = [r for r in scans if "params" in r]
+        for r in found:  # ranked by what they leave of every part of the run
+            r["part_score"] = part_score(base_bins, r["bins"], counts, held_blocks)[0]
         ranking = sorted((_entry(r, e_before_held) for r in found),
-                         key=lambda r: r["error_after"])
+                         key=lambda r: r["part_score"])
         by_name = {r["effect"]: r for r in found}
         cand_by_name = {c.effect: c for c in cands}
         # -- forward selection: add an effect while it removes a significant share of the
         # held-out error that is left, refitting all chosen effects together
-        n_blocks = int(blocks.max()) + 1
-        held_blocks = np.array([[2 * k, 2 * k + 1] for k in range(1, n_blocks, 2)])
         rng = np.random.default_rng(12345)
-        current_bins, current_err = _bin_sse(base.evaluation), e_before_held
+        current_bins, current_err = base_bins, e_before_held
         current: Candidate | None = None
         current_res: dict[str, Any] | None = None
         steps: list[dict[str, Any]] = []
         pool_order = [r["effect"] for r in ranking]
         for _ in range(opt.max_effects):
             if current is None:
-                trial = [by_name[n] for n in pool_order[:1]]
+                trial = [by_name[n] for n in pool_order[:2]]
             else:
                 others = [n for n in pool_order if n not in current.effect.split("+")]
                 joint = [combine(current, current_res["params"], cand_by_name[n])
@@ -924,19 +996,19 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
             if not trial:
                 break
             best, step = None, None
-            for res in sorted(trial, key=lambda r: r["error_after"])[:2]:
-                step = _step(res, current_bins, current_err, held_blocks, rng, opt)
+            for res in sorted(trial, key=lambda r: part_score(
+                    current_bins, r["bins"], counts, held_blocks)[0])[:2]:
+                step = _step(res, current_bins, current_err, all_blocks, counts, rng, opt)
                 steps.append(step)
-                log(f"selection: {res['effect']} gain {step['gain']:.3f} (lower "
-                    f"{step['gain_lower']:.3f}, outside the transients "
-                    f"{step['gain_outside_lower']:.3f}; consistent "
-                    f"{step['consistency']['consistent']}) -> "
+                log(f"selection: {res['effect']} part score {step['part_score']:.3f} "
+                    f"(upper {step['part_score_upper']:.3f}), gain {step['gain']:.3f}; "
+                    f"consistent {step['consistency']['consistent']} -> "
                     f"{'kept' if step['significant'] else 'not kept'}")
                 if step["significant"]:
                     best = res
                     break
-                if step["gain_lower"] < opt.min_gain:
-                    break  # the next one removes less: no need to look at it
+                if step["part_score_upper"] > opt.max_part_score:
+                    break  # the next one leaves more: no need to look at it
             if best is None:
                 break
             current, current_res = cand_by_name[best["effect"]], best
@@ -949,6 +1021,7 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
             out = _evaluate(selected_entry["effect"], _values(selected_entry))
             final_ev = out[3] if out is not None else None
     finally:
+        _PARTS = None
         if pool is not None:
             pool.shutdown()
     # which baseline failure windows the leading candidates fix
