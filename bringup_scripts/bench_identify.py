@@ -1,10 +1,18 @@
 #!/usr/bin/env python3
-"""Identification rates: hide each registered effect in turn (random plausible parameters,
-transducer noise and quantisation, a logger start offset), diagnose, and print where the
-hidden effect ranks, the error after fitting it, and the time per case.
+"""Identification rates: hide effects (random plausible values, transducer noise and
+quantisation, a logger start offset), diagnose, and print per case where the hidden effect
+ranks, the top three, the verdict, fitted against hidden values, the noise floors and the
+time; then the figures of issue 9's "Done when".
 
-    python bringup_scripts/bench_identify.py [--seeds 1] [--effects E ...] [--json FILE]
+    python bringup_scripts/bench_identify.py [--truth own|lumped|moc|moc-nofriction]
+        [--seeds 1] [--effects E ...] [--pairs A+B ...] [--random-pairs N]
+        [--not-in-library [E ...]] [--no-none] [--analog-command] [--json FILE]
         [--truth-step 1e-4 --model-step 1e-4]
+
+--truth own (default) hides the effects in the project's own model; lumped, moc and
+moc-nofriction use the independent truth generator of the tests (tests/truthgen: other
+model forms, so the data carry model-form mismatch as a real rig's do). Every run ends with
+the no-effect case (nothing hidden: the diagnosis must claim nothing) unless --no-none.
 """
 
 from __future__ import annotations
@@ -15,60 +23,130 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "hydraulic_sim_pkg"))
+sys.path.insert(0, str(ROOT))
 
-from hydraulic_sim_pkg.analysis.identify import hideable, run_case  # noqa: E402
+from hydraulic_sim_pkg.analysis.diagnose import DiagnoseOptions  # noqa: E402
+from hydraulic_sim_pkg.analysis.identify import hideable, run_case, summary  # noqa: E402
 from hydraulic_sim_pkg.sim.config import load_config  # noqa: E402
+
+GEN_TRUTHS = ("lumped", "moc", "moc-nofriction")
+
+
+def _fmt_fit(case) -> str:
+    parts = []
+    for values in case.fitted.values():
+        for p, (hid, fit) in values.items():
+            if isinstance(hid, int | float) and isinstance(fit, int | float):
+                parts.append(f"{p} {fit:.3g}/{hid:.3g}")
+    return ", ".join(parts) or "-"
+
+
+def _fmt_noise(case) -> str:
+    out = []
+    for name, sigma in case.noise_floor.items():
+        unit, scale = ("bar", 1e-5) if "port" in name else ("mm", 1e3)
+        out.append(f"{name.split('/')[-1]} {sigma * scale:.3g} {unit}")
+    return ", ".join(out)
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--config", default=str(ROOT / "hydraulic_sim_pkg/config/thesis_ident.yaml"))
+    ap.add_argument("--truth", choices=("own", *GEN_TRUTHS), default="own",
+                    help="where the data come from (default: own, the project's model)")
     ap.add_argument("--seeds", type=int, default=1, help="random draws per effect")
     ap.add_argument("--effects", nargs="+", help="only these (default: every hideable one)")
-    ap.add_argument("--json", help="write the cases to this file")
+    ap.add_argument("--pairs", nargs="+", default=[], metavar="A+B",
+                    help="also hide these pairs of effects together")
+    ap.add_argument("--random-pairs", type=int, default=0, metavar="N",
+                    help="also N random pairs of the effects (per seed)")
+    ap.add_argument("--not-in-library", nargs="*", metavar="E",
+                    help="also hide effects the library lacks (generator truths; no names: "
+                    "friction_band, threshold_leak, position_load)")
+    ap.add_argument("--no-none", action="store_true", help="skip the no-effect case")
+    ap.add_argument("--analog-command", action="store_true",
+                    help="log the command through a noisy analogue input (generator truths)")
+    ap.add_argument("--keep", metavar="DIR", help="keep the generated files here")
+    ap.add_argument("--json", help="write the cases and the summary to this file")
     ap.add_argument("--truth-step", type=float, metavar="S",
-                    help="make the data with this exchange step (a finer one than the "
-                    "model's puts the model's discretisation into the data, as a real rig "
-                    "would)")
+                    help="own truth: make the data with this exchange step (a finer one than "
+                    "the model's puts the model's discretisation into the data)")
     ap.add_argument("--model-step", type=float, metavar="S",
                     help="diagnose with this exchange step (default: the config's)")
     args = ap.parse_args()
     cfg = load_config(args.config, [f"exchange_step={args.model_step}"]
                       if args.model_step else None)
-    truth = load_config(args.config, [f"exchange_step={args.truth_step}"]) \
-        if args.truth_step else None
-    effects = args.effects or hideable(cfg)
+    if args.truth == "own":
+        if args.not_in_library is not None or args.analog_command:
+            ap.error("--not-in-library and --analog-command need a generator truth")
+        truth = load_config(args.config, [f"exchange_step={args.truth_step}"]) \
+            if args.truth_step else None
+        effects = args.effects or hideable(cfg)
+        outside: list[str] = []
+    else:
+        from tests.truthgen.hidden import NOT_IN_LIBRARY, effect_names
+        from tests.truthgen.source import TruthGenerator
+
+        truth = TruthGenerator(args.truth, analog_command=args.analog_command, keep=args.keep,
+                               config=args.config)
+        known = set(effect_names())
+        effects = args.effects or [e for e in hideable(cfg) if e in known]
+        missing = [e for e in effects if e not in known]
+        if missing:
+            ap.error(f"the truth generator has no {', '.join(missing)}")
+        outside = [] if args.not_in_library is None else (args.not_in_library
+                                                          or list(NOT_IN_LIBRARY))
     cases = []
     t0 = time.perf_counter()
-    print(f"{'hidden':28s} {'seed':>4s} {'rank':>4s} {'verdict':17s} {'before':>9s} "
-          f"{'held-out':>8s} {'applied':>8s} {'s':>6s}  leader")
+    print(f"truth: {args.truth}{' (analogue command)' if args.analog_command else ''}; "
+          f"model: {Path(args.config).name}, step {cfg.get('exchange_step')} s", flush=True)
+    print(f"{'hidden':34s} {'seed':>4s} {'rank':>5s} {'verdict':16s} {'before':>8s} "
+          f"{'held-out':>8s} {'applied':>8s} {'s':>6s}  top three | fitted/hidden | noise")
     for seed in range(1, args.seeds + 1):
-        for eff in [*effects, None]:
-            c = run_case(cfg, eff, seed * 101 + 7, truth=truth)
+        rng = np.random.default_rng(seed)
+        pairs = list(args.pairs)
+        for _ in range(args.random_pairs):
+            a, b = rng.choice(len(effects), 2, replace=False)
+            pairs.append(f"{effects[a]}+{effects[b]}")
+        for hidden in [*effects, *pairs, *outside, None]:
+            if hidden is None and args.no_none:
+                continue
+            c = run_case(cfg, hidden, seed * 101 + 7, DiagnoseOptions(), truth=truth)
             cases.append(c)
-            print(f"{eff or '(none)':28s} {seed:4d} {c.rank or '-':>4} {c.verdict:17s} "
-                  f"{c.error_before:9.3g} {c.error_after or float('nan'):8.3g} "
-                  f"{c.error_applied or float('nan'):8.3g} "
-                  f"{c.seconds:6.1f}  {c.leader}", flush=True)
-    hidden = [c for c in cases if c.hidden]
-    first = sum(c.rank == 1 for c in hidden)
-    top3 = sum(c.rank is not None and c.rank <= 3 for c in hidden)
-    fell = sum(c.rank == 1 and c.error_applied is not None and c.error_applied <= 1.5
-               for c in hidden)
-    none = [c for c in cases if not c.hidden]
-    print(f"\nranked first: {first}/{len(hidden)} ({100 * first / len(hidden):.0f} %), "
-          f"top three: {top3}/{len(hidden)}, error within 1.5 noise floors once applied: "
-          f"{fell}/{len(hidden)}; no hidden effect reported adequate: "
-          f"{sum(c.verdict == 'adequate' for c in none)}/{len(none)}; "
-          f"{time.perf_counter() - t0:.0f} s in all, "
-          f"{sum(c.seconds for c in cases) / len(cases):.1f} s per case")
+            rank = "/".join(str(r or "-") for r in c.ranks.values()) or "-"
+            print(f"{hidden or '(none)':34s} {seed:4d} {rank:>5s} {c.verdict:16s} "
+                  f"{c.error_before:8.3g} {c.error_after or float('nan'):8.3g} "
+                  f"{c.error_applied or float('nan'):8.3g} {c.seconds:6.1f}  "
+                  f"{', '.join(c.top3)} | {_fmt_fit(c)} | {_fmt_noise(c)}", flush=True)
+    s = summary(cases)
+    print(f"\nhidden effect first: {s['hidden_first_percent']} % of {s['single']}, top three: "
+          f"{s['top3_percent']} %, 'explained' for {s['explained_of_correct_leaders_percent']} "
+          f"% of the correct leaders")
+    print(f"no-effect runs: {s['no_effect_runs']}, claiming an effect: {s['no_effect_claims']}, "
+          f"their mismatch: {s['no_effect_error_noise_floors']} noise floors")
+    if s["not_in_library_runs"]:
+        print(f"not in library: {s['not_in_library_said']} of {s['not_in_library_runs']} said so")
+    if s["pairs"]:
+        print(f"pairs with both named: {s['pairs_named_both_percent']} % of {s['pairs']}")
+    print(f"{time.perf_counter() - t0:.0f} s in all, median {s['median_seconds']:.1f} s per case")
     if args.json:
-        Path(args.json).write_text(json.dumps([c.__dict__ for c in cases], indent=1,
-                                              default=float))
+        Path(args.json).write_text(json.dumps({"summary": s, "truth": args.truth,
+                                               "cases": [c.__dict__ for c in cases]},
+                                              indent=1, default=_jsonable))
     return 0
+
+
+def _jsonable(value):
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, tuple | np.ndarray):
+        return list(value)
+    return str(value)
 
 
 if __name__ == "__main__":

@@ -21,6 +21,10 @@ from typing import Any
 
 import numpy as np
 
+if __name__ != "tests.truthgen":  # numba's disk caches record the module by this name
+    raise ImportError(f"import the truth generator as tests.truthgen (from the repository "
+                      f"root), not as {__name__}")
+
 from . import parts as P
 from .hidden import NOT_IN_LIBRARY, draw, effect_names, parameter_vector
 from .logger import Recording, record, write_export, write_map

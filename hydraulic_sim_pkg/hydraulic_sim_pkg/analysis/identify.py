@@ -1,23 +1,36 @@
-"""Identification matrix: hide each registered effect in turn, diagnose, record its rank.
+"""Identification matrix: hide effects in turn, diagnose, record where they rank.
 
-Each case: random plausible parameters for the hidden effect (``PLAUSIBLE``; a user effect
-without an entry draws within a factor of two of its defaults), transducer noise and 12-bit
+Each case: random plausible parameters for the hidden effect(s), transducer noise and 12-bit
 quantisation, a random logger start offset, a fresh noise seed. The diagnosis must rank the
 hidden effect first (and bring the error to within ``explained`` noise floors once applied).
+
+Where the data come from (``truth``):
+
+- the project's own model (a :class:`RigConfig`, the default: ``cfg`` itself; draws from
+  ``PLAUSIBLE``), through :func:`.synthetic.measure`;
+- any :class:`Generator`: an object with ``name``, ``draw(effect, rng)`` and
+  ``measure(hidden, seed, offset) -> MeasuredRun`` -- such as the independent truth
+  generator of the test suite (``tests/truthgen``, ``tests.truthgen.source.TruthGenerator``),
+  whose data carry model-form mismatch as real measurements do.
+
+A case hides nothing (the no-effect case: the diagnosis must claim nothing), one effect, two
+at once (both should be named), or one the library lacks (the verdict must be "not in
+library"). :func:`summary` gives the figures of issue 9's "Done when".
 """
 
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
-from typing import Any
+from dataclasses import dataclass, field
+from typing import Any, Protocol
 
 import numpy as np
 
 from ..physics.effects import registry
 from ..sim.config import RigConfig
 from .diagnose import DiagnoseOptions, diagnose
+from .measurement import MeasuredRun
 from .synthetic import measure
 
 #: effect -> parameter -> (low, high): the range hidden values are drawn from (log-uniform
@@ -67,11 +80,26 @@ def draw(effect: str, rng: np.random.Generator) -> dict[str, float]:
     return out
 
 
+class Generator(Protocol):
+    """A source of measurements with hidden effects (see the module doc)."""
+
+    name: str
+
+    def draw(self, effect: str, rng: np.random.Generator) -> dict[str, Any]: ...
+
+    def measure(self, hidden: dict[str, dict[str, Any]], seed: int, offset: float
+                ) -> MeasuredRun: ...
+
+
+#: a diagnosis that claims to have found something
+CLAIMS = ("explained", "partly explained")
+
+
 @dataclass
 class Case:
-    hidden: str | None
-    params: dict[str, float]
-    rank: int | None  # 1-based rank of the hidden effect (None: not ranked / none hidden)
+    hidden: str | None  # the hidden effect, "a+b" for two, None for none
+    params: dict[str, Any]  # its drawn parameters ({effect: params} for two)
+    rank: int | None  # best 1-based rank of a hidden effect (None: not ranked / none hidden)
     verdict: str
     leader: str | None
     error_before: float
@@ -79,29 +107,106 @@ class Case:
     error_applied: float | None  # whole-run error once applied (when it leads)
     seconds: float
     ranking: list[dict[str, Any]]
+    truth: str = "own"
+    hidden_names: list[str] = field(default_factory=list)
+    ranks: dict[str, int | None] = field(default_factory=dict)
+    top3: list[str] = field(default_factory=list)
+    fitted: dict[str, dict[str, tuple[Any, Any]]] = field(default_factory=dict)  # (hidden, fit)
+    noise_floor: dict[str, float] = field(default_factory=dict)
+    in_library: bool = True  # every hidden effect is a registered one
+    named_all: bool = False  # every hidden effect among the first len(hidden) (or selected)
+    summary: str = ""
+
+    @property
+    def claims(self) -> bool:
+        return self.verdict in CLAIMS
 
 
-def run_case(cfg: RigConfig, hidden: str | None, seed: int,
-             options: DiagnoseOptions | None = None, truth: RigConfig | None = None) -> Case:
-    """Hide ``hidden`` in ``truth`` (default: ``cfg`` itself), measure, diagnose with ``cfg``.
+def _hidden_names(hidden: str | tuple[str, ...] | list[str] | None) -> list[str]:
+    if hidden is None:
+        return []
+    if isinstance(hidden, str):
+        return [h for h in hidden.split("+") if h]
+    return list(hidden)
 
-    A ``truth`` with a finer exchange step than ``cfg`` makes data the model's own
+
+def run_case(cfg: RigConfig, hidden: str | tuple[str, ...] | list[str] | None, seed: int,
+             options: DiagnoseOptions | None = None,
+             truth: RigConfig | Generator | None = None) -> Case:
+    """Hide ``hidden`` (a name, "a+b" or a tuple for two, None for nothing) in ``truth``
+    (default: ``cfg`` itself), measure, diagnose with ``cfg``.
+
+    A ``truth`` config with a finer exchange step than ``cfg`` makes data the model's own
     discretisation does not reproduce, as a real rig's would not (the logger's start is then
-    on the truth's grid, off the model's)."""
+    on the truth's grid, off the model's). A :class:`Generator` makes data with model-form
+    mismatch (and draws the hidden values itself)."""
+    names = _hidden_names(hidden)
     rng = np.random.default_rng(seed)
-    params = draw(hidden, rng) if hidden else {}
+    gen = truth if truth is not None and not isinstance(truth, RigConfig) else None
+    drawn = {n: (gen.draw(n, rng) if gen else draw(n, rng)) for n in names}
     offset = float(rng.uniform(0.05, 0.25))
     t0 = time.perf_counter()
-    syn = measure(truth or cfg, {hidden: params} if hidden else {}, offset=offset, seed=seed,
-                  channels=CHANNELS)
-    diag = diagnose(syn.measured, cfg, options or DiagnoseOptions())
-    names = [r["effect"] for r in diag.ranking]
-    rank = names.index(hidden) + 1 if hidden in names else None
-    after = diag.ranking[rank - 1]["error_after"] if rank else None
-    applied = diag.ranking[0].get("error_after_applied") if rank == 1 else None
-    return Case(hidden, params, rank, diag.verdict, names[0] if names else None,
-                diag.baseline.metrics["error"], after, applied, time.perf_counter() - t0,
-                diag.ranking[:5])
+    if gen is not None:
+        measured = gen.measure(drawn, seed, offset)
+        truth_name = gen.name
+    else:
+        measured = measure(truth or cfg, drawn, offset=offset, seed=seed,
+                           channels=CHANNELS).measured
+        truth_name = "own"
+    diag = diagnose(measured, cfg, options or DiagnoseOptions())
+    ranked = [r["effect"] for r in diag.ranking]
+    ranks = {n: (ranked.index(n) + 1 if n in ranked else None) for n in names}
+    best = min((r for r in ranks.values() if r), default=None)
+    rank_entry = diag.ranking[best - 1] if best else None
+    after = rank_entry["error_after"] if rank_entry else None
+    applied = diag.ranking[0].get("error_after_applied") if best == 1 else None
+    fitted: dict[str, dict[str, tuple[Any, Any]]] = {}
+    for n in names:
+        if ranks[n]:
+            entry = diag.ranking[ranks[n] - 1]
+            values = entry.get("params_applied", entry["params"])
+            fitted[n] = {p: (drawn[n][p], values[p]) for p in values if p in drawn[n]}
+    registered = set(registry.available())
+    selected = getattr(diag, "selected", None)
+    if selected:
+        named_all = bool(names) and set(names) <= set(selected)
+    else:
+        named_all = bool(names) and set(names) <= set(ranked[:len(names)])
+    label = "+".join(names) if names else None
+    return Case(label, drawn[names[0]] if len(names) == 1 else drawn, best, diag.verdict,
+                ranked[0] if ranked else None, diag.baseline.metrics["error"], after, applied,
+                time.perf_counter() - t0, diag.ranking[:5], truth_name, names, ranks,
+                ranked[:3], fitted, dict(diag.noise_floor),
+                all(n in registered for n in names), named_all, diag.summary)
+
+
+def summary(cases: list[Case]) -> dict[str, Any]:
+    """The identification figures (issue 9, "Done when") over ``cases``."""
+    single = [c for c in cases if len(c.hidden_names) == 1 and c.in_library]
+    pairs = [c for c in cases if len(c.hidden_names) == 2 and c.in_library]
+    none = [c for c in cases if not c.hidden_names]
+    outside = [c for c in cases if c.hidden_names and not c.in_library]
+    leaders = [c for c in single if c.rank == 1]
+
+    def pct(k: int, n: int) -> float | None:
+        return round(100.0 * k / n, 1) if n else None
+
+    return {
+        "single": len(single),
+        "hidden_first_percent": pct(sum(c.rank == 1 for c in single), len(single)),
+        "top3_percent": pct(sum(c.rank is not None and c.rank <= 3 for c in single),
+                            len(single)),
+        "explained_of_correct_leaders_percent": pct(
+            sum(c.verdict == "explained" for c in leaders), len(leaders)),
+        "no_effect_runs": len(none),
+        "no_effect_claims": sum(c.claims for c in none),
+        "no_effect_error_noise_floors": [round(c.error_before, 1) for c in none],
+        "not_in_library_runs": len(outside),
+        "not_in_library_said": sum(c.verdict == "not in library" for c in outside),
+        "pairs": len(pairs),
+        "pairs_named_both_percent": pct(sum(c.named_all for c in pairs), len(pairs)),
+        "median_seconds": float(np.median([c.seconds for c in cases])) if cases else None,
+    }
 
 
 def hideable(cfg: RigConfig) -> list[str]:

@@ -1,0 +1,54 @@
+"""The truth generator as a measurement source for ``analysis.identify`` (its ``Generator``).
+
+The bridge only: the generator makes and writes the files; they are read back the way a
+user's files are, through the project's logger reader and a channel map
+(``analysis.measurement.from_hydac``). Nothing of the model's physics or simulation is used.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import TRUTHS, make
+from .hidden import draw
+
+
+class TruthGenerator:
+    """``identify.Generator`` over a truth form (``lumped``, ``moc``, ``moc-nofriction``).
+
+    ``analog_command``: the command channel through a noisy analogue input; ``keep``: a
+    directory to keep each case's files in (default: a temporary one, removed)."""
+
+    def __init__(self, truth: str = "lumped", *, analog_command: bool = False,
+                 keep: str | Path | None = None, config: str | Path | None = None,
+                 dt: float = 2.0e-5) -> None:
+        if truth not in TRUTHS:
+            raise ValueError(f"unknown truth {truth!r}; one of {', '.join(TRUTHS)}")
+        self.truth = truth
+        self.name = truth + (" (analogue command)" if analog_command else "")
+        self.analog_command = analog_command
+        self.keep = Path(keep) if keep else None
+        self.config = config
+        self.dt = dt
+        self.last: Any = None  # the last Dataset made
+
+    def draw(self, effect: str, rng: np.random.Generator) -> dict[str, Any]:
+        return draw(effect, rng)
+
+    def measure(self, hidden: dict[str, dict[str, Any]], seed: int, offset: float):
+        from hydraulic_sim_pkg.analysis.measurement import from_hydac
+
+        ds = make(self.truth, hidden, seed=seed, offset=offset,
+                  analog_command=self.analog_command, config=self.config, dt=self.dt)
+        self.last = ds
+        stem = f"{self.truth}_{'+'.join(hidden) or 'none'}_{seed}"
+        if self.keep is not None:
+            paths = ds.write(self.keep, stem)
+            return from_hydac(paths["export"], paths["map"])
+        with tempfile.TemporaryDirectory(prefix="truthgen_") as tmp:
+            paths = ds.write(tmp, stem)
+            return from_hydac(paths["export"], paths["map"])
