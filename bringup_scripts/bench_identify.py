@@ -122,11 +122,14 @@ def main() -> int:
             print(f"{hidden or '(none)':34s} {seed:4d} {rank:>5s} {c.verdict:16s} "
                   f"{c.error_before:8.3g} {c.error_after or float('nan'):8.3g} "
                   f"{c.error_applied or float('nan'):8.3g} {c.seconds:6.1f}  "
-                  f"{', '.join(c.top3)} | {_fmt_fit(c)} | {_fmt_noise(c)}", flush=True)
+                  f"{', '.join(c.top3)} | selected: {'+'.join(c.selected) or '-'} | "
+                  f"{_fmt_fit(c)} | {_fmt_noise(c)}", flush=True)
     s = summary(cases)
     print(f"\nhidden effect first: {s['hidden_first_percent']} % of {s['single']}, top three: "
           f"{s['top3_percent']} %, 'explained' for {s['explained_of_correct_leaders_percent']} "
           f"% of the correct leaders")
+    print(f"hidden effect selected: {s['hidden_selected_percent']} %, and nothing else (but "
+          f"line_friction): {s['selected_only_hidden_percent']} %")
     print(f"no-effect runs: {s['no_effect_runs']}, claiming an effect: {s['no_effect_claims']}, "
           f"their mismatch: {s['no_effect_error_noise_floors']} noise floors")
     if s["not_in_library_runs"]:

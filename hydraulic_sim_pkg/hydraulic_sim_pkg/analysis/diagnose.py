@@ -39,14 +39,17 @@ enable and that have something to act on in the rig. For each:
    ``error_after_applied``; ``apply`` writes those.
 6. **Forward selection.** A model is never exact, so "the leader's error is at the noise" is
    no test on real data. The leader is *selected* when the typical part of the run keeps at
-   most ``max_part_score`` of its squared error at ``confidence`` (a block bootstrap: the
-   held-out blocks drawn with replacement, as the residual is correlated within a block)
-   and the whole run's error falls, unless its fit is inconsistent (:func:`consistency`: the
-   line transients and the rest of the run ask for different values, the mark of a
-   candidate absorbing the model's form) and it removes less than ``strong_gain`` of the
-   squared error. Then the next ``second`` candidates are fitted on top of it, all
-   parameters of the chosen effects refitted together, and the best is selected by the same
-   test against what is left; up to ``max_effects`` effects.
+   most ``max_part_score`` of its squared error at ``confidence`` (a block bootstrap over
+   all blocks: the residual is correlated within a block, not across), the whole run's
+   error falls, and either the typical part *outside* the line transients passes the same
+   test (there the model's form is good: an effect that only helps in the transients may be
+   absorbing the form's error), or it removes ``strong_gain`` of all the squared error with
+   confidence. A fit that passes the first test but not the second is reported as
+   *compensation*; a selected one whose value the transients and the rest of the run set
+   differently (:func:`consistency`) carries a note saying so. Then the next ``second``
+   candidates are fitted on top of the selection, all parameters of the chosen effects
+   refitted together, and the best is selected by the same test against what is left; up
+   to ``max_effects`` effects.
 
 Verdicts: the model is *adequate* when its error is within ``adequate`` noise floors and no
 failure window is open. Otherwise the selected effects *explain* the run when their error is
@@ -740,17 +743,20 @@ def _step(res: dict[str, Any], current_bins: np.ndarray, current_err: float,
             "gain_in_transients": round(g["inside"][0], 4), "consistency": cons}
     # significant: the typical part of the run loses a share of its error, with confidence
     # (part_score), and so does the typical part outside the line transients, where the
-    # model's form is good; an effect that acts in the transients only must remove most of
-    # the whole run's squared error (strong_gain), with one value that serves the
-    # transients and the rest alike (else it absorbs the model's form: compensation)
+    # model's form is good; or it removes most of the whole run's squared error with
+    # confidence (strong_gain: a line model's compensation never does)
     found = upper <= opt.max_part_score and g["all"][0] > 0.0
     outside = up_out <= opt.max_part_score
-    strong = g["all"][1] >= opt.strong_gain and cons["consistent"]
-    step["significant"] = bool(found and (outside or strong))
+    strong = g["all"][1] >= opt.strong_gain
+    step["significant"] = bool((found and outside) or strong)
     if found and not step["significant"]:
         step["note"] = ("compensation: it improves the line transients only"
                         + ("" if cons["consistent"] else ", and they ask for another value "
                            "than the rest of the run"))
+    elif step["significant"] and not cons["consistent"]:
+        step["note"] = ("the line transients ask for another value than the rest of the run "
+                        f"({cons['best_inside']} against {cons['best_outside']}): its value "
+                        "is set partly by the model's form")
     return step
 
 
@@ -787,12 +793,15 @@ def part_score(base: np.ndarray, cand: np.ndarray, counts: np.ndarray, held: np.
     Parts are the held-out blocks, each split into its line transients and the rest (bins);
     a bin's ratio is ``(SSE_cand + n) / (SSE_base + n)`` (``n`` its samples: one noise floor
     squared each, so a bin already at the noise counts for nothing either way); the score
-    is their geometric mean. A residual the model's form leaves in a few transients (water
-    hammer that no effect removes) then cannot outvote an effect that removes the error
-    from every other part of the run, as it does in the plain sum of squares. Returns the
+    is their geometric mean over the parts with error to explain. A residual the model's
+    form leaves in a few transients (water hammer that no effect removes) then cannot
+    outvote an effect that removes the error from every other part of the run, as it does
+    in the plain sum of squares. Returns the
     score and its upper confidence bound (block bootstrap, blocks drawn with replacement).
     """
-    ok = counts[held] >= 20  # (blocks, 2)
+    # parts with samples and with error to explain (a part already within ~1.4 noise floors,
+    # before the pump starts, say, has nothing to tell about any effect)
+    ok = (counts[held] >= 20) & (base[held] > 2.0 * counts[held])  # (blocks, 2)
     logr = np.where(ok, np.log((cand[held] + counts[held]) / (base[held] + counts[held])),
                     0.0)
     per_block, n_per_block = logr.sum(axis=1), ok.sum(axis=1)

@@ -116,6 +116,7 @@ class Case:
     in_library: bool = True  # every hidden effect is a registered one
     named_all: bool = False  # every hidden effect among the first len(hidden) (or selected)
     summary: str = ""
+    selected: list[str] = field(default_factory=list)  # the effects the diagnosis selected
 
     @property
     def claims(self) -> bool:
@@ -167,17 +168,14 @@ def run_case(cfg: RigConfig, hidden: str | tuple[str, ...] | list[str] | None, s
             values = entry.get("params_applied", entry["params"])
             fitted[n] = {p: (drawn[n][p], values[p]) for p in values if p in drawn[n]}
     registered = set(registry.available())
-    selected = getattr(diag, "selected", None)
-    if selected:
-        named_all = bool(names) and set(names) <= set(selected)
-    else:
-        named_all = bool(names) and set(names) <= set(ranked[:len(names)])
+    selected = [s["effect"] for s in diag.selected]
+    named_all = bool(names) and set(names) <= set(selected)
     label = "+".join(names) if names else None
     return Case(label, drawn[names[0]] if len(names) == 1 else drawn, best, diag.verdict,
                 ranked[0] if ranked else None, diag.baseline.metrics["error"], after, applied,
                 time.perf_counter() - t0, diag.ranking[:5], truth_name, names, ranks,
                 ranked[:3], fitted, dict(diag.noise_floor),
-                all(n in registered for n in names), named_all, diag.summary)
+                all(n in registered for n in names), named_all, diag.summary, selected)
 
 
 def summary(cases: list[Case]) -> dict[str, Any]:
@@ -198,6 +196,10 @@ def summary(cases: list[Case]) -> dict[str, Any]:
                             len(single)),
         "explained_of_correct_leaders_percent": pct(
             sum(c.verdict == "explained" for c in leaders), len(leaders)),
+        "hidden_selected_percent": pct(sum(c.named_all for c in single), len(single)),
+        "selected_only_hidden_percent": pct(
+            sum(c.named_all and set(c.selected) <= set(c.hidden_names) | {"line_friction"}
+                for c in single), len(single)),
         "no_effect_runs": len(none),
         "no_effect_claims": sum(c.claims for c in none),
         "no_effect_error_noise_floors": [round(c.error_before, 1) for c in none],
