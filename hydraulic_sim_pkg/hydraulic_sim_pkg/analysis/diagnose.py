@@ -43,8 +43,8 @@ enable and that have something to act on in the rig. For each:
    all blocks: the residual is correlated within a block, not across), the whole run's
    error falls, and either the typical part *outside* the line transients passes the same
    test (there the model's form is good: an effect that only helps in the transients may be
-   absorbing the form's error), or it removes ``strong_gain`` of all the squared error with
-   confidence. A fit that passes the first test but not the second is reported as
+   absorbing the form's error), or it removes ``strong_gain`` of all the squared error (and
+   ``strong_gain_lower`` with confidence). A fit that passes the first test but not the second is reported as
    *compensation*; a selected one whose value the transients and the rest of the run set
    differently (:func:`consistency`) carries a note saying so. Then the next ``second``
    candidates are fitted on top of the selection, all parameters of the chosen effects
@@ -110,7 +110,8 @@ class DiagnoseOptions:
     event_window: float = 0.4  # s after a valve switching or an end stop: line transients
     max_part_score: float = 0.75  # an effect must leave at most this share of the typical
     #                               part's squared error (part_score), with confidence ...
-    strong_gain: float = 0.75  # ... and, when inconsistent, remove this share of all of it
+    strong_gain: float = 0.75  # ... outside the transients too, unless it removes this
+    strong_gain_lower: float = 0.5  # share of all of it (and this share with confidence)
     consistency_tolerance: float = 0.25  # see consistency()
     confidence: float = 0.95  # ... with this confidence (block bootstrap)
     max_effects: int = 3  # forward selection: at most this many effects together
@@ -743,11 +744,12 @@ def _step(res: dict[str, Any], current_bins: np.ndarray, current_err: float,
             "gain_in_transients": round(g["inside"][0], 4), "consistency": cons}
     # significant: the typical part of the run loses a share of its error, with confidence
     # (part_score), and so does the typical part outside the line transients, where the
-    # model's form is good; or it removes most of the whole run's squared error with
-    # confidence (strong_gain: a line model's compensation never does)
+    # model's form is good; or it removes most of the whole run's squared error, and half of
+    # it with confidence (strong_gain: the compensations seen for a mismatched line model
+    # remove 30-40 %)
     found = upper <= opt.max_part_score and g["all"][0] > 0.0
     outside = up_out <= opt.max_part_score
-    strong = g["all"][1] >= opt.strong_gain
+    strong = g["all"][0] >= opt.strong_gain and g["all"][1] >= opt.strong_gain_lower
     step["significant"] = bool((found and outside) or strong)
     if found and not step["significant"]:
         step["note"] = ("compensation: it improves the line transients only"

@@ -1,0 +1,68 @@
+"""The diagnosis on data the model did not make: verdicts that survive model-form mismatch.
+
+The data come from the independent truth generator (``tests/truthgen``: hoses lumped into the
+volumes, RK4, its own friction, air, end-stop and valve laws), written as logger exports and
+read back through the HYDAC reader. Against it the model is never exact (some tens of noise
+floors, nearly all in the line transients after valve switchings and end stops), so these
+tests hold the diagnosis to what it must say on real measurements: nothing claimed when
+nothing is hidden, the hidden effect selected and "explained, with the structural mismatch
+left" when one is, and the same answer from a noisy analogue command channel. A few
+confounding candidates each keep CI short; ``bringup_scripts/bench_identify.py --truth
+lumped`` runs every candidate and every effect.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import pytest
+from conftest import CONFIG_DIR, REPO
+from hydraulic_sim_pkg.analysis.diagnose import DiagnoseOptions
+from hydraulic_sim_pkg.analysis.identify import run_case
+from hydraulic_sim_pkg.sim.config import load_config
+
+if str(REPO) not in sys.path:  # the generator is imported as tests.truthgen
+    sys.path.insert(0, str(REPO))
+
+from tests.truthgen.source import TruthGenerator  # noqa: E402
+
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(1200)]
+
+COMPLIANCE_AND_LOSSES = ("entrained_air", "hose_compliance", "line_friction",
+                         "valve_time_constant")
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    return load_config(CONFIG_DIR / "thesis_ident.yaml")
+
+
+def test_no_hidden_effect_claims_none_despite_the_mismatch(cfg):
+    opt = DiagnoseOptions(candidates=(*COMPLIANCE_AND_LOSSES, "sensor_offset",
+                                      "internal_leakage"))
+    case = run_case(cfg, None, seed=11, options=opt, truth=TruthGenerator("lumped"))
+    assert case.error_before > 5.0, "the two model forms differ: there is mismatch"
+    assert not case.claims and case.selected == [], (case.verdict, case.summary)
+
+
+@pytest.mark.parametrize("analog", [False, True], ids=["logged command", "analogue command"])
+def test_a_sensor_offset_is_selected_and_explained_with_the_mismatch_left(cfg, analog):
+    opt = DiagnoseOptions(candidates=("sensor_offset", "sensor_gain", *COMPLIANCE_AND_LOSSES))
+    case = run_case(cfg, "sensor_offset", seed=3, options=opt,
+                    truth=TruthGenerator("lumped", analog_command=analog))
+    assert case.selected == ["sensor_offset"], (case.verdict, case.summary)
+    assert case.verdict == "explained", case.summary
+    assert "structural mismatch" in case.summary or case.error_applied <= 1.5
+    hidden, fitted = case.fitted["sensor_offset"]["offset"]
+    assert fitted == pytest.approx(hidden, rel=0.05)
+
+
+def test_an_internal_leak_is_selected_against_its_confounders(cfg):
+    opt = DiagnoseOptions(candidates=("internal_leakage", "external_leakage",
+                                      "pump_volumetric_efficiency", "entrained_air"))
+    case = run_case(cfg, "internal_leakage", seed=3, options=opt,
+                    truth=TruthGenerator("lumped"))
+    assert case.ranks["internal_leakage"] == 1
+    assert "internal_leakage" in case.selected, (case.verdict, case.summary)
+    hidden, fitted = case.fitted["internal_leakage"]["coefficient"]
+    assert fitted == pytest.approx(hidden, rel=0.25)
