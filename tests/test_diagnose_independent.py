@@ -24,7 +24,7 @@ from hydraulic_sim_pkg.sim.config import load_config
 if str(REPO) not in sys.path:  # the generator is imported as tests.truthgen
     sys.path.insert(0, str(REPO))
 
-from tests.truthgen.source import TruthGenerator  # noqa: E402
+from tests.truthgen.source import TruthGenerator
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(1200)]
 
