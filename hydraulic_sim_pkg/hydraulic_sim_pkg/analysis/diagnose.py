@@ -45,8 +45,9 @@ enable and that have something to act on in the rig. For each:
    test (there the model's form is good: an effect that only helps in the transients may be
    absorbing the form's error), or it removes ``strong_gain`` of all the squared error (and
    ``strong_gain_lower`` with confidence). A fit that passes the first test but not the
-   second is reported as *compensation*; a selected one whose value the transients and the rest of the run set
-   differently (:func:`consistency`) carries a note saying so. Then the next ``second``
+   second is reported as *compensation*; a selected one whose value the transients and the
+   rest of the run set differently (:func:`consistency`) carries a note saying so. Then the
+   next ``second``
    candidates are fitted on top of the selection, all parameters of the chosen effects
    refitted together, and the best is selected by the same test against what is left; up
    to ``max_effects`` effects.
