@@ -131,4 +131,8 @@ def summarize(res: Result) -> dict[str, Any]:
         if comp.kind == "pump":
             q = res.signals[f"{name}.q_relief"]
             out["relief_flow_max_lpm"] = round(float(q.max()) * 6e4, 4)
+    if sum(c.kind == "ram_cylinder" for c in rig.components.values()) == 2:
+        from .transmission import summarize as transmission_summary  # seed 003
+
+        out.update(transmission_summary(res))
     return out

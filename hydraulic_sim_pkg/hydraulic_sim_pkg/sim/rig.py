@@ -26,8 +26,10 @@ from .config import RigConfig
 
 def _component_types() -> dict[str, type[Component]]:
     from ..physics.impact import ImpactLoad
+    from ..physics.ram_cylinder import RamCylinder
     from ..physics.telescopic import TelescopicCylinder
     from ..physics.transducer import PressureTransducer
+    from ..physics.tube import Tube
 
     return {
         "command": CommandSource,
@@ -38,6 +40,8 @@ def _component_types() -> dict[str, type[Component]]:
         "telescopic_cylinder": TelescopicCylinder,
         "pressure_transducer": PressureTransducer,
         "impact": ImpactLoad,
+        "ram_cylinder": RamCylinder,  # seed 003
+        "tube": Tube,
     }
 
 
