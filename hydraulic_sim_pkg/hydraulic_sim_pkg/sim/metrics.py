@@ -135,4 +135,11 @@ def summarize(res: Result) -> dict[str, Any]:
         from .transmission import summarize as transmission_summary  # seed 003
 
         out.update(transmission_summary(res))
+    if any(c.kind in ("pressure_controller", "flow_controller") for c in rig.components.values()):
+        from .hil import summarize as hil_summary  # seed 004
+
+        hil = hil_summary(res)
+        out["hil"] = hil
+        if "bandwidth_hz" in hil:
+            out["bandwidth_hz"] = hil["bandwidth_hz"]
     return out

@@ -25,11 +25,16 @@ from .config import RigConfig
 
 
 def _component_types() -> dict[str, type[Component]]:
+    from ..physics.emulated_cylinder import EmulatedCylinder
+    from ..physics.flow_controller import FlowController
     from ..physics.impact import ImpactLoad
+    from ..physics.pressure_controller import PressureController
     from ..physics.ram_cylinder import RamCylinder
+    from ..physics.sampled_sensor import SampledSensor
     from ..physics.telescopic import TelescopicCylinder
     from ..physics.transducer import PressureTransducer
     from ..physics.tube import Tube
+    from ..physics.variable_pump import VariablePump
 
     return {
         "command": CommandSource,
@@ -42,6 +47,11 @@ def _component_types() -> dict[str, type[Component]]:
         "impact": ImpactLoad,
         "ram_cylinder": RamCylinder,  # seed 003
         "tube": Tube,
+        "variable_pump": VariablePump,  # seed 004
+        "sampled_sensor": SampledSensor,
+        "pressure_controller": PressureController,
+        "flow_controller": FlowController,
+        "emulated_cylinder": EmulatedCylinder,
     }
 
 
