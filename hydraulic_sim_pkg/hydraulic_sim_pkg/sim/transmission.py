@@ -15,14 +15,15 @@ KE = m v^2 / 2 of each load:
 
 Per component (seed 003, eq. 26: eta_sys = eta_cyl1 eta_cyl2 eta_conduit^2), with E_1 the
 hydraulic energy the input cylinder delivers and E_2 the one the output cylinder receives,
-both in pressure relative to the pre-charge p0 (``int (p - p0) q dt``):
+both against the ambient pressure of the vented side (``int (p - p_atm) q dt``), and X_i the
+work of the other constant forces on each piston (a pre-charged rod-side loop on the
+annulus of a double-acting cylinder):
 
-    eta_master = E_1 / W_in,  eta_conduit = E_2 / E_1,  eta_slave = W_out / E_2
+    eta_master = E_1 / (W_in + X_1),  eta_conduit = E_2 / E_1,  eta_slave = W_out / (E_2 + X_2)
 
-Their product is ``efficiency_work`` exactly. The seed squares eta_conduit; here the conduit
-is the whole tube with both lines, so it enters once. The pre-charge's force on a
-double-acting cylinder's rod area moves energy between eta_master and eta_slave but not
-their product.
+With no such forces (the rolling diaphragm) the product is ``efficiency_work`` exactly; a
+pre-charged rod loop moves X_1 = -X_2 between the two cylinders. The seed squares
+eta_conduit; here the conduit is the whole tube with both lines, so it enters once.
 
 Energy balance (:func:`energy_balance`), from the run's start to its end, all in J:
 
@@ -119,9 +120,13 @@ def efficiencies(res: Result) -> dict[str, Any]:
     span = max(float(t[k]) - t0, 1e-12)
     vm1, vm2 = (x1[0] - x1[k]) / span, (x2[k] - x2[0]) / span
     ke1_m, ke2_m = 0.5 * cm.p.mass * vm1 ** 2, 0.5 * cs.p.mass * vm2 ** 2
-    p0 = cm.initial_pressure
-    e1 = -(res[f"{master}.energy_port"][k] - p0 * res[f"{master}.volume_in"][k])
-    e2 = res[f"{slave}.energy_port"][k] - cs.initial_pressure * res[f"{slave}.volume_in"][k]
+    # hydraulic energies against the ambient pressure, which the vented side sees; the
+    # other constant forces (a pre-charged rod-side loop, a load) do work extra * dx
+    e1 = -(res[f"{master}.energy_port"][k] - cm.p.ambient_pressure
+           * res[f"{master}.volume_in"][k])
+    e2 = res[f"{slave}.energy_port"][k] - cs.p.ambient_pressure * res[f"{slave}.volume_in"][k]
+    extra1 = (cm.constant_force + cm.p.ambient_pressure * cm.p.area) * (x1[k] - x1[0])
+    extra2 = (cs.constant_force + cs.p.ambient_pressure * cs.p.area) * (x2[k] - x2[0])
     w_in, w_out = pe1 - ke1, pe2 + ke2
 
     def ratio(a: float, b: float) -> float | None:
@@ -131,8 +136,8 @@ def efficiencies(res: Result) -> dict[str, Any]:
         "efficiency": ratio(ke1 + ke2 + pe2, pe1),
         "efficiency_mean_velocity": ratio(ke1_m + ke2_m + pe2, pe1),
         "efficiency_work": ratio(w_out, w_in),
-        "efficiency_components": {"master": ratio(e1, w_in), "conduit": ratio(e2, e1),
-                                  "slave": ratio(w_out, e2)},
+        "efficiency_components": {"master": ratio(e1, w_in + extra1), "conduit": ratio(e2, e1),
+                                  "slave": ratio(w_out, e2 + extra2)},
         "actuation_s": {"start": t0, "end": float(t[k])},
         "mass_ratio": cm.p.mass / cs.p.mass,
         "energies_J": {"pe_in": pe1, "pe_out": pe2, "ke_in": ke1, "ke_out": ke2,

@@ -1,0 +1,89 @@
+#!/usr/bin/env python3
+"""Seed 003 master-slave transmission: efficiency over Table 6's mass pairs and pre-charges,
+beside the measured values, and which seal friction law explains the measured trend.
+
+    python bringup_scripts/bench_master_slave.py            # the table and the friction fit
+    python bringup_scripts/bench_master_slave.py --quick    # the rolling diaphragm only
+
+Each row is `hydrig simulate master_slave.yaml` with the cylinder preset of
+``sim.transmission.CYLINDERS`` and the row's masses and pre-charge set. The efficiencies:
+eq. 21 (true KE at the end of actuation), eq. 21 with eq. 19's mean-velocity KE, and the
+work ratio of the seed's hydraulic analysis (4.1.b), which the measured values come from.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from hydraulic_sim_pkg.sim import transmission as T
+from hydraulic_sim_pkg.sim.config import load_config
+from hydraulic_sim_pkg.sim.runner import run
+
+CONFIG = Path(__file__).resolve().parents[1] / "hydraulic_sim_pkg" / "config" / "master_slave.yaml"
+
+
+def simulate(cylinder: str, m1: float, m2: float, precharge_psi: float, **extra: float) -> dict:
+    preset = T.CYLINDERS[cylinder]["params"]
+    sets = [f"initial_pressure={precharge_psi} psi gauge", f"master.load_mass={m1}",
+            f"slave.load_mass={m2}", "master.initial_position=" + repr(preset["stroke"])]
+    for side in ("master", "slave"):
+        for key, value in {**preset, **extra}.items():
+            sets.append(f"{side}.{key}={value!r}")
+    res = run(load_config(CONFIG, sets), 0.6)
+    return T.efficiencies(res)
+
+
+def _f(value: float | None) -> str:
+    return "   n/a" if value is None else f"{value:6.3f}"
+
+
+def table(cylinders: list[str]) -> None:
+    print(f"{'cylinder':18s} {'masses g':>11s} {'ratio':>6s} {'psi':>4s} {'eq21':>6s} "
+          f"{'eq19KE':>6s} {'work':>6s} {'master':>6s} {'cond.':>6s} {'slave':>6s} measured")
+    for name in cylinders:
+        c = T.CYLINDERS[name]
+        for m1, m2 in c["masses"]:
+            for pc in c["precharge_psi"]:
+                e = simulate(name, m1, m2, pc)
+                ratio = e["mass_ratio"]
+                meas = ""
+                if name == "rolling_diaphragm":
+                    for r, (mean, sd) in T.MEASURED.items():
+                        if abs(ratio / r - 1.0) < 0.12:
+                            meas = f"{mean:.3f} +- {sd:.3f} at {r:g}:1"
+                comp = e["efficiency_components"]
+                cols = [e["efficiency"], e["efficiency_mean_velocity"], e["efficiency_work"],
+                        comp["master"], comp["conduit"], comp["slave"]]
+                print(f"{name:18s} {f'{m1*1e3:.0f}/{m2*1e3:.0f}':>11s} {ratio:6.2f} {pc:4.0f} "
+                      + " ".join(_f(v) for v in cols) + f" {meas}")
+
+
+def friction_fit() -> None:
+    """Fixed vs pressure-proportional seal friction on the diaphragm's two measured points."""
+    points = [((1.0, 0.0), 0.168), ((1.4, 0.5), 0.371)]
+    print("\nrolling diaphragm, work efficiency at 21:1 and 2.6:1 (measured 0.168, 0.371):")
+    for law, values in (("seal_force", [0.0, 0.1, 0.2, 0.3, 0.4, 0.6]),
+                        ("seal_pressure_coefficient", [0.0, 2e-6, 5e-6, 1e-5, 2e-5])):
+        best = None
+        for v in values:
+            extra = {law: v, "seal_force": v if law == "seal_force" else 0.0}
+            etas = [simulate("rolling_diaphragm", m1, m2, 0.0, **extra)["efficiency_work"]
+                    for (m1, m2), _ in points]
+            err = sum((e - m) ** 2 for e, (_, m) in zip(etas, points, strict=True)) ** 0.5
+            print(f"  {law:26s} {v:9.3g}: {etas[0]:.3f} {etas[1]:.3f}  rms error {err:.3f}")
+            if best is None or err < best[0]:
+                best = (err, v)
+        print(f"  best {law} = {best[1]:g} (rms error {best[0]:.3f})")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true", help="the rolling diaphragm only")
+    args = ap.parse_args()
+    table(["rolling_diaphragm"] if args.quick else list(T.CYLINDERS))
+    friction_fit()
+
+
+if __name__ == "__main__":
+    main()
