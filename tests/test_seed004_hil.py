@@ -107,3 +107,30 @@ def test_flow_loop_bandwidth_near_the_seeds_3_hz(testbed) -> None:
 
 def test_seed_g_q_is_unity_at_dc() -> None:
     assert abs(hil.seed_flow_response(np.array([1e-6]))[0]) == pytest.approx(1.0, abs=1e-6)
+
+
+def test_emulated_cylinder_with_lugre_holds_below_breakaway_and_flows_above() -> None:
+    from hydraulic_sim_pkg.physics.effects.friction_lugre import LuGreFriction, LuGreParams
+    from hydraulic_sim_pkg.physics.emulated_cylinder import (
+        EmulatedCylinder,
+        EmulatedCylinderParams,
+    )
+
+    def drive(force: float, steps: int) -> EmulatedCylinder:
+        p = EmulatedCylinderParams(mass=200.0, initial_position=0.5)
+        cyl = EmulatedCylinder("emulated", p)
+        cyl.attach_effect(LuGreFriction(LuGreParams(coulomb_force=1500.0, static_force=2500.0,
+                                                    viscous_coefficient=5000.0)))
+        cyl.initialize(0.0)
+        for k in range(steps):
+            cyl.inputs["p_a"] = p.ambient_pressure + force / p.area_a
+            cyl.inputs["p_b"] = p.ambient_pressure
+            cyl.step(k * 1e-3, 1e-3)
+        return cyl
+
+    held = drive(1000.0, 2000)  # below the Coulomb level: presliding (z ~ F/sigma0) and creep
+    assert abs(held.x - 0.5) < 5e-3 and abs(held.v) < 1e-2
+    moving = drive(6500.0, 400)  # steady sliding, F = F_c + sigma2 v: v = 1 m/s
+    assert moving.v == pytest.approx((6500.0 - 1500.0) / 5000.0, rel=0.02)
+    assert moving.outputs["q_a"] == pytest.approx(moving.p.area_a * moving.v)
+    assert moving.outputs["q_b"] == pytest.approx(moving.p.area_b * moving.v)
