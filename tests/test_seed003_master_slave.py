@@ -45,10 +45,21 @@ def test_energy_balance_closes_within_one_percent(base) -> None:
         eff["efficiency_work"], rel=1e-9)
 
 
+def test_energy_balance_converges_with_the_exchange_step(config_dir: Path) -> None:
+    # 21:1 is the fastest case (water column ~1.2 m/s in the tube): the TLM coupling's
+    # error at the end-stop impacts halves with the step
+    sets = ("master.load_mass=1.0", "slave.load_mass=0.0")
+    coarse = T.energy_balance(_run(config_dir, *sets, duration=0.4))["relative_residual"]
+    fine = T.energy_balance(_run(config_dir, *sets, "exchange_step=5e-5", duration=0.4))
+    assert abs(fine["relative_residual"]) < 0.01
+    assert abs(fine["relative_residual"]) < 0.5 * abs(coarse)
+
+
 def test_simulate_json_reports_efficiency(base) -> None:
     out = summarize(base)
     assert out["input"] == "master" and out["output"] == "slave"
     assert 0.0 < out["efficiency_work"] <= out["efficiency"] < 1.0
+    assert out["efficiency_final"] == pytest.approx(0.55 / 1.45, rel=1e-3)  # full strokes
     assert set(out["efficiency_components"]) == {"master", "conduit", "slave"}
     assert out["mass_ratio"] == pytest.approx(1.45 / 0.55)
 

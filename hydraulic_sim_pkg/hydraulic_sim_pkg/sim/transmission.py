@@ -9,20 +9,25 @@ KE = m v^2 / 2 of each load:
     efficiency_mean_velocity: the same with KE from the mean velocity of the motion (eq. 19,
                           the seed's pneumatic analysis: a line fitted to x(t)); for a
                           uniformly accelerated mass it is a quarter of the true KE
+    efficiency_final    = PE_2 / PE_1 at the end of the run: the work integral of 4.1.b
+                          carried on through the end stops, where the kinetic energies are
+                          lost (the input's counted as input, the output's not)
     efficiency_work     = W_out / W_in,  W_in = PE_1 - KE_1 = int m1 v1 (g - a1) dt,
                           W_out = PE_2 + KE_2 = int m2 v2 (g + a2) dt     seed 003, 4.1.b
                           (the seed's hydraulic analysis; the measured 0.168 and 0.371)
 
 Per component (seed 003, eq. 26: eta_sys = eta_cyl1 eta_cyl2 eta_conduit^2), with E_1 the
 hydraulic energy the input cylinder delivers and E_2 the one the output cylinder receives,
-both against the ambient pressure of the vented side (``int (p - p_atm) q dt``), and X_i the
-work of the other constant forces on each piston (a pre-charged rod-side loop on the
-annulus of a double-acting cylinder):
+both against the pressure on the piston's other side (``int (p - p_ref) q dt``; p_ref the
+ambient for a vented cylinder, the pre-charge for a double-acting one whose rod-side loop
+is held at it), and X_i the work of the remaining constant forces on each piston (the
+pre-charge on the rod's cross-section of a double-acting cylinder, a load):
 
     eta_master = E_1 / (W_in + X_1),  eta_conduit = E_2 / E_1,  eta_slave = W_out / (E_2 + X_2)
 
-With no such forces (the rolling diaphragm) the product is ``efficiency_work`` exactly; a
-pre-charged rod loop moves X_1 = -X_2 between the two cylinders. The seed squares
+With no such forces (the vented rolling diaphragm) the product is ``efficiency_work``
+exactly; the pre-charge on the rod's cross-section is a load on the master and a help to
+the slave (X_1 = -X_2), so their product then differs from it. The seed squares
 eta_conduit; here the conduit is the whole tube with both lines, so it enters once.
 
 Energy balance (:func:`energy_balance`), from the run's start to its end, all in J:
@@ -120,13 +125,15 @@ def efficiencies(res: Result) -> dict[str, Any]:
     span = max(float(t[k]) - t0, 1e-12)
     vm1, vm2 = (x1[0] - x1[k]) / span, (x2[k] - x2[0]) / span
     ke1_m, ke2_m = 0.5 * cm.p.mass * vm1 ** 2, 0.5 * cs.p.mass * vm2 ** 2
-    # hydraulic energies against the ambient pressure, which the vented side sees; the
-    # other constant forces (a pre-charged rod-side loop, a load) do work extra * dx
-    e1 = -(res[f"{master}.energy_port"][k] - cm.p.ambient_pressure
-           * res[f"{master}.volume_in"][k])
-    e2 = res[f"{slave}.energy_port"][k] - cs.p.ambient_pressure * res[f"{slave}.volume_in"][k]
-    extra1 = (cm.constant_force + cm.p.ambient_pressure * cm.p.area) * (x1[k] - x1[0])
-    extra2 = (cs.constant_force + cs.p.ambient_pressure * cs.p.area) * (x2[k] - x2[0])
+    # hydraulic energies against the pressure of the piston's other side (the ambient, or a
+    # pre-charged rod-side loop); the remaining constant forces do work X = extra * dx
+    def reference(c: RamCylinder) -> float:
+        return c.back_pressure if c.p.back_area > 0.0 else c.p.ambient_pressure
+
+    e1 = -(res[f"{master}.energy_port"][k] - reference(cm) * res[f"{master}.volume_in"][k])
+    e2 = res[f"{slave}.energy_port"][k] - reference(cs) * res[f"{slave}.volume_in"][k]
+    extra1 = (cm.constant_force + reference(cm) * cm.p.area) * (x1[k] - x1[0])
+    extra2 = (cs.constant_force + reference(cs) * cs.p.area) * (x2[k] - x2[0])
     w_in, w_out = pe1 - ke1, pe2 + ke2
 
     def ratio(a: float, b: float) -> float | None:
@@ -136,6 +143,7 @@ def efficiencies(res: Result) -> dict[str, Any]:
         "efficiency": ratio(ke1 + ke2 + pe2, pe1),
         "efficiency_mean_velocity": ratio(ke1_m + ke2_m + pe2, pe1),
         "efficiency_work": ratio(w_out, w_in),
+        "efficiency_final": ratio(cs.weight * (x2[-1] - x2[0]), cm.weight * (x1[0] - x1[-1])),
         "efficiency_components": {"master": ratio(e1, w_in + extra1), "conduit": ratio(e2, e1),
                                   "slave": ratio(w_out, e2 + extra2)},
         "actuation_s": {"start": t0, "end": float(t[k])},
