@@ -27,7 +27,9 @@ pre-charge on the rod's cross-section of a double-acting cylinder, a load):
 
 With no such forces (the vented rolling diaphragm) the product is ``efficiency_work``
 exactly; the pre-charge on the rod's cross-section is a load on the master and a help to
-the slave (X_1 = -X_2), so their product then differs from it. The seed squares
+the slave (X_1 = -X_2), so their product then differs from it; where that force exceeds a
+light slave's weight, the cap loop carries energy from the slave back (relative to the
+pre-charge) and the split is not defined (None). The seed squares
 eta_conduit; here the conduit is the whole tube with both lines, so it enters once.
 
 Energy balance (:func:`energy_balance`), from the run's start to its end, all in J:
@@ -139,13 +141,19 @@ def efficiencies(res: Result) -> dict[str, Any]:
     def ratio(a: float, b: float) -> float | None:
         return float(a / b) if b > 0.0 else None
 
+    def share(a: float, b: float) -> float | None:
+        """A component efficiency: None where energy does not flow master -> slave."""
+        r = ratio(a, b)
+        return r if r is not None and 0.0 <= r <= 1.0 + 1e-9 else None
+
     return {
         "efficiency": ratio(ke1 + ke2 + pe2, pe1),
         "efficiency_mean_velocity": ratio(ke1_m + ke2_m + pe2, pe1),
         "efficiency_work": ratio(w_out, w_in),
         "efficiency_final": ratio(cs.weight * (x2[-1] - x2[0]), cm.weight * (x1[0] - x1[-1])),
-        "efficiency_components": {"master": ratio(e1, w_in + extra1), "conduit": ratio(e2, e1),
-                                  "slave": ratio(w_out, e2 + extra2)},
+        "efficiency_components": {"master": share(e1, w_in + extra1),
+                                  "conduit": share(e2, e1),
+                                  "slave": share(w_out, e2 + extra2)},
         "actuation_s": {"start": t0, "end": float(t[k])},
         "mass_ratio": cm.p.mass / cs.p.mass,
         "energies_J": {"pe_in": pe1, "pe_out": pe2, "ke_in": ke1, "ke_out": ke2,

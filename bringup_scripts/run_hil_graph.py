@@ -1,0 +1,89 @@
+#!/usr/bin/env python3
+"""Seed 004 as a ROS 2 graph: the emulated cylinder in one node, the "hardware" in another.
+
+    python bringup_scripts/run_hil_graph.py [CONFIG] [--realtime] [--duration S] [--log-dir D]
+
+The HIL testbed's split (seed 004, Fig. 8): the software that emulates the machine's
+cylinder (``emulated``) runs as one lockstep node; the hardware side (supply pump and its
+controller, the test valve, the workport pump and its flow controller, the sensors, the
+tanks) as the other, so that the hardware node can later be replaced by the real testbed
+publishing the same topics. Both are the package's generic ``lockstep_node`` with a
+``components`` list (``rig_launch`` starts one process per component instead, too many for
+a real-time run on a small machine); parameters, start-up, shutdown and the per-node
+summaries (real-time factor, publish lag p50/p99/max against the wall clock) are those of
+``nodes.launcher``. Prints each node's summary and the number of steps published later than
+one exchange step after their wall-clock target (from the lag maximum and p99 only: the
+nodes report no full count).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from hydraulic_sim_pkg.nodes.launcher import Launcher, executable, summaries
+from hydraulic_sim_pkg.nodes.params import ProcessSpec, params_document, write_params
+from hydraulic_sim_pkg.sim.config import load_config
+from hydraulic_sim_pkg.sim.rig import build_rig
+
+CONFIG = Path(__file__).resolve().parents[1] / "hydraulic_sim_pkg" / "config" / "hil_testbed.yaml"
+
+
+def processes(rig, software: tuple[str, ...] = ("emulated",)) -> list[ProcessSpec]:
+    sw = [n for n in rig.components if n in software]
+    hw = [n for n in rig.components if n not in software]
+    return [ProcessSpec("hil_software", "lockstep_node", sw),
+            ProcessSpec("hil_hardware", "lockstep_node", hw)]
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("config", nargs="?", default=str(CONFIG))
+    ap.add_argument("--realtime", action="store_true", help="pace to the wall clock")
+    ap.add_argument("--duration", type=float, default=0.0, help="s (default: the config's)")
+    ap.add_argument("--log-dir", help="node logs (default: a new temporary directory)")
+    a = ap.parse_args()
+    rig = build_rig(load_config(a.config))
+    procs = processes(rig)
+    log_dir = Path(a.log_dir) if a.log_dir else Path(tempfile.mkdtemp(prefix="hydrig_hil_"))
+    log_dir.mkdir(parents=True, exist_ok=True)
+    doc = params_document(a.config, procs, duration=a.duration, realtime=a.realtime,
+                          extra={"wait_for_nodes": ",".join(p.name for p in procs)})
+    params_file = log_dir / "params.yaml"
+    write_params(params_file, doc)
+    launcher = Launcher(log_dir)
+    signal.signal(signal.SIGINT, lambda *_: setattr(launcher, "stop_signal", 1))
+    signal.signal(signal.SIGTERM, lambda *_: setattr(launcher, "stop_signal", 1))
+    try:
+        for spec in procs:
+            launcher.start(spec.name, "lockstep", [
+                executable(spec.executable), "--ros-args", "-r", f"__node:={spec.name}",
+                "--params-file", str(params_file)])
+        print(f"run_hil_graph: {', '.join(f'{p.name}={p.components}' for p in procs)}; "
+              f"logs in {log_dir}", file=sys.stderr, flush=True)
+        while not launcher.stop_signal and any(c.proc.poll() is None
+                                                for c in launcher.children):
+            time.sleep(0.05)
+        launcher.stop_role("lockstep")
+    finally:
+        launcher.close()
+    ok = all(c.proc.returncode == 0 for c in launcher.children)
+    h = rig.exchange_step
+    for name, s in summaries(log_dir).items():
+        late = "lag within one step" if s.get("lag_max_ms", 0.0) <= h * 1e3 else (
+            "over one step at the maximum" + (", and at p99" if s.get("lag_p99_ms", 0.0)
+                                              > h * 1e3 else ""))
+        print(f"{name}: {json.dumps(s)} ({late})")
+    for c in launcher.children:
+        if c.proc.returncode != 0:
+            print(f"{c.name} exited with {c.proc.returncode}: see {c.log}", file=sys.stderr)
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
