@@ -32,6 +32,21 @@ light slave's weight, the cap loop carries energy from the slave back (relative 
 pre-charge) and the split is not defined (None). The seed squares
 eta_conduit; here the conduit is the whole tube with both lines, so it enters once.
 
+What the model says about the seed's measurements (``bringup_scripts/bench_master_slave.py``,
+rolling diaphragm, 50 g carriages): the efficiency rises as the loads match (eq. 21: 0.11 at
+21:1, 0.45 at 2.6:1) because the conduit's losses grow with the speed that the mismatch
+gives: the 1/8 in tube runs turbulent (Re ~ 1e4) and its water column, reflected to the
+piston as rho L A^2 / A_tube ~ 2 kg, takes kinetic energy that never reaches the slave
+(conduit efficiency 0.06-0.42; each cylinder 0.96-1.0). A fixed seal friction hardly moves
+the figures (a slower stroke loses less in the tube); a pressure-proportional one lowers
+the better-matched, higher-pressure case more. The measured 0.168 and 0.371 are matched
+together within about one standard deviation only by eq. 21 with no fitting losses and
+k_p = 6-8e-5 N/Pa, a third of the pressure force, which is not credible for a diaphragm;
+the measured 0.371 at 2.5:1 equals the potential-energy ratio with full strokes (0.379),
+and the 0.168 at 20:1 is above any work ratio the model gives, so the seed's two numbers
+are probably not the same reading of its efficiency. A pre-charge cancels in a closed liquid
+loop of equal areas; it raises the efficiency only by compressing undissolved air.
+
 Energy balance (:func:`energy_balance`), from the run's start to its end, all in J:
 
     sum_i (-dPE_i + W_const_i) = sum KE + E_friction + E_stop + E_tube + E_leak + E_stored
