@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Seed 004 as a ROS 2 graph: the emulated cylinder in one node, the "hardware" in another.
 
-    python bringup_scripts/run_hil_graph.py [CONFIG] [--realtime] [--duration S] [--log-dir D]
+    python bringup_scripts/run_hil_graph.py [CONFIG] [--realtime] [--duration S] [--record BAG]
+                                            [--log-dir D]
 
 The HIL testbed's split (seed 004, Fig. 8): the software that emulates the machine's
 cylinder (``emulated``) runs as one lockstep node; the hardware side (supply pump and its
@@ -26,7 +27,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from hydraulic_sim_pkg.nodes.launcher import Launcher, executable, summaries
+from hydraulic_sim_pkg.errors import GraphError
+from hydraulic_sim_pkg.nodes.launcher import Launcher, executable, recorder_topics, summaries
 from hydraulic_sim_pkg.nodes.params import ProcessSpec, params_document, write_params
 from hydraulic_sim_pkg.sim.config import load_config
 from hydraulic_sim_pkg.sim.rig import build_rig
@@ -41,11 +43,24 @@ def processes(rig, software: tuple[str, ...] = ("emulated",)) -> list[ProcessSpe
             ProcessSpec("hil_hardware", "lockstep_node", hw)]
 
 
+def _wait_ready(child, timeout: float) -> None:
+    """Until the recorder says HYDRIG_READY (its subscriptions are up)."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if "HYDRIG_READY" in child.log.read_text(errors="replace"):
+            return
+        if child.proc.poll() is not None:
+            raise GraphError(f"{child.name} ended at start: {child.log.read_text()[-500:]}")
+        time.sleep(0.05)
+    raise GraphError(f"{child.name} not ready within {timeout:g} s (log {child.log})")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("config", nargs="?", default=str(CONFIG))
     ap.add_argument("--realtime", action="store_true", help="pace to the wall clock")
     ap.add_argument("--duration", type=float, default=0.0, help="s (default: the config's)")
+    ap.add_argument("--record", metavar="BAG", help="record every topic to this rosbag2 (MCAP)")
     ap.add_argument("--log-dir", help="node logs (default: a new temporary directory)")
     a = ap.parse_args()
     rig = build_rig(load_config(a.config))
@@ -60,6 +75,12 @@ def main() -> int:
     signal.signal(signal.SIGINT, lambda *_: setattr(launcher, "stop_signal", 1))
     signal.signal(signal.SIGTERM, lambda *_: setattr(launcher, "stop_signal", 1))
     try:
+        if a.record:
+            rec = launcher.start("bag_recorder", "observer", [
+                executable("bag_recorder"), "--ros-args", "-p",
+                f"bag:={Path(a.record).resolve()}", "-p",
+                f"topics:={','.join(recorder_topics(procs, rig))}"])
+            _wait_ready(rec, 30.0)
         for spec in procs:
             launcher.start(spec.name, "lockstep", [
                 executable(spec.executable), "--ros-args", "-r", f"__node:={spec.name}",
@@ -67,9 +88,11 @@ def main() -> int:
         print(f"run_hil_graph: {', '.join(f'{p.name}={p.components}' for p in procs)}; "
               f"logs in {log_dir}", file=sys.stderr, flush=True)
         while not launcher.stop_signal and any(c.proc.poll() is None
-                                                for c in launcher.children):
+                                                for c in launcher.children
+                                                if c.role == "lockstep"):
             time.sleep(0.05)
         launcher.stop_role("lockstep")
+        launcher.stop_role("observer", timeout=20.0)
     finally:
         launcher.close()
     ok = all(c.proc.returncode == 0 for c in launcher.children)
