@@ -32,6 +32,14 @@ def plot_run(res: Result, path: str | Path, title: str | None = None) -> Path:
         if f"{n}.p" in res.signals and res.rig.components[n].kind == "pump":
             ax_p.plot(res.t, (res[f"{n}.p"] - P_ATM) / 1e5, label=f"{n} outlet", lw=0.8,
                       alpha=0.7)
+    for n, c in res.rig.components.items():  # seed 003 and 004 parts
+        if c.kind in ("ram_cylinder", "emulated_cylinder"):
+            ax_x.plot(res.t, res[f"{n}.x"] * 1e3, label=f"{n} position")
+            ax_v.plot(res.t, res[f"{n}.v"], label=f"{n} velocity")
+        if c.kind == "ram_cylinder":
+            ax_p.plot(res.t, (res[f"{n}.p"] - P_ATM) / 1e5, label=f"{n} chamber", lw=1.0)
+        if c.kind == "variable_pump":
+            ax_p.plot(res.t, (res[f"{n}.p"] - P_ATM) / 1e5, label=f"{n} port", lw=0.8)
     for n in sensors:
         key = f"{n}.out"
         if key in res.samples and res.samples[key].size:
