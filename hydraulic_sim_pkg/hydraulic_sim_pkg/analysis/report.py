@@ -129,6 +129,31 @@ def write_report(out_dir: str | Path, output: str | Path | None = None) -> Path:
                      f"{html.escape(diag['summary'])}</p><img src=\"{_png(fig)}\">"
                      "<table><tr><th>#</th><th>effect</th><th>error after</th><th>removed</th>"
                      f"<th>fitted</th><th>± (1 sd)</th><th>physics</th></tr>{rows}</table>")
+        steps = diag.get("selection_steps") or []
+        if steps:
+            rows = "".join(
+                f"<tr><td>{html.escape(st['effects'])}</td><td>{st['error_before']:.4g} &rarr; "
+                f"{st['error_after']:.4g}</td><td>{100 * st['part_score']:.0f} % "
+                f"(&le; {100 * st['part_score_upper']:.0f} %)</td>"
+                f"<td>{100 * st['gain']:.0f} %</td>"
+                f"<td>{'kept' if st['significant'] else 'not kept'}</td>"
+                f"<td>{html.escape(st.get('note', ''))}</td></tr>" for st in steps)
+            parts.append("<h3>Forward selection</h3><table><tr><th>effects</th><th>held-out "
+                         "error [nf]</th><th>error left per part (95 %)</th><th>squared error "
+                         f"removed</th><th>decision</th><th>note</th></tr>{rows}</table>")
+        mm = diag.get("mismatch") or {}
+        if mm.get("windows"):
+            rows = "".join(
+                f"<tr><td>{html.escape(w['signal'])}</td><td>{w['t_start']:.3f}-"
+                f"{w['t_end']:.3f}</td><td>{html.escape(w['phase'])}</td>"
+                f"<td>{w['noise_floors']:.3g}</td><td>{html.escape(w['status'])}</td>"
+                f"<td>{html.escape(w.get('kind', ''))}</td></tr>" for w in mm["windows"])
+            parts.append(
+                f"<h3>What is left: {mm['error']:.4g} noise floors "
+                f"({mm['error_in_line_transients']:.4g} in the line transients, "
+                f"{mm['error_elsewhere']:.4g} elsewhere)</h3><table><tr><th>signal</th>"
+                "<th>time [s]</th><th>phase</th><th>noise floors</th><th>status</th>"
+                f"<th>kind</th></tr>{rows}</table>")
     # 4. the ledger
     errs = [e for e in entries if e.get("kind") == "compare"]
     if errs:
