@@ -899,22 +899,24 @@ def _values(entry: dict[str, Any]) -> dict[str, float]:
 
 def attribute(base: Comparison, ev, labels: np.ndarray, events: np.ndarray,
               numerical: float | None, explained_by: str | None) -> list[dict[str, Any]]:
-    """Each baseline failure window: explained (no window of the final model overlaps it)
-    or remaining, and then of what kind: line dynamics after a valve switching or at an end
-    stop (it lies in a line transient), numerical (the model's own discretisation error is
-    as large), or unknown."""
-    g = base.evaluation.target.grid
-    new = failure_windows(ev, labels)
+    """Each baseline failure window: what the final model ``ev`` leaves of it (RMS over its
+    span, in noise floors); explained when that is below the failure threshold, else
+    remaining, and then of what kind: line dynamics after a valve switching or at an end
+    stop (most of it lies in a line transient), numerical (the model's own discretisation
+    error is as large), or unknown."""
+    target = base.evaluation.target
+    g = target.grid
+    threshold = target.options.threshold
     out = []
     for w in base.windows:
-        overlap = [n for n in new if n["signal"] == w["signal"] and n["t_start"] <= w["t_end"]
-                   and n["t_end"] >= w["t_start"]]
         item = {k: w[k] for k in ("signal", "t_start", "t_end", "phase", "noise_floors")}
-        if not overlap:
+        sel = (g >= w["t_start"]) & (g <= w["t_end"]) & ev.mask()
+        r = ev.residual[w["signal"]][sel]
+        left = float(np.sqrt(np.mean(r * r)) / target.noise[w["signal"]]) if r.size else 0.0
+        item["noise_floors_left"] = round(left, 3)
+        if left <= threshold:
             item["status"] = f"explained by {explained_by}" if explained_by else "gone"
         else:
-            left = max(n["noise_floors"] for n in overlap)
-            sel = (g >= w["t_start"]) & (g <= w["t_end"])
             share = float(np.mean(events[sel])) if sel.any() else 0.0
             if share >= 0.5:
                 kind = ("line dynamics at an end stop" if w["phase"] in ("end of stroke",
@@ -924,7 +926,7 @@ def attribute(base: Comparison, ev, labels: np.ndarray, events: np.ndarray,
                 kind = "numerical (the model's step)"
             else:
                 kind = "unknown"
-            item.update(status="remaining", kind=kind, noise_floors_left=left)
+            item.update(status="remaining", kind=kind)
         out.append(item)
     return out
 
