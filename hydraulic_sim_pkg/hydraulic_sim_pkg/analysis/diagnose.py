@@ -518,12 +518,14 @@ class _Fit:
         parameter) or stepped (a delay counted in exchange steps), where finite-difference
         least squares stops short."""
         opt, knobs = self.opt, self.cand.knobs
-        many = len(knobs) > 3  # a stage geometry: the budget grows with each parameter
+        # a stage geometry or effects fitted together: the budget grows with each parameter,
+        # so one pass of shorter polishes (the joint least squares did the coupled part)
+        many = len(knobs) > 3 or "+" in self.cand.effect
         if len(knobs) > 1 and self.jac is not None:
             self.polish_valleys(sims)
-        if 1 < len(knobs) <= 3 and self.best["error_fit"] > opt.explained:
+        if 1 < len(knobs) <= 3 and not many and self.best["error_fit"] > opt.explained:
             self.simplex(sims)
-        for _ in range(opt.passes if 1 < len(knobs) <= 3 else 1):
+        for _ in range(opt.passes if 1 < len(knobs) <= 3 and not many else 1):
             for k in knobs:
                 u_best = k.to_u(self.best["params"][k.name])
                 span = first_span if k is knobs[0] else (0.15 if k.log else
