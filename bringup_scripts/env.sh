@@ -1,5 +1,6 @@
 # Sourced by the bring-up scripts: the venv, the colcon workspace, and DDS kept on loopback.
-# ROS_DOMAIN_ID defaults to one derived from the process id so parallel runs do not meet.
+# ROS_DOMAIN_ID defaults to a fixed 42, so nodes started from two terminals see each other;
+# set it yourself to keep parallel runs apart (the tests and CI pick their own).
 _root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 # shellcheck disable=SC1091
 source "$_root/.venv/bin/activate"
@@ -11,6 +12,12 @@ if [ -f "$_root/ros_ws/install/setup.bash" ]; then
   [ $_had_u = 1 ] && set -u
 fi
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
-export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( ($$ % 100) + 101 ))}"
+export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-42}"
+# the ROS wheels install their ament index (share/<pkg>/msg/*.msg) into the venv itself:
+# on AMENT_PREFIX_PATH, ros2 interface show and ros2 pkg list see every installed package
+case ":${AMENT_PREFIX_PATH:-}:" in
+  *":$_root/.venv:"*) ;;
+  *) export AMENT_PREFIX_PATH="${AMENT_PREFIX_PATH:+$AMENT_PREFIX_PATH:}$_root/.venv";;
+esac
 export PYTHONDONTWRITEBYTECODE=1
 export MPLBACKEND=Agg

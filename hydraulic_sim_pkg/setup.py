@@ -13,6 +13,7 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", glob("config/*.yaml")),
+        ("share/" + package_name + "/launch", glob("launch/*.launch.py")),
     ],
     # hydraulic_msgs_py: the topic contract (topics, QoS, CDR codecs), installed beside it
     install_requires=["setuptools", "hydraulic_msgs_py", "numpy", "scipy", "pyyaml"],
@@ -26,7 +27,7 @@ setup(
         "console_scripts": [
             "hydrig = hydraulic_sim_pkg.cli:main",
             # ROS 2 node suite (nodes/): lockstep nodes, recorder, player, monitor, launcher
-            "lockstep_node = hydraulic_sim_pkg.nodes.lockstep:main",
+            "lockstep_node = hydraulic_sim_pkg.nodes.entry:lockstep_node",
             "pump_node = hydraulic_sim_pkg.nodes.entry:pump_node",
             "valve_node = hydraulic_sim_pkg.nodes.entry:valve_node",
             "actuator_node = hydraulic_sim_pkg.nodes.entry:actuator_node",
@@ -34,10 +35,10 @@ setup(
             "impact_node = hydraulic_sim_pkg.nodes.entry:impact_node",
             "command_node = hydraulic_sim_pkg.nodes.entry:command_node",
             "tank_node = hydraulic_sim_pkg.nodes.entry:tank_node",
-            "residual_monitor_node = hydraulic_sim_pkg.nodes.residual:main",
-            "bag_recorder = hydraulic_sim_pkg.nodes.recorder:main",
-            "bag_player = hydraulic_sim_pkg.nodes.player:main",
-            "pressure_replay_driver = hydraulic_sim_pkg.nodes.replay_driver:main",
+            "residual_monitor_node = hydraulic_sim_pkg.nodes.entry:residual_monitor_node",
+            "bag_recorder = hydraulic_sim_pkg.nodes.entry:bag_recorder",
+            "bag_player = hydraulic_sim_pkg.nodes.entry:bag_player",
+            "pressure_replay_driver = hydraulic_sim_pkg.nodes.entry:pressure_replay_driver",
             "rig_launch = hydraulic_sim_pkg.nodes.launcher:main",
             "rig_params = hydraulic_sim_pkg.nodes.params:main",
         ],

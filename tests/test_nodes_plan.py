@@ -41,7 +41,8 @@ def test_plan_offsets_follow_the_runner_rules(rig) -> None:
 
 def test_absent_sensor_and_needed_absent(rig) -> None:
     cyl = make_plan(rig, ["cylinder"], window=100, absent=frozenset({"sensor"}))
-    assert "sensor" not in cyl.ports_offsets and not cyl.sample_outputs
+    assert "sensor" not in cyl.ports_offsets  # not waited for, but its input is published
+    assert cyl.sample_outputs == [("cylinder", "p_a")]  # (the monitor models the sensor)
     with pytest.raises(GraphError, match="valve"):
         make_plan(rig, ["cylinder"], window=100, absent=frozenset({"valve"}))
 

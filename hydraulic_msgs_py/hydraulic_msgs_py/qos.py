@@ -14,7 +14,9 @@
   and an observer (recorder) that starts a little late still sees the run from step 1.
 - ``/clock`` is reliable, volatile, keep last 1000 (``CLOCK``), what ``use_sim_time`` nodes
   subscribe with.
-- ``/diagnostics`` uses the system default profile (``DIAGNOSTICS``).
+- ``diagnostics`` uses the system default profile (``DIAGNOSTICS``).
+- ``recorder/progress`` is reliable, transient local, keep last 1 (``PROGRESS``); the
+  recorder subscribes to everything with KEEP_ALL history (``keep_all``).
 """
 
 from __future__ import annotations
@@ -64,10 +66,33 @@ DIAGNOSTICS = QoSProfile(
     durability=DurabilityPolicy.VOLATILE,
 )
 
+# the recorder's progress (``recorder/progress``): the latest step it holds on every stream;
+# keep last 1, transient local, so a node that looks late still sees where it is
+PROGRESS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+
+# steps a lockstep node may run ahead of the recorder's progress (back-pressure): far below
+# the publishers' depth of 1000, above the window between producers and consumers
+RECORD_WINDOW = 2 * LOCKSTEP_WINDOW + 50
+
+
+def keep_all(profile: QoSProfile) -> QoSProfile:
+    """``profile`` with KEEP_ALL history: what the recorder subscribes with, so its reader
+    queue never drops (with back-pressure on the lockstep the writers' depth is never
+    reached either)."""
+    return QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=profile.depth,
+                      reliability=profile.reliability, durability=profile.durability)
+
+
 PROFILES: dict[str, QoSProfile] = {
     "exchange": EXCHANGE,
     "sensor_publish": SENSOR_PUBLISH,
     "sensor_subscribe": SENSOR_SUBSCRIBE,
     "clock": CLOCK,
     "diagnostics": DIAGNOSTICS,
+    "progress": PROGRESS,
 }

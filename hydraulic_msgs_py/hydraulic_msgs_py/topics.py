@@ -9,9 +9,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 CLOCK = "/clock"
-DIAGNOSTICS = "/diagnostics"
+DIAGNOSTICS = "diagnostics"  # relative: /diagnostics at the root, /<ns>/diagnostics per rig
 LOCKSTEP_START = "lockstep/start"
 RESIDUAL = "residual/pressure_error"
+RECORDER_PROGRESS = "recorder/progress"
 
 JOINT_STATE = "sensor_msgs/msg/JointState"
 FLUID_PRESSURE = "sensor_msgs/msg/FluidPressure"

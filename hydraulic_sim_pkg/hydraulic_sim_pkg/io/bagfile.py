@@ -17,7 +17,7 @@ Typical use::
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from functools import lru_cache
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Final, Self
@@ -33,7 +33,7 @@ from ..errors import BagError
 if TYPE_CHECKING:
     from types import TracebackType
 
-    from rosbags.interfaces import Connection
+    from rosbags.interfaces import Connection, Qos
     from rosbags.typesys.store import Typestore
 
 FLUID_PRESSURE: Final = "sensor_msgs/msg/FluidPressure"
@@ -124,17 +124,29 @@ class BagWriter:
         """Registered topics: topic -> message type."""
         return {topic: conn.msgtype for topic, conn in self._connections.items()}
 
-    def add_connection(self, topic: str, msgtype: str) -> None:
-        """Register ``topic`` carrying ``msgtype`` (e.g. ``'sensor_msgs/msg/FluidPressure'``)."""
+    def add_connection(self, topic: str, msgtype: str, *,
+                       offered_qos_profiles: Sequence[Qos] = ()) -> None:
+        """Register ``topic`` carrying ``msgtype`` (e.g. ``'sensor_msgs/msg/FluidPressure'``);
+        ``offered_qos_profiles`` (``rosbags.interfaces.Qos``) go into the bag's metadata, as
+        ``ros2 bag record`` writes the publishers' profiles."""
         writer = self._require_open(topic)
         if topic in self._connections:
             raise BagError(f"{self.path}: topic {topic} registered twice")
         if msgtype not in typestore().types:
             raise BagError(f"{self.path}: topic {topic}: unknown message type {msgtype!r}")
         try:
-            self._connections[topic] = writer.add_connection(topic, msgtype, typestore=typestore())
+            self._connections[topic] = writer.add_connection(
+                topic, msgtype, typestore=typestore(),
+                offered_qos_profiles=list(offered_qos_profiles))
         except WriterError as exc:
             raise BagError(f"{self.path}: topic {topic}: {exc}") from exc
+
+    def set_custom_data(self, key: str, value: str) -> None:
+        """A ``custom_data`` entry of the bag's metadata (string key and value)."""
+        try:
+            self._require_open(key).set_custom_data(key, value)
+        except WriterError as exc:
+            raise BagError(f"{self.path}: custom_data {key}: {exc}") from exc
 
     def write(self, topic: str, stamp_ns: int, msg: object) -> None:
         """Serialise the message object ``msg`` (of the topic's type) and write it."""

@@ -121,13 +121,15 @@ def summaries(log_dir: Path) -> dict[str, dict[str, Any]]:
     return out
 
 
-def recorder_topics(procs: Sequence[ProcessSpec], rig: Any) -> list[str]:
-    """``topic:type:qos`` entries of everything the graph publishes."""
+def recorder_topics(procs: Sequence[ProcessSpec], rig: Any, *, absent: Sequence[str] = (),
+                    publish_raw: bool = False, monitor: bool = False) -> list[str]:
+    """``topic:type:qos`` entries of everything the graph publishes, and the topic of each
+    absent transducer (the real driver that takes its place)."""
     from hydraulic_msgs_py import topics as t
 
-    out = [f"{t.CLOCK}:{t.CLOCK_TYPE}:clock", f"{t.DIAGNOSTICS}:{t.DIAGNOSTIC_ARRAY}:diagnostics"]
     from .plan import is_pure_sink, read_remotely
 
+    out = [f"{t.CLOCK}:{t.CLOCK_TYPE}:clock", f"{t.DIAGNOSTICS}:{t.DIAGNOSTIC_ARRAY}:diagnostics"]
     running = {c for p in procs for c in p.components}
     for proc in procs:
         for i, name in enumerate(proc.components):
@@ -135,17 +137,28 @@ def recorder_topics(procs: Sequence[ProcessSpec], rig: Any) -> list[str]:
                                                                        set(proc.components))):
                 continue  # publishes no JointState (see LockstepNode)
             out.append(f"{t.ports_topic(name)}:{t.JOINT_STATE}:exchange")
-    for name in running:
-        comp = rig.components[name]
-        if comp.kind == "sensor":
+    for name, comp in rig.components.items():
+        if comp.kind == "sensor" and (name in running or name in absent):
             out.append(f"{t.pressure_topic(name)}:{t.FLUID_PRESSURE}:sensor_publish")
+            if publish_raw and name in running:
+                out.append(f"{t.samples_topic(name, 'raw')}:{t.FLOAT64_MULTI_ARRAY}:exchange")
     for s in rig.signals:
-        if s.src[0] in running and s.dst[0] in running:
+        if s.src[0] in running:  # published even when the consumer is absent
             if s.samples:
                 out.append(f"{t.samples_topic(*s.src)}:{t.FLOAT64_MULTI_ARRAY}:exchange")
             else:
                 out.append(f"{s.dst[0]}/{s.dst[1]}:{t.FLOAT64}:sensor_publish")
-    return out
+    if monitor:
+        out.append(f"{t.RESIDUAL}:{t.FLOAT64}:sensor_publish")
+    return list(dict.fromkeys(out))
+
+
+def step_topics(procs: Sequence[ProcessSpec], rig: Any) -> list[str]:
+    """Headerless topics published once per exchange step: the scalar signals (valve
+    command) between two running components."""
+    running = {c for p in procs for c in p.components}
+    return [f"{s.dst[0]}/{s.dst[1]}" for s in rig.signals
+            if not s.samples and s.src[0] in running]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -154,7 +167,11 @@ def build_parser() -> argparse.ArgumentParser:
     prog = name if name and not name.endswith(".py") else "run_rig.sh"
     ap = argparse.ArgumentParser(prog=prog, description=__doc__.splitlines()[0])
     ap.add_argument("config", help="rig YAML")
-    ap.add_argument("--record", metavar="BAG", help="record every topic to this rosbag2 (MCAP)")
+    ap.add_argument("--record", metavar="BAG",
+                    help="record the graph's topics (and an absent sensor's driver) to this "
+                         "rosbag2 (MCAP), losing nothing")
+    ap.add_argument("--record-all", action="store_true",
+                    help="with --record: every topic of the namespace, as it appears")
     ap.add_argument("--realtime", action="store_true", help="pace to the wall clock")
     ap.add_argument("--duration", type=float, default=0.0, help="s (default: the config's)")
     ap.add_argument("--namespace", default="", help="run the rig under this namespace")
@@ -186,7 +203,9 @@ def launch(a: argparse.Namespace) -> int:
     extra: dict[str, Any] = {"publish_raw": bool(a.publish_raw),
                              "wait_for_nodes": ",".join(p.name for p in procs)}
     if a.no_clock:
-        extra["clock"] = "false"
+        extra["publish_clock"] = "false"
+    if a.record:
+        extra["recorder"] = "bag_recorder"
     doc = params_document(a.config, procs, namespace=a.namespace, duration=a.duration,
                           realtime=a.realtime, absent=absent, overrides=a.overrides,
                           extra=extra)
@@ -204,14 +223,20 @@ def launch(a: argparse.Namespace) -> int:
     ok = True
     try:
         if a.record:
-            rec_topics = ",".join(recorder_topics(procs, rig))
+            rec = ["-p", "all:=true"] if a.record_all else [
+                "-p", "topics:=" + ",".join(recorder_topics(
+                    procs, rig, absent=absent, publish_raw=a.publish_raw, monitor=a.monitor))]
+            steps = ",".join(step_topics(procs, rig))
             launcher.start("bag_recorder", "observer", [
                 executable("bag_recorder"), "--ros-args", *ns_args, "-p",
-                f"bag:={Path(a.record).resolve()}", "-p", f"topics:={rec_topics}"])
+                f"bag:={Path(a.record).resolve()}", *rec,
+                "-p", f"exchange_step:={rig.exchange_step!r}",
+                *(["-p", f"step_topics:={steps}"] if steps else [])])
         if a.monitor:
             launcher.start("residual_monitor", "observer", [
                 executable("residual_monitor_node"), "--ros-args", *ns_args, "-p",
-                f"config:={Path(a.config).resolve()}"])
+                f"config:={Path(a.config).resolve()}",
+                *(["-p", "overrides:=" + ";".join(a.overrides)] if a.overrides else [])])
         for item in a.extra:
             exe, _, rest = item.partition(":")
             launcher.start(exe, "observer", [executable(exe), "--ros-args", *ns_args,

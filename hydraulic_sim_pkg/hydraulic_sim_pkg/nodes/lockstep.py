@@ -31,7 +31,6 @@ from typing import Any
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.duration import Duration
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Float64, Float64MultiArray
@@ -45,12 +44,14 @@ from .plan import Plan, is_pure_sink, make_plan, port_names, progress_topic, rea
 from .rosutil import (
     Interrupted,
     RawWaitSet,
+    ReportingNode,
     ServiceThread,
     Stop,
-    declare_fixed,
+    declare_all,
     print_summary,
     publisher_nodes,
     run_main,
+    wait_until,
 )
 
 NAN = math.nan
@@ -61,30 +62,36 @@ def split_list(text: str, sep: str = ",") -> list[str]:
     return [s.strip() for s in text.split(sep) if s.strip()]
 
 
-class LockstepNode(Node):
+PARAMETERS = (
+    ("config", "", "rig YAML (required)"),
+    ("overrides", "", "config overrides KEY=VALUE, ';' separated"),
+    ("component", "", "the one component this node steps"),
+    ("components", "", "the components this node steps (comma separated)"),
+    ("absent", "", "components not run (comma separated)"),
+    ("duration", 0.0, "s; 0: the config's"),
+    ("realtime", False, "pace to the wall clock"),
+    ("window", qos.LOCKSTEP_WINDOW, "steps a producer may run ahead of a consumer"),
+    ("step_timeout", 5.0, "s without a neighbour's step before a GraphError"),
+    ("start_timeout", 60.0, "s to wait for the other nodes at start"),
+    ("publish_raw", False, "publish the transducer's raw sample batches"),
+    ("publish_clock", "auto", "publish /clock: auto (the command node) | true | false"),
+    ("clock_every", 10, "publish /clock every n exchange steps"),
+    ("publish_hosted", False, "also publish hosted components no other node reads"),
+    ("wait_for_nodes", "", "nodes to wait for before the start (comma separated)"),
+    ("sink_batch", 0, "exchange steps per sink block; 0: 10 fast, 1 real time"),
+    ("recorder", "", "node name of a bag recorder: match it first, then stay within "
+                     "record_window steps of its progress"),
+    ("record_window", qos.RECORD_WINDOW, "steps this node may run ahead of the recorder"),
+)
+
+
+class LockstepNode(ReportingNode):
     """One process of the graph: steps ``components`` of the rig in lockstep."""
 
     def __init__(self, node_name: str = "lockstep", kinds: Sequence[str] = ()) -> None:
         super().__init__(node_name)
         # read once, here: read-only, so that ros2 param set on a running node is refused
-        for name, default, text in (
-                ("config", "", "rig YAML"),
-                ("overrides", "", "config overrides KEY=VALUE, ';' separated"),
-                ("component", "", "the one component this node steps"),
-                ("components", "", "the components this node steps (comma separated)"),
-                ("absent", "", "components not run (comma separated)"),
-                ("duration", 0.0, "s; 0: the config's"),
-                ("realtime", False, "pace to the wall clock"),
-                ("window", qos.LOCKSTEP_WINDOW, "steps a producer may run ahead of a consumer"),
-                ("step_timeout", 5.0, "s without a neighbour's step before a GraphError"),
-                ("start_timeout", 60.0, "s to wait for the other nodes at start"),
-                ("publish_raw", False, "publish the transducer's raw sample batches"),
-                ("clock", "auto", "publish /clock: auto | true | false"),
-                ("clock_every", 10, "publish /clock every n exchange steps"),
-                ("publish_hosted", False, "also publish hosted components no other node reads"),
-                ("wait_for_nodes", "", "nodes to wait for before the start (comma separated)"),
-                ("sink_batch", 0, "exchange steps per sink block; 0: 10 fast, 1 real time")):
-            declare_fixed(self, name, default, text)
+        declare_all(self, PARAMETERS)
         p = self.get_parameter
         config = str(p("config").value)
         if not config:
@@ -108,7 +115,7 @@ class LockstepNode(Node):
         self.realtime = bool(p("realtime").value)
         self.step_timeout = float(p("step_timeout").value)
         self.start_timeout = float(p("start_timeout").value)
-        clock = str(p("clock").value).lower()
+        clock = str(p("publish_clock").value).lower()
         self.is_clock_master = (any(c.kind == "command" for c in self.plan.local)
                                 if clock == "auto" else clock in ("true", "1", "yes"))
         self._warm_up(cfg)
@@ -118,7 +125,13 @@ class LockstepNode(Node):
         self.wait_for_nodes = split_list(str(p("wait_for_nodes").value))
         batch = int(p("sink_batch").value)
         self.sink_batch = batch if batch > 0 else (1 if self.realtime else 10)
+        self.recorder = str(p("recorder").value)
+        self.record_window = max(1, int(p("record_window").value))
         self._make_io()
+        self.get_logger().info(
+            f"stepping {', '.join(c.name for c in self.plan.local)}: {self.n_steps} steps of "
+            f"{self.h * 1e3:g} ms, {'real time' if self.realtime else 'as fast as possible'}"
+            + (f", recorded by {self.recorder}" if self.recorder else ""))
 
     def _warm_up(self, cfg: Any) -> None:
         """Step a throw-away copy of our components once, so that compiled kernels (numba)
@@ -219,6 +232,14 @@ class LockstepNode(Node):
                           if self.is_clock_master else None)
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
                                               qos.DIAGNOSTICS)
+        self.stream_pubs = ([e[-1] for e in self.out_ports] + [e[-1] for e in self.out_samples]
+                            + [e[-1] for e in self.out_scalars]
+                            + [e[5] for e in self.out_pressure]
+                            + [e[6][0] for e in self.out_pressure if e[6] is not None]
+                            + ([self.clock_pub] if self.clock_pub is not None else []))
+        self.rec_sub = (self.ws.add(Clock, topics.RECORDER_PROGRESS, qos.PROGRESS)
+                        if self.recorder else None)
+        self.rec_step = 0
 
     # -- taking messages ------------------------------------------------------------------
     def _take_ports(self, ri: int) -> bool:
@@ -307,13 +328,56 @@ class LockstepNode(Node):
             raise GraphError(f"node {self.me}: {who} is gone: no publisher left on "
                              f"{self.resolve_topic_name(topic)}; waiting for its step {j} "
                              f"(at step {k + 1} of {self.n_steps})")
-        limit = self.step_timeout if topic in self.seen_publisher else self.start_timeout
+        # step_timeout once it has sent a step; before, it may still be starting up
+        # (compiling, matching the recorder): start_timeout
+        got_any = got_any or any(self.s_latest[si] > 0 for si, (c, _) in
+                                 enumerate(self.s_sources) if c == comp)
+        limit = self.step_timeout if got_any else self.start_timeout
         if waited > limit:
             state = ("has no publisher" if pubs == 0 else
                      "sent nothing (stalled, or killed without leaving the graph)")
             raise GraphError(f"node {self.me}: {who} {state} on "
                              f"{self.resolve_topic_name(topic)} for {waited:.1f} s; waiting "
                              f"for its step {j} (at step {k + 1} of {self.n_steps})")
+
+    # -- the recorder ------------------------------------------------------------------------
+    def _wait_recorder_matched(self) -> None:
+        """Before step 1: every stream this node publishes is matched by the recorder (so
+        the volatile ones lose nothing at the start either)."""
+        ns = self.get_namespace().rstrip("/")
+        want = self.recorder if self.recorder.startswith("/") else f"{ns}/{self.recorder}"
+
+        def unmatched() -> list[str]:
+            out = []
+            for pub in self.stream_pubs:
+                subs = self.get_subscriptions_info_by_topic(pub.topic_name)
+                names = {f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in subs}
+                if want not in names or pub.get_subscription_count() < len(subs):
+                    out.append(pub.topic_name)
+            return out
+
+        wait_until(lambda: not unmatched(), self.start_timeout,
+                   f"the recorder {want} to subscribe to {', '.join(unmatched())}", self.me)
+
+    def _wait_recorder(self, k: int) -> None:
+        """Back-pressure: stay within ``record_window`` steps of the recorder's progress."""
+        assert self.rec_sub is not None
+        start = time.monotonic()
+        while k - self.rec_step > self.record_window:
+            data = self.ws.take(self.rec_sub)
+            if data is not None:
+                self.rec_step = max(self.rec_step, cdr.decode_clock(data) // self.h_ns)
+                continue
+            if Stop.requested:
+                raise Interrupted
+            waited = time.monotonic() - start
+            if waited > self.step_timeout:
+                gone = self.count_publishers(topics.RECORDER_PROGRESS) == 0
+                raise GraphError(f"node {self.me}: the recorder {self.recorder} "
+                                 f"{'is gone' if gone else 'holds no new step'} for "
+                                 f"{waited:.1f} s; it has step {self.rec_step}, this node is "
+                                 f"at step {k + 1} of {self.n_steps}")
+            self.ws.wait_one(self.rec_sub, POLL_S)
 
     # -- start -------------------------------------------------------------------------------
     def _barrier(self) -> float:
@@ -379,6 +443,8 @@ class LockstepNode(Node):
             if Stop.requested:
                 raise Interrupted
             self._wait_inputs(k)
+            if self.rec_sub is not None and k - self.rec_step > self.record_window:
+                self._wait_recorder(k)
             for i, (_, _, si) in enumerate(self.in_samples):
                 chunks[i].append(self.s_store[si].pop(k + 1))
             if k + 1 - first < b and k + 1 < self.n_steps:
@@ -400,6 +466,8 @@ class LockstepNode(Node):
     def run(self) -> dict[str, Any]:
         plan, h, h_ns = self.plan, self.h, self.h_ns
         t0 = 0.0
+        if self.recorder:
+            self._wait_recorder_matched()
         if self.is_clock_master:
             t0 = self._barrier()
         elif self.realtime:
@@ -422,6 +490,8 @@ class LockstepNode(Node):
             if Stop.requested:
                 raise Interrupted
             self._wait_inputs(k)
+            if self.rec_sub is not None and k - self.rec_step > self.record_window:
+                self._wait_recorder(k)
             t = k * h
             # inputs, by the runner's rules
             for port, ri, idx, zc, n, init in in_ports:
@@ -544,6 +614,7 @@ class LockstepNode(Node):
                 "realtime": self.realtime, "clock_master": self.is_clock_master,
                 "t_start": self.t_start, "t_end": self.t_end, "cpu_s": self.cpu_s,
                 "lag_std_ms": float(np.std(lags) * 1e3) if lags is not None else None,
+                "qos_events": self.qos_report.events,
                 **self._stats(lags, self.n_steps)}
 
 
@@ -578,7 +649,7 @@ def main_for(node_name: str, kinds: Sequence[str], args: Sequence[str] | None = 
             node.destroy_node()
         return 0
 
-    return run_main(f"{node_name}_node", body, args)
+    return run_main(f"{node_name}_node", body, args, doc=__doc__, table=PARAMETERS)
 
 
 def main(args: Sequence[str] | None = None) -> int:

@@ -223,9 +223,11 @@ def make_plan(rig: Rig, components: list[str], *, window: int,
         elif s_local:
             if not sig.samples:
                 plan.scalar_outputs.append((sig.src[0], sig.src[1], sig.dst[0], sig.dst[1]))
+            # published even for an absent consumer: a real transducer's driver stands in
+            # for it, and the residual monitor models the transducer from these samples
+            if sig.samples and (sig.src[0], sig.src[1]) not in plan.sample_outputs:
+                plan.sample_outputs.append((sig.src[0], sig.src[1]))
             if sig.dst[0] not in absent:
-                if sig.samples and (sig.src[0], sig.src[1]) not in plan.sample_outputs:
-                    plan.sample_outputs.append((sig.src[0], sig.src[1]))
                 plan.neighbours.add(sig.dst[0])
                 plan.ports_offsets.setdefault(sig.dst[0], -window)
     return plan

@@ -1,11 +1,12 @@
 """bag_player: republish a rosbag2 with its recorded stamps and drive /clock from them.
 
-    bag_player --ros-args -p bag:=run1 [-p rate:=1.0] [-p topics:=a,b] [-p clock:=true]
+    bag_player --ros-args -p bag:=run1 [-p rate:=1.0] [-p topics:=a,b] [-p publish_clock:=true]
 
 Messages go out as recorded (CDR bytes unchanged, so their header stamps are the recorded
 ones), each at wall time ``start + (bag stamp - first stamp) / rate``; ``rate:=0`` plays as
-fast as possible. ``/clock`` carries the bag stamp of each message played (the recorded
-``/clock`` itself is not replayed). Exchange topics (``.../ports``, ``.../samples/...``) are
+fast as possible. ``/clock`` carries the sim time of each message played: its log time
+minus the bag's ``hydrig.sim_time_origin_ns`` (``custom_data``; 0 for other bags). The
+recorded ``/clock`` itself is not replayed. Exchange topics (``.../ports``, ``.../samples/...``) are
 published with the exchange QoS, the rest with the sensor-driver QoS. Ends after the last
 message (or on Ctrl-C) and prints a summary.
 """
@@ -25,7 +26,7 @@ from ..errors import BagError, GraphError
 from .rosutil import (
     Interrupted,
     Stop,
-    fixed_declarer,
+    declare_all,
     msg_class,
     print_summary,
     run_main,
@@ -39,9 +40,18 @@ if TYPE_CHECKING:
 def qos_for(topic: str) -> object:
     if topic.endswith("/ports") or "/samples/" in topic or topic.endswith(topics.LOCKSTEP_START):
         return qos.EXCHANGE
-    if topic == topics.DIAGNOSTICS:
+    if topic.endswith(topics.DIAGNOSTICS):
         return qos.DIAGNOSTICS
     return qos.SENSOR_PUBLISH
+
+
+PARAMETERS = (
+    ("bag", "", "the bag to play (required)"),
+    ("rate", 1.0, "playback rate; 0: as fast as possible"),
+    ("topics", "", "topics played (comma separated); empty: all"),
+    ("publish_clock", True, "publish /clock (sim time) from the bag's log times"),
+    ("wait_for_subscribers_s", 1.0, "s to let subscribers match"),
+)
 
 
 def body(_argv: Sequence[str]) -> int:
@@ -51,13 +61,12 @@ def body(_argv: Sequence[str]) -> int:
 def play(node: Node, serve: Callable[[], None]) -> int:
     from rosgraph_msgs.msg import Clock
 
-    par = fixed_declarer(node)
-    bag = Path(str(par("bag", "", "the bag to play").value))
-    rate = float(par("rate", 1.0, "playback rate; 0: as fast as possible").value)
-    wanted = {t for t in str(par("topics", "", "topics played (comma separated); "
-                                 "empty: all").value).split(",") if t}
-    drive_clock = bool(par("clock", True, "publish /clock from the bag's stamps").value)
-    wait_s = float(par("wait_for_subscribers_s", 1.0, "s to let subscribers match").value)
+    par = declare_all(node, PARAMETERS)
+    bag = Path(str(par["bag"]))
+    rate = float(par["rate"])
+    wanted = {t for t in str(par["topics"]).split(",") if t}
+    drive_clock = bool(par["publish_clock"])
+    wait_s = float(par["wait_for_subscribers_s"])
     serve()  # every parameter declared
     if not str(bag) or not bag.exists():
         raise GraphError(f"bag_player: no bag at {bag!s} (parameter 'bag')")
@@ -67,6 +76,8 @@ def play(node: Node, serve: Callable[[], None]) -> int:
     except Exception as exc:
         raise BagError(f"{bag}: unreadable bag: {exc}") from exc
     try:
+        custom = getattr(reader.metadata, "custom", None) or {}
+        origin = int(custom.get("hydrig.sim_time_origin_ns", 0))
         conns = [c for c in reader.connections if c.topic != topics.CLOCK
                  and (not wanted or c.topic in wanted)]
         pubs = {c.id: node.create_publisher(msg_class(c.msgtype), c.topic, qos_for(c.topic))
@@ -87,7 +98,7 @@ def play(node: Node, serve: Callable[[], None]) -> int:
                 if delay > 0:
                     time.sleep(delay)
             if clock is not None and stamp != last_clock:
-                clock.publish(cdr.clock_cdr(stamp))
+                clock.publish(cdr.clock_cdr(max(stamp - origin, 0)))
                 last_clock = stamp
             pubs[conn.id].publish(bytes(data))
             counts[conn.topic] = counts.get(conn.topic, 0) + 1
@@ -103,4 +114,4 @@ def play(node: Node, serve: Callable[[], None]) -> int:
 
 
 def main(args: Sequence[str] | None = None) -> int:
-    return run_main("bag_player", body, args)
+    return run_main("bag_player", body, args, doc=__doc__, table=PARAMETERS)

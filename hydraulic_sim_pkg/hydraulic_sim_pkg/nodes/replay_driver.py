@@ -31,7 +31,7 @@ from .rosutil import (
     Interrupted,
     RawWaitSet,
     Stop,
-    fixed_declarer,
+    declare_all,
     print_summary,
     run_main,
     serve_node,
@@ -64,6 +64,18 @@ def load_series(path: Path, source_topic: str, channel: str, gauge_offset: float
     return np.asarray(m.time, dtype=float), np.asarray(pick[0].values, dtype=float) + gauge_offset
 
 
+PARAMETERS = (
+    ("file", "", "a bag (FluidPressure topic) or a HYDAC export (required)"),
+    ("topic", "sensor/pressure", "the topic published (the emulator's)"),
+    ("source_topic", "", "the bag's FluidPressure topic; empty: the first"),
+    ("channel", "", "the HYDAC channel (name or label); empty: the first"),
+    ("frame_id", "cylinder.p_a", "header.frame_id of the messages"),
+    ("align", True, "wait for lockstep/start: the file's t = 0 is sim time 0"),
+    ("start_timeout", 60.0, "s to wait for lockstep/start"),
+    ("gauge_offset_pa", 0.0, "Pa added to the values (a gauge channel to absolute)"),
+)
+
+
 def body(_argv: Sequence[str]) -> int:
     return serve_node("pressure_replay_driver", replay)
 
@@ -72,15 +84,15 @@ def replay(node: Node, serve: Callable[[], None]) -> int:
     from sensor_msgs.msg import FluidPressure
     from std_msgs.msg import Float64
 
-    par = fixed_declarer(node)
-    path = Path(str(par("file", "").value))
-    topic = str(par("topic", "sensor/pressure").value)
-    source_topic = str(par("source_topic", "").value)
-    channel = str(par("channel", "").value)
-    frame = str(par("frame_id", "cylinder.p_a").value)
-    align = bool(par("align", True).value)
-    timeout = float(par("start_timeout", 60.0).value)
-    gauge = float(par("gauge_offset_pa", 0.0).value)
+    par = declare_all(node, PARAMETERS)
+    path = Path(str(par["file"]))
+    topic = str(par["topic"])
+    source_topic = str(par["source_topic"])
+    channel = str(par["channel"])
+    frame = str(par["frame_id"])
+    align = bool(par["align"])
+    timeout = float(par["start_timeout"])
+    gauge = float(par["gauge_offset_pa"])
     serve()  # every parameter declared
     if not path.exists():
         raise GraphError(f"pressure_replay_driver: no file {path} (parameter 'file')")
@@ -116,4 +128,4 @@ def replay(node: Node, serve: Callable[[], None]) -> int:
 
 
 def main(args: Sequence[str] | None = None) -> int:
-    return run_main("pressure_replay_driver", body, args)
+    return run_main("pressure_replay_driver", body, args, doc=__doc__, table=PARAMETERS)

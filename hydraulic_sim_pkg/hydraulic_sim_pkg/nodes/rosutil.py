@@ -24,7 +24,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
-from ..errors import GraphError, HydrigError
+from ..errors import ConfigError, GraphError, HydrigError
 
 
 class Stop:
@@ -56,19 +56,59 @@ def msg_class(msgtype: str) -> type:
 def declare_fixed(node: Node, name: str, default: Any, description: str = "") -> Parameter:
     """Declare a parameter that the node reads once, at start, as read-only: its value comes
     from the command line or a params file, and ``ros2 param set`` on a running node is
-    refused ("read-only") instead of answering "successful" and changing nothing."""
+    refused ("read-only") instead of answering "successful" and changing nothing.
+
+    A float parameter given as an integer (``-p duration:=10``) is taken as that float; any
+    other type mismatch is a :class:`ConfigError` naming the parameter, the type expected
+    and the value given."""
     from rcl_interfaces.msg import ParameterDescriptor
 
+    given = node._parameter_overrides.get(name)
+    if given is not None:
+        node._parameter_overrides[name] = _coerced(node.get_name(), name, default, given)
     return node.declare_parameter(
         name, default, ParameterDescriptor(read_only=True, description=description))
 
 
-def fixed_declarer(node: Node) -> Callable[..., Parameter]:
-    """``par = fixed_declarer(node); par("bag", "").value`` — ``declare_fixed`` bound to a node."""
-    def par(name: str, default: Any, description: str = "") -> Parameter:
-        return declare_fixed(node, name, default, description)
+def _coerced(node: str, name: str, default: Any, given: Parameter) -> Parameter:
+    want = Parameter.Type.from_parameter_value(default)
+    if given.type_ == want:
+        return given
+    if want == Parameter.Type.DOUBLE and given.type_ == Parameter.Type.INTEGER:
+        return Parameter(name, Parameter.Type.DOUBLE, float(given.value))
+    raise ConfigError(f"node {node}: parameter {name!r} expects {_TYPE_TEXT.get(want, want)} "
+                      f"(default {default!r}), got {given.value!r} "
+                      f"({_TYPE_TEXT.get(given.type_, given.type_)})")
 
-    return par
+
+_TYPE_TEXT = {Parameter.Type.DOUBLE: "a float", Parameter.Type.INTEGER: "an integer",
+              Parameter.Type.BOOL: "a bool (true/false)", Parameter.Type.STRING: "a string"}
+
+ParamTable = Sequence[tuple[str, Any, str]]
+
+
+def declare_all(node: Node, table: ParamTable) -> dict[str, Any]:
+    """Declare every parameter of ``table`` (``(name, default, description)`` rows) with
+    :func:`declare_fixed` and return their values; a parameter given on the command line or
+    in a params file that the table does not know is a :class:`ConfigError` that lists the
+    known ones (rclpy itself would ignore it silently)."""
+    known = {row[0] for row in table} | set(node._parameters)
+    unknown = sorted(set(node._parameter_overrides) - known)
+    if unknown:
+        raise ConfigError(f"node {node.get_name()}: unknown parameter(s) "
+                          f"{', '.join(unknown)}; known: {', '.join(sorted(known))}")
+    return {name: declare_fixed(node, name, default, text).value
+            for name, default, text in table}
+
+
+def help_text(prog: str, doc: str, table: ParamTable) -> str:
+    """``--help`` of a node: its docstring and its parameters with defaults."""
+    width = max((len(r[0]) for r in table), default=4)
+    rows = [f"  {name:<{width}}  {default!r:<14} {text}" for name, default, text in table]
+    return (f"usage: {prog} [--ros-args -p NAME:=VALUE ... | --params-file FILE "
+            f"| -r __node:=NAME | -r __ns:=/NS]\n\n{doc.strip()}\n\nparameters (read once, at "
+            f"start; unknown ones are refused; integers are taken for floats):\n"
+            + "\n".join(rows) + "\n")
 
 
 class ServiceThread:
@@ -106,21 +146,36 @@ class ServiceThread:
         self.stop()
 
     def _serve(self) -> None:
+        from rclpy.event_handler import EventHandler
+
         ctx = self.node.context
-        srvs = list(self.node.services)
-        if not srvs:
-            return
         ws = None
+        shape = (0, 0)
         while not self._stop.is_set() and ctx.ok():
+            # re-read each round: an observer subscribes after the thread has started
+            srvs = list(self.node.services)
+            events = [w for w in self.node.waitables if isinstance(w, EventHandler)]
+            if not srvs and not events:
+                self._stop.wait(self.period_s)
+                continue
             try:
                 with ctx.handle:
-                    if ws is None:
-                        ws = _rclpy.WaitSet(0, 0, 0, 0, len(srvs), 0, ctx.handle)
+                    if ws is None or shape != (len(srvs), len(events)):
+                        shape = (len(srvs), len(events))
+                        ws = _rclpy.WaitSet(0, 0, 0, 0, len(srvs), len(events), ctx.handle)
                     ws.clear_entities()
                     for srv in srvs:
                         with srv.handle:
                             ws.add_service(srv.handle)
+                    for ev in events:
+                        ev.add_to_wait_set(ws)
                     ws.wait(int(self.period_s * 1e9))
+                for ev in events:  # QoS events: their callbacks report by topic name
+                    if ev.is_ready(ws) and (info := ev.take_data()) is not None:
+                        try:
+                            ev.callback(info)
+                        except Exception as exc:
+                            self.node.get_logger().error(f"QoS event callback: {exc}")
                 for srv in srvs:
                     with srv.handle:
                         got = srv.handle.service_take_request(srv.srv_type.Request)
@@ -137,6 +192,98 @@ class ServiceThread:
                 if self._stop.is_set() or not ctx.ok():
                     return
                 raise
+
+
+class QosReport:
+    """QoS event callbacks that name the topic, the peers and the policy.
+
+    rclpy runs event callbacks only from an executor; the project's loops have none, so
+    :class:`ServiceThread` waits on the node's event handlers and calls these. An
+    incompatible publisher or subscriber (a best-effort driver beside a reliable recorder,
+    a transient-local request against a volatile publisher) is logged as a warning by the
+    node that cannot talk to it, once per change, and kept in ``events`` for the summary;
+    ``on_incompatible(topic, policy)`` lets a node react (the recorder re-subscribes)."""
+
+    def __init__(self, node: Node) -> None:
+        self.node = node
+        self.events: list[str] = []
+        self.lost: dict[str, int] = {}
+        self.on_incompatible: Callable[[str, str], None] | None = None
+
+    def _peers(self, topic: str, publishers: bool) -> str:
+        try:
+            infos = (self.node.get_publishers_info_by_topic(topic) if publishers
+                     else self.node.get_subscriptions_info_by_topic(topic))
+        except Exception:
+            return "?"
+        return ", ".join(f"{i.node_namespace.rstrip('/')}/{i.node_name} "
+                         f"({i.qos_profile.reliability.name.lower()}, "
+                         f"{i.qos_profile.durability.name.lower()})" for i in infos) or "?"
+
+    def subscription(self, topic: str, profile: Any) -> Any:
+        from rclpy.event_handler import SubscriptionEventCallbacks
+        from rclpy.qos import qos_policy_name_from_kind
+
+        resolved = self.node.resolve_topic_name(topic)
+
+        def incompatible(event: Any) -> None:
+            policy = qos_policy_name_from_kind(event.last_policy_kind)
+            text = (f"QoS incompatible on topic {resolved}: a publisher offers a {policy} "
+                    f"that this subscription ({profile.reliability.name.lower()}, "
+                    f"{profile.durability.name.lower()}) cannot match; no messages from it "
+                    f"reach {self.node.get_name()}. Publishers: "
+                    f"{self._peers(resolved, True)}")
+            self._warn(text)
+            if self.on_incompatible is not None:
+                self.on_incompatible(topic, policy)
+
+        def lost(event: Any) -> None:
+            self.lost[resolved] = int(event.total_count)
+            self._warn(f"topic {resolved}: {event.total_count_change} message(s) lost in "
+                       f"transit ({event.total_count} in all)")
+
+        return SubscriptionEventCallbacks(incompatible_qos=incompatible, message_lost=lost)
+
+    def publisher(self, topic: str, profile: Any) -> Any:
+        from rclpy.event_handler import PublisherEventCallbacks
+        from rclpy.qos import qos_policy_name_from_kind
+
+        resolved = self.node.resolve_topic_name(topic)
+
+        def incompatible(event: Any) -> None:
+            policy = qos_policy_name_from_kind(event.last_policy_kind)
+            self._warn(f"QoS incompatible on topic {resolved}: a subscriber requests a "
+                       f"{policy} that this publisher ({profile.reliability.name.lower()}, "
+                       f"{profile.durability.name.lower()}) does not offer; it receives "
+                       f"nothing from {self.node.get_name()}. Subscribers: "
+                       f"{self._peers(resolved, False)}")
+
+        return PublisherEventCallbacks(incompatible_qos=incompatible)
+
+    def _warn(self, text: str) -> None:
+        self.events.append(text)
+        self.node.get_logger().warning(text)
+
+
+class ReportingNode(Node):
+    """A Node whose publishers and subscriptions report QoS incompatibilities by topic name
+    (:class:`QosReport`; the events are served by :class:`ServiceThread`)."""
+
+    qos_report: QosReport
+
+    def __init__(self, node_name: str, **kwargs: Any) -> None:
+        self.qos_report = QosReport(self)  # before Node.__init__ makes its own publishers
+        super().__init__(node_name, **kwargs)
+
+    def create_publisher(self, msg_type: Any, topic: str, qos_profile: Any,
+                         **kwargs: Any) -> Any:
+        kwargs.setdefault("event_callbacks", self.qos_report.publisher(topic, qos_profile))
+        return super().create_publisher(msg_type, topic, qos_profile, **kwargs)
+
+    def create_subscription(self, msg_type: Any, topic: str, callback: Any, qos_profile: Any,
+                            **kwargs: Any) -> Any:
+        kwargs.setdefault("event_callbacks", self.qos_report.subscription(topic, qos_profile))
+        return super().create_subscription(msg_type, topic, callback, qos_profile, **kwargs)
 
 
 class RawWaitSet:
@@ -216,7 +363,7 @@ def serve_node(node_name: str, loop: Callable[[Node, Callable[[], None]], int]) 
     """The body of a node with a loop of its own (recorder, player, residual monitor, replay
     driver): a ``Node`` whose parameter services a :class:`ServiceThread` answers; ``loop``
     gets the node and the thread's ``start``, to call once every parameter is declared."""
-    node = Node(node_name)
+    node = ReportingNode(node_name)
     services = ServiceThread(node)
     try:
         return loop(node, services.start)
@@ -225,11 +372,24 @@ def serve_node(node_name: str, loop: Callable[[Node, Callable[[], None]], int]) 
         node.destroy_node()
 
 
+def wants_help(argv: Sequence[str]) -> bool:
+    """``-h`` / ``--help`` before any ``--ros-args``."""
+    head = list(argv[1:])
+    if "--ros-args" in head:
+        head = head[:head.index("--ros-args")]
+    return "-h" in head or "--help" in head
+
+
 def run_main(name: str, body: Callable[[Sequence[str]], int | None],
-             args: Sequence[str] | None = None) -> int:
-    """main() of every node: rclpy init, Ctrl-C / SIGTERM and external shutdown as a normal
-    end, HydrigError (GraphError, ConfigError) reported on stderr with exit code 1."""
+             args: Sequence[str] | None = None, *, doc: str = "",
+             table: ParamTable = ()) -> int:
+    """main() of every node: ``--help`` (docstring and parameters), rclpy init, Ctrl-C /
+    SIGTERM and external shutdown as a normal end, HydrigError (GraphError, ConfigError)
+    reported on stderr with exit code 1."""
     argv = list(sys.argv if args is None else args)
+    if wants_help(argv):
+        sys.stdout.write(help_text(name, doc, table))
+        return 0
     Stop.install()
     try:
         rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
