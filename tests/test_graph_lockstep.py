@@ -157,7 +157,11 @@ def test_killed_node_stops_its_neighbours(tmp_path: Path) -> None:
     msgs = read_bag(bag, ["/valve/ports"])["/valve/ports"]
     assert len(msgs) > 0  # what was written before the failure is readable
     stamps = [s for s, _ in msgs]
-    assert stamps == sorted(stamps) and stamps[0] == 1_000_000
+    import yaml
+
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    origin = int(meta["custom_data"]["hydrig.sim_time_origin_ns"])  # log time - sim time
+    assert stamps == sorted(stamps) and stamps[0] - origin == 1_000_000
 
 
 def test_installed_layout_resolves_like_ros2_run() -> None:

@@ -257,23 +257,26 @@ def record(node: Node, serve: Callable[[], None]) -> int:
             st.count += 1
             return True
 
+        def set_origin(value_ns: int) -> None:
+            nonlocal origin_ns
+            origin_ns = value_ns
+            writer.set_custom_data("hydrig.sim_time_origin_ns", str(origin_ns))
+            for st in streams:
+                st.clock.t0_ns = origin_ns
+
         def drain() -> int:
-            nonlocal origin_ns, held_since
+            nonlocal held_since
             got = 0
             if origin_ns is None:
                 if (data := ws.take(start_sub)) is not None:
                     t0 = cdr.decode_float64(data)
-                    origin_ns = round(t0 * 1e9)
                     log.info(f"run started at {t0:.6f} s (wall clock): bag log time = that "
                              "+ sim time")
-                elif held and time.monotonic() - held_since > 3.0:
-                    origin_ns = round(t_ready * 1e9)
-                    log.warning(f"no {topics.LOCKSTEP_START} within 3 s of the first "
+                    set_origin(round(t0 * 1e9))
+                elif held and time.monotonic() - held_since > 2.0:
+                    log.warning(f"no {topics.LOCKSTEP_START} within 2 s of the first "
                                 "message: log time = the recorder's start + sim time")
-                if origin_ns is not None:
-                    writer.set_custom_data("hydrig.sim_time_origin_ns", str(origin_ns))
-                    for st in streams:
-                        st.clock.t0_ns = origin_ns
+                    set_origin(round(t_ready * 1e9))
             if origin_ns is not None and held:
                 still = [(st, d) for st, d in held if not write(st, d)]
                 held[:] = still
@@ -329,8 +332,7 @@ def record(node: Node, serve: Callable[[], None]) -> int:
         while time.monotonic() < end and drain():
             pass
         if origin_ns is None and held:
-            origin_ns = round(t_ready * 1e9)
-            writer.set_custom_data("hydrig.sim_time_origin_ns", str(origin_ns))
+            set_origin(round(t_ready * 1e9))
             drain()
     counts = {st.resolved: st.count for st in streams}
     print_summary({"node": "bag_recorder", "bag": bag, "messages": counts,

@@ -229,7 +229,7 @@ class QosReport:
         def incompatible(event: Any) -> None:
             policy = qos_policy_name_from_kind(event.last_policy_kind)
             text = (f"QoS incompatible on topic {resolved}: a publisher offers a {policy} "
-                    f"that this subscription ({profile.reliability.name.lower()}, "
+                    f"policy that this subscription ({profile.reliability.name.lower()}, "
                     f"{profile.durability.name.lower()}) cannot match; no messages from it "
                     f"reach {self.node.get_name()}. Publishers: "
                     f"{self._peers(resolved, True)}")
@@ -253,7 +253,7 @@ class QosReport:
         def incompatible(event: Any) -> None:
             policy = qos_policy_name_from_kind(event.last_policy_kind)
             self._warn(f"QoS incompatible on topic {resolved}: a subscriber requests a "
-                       f"{policy} that this publisher ({profile.reliability.name.lower()}, "
+                       f"{policy} policy that this publisher ({profile.reliability.name.lower()}, "
                        f"{profile.durability.name.lower()}) does not offer; it receives "
                        f"nothing from {self.node.get_name()}. Subscribers: "
                        f"{self._peers(resolved, False)}")
