@@ -75,9 +75,11 @@ PROGRESS = QoSProfile(
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 
-# steps a lockstep node may run ahead of the recorder's progress (back-pressure): far below
-# the publishers' depth of 1000, above the window between producers and consumers
-RECORD_WINDOW = 2 * LOCKSTEP_WINDOW + 50
+# steps a lockstep node may run ahead of the recorder's progress (back-pressure): with the
+# producer-consumer window on top still below the publishers' depth of 1000 (at most one
+# message per step on every recorded stream), and as much slack as that leaves for a
+# recorder that a loaded machine holds up for a moment
+RECORD_WINDOW = EXCHANGE_DEPTH - 2 * LOCKSTEP_WINDOW
 
 
 def keep_all(profile: QoSProfile) -> QoSProfile:

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 CLOCK = "/clock"
 DIAGNOSTICS = "diagnostics"  # relative: /diagnostics at the root, /<ns>/diagnostics per rig
 LOCKSTEP_START = "lockstep/start"
+LOCKSTEP_READY = "lockstep/ready"  # a node's publisher here says: built, matched, ready
 RESIDUAL = "residual/pressure_error"
 RECORDER_PROGRESS = "recorder/progress"
 

@@ -77,7 +77,8 @@ PARAMETERS = (
     ("publish_clock", "auto", "publish /clock: auto (the command node) | true | false"),
     ("clock_every", 10, "publish /clock every n exchange steps"),
     ("publish_hosted", False, "also publish hosted components no other node reads"),
-    ("wait_for_nodes", "", "nodes to wait for before the start (comma separated)"),
+    ("wait_for_nodes", "", "the clock master starts once these nodes are ready "
+                           "(comma separated; rig_params fills it)"),
     ("sink_batch", 0, "exchange steps per sink block; 0: 10 fast, 1 real time"),
     ("recorder", "", "node name of a bag recorder: match it first, then stay within "
                      "record_window steps of its progress"),
@@ -383,11 +384,15 @@ class LockstepNode(ReportingNode):
     def _barrier(self) -> float:
         """The clock master waits until every lockstep component publishes; returns t0."""
         deadline = time.monotonic() + self.start_timeout
+        ready_topic = self.resolve_topic_name(topics.LOCKSTEP_READY)
         while True:
-            present = {f"{ns.rstrip('/')}/{n}" for n, ns in self.get_node_names_and_namespaces()}
+            # a node is ready once it has built its rig, compiled, made its publishers and
+            # been matched by the recorder: then it makes its lockstep/ready publisher
+            ready = {f"{i.node_namespace.rstrip('/')}/{i.node_name}"
+                     for i in self.get_publishers_info_by_topic(ready_topic)}
             ns = self.get_namespace().rstrip("/")
             missing = [n for n in self.wait_for_nodes
-                       if (n if n.startswith("/") else f"{ns}/{n}") not in present]
+                       if (n if n.startswith("/") else f"{ns}/{n}") not in ready]
             missing += [t for t in self.r_topic if self.count_publishers(t) == 0]
             if not missing:
                 break
@@ -468,6 +473,7 @@ class LockstepNode(ReportingNode):
         t0 = 0.0
         if self.recorder:
             self._wait_recorder_matched()
+        self.ready_pub = self.create_publisher(Float64, topics.LOCKSTEP_READY, qos.EXCHANGE)
         if self.is_clock_master:
             t0 = self._barrier()
         elif self.realtime:

@@ -91,8 +91,9 @@ def params_document(config: str | Path, procs: Sequence[ProcessSpec], *,
     """The params-file mapping: ``{/ns/node: {ros__parameters: {...}}}``."""
     ns = "/" + namespace.strip("/") if namespace.strip("/") else ""
     doc: dict[str, Any] = {}
+    extra = {"wait_for_nodes": ",".join(p.name for p in procs), **(kw.pop("extra", None) or {})}
     for spec in procs:
-        spec.parameters = node_parameters(config, spec, **kw)
+        spec.parameters = node_parameters(config, spec, extra=extra, **kw)
         doc[f"{ns}/{spec.name}"] = {"ros__parameters": spec.parameters}
     return doc
 

@@ -58,6 +58,8 @@ PARAMETERS = (
     ("step_topics", "", "headerless topics published once per exchange step (comma sep.)"),
     ("wall_tolerance_s", 10.0, "s: a stamp this close to the wall clock is a wall stamp"),
     ("discover_period_s", 0.1, "s between graph scans in all mode"),
+    ("origin_timeout_s", 60.0, "s to hold messages for lockstep/start (the run's origin); "
+                               "then, or at a stop, the recorder's start is the origin"),
 )
 
 
@@ -273,9 +275,10 @@ def record(node: Node, serve: Callable[[], None]) -> int:
                     log.info(f"run started at {t0:.6f} s (wall clock): bag log time = that "
                              "+ sim time")
                     set_origin(round(t0 * 1e9))
-                elif held and time.monotonic() - held_since > 2.0:
-                    log.warning(f"no {topics.LOCKSTEP_START} within 2 s of the first "
-                                "message: log time = the recorder's start + sim time")
+                elif held and time.monotonic() - held_since > par["origin_timeout_s"]:
+                    log.warning(f"no {topics.LOCKSTEP_START} within "
+                                f"{par['origin_timeout_s']:g} s of the first message: log "
+                                "time = the recorder's start + sim time")
                     set_origin(round(t_ready * 1e9))
             if origin_ns is not None and held:
                 still = [(st, d) for st, d in held if not write(st, d)]
