@@ -1,7 +1,8 @@
 """Topic names of the contract, and the one table that documents them (see README.md).
 
 Names are relative (no leading ``/``) so that a namespace (``-r __ns:=/rig2``) or a remap
-moves a whole rig; ``/clock`` and ``/diagnostics`` are absolute by ROS convention.
+moves a whole rig; ``/clock`` is absolute by ROS convention (a second rig: remap it or
+``-p publish_clock:=false``); ``diagnostics`` is relative, one per rig namespace.
 """
 
 from __future__ import annotations
@@ -78,8 +79,10 @@ TOPICS: tuple[TopicSpec, ...] = (
         pressure_topic("<sensor>"), FLUID_PRESSURE, "Pa absolute; variance Pa^2",
         "sensor_publish (consumers: sensor_subscribe)",
         "the transducer emulator, or a real driver in its place",
-        "The transducer output at its decimated rate (default 1 kHz); header.stamp = sample "
-        "time (sim time), header.frame_id = measuring point (e.g. cylinder.p_a).",
+        "The transducer output at its decimated rate (default 1 kHz); header.frame_id = "
+        "measuring point (e.g. cylinder.p_a). header.stamp = sample time: sim time from the "
+        "emulator; wall-clock time (Unix epoch, at acquisition) from a real driver, which the "
+        "monitor and the recorder map to sim time as stamp - lockstep/start.",
     ),
     TopicSpec(
         command_topic("<valve>"), FLOAT64, "V", "sensor_publish",
@@ -95,18 +98,33 @@ TOPICS: tuple[TopicSpec, ...] = (
     TopicSpec(
         LOCKSTEP_START, FLOAT64, "s (wall clock, Unix epoch)", "exchange",
         "the clock master, once (transient local)",
-        "Wall time of sim time 0 in real-time mode: every node paces step k to "
-        "start + k * exchange_step and measures its lag against it.",
+        "Wall time of sim time 0, in both modes: in real time every node paces step k to "
+        "start + k * exchange_step and measures its lag against it; it maps a real driver's "
+        "wall-clock stamps to sim time and is the origin of a recorded bag's log times.",
+    ),
+    TopicSpec(
+        LOCKSTEP_READY, FLOAT64, "(none: no message is sent)", "exchange",
+        "every lockstep node, once built, warmed up and matched by the recorder",
+        "Readiness by presence: the clock master starts the run when every node in its "
+        "wait_for_nodes has a publisher on this topic.",
+    ),
+    TopicSpec(
+        RECORDER_PROGRESS, CLOCK_TYPE, "s (sim time)", "progress", "bag_recorder",
+        "The latest sim time the recorder holds on every per-step stream of the graph; a "
+        "lockstep node with parameter recorder stays within record_window steps of it "
+        "(back-pressure, so the bag loses nothing).",
     ),
     TopicSpec(
         RESIDUAL, FLOAT64, "Pa", "sensor_publish", "residual_monitor_node",
-        "Measured minus model pressure, one per measured sample.",
+        "Measured minus the modelled transducer reading, one per measured sample.",
     ),
     TopicSpec(
         DIAGNOSTICS, DIAGNOSTIC_ARRAY, "key/value strings (ms, Pa, 1)", "diagnostics",
         "every lockstep node (lag, speed), residual_monitor_node (error, alarm)",
-        "Lockstep status (step, real-time factor, lag p50/p99/max in ms) at about 2 Hz and "
-        "at the end; the residual monitor's RMS/max error with level OK/WARN/ERROR.",
+        "Relative: /diagnostics at the root, /<ns>/diagnostics per rig. Lockstep status "
+        "(step, real-time factor, lag p50/p99/max in ms) at about 2 Hz and at the end; the "
+        "residual monitor's window RMS/max error, noise floor and level OK/WARN/ERROR (WARN "
+        "above 4, ERROR above 10 noise floors). header.stamp = sim time.",
     ),
 )
 
