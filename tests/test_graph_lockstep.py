@@ -136,9 +136,11 @@ def test_killed_node_stops_its_neighbours(tmp_path: Path) -> None:
     logs = tmp_path / "logs"
     try:
         deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and not (logs / "pids.json").exists():
+        started = logs / "command.log"  # the clock master says when every node was ready
+        while time.monotonic() < deadline and not (
+                started.exists() and "the run starts" in started.read_text()):
             time.sleep(0.2)
-        time.sleep(10.0)  # the nodes started and are stepping
+        time.sleep(3.0)  # the nodes are stepping
         pid = json.loads((logs / "pids.json").read_text())["cylinder"]
         os.kill(pid, signal.SIGKILL)
         killed_at = time.monotonic()

@@ -183,8 +183,11 @@ class LockstepNode(ReportingNode):
         self.in_samples = [(rs.dst, rs.dst_key, self.s_sources.index((rs.src_component,
                                                                        rs.src_signal)))
                            for rs in plan.remote_samples]
+        # the master's start (both modes: in real time it paces, in any mode it says that
+        # every node was ready, so a silent neighbour is stalled, not starting up)
         self.start_sub = (self.ws.add(Float64, topics.LOCKSTEP_START, qos.EXCHANGE)
-                          if self.realtime and not self.is_clock_master else None)
+                          if not self.is_clock_master else None)
+        self.started = False
         # publishers
         self.out_ports = []
         local_names = {c.name for c in plan.local}
@@ -329,11 +332,13 @@ class LockstepNode(ReportingNode):
             raise GraphError(f"node {self.me}: {who} is gone: no publisher left on "
                              f"{self.resolve_topic_name(topic)}; waiting for its step {j} "
                              f"(at step {k + 1} of {self.n_steps})")
-        # step_timeout once it has sent a step; before, it may still be starting up
-        # (compiling, matching the recorder): start_timeout
+        # step_timeout once the run has started (every node was ready then); before, the
+        # neighbour may be waiting for the start itself: start_timeout
+        if not self.started and self.start_sub is not None and self.ws.take(self.start_sub):
+            self.started = True
         got_any = got_any or any(self.s_latest[si] > 0 for si, (c, _) in
                                  enumerate(self.s_sources) if c == comp)
-        limit = self.step_timeout if got_any else self.start_timeout
+        limit = self.step_timeout if self.started else self.start_timeout
         if waited > limit:
             state = ("has no publisher" if pubs == 0 else
                      "sent nothing (stalled, or killed without leaving the graph)")
@@ -407,6 +412,9 @@ class LockstepNode(ReportingNode):
         t0 = time.time() + 0.2
         if self.start_pub is not None:
             self.start_pub.publish(cdr.float64_cdr(t0))
+        self.started = True
+        self.get_logger().info(f"every node ready ({', '.join(self.wait_for_nodes) or 'none '
+                               'named'}): the run starts")
         return t0
 
     def _wait_start(self) -> float:
@@ -415,6 +423,7 @@ class LockstepNode(ReportingNode):
         while True:
             data = self.ws.take(self.start_sub)
             if data is not None:
+                self.started = True
                 return cdr.decode_float64(data)
             if Stop.requested:
                 raise Interrupted
