@@ -28,7 +28,9 @@ from .cdr import (
 from .topics import (
     CLOCK,
     DIAGNOSTICS,
+    LOCKSTEP_READY,
     LOCKSTEP_START,
+    RECORDER_PROGRESS,
     RESIDUAL,
     TOPICS,
     command_topic,
@@ -40,7 +42,9 @@ from .topics import (
 __all__ = [
     "CLOCK",
     "DIAGNOSTICS",
+    "LOCKSTEP_READY",
     "LOCKSTEP_START",
+    "RECORDER_PROGRESS",
     "RESIDUAL",
     "TOPICS",
     "CdrError",

@@ -11,10 +11,15 @@ high-rate batches a remote node consumes, the transducer's FluidPressure, the va
 and ``/clock`` if it is the clock master) and takes its neighbours' messages raw from an
 rclpy wait set, no executor in the loop. The node owns no equation: ``Component.step`` does.
 
-Modes: as fast as possible (default), or ``realtime:=true``: the clock master publishes the
-wall time of sim time 0 on ``lockstep/start`` and every node publishes step ``j`` not before
-``start + j h``; its lag (publish time minus that target) is measured and published on
-``/diagnostics`` (p50, p99, max).
+Start: a node that has built its rig, warmed up its kernels, made its publishers (and, with
+``recorder`` set, been matched by the recorder on every one of them) makes a publisher on
+``lockstep/ready``; the clock master (the command node) starts the run when every node of
+``wait_for_nodes`` has one, and publishes the wall time of sim time 0 on ``lockstep/start``.
+
+Modes: as fast as possible (default), or ``realtime:=true``: every node publishes step ``j``
+not before ``start + j h``; its lag (publish time minus that target) is measured and
+published on ``diagnostics`` (p50, p99, max). With a recorder, no node runs more than
+``record_window`` steps ahead of the recorder's ``recorder/progress`` (back-pressure).
 
 Failures: a neighbour that disappears (no publisher left on the topic it was waiting on) or
 sends nothing within ``step_timeout`` ends the node with a :class:`GraphError` naming it.
