@@ -117,11 +117,220 @@ def body(_argv: Sequence[str]) -> int:
     return serve_node("bag_recorder", record)
 
 
-def record(node: Node, serve: Callable[[], None]) -> int:
+def offered_profile(infos: Sequence[Any]) -> Any:
+    """What to subscribe a discovered topic with: best effort if a publisher offers only
+    that, transient local if every publisher keeps history."""
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-    from rosgraph_msgs.msg import Clock
-    from std_msgs.msg import Float64
 
+    best = any(i.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for i in infos)
+    local = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
+    return QoSProfile(depth=1000,
+                      reliability=(ReliabilityPolicy.BEST_EFFORT if best
+                                   else ReliabilityPolicy.RELIABLE),
+                      durability=(DurabilityPolicy.TRANSIENT_LOCAL if local
+                                  else DurabilityPolicy.VOLATILE))
+
+
+class Recorder:
+    """The recorder's state: its streams, the run's origin, the messages held for it."""
+
+    def __init__(self, node: Node, par: dict[str, Any], writer: BagWriter) -> None:
+        from rosgraph_msgs.msg import Clock
+        from std_msgs.msg import Float64
+
+        self.node, self.par, self.writer = node, par, writer
+        self.log = node.get_logger()
+        self.h_ns = round(float(par["exchange_step"]) * 1e9)
+        self.step_topics = {node.resolve_topic_name(t) for t in
+                            str(par["step_topics"]).split(",") if t.strip()}
+        if self.step_topics and self.h_ns <= 0:
+            raise GraphError("bag_recorder: step_topics need exchange_step (s) > 0")
+        self.ws = RawWaitSet(node)
+        self.start_sub = self.ws.add(Float64, topics.LOCKSTEP_START, qos.EXCHANGE)
+        self.progress_pub = node.create_publisher(Clock, topics.RECORDER_PROGRESS,
+                                                  qos.PROGRESS)
+        self.skip = SKIP | {node.resolve_topic_name(topics.RECORDER_PROGRESS)}
+        self.ns = node.get_namespace().rstrip("/")
+        self.streams: list[Stream] = []
+        self.by_name: dict[str, Stream] = {}
+        self.resubscribe: set[str] = set()
+        self.origin_ns: int | None = None
+        self.held: list[tuple[Stream, bytes]] = []
+        self.held_since = 0.0
+        self.latest_sim = 0
+        self.neither = 0
+        self.last_progress = -1
+        self.t_ready = time.time()
+        node.qos_report.on_incompatible = self._on_incompatible
+
+    # -- subscriptions --------------------------------------------------------------------
+    def subscribe(self, name: str, msgtype: str, profile: Any) -> None:
+        resolved = self.node.resolve_topic_name(name)
+        idx = self.ws.add(msg_class(msgtype), name, qos.keep_all(profile))
+        if resolved in self.by_name:  # re-subscribed with another QoS: same stream
+            old = self.by_name[resolved]
+            old.index, old.profile = idx, profile
+            return
+        st = Stream(resolved, msgtype, profile, idx,
+                    StampClock(resolved, self.log.info, self.log.warning,
+                               wall_tolerance_s=self.par["wall_tolerance_s"]),
+                    per_step=resolved in self.step_topics)
+        st.progress = resolved.endswith("/ports") or "/samples/" in resolved or st.per_step
+        self.streams.append(st)
+        self.by_name[resolved] = st
+
+    def _on_incompatible(self, topic: str, policy: str) -> None:
+        if policy == "RELIABILITY":  # called from the service thread: the loop acts on it
+            self.resubscribe.add(self.node.resolve_topic_name(topic))
+
+    def best_effort_where_offered(self) -> None:
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+        for name in list(self.resubscribe):
+            self.resubscribe.discard(name)
+            st = self.by_name.get(name)
+            if st is not None and st.profile.reliability == ReliabilityPolicy.RELIABLE:
+                self.log.warning(f"topic {name}: recording it best effort from now on (a "
+                                 "publisher offers best effort)")
+                self.subscribe(name, st.msgtype, QoSProfile(
+                    depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT,
+                    durability=st.profile.durability))
+
+    def discover(self) -> None:
+        """all mode: subscribe to every new topic of the namespace that has a publisher."""
+        for name, types in self.node.get_topic_names_and_types():
+            if name in self.by_name or name in self.skip or not types:
+                continue
+            if self.ns and not name.startswith(self.ns + "/") and name != topics.CLOCK:
+                continue
+            infos = self.node.get_publishers_info_by_topic(name)
+            if not infos:
+                continue
+            profile = offered_profile(infos)
+            try:
+                self.subscribe(name, types[0], profile)
+            except (ImportError, AttributeError, ValueError):
+                self.log.warning(f"topic {name}: type {types[0]} not installed: not recorded")
+                self.skip.add(name)
+            else:
+                self.log.info(f"recording {name} [{types[0]}] "
+                              f"({profile.reliability.name.lower()}, "
+                              f"{profile.durability.name.lower()})")
+
+    # -- time ---------------------------------------------------------------------------------
+    def set_origin(self, value_ns: int) -> None:
+        self.origin_ns = value_ns
+        self.writer.set_custom_data("hydrig.sim_time_origin_ns", str(value_ns))
+        for st in self.streams:
+            st.clock.t0_ns = value_ns
+
+    def sim_time(self, st: Stream, data: bytes) -> int | None:
+        """Sim time [ns] of one message (module docstring); None: wait for the origin."""
+        mt = st.msgtype
+        if mt in STAMPED:
+            kind, sim = st.clock.classify(cdr.decode_header_stamp(data), time.time(),
+                                          self.latest_sim * 1e-9)
+            if kind == PENDING:
+                return None
+            if kind == NEITHER:
+                self.neither += 1
+                sim = self.latest_sim
+        elif mt == topics.CLOCK_TYPE:
+            sim = cdr.decode_clock(data)
+        elif mt == topics.FLOAT64_MULTI_ARRAY:
+            try:
+                b = cdr.SampleBatchCodec.decode(data)
+                sim = round((b.t_start + len(b.values) / b.rate) * 1e9)
+            except Exception:  # not a sample batch of the contract
+                sim = self.latest_sim
+        elif st.per_step:
+            sim = (st.count + 1) * self.h_ns
+        elif st.resolved.endswith(topics.LOCKSTEP_START):
+            sim = 0
+        else:
+            sim = self.latest_sim
+        return sim
+
+    def _check_step(self, st: Stream, sim: int) -> None:
+        """Gaps in a per-step stream (ports, sample batches)."""
+        if self.h_ns <= 0 or not (st.msgtype == topics.JOINT_STATE
+                                  or "/samples/" in st.resolved):
+            return
+        step = round(sim / self.h_ns)
+        if st.next_step and step > st.next_step:
+            st.gaps.append((st.next_step, step - 1))
+        st.next_step = step + 1
+
+    # -- writing ------------------------------------------------------------------------------
+    def write(self, st: Stream, data: bytes) -> bool:
+        if self.origin_ns is None:
+            return False
+        sim = self.sim_time(st, data)
+        if sim is None:
+            return False
+        self._check_step(st, sim)
+        self.latest_sim = max(self.latest_sim, sim)
+        st.latest_ns = max(st.latest_ns, sim)
+        if not st.registered:
+            try:
+                offered = [bag_qos(i.qos_profile)
+                           for i in self.node.get_publishers_info_by_topic(st.resolved)]
+            except Exception:
+                offered = []
+            self.writer.add_connection(st.resolved, st.msgtype, offered_qos_profiles=offered)
+            st.registered = True
+        self.writer.write_raw(st.resolved, self.origin_ns + sim, data)
+        st.count += 1
+        return True
+
+    def drain(self) -> int:
+        """Take and write what has arrived; returns how many messages were taken."""
+        if self.origin_ns is None:
+            if (data := self.ws.take(self.start_sub)) is not None:
+                t0 = cdr.decode_float64(data)
+                self.log.info(f"run started at {t0:.6f} s (wall clock): bag log time = that "
+                              "+ sim time")
+                self.set_origin(round(t0 * 1e9))
+            elif self.held and time.monotonic() - self.held_since > self.par[
+                    "origin_timeout_s"]:
+                self.log.warning(f"no {topics.LOCKSTEP_START} within "
+                                 f"{self.par['origin_timeout_s']:g} s of the first message: "
+                                 "log time = the recorder's start + sim time")
+                self.set_origin(round(self.t_ready * 1e9))
+        if self.origin_ns is not None and self.held:
+            self.held[:] = [(st, d) for st, d in self.held if not self.write(st, d)]
+        got = 0
+        for st in self.streams:
+            while (data := self.ws.take(st.index)) is not None:
+                got += 1
+                if not self.write(st, bytes(data)):
+                    if not self.held:
+                        self.held_since = time.monotonic()
+                    self.held.append((st, bytes(data)))
+        return got
+
+    def publish_progress(self) -> None:
+        # the lockstep's own streams; a FluidPressure stream once it proved sim-stamped
+        # (the emulator; a real driver is not held back by the graph)
+        prog = [st.latest_ns for st in self.streams if st.progress or (
+            st.msgtype == topics.FLUID_PRESSURE and st.clock.counts["sim"] > 0)]
+        if prog and min(prog) > self.last_progress:
+            self.last_progress = min(prog)
+            self.progress_pub.publish(cdr.clock_cdr(self.last_progress))
+
+    def summary(self, bag: str, wall: float) -> dict[str, Any]:
+        return {"node": "bag_recorder", "bag": bag,
+                "messages": {st.resolved: st.count for st in self.streams},
+                "origin_ns": self.origin_ns, "wall_s": wall,
+                "gaps": {st.resolved: st.gaps for st in self.streams if st.gaps},
+                "lost_in_transit": dict(self.node.qos_report.lost),
+                "unmatched_stamps": self.neither, "not_written": len(self.held),
+                "stamps": {st.resolved: dict(st.clock.counts) for st in self.streams
+                           if st.msgtype in STAMPED},
+                "qos_events": self.node.qos_report.events}
+
+
+def record(node: Node, serve: Callable[[], None]) -> int:
     par = declare_all(node, PARAMETERS)
     serve()  # every parameter declared
     bag = str(par["bag"])
@@ -130,222 +339,35 @@ def record(node: Node, serve: Callable[[], None]) -> int:
     if not bag or not (spec or record_all):
         raise GraphError("bag_recorder: parameters 'bag' (a new directory) and 'topics' (or "
                          "all:=true) are required")
-    h_ns = round(float(par["exchange_step"]) * 1e9)
-    step_topics = {node.resolve_topic_name(t) for t in str(par["step_topics"]).split(",")
-                   if t.strip()}
-    if step_topics and h_ns <= 0:
-        raise GraphError("bag_recorder: step_topics need exchange_step (s) > 0")
-    log = node.get_logger()
-    ws = RawWaitSet(node)
-    start_sub = ws.add(Float64, topics.LOCKSTEP_START, qos.EXCHANGE)
-    progress_pub = node.create_publisher(Clock, topics.RECORDER_PROGRESS, qos.PROGRESS)
-    own = {node.resolve_topic_name(topics.RECORDER_PROGRESS)}
-    streams: list[Stream] = []
-    by_name: dict[str, Stream] = {}
-    resubscribe: set[str] = set()
-    ns = node.get_namespace().rstrip("/")
-
-    def subscribe(name: str, msgtype: str, profile: Any) -> None:
-        resolved = node.resolve_topic_name(name)
-        idx = ws.add(msg_class(msgtype), name, qos.keep_all(profile))
-        st = Stream(resolved, msgtype, profile, idx,
-                    StampClock(resolved, log.info, log.warning,
-                               wall_tolerance_s=par["wall_tolerance_s"]),
-                    per_step=resolved in step_topics)
-        st.progress = (resolved.endswith("/ports") or "/samples/" in resolved
-                       or st.per_step)
-        if resolved in by_name:  # re-subscribed with another QoS: same stream, new reader
-            old = by_name[resolved]
-            old.index, old.profile = idx, profile
-            return
-        streams.append(st)
-        by_name[resolved] = st
-
-    def on_incompatible(topic: str, policy: str) -> None:
-        if policy == "RELIABILITY":
-            resubscribe.add(node.resolve_topic_name(topic))
-
-    node.qos_report.on_incompatible = on_incompatible
-    for name, msgtype, profile in spec:
-        subscribe(name, msgtype, qos.PROFILES[profile])
-
-    def discover() -> None:
-        for name, types in node.get_topic_names_and_types():
-            if name in by_name or name in SKIP or name in own or not types:
-                continue
-            if ns and not name.startswith(ns + "/") and name != topics.CLOCK:
-                continue
-            infos = node.get_publishers_info_by_topic(name)
-            if not infos:
-                continue
-            best = any(i.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for i in infos)
-            local = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
-                        for i in infos)
-            profile = QoSProfile(depth=1000, reliability=(ReliabilityPolicy.BEST_EFFORT if best
-                                                          else ReliabilityPolicy.RELIABLE),
-                                 durability=(DurabilityPolicy.TRANSIENT_LOCAL if local
-                                             else DurabilityPolicy.VOLATILE))
-            try:
-                subscribe(name, types[0], profile)
-            except (ImportError, AttributeError, ValueError):
-                log.warning(f"topic {name}: type {types[0]} not installed: not recorded")
-                own.add(name)
-            else:
-                log.info(f"recording {name} [{types[0]}] "
-                         f"({profile.reliability.name.lower()}, "
-                         f"{profile.durability.name.lower()})")
-
-    origin_ns: int | None = None
-    held: list[tuple[Stream, bytes]] = []
-    held_since = 0.0
-    latest_sim = 0
-    neither = 0
-    last_progress = -1
-    t_ready = time.time()
     with BagWriter(bag) as writer:
-        def register(st: Stream) -> None:
-            try:
-                offered = [bag_qos(i.qos_profile)
-                           for i in node.get_publishers_info_by_topic(st.resolved)]
-            except Exception:
-                offered = []
-            writer.add_connection(st.resolved, st.msgtype, offered_qos_profiles=offered)
-            st.registered = True
-
-        def log_time(st: Stream, data: bytes) -> int | None:
-            """Log time [ns] of one message, None while it must wait for the origin."""
-            nonlocal latest_sim, neither
-            mt = st.msgtype
-            if mt in STAMPED:
-                kind, sim = st.clock.classify(cdr.decode_header_stamp(data), time.time(),
-                                              latest_sim * 1e-9)
-                if kind == PENDING:
-                    return None
-                if kind == NEITHER:
-                    neither += 1
-                    sim = latest_sim
-            elif mt == topics.CLOCK_TYPE:
-                sim = cdr.decode_clock(data)
-            elif mt == topics.FLOAT64_MULTI_ARRAY:
-                try:
-                    b = cdr.SampleBatchCodec.decode(data)
-                    sim = round((b.t_start + len(b.values) / b.rate) * 1e9)
-                except Exception:  # not a sample batch of the contract
-                    sim = latest_sim
-            elif st.per_step:
-                sim = (st.count + 1) * h_ns
-            elif st.resolved.endswith(topics.LOCKSTEP_START):
-                sim = 0
-            else:
-                sim = latest_sim
-            if st.msgtype == topics.JOINT_STATE or "/samples/" in st.resolved:
-                step = round(sim / h_ns) if h_ns > 0 else 0
-                if h_ns > 0 and st.next_step and step > st.next_step:
-                    st.gaps.append((st.next_step, step - 1))
-                st.next_step = step + 1
-            latest_sim = max(latest_sim, sim)
-            st.latest_ns = max(st.latest_ns, sim)
-            return origin_ns + sim
-
-        def write(st: Stream, data: bytes) -> bool:
-            if origin_ns is None:
-                return False
-            stamp = log_time(st, data)
-            if stamp is None:
-                return False
-            if not st.registered:
-                register(st)
-            writer.write_raw(st.resolved, stamp, data)
-            st.count += 1
-            return True
-
-        def set_origin(value_ns: int) -> None:
-            nonlocal origin_ns
-            origin_ns = value_ns
-            writer.set_custom_data("hydrig.sim_time_origin_ns", str(origin_ns))
-            for st in streams:
-                st.clock.t0_ns = origin_ns
-
-        def drain() -> int:
-            nonlocal held_since
-            got = 0
-            if origin_ns is None:
-                if (data := ws.take(start_sub)) is not None:
-                    t0 = cdr.decode_float64(data)
-                    log.info(f"run started at {t0:.6f} s (wall clock): bag log time = that "
-                             "+ sim time")
-                    set_origin(round(t0 * 1e9))
-                elif held and time.monotonic() - held_since > par["origin_timeout_s"]:
-                    log.warning(f"no {topics.LOCKSTEP_START} within "
-                                f"{par['origin_timeout_s']:g} s of the first message: log "
-                                "time = the recorder's start + sim time")
-                    set_origin(round(t_ready * 1e9))
-            if origin_ns is not None and held:
-                still = [(st, d) for st, d in held if not write(st, d)]
-                held[:] = still
-            for st in streams:
-                while (data := ws.take(st.index)) is not None:
-                    got += 1
-                    if not write(st, bytes(data)):
-                        if not held:
-                            held_since = time.monotonic()
-                        held.append((st, bytes(data)))
-            return got
-
-        def publish_progress(force: bool = False) -> None:
-            nonlocal last_progress
-            # the lockstep's own streams; a FluidPressure stream once it proved sim-stamped
-            # (the emulator; a real driver is not held back by the graph)
-            prog = [st.latest_ns for st in streams if st.progress or (
-                st.msgtype == topics.FLUID_PRESSURE and st.clock.counts["sim"] > 0)]
-            if not prog:
-                return
-            p = min(prog)
-            if p > last_progress or force:
-                last_progress = p
-                progress_pub.publish(cdr.clock_cdr(p))
-
+        rec = Recorder(node, par, writer)
+        for name, msgtype, profile in spec:
+            rec.subscribe(name, msgtype, qos.PROFILES[profile])
         writer.set_custom_data("hydrig.time_base", "log time = hydrig.sim_time_origin_ns "
                                "(wall clock, ns since the epoch) + sim time; header stamps: "
                                "sim time (graph nodes) or wall clock (real drivers)")
         if record_all:
-            discover()
+            rec.discover()
         print("HYDRIG_READY", flush=True)
         t0 = time.perf_counter()
         last_scan = time.monotonic()
         while not Stop.requested:
-            got = drain()
-            for name in list(resubscribe):
-                resubscribe.discard(name)
-                st = by_name.get(name)
-                if st is not None and st.profile.reliability.name == "RELIABLE":
-                    log.warning(f"topic {name}: recording it best effort from now on (a "
-                                "publisher offers best effort)")
-                    subscribe(name, st.msgtype, QoSProfile(
-                        depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT,
-                        durability=st.profile.durability))
-            publish_progress()
+            got = rec.drain()
+            rec.best_effort_where_offered()
+            rec.publish_progress()
             if record_all and time.monotonic() - last_scan > par["discover_period_s"]:
                 last_scan = time.monotonic()
-                discover()
+                rec.discover()
             if got == 0:
-                ws.wait(0.05)
+                rec.ws.wait(0.05)
         # stopped: take what has already arrived, then close the bag
         end = time.monotonic() + 1.0
-        while time.monotonic() < end and drain():
+        while time.monotonic() < end and rec.drain():
             pass
-        if origin_ns is None and held:
-            set_origin(round(t_ready * 1e9))
-            drain()
-    counts = {st.resolved: st.count for st in streams}
-    print_summary({"node": "bag_recorder", "bag": bag, "messages": counts,
-                   "origin_ns": origin_ns, "wall_s": time.perf_counter() - t0,
-                   "gaps": {st.resolved: st.gaps for st in streams if st.gaps},
-                   "lost_in_transit": dict(node.qos_report.lost),
-                   "unmatched_stamps": neither, "not_written": len(held),
-                   "stamps": {st.resolved: dict(st.clock.counts) for st in streams
-                              if st.msgtype in STAMPED},
-                   "qos_events": node.qos_report.events})
+        if rec.origin_ns is None and rec.held:
+            rec.set_origin(round(rec.t_ready * 1e9))
+            rec.drain()
+    print_summary(rec.summary(bag, time.perf_counter() - t0))
     return 0
 
 
