@@ -1,7 +1,8 @@
 """Lossless bags: a recorded run with both cores kept busy by other processes holds every
 message of every stream, with log time = the run's wall-clock origin + the message's sim time.
 
-CI runs 2 s of the thesis rig (2,000 exchange steps) beside two busy-loop processes;
+CI runs 1.5 s of the thesis rig (1,500 exchange steps, more than the 800-step record window)
+beside two busy-loop processes;
 ``bringup_scripts/bench_record.py --duration 14`` runs the full 14 s case the same way.
 """
 
@@ -20,7 +21,7 @@ import yaml
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / "hydraulic_sim_pkg" / "config" / "thesis_rig.yaml"
-DURATION = 2.0
+DURATION = 1.5
 H_NS = 1_000_000
 
 pytestmark = pytest.mark.ros

@@ -49,7 +49,7 @@ def test_monitor_stays_below_warning_against_the_emulator_through_the_impact(imp
     core, sensor, topic = residual_core(str(IMPACT))
     assert (sensor, topic) == ("sensor", "cylinder/samples/p_a")
     errs = feed(core, r, 1e-4, r["sensor.out"], r.sample_time("sensor.out"))
-    assert core.n == len(r["sensor.out"]) == len(errs)
+    assert core.n == len(r["sensor.out"]) == len(errs) and core.model_gaps == 0
     # what is left is the emulator's noise and quantisation: about one noise floor
     assert 0.5 * core.floor < core.rms < 1.5 * core.floor
     assert core.worst == 0 and core.worst_rms < core.warn

@@ -146,6 +146,8 @@ class ResidualCore:
         self.model_p: list[float] = []
         self.model_count = 0
         self.model_origin: float | None = None
+        self.model_next = 0.0
+        self.model_gaps = 0
         self.pending: deque[tuple[float, float]] = deque()  # (sim time, p)
         self.win = Window(window_s)
         self.min_items = max(2, round(0.1 * window_s * self.out_rate))
@@ -160,6 +162,11 @@ class ResidualCore:
         """One batch of the model's samples (``rate`` Hz, the step from ``t_start``)."""
         if self.model_origin is None:
             self.model_origin = t_start
+        elif abs(t_start - self.model_next) > 0.5 / rate:
+            # batches lost (the monitor fell more than the publisher's depth behind): the
+            # modelled reading is discontinuous from here; counted and reported
+            self.model_gaps += 1
+        self.model_next = t_start + len(values) / rate
         clean = self.clean
         clean.input_samples["pressure"] = np.asarray(values, dtype=float)
         clean.step(t_start, len(values) / rate)
@@ -326,6 +333,7 @@ def monitor(node: Node, serve: Callable[[], None]) -> int:
                    "max_abs_pa": core.max, "noise_floor_pa": core.floor, "warn_pa": core.warn,
                    "error_pa": core.error, "worst_level": LEVEL_TEXT[core.worst],
                    "worst_window_rms_pa": core.worst_rms, "stamps": dict(clock.counts),
+                   "model_gaps": core.model_gaps,
                    "measured": node.resolve_topic_name(measured),
                    "model": node.resolve_topic_name(model_topic),
                    "qos_events": node.qos_report.events if hasattr(node, "qos_report") else []})
