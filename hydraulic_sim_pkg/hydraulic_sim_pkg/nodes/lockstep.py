@@ -249,6 +249,7 @@ class LockstepNode(ReportingNode):
         self.rec_sub = (self.ws.add(Clock, topics.RECORDER_PROGRESS, qos.PROGRESS)
                         if self.recorder else None)
         self.rec_step = 0
+        self.recorder_wait_s = 0.0  # time held back by the recorder (back-pressure)
 
     # -- taking messages ------------------------------------------------------------------
     def _take_ports(self, ri: int) -> bool:
@@ -374,6 +375,13 @@ class LockstepNode(ReportingNode):
         """Back-pressure: stay within ``record_window`` steps of the recorder's progress."""
         assert self.rec_sub is not None
         start = time.monotonic()
+        try:
+            self._wait_recorder_from(k, start)
+        finally:
+            self.recorder_wait_s += time.monotonic() - start
+
+    def _wait_recorder_from(self, k: int, start: float) -> None:
+        assert self.rec_sub is not None
         while k - self.rec_step > self.record_window:
             data = self.ws.take(self.rec_sub)
             if data is not None:
@@ -635,6 +643,7 @@ class LockstepNode(ReportingNode):
                 "t_start": self.t_start, "t_end": self.t_end, "cpu_s": self.cpu_s,
                 "lag_std_ms": float(np.std(lags) * 1e3) if lags is not None else None,
                 "qos_events": self.qos_report.events,
+                "recorder_wait_s": self.recorder_wait_s,
                 **self._stats(lags, self.n_steps)}
 
 
