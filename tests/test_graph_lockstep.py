@@ -136,9 +136,11 @@ def test_killed_node_stops_its_neighbours(tmp_path: Path) -> None:
     logs = tmp_path / "logs"
     try:
         deadline = time.monotonic() + 60
-        while time.monotonic() < deadline and not (logs / "pids.json").exists():
+        started = logs / "command.log"  # the clock master says when every node was ready
+        while time.monotonic() < deadline and not (
+                started.exists() and "the run starts" in started.read_text()):
             time.sleep(0.2)
-        time.sleep(10.0)  # the nodes started and are stepping
+        time.sleep(3.0)  # the nodes are stepping
         pid = json.loads((logs / "pids.json").read_text())["cylinder"]
         os.kill(pid, signal.SIGKILL)
         killed_at = time.monotonic()
@@ -157,7 +159,11 @@ def test_killed_node_stops_its_neighbours(tmp_path: Path) -> None:
     msgs = read_bag(bag, ["/valve/ports"])["/valve/ports"]
     assert len(msgs) > 0  # what was written before the failure is readable
     stamps = [s for s, _ in msgs]
-    assert stamps == sorted(stamps) and stamps[0] == 1_000_000
+    import yaml
+
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    origin = int(meta["custom_data"]["hydrig.sim_time_origin_ns"])  # log time - sim time
+    assert stamps == sorted(stamps) and stamps[0] - origin == 1_000_000
 
 
 def test_installed_layout_resolves_like_ros2_run() -> None:

@@ -13,10 +13,15 @@ rclpy wait set, no executor in the loop. The node owns no equation: ``Component.
 and each line end's incoming direction is stepped by ``physics.line``'s kernels from the far
 port's (e, f) (fractional delay, wall friction), as in the in-process loops.
 
-Modes: as fast as possible (default), or ``realtime:=true``: the clock master publishes the
-wall time of sim time 0 on ``lockstep/start`` and every node publishes step ``j`` not before
-``start + j h``; its lag (publish time minus that target) is measured and published on
-``/diagnostics`` (p50, p99, max).
+Start: a node that has built its rig, warmed up its kernels, made its publishers (and, with
+``recorder`` set, been matched by the recorder on every one of them) makes a publisher on
+``lockstep/ready``; the clock master (the command node) starts the run when every node of
+``wait_for_nodes`` has one, and publishes the wall time of sim time 0 on ``lockstep/start``.
+
+Modes: as fast as possible (default), or ``realtime:=true``: every node publishes step ``j``
+not before ``start + j h``; its lag (publish time minus that target) is measured and
+published on ``diagnostics`` (p50, p99, max). With a recorder, no node runs more than
+``record_window`` steps ahead of the recorder's ``recorder/progress`` (back-pressure).
 
 Failures: a neighbour that disappears (no publisher left on the topic it was waiting on) or
 sends nothing within ``step_timeout`` ends the node with a :class:`GraphError` naming it.
@@ -33,7 +38,6 @@ from typing import Any
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.duration import Duration
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Float64, Float64MultiArray
@@ -48,12 +52,14 @@ from .plan import Plan, is_pure_sink, make_plan, port_names, progress_topic, rea
 from .rosutil import (
     Interrupted,
     RawWaitSet,
+    ReportingNode,
     ServiceThread,
     Stop,
-    declare_fixed,
+    declare_all,
     print_summary,
     publisher_nodes,
     run_main,
+    wait_until,
 )
 
 NAN = math.nan
@@ -64,30 +70,37 @@ def split_list(text: str, sep: str = ",") -> list[str]:
     return [s.strip() for s in text.split(sep) if s.strip()]
 
 
-class LockstepNode(Node):
+PARAMETERS = (
+    ("config", "", "rig YAML (required)"),
+    ("overrides", "", "config overrides KEY=VALUE, ';' separated"),
+    ("component", "", "the one component this node steps"),
+    ("components", "", "the components this node steps (comma separated)"),
+    ("absent", "", "components not run (comma separated)"),
+    ("duration", 0.0, "s; 0: the config's"),
+    ("realtime", False, "pace to the wall clock"),
+    ("window", qos.LOCKSTEP_WINDOW, "steps a producer may run ahead of a consumer"),
+    ("step_timeout", 5.0, "s without a neighbour's step before a GraphError"),
+    ("start_timeout", 60.0, "s to wait for the other nodes at start"),
+    ("publish_raw", False, "publish the transducer's raw sample batches"),
+    ("publish_clock", "auto", "publish /clock: auto (the command node) | true | false"),
+    ("clock_every", 10, "publish /clock every n exchange steps"),
+    ("publish_hosted", False, "also publish hosted components no other node reads"),
+    ("wait_for_nodes", "", "the clock master starts once these nodes are ready "
+                           "(comma separated; rig_params fills it)"),
+    ("sink_batch", 0, "exchange steps per sink block; 0: 10 fast, 1 real time"),
+    ("recorder", "", "node name of a bag recorder: match it first, then stay within "
+                     "record_window steps of its progress"),
+    ("record_window", qos.RECORD_WINDOW, "steps this node may run ahead of the recorder"),
+)
+
+
+class LockstepNode(ReportingNode):
     """One process of the graph: steps ``components`` of the rig in lockstep."""
 
     def __init__(self, node_name: str = "lockstep", kinds: Sequence[str] = ()) -> None:
         super().__init__(node_name)
         # read once, here: read-only, so that ros2 param set on a running node is refused
-        for name, default, text in (
-                ("config", "", "rig YAML"),
-                ("overrides", "", "config overrides KEY=VALUE, ';' separated"),
-                ("component", "", "the one component this node steps"),
-                ("components", "", "the components this node steps (comma separated)"),
-                ("absent", "", "components not run (comma separated)"),
-                ("duration", 0.0, "s; 0: the config's"),
-                ("realtime", False, "pace to the wall clock"),
-                ("window", qos.LOCKSTEP_WINDOW, "steps a producer may run ahead of a consumer"),
-                ("step_timeout", 5.0, "s without a neighbour's step before a GraphError"),
-                ("start_timeout", 60.0, "s to wait for the other nodes at start"),
-                ("publish_raw", False, "publish the transducer's raw sample batches"),
-                ("clock", "auto", "publish /clock: auto | true | false"),
-                ("clock_every", 10, "publish /clock every n exchange steps"),
-                ("publish_hosted", False, "also publish hosted components no other node reads"),
-                ("wait_for_nodes", "", "nodes to wait for before the start (comma separated)"),
-                ("sink_batch", 0, "exchange steps per sink block; 0: 10 fast, 1 real time")):
-            declare_fixed(self, name, default, text)
+        declare_all(self, PARAMETERS)
         p = self.get_parameter
         config = str(p("config").value)
         if not config:
@@ -111,7 +124,7 @@ class LockstepNode(Node):
         self.realtime = bool(p("realtime").value)
         self.step_timeout = float(p("step_timeout").value)
         self.start_timeout = float(p("start_timeout").value)
-        clock = str(p("clock").value).lower()
+        clock = str(p("publish_clock").value).lower()
         self.is_clock_master = (any(c.kind == "command" for c in self.plan.local)
                                 if clock == "auto" else clock in ("true", "1", "yes"))
         self._warm_up(cfg)
@@ -121,7 +134,13 @@ class LockstepNode(Node):
         self.wait_for_nodes = split_list(str(p("wait_for_nodes").value))
         batch = int(p("sink_batch").value)
         self.sink_batch = batch if batch > 0 else (1 if self.realtime else 10)
+        self.recorder = str(p("recorder").value)
+        self.record_window = max(1, int(p("record_window").value))
         self._make_io()
+        self.get_logger().info(
+            f"stepping {', '.join(c.name for c in self.plan.local)}: {self.n_steps} steps of "
+            f"{self.h * 1e3:g} ms, {'real time' if self.realtime else 'as fast as possible'}"
+            + (f", recorded by {self.recorder}" if self.recorder else ""))
 
     def _warm_up(self, cfg: Any) -> None:
         """Step a throw-away copy of our components once, so that compiled kernels (numba)
@@ -191,8 +210,11 @@ class LockstepNode(Node):
         self.in_samples = [(rs.dst, rs.dst_key, self.s_sources.index((rs.src_component,
                                                                        rs.src_signal)))
                            for rs in plan.remote_samples]
+        # the master's start (both modes: in real time it paces, in any mode it says that
+        # every node was ready, so a silent neighbour is stalled, not starting up)
         self.start_sub = (self.ws.add(Float64, topics.LOCKSTEP_START, qos.EXCHANGE)
-                          if self.realtime and not self.is_clock_master else None)
+                          if not self.is_clock_master else None)
+        self.started = False
         # publishers
         self.out_ports = []
         local_names = {c.name for c in plan.local}
@@ -241,6 +263,15 @@ class LockstepNode(Node):
                           if self.is_clock_master else None)
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
                                               qos.DIAGNOSTICS)
+        self.stream_pubs = ([e[-1] for e in self.out_ports] + [e[-1] for e in self.out_samples]
+                            + [e[-1] for e in self.out_scalars]
+                            + [e[5] for e in self.out_pressure]
+                            + [e[6][0] for e in self.out_pressure if e[6] is not None]
+                            + ([self.clock_pub] if self.clock_pub is not None else []))
+        self.rec_sub = (self.ws.add(Clock, topics.RECORDER_PROGRESS, qos.PROGRESS)
+                        if self.recorder else None)
+        self.rec_step = 0
+        self.recorder_wait_s = 0.0  # time held back by the recorder (back-pressure)
 
     # -- taking messages ------------------------------------------------------------------
     def _take_ports(self, ri: int) -> bool:
@@ -329,7 +360,13 @@ class LockstepNode(Node):
             raise GraphError(f"node {self.me}: {who} is gone: no publisher left on "
                              f"{self.resolve_topic_name(topic)}; waiting for its step {j} "
                              f"(at step {k + 1} of {self.n_steps})")
-        limit = self.step_timeout if topic in self.seen_publisher else self.start_timeout
+        # step_timeout once the run has started (every node was ready then); before, the
+        # neighbour may be waiting for the start itself: start_timeout
+        if not self.started and self.start_sub is not None and self.ws.take(self.start_sub):
+            self.started = True
+        got_any = got_any or any(self.s_latest[si] > 0 for si, (c, _) in
+                                 enumerate(self.s_sources) if c == comp)
+        limit = self.step_timeout if self.started else self.start_timeout
         if waited > limit:
             state = ("has no publisher" if pubs == 0 else
                      "sent nothing (stalled, or killed without leaving the graph)")
@@ -337,15 +374,65 @@ class LockstepNode(Node):
                              f"{self.resolve_topic_name(topic)} for {waited:.1f} s; waiting "
                              f"for its step {j} (at step {k + 1} of {self.n_steps})")
 
+    # -- the recorder ------------------------------------------------------------------------
+    def _wait_recorder_matched(self) -> None:
+        """Before step 1: every stream this node publishes is matched by the recorder (so
+        the volatile ones lose nothing at the start either)."""
+        ns = self.get_namespace().rstrip("/")
+        want = self.recorder if self.recorder.startswith("/") else f"{ns}/{self.recorder}"
+
+        def unmatched() -> list[str]:
+            out = []
+            for pub in self.stream_pubs:
+                subs = self.get_subscriptions_info_by_topic(pub.topic_name)
+                names = {f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in subs}
+                if want not in names or pub.get_subscription_count() < len(subs):
+                    out.append(pub.topic_name)
+            return out
+
+        wait_until(lambda: not unmatched(), self.start_timeout,
+                   f"the recorder {want} to subscribe to {', '.join(unmatched())}", self.me)
+
+    def _wait_recorder(self, k: int) -> None:
+        """Back-pressure: stay within ``record_window`` steps of the recorder's progress."""
+        assert self.rec_sub is not None
+        start = time.monotonic()
+        try:
+            self._wait_recorder_from(k, start)
+        finally:
+            self.recorder_wait_s += time.monotonic() - start
+
+    def _wait_recorder_from(self, k: int, start: float) -> None:
+        assert self.rec_sub is not None
+        while k - self.rec_step > self.record_window:
+            data = self.ws.take(self.rec_sub)
+            if data is not None:
+                self.rec_step = max(self.rec_step, cdr.decode_clock(data) // self.h_ns)
+                continue
+            if Stop.requested:
+                raise Interrupted
+            waited = time.monotonic() - start
+            if waited > self.step_timeout:
+                gone = self.count_publishers(topics.RECORDER_PROGRESS) == 0
+                raise GraphError(f"node {self.me}: the recorder {self.recorder} "
+                                 f"{'is gone' if gone else 'holds no new step'} for "
+                                 f"{waited:.1f} s; it has step {self.rec_step}, this node is "
+                                 f"at step {k + 1} of {self.n_steps}")
+            self.ws.wait_one(self.rec_sub, POLL_S)
+
     # -- start -------------------------------------------------------------------------------
     def _barrier(self) -> float:
         """The clock master waits until every lockstep component publishes; returns t0."""
         deadline = time.monotonic() + self.start_timeout
+        ready_topic = self.resolve_topic_name(topics.LOCKSTEP_READY)
         while True:
-            present = {f"{ns.rstrip('/')}/{n}" for n, ns in self.get_node_names_and_namespaces()}
+            # a node is ready once it has built its rig, compiled, made its publishers and
+            # been matched by the recorder: then it makes its lockstep/ready publisher
+            ready = {f"{i.node_namespace.rstrip('/')}/{i.node_name}"
+                     for i in self.get_publishers_info_by_topic(ready_topic)}
             ns = self.get_namespace().rstrip("/")
             missing = [n for n in self.wait_for_nodes
-                       if (n if n.startswith("/") else f"{ns}/{n}") not in present]
+                       if (n if n.startswith("/") else f"{ns}/{n}") not in ready]
             missing += [t for t in self.r_topic if self.count_publishers(t) == 0]
             if not missing:
                 break
@@ -360,6 +447,9 @@ class LockstepNode(Node):
         t0 = time.time() + 0.2
         if self.start_pub is not None:
             self.start_pub.publish(cdr.float64_cdr(t0))
+        self.started = True
+        self.get_logger().info(f"every node ready ({', '.join(self.wait_for_nodes) or 'none '
+                               'named'}): the run starts")
         return t0
 
     def _wait_start(self) -> float:
@@ -368,6 +458,7 @@ class LockstepNode(Node):
         while True:
             data = self.ws.take(self.start_sub)
             if data is not None:
+                self.started = True
                 return cdr.decode_float64(data)
             if Stop.requested:
                 raise Interrupted
@@ -401,6 +492,8 @@ class LockstepNode(Node):
             if Stop.requested:
                 raise Interrupted
             self._wait_inputs(k)
+            if self.rec_sub is not None and k - self.rec_step > self.record_window:
+                self._wait_recorder(k)
             for i, (_, _, si) in enumerate(self.in_samples):
                 chunks[i].append(self.s_store[si].pop(k + 1))
             if k + 1 - first < b and k + 1 < self.n_steps:
@@ -422,6 +515,9 @@ class LockstepNode(Node):
     def run(self) -> dict[str, Any]:
         plan, h, h_ns = self.plan, self.h, self.h_ns
         t0 = 0.0
+        if self.recorder:
+            self._wait_recorder_matched()
+        self.ready_pub = self.create_publisher(Float64, topics.LOCKSTEP_READY, qos.EXCHANGE)
         if self.is_clock_master:
             t0 = self._barrier()
         elif self.realtime:
@@ -444,6 +540,8 @@ class LockstepNode(Node):
             if Stop.requested:
                 raise Interrupted
             self._wait_inputs(k)
+            if self.rec_sub is not None and k - self.rec_step > self.record_window:
+                self._wait_recorder(k)
             t = k * h
             # inputs, by the runner's rules
             for port, ri, idx, zs, n, lst, lpar in in_ports:
@@ -563,6 +661,8 @@ class LockstepNode(Node):
                 "realtime": self.realtime, "clock_master": self.is_clock_master,
                 "t_start": self.t_start, "t_end": self.t_end, "cpu_s": self.cpu_s,
                 "lag_std_ms": float(np.std(lags) * 1e3) if lags is not None else None,
+                "qos_events": self.qos_report.events,
+                "recorder_wait_s": self.recorder_wait_s,
                 **self._stats(lags, self.n_steps)}
 
 
@@ -597,7 +697,7 @@ def main_for(node_name: str, kinds: Sequence[str], args: Sequence[str] | None = 
             node.destroy_node()
         return 0
 
-    return run_main(f"{node_name}_node", body, args)
+    return run_main(f"{node_name}_node", body, args, doc=__doc__, table=PARAMETERS)
 
 
 def main(args: Sequence[str] | None = None) -> int:

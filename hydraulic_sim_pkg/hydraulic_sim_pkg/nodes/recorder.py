@@ -1,41 +1,66 @@
-"""bag_recorder: record topics to a rosbag2 (version 9, MCAP) through ``io.bagfile``.
+"""bag_recorder: record the graph's topics to a rosbag2 (version 9, MCAP), losing nothing.
 
+    bag_recorder --ros-args -p bag:=run1 -p all:=true -p exchange_step:=0.001
     bag_recorder --ros-args -p bag:=run1 \
         -p topics:=cylinder/ports:sensor_msgs/msg/JointState:exchange,...
 
 ``topics`` lists ``topic:type:qos`` (qos one of ``hydraulic_msgs_py.qos.PROFILES``; the
-launcher builds the list from the rig). Messages are taken raw from a wait set and written as
-received, CDR bytes unchanged. The bag's time stamp of a message is its sim time: the
-``header.stamp`` of stamped messages, the clock of ``/clock``, and for unstamped messages
-(``Float64``, sample batches) the latest sim time seen so far — rosbag2's receive time under
-``use_sim_time``. Ctrl-C / SIGTERM drain what has arrived and close the bag, so it is
-readable whenever the recorder stops; it prints ``HYDRIG_READY`` once subscribed.
+launcher builds the list from the rig); ``all:=true`` records every topic of the node's
+namespace as it appears (``/rosout`` and ``/parameter_events`` aside). Messages are taken raw
+from a wait set and written as received, CDR bytes unchanged.
+
+Nothing is lost: every subscription keeps all (KEEP_ALL history) with the publishers'
+reliability and durability; the lockstep nodes wait, before their first step, until the
+recorder has matched each of their publishers (parameter ``recorder`` of the lockstep node),
+and never run more than ``qos.RECORD_WINDOW`` steps ahead of what the recorder holds, which
+it publishes on ``recorder/progress`` (back-pressure). A publisher offering an incompatible
+QoS (a best-effort driver) is reported by topic name and recorded best effort. Gaps in the
+per-step streams and messages DDS reports lost are listed in the summary.
+
+Time: the bag's **log time** of a message is ``origin + sim time``, ``origin`` being the
+wall-clock start of the run (``lockstep/start``, also in the bag's ``custom_data`` as
+``hydrig.sim_time_origin_ns``), and the sim time that of the message: its ``header.stamp``
+(the graph stamps sim time; a real driver's wall-clock stamp is mapped with ``origin``, so
+its log time is its stamp), the clock of ``/clock``, the end of the step for sample batches,
+``n * exchange_step`` for the n-th message of a headerless per-step topic (``step_topics``:
+the valve command), and the latest sim time seen for other headerless topics. So the bag
+starts at the run's wall-clock start, and log time - origin = the stamps' sim time.
+Ctrl-C / SIGTERM drain what has arrived and close the bag; ``HYDRIG_READY`` is printed once
+subscribed.
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from typing import TYPE_CHECKING
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 from hydraulic_msgs_py import cdr, qos, topics
 
 from ..errors import GraphError
 from ..io.bagfile import BagWriter
-from .rosutil import (
-    RawWaitSet,
-    Stop,
-    fixed_declarer,
-    msg_class,
-    print_summary,
-    run_main,
-    serve_node,
-)
-
-STAMPED = {topics.JOINT_STATE, topics.FLUID_PRESSURE, topics.DIAGNOSTIC_ARRAY}
+from .rosutil import RawWaitSet, Stop, declare_all, msg_class, print_summary, run_main, serve_node
+from .timebase import NEITHER, PENDING, StampClock
 
 if TYPE_CHECKING:
     from rclpy.node import Node
+
+STAMPED = {topics.JOINT_STATE, topics.FLUID_PRESSURE, topics.DIAGNOSTIC_ARRAY}
+SKIP = {"/rosout", "/parameter_events"}
+
+PARAMETERS = (
+    ("bag", "", "the new bag directory (required)"),
+    ("topics", "", "topic:type:qos entries, comma separated (qos: " + ", ".join(qos.PROFILES)
+     + ")"),
+    ("all", False, "record every topic of the node's namespace, as it appears"),
+    ("exchange_step", 0.0, "s: the graph's exchange step (log times of step_topics)"),
+    ("step_topics", "", "headerless topics published once per exchange step (comma sep.)"),
+    ("wall_tolerance_s", 10.0, "s: a stamp this close to the wall clock is a wall stamp"),
+    ("discover_period_s", 0.1, "s between graph scans in all mode"),
+    ("origin_timeout_s", 60.0, "s to hold messages for lockstep/start (the run's origin); "
+                               "then, or at a stop, the recorder's start is the origin"),
+)
 
 
 def parse_topics(text: str) -> list[tuple[str, str, str]]:
@@ -49,59 +74,302 @@ def parse_topics(text: str) -> list[tuple[str, str, str]]:
     return out
 
 
+def bag_qos(profile: Any) -> Any:
+    """An rclpy QoS profile (a publisher's, from the graph) as rosbags writes it."""
+    from rosbags.interfaces import (
+        Qos,
+        QosDurability,
+        QosHistory,
+        QosLiveliness,
+        QosReliability,
+        QosTime,
+    )
+
+    def t(d: Any) -> QosTime:
+        return QosTime(*divmod(int(d.nanoseconds), 1_000_000_000))
+
+    return Qos(QosHistory(int(profile.history)), int(profile.depth),
+               QosReliability(int(profile.reliability)), QosDurability(int(profile.durability)),
+               t(profile.deadline), t(profile.lifespan), QosLiveliness(int(profile.liveliness)),
+               t(profile.liveliness_lease_duration),
+               bool(profile.avoid_ros_namespace_conventions))
+
+
+@dataclass
+class Stream:
+    """One recorded topic: its subscription, how its log time is found, what it holds."""
+
+    resolved: str
+    msgtype: str
+    profile: Any
+    index: int
+    clock: StampClock
+    per_step: bool = False  # headerless, one message per exchange step
+    count: int = 0
+    latest_ns: int = 0  # sim time of the latest message [ns]
+    progress: bool = False  # a sim-stamped stream of the lockstep (back-pressure)
+    registered: bool = False
+    next_step: int = 0  # the step expected next (ports, samples): gap detection
+    gaps: list[tuple[int, int]] = field(default_factory=list)
+
+
 def body(_argv: Sequence[str]) -> int:
     return serve_node("bag_recorder", record)
 
 
+def offered_profile(infos: Sequence[Any]) -> Any:
+    """What to subscribe a discovered topic with: best effort if a publisher offers only
+    that, transient local if every publisher keeps history."""
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+    best = any(i.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for i in infos)
+    local = all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
+    return QoSProfile(depth=1000,
+                      reliability=(ReliabilityPolicy.BEST_EFFORT if best
+                                   else ReliabilityPolicy.RELIABLE),
+                      durability=(DurabilityPolicy.TRANSIENT_LOCAL if local
+                                  else DurabilityPolicy.VOLATILE))
+
+
+class Recorder:
+    """The recorder's state: its streams, the run's origin, the messages held for it."""
+
+    def __init__(self, node: Node, par: dict[str, Any], writer: BagWriter) -> None:
+        from rosgraph_msgs.msg import Clock
+        from std_msgs.msg import Float64
+
+        self.node, self.par, self.writer = node, par, writer
+        self.log = node.get_logger()
+        self.h_ns = round(float(par["exchange_step"]) * 1e9)
+        self.step_topics = {node.resolve_topic_name(t) for t in
+                            str(par["step_topics"]).split(",") if t.strip()}
+        if self.step_topics and self.h_ns <= 0:
+            raise GraphError("bag_recorder: step_topics need exchange_step (s) > 0")
+        self.ws = RawWaitSet(node)
+        self.start_sub = self.ws.add(Float64, topics.LOCKSTEP_START, qos.EXCHANGE)
+        self.progress_pub = node.create_publisher(Clock, topics.RECORDER_PROGRESS,
+                                                  qos.PROGRESS)
+        self.skip = SKIP | {node.resolve_topic_name(topics.RECORDER_PROGRESS)}
+        self.ns = node.get_namespace().rstrip("/")
+        self.streams: list[Stream] = []
+        self.by_name: dict[str, Stream] = {}
+        self.resubscribe: set[str] = set()
+        self.origin_ns: int | None = None
+        self.held: list[tuple[Stream, bytes]] = []
+        self.held_since = 0.0
+        self.latest_sim = 0
+        self.neither = 0
+        self.last_progress = -1
+        self.t_ready = time.time()
+        node.qos_report.on_incompatible = self._on_incompatible
+
+    # -- subscriptions --------------------------------------------------------------------
+    def subscribe(self, name: str, msgtype: str, profile: Any) -> None:
+        resolved = self.node.resolve_topic_name(name)
+        idx = self.ws.add(msg_class(msgtype), name, qos.keep_all(profile))
+        if resolved in self.by_name:  # re-subscribed with another QoS: same stream
+            old = self.by_name[resolved]
+            old.index, old.profile = idx, profile
+            return
+        st = Stream(resolved, msgtype, profile, idx,
+                    StampClock(resolved, self.log.info, self.log.warning,
+                               wall_tolerance_s=self.par["wall_tolerance_s"]),
+                    per_step=resolved in self.step_topics)
+        st.progress = resolved.endswith("/ports") or "/samples/" in resolved or st.per_step
+        self.streams.append(st)
+        self.by_name[resolved] = st
+
+    def _on_incompatible(self, topic: str, policy: str) -> None:
+        if policy == "RELIABILITY":  # called from the service thread: the loop acts on it
+            self.resubscribe.add(self.node.resolve_topic_name(topic))
+
+    def best_effort_where_offered(self) -> None:
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+        for name in list(self.resubscribe):
+            self.resubscribe.discard(name)
+            st = self.by_name.get(name)
+            if st is not None and st.profile.reliability == ReliabilityPolicy.RELIABLE:
+                self.log.warning(f"topic {name}: recording it best effort from now on (a "
+                                 "publisher offers best effort)")
+                self.subscribe(name, st.msgtype, QoSProfile(
+                    depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT,
+                    durability=st.profile.durability))
+
+    def discover(self) -> None:
+        """all mode: subscribe to every new topic of the namespace that has a publisher."""
+        for name, types in self.node.get_topic_names_and_types():
+            if name in self.by_name or name in self.skip or not types:
+                continue
+            if self.ns and not name.startswith(self.ns + "/") and name != topics.CLOCK:
+                continue
+            infos = self.node.get_publishers_info_by_topic(name)
+            if not infos:
+                continue
+            profile = offered_profile(infos)
+            try:
+                self.subscribe(name, types[0], profile)
+            except (ImportError, AttributeError, ValueError):
+                self.log.warning(f"topic {name}: type {types[0]} not installed: not recorded")
+                self.skip.add(name)
+            else:
+                self.log.info(f"recording {name} [{types[0]}] "
+                              f"({profile.reliability.name.lower()}, "
+                              f"{profile.durability.name.lower()})")
+
+    # -- time ---------------------------------------------------------------------------------
+    def set_origin(self, value_ns: int) -> None:
+        self.origin_ns = value_ns
+        self.writer.set_custom_data("hydrig.sim_time_origin_ns", str(value_ns))
+        for st in self.streams:
+            st.clock.t0_ns = value_ns
+
+    def sim_time(self, st: Stream, data: bytes) -> int | None:
+        """Sim time [ns] of one message (module docstring); None: wait for the origin."""
+        mt = st.msgtype
+        if mt in STAMPED:
+            kind, sim = st.clock.classify(cdr.decode_header_stamp(data), time.time(),
+                                          self.latest_sim * 1e-9)
+            if kind == PENDING:
+                return None
+            if kind == NEITHER:
+                self.neither += 1
+                sim = self.latest_sim
+        elif mt == topics.CLOCK_TYPE:
+            sim = cdr.decode_clock(data)
+        elif mt == topics.FLOAT64_MULTI_ARRAY:
+            try:
+                b = cdr.SampleBatchCodec.decode(data)
+                sim = round((b.t_start + len(b.values) / b.rate) * 1e9)
+            except Exception:  # not a sample batch of the contract
+                sim = self.latest_sim
+        elif st.per_step:
+            sim = (st.count + 1) * self.h_ns
+        elif st.resolved.endswith(topics.LOCKSTEP_START):
+            sim = 0
+        else:
+            sim = self.latest_sim
+        return sim
+
+    def _check_step(self, st: Stream, sim: int) -> None:
+        """Gaps in a per-step stream (ports, sample batches)."""
+        if self.h_ns <= 0 or not (st.msgtype == topics.JOINT_STATE
+                                  or "/samples/" in st.resolved):
+            return
+        step = round(sim / self.h_ns)
+        if st.next_step and step > st.next_step:
+            st.gaps.append((st.next_step, step - 1))
+        st.next_step = step + 1
+
+    # -- writing ------------------------------------------------------------------------------
+    def write(self, st: Stream, data: bytes) -> bool:
+        if self.origin_ns is None:
+            return False
+        sim = self.sim_time(st, data)
+        if sim is None:
+            return False
+        self._check_step(st, sim)
+        self.latest_sim = max(self.latest_sim, sim)
+        st.latest_ns = max(st.latest_ns, sim)
+        if not st.registered:
+            try:
+                offered = [bag_qos(i.qos_profile)
+                           for i in self.node.get_publishers_info_by_topic(st.resolved)]
+            except Exception:
+                offered = []
+            self.writer.add_connection(st.resolved, st.msgtype, offered_qos_profiles=offered)
+            st.registered = True
+        self.writer.write_raw(st.resolved, self.origin_ns + sim, data)
+        st.count += 1
+        return True
+
+    def drain(self) -> int:
+        """Take and write what has arrived; returns how many messages were taken."""
+        if self.origin_ns is None:
+            if (data := self.ws.take(self.start_sub)) is not None:
+                t0 = cdr.decode_float64(data)
+                self.log.info(f"run started at {t0:.6f} s (wall clock): bag log time = that "
+                              "+ sim time")
+                self.set_origin(round(t0 * 1e9))
+            elif self.held and time.monotonic() - self.held_since > self.par[
+                    "origin_timeout_s"]:
+                self.log.warning(f"no {topics.LOCKSTEP_START} within "
+                                 f"{self.par['origin_timeout_s']:g} s of the first message: "
+                                 "log time = the recorder's start + sim time")
+                self.set_origin(round(self.t_ready * 1e9))
+        if self.origin_ns is not None and self.held:
+            self.held[:] = [(st, d) for st, d in self.held if not self.write(st, d)]
+        got = 0
+        for st in self.streams:
+            while (data := self.ws.take(st.index)) is not None:
+                got += 1
+                if not self.write(st, bytes(data)):
+                    if not self.held:
+                        self.held_since = time.monotonic()
+                    self.held.append((st, bytes(data)))
+        return got
+
+    def publish_progress(self) -> None:
+        # the lockstep's own streams; a FluidPressure stream once it proved sim-stamped
+        # (the emulator; a real driver is not held back by the graph)
+        prog = [st.latest_ns for st in self.streams if st.progress or (
+            st.msgtype == topics.FLUID_PRESSURE and st.clock.counts["sim"] > 0)]
+        if prog and min(prog) > self.last_progress:
+            self.last_progress = min(prog)
+            self.progress_pub.publish(cdr.clock_cdr(self.last_progress))
+
+    def summary(self, bag: str, wall: float) -> dict[str, Any]:
+        return {"node": "bag_recorder", "bag": bag,
+                "messages": {st.resolved: st.count for st in self.streams},
+                "origin_ns": self.origin_ns, "wall_s": wall,
+                "gaps": {st.resolved: st.gaps for st in self.streams if st.gaps},
+                "lost_in_transit": dict(self.node.qos_report.lost),
+                "unmatched_stamps": self.neither, "not_written": len(self.held),
+                "stamps": {st.resolved: dict(st.clock.counts) for st in self.streams
+                           if st.msgtype in STAMPED},
+                "qos_events": self.node.qos_report.events}
+
+
 def record(node: Node, serve: Callable[[], None]) -> int:
-    par = fixed_declarer(node)
-    bag = str(par("bag", "", "the new bag directory").value)
-    spec = parse_topics(str(par("topics", "", "name:type:qos profile, comma separated").value))
+    par = declare_all(node, PARAMETERS)
     serve()  # every parameter declared
-    if not bag or not spec:
-        raise GraphError("bag_recorder: parameters 'bag' (a new directory) and 'topics' are "
-                         "required")
-    ws = RawWaitSet(node)
-    subs = []
-    for name, msgtype, profile in spec:
-        idx = ws.add(msg_class(msgtype), name, qos.PROFILES[profile])
-        subs.append((idx, node.resolve_topic_name(name), msgtype))
-    counts = dict.fromkeys((s[1] for s in subs), 0)
-    latest = 0
+    bag = str(par["bag"])
+    spec = parse_topics(str(par["topics"]))
+    record_all = bool(par["all"])
+    if not bag or not (spec or record_all):
+        raise GraphError("bag_recorder: parameters 'bag' (a new directory) and 'topics' (or "
+                         "all:=true) are required")
     with BagWriter(bag) as writer:
-        for _, resolved, msgtype in subs:
-            writer.add_connection(resolved, msgtype)
+        rec = Recorder(node, par, writer)
+        for name, msgtype, profile in spec:
+            rec.subscribe(name, msgtype, qos.PROFILES[profile])
+        writer.set_custom_data("hydrig.time_base", "log time = hydrig.sim_time_origin_ns "
+                               "(wall clock, ns since the epoch) + sim time; header stamps: "
+                               "sim time (graph nodes) or wall clock (real drivers)")
+        if record_all:
+            rec.discover()
         print("HYDRIG_READY", flush=True)
         t0 = time.perf_counter()
-
-        def drain() -> int:
-            nonlocal latest
-            got = 0
-            for idx, resolved, msgtype in subs:
-                while (data := ws.take(idx)) is not None:
-                    if msgtype in STAMPED:
-                        stamp = cdr.decode_header_stamp(data)
-                    elif msgtype == topics.CLOCK_TYPE:
-                        stamp = cdr.decode_clock(data)
-                    else:
-                        stamp = latest
-                    latest = max(latest, stamp)
-                    writer.write_raw(resolved, stamp, data)
-                    counts[resolved] += 1
-                    got += 1
-            return got
-
+        last_scan = time.monotonic()
         while not Stop.requested:
-            if drain() == 0:
-                ws.wait(0.1)
+            got = rec.drain()
+            rec.best_effort_where_offered()
+            rec.publish_progress()
+            if record_all and time.monotonic() - last_scan > par["discover_period_s"]:
+                last_scan = time.monotonic()
+                rec.discover()
+            if got == 0:
+                rec.ws.wait(0.05)
         # stopped: take what has already arrived, then close the bag
         end = time.monotonic() + 1.0
-        while time.monotonic() < end and drain():
+        while time.monotonic() < end and rec.drain():
             pass
-    print_summary({"node": "bag_recorder", "bag": bag, "messages": counts,
-                   "wall_s": time.perf_counter() - t0})
+        if rec.origin_ns is None and rec.held:
+            rec.set_origin(round(rec.t_ready * 1e9))
+            rec.drain()
+    print_summary(rec.summary(bag, time.perf_counter() - t0))
     return 0
 
 
 def main(args: Sequence[str] | None = None) -> int:
-    return run_main("bag_recorder", body, args)
+    return run_main("bag_recorder", body, args, doc=__doc__, table=PARAMETERS)
