@@ -83,17 +83,20 @@ def from_hydac(path: str | Path, map_path: str | Path | None = None) -> Measured
 
 def from_bag(path: str | Path) -> MeasuredRun:
     """Read a rosbag2: FluidPressure topics ``/<signal>/pressure`` and Float64 topics
-    ``/<signal>`` become signals; time from the messages' stamps (the bag's for Float64),
-    relative to the earliest stamp in the bag."""
-    from ..io.bagfile import bag_topics, read_bag, read_fluid_pressure
+    ``/<signal>`` become signals; time from the messages' stamps (the bag's log time for
+    Float64, less the run's wall-clock origin ``hydrig.sim_time_origin_ns`` when the
+    project's recorder wrote it: its log times are origin + sim time), relative to the
+    earliest stamp in the bag."""
+    from ..io.bagfile import bag_custom_data, bag_topics, read_bag, read_fluid_pressure
 
     path = Path(path)
     types = bag_topics(path)
+    origin_ns = int(bag_custom_data(path).get("hydrig.sim_time_origin_ns", 0) or 0)
     fp = read_fluid_pressure(path)
     floats = [t for t, mt in types.items() if mt == "std_msgs/msg/Float64"]
     raw = read_bag(path, floats) if floats else {}
     starts = [float(t[0]) for t, _ in fp.values() if t.size]
-    starts += [m[0][0] * 1e-9 for m in raw.values() if m]
+    starts += [(m[0][0] - origin_ns) * 1e-9 for m in raw.values() if m]
     if not starts:
         raise BagError(f"{path}: no FluidPressure or Float64 messages (topics: "
                        f"{', '.join(f'{k} [{v}]' for k, v in types.items()) or 'none'})")
@@ -103,7 +106,7 @@ def from_bag(path: str | Path) -> MeasuredRun:
         name = topic.strip("/").removesuffix("/pressure")
         signals[name] = Series(t - t0, p, "Pa")
     for topic, msgs in raw.items():
-        t = np.array([s for s, _ in msgs], dtype=float) * 1e-9 - t0
+        t = np.array([s - origin_ns for s, _ in msgs], dtype=float) * 1e-9 - t0
         v = np.array([m.data for _, m in msgs], dtype=float)
         name = topic.strip("/")
         unit = {"valve/command": "V", "cylinder/position": "m"}.get(name, "1")

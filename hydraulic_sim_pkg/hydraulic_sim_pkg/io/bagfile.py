@@ -216,6 +216,15 @@ def bag_topics(path: str | Path) -> dict[str, str]:
         reader.close()
 
 
+def bag_custom_data(path: str | Path) -> dict[str, str]:
+    """The ``custom_data`` of the bag's metadata (empty when it has none)."""
+    reader = _open_reader(Path(path))
+    try:
+        return dict(getattr(reader.metadata, "custom", None) or {})
+    finally:
+        reader.close()
+
+
 def _select(path: Path, reader: Reader, topics: Iterable[str] | None) -> list[Connection]:
     conns = list(reader.connections)
     if topics is None:
