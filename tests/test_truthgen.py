@@ -76,8 +76,16 @@ def test_steady_extension_speed_is_pump_flow_over_area(spec, base):
     q = spec.pump_flow
     v = at(base, 3.0, P.Y_V)
     assert v == pytest.approx(q / spec.area_a, rel=0.01)
-    moc = simulate("moc", {}, spec=spec, duration=3.2)
+    moc = simulate("moc", {}, spec=spec, duration=4.0)
     assert at(moc, 3.0, P.Y_V) == pytest.approx(q / spec.area_a, rel=0.01)
+    # mass through the MOC hoses in steady motion: what the pump sends is what fills A, what
+    # reaches the tank is what leaves B
+    for tr in (base, moc):
+        dx = at(tr, 4.0, P.Y_X) - at(tr, 2.0, P.Y_X)
+        pumped = at(tr, 4.0, P.Y_MPUMP) - at(tr, 2.0, P.Y_MPUMP)
+        drained = at(tr, 4.0, P.Y_MTANK) - at(tr, 2.0, P.Y_MTANK)
+        assert pumped == pytest.approx(spec.area_a * dx, rel=3e-3), tr.truth
+        assert drained == pytest.approx(spec.area_b * dx, rel=3e-3), tr.truth
 
 
 @pytest.fixture(scope="module")
@@ -209,10 +217,20 @@ CHECKS = {
 }
 
 
+#: how long each check needs to run [s] (the checks' latest time, plus a little)
+DURATION = {"internal_leakage": 5.3, "external_leakage": 5.3, "coulomb_friction": 3.1,
+            "viscous_friction": 3.1, "stribeck_friction": 3.1, "lugre_friction": 3.1,
+            "seal_pressure_friction": 7.1, "pump_volumetric_efficiency": 4.1,
+            "valve_time_constant": 6.1, "valve_dead_time": 6.1, "valve_overlap": 3.1,
+            "entrained_air": 5.0, "telescopic_coupling": 4.6, "end_cushion": 5.0,
+            "sensor_lag": 1.1, "friction_band": 3.6, "threshold_leak": 5.3,
+            "position_load": 3.6}
+
+
 @pytest.mark.parametrize("effect", sorted(CHECKS))
 def test_hidden_effect_moves_the_output_as_its_physics_says(effect, spec, base):
     values, check = CHECKS[effect]
-    tr = simulate("lumped", {effect: values}, spec=spec, duration=7.2)
+    tr = simulate("lumped", {effect: values}, spec=spec, duration=DURATION[effect])
     assert check(base, tr), effect
 
 

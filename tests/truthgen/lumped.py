@@ -49,7 +49,9 @@ def rates(t: float, y: np.ndarray, k: np.ndarray, ct: np.ndarray, cu: np.ndarray
     elif ueff < 0.0:
         q_pb = P.mass_flow(P.orifice(kk, pp - pb, dpt), s_p, s_b)
         q_at = P.mass_flow(P.orifice(kk, pa - pt, dpt), s_a, s_t)
-    q_geo = P.pump_geometric(t, k) / s_t  # displaced at the inlet (tank) state
+    # the displacement gives the volume flow at the outlet (Q = D n, the textbook pump; the
+    # oil's compression from tank to outlet pressure is not taken off the delivery)
+    q_geo = P.pump_geometric(t, k) / s_p
     q_relief = k[P.K_GRELIEF] * max(pp - k[P.K_PRELIEF], 0.0) / s_p
     q_slip = k[P.K_KSLIP] * (pp - pt) / s_p
     q_int, q_ea, q_eb = P.chamber_leaks(pa, pb, k)
