@@ -60,7 +60,8 @@ def main() -> int:
     ap.add_argument("--truth", choices=("own", *GEN_TRUTHS), default="own",
                     help="where the data come from (default: own, the project's model)")
     ap.add_argument("--seeds", type=int, default=1, help="random draws per effect")
-    ap.add_argument("--effects", nargs="+", help="only these (default: every hideable one)")
+    ap.add_argument("--effects", nargs="*", help="only these (default: every hideable one; "
+                    "none after the flag: no single-effect cases)")
     ap.add_argument("--pairs", nargs="+", default=[], metavar="A+B",
                     help="also hide these pairs of effects together")
     ap.add_argument("--random-pairs", type=int, default=0, metavar="N",
@@ -86,7 +87,7 @@ def main() -> int:
             ap.error("--not-in-library and --analog-command need a generator truth")
         truth = load_config(args.config, [f"exchange_step={args.truth_step}"]) \
             if args.truth_step else None
-        effects = args.effects or hideable(cfg)
+        effects = hideable(cfg) if args.effects is None else args.effects
         outside: list[str] = []
     else:
         from tests.truthgen.hidden import NOT_IN_LIBRARY, effect_names
@@ -95,7 +96,8 @@ def main() -> int:
         truth = TruthGenerator(args.truth, analog_command=args.analog_command, keep=args.keep,
                                config=args.config)
         known = set(effect_names())
-        effects = args.effects or [e for e in hideable(cfg) if e in known]
+        effects = [e for e in hideable(cfg) if e in known] if args.effects is None \
+            else args.effects
         missing = [e for e in effects if e not in known]
         if missing:
             ap.error(f"the truth generator has no {', '.join(missing)}")
@@ -110,7 +112,7 @@ def main() -> int:
     for seed in range(1, args.seeds + 1):
         rng = np.random.default_rng(seed)
         pairs = list(args.pairs)
-        for _ in range(args.random_pairs):
+        for _ in range(args.random_pairs if len(effects) >= 2 else 0):
             a, b = rng.choice(len(effects), 2, replace=False)
             pairs.append(f"{effects[a]}+{effects[b]}")
         for hidden in [*effects, *pairs, *outside, None]:
