@@ -220,7 +220,8 @@ def bag_custom_data(path: str | Path) -> dict[str, str]:
     """The ``custom_data`` of the bag's metadata (empty when it has none)."""
     reader = _open_reader(Path(path))
     try:
-        return dict(getattr(reader.metadata, "custom", None) or {})
+        # rosbags sets ``metadata`` for the newer metadata versions only
+        return dict(getattr(getattr(reader, "metadata", None), "custom", None) or {})
     finally:
         reader.close()
 

@@ -76,7 +76,7 @@ def play(node: Node, serve: Callable[[], None]) -> int:
     except Exception as exc:
         raise BagError(f"{bag}: unreadable bag: {exc}") from exc
     try:
-        custom = getattr(reader.metadata, "custom", None) or {}
+        custom = getattr(getattr(reader, "metadata", None), "custom", None) or {}
         origin = int(custom.get("hydrig.sim_time_origin_ns", 0))
         conns = [c for c in reader.connections if c.topic != topics.CLOCK
                  and (not wanted or c.topic in wanted)]
