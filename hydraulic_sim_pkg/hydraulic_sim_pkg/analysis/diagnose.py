@@ -1029,8 +1029,8 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
                 break
             current, current_res = cand_by_name[best["effect"]], best
             current_bins, current_err = best["bins"], best["error_after"]
-            if current_err <= opt.explained:
-                break
+            if current_err <= 2.0 * opt.explained:  # what is left is about the noise: an
+                break  # effect of plausible size leaves far more than that
         selected_entry = _entry(current_res, e_before_held) if current_res else None
         final_ev = None
         if selected_entry is not None:
