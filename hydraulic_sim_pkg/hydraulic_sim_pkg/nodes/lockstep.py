@@ -137,8 +137,8 @@ class LockstepNode(Node):
             st, par = con.line.state(0.0, 0.0)
             line_push(st, par, 0, 0.0, 0.0, 0.0, 0.0, con.line.zs)
             line_arrive(st, par, 0)
-            half_push(st[0], par[0], 0, 0.0)
-            half_arrive(st[0], par[0], 0)
+            half_push(st, par, 0, 0, 0.0)
+            half_arrive(st, par, 0, 0)
 
     # -- set-up -------------------------------------------------------------------------------
     def _make_io(self) -> None:
@@ -450,8 +450,8 @@ class LockstepNode(Node):
                 j = k - n + 1  # the far end's step j = end of its loop k - n
                 if j >= 1:
                     _, vel, eff = r_store[ri][j]
-                    half_push(lst, lpar, k - n, eff[idx] - zs * vel[idx])
-                port.c = half_arrive(lst, lpar, k)
+                    half_push(lst, lpar, 0, k - n, eff[idx] - zs * vel[idx])
+                port.c = half_arrive(lst, lpar, 0, k)
             for dst, key, ri, idx, init in in_scalars:
                 dst[key] = init if k == 0 else r_store[ri][k][0][idx]
             for dst, key, si in in_samples:

@@ -89,8 +89,10 @@ import numpy as np
 from . import kernels as K
 from .component import Port
 
-# half-line parameter row: ring length n, fractional-delay section (b0, b1, a1), friction
-# section (b0, b1, a1) -- each section y = b0 x + b1 x_prev - a1 y_prev
+# half-line parameter row (one table row per direction; the kernels take the table and the
+# row index, not a row view, which numba would refcount on every call): ring length n,
+# fractional-delay section (b0, b1, a1), friction section (b0, b1, a1); each section is
+# y = b0 x + b1 x_prev - a1 y_prev
 H_N, H_B0D, H_B1D, H_A1D, H_B0F, H_B1F, H_A1F = range(7)
 N_HPAR = 7
 # half-line state row: delay-section (x_prev, y_prev), friction-section (x_prev, y_prev),
@@ -100,35 +102,37 @@ S_RING = 4
 KAPPA = 1.25  # Krus et al.: corner of the friction filter, W1 = 1 / (KAPPA T)
 
 
-def half_arrive(st: np.ndarray, par: np.ndarray, k: int) -> float:
-    """The wave that reaches this end during step ``k``: ring entry ``k - n``, interpolated
-    with the one before it, through the wall-friction filter. Call once per step."""
-    n = int(par[H_N])
-    d = st[S_RING + k % n]
-    y = par[H_B0D] * d + par[H_B1D] * st[S_XD] - par[H_A1D] * st[S_YD]
-    st[S_XD] = d
-    st[S_YD] = y
-    c = par[H_B0F] * y + par[H_B1F] * st[S_XF] - par[H_A1F] * st[S_YF]
-    st[S_XF] = y
-    st[S_YF] = c
+def half_arrive(st: np.ndarray, par: np.ndarray, i: int, k: int) -> float:
+    """The wave that reaches the end of half line ``i`` (row ``i`` of ``st``/``par``) during
+    step ``k``: ring entry ``k - n``, interpolated with the one before it, through the
+    wall-friction filter. Call once per step."""
+    n = int(par[i, H_N])
+    d = st[i, S_RING + k % n]
+    y = par[i, H_B0D] * d + par[i, H_B1D] * st[i, S_XD] - par[i, H_A1D] * st[i, S_YD]
+    st[i, S_XD] = d
+    st[i, S_YD] = y
+    c = par[i, H_B0F] * y + par[i, H_B1F] * st[i, S_XF] - par[i, H_A1F] * st[i, S_YF]
+    st[i, S_XF] = y
+    st[i, S_YF] = c
     return c
 
 
-def half_push(st: np.ndarray, par: np.ndarray, k: int, wave: float) -> None:
-    """Store the far end's outgoing wave of step ``k`` (``w = e - zs * f`` at its end)."""
-    st[S_RING + k % int(par[H_N])] = wave
+def half_push(st: np.ndarray, par: np.ndarray, i: int, k: int, wave: float) -> None:
+    """Store in half line ``i`` the far end's outgoing wave of step ``k`` (``w = e - zs f``
+    at that end)."""
+    st[i, S_RING + k % int(par[i, H_N])] = wave
 
 
 def line_arrive(st: np.ndarray, par: np.ndarray, k: int) -> tuple[float, float]:
     """Both ends of one line (rows 0: towards end a, 1: towards end b) at step ``k``."""
-    return half_arrive(st[0], par[0], k), half_arrive(st[1], par[1], k)
+    return half_arrive(st, par, 0, k), half_arrive(st, par, 1, k)
 
 
 def line_push(st: np.ndarray, par: np.ndarray, k: int, e_a: float, f_a: float, e_b: float,
               f_b: float, zs: float) -> None:
-    """The waves both ends send at the end of step ``k`` (to b from a, to a from b)."""
-    half_push(st[0], par[0], k, e_b - zs * f_b)
-    half_push(st[1], par[1], k, e_a - zs * f_a)
+    """The waves both ends send at the end of step ``k`` (to a from b, to b from a)."""
+    half_push(st, par, 0, k, e_b - zs * f_b)
+    half_push(st, par, 1, k, e_a - zs * f_a)
 
 
 if K.JIT:
@@ -185,16 +189,16 @@ class Line:
             port.connected = True
 
     def half_params(self) -> np.ndarray:
-        """The parameter row of each direction (both the same)."""
+        """The parameters of one direction, as a one-row table (both directions alike)."""
         b0, b1, a1 = self.friction
-        return np.array([self.delay_steps, 1.0 - self.frac, self.frac, 0.0, b0, b1, a1])
+        return np.array([[self.delay_steps, 1.0 - self.frac, self.frac, 0.0, b0, b1, a1]])
 
     def half_state(self, wave: float) -> np.ndarray:
-        """A quiescent state row of one direction: every stored wave ``wave``."""
-        return np.full(S_RING + self.delay_steps, wave, dtype=float)
+        """A quiescent one-row state table of one direction: every stored wave ``wave``."""
+        return np.full((1, S_RING + self.delay_steps), wave, dtype=float)
 
     def state(self, wave_to_a: float, wave_to_b: float) -> tuple[np.ndarray, np.ndarray]:
-        """(state, params) arrays of both directions, rows 0: towards a, 1: towards b."""
+        """(state, params) tables of both directions, rows 0: towards a, 1: towards b."""
         st = np.vstack([self.half_state(wave_to_a), self.half_state(wave_to_b)])
         par = np.vstack([self.half_params(), self.half_params()])
         return st, par

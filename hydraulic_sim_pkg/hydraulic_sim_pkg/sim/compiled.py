@@ -132,8 +132,8 @@ def _loop(k0, k1, h, pt, conn, lst, lpar, lzs, u_in, pp, p_energy, prec, vp, vs,
     for k in range(k0, k1):
         t = k * h
         for m in range(n_conn):  # line m: rows 2m (towards end a), 2m + 1 (towards b)
-            pt[conn[m, 0], P_C] = L.half_arrive(lst[2 * m], lpar[2 * m], k)
-            pt[conn[m, 1], P_C] = L.half_arrive(lst[2 * m + 1], lpar[2 * m + 1], k)
+            pt[conn[m, 0], P_C] = L.half_arrive(lst, lpar, 2 * m, k)
+            pt[conn[m, 1], P_C] = L.half_arrive(lst, lpar, 2 * m + 1, k)
         for j in range(pp.shape[0]):
             p_energy[j] += _pump(pt, pp, prec[j, k + 1], j, t, h)
         for j in range(vp.shape[0]):
@@ -170,8 +170,8 @@ def _loop(k0, k1, h, pt, conn, lst, lpar, lzs, u_in, pp, p_energy, prec, vp, vs,
             r[4], r[5], r[6], r[7] = cflows[j, 0], cflows[j, 1], st[K.S_VINA], st[K.S_VINB]
         for m in range(n_conn):
             ia, ib = conn[m, 0], conn[m, 1]
-            L.half_push(lst[2 * m], lpar[2 * m], k, pt[ib, P_E] - lzs[m] * pt[ib, P_F])
-            L.half_push(lst[2 * m + 1], lpar[2 * m + 1], k, pt[ia, P_E] - lzs[m] * pt[ia, P_F])
+            L.half_push(lst, lpar, 2 * m, k, pt[ib, P_E] - lzs[m] * pt[ib, P_F])
+            L.half_push(lst, lpar, 2 * m + 1, k, pt[ia, P_E] - lzs[m] * pt[ia, P_F])
         for m in range(port_rec.shape[1] // 2):
             i = conn[m // 2, m % 2]
             port_rec[k + 1, 2 * m] = pt[i, P_E]
