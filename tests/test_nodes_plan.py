@@ -25,8 +25,10 @@ def rig():
 
 def test_plan_offsets_follow_the_runner_rules(rig) -> None:
     valve = make_plan(rig, ["valve", "tank"], window=100)
-    # pump line has 2 steps of delay (j = k - 1), cylinder lines 1 (j = k), command scalar j = k
-    assert valve.ports_offsets == {"pump": -1, "cylinder": 0, "command": 0}
+    # the pump line is 1.95 steps long: 1 whole step in the ring and 0.95 interpolated with
+    # the wave before it (physics.line), so the valve needs the pump's step j = k, as for the
+    # 1.46-step cylinder lines; the command scalar j = k
+    assert valve.ports_offsets == {"pump": 0, "cylinder": 0, "command": 0}
     assert len(valve.internal_lines) == 1 and len(valve.remote_ports) == 3
     cyl = make_plan(rig, ["cylinder"], window=100)
     assert cyl.ports_offsets == {"valve": 0, "sensor": -100}  # the sensor: window only
