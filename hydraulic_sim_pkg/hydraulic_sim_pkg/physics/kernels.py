@@ -6,16 +6,19 @@ functions below evaluate the sum of all of them. Their equations are stated in e
 module; this file is the one implementation of them, used by :class:`Cylinder` (inside
 :func:`cylinder_substeps`) and by :class:`TelescopicCylinder` (called from Python).
 
-With numba installed they are compiled (``njit``, cached on disk); ``HYDRIG_JIT=0`` runs the
+With numba installed they are compiled (``physics.jit.kernel``: ``njit``, cached on disk
+under a stamp of every kernel module's source); ``HYDRIG_JIT=0`` runs the
 same functions as plain Python (same numbers to round-off; about 50x slower).
 """
 
 from __future__ import annotations
 
 import math
-import os
 
 import numpy as np
+
+from .jit import JIT
+from .jit import kernel as jit  # the other physics modules' compiled functions use it too
 
 # -- terms vector -------------------------------------------------------------------------
 T_FC = 0  # Coulomb sliding force [N] (sum)
@@ -262,19 +265,11 @@ def cylinder_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, tc_area: np
     flows_out[1] = qb
 
 
-JIT = os.environ.get("HYDRIG_JIT", "1") != "0"
 if JIT:
-    try:
-        from numba import njit
-    except ImportError:  # pragma: no cover - numba is in the requirements
-        JIT = False
-if JIT:
-    _jit = njit(cache=True, fastmath=False, nogil=True)
-    jit = _jit  # for the other physics modules' compiled functions
-    coupling_area = _jit(coupling_area)
-    effect_force = _jit(effect_force)
-    static_limit = _jit(static_limit)
-    bulk_modulus = _jit(bulk_modulus)
-    lugre_z = _jit(lugre_z)
-    cavitate = _jit(cavitate)
-    cylinder_substeps = _jit(cylinder_substeps)
+    coupling_area = jit(coupling_area)
+    effect_force = jit(effect_force)
+    static_limit = jit(static_limit)
+    bulk_modulus = jit(bulk_modulus)
+    lugre_z = jit(lugre_z)
+    cavitate = jit(cavitate)
+    cylinder_substeps = jit(cylinder_substeps)

@@ -180,13 +180,10 @@ def _loop(k0, k1, h, pt, conn, ring_a, ring_b, u_in, pp, p_energy, prec, vp, vs,
 
 
 if K.JIT:
-    from numba import njit
-
-    _jit = njit(cache=True, fastmath=False, nogil=True)
-    _floor = _jit(_floor)
-    _pump = _jit(_pump)
-    _valve = _jit(_valve)
-    _loop = _jit(_loop)
+    _floor = K.jit(_floor)
+    _pump = K.jit(_pump)
+    _valve = K.jit(_valve)
+    _loop = K.jit(_loop)
 
 
 # -- planning and running -------------------------------------------------------------------
