@@ -8,8 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from ..sim.config import load_config
-from . import ledger
+# the model, numpy and the ledger load when a command runs, not for --help
 
 _MEASURED_HELP = "measured run: a HYDAC logger export (CSV/TXT) or a rosbag2 directory"
 
@@ -82,6 +81,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _load(args):
+    from ..sim.config import load_config
     from .measurement import load_measured
 
     cfg = load_config(args.config, args.overrides)
@@ -97,6 +97,7 @@ def _options(args):
 
 def run_compare(measured, cfg, out: Path, label: str, options=None) -> dict[str, Any]:
     """Compare, save the arrays for the report, append to the ledger; returns the summary."""
+    from . import ledger
     from .compare import compare
     from .report import save_comparison
 
@@ -148,6 +149,7 @@ def cmd_compare(args) -> int:
 
 
 def cmd_diagnose(args) -> int:
+    from . import ledger
     from .diagnose import DiagnoseOptions, apply, diagnose
 
     cfg, measured = _load(args)
@@ -214,6 +216,7 @@ def parse_hidden(items: list[str]) -> dict[str, dict[str, Any]]:
 
 
 def cmd_example(args) -> int:
+    from ..sim.config import load_config
     from .synthetic import measure, write_bag, write_hydac_file, write_map
 
     cfg = load_config(args.config)

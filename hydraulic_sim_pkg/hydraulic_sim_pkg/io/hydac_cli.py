@@ -10,21 +10,20 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
-from .. import units
-from .channel_map import load_channel_map
-from .hydac import read_hydac
-from .hydac_bag import measurement_to_bag
-from .hydac_model import Measurement
+if TYPE_CHECKING:  # the readers, numpy and rosbags load when a command runs, not for --help
+    from .hydac_model import Measurement
 
 __all__ = ["inspect_summary", "register"]
 
 
 def inspect_summary(m: Measurement) -> dict[str, Any]:
     """What ``inspect`` reports, as JSON-able values (ranges in SI and in the file's unit)."""
+    import numpy as np
+
+    from .. import units
+
     h = m.header
     channels = []
     for ch in m.channels:
@@ -89,6 +88,8 @@ def _print_text(s: dict[str, Any]) -> None:
 
 
 def _inspect(args: argparse.Namespace) -> int:
+    from .hydac import read_hydac
+
     summary = inspect_summary(read_hydac(args.file))
     if args.json:
         json.dump(summary, sys.stdout, indent=2, ensure_ascii=False, allow_nan=True)
@@ -99,6 +100,10 @@ def _inspect(args: argparse.Namespace) -> int:
 
 
 def _to_bag(args: argparse.Namespace) -> int:
+    from .channel_map import load_channel_map
+    from .hydac import read_hydac
+    from .hydac_bag import measurement_to_bag
+
     cmap = load_channel_map(args.map)
     m = read_hydac(args.file)
     topics = measurement_to_bag(m, args.bag, cmap)

@@ -11,10 +11,11 @@ Signal chain, per 10 kHz sample ``n`` (dt = 1e-4 s), input ``p`` absolute [Pa]:
                                                          (clipped again to the range)
     out  = clip(FIR(y)[::M], range_min, range_max)       anti-alias filter, decimation M = fs/fo
 
-The FIR is a Hamming-windowed low-pass (``scipy.signal.firwin``) with cut-off 0.8 * fo/2 and
-4M+1 taps, so its group delay is 2M samples (2 ms at 10 kHz -> 1 kHz); ``group_delay`` says so.
-Every stage keeps its state across calls, so feeding the samples in chunks (one exchange step
-at a time, as the ROS node does) gives the same numbers as one call with the whole signal.
+The FIR is a Hamming-windowed low-pass (``physics.filters``: ``scipy.signal.firwin``'s
+design, computed with numpy) with cut-off 0.8 * fo/2 and 4M+1 taps, so its group delay is
+2M samples (2 ms at 10 kHz -> 1 kHz); ``group_delay`` says so. Every stage keeps its state
+across calls, so feeding the samples in chunks (one exchange step at a time, as the ROS node
+does) gives the same numbers, to the bit, as one call with the whole signal.
 
 Outputs (``samples``): ``raw`` at the sampling rate (what a 10 kHz logger records) and ``out``
 at the output rate, both as *absolute* pressure (``reading + p_ref``), the quantity
@@ -27,11 +28,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
 
 from ..errors import ConfigError
 from ..units import P_ATM
 from .component import Component
+from .filters import fir_decimated, first_order_lag, hamming_lowpass
 from .params import ParamSet, nonneg, param, positive
 
 
@@ -70,8 +71,8 @@ class PressureTransducer(Component):
         self.sample_rate["raw"] = params.sample_rate
         self.sample_rate["out"] = params.output_rate
         m = self.decimation
-        self.taps = (signal.firwin(4 * m + 1, 0.8 * params.output_rate / 2.0,
-                                   fs=params.sample_rate) if m > 1 else np.ones(1))
+        self.taps = (hamming_lowpass(4 * m + 1, 0.8 * params.output_rate / 2.0,
+                                     params.sample_rate) if m > 1 else np.ones(1))
         self.group_delay = (len(self.taps) - 1) / 2.0 / params.sample_rate
         self.lsb = params.range_max / 2 ** int(params.bits)
         self.reset()
@@ -80,7 +81,7 @@ class PressureTransducer(Component):
         prm = self.p
         self._a = math.exp(-self.dt / prm.time_constant)
         self._lag_state: np.ndarray | None = None
-        self._fir_state: np.ndarray | None = None
+        self._fir_history: np.ndarray | None = None  # the FIR's last len(taps)-1 inputs
         self._phase = 0  # samples since the last output sample
         self._rng = np.random.default_rng(int(prm.seed))
 
@@ -98,8 +99,7 @@ class PressureTransducer(Component):
             return x, x
         if self._lag_state is None:  # start settled at the first value
             self._lag_state = np.array([x[0] * self._a])
-        a = self._a
-        y, self._lag_state = signal.lfilter([1.0 - a], [1.0, -a], x, zi=self._lag_state)
+        y = first_order_lag(x, self._a, self._lag_state)
         for eff in self.effects:
             y = eff.transform(y, self.dt)
         y = (1.0 + prm.gain_error) * y + prm.offset_error
@@ -110,11 +110,12 @@ class PressureTransducer(Component):
                     prm.range_min, prm.range_max)
         m = self.decimation
         if m > 1:
-            if self._fir_state is None:
-                self._fir_state = signal.lfilter_zi(self.taps, 1.0) * y[0]
-            filtered, self._fir_state = signal.lfilter(self.taps, 1.0, y, zi=self._fir_state)
+            if self._fir_history is None:  # start settled at the first value
+                self._fir_history = np.full(self.taps.size - 1, y[0])
+            buf = np.concatenate((self._fir_history, y))
             start = (m - 1 - self._phase) % m
-            out = filtered[start::m]
+            out = fir_decimated(buf, self.taps, start, m)
+            self._fir_history = buf[buf.size - (self.taps.size - 1):]
             self._phase = (self._phase + y.size) % m
             out = np.clip(out, prm.range_min, prm.range_max)  # the FIR rings at clipped edges
         else:

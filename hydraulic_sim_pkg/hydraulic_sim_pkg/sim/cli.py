@@ -7,10 +7,7 @@ import json
 import sys
 from typing import Any
 
-from ..physics.params import describe
-from .config import load_config
-from .runner import print_progress
-from .simulate import simulate_config
+# the model (numpy, numba, the physics) loads when a command runs, not for --help
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -58,6 +55,10 @@ def _print_metrics(m: dict[str, Any], indent: str = "  ") -> None:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
+    from .config import load_config
+    from .runner import print_progress
+    from .simulate import simulate_config
+
     cfg = load_config(args.config, args.overrides)
     progress = None if (args.quiet or args.json) else print_progress
     res, metrics = simulate_config(cfg, args.duration, progress=progress)
@@ -83,6 +84,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 def cmd_effects(args: argparse.Namespace) -> int:
     from ..physics.effects import registry
+    from ..physics.params import describe
 
     rows = []
     for name, cls in sorted(registry.available().items()):

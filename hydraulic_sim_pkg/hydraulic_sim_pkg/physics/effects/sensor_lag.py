@@ -1,5 +1,6 @@
 """sensor_lag: extra first-order lag in the measuring chain (long sensor line, damping
-screw, logger filter): ``y[n] = a y[n-1] + (1 - a) x[n]``, ``a = exp(-dt/tau)``.
+screw, logger filter): ``y[n] = a y[n-1] + (1 - a) x[n]``, ``a = exp(-dt/tau)``
+(``physics.filters.first_order_lag``).
 """
 
 from __future__ import annotations
@@ -8,8 +9,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
 
+from ..filters import first_order_lag
 from ..params import ParamSet, param
 from .base import Effect
 
@@ -36,8 +37,7 @@ class SensorLag(Effect):
         a = math.exp(-dt / self.params.time_constant)
         if self._zi is None:
             self._zi = np.array([samples[0] * a])
-        out, self._zi = signal.lfilter([1.0 - a], [1.0, -a], samples, zi=self._zi)
-        return out
+        return first_order_lag(samples, a, self._zi)
 
 
 EFFECT = SensorLag

@@ -1,0 +1,71 @@
+"""Discrete filters of the measuring chain, with numpy and compiled loops (no scipy.signal).
+
+First-order lag (exact zero-order hold of ``tau dy/dt = x - y``), as a direct form II
+transposed filter with state ``z``:
+
+    y[n] = (1 - a) x[n] + z,      z <- a y[n],      a = exp(-dt / tau)
+
+FIR low-pass by the window method (as ``scipy.signal.firwin`` with its default Hamming
+window and DC gain scaled to 1): for ``N`` taps, ``m = n - (N - 1)/2``, ``w_c = f_c/(f_s/2)``,
+
+    h[n] = w_c sinc(w_c m) * (0.54 + 0.46 cos(pi m / ((N - 1)/2))),     h <- h / sum(h)
+
+and applied with decimation: output ``j`` is ``sum_k h[k] x[i_j - k]`` over the input and
+the ``N - 1`` samples before it (``history``), each output summed in the same order however
+the input is cut into chunks, so chunked and one-block processing agree to the bit.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .jit import JIT, kernel
+
+
+def hamming_lowpass(n_taps: int, cutoff: float, fs: float) -> np.ndarray:
+    """Linear-phase low-pass FIR taps (``firwin(n_taps, cutoff, fs=fs)``), DC gain 1."""
+    if n_taps < 1 or not 0.0 < cutoff < fs / 2.0:
+        raise ValueError(f"need n_taps >= 1 and 0 < cutoff < fs/2 (got {n_taps}, {cutoff}, "
+                         f"{fs})")
+    alpha = 0.5 * (n_taps - 1)
+    m = np.arange(n_taps) - alpha
+    wc = cutoff / (0.5 * fs)
+    h = wc * np.sinc(wc * m)
+    if n_taps > 1:
+        h *= 0.54 + 0.46 * np.cos(np.linspace(-np.pi, np.pi, n_taps))
+    return h / np.sum(h)
+
+
+def first_order_lag(x: np.ndarray, a: float, z: np.ndarray) -> np.ndarray:
+    """``y[n] = (1 - a) x[n] + z; z = a y[n]`` over ``x``; ``z`` (one element) carried."""
+    b0 = 1.0 - a
+    y = np.empty(x.size)
+    state = z[0]
+    for n in range(x.size):
+        yn = state + b0 * x[n]
+        y[n] = yn
+        state = a * yn
+    z[0] = state
+    return y
+
+
+def fir_decimated(buf: np.ndarray, taps: np.ndarray, start: int, step: int) -> np.ndarray:
+    """FIR outputs at input samples ``start, start + step, ...`` of ``buf[len(taps)-1:]``;
+    ``buf`` = the ``len(taps) - 1`` samples before the input, then the input."""
+    nt = taps.size
+    n_in = buf.size - (nt - 1)
+    n_out = 0 if start >= n_in else (n_in - 1 - start) // step + 1
+    out = np.empty(n_out)
+    for j in range(n_out):
+        i = nt - 1 + start + j * step
+        acc = 0.0
+        for k in range(nt):
+            acc += taps[k] * buf[i - k]
+        out[j] = acc
+    return out
+
+
+if JIT:
+    first_order_lag = kernel(first_order_lag)
+    fir_decimated = kernel(fir_decimated)
+
