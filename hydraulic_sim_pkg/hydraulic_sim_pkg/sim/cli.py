@@ -4,8 +4,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
+import time
 from typing import Any
+
+_T_CLI = time.perf_counter()  # the fallback start of the process, where /proc is missing
 
 # the model (numpy, numba, the physics) loads when a command runs, not for --help
 
@@ -54,6 +58,32 @@ def _print_metrics(m: dict[str, Any], indent: str = "  ") -> None:
             print(f"{indent}{key}: {value}")
 
 
+def process_seconds() -> float:
+    """Wall seconds since this process started (Linux: from /proc; else since the CLI
+    module was imported)."""
+    try:
+        with open(f"/proc/{os.getpid()}/stat") as f:
+            start_ticks = float(f.read().rsplit(")", 1)[1].split()[19])
+        with open("/proc/uptime") as f:
+            uptime = float(f.read().split()[0])
+        return max(0.0, uptime - start_ticks / os.sysconf("SC_CLK_TCK"))
+    except (OSError, ValueError, IndexError):
+        return time.perf_counter() - _T_CLI
+
+
+def to_json(value: Any) -> Any:
+    """JSON for what ``json`` does not know: complex numbers (``{"re", "im"}``), numpy
+    scalars and arrays."""
+    if isinstance(value, complex):
+        return {"re": value.real, "im": value.imag}
+    if hasattr(value, "tolist"):  # numpy scalar or array
+        return value.tolist()
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return str(value)
+
+
 def cmd_simulate(args: argparse.Namespace) -> int:
     from .config import load_config
     from .runner import print_progress
@@ -73,8 +103,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
                                                    res.signals.items()},
                             **{f"samples:{k}": v for k, v in res.samples.items()})
         metrics["saved"] = args.save
+    metrics["process_time_s"] = round(process_seconds(), 3)
     if args.json:
-        json.dump(metrics, sys.stdout, indent=2, default=float)
+        json.dump(metrics, sys.stdout, indent=2, default=to_json)
         print()
     else:
         print(f"{cfg.name} ({cfg.source})")

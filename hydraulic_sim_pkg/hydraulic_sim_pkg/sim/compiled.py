@@ -198,7 +198,7 @@ def plan(rig, comps: list, deferred: list) -> str | None:
         return "numba is off (HYDRIG_JIT=0)"
     for c in comps:
         if c.kind not in ("command", "pump", "valve", "tank", "cylinder"):
-            return f"{c.name} is a {c.kind}"
+            return f"{c.name} is a {c.kind} component, which the compiled loop does not cover"
         if c.kind == "pump" and c.p.variable_displacement:
             return f"{c.name} has variable displacement"
         if c.kind == "cylinder" and c._plugins:
@@ -321,6 +321,11 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
             port_rec[0, 2 * (2 * m + s)] = pt[i, P_E]
             port_rec[0, 2 * (2 * m + s) + 1] = pt[i, P_F]
 
+    # zero steps first: loads (or compiles) the loop outside the timing, so ``wall`` is the
+    # simulation's own
+    _loop(0, 0, h, pt, conn, ring_a, ring_b, u_in, pp, p_energy, prec, vp, vs, dead, vrec, tk,
+          tvol, trec, cports, cst, cgeo, cterms, carea, cend, cbound, cflows, n_samples, n_sub,
+          dt, crec, csa, csb, port_rec)
     t0 = time.perf_counter()
     chunk = max(1, n_steps // 20) if progress is not None else n_steps
     for k0 in range(0, n_steps, max(chunk, 1)):

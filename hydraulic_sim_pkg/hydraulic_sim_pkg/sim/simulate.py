@@ -10,17 +10,29 @@ from .config import RigConfig
 
 def simulate_config(cfg: RigConfig, duration: float | None = None, *, progress=None
                     ) -> tuple[Any, dict[str, Any]]:
-    """Run ``cfg``; returns (result object, metrics dict)."""
+    """Run ``cfg``; returns (result object, metrics dict).
+
+    The metrics say which engine ran it: ``engine`` is ``"compiled"`` (the network in one
+    compiled loop, ``sim.compiled``) or ``"python"``, and then ``python_because`` says why.
+    """
     if cfg.model == "network":
         from .metrics import summarize
         from .runner import run
 
         res = run(cfg, duration, progress=progress)
-        return res, summarize(res)
+        metrics = summarize(res)
+        metrics["engine"] = res.info["engine"]
+        if res.info["engine"] == "python":
+            metrics["python_because"] = res.info.get("python_because")
+        return res, metrics
     if cfg.model == "servo_lever":
         from ..physics import servo
 
         params = servo.params_from_config(cfg.raw, cfg.source)
-        return params, servo.report(params)
+        metrics = servo.report(params)
+        metrics["engine"] = "python"
+        metrics["python_because"] = ("the servo_lever model is a linear ODE solved with scipy, "
+                                     "not a component network")
+        return params, metrics
     raise ConfigError(f"unknown model {cfg.model!r}; network or servo_lever", source=cfg.source,
                       key="model")

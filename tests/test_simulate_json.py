@@ -1,0 +1,51 @@
+"""``hydrig simulate --json`` says which engine ran, why not the compiled one, and how long
+the simulation and the whole process took; every config in config/ gives valid JSON."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from conftest import CONFIG_DIR
+from hydraulic_sim_pkg.cli import main
+
+CONFIGS = sorted(c for c in CONFIG_DIR.glob("*.yaml") if not c.stem.endswith("_map"))
+
+
+def _simulate(capsys, *args: str) -> dict:
+    rc = main(["simulate", *args, "--json"])
+    out = capsys.readouterr()
+    assert rc == 0, out.err
+    return json.loads(out.out)  # strict JSON: no complex numbers, no tracebacks
+
+
+def test_the_thesis_rig_runs_compiled_and_reports_its_own_speed(capsys):
+    m = _simulate(capsys, str(CONFIG_DIR / "thesis_rig.yaml"), "--duration", "2")
+    assert m["engine"] == "compiled"
+    assert "python_because" not in m
+    # the simulation's own time: the whole process (imports, config, rig) takes longer
+    assert 0.0 < m["wall_time_s"] < m["process_time_s"]
+    assert m["real_time_factor"] == pytest.approx(2.0 / m["wall_time_s"], rel=0.02)
+
+
+def test_forcing_python_says_why(capsys, monkeypatch):
+    monkeypatch.setenv("HYDRIG_ENGINE", "python")
+    m = _simulate(capsys, str(CONFIG_DIR / "thesis_rig.yaml"), "--duration", "0.2")
+    assert m["engine"] == "python"
+    assert m["python_because"] == "python asked for"
+
+
+@pytest.mark.parametrize("config", CONFIGS, ids=[c.stem for c in CONFIGS])
+def test_every_config_reports_its_engine(capsys, config):
+    m = _simulate(capsys, str(config), "--duration", "0.2")
+    assert m["engine"] in ("compiled", "python")
+    if m["engine"] == "python":
+        assert isinstance(m["python_because"], str) and m["python_because"]
+    assert m["process_time_s"] > 0.0
+
+
+def test_servo_lever_poles_are_json(capsys):
+    m = _simulate(capsys, str(CONFIG_DIR / "servo_lever.yaml"))
+    poles = m["characteristics"]["poles"]
+    assert all(set(p) == {"re", "im"} for p in poles)
+    assert any(p["im"] != 0.0 for p in poles)  # the complex pair
