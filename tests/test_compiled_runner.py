@@ -11,27 +11,31 @@ import numpy as np
 import pytest
 from conftest import CONFIG_DIR
 from hydraulic_sim_pkg.errors import ConfigError
+from hydraulic_sim_pkg.physics.effects import registry
 from hydraulic_sim_pkg.sim.config import load_config
 from hydraulic_sim_pkg.sim.runner import run
 
 IDENT = CONFIG_DIR / "thesis_ident.yaml"
-EFFECTS = [
-    (None, {}),
-    ("internal_leakage", {"coefficient": 2e-12}),
-    ("external_leakage", {"coefficient_a": 2e-12}),
-    ("valve_dead_time", {"dead_time": 0.05}),
-    ("valve_overlap", {"overlap": 2.0}),
-    ("valve_time_constant", {"time_constant": 0.03}),
-    ("pump_volumetric_efficiency", {"efficiency_at_rated": 0.85}),
-    ("telescopic_coupling", {}),
-    ("oil_temperature", {"temperature": 330.0}),
-    ("hose_compliance", {"wall_modulus": 1e8}),
-    ("entrained_air", {"air_fraction": 0.02}),
-    ("lugre_friction", {}),
-    ("stribeck_friction", {}),
-    ("end_cushion", {"damping": 1e5}),
-    ("sensor_lag", {"time_constant": 0.01}),
-]
+# every registered effect (built-in and from entry points); where a default would be too weak
+# to show in a 6 s identification run, a stronger value
+STRONGER = {
+    "internal_leakage": {"coefficient": 2e-12},
+    "external_leakage": {"coefficient_a": 2e-12, "coefficient_b": 1e-12},
+    "valve_overlap": {"overlap": 2.0},
+    "pump_volumetric_efficiency": {"efficiency_at_rated": 0.85},
+    "oil_temperature": {"temperature": 330.0},
+    "hose_compliance": {"wall_modulus": 1e8},
+    "entrained_air": {"air_fraction": 0.02},
+    "end_cushion": {"damping": 1e5},
+    "sensor_lag": {"time_constant": 0.01},
+    "coulomb_friction": {"coulomb_force": 600.0, "static_force": 900.0},
+}
+EFFECTS = sorted(registry.available())
+
+
+@pytest.fixture(scope="module")
+def baseline():
+    return run(load_config(IDENT, ["duration=6.0"]), engine="compiled")
 
 
 def _same(a, b) -> None:
@@ -47,12 +51,25 @@ def _same(a, b) -> None:
                                    err_msg=key)
 
 
-@pytest.mark.parametrize(("effect", "params"), EFFECTS, ids=[e or "baseline" for e, _ in EFFECTS])
-def test_compiled_loop_equals_the_python_components(effect, params):
-    cfg = load_config(IDENT, ["duration=6.0"])
-    if effect:
-        cfg = cfg.with_effect(effect, True, **params)
-    _same(run(cfg, engine="python"), run(cfg, engine="compiled"))
+def test_the_registry_is_what_the_tests_cover():
+    assert set(STRONGER) <= set(EFFECTS)
+    assert len(EFFECTS) >= 19  # the built-ins
+
+
+@pytest.mark.parametrize("effect", EFFECTS)
+def test_compiled_loop_equals_the_python_components(effect, baseline):
+    cfg = load_config(IDENT, ["duration=6.0"]).with_effect(effect, True,
+                                                          **STRONGER.get(effect, {}))
+    auto = run(cfg)
+    if effect not in registry.BUILTIN:  # a user's plug-in may still force the Python loop
+        if auto.info["engine"] == "python":
+            assert auto.info["python_because"]
+            return
+    assert auto.info["engine"] == "compiled", auto.info.get("python_because")
+    _same(run(cfg, engine="python"), auto)
+    # and it acts: some signal or sample differs from the run without it
+    assert any(not np.array_equal(auto[k], baseline[k]) for k in baseline.signals) or any(
+        not np.array_equal(auto[k], baseline[k]) for k in baseline.samples), effect
 
 
 def test_thesis_rig_with_cavitation_and_relief_and_the_end_state():

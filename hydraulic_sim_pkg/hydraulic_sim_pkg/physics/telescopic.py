@@ -16,9 +16,11 @@ With the active area A_k (one chamber, x the total extension, V0 the dead volume
 At a stage change A_k steps, so at a steady load the pressure steps by ``F/A_k+1 - F/A_k``
 and, at a steady flow, the speed by ``q/A_k+1 - q/A_k``: the signature in a measured trace.
 The moving mass is lumped (stage masses are small beside the load; say so if yours are not).
-:class:`StagePack` holds the ordering logic. Friction and leakage effects act through the
-same terms as on the double-acting cylinder (``physics.kernels``); leakage here leaves the
-single chamber.
+:class:`StagePack` holds the ordering logic. Friction, leakage, entrained air and end
+cushions act through the same terms as on the double-acting cylinder (``physics.kernels``:
+LuGre with its bristle state z, the bulk modulus ``Be(p)`` of ``entrained_air``); leakage here
+leaves the single chamber. An effect that sets a term this cylinder has no use for (a
+``telescopic_coupling``, leakage from a chamber B) is refused with an error naming both.
 """
 
 from __future__ import annotations
@@ -108,6 +110,15 @@ class TelescopicParams(ParamSet):
     stick_velocity: float = positive(1e-4, "m/s", "Karnopp stick window")
 
 
+# the kernel terms this cylinder reads (physics.kernels.effect_force, static_limit, lugre_z,
+# bulk_modulus and its own leakage); an effect that sets any other term is refused
+_TERMS_READ = frozenset((
+    K.T_FC, K.T_FS, K.T_STR_DF, K.T_STR_VS, K.T_B, K.T_SEAL_F0, K.T_SEAL_KP, K.T_LEAK_I,
+    K.T_LEAK_A, K.T_AIR_X0, K.T_AIR_P0, K.T_CUSH_L, K.T_CUSH_B, K.T_LG_ON, K.T_LG_FC, K.T_LG_FS,
+    K.T_LG_VS, K.T_LG_S0, K.T_LG_S1, K.T_LG_S2, K.T_P_AMB, K.T_STROKE))
+_TERM_NAMES = {v: k for k, v in vars(K).items() if k.startswith("T_") and isinstance(v, int)}
+
+
 class TelescopicCylinder(Component):
     kind = "telescopic"
     Params = TelescopicParams
@@ -123,6 +134,8 @@ class TelescopicCylinder(Component):
         self.A = self.add_port("A", "hydraulic", "the common chamber")
         self.rod = self.add_port("rod", "mechanical", "top of the smallest stage")
         self.v = 0.0
+        self.z = 0.0  # LuGre bristle deflection [m] and its rate [m/s]
+        self.dz = 0.0
         self.pa = params.initial_pressure
         self.sample_rate["p_a"] = params.sample_rate
         self.volume_in_a = 0.0
@@ -138,10 +151,19 @@ class TelescopicCylinder(Component):
         self.terms = K.new_terms(self.p.ambient_pressure, self.stages.stroke)
         for eff in self.effects:
             eff.configure_cylinder(self)
+            before = self.terms.copy()
             if not eff.kernel_terms(self.terms, self):
                 raise ConfigError(f"effect {eff.name} has no terms for a telescopic cylinder; "
                                   "plug-in effects act on double-acting cylinders only",
                                   key=f"effects.{eff.name}")
+            unused = [_TERM_NAMES[i] for i in np.flatnonzero(self.terms != before)
+                      if i not in _TERMS_READ]
+            if unused:
+                raise ConfigError(f"effect {eff.name} cannot act on telescopic cylinder "
+                                  f"{self.name}: it acts through kernel terms a single-acting "
+                                  f"telescopic cylinder does not have ({', '.join(unused)})",
+                                  key=f"effects.{eff.name}")
+        self.z = self.dz = 0.0
         self.A.e = self.pa
         self._publish(np.empty(0), self._active_area(0.0))
 
@@ -169,7 +191,10 @@ class TelescopicCylinder(Component):
         c, z, connected = self.A.c, self.A.zc, self.A.connected
         rod_c, rod_z = (self.rod.c, self.rod.zc) if self.rod.connected else (0.0, 0.0)
         st = self.stages
-        pa, v = self.pa, self.v
+        pa, v, bz, bdz = self.pa, self.v, self.z, self.dz  # bz, bdz: LuGre bristles
+        tm = self.terms
+        lugre = tm[K.T_LG_ON] > 0.0
+        air = tm[K.T_AIR_X0] > 0.0
         q = 0.0
         out = np.empty(n)
         area = self._active_area(v)
@@ -184,9 +209,8 @@ class TelescopicCylinder(Component):
                 a_ext, a_ret = self._active_area(1.0), self._active_area(-1.0)
                 area = a_ext if (pa - p_amb) * a_ext + f_g - rod_c > 0.0 else a_ret
             f_drive = (pa - p_amb) * area + f_g - rod_c
-            tm = self.terms
             f_eff = K.effect_force(tm, self.coupling_area, self.coupling_end, x, v, pa, p_amb,
-                                   0.0, 0.0, 0.0)
+                                   bz, bdz, 0.0)
             limit = K.static_limit(tm, pa, p_amb)
             if limit > 0.0 and abs(v) < prm.stick_velocity and abs(f_drive) <= limit:
                 v = 0.0
@@ -195,9 +219,13 @@ class TelescopicCylinder(Component):
             moved = st.extend_by(v * dt)
             if abs(moved - v * dt) > 1e-15:  # reached an end of the whole stroke
                 v = 0.0
+            if lugre:
+                bz_new = K.lugre_z(tm, bz, v, dt)
+                bdz = (bz_new - bz) / dt
+                bz = bz_new
             leak = (tm[K.T_LEAK_I] + tm[K.T_LEAK_A]) * max(pa - p_amb, 0.0)
             vol = prm.dead_volume + st.volume()
-            k = dt * self.be / vol
+            k = dt * (K.bulk_modulus(tm, pa, self.be) if air else self.be) / vol
             if connected:
                 pa_new = (pa + k * (c / z - moved * area / dt - leak)) / (1.0 + k / z)
                 q = (c - pa_new) / z
@@ -206,7 +234,7 @@ class TelescopicCylinder(Component):
             pa = max(pa_new, self.p_vap)
             self.volume_in_a += q * dt
             out[i] = pa
-        self.pa, self.v = pa, v
+        self.pa, self.v, self.z, self.dz = pa, v, bz, bdz
         self.A.f, self.A.e = q, pa
         self.rod.f = -v
         self.rod.e = rod_c + rod_z * v

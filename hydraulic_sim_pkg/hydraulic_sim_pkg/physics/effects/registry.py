@@ -43,6 +43,8 @@ _BUILTIN = {
     "sensor_lag": "sensor_lag",
     "oil_temperature": "oil_temperature",
 }
+#: names of the effects shipped with this package (the rest come from entry points)
+BUILTIN = frozenset(_BUILTIN)
 
 
 @cache
