@@ -19,19 +19,20 @@ import hydraulic_sim_pkg
 
 PKG = Path(hydraulic_sim_pkg.__file__).resolve().parent
 
-# the compiled network loop's valve step calls the orifice law of physics/orifice.py
+# the valve's kernel (physics/valve.py) calls the orifice law of physics/orifice.py
 SCRIPT = """
 import numpy as np
 from hydraulic_sim_pkg.physics import jit
-from hydraulic_sim_pkg.sim import compiled as C
+from hydraulic_sim_pkg.physics.layout import pack
+from hydraulic_sim_pkg.physics.valve import VALVE, VALVE_OUT, VALVE_STATE, ValveParams, valve_step
 pt = np.zeros((4, 6))
 pt[:, 1], pt[:, 5] = 1e9, 1.0              # P, T, A, B: impedance, connected
 pt[:, 0] = (200e5, 1e5, 1e5, 1e5)          # incoming waves
-vp = np.array([[0, 1, 2, 3, 7e-8, 1e-4, 10.0, 2e3, 0.0, 0.0, 0, 2e3]])
-vs = np.array([[10.0, 0.0]])
-rec = np.zeros(5)
-C._valve(pt, vp, vs, np.zeros((1, 1)), rec, 0, 0, 10.0, 1e-3)
-print(jit.JIT, repr(float(rec[1])), sum(C._valve.stats.cache_hits.values()))
+prm = pack(VALVE, ValveParams(), tau=1e-4, overlap=0.0, n_dead=0, decay=0.0,
+           vapour_pressure=2e3)
+out = np.zeros(len(VALVE_OUT))
+valve_step(pt, 0, 1, 2, 3, prm, np.zeros(len(VALVE_STATE)), np.zeros(1), out, 10.0, 1e-3)
+print(jit.JIT, repr(float(out[VALVE_OUT.q_pa])), sum(valve_step.stats.cache_hits.values()))
 """
 
 

@@ -20,6 +20,13 @@ makes the ROS graph deterministic and equal to the in-process run.
 Inputs and outputs are scalar signals (valve command, positions, pressures) read and written
 once per exchange step; ``samples`` holds high-rate signals produced inside the step (the
 chamber pressure at 10 kHz for the transducer), as numpy arrays with a stated rate.
+
+Compiled kernels. A component's equations live once, in a compiled function of its module
+(``physics.jit.kernel``) over a *port table* (one row per port in the layout :data:`PORT`)
+and float rows in named layouts (``physics.layout``). ``step`` is a thin wrapper: it copies
+its ports into its own table (:meth:`Component.ports_in`), calls the kernel, and copies the
+efforts, flows and cavities back (:meth:`Component.ports_out`); the in-process compiled loop
+(``sim.compiled``) calls the same kernel on the whole network's port table.
 """
 
 from __future__ import annotations
@@ -29,7 +36,38 @@ from typing import ClassVar, Literal
 
 import numpy as np
 
+from .jit import JIT, kernel
+from .layout import layout
+
 Domain = Literal["hydraulic", "mechanical"]
+
+#: a row of a port table: wave, impedance, effort, flow, cavity volume, connected (1.0/0.0)
+PORT = layout("PortRow", ("c", "zc", "e", "f", "void", "connected"))
+
+
+def port_floor(pt: np.ndarray, i: int, p_min: float, h: float) -> None:
+    """Cavitation at a line end, mass-conserving, on row ``i`` of the port table ``pt``.
+
+    Call after setting ``e = c - zc*f`` for the flow ``f`` the component takes. If that
+    pressure is below ``p_min`` (or a cavity is still open), the line end holds ``p_min``
+    and delivers ``f_line = (c - p_min)/zc``; the difference ``(f - f_line)*h`` opens or
+    refills the cavity ``void``. Once the cavity is refilled the normal boundary law holds.
+    """
+    zc = pt[i, PORT.zc]
+    if zc <= 0.0 or (pt[i, PORT.e] >= p_min and pt[i, PORT.void] <= 0.0):
+        return
+    f_line = (pt[i, PORT.c] - p_min) / zc
+    void = pt[i, PORT.void] + (pt[i, PORT.f] - f_line) * h
+    if void <= 0.0:  # refilled within this step: back to the line law
+        pt[i, PORT.void] = 0.0
+        return
+    pt[i, PORT.void] = void
+    pt[i, PORT.e] = p_min
+    pt[i, PORT.f] = f_line
+
+
+if JIT:
+    port_floor = kernel(port_floor)
 
 
 @dataclass
@@ -47,23 +85,11 @@ class Port:
     void: float = 0.0  # vapour cavity at this line end [m^3]
 
     def floor(self, p_min: float, h: float) -> None:
-        """Cavitation at a line end, mass-conserving.
-
-        Call after setting ``e = c - zc*f`` for the flow ``f`` the component takes. If that
-        pressure is below ``p_min`` (or a cavity is still open), the line end holds ``p_min``
-        and delivers ``f_line = (c - p_min)/zc``; the difference ``(f - f_line)*h`` opens or
-        refills the cavity ``void``. Once the cavity is refilled the normal boundary law holds.
-        """
-        if self.zc <= 0.0 or (self.e >= p_min and self.void <= 0.0):
-            return
-        f_line = (self.c - p_min) / self.zc
-        void = self.void + (self.f - f_line) * h
-        if void <= 0.0:  # refilled within this step: back to the line law
-            self.void = 0.0
-            return
-        self.void = void
-        self.e = p_min
-        self.f = f_line
+        """Cavitation at this line end (:func:`port_floor`, the one implementation)."""
+        pt = np.array([[self.c, self.zc, self.e, self.f, self.void, float(self.connected)]])
+        port_floor(pt, 0, p_min, h)
+        self.e, self.f, self.void = float(pt[0, PORT.e]), float(pt[0, PORT.f]), \
+            float(pt[0, PORT.void])
 
     def wave_out(self) -> float:
         """The wave this end sends into the line: ``e - zc * f``."""
@@ -95,7 +121,22 @@ class Component:
     def add_port(self, name: str, domain: Domain, description: str = "") -> Port:
         port = Port(name, domain, description)
         self.ports[name] = port
+        self._pt = np.zeros((len(self.ports), len(PORT)))
         return port
+
+    # -- the port table a kernel steps (rows in the order the ports were added) -------------
+    def ports_in(self) -> np.ndarray:
+        """This component's port table, filled from its ports (wave, impedance, state)."""
+        pt = self._pt
+        for i, p in enumerate(self.ports.values()):  # in PORT's order
+            pt[i] = (p.c, p.zc, p.e, p.f, p.void, 1.0 if p.connected else 0.0)
+        return pt
+
+    def ports_out(self) -> None:
+        """Efforts, flows and cavities from the port table back into the ports."""
+        e, f, void = PORT.e, PORT.f, PORT.void
+        for p, row in zip(self.ports.values(), self._pt.tolist(), strict=True):
+            p.e, p.f, p.void = row[e], row[f], row[void]
 
     def attach_effect(self, effect) -> None:
         """Called by the rig builder for each enabled effect that targets this component."""

@@ -41,8 +41,10 @@ import numpy as np
 from ..errors import ConfigError, SimulationError
 from ..units import P_ATM, G
 from . import kernels as K
-from .component import Component
+from .component import PORT, Component
 from .effects.base import overrides
+from .jit import JIT, kernel
+from .layout import layout
 from .params import ParamSet, nonneg, param, positive
 
 
@@ -65,6 +67,45 @@ class CylinderParams(ParamSet):
     stick_velocity: float = positive(1e-4, "m/s", "Karnopp stick window |v| < v_stick")
     load_force: float = param(0.0, "N", "constant external force on the rod, +x = extending "
                               "(a drag or a dead load not in the mass)", lo=-1e7, hi=1e7)
+
+
+CYLINDER_OUT = layout("CylinderOut", ("x", "v", "p_a", "p_b", "q_a", "q_b", "volume_in_a",
+                                      "volume_in_b"))
+
+
+def cylinder_step(pt: np.ndarray, ia: int, ib: int, ir: int, st: np.ndarray, g: np.ndarray,
+                  tm: np.ndarray, tc_area: np.ndarray, tc_end: np.ndarray, bd: np.ndarray,
+                  n_samples: int, n_sub: int, dt: float, out_pa: np.ndarray,
+                  out_pb: np.ndarray, flows: np.ndarray, out: np.ndarray) -> bool:
+    """One exchange step of the cylinder on port rows ``ia, ib, ir`` (chambers, rod) of
+    ``pt``: the line boundary into ``bd``, the sub-steps (``kernels.cylinder_substeps``),
+    the ports' efforts and flows; ``out`` gets ``CYLINDER_OUT``. False when the state left
+    the finite range (the ports are then left as they were)."""
+    rod_on = pt[ir, PORT.connected] > 0.0
+    bd[K.B_CA], bd[K.B_ZA] = pt[ia, PORT.c], pt[ia, PORT.zc]
+    bd[K.B_CB], bd[K.B_ZB] = pt[ib, PORT.c], pt[ib, PORT.zc]
+    bd[K.B_AOPEN], bd[K.B_BOPEN] = pt[ia, PORT.connected], pt[ib, PORT.connected]
+    bd[K.B_RODC] = pt[ir, PORT.c] if rod_on else 0.0
+    bd[K.B_RODZ] = pt[ir, PORT.zc] if rod_on else 0.0
+    K.cylinder_substeps(st, g, tm, tc_area, tc_end, bd, n_samples, n_sub, dt, out_pa, out_pb,
+                        flows)
+    v, pa, pb = st[K.S_V], st[K.S_PA], st[K.S_PB]
+    if not (math.isfinite(pa) and math.isfinite(pb) and math.isfinite(v)):
+        return False
+    pt[ia, PORT.f], pt[ib, PORT.f] = flows[0], flows[1]
+    pt[ia, PORT.e], pt[ib, PORT.e] = pa, pb
+    pt[ir, PORT.f] = -v
+    pt[ir, PORT.e] = (pt[ir, PORT.c] + pt[ir, PORT.zc] * v) if rod_on else 0.0
+    out[CYLINDER_OUT.x], out[CYLINDER_OUT.v] = st[K.S_X], v
+    out[CYLINDER_OUT.p_a], out[CYLINDER_OUT.p_b] = pa, pb
+    out[CYLINDER_OUT.q_a], out[CYLINDER_OUT.q_b] = flows[0], flows[1]
+    out[CYLINDER_OUT.volume_in_a] = st[K.S_VINA]
+    out[CYLINDER_OUT.volume_in_b] = st[K.S_VINB]
+    return True
+
+
+if JIT:
+    cylinder_step = kernel(cylinder_step)
 
 
 class Cylinder(Component):
@@ -98,6 +139,7 @@ class Cylinder(Component):
         self._state[K.S_PA] = self._state[K.S_PB] = params.initial_pressure
         self._bound = np.zeros(K.N_BOUND)
         self._flows = np.zeros(2)
+        self._out = np.zeros(len(CYLINDER_OUT))
         self.terms = K.new_terms(params.ambient_pressure, params.stroke)
         self.coupling_area = np.zeros(0)
         self.coupling_end = np.zeros(0)
@@ -148,18 +190,22 @@ class Cylinder(Component):
             n_sub = int(self.p.substeps)
             self._split = (h, n_samples, n_sub, h / (n_samples * n_sub))
         _, n_samples, n_sub, dt = self._split
-        bd = self._bound
-        A, B, rod = self.A, self.B, self.rod
-        bd[:8] = (A.c, A.zc, B.c, B.zc, A.connected, B.connected,
-                  rod.c if rod.connected else 0.0, rod.zc if rod.connected else 0.0)
         pa_s = np.empty(n_samples)
         pb_s = np.empty(n_samples)
+        if not self._plugins:
+            pt = self.ports_in()
+            if cylinder_step(pt, 0, 1, 2, self._state, self._geom, self.terms,
+                             self.coupling_area, self.coupling_end, self._bound, n_samples,
+                             n_sub, dt, pa_s, pb_s, self._flows, self._out):
+                self.ports_out()
+                self._publish(pa_s, pb_s)
+                return
+        bd = self._bound
+        A, B, rod = self.A, self.B, self.rod
         if self._plugins:
+            bd[:8] = (A.c, A.zc, B.c, B.zc, A.connected, B.connected,
+                      rod.c if rod.connected else 0.0, rod.zc if rod.connected else 0.0)
             self._step_with_plugins(n_samples, n_sub, dt, pa_s, pb_s)
-        else:
-            K.cylinder_substeps(self._state, self._geom, self.terms, self.coupling_area,
-                                self.coupling_end, bd, n_samples, n_sub, dt, pa_s, pb_s,
-                                self._flows)
         v, pa, pb = self._state[K.S_V:K.S_PB + 1].tolist()
         if not (math.isfinite(pa) and math.isfinite(pb) and math.isfinite(v)):
             raise SimulationError(f"{self.name}: state left the finite range at t = {t:.6g} s "

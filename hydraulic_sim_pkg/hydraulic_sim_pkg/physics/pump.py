@@ -23,9 +23,12 @@ import math
 from collections import deque
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..units import P_ATM
-from . import kernels as K
-from .component import Component
+from .component import PORT, Component, port_floor
+from .jit import JIT, kernel
+from .layout import layout, pack, param_layout
 from .params import ParamSet, nonneg, param, positive
 
 
@@ -72,9 +75,48 @@ def _ramp_mean(a: float, h: float, ramp: float) -> float:
     return (_ramp_integral(a + h, ramp) - _ramp_integral(a, ramp)) / h
 
 
-if K.JIT:  # also called from the compiled network loop (sim.compiled)
-    _ramp_integral = K.jit(_ramp_integral)
-    _ramp_mean = K.jit(_ramp_mean)
+if JIT:
+    _ramp_integral = kernel(_ramp_integral)
+    _ramp_mean = kernel(_ramp_mean)
+
+#: the kernel's rows: parameters (PumpParams, then what the rig and effects set), state, outputs
+PUMP = param_layout("PumpRow", PumpParams, ("leak_conductance", "vapour_pressure"))
+PUMP_STATE = layout("PumpState", ("fraction", "energy_out"))
+PUMP_OUT = layout("PumpOut", ("p", "q", "q_relief", "fraction"))
+
+
+def pump_step(pt: np.ndarray, i: int, prm: np.ndarray, st: np.ndarray, out: np.ndarray,
+              t: float, h: float) -> None:
+    """One exchange step of the pump at port row ``i`` of ``pt`` (the module docstring's
+    equations: motor ramp, exact relief solve at the TLM boundary, a cavity at the outlet if
+    the line pulls harder); ``st`` in ``PUMP_STATE``, ``out`` gets ``PUMP_OUT``."""
+    ramp = _ramp_mean(t - prm[PUMP.start_time], h, prm[PUMP.ramp_time])
+    q_geo = prm[PUMP.displacement] * st[PUMP_STATE.fraction] * prm[PUMP.speed] / (
+        2.0 * math.pi) * ramp * prm[PUMP.volumetric_efficiency]
+    zc, c = pt[i, PORT.zc], pt[i, PORT.c]
+    k_leak = prm[PUMP.leak_conductance]
+    p_tank = prm[PUMP.tank_pressure]
+    p_crack = prm[PUMP.relief_pressure]
+    # closed relief first
+    p = (c + zc * (q_geo + k_leak * p_tank)) / (1.0 + zc * k_leak)
+    q_relief = 0.0
+    if p > p_crack:
+        g = prm[PUMP.relief_gradient]
+        p = (c + zc * (q_geo + g * p_crack + k_leak * p_tank)) / (1.0 + zc * (g + k_leak))
+        q_relief = g * (p - p_crack)
+    q_out = q_geo - q_relief - k_leak * (p - p_tank)
+    pt[i, PORT.e] = p
+    pt[i, PORT.f] = -q_out
+    port_floor(pt, i, prm[PUMP.vapour_pressure], h)
+    st[PUMP_STATE.energy_out] += (pt[i, PORT.e] - p_tank) * q_out * h
+    out[PUMP_OUT.p] = p
+    out[PUMP_OUT.q] = q_out
+    out[PUMP_OUT.q_relief] = q_relief
+    out[PUMP_OUT.fraction] = st[PUMP_STATE.fraction]
+
+
+if JIT:
+    pump_step = kernel(pump_step)
 
 
 class FixedPump(Component):
@@ -88,29 +130,36 @@ class FixedPump(Component):
         self.p = params
         self.port = self.add_port("P", "hydraulic", "pressure port")
         self.leak_conductance = 0.0  # set by pump_volumetric_efficiency
-        self.fraction = 1.0 if not params.variable_displacement else 0.0
         self._rate = 0.0
         self._delay: deque[float] = deque()
-        self.energy_out = 0.0  # hydraulic energy delivered, J
+        self.state_row = pack(PUMP_STATE, fraction=0.0 if params.variable_displacement
+                              else 1.0, energy_out=0.0)
+        self.param_row = np.empty(0)  # set in initialize, once the effects have acted
+        self._out = np.zeros(len(PUMP_OUT))
+
+    #: displacement fraction and the hydraulic energy delivered [J], in the kernel's state row
+    fraction = property(lambda self: float(self.state_row[PUMP_STATE.fraction]),
+                        lambda self, x: self.state_row.__setitem__(PUMP_STATE.fraction, x))
+    energy_out = property(lambda self: float(self.state_row[PUMP_STATE.energy_out]),
+                          lambda self, x: self.state_row.__setitem__(PUMP_STATE.energy_out, x))
 
     def initialize(self, t0: float) -> None:
         for eff in self.effects:
             eff.configure_pump(self)
+        self.param_row = pack(PUMP, self.p, leak_conductance=self.leak_conductance,
+                              vapour_pressure=self.vapour_pressure)
         self.port.f = 0.0
         self.outputs.update(p=self.port.e, q=0.0, q_relief=0.0, fraction=self.fraction)
         if self.p.variable_displacement:
             self._delay.clear()
 
-    def _geometric_flow(self, t: float, h: float) -> float:
+    def _displacement(self, h: float) -> None:
+        """Seed 004's displacement dynamics (dead time, then the second-order lag)."""
         p = self.p
-        ramp = _ramp_mean(t - p.start_time, h, p.ramp_time)
-        if p.variable_displacement:
-            n_delay = max(0, round(p.dead_time / h))
-            self._delay.append(p.displacement_command)
-            cmd = self._delay.popleft() if len(self._delay) > n_delay else 0.0
-            self._second_order(cmd, h)
-        return p.displacement * self.fraction * p.speed / (2.0 * math.pi) * ramp * \
-            p.volumetric_efficiency
+        n_delay = max(0, round(p.dead_time / h))
+        self._delay.append(p.displacement_command)
+        cmd = self._delay.popleft() if len(self._delay) > n_delay else 0.0
+        self._second_order(cmd, h)
 
     def _second_order(self, u: float, h: float) -> None:
         """x'' = wn^2 (u - x) - 2 zeta wn x', semi-implicit Euler in sub-steps."""
@@ -124,24 +173,9 @@ class FixedPump(Component):
         self.fraction, self._rate = x, v
 
     def step(self, t: float, h: float) -> None:
-        prm, port = self.p, self.port
-        q_geo = self._geometric_flow(t, h)
-        zc, c = port.zc, port.c
-        k_leak = self.leak_conductance
-        # closed relief first
-        p = (c + zc * (q_geo + k_leak * prm.tank_pressure)) / (1.0 + zc * k_leak)
-        q_relief = 0.0
-        if p > prm.relief_pressure:
-            g = prm.relief_gradient
-            p = (c + zc * (q_geo + g * prm.relief_pressure + k_leak * prm.tank_pressure)) / (
-                1.0 + zc * (g + k_leak))
-            q_relief = g * (p - prm.relief_pressure)
-        q_out = q_geo - q_relief - k_leak * (p - prm.tank_pressure)
-        port.e = p
-        port.f = -q_out
-        port.floor(self.vapour_pressure, h)  # a cavity at the outlet if the line pulls harder
-        self.energy_out += (port.e - prm.tank_pressure) * q_out * h
-        self.outputs["p"] = p
-        self.outputs["q"] = q_out
-        self.outputs["q_relief"] = q_relief
-        self.outputs["fraction"] = self.fraction
+        if self.p.variable_displacement:
+            self._displacement(h)
+        pt = self.ports_in()
+        pump_step(pt, 0, self.param_row, self.state_row, self._out, t, h)
+        self.ports_out()
+        self.outputs.update(zip(PUMP_OUT._fields, self._out.tolist(), strict=True))

@@ -8,8 +8,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..units import P_ATM
-from .component import Component
+from .component import PORT, Component
+from .jit import JIT, kernel
+from .layout import layout, pack, param_layout
 from .params import ParamSet, positive
 
 
@@ -17,6 +21,26 @@ from .params import ParamSet, positive
 class TankParams(ParamSet):
     section = "tank"
     pressure: float = positive(P_ATM, "Pa", "absolute tank pressure")
+
+
+TANK = param_layout("TankRow", TankParams)
+TANK_STATE = layout("TankState", ("volume_in",))
+TANK_OUT = layout("TankOut", ("q",))
+
+
+def tank_step(pt: np.ndarray, i: int, prm: np.ndarray, st: np.ndarray, out: np.ndarray,
+              h: float) -> None:
+    """One exchange step of the tank at port row ``i``: ``p = p_tank``, ``q = (c - p)/Zc``."""
+    p_tank = prm[TANK.pressure]
+    q = (pt[i, PORT.c] - p_tank) / pt[i, PORT.zc] if pt[i, PORT.connected] > 0.0 else 0.0
+    pt[i, PORT.e] = p_tank
+    pt[i, PORT.f] = q
+    st[TANK_STATE.volume_in] += q * h
+    out[TANK_OUT.q] = q
+
+
+if JIT:
+    tank_step = kernel(tank_step)
 
 
 class Tank(Component):
@@ -27,7 +51,13 @@ class Tank(Component):
         super().__init__(name)
         self.p = params
         self.port = self.add_port("T", "hydraulic", "return to tank")
-        self.volume_in = 0.0  # m^3 received since start
+        self.param_row = pack(TANK, params)
+        self.state_row = pack(TANK_STATE, volume_in=0.0)
+        self._out = np.zeros(len(TANK_OUT))
+
+    #: oil received since the start [m^3]
+    volume_in = property(lambda self: float(self.state_row[TANK_STATE.volume_in]),
+                         lambda self, x: self.state_row.__setitem__(TANK_STATE.volume_in, x))
 
     def initialize(self, t0: float) -> None:
         self.port.e = self.p.pressure
@@ -35,9 +65,7 @@ class Tank(Component):
         self.outputs["q"] = 0.0
 
     def step(self, t: float, h: float) -> None:
-        port = self.port
-        q = (port.c - self.p.pressure) / port.zc if port.connected else 0.0
-        port.e = self.p.pressure
-        port.f = q
-        self.volume_in += q * h
-        self.outputs["q"] = q
+        pt = self.ports_in()
+        tank_step(pt, 0, self.param_row, self.state_row, self._out, h)
+        self.ports_out()
+        self.outputs["q"] = float(self._out[TANK_OUT.q])

@@ -1,30 +1,26 @@
 """The in-process run of a whole network in one compiled loop (numba), for speed.
 
-The Python components (``physics``) are the model and its reference implementation; the ROS
-nodes step them one exchange step at a time. An in-process run of a network built only of
-the common components (command, fixed pump with relief, 4/3 valve, tank, cylinder with
-built-in effects, transducer) spends most of its time in Python's per-step overhead
-(~45 us/step for six components), so this module runs the same lockstep loop
-(``sim.runner``: line waves delayed ``n`` exchange steps, scalar signals one step late) with
-the pump, valve and tank steps transcribed operation for operation and the cylinder's own
-compiled kernel (``physics.kernels.cylinder_substeps``), the orifice law
-(``physics.orifice.orifice_flow``) and the motor ramp (``physics.pump._ramp_mean``) called
-directly, compiled from the same source the Python components use. A test holds every
-signal and every 10 kHz sample against the Python loop (``tests/test_compiled_runner.py``);
-any component, effect hook or signal that is not covered here makes :func:`plan` say why,
-and the runner falls back to the Python loop.
-
-Transcribed, with their sources: pump (``physics.pump.FixedPump.step``: exact relief solve at
-the TLM boundary, seed 000), valve (``physics.valve.DirectionalValve43.step``: first-order
-spool, dead time, overlap, closed-form orifices ``physics.orifice``, centre leakage, seed
-000 eq. 1-5), tank (``physics.tank.Tank.step``) and the line-end cavity (``Port.floor``).
-The command source has no inputs: its outputs are computed by the Python object before the
-loop.
+The Python components (``physics``) are the model; the ROS nodes step them one exchange
+step at a time. An in-process run of a network built only of the common components
+(command, fixed pump with relief, 4/3 valve, tank, cylinder with built-in effects,
+transducer) would spend most of its time in Python's per-step overhead, so this module runs
+the same lockstep loop (``sim.runner``: line waves delayed ``n`` exchange steps, scalar
+signals one step late) in one compiled function that calls, for every component, the
+compiled kernel its own ``step`` calls: ``physics.pump.pump_step``,
+``physics.valve.valve_step``, ``physics.tank.tank_step``, ``physics.cylinder.cylinder_step``
+(with ``physics.component.port_floor`` inside them). No component equation is written here:
+this module lays the network's ports out in one port table (``physics.component.PORT``),
+stacks the components' parameter and state rows (``param_row``, ``state_row``), runs the
+lines, and writes the end state back. A test holds every signal and every 10 kHz sample
+against the Python loop (``tests/test_compiled_runner.py``); any component, effect hook or
+signal that is not covered here makes :func:`plan` say why, and the runner falls back to the
+Python loop. The command source has no inputs: its outputs are computed by the Python object
+before the loop.
 """
+
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
 
@@ -32,100 +28,21 @@ import numpy as np
 
 from ..errors import SimulationError
 from ..physics import kernels as K
-from ..physics.orifice import orifice_flow
-from ..physics.pump import _ramp_mean
+from ..physics.component import PORT
+from ..physics.cylinder import CYLINDER_OUT, cylinder_step
+from ..physics.pump import PUMP_OUT, pump_step
+from ..physics.tank import TANK_OUT, tank_step
+from ..physics.valve import VALVE_OUT, valve_step
 
-# port table columns
-P_C, P_ZC, P_E, P_F, P_VOID, P_CONN = range(6)
-# pump parameter columns
-(U_PORT, U_D, U_SPEED, U_ETA, U_PREL, U_G, U_PTANK, U_START, U_RAMP, U_KLEAK, U_FRAC,
- U_PVAP) = range(12)
-# valve parameter columns
-(V_P, V_T, V_A, V_B, V_CV, V_TAU, V_MAXC, V_DPT, V_LEAK, V_OVER, V_NDEAD, V_PVAP) = range(12)
+# port table columns (the components' layout, ``physics.component.PORT``)
+P_C, P_ZC, P_E, P_F, P_VOID, P_CONN = PORT
 
 
-def _floor(pt: np.ndarray, i: int, p_min: float, h: float) -> None:
-    """``Port.floor`` on row ``i`` of the port table (mass-conserving line-end cavity)."""
-    zc = pt[i, P_ZC]
-    if zc <= 0.0 or (pt[i, P_E] >= p_min and pt[i, P_VOID] <= 0.0):
-        return
-    f_line = (pt[i, P_C] - p_min) / zc
-    void = pt[i, P_VOID] + (pt[i, P_F] - f_line) * h
-    if void <= 0.0:
-        pt[i, P_VOID] = 0.0
-        return
-    pt[i, P_VOID] = void
-    pt[i, P_E] = p_min
-    pt[i, P_F] = f_line
-
-
-def _pump(pt, pp, rec, j, t, h):
-    """``FixedPump.step`` (fixed displacement) for pump row ``j``; returns energy out [J]."""
-    i = int(pp[j, U_PORT])
-    ramp = _ramp_mean(t - pp[j, U_START], h, pp[j, U_RAMP])
-    q_geo = pp[j, U_D] * pp[j, U_FRAC] * pp[j, U_SPEED] / (2.0 * math.pi) * ramp * pp[j, U_ETA]
-    zc, c = pt[i, P_ZC], pt[i, P_C]
-    k_leak = pp[j, U_KLEAK]
-    p_tank = pp[j, U_PTANK]
-    p = (c + zc * (q_geo + k_leak * p_tank)) / (1.0 + zc * k_leak)
-    q_relief = 0.0
-    if p > pp[j, U_PREL]:
-        g = pp[j, U_G]
-        p = (c + zc * (q_geo + g * pp[j, U_PREL] + k_leak * p_tank)) / (
-            1.0 + zc * (g + k_leak))
-        q_relief = g * (p - pp[j, U_PREL])
-    q_out = q_geo - q_relief - k_leak * (p - p_tank)
-    pt[i, P_E] = p
-    pt[i, P_F] = -q_out
-    _floor(pt, i, pp[j, U_PVAP], h)
-    rec[0], rec[1], rec[2], rec[3] = p, q_out, q_relief, pp[j, U_FRAC]
-    return (pt[i, P_E] - p_tank) * q_out * h
-
-
-def _valve(pt, vp, vs, dead, rec, j, k, u_cmd, h):
-    """``DirectionalValve43.step`` for valve row ``j`` at step ``k``; ``vs[j]`` = (spool,
-    exp(-h/tau)); ``dead[j]`` the dead-time ring."""
-    u = max(-vp[j, V_MAXC], min(vp[j, V_MAXC], u_cmd))
-    n_dead = int(vp[j, V_NDEAD])
-    if n_dead > 0:
-        slot = k % n_dead
-        u_old = dead[j, slot]
-        dead[j, slot] = u
-        u = u_old
-    spool = u + (vs[j, 0] - u) * vs[j, 1]
-    vs[j, 0] = spool
-    u_eff = math.copysign(max(abs(spool) - vp[j, V_OVER], 0.0), spool)
-    kk = vp[j, V_CV] * abs(u_eff)
-    dp_t = vp[j, V_DPT]
-    iP, iT, iA, iB = int(vp[j, V_P]), int(vp[j, V_T]), int(vp[j, V_A]), int(vp[j, V_B])
-    q_pa = q_bt = q_pb = q_at = 0.0
-    if u_eff > 0.0:
-        q_pa = orifice_flow(kk, pt[iP, P_C] - pt[iA, P_C], pt[iP, P_ZC] + pt[iA, P_ZC], dp_t)
-        q_bt = orifice_flow(kk, pt[iB, P_C] - pt[iT, P_C], pt[iB, P_ZC] + pt[iT, P_ZC], dp_t)
-        pt[iP, P_F], pt[iA, P_F], pt[iB, P_F], pt[iT, P_F] = q_pa, -q_pa, q_bt, -q_bt
-    elif u_eff < 0.0:
-        q_pb = orifice_flow(kk, pt[iP, P_C] - pt[iB, P_C], pt[iP, P_ZC] + pt[iB, P_ZC], dp_t)
-        q_at = orifice_flow(kk, pt[iA, P_C] - pt[iT, P_C], pt[iA, P_ZC] + pt[iT, P_ZC], dp_t)
-        pt[iP, P_F], pt[iB, P_F], pt[iA, P_F], pt[iT, P_F] = q_pb, -q_pb, q_at, -q_at
-    else:
-        pt[iP, P_F] = pt[iA, P_F] = pt[iB, P_F] = pt[iT, P_F] = 0.0
-    g = vp[j, V_LEAK]
-    if g > 0.0:  # P->A, P->B, A->T, B->T
-        for src, dst in ((iP, iA), (iP, iB), (iA, iT), (iB, iT)):
-            q = g * (pt[src, P_C] - pt[dst, P_C]) / (1.0 + g * (pt[src, P_ZC] + pt[dst, P_ZC]))
-            pt[src, P_F] += q
-            pt[dst, P_F] -= q
-    for i in (iP, iT, iA, iB):
-        pt[i, P_E] = pt[i, P_C] - pt[i, P_ZC] * pt[i, P_F]
-        _floor(pt, i, vp[j, V_PVAP], h)
-    rec[0], rec[1], rec[2], rec[3], rec[4] = spool, q_pa, q_bt, q_pb, q_at
-
-
-def _loop(k0, k1, h, pt, conn, ring_a, ring_b, u_in, pp, p_energy, prec, vp, vs, dead, vrec,
-          tk, tvol, trec, cports, cst, cgeo, cterms, carea, cend, cbound, cflows, n_samples,
-          n_sub, dt, crec, csa, csb, port_rec):
-    """Steps ``k0 .. k1-1``. Returns -1, or the index of the cylinder whose state left the
-    finite range (``cst[j, 0]`` holds the step)."""
+def _loop(k0, k1, h, pt, conn, ring_a, ring_b, u_in, pports, pp, pst, prec, vports, vp, vst,
+          dead, vrec, tports, tp, tst, trec, cports, cst, cgeo, cterms, carea, cend, cbound,
+          cflows, n_samples, n_sub, dt, crec, csa, csb, port_rec):
+    """Steps ``k0 .. k1-1``: each component's own kernel on the network's port table.
+    Returns -1, or the index of the cylinder whose state left the finite range."""
     n_conn = conn.shape[0]
     for k in range(k0, k1):
         t = k * h
@@ -134,39 +51,20 @@ def _loop(k0, k1, h, pt, conn, ring_a, ring_b, u_in, pp, p_energy, prec, vp, vs,
             pt[conn[m, 0], P_C] = ring_a[m, k % n]
             pt[conn[m, 1], P_C] = ring_b[m, k % n]
         for j in range(pp.shape[0]):
-            p_energy[j] += _pump(pt, pp, prec[j, k + 1], j, t, h)
+            pump_step(pt, pports[j], pp[j], pst[j], prec[j, k + 1], t, h)
         for j in range(vp.shape[0]):
-            _valve(pt, vp, vs, dead, vrec[j, k + 1], j, k, u_in[j, k], h)
-        for j in range(tk.shape[0]):
-            i = int(tk[j, 0])
-            q = (pt[i, P_C] - tk[j, 1]) / pt[i, P_ZC] if pt[i, P_CONN] > 0.0 else 0.0
-            pt[i, P_E] = tk[j, 1]
-            pt[i, P_F] = q
-            tvol[j] += q * h
-            trec[j, k + 1, 0] = q
+            ip, it, ia, ib = vports[j, 0], vports[j, 1], vports[j, 2], vports[j, 3]
+            valve_step(pt, ip, it, ia, ib, vp[j], vst[j], dead[j], vrec[j, k + 1], u_in[j, k],
+                       h)
+        for j in range(tp.shape[0]):
+            tank_step(pt, tports[j], tp[j], tst[j], trec[j, k + 1], h)
         for j in range(cports.shape[0]):
-            iA, iB, iR = cports[j, 0], cports[j, 1], cports[j, 2]
-            bd = cbound[j]
-            rod_on = pt[iR, P_CONN] > 0.0
-            bd[0], bd[1], bd[2], bd[3] = pt[iA, P_C], pt[iA, P_ZC], pt[iB, P_C], pt[iB, P_ZC]
-            bd[4], bd[5] = pt[iA, P_CONN], pt[iB, P_CONN]
-            bd[6] = pt[iR, P_C] if rod_on else 0.0
-            bd[7] = pt[iR, P_ZC] if rod_on else 0.0
-            sa = csa[j, k * n_samples[j]:(k + 1) * n_samples[j]]
-            sb = csb[j, k * n_samples[j]:(k + 1) * n_samples[j]]
-            st = cst[j]
-            K.cylinder_substeps(st, cgeo[j], cterms[j], carea[j], cend[j], bd, n_samples[j],
-                                n_sub[j], dt[j], sa, sb, cflows[j])
-            v, pa, pb = st[K.S_V], st[K.S_PA], st[K.S_PB]
-            if not (math.isfinite(pa) and math.isfinite(pb) and math.isfinite(v)):
+            ns = n_samples[j]
+            if not cylinder_step(pt, cports[j, 0], cports[j, 1], cports[j, 2], cst[j], cgeo[j],
+                                 cterms[j], carea[j], cend[j], cbound[j], ns, n_sub[j], dt[j],
+                                 csa[j, k * ns:(k + 1) * ns], csb[j, k * ns:(k + 1) * ns],
+                                 cflows[j], crec[j, k + 1]):
                 return j * (1 << 40) + k
-            pt[iA, P_F], pt[iB, P_F] = cflows[j, 0], cflows[j, 1]
-            pt[iA, P_E], pt[iB, P_E] = pa, pb
-            pt[iR, P_F] = -v
-            pt[iR, P_E] = (pt[iR, P_C] + pt[iR, P_ZC] * v) if rod_on else 0.0
-            r = crec[j, k + 1]
-            r[0], r[1], r[2], r[3] = st[K.S_X], v, pa, pb
-            r[4], r[5], r[6], r[7] = cflows[j, 0], cflows[j, 1], st[K.S_VINA], st[K.S_VINB]
         for m in range(n_conn):
             n = conn[m, 2]
             ia, ib = conn[m, 0], conn[m, 1]
@@ -180,16 +78,18 @@ def _loop(k0, k1, h, pt, conn, ring_a, ring_b, u_in, pp, p_energy, prec, vp, vs,
 
 
 if K.JIT:
-    _floor = K.jit(_floor)
-    _pump = K.jit(_pump)
-    _valve = K.jit(_valve)
     _loop = K.jit(_loop)
 
 
 # -- planning and running -------------------------------------------------------------------
-CYLINDER_OUTPUTS = ("x", "v", "p_a", "p_b", "q_a", "q_b", "volume_in_a", "volume_in_b")
-PUMP_OUTPUTS = ("p", "q", "q_relief", "fraction")
-VALVE_OUTPUTS = ("spool", "q_pa", "q_bt", "q_pb", "q_at")
+CYLINDER_OUTPUTS = CYLINDER_OUT._fields
+PUMP_OUTPUTS = PUMP_OUT._fields
+VALVE_OUTPUTS = VALVE_OUT._fields
+
+
+def _rows(rows: list[np.ndarray], n: int) -> np.ndarray:
+    """The components' rows of one kind stacked (n x row length; 0 x 0 for none)."""
+    return np.array(rows, dtype=float).reshape(n, -1) if n else np.zeros((0, 1))
 
 
 def plan(rig, comps: list, deferred: list) -> str | None:
@@ -226,7 +126,7 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
     ports = [p for c in comps for p in c.ports.values()]
     index = {id(p): i for i, p in enumerate(ports)}
     pt = np.array([[p.c, p.zc, p.e, p.f, p.void, 1.0 if p.connected else 0.0]
-                   for p in ports], dtype=float).reshape(len(ports), 6)
+                   for p in ports], dtype=float).reshape(len(ports), len(PORT))
     conn = np.array([[index[id(rig.port(c.a))], index[id(rig.port(c.b))], c.line.delay_steps]
                      for c in rig.connections], dtype=np.int64).reshape(-1, 3)
     n_max = max([c.line.delay_steps for c in rig.connections], default=1)
@@ -258,38 +158,34 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
         if not any(s.dst[0] == v.name and not s.samples for s in rig.signals):
             u_in[j] = v.inputs["command"]
 
-    pp = np.array([[index[id(p.port)], p.p.displacement, p.p.speed, p.p.volumetric_efficiency,
-                    p.p.relief_pressure, p.p.relief_gradient, p.p.tank_pressure,
-                    p.p.start_time, p.p.ramp_time, p.leak_conductance, p.fraction,
-                    p.vapour_pressure] for p in by["pump"]], dtype=float).reshape(-1, 12)
-    p_energy = np.array([p.energy_out for p in by["pump"]], dtype=float)
-    prec = np.zeros((len(by["pump"]), n_steps + 1, 4))
-    for j, p in enumerate(by["pump"]):
+    pumps, tanks = by["pump"], by["tank"]
+    pports = np.array([index[id(p.port)] for p in pumps], dtype=np.int64)
+    pp = _rows([p.param_row for p in pumps], len(pumps))
+    pst = _rows([p.state_row for p in pumps], len(pumps))
+    prec = np.zeros((len(pumps), n_steps + 1, len(PUMP_OUT)))
+    for j, p in enumerate(pumps):
         prec[j, 0] = [p.outputs[k] for k in PUMP_OUTPUTS]
-    vp = np.array([[index[id(v.P)], index[id(v.T)], index[id(v.A)], index[id(v.B)],
-                    v.p.flow_coefficient, v.tau, v.p.max_command, v.p.transition_pressure,
-                    v.p.leakage_conductance, v.overlap,
-                    round(v.dead_time / h) if v.dead_time > 0.0 else 0, v.vapour_pressure]
-                   for v in valves], dtype=float).reshape(-1, 12)
-    vs = np.array([[v.spool, math.exp(-h / v.tau)] for v in valves], dtype=float).reshape(-1, 2)
-    dead = np.zeros((len(valves), max([int(r[V_NDEAD]) for r in vp], default=0) + 1))
-    vrec = np.zeros((len(valves), n_steps + 1, 5))
+    for v in valves:
+        v.prepare(h)
+    vports = np.array([[index[id(v.P)], index[id(v.T)], index[id(v.A)], index[id(v.B)]]
+                       for v in valves], dtype=np.int64).reshape(-1, 4)
+    vp = _rows([v.param_row for v in valves], len(valves))
+    vst = _rows([v.state_row for v in valves], len(valves))
+    dead = np.zeros((len(valves), max([v.dead_ring.size for v in valves], default=1)))
+    for j, v in enumerate(valves):
+        dead[j, :v.dead_ring.size] = v.dead_ring
+    vrec = np.zeros((len(valves), n_steps + 1, len(VALVE_OUT)))
     for j, v in enumerate(valves):
         vrec[j, 0] = [v.outputs[k] for k in VALVE_OUTPUTS]
-        if v.dead_time > 0.0 and v._queue:
-            raise SimulationError(f"{v.name}: the compiled loop starts with an empty dead-time "
-                                  "queue")
-    tk = np.array([[index[id(t.port)], t.p.pressure] for t in by["tank"]],
-                  dtype=float).reshape(-1, 2)
-    tvol = np.array([t.volume_in for t in by["tank"]], dtype=float)
-    trec = np.zeros((len(by["tank"]), n_steps + 1, 1))
-    for j, t in enumerate(by["tank"]):
-        trec[j, 0, 0] = t.outputs["q"]
+    tports = np.array([index[id(t.port)] for t in tanks], dtype=np.int64)
+    tp = _rows([t.param_row for t in tanks], len(tanks))
+    tst = _rows([t.state_row for t in tanks], len(tanks))
+    trec = np.zeros((len(tanks), n_steps + 1, len(TANK_OUT)))
+    for j, t in enumerate(tanks):
+        trec[j, 0] = [t.outputs[k] for k in TANK_OUT._fields]
 
     cyls = by["cylinder"]
     nc = len(cyls)
-    cports = np.array([[index[id(c.A)], index[id(c.B)], index[id(c.rod)]] for c in cyls],
-                      dtype=np.int64).reshape(-1, 3)
     cst = np.array([c._state for c in cyls]).reshape(nc, K.N_STATE)
     cgeo = np.array([c._geom for c in cyls]).reshape(nc, K.N_GEOM)
     cterms = np.array([c.terms for c in cyls]).reshape(nc, K.N_TERMS)
@@ -301,10 +197,12 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
         cend[j, :c.coupling_end.size] = c.coupling_end
     cbound = np.array([c._bound for c in cyls]).reshape(nc, K.N_BOUND)
     cflows = np.array([c._flows for c in cyls]).reshape(nc, 2)
+    cports = np.array([[index[id(c.A)], index[id(c.B)], index[id(c.rod)]] for c in cyls],
+                      dtype=np.int64).reshape(-1, 3)
     n_samples = np.array([max(1, round(h * c.p.sample_rate)) for c in cyls], dtype=np.int64)
     n_sub = np.array([int(c.p.substeps) for c in cyls], dtype=np.int64)
     dt = np.array([h / (n_samples[j] * n_sub[j]) for j in range(nc)], dtype=float)
-    crec = np.zeros((nc, n_steps + 1, 8))
+    crec = np.zeros((nc, n_steps + 1, len(CYLINDER_OUT)))
     for j, c in enumerate(cyls):
         crec[j, 0] = [c.outputs[k] for k in CYLINDER_OUTPUTS]
     n_smax = int(max(n_samples, default=1))
@@ -323,16 +221,15 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
 
     # zero steps first: loads (or compiles) the loop outside the timing, so ``wall`` is the
     # simulation's own
-    _loop(0, 0, h, pt, conn, ring_a, ring_b, u_in, pp, p_energy, prec, vp, vs, dead, vrec, tk,
-          tvol, trec, cports, cst, cgeo, cterms, carea, cend, cbound, cflows, n_samples, n_sub,
-          dt, crec, csa, csb, port_rec)
+    args = (h, pt, conn, ring_a, ring_b, u_in, pports, pp, pst, prec, vports, vp, vst, dead,
+            vrec, tports, tp, tst, trec, cports, cst, cgeo, cterms, carea, cend, cbound,
+            cflows, n_samples, n_sub, dt, crec, csa, csb, port_rec)
+    _loop(0, 0, *args)
     t0 = time.perf_counter()
     chunk = max(1, n_steps // 20) if progress is not None else n_steps
     for k0 in range(0, n_steps, max(chunk, 1)):
         k1 = min(n_steps, k0 + chunk)
-        code = _loop(k0, k1, h, pt, conn, ring_a, ring_b, u_in, pp, p_energy, prec, vp, vs,
-                     dead, vrec, tk, tvol, trec, cports, cst, cgeo, cterms, carea, cend,
-                     cbound, cflows, n_samples, n_sub, dt, crec, csa, csb, port_rec)
+        code = _loop(k0, k1, *args)
         if code >= 0:
             j, k = divmod(int(code), 1 << 40)
             st = cst[j]
@@ -346,20 +243,17 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
     # write the end state back into the Python objects
     for p, row in zip(ports, pt, strict=True):
         p.c, p.zc, p.e, p.f, p.void = (float(x) for x in row[:5])
-    for j, p in enumerate(by["pump"]):
-        p.energy_out = float(p_energy[j])
+    for j, p in enumerate(pumps):
+        p.state_row[:] = pst[j]
         p.outputs.update(zip(PUMP_OUTPUTS, prec[j, -1].tolist(), strict=True))
     for j, v in enumerate(valves):
-        v.spool = float(vs[j, 0])
+        v.state_row[:] = vst[j]
+        v.dead_ring[:] = dead[j, :v.dead_ring.size]
         v.inputs["command"] = float(u_in[j, -1]) if n_steps else v.inputs["command"]
         v.outputs.update(zip(VALVE_OUTPUTS, vrec[j, -1].tolist(), strict=True))
-        n = int(vp[j, V_NDEAD])
-        if n:  # the queue as the Python valve would hold it: the last n commands, oldest first
-            v._queue.clear()
-            v._queue.extend(float(dead[j, (n_steps + i) % n]) for i in range(n))
-    for j, t in enumerate(by["tank"]):
-        t.volume_in = float(tvol[j])
-        t.outputs["q"] = float(trec[j, -1, 0])
+    for j, t in enumerate(tanks):
+        t.state_row[:] = tst[j]
+        t.outputs.update(zip(TANK_OUT._fields, trec[j, -1].tolist(), strict=True))
     samples: dict[str, np.ndarray] = {}
     for j, c in enumerate(cyls):
         c._state[:] = cst[j]
@@ -376,8 +270,8 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
     for c in by["command"]:
         for col, key in enumerate(c.outputs):
             signals[f"{c.name}.{key}"] = cmd_out[c.name][:, col]
-    for group, rec, keys in ((by["pump"], prec, PUMP_OUTPUTS), (valves, vrec, VALVE_OUTPUTS),
-                             (by["tank"], trec, ("q",)), (cyls, crec, CYLINDER_OUTPUTS)):
+    for group, rec, keys in ((pumps, prec, PUMP_OUTPUTS), (valves, vrec, VALVE_OUTPUTS),
+                             (tanks, trec, TANK_OUT._fields), (cyls, crec, CYLINDER_OUTPUTS)):
         for j, c in enumerate(group):
             for col, key in enumerate(keys):
                 signals[f"{c.name}.{key}"] = rec[j, :, col]
