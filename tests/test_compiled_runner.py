@@ -121,3 +121,34 @@ def test_command_block_equals_its_steps(profile):
     block = b.steps(n, h)
     assert block.tolist() == one
     assert b.outputs == a.outputs
+
+
+TELESCOPIC = CONFIG_DIR / "telescopic_rig.yaml"
+
+
+def test_the_telescopic_rig_runs_compiled_with_the_python_numbers_and_end_state():
+    cfg = load_config(TELESCOPIC, ["duration=12.5"])  # lift, hold, the start of the lowering
+    a, b = run(cfg, engine="python"), run(cfg)
+    _same(a, b)
+    tele_a, tele_b = a.rig.components["tele"], b.rig.components["tele"]
+    np.testing.assert_array_equal(tele_b.stages.x, tele_a.stages.x)
+    np.testing.assert_allclose(tele_b.state_row, tele_a.state_row, rtol=1e-12, atol=1e-15)
+    assert tele_b.outputs == pytest.approx(tele_a.outputs, rel=1e-12, abs=1e-12)
+
+
+@pytest.mark.parametrize("effect", sorted(n for n, c in registry.available().items()
+                                          if c.target == "cylinder"))
+def test_every_cylinder_effect_on_the_telescopic_compiled_equals_python(effect):
+    cfg = load_config(TELESCOPIC, [
+        "duration=0.5", "components.pump.start_time=0.0",
+        "components.command.times=[0.0, 0.0, 0.3, 0.35]",
+        "components.tele.initial_extension=0.37"]).with_effect(effect, True,
+                                                               **STRONGER.get(effect, {}))
+    try:
+        a = run(cfg, engine="python")
+    except ConfigError as exc:  # refused (telescopic_coupling): by both engines alike
+        assert effect in str(exc)
+        with pytest.raises(ConfigError, match=effect):
+            run(cfg)
+        return
+    _same(a, run(cfg))

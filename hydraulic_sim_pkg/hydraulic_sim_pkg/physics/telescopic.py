@@ -33,14 +33,80 @@ import numpy as np
 from ..errors import ConfigError
 from ..units import P_ATM, G
 from . import kernels as K
-from .component import Component
+from .component import PORT, Component
+from .jit import JIT, kernel
+from .layout import layout, pack, param_layout
 from .params import ParamSet, nonneg, param, positive
 
 _EPS = 1e-12
 
 
+def _extending_stage(x: np.ndarray, strokes: np.ndarray) -> int:
+    """Index of the stage that moves next when extending (largest not yet out), or -1."""
+    for i in range(x.size):
+        if x[i] < strokes[i] - _EPS:
+            return i
+    return -1
+
+
+def _retracting_stage(x: np.ndarray) -> int:
+    """Index of the stage that moves next when pushed in (smallest not yet in), or -1."""
+    for i in range(x.size - 1, -1, -1):
+        if x[i] > _EPS:
+            return i
+    return -1
+
+
+def _extend_by(x: np.ndarray, strokes: np.ndarray, dx: float) -> float:
+    """Move the stages by ``dx`` (negative: push in) in their order; returns what moved."""
+    moved = 0.0
+    while abs(dx) > _EPS:
+        i = _extending_stage(x, strokes) if dx > 0 else _retracting_stage(x)
+        if i < 0:
+            break
+        room = strokes[i] - x[i] if dx > 0 else -x[i]
+        step = min(dx, room) if dx > 0 else max(dx, room)
+        x[i] += step
+        moved += step
+        dx -= step
+    return moved
+
+
+def _active_area(x: np.ndarray, areas: np.ndarray, strokes: np.ndarray,
+                 direction: float) -> float:
+    """Area of the stage that moves in ``direction`` (at an end, the last one that did)."""
+    i = _extending_stage(x, strokes) if direction >= 0.0 else _retracting_stage(x)
+    if i < 0:
+        i = x.size - 1 if direction >= 0.0 else 0
+    return areas[i]
+
+
+def _total(x: np.ndarray) -> float:
+    total = 0.0
+    for i in range(x.size):
+        total += x[i]
+    return total
+
+
+def _volume(x: np.ndarray, areas: np.ndarray) -> float:
+    vol = 0.0
+    for i in range(x.size):
+        vol += areas[i] * x[i]
+    return vol
+
+
+if JIT:
+    _extending_stage = kernel(_extending_stage)
+    _retracting_stage = kernel(_retracting_stage)
+    _extend_by = kernel(_extend_by)
+    _active_area = kernel(_active_area)
+    _total = kernel(_total)
+    _volume = kernel(_volume)
+
+
 class StagePack:
-    """Stage extensions and the order rule. Stages are kept largest area first."""
+    """Stage extensions and the order rule. Stages are kept largest area first; the rule is
+    the compiled functions above, which :func:`telescopic_step` calls too."""
 
     def __init__(self, areas: tuple[float, ...], strokes: tuple[float, ...],
                  extension: float = 0.0) -> None:
@@ -50,49 +116,34 @@ class StagePack:
         if any(a <= 0 for a in areas) or any(s <= 0 for s in strokes):
             raise ConfigError("stage areas and strokes must be > 0", key="stage_areas")
         order = sorted(range(len(areas)), key=lambda i: -areas[i])
-        self.areas = [areas[i] for i in order]
-        self.strokes = [strokes[i] for i in order]
-        self.x = [0.0] * len(areas)
+        self.areas = [float(areas[i]) for i in order]
+        self.strokes = [float(strokes[i]) for i in order]
+        self.area_row = np.array(self.areas)  # the same, as the kernels take them
+        self.stroke_row = np.array(self.strokes)
+        self.x = np.zeros(len(areas))
         self.extend_by(extension)
 
     @property
     def total(self) -> float:
-        return sum(self.x)
+        return float(_total(self.x))
 
     @property
     def stroke(self) -> float:
-        return sum(self.strokes)
+        return float(sum(self.strokes))
 
     def extending_stage(self) -> int | None:
-        """Index of the stage that moves next when extending (largest not yet out)."""
-        for i, (x, s) in enumerate(zip(self.x, self.strokes, strict=True)):
-            if x < s - _EPS:
-                return i
-        return None
+        i = int(_extending_stage(self.x, self.stroke_row))
+        return None if i < 0 else i
 
     def retracting_stage(self) -> int | None:
-        """Index of the stage that moves next when pushed in (smallest not yet in)."""
-        for i in range(len(self.x) - 1, -1, -1):
-            if self.x[i] > _EPS:
-                return i
-        return None
+        i = int(_retracting_stage(self.x))
+        return None if i < 0 else i
 
     def extend_by(self, dx: float) -> float:
-        """Move the stages by ``dx`` (negative: push in) in their order; returns what moved."""
-        moved = 0.0
-        while abs(dx) > _EPS:
-            i = self.extending_stage() if dx > 0 else self.retracting_stage()
-            if i is None:
-                break
-            room = self.strokes[i] - self.x[i] if dx > 0 else -self.x[i]
-            step = min(dx, room) if dx > 0 else max(dx, room)
-            self.x[i] += step
-            moved += step
-            dx -= step
-        return moved
+        return float(_extend_by(self.x, self.stroke_row, float(dx)))
 
     def volume(self) -> float:
-        return sum(a * x for a, x in zip(self.areas, self.x, strict=True))
+        return float(_volume(self.x, self.area_row))
 
 
 @dataclass(frozen=True)
@@ -119,6 +170,83 @@ _TERMS_READ = frozenset((
 _TERM_NAMES = {v: k for k, v in vars(K).items() if k.startswith("T_") and isinstance(v, int)}
 
 
+TELE = param_layout("TelescopicRow", TelescopicParams, ("bulk_modulus", "vapour_pressure"))
+TELE_STATE = layout("TelescopicState", ("v", "p_a", "z", "dz", "volume_in_a"))
+TELE_OUT = layout("TelescopicOut", ("x", "v", "p_a", "q_a", "active_area", "volume_in_a"))
+
+
+def telescopic_step(pt: np.ndarray, ia: int, ir: int, prm: np.ndarray, st: np.ndarray,
+                    xs: np.ndarray, areas: np.ndarray, strokes: np.ndarray, tm: np.ndarray,
+                    tc_area: np.ndarray, tc_end: np.ndarray, n: int, out_pa: np.ndarray,
+                    out: np.ndarray, h: float) -> None:
+    """One exchange step of the telescopic cylinder (the module docstring's equations) on
+    port rows ``ia`` (chamber) and ``ir`` (rod), in ``n`` samples; stage extensions ``xs``
+    (largest area first), ``st`` in ``TELE_STATE``, ``out`` gets ``TELE_OUT``."""
+    dt = h / n
+    m = prm[TELE.mass]
+    p_amb = prm[TELE.ambient_pressure]
+    f_g = -m * G * math.sin(math.radians(prm[TELE.angle]))
+    c, z, connected = pt[ia, PORT.c], pt[ia, PORT.zc], pt[ia, PORT.connected] > 0.0
+    rod_on = pt[ir, PORT.connected] > 0.0
+    rod_c = pt[ir, PORT.c] if rod_on else 0.0
+    rod_z = pt[ir, PORT.zc] if rod_on else 0.0
+    v, pa = st[TELE_STATE.v], st[TELE_STATE.p_a]
+    bz, bdz = st[TELE_STATE.z], st[TELE_STATE.dz]  # LuGre bristles
+    be, p_vap = prm[TELE.bulk_modulus], prm[TELE.vapour_pressure]
+    lugre = tm[K.T_LG_ON] > 0.0
+    air = tm[K.T_AIR_X0] > 0.0
+    q = 0.0
+    area = _active_area(xs, areas, strokes, v)
+    for i in range(n):
+        x = _total(xs)
+        # which stage moves: by the sign of the motion, or at rest by the net force
+        if v > 0.0:
+            area = _active_area(xs, areas, strokes, 1.0)
+        elif v < 0.0:
+            area = _active_area(xs, areas, strokes, -1.0)
+        else:
+            a_ext = _active_area(xs, areas, strokes, 1.0)
+            a_ret = _active_area(xs, areas, strokes, -1.0)
+            area = a_ext if (pa - p_amb) * a_ext + f_g - rod_c > 0.0 else a_ret
+        f_drive = (pa - p_amb) * area + f_g - rod_c
+        f_eff = K.effect_force(tm, tc_area, tc_end, x, v, pa, p_amb, bz, bdz, 0.0)
+        limit = K.static_limit(tm, pa, p_amb)
+        if limit > 0.0 and abs(v) < prm[TELE.stick_velocity] and abs(f_drive) <= limit:
+            v = 0.0
+        else:
+            v = (v + dt / m * (f_drive + f_eff)) / (1.0 + dt * rod_z / m)
+        moved = _extend_by(xs, strokes, v * dt)
+        if abs(moved - v * dt) > 1e-15:  # reached an end of the whole stroke
+            v = 0.0
+        if lugre:
+            bz_new = K.lugre_z(tm, bz, v, dt)
+            bdz = (bz_new - bz) / dt
+            bz = bz_new
+        leak = (tm[K.T_LEAK_I] + tm[K.T_LEAK_A]) * max(pa - p_amb, 0.0)
+        vol = prm[TELE.dead_volume] + _volume(xs, areas)
+        k = dt * (K.bulk_modulus(tm, pa, be) if air else be) / vol
+        if connected:
+            pa_new = (pa + k * (c / z - moved * area / dt - leak)) / (1.0 + k / z)
+            q = (c - pa_new) / z
+        else:
+            pa_new = pa + k * (-moved * area / dt - leak)
+        pa = max(pa_new, p_vap)
+        st[TELE_STATE.volume_in_a] += q * dt
+        out_pa[i] = pa
+    st[TELE_STATE.v], st[TELE_STATE.p_a] = v, pa
+    st[TELE_STATE.z], st[TELE_STATE.dz] = bz, bdz
+    pt[ia, PORT.f], pt[ia, PORT.e] = q, pa
+    pt[ir, PORT.f] = -v
+    pt[ir, PORT.e] = rod_c + rod_z * v
+    out[TELE_OUT.x], out[TELE_OUT.v], out[TELE_OUT.p_a], out[TELE_OUT.q_a] = _total(xs), v, pa, q
+    out[TELE_OUT.active_area] = area
+    out[TELE_OUT.volume_in_a] = st[TELE_STATE.volume_in_a]
+
+
+if JIT:
+    telescopic_step = kernel(telescopic_step)
+
+
 class TelescopicCylinder(Component):
     kind = "telescopic"
     Params = TelescopicParams
@@ -129,16 +257,14 @@ class TelescopicCylinder(Component):
         self.p = params
         self.stages = StagePack(params.stage_areas, params.stage_strokes,
                                 params.initial_extension)
-        self.be = bulk_modulus
-        self.p_vap = vapour_pressure
         self.A = self.add_port("A", "hydraulic", "the common chamber")
         self.rod = self.add_port("rod", "mechanical", "top of the smallest stage")
-        self.v = 0.0
-        self.z = 0.0  # LuGre bristle deflection [m] and its rate [m/s]
-        self.dz = 0.0
-        self.pa = params.initial_pressure
+        self.param_row = pack(TELE, params, bulk_modulus=bulk_modulus,
+                              vapour_pressure=vapour_pressure)
+        self.state_row = pack(TELE_STATE, v=0.0, p_a=params.initial_pressure, z=0.0, dz=0.0,
+                              volume_in_a=0.0)
+        self._out = np.zeros(len(TELE_OUT))
         self.sample_rate["p_a"] = params.sample_rate
-        self.volume_in_a = 0.0
         self.terms = K.new_terms(params.ambient_pressure, self.stages.stroke)
         self.coupling_area = np.zeros(0)
         self.coupling_end = np.zeros(0)
@@ -146,6 +272,10 @@ class TelescopicCylinder(Component):
     @classmethod
     def build(cls, name: str, params: TelescopicParams, fluid) -> TelescopicCylinder:
         return cls(name, params, fluid.bulk_modulus, fluid.vapour_pressure)
+
+    v = property(lambda self: float(self.state_row[TELE_STATE.v]))
+    pa = property(lambda self: float(self.state_row[TELE_STATE.p_a]))
+    volume_in_a = property(lambda self: float(self.state_row[TELE_STATE.volume_in_a]))
 
     def initialize(self, t0: float) -> None:
         self.terms = K.new_terms(self.p.ambient_pressure, self.stages.stroke)
@@ -163,79 +293,26 @@ class TelescopicCylinder(Component):
                                   f"{self.name}: it acts through kernel terms a single-acting "
                                   f"telescopic cylinder does not have ({', '.join(unused)})",
                                   key=f"effects.{eff.name}")
-        self.z = self.dz = 0.0
+        self.state_row[TELE_STATE.z] = self.state_row[TELE_STATE.dz] = 0.0
         self.A.e = self.pa
-        self._publish(np.empty(0), self._active_area(0.0))
-
-    def _active_area(self, direction: float) -> float:
         st = self.stages
-        i = st.extending_stage() if direction >= 0.0 else st.retracting_stage()
-        if i is None:
-            i = len(st.areas) - 1 if direction >= 0.0 else 0
-        return st.areas[i]
-
-    def _publish(self, pa_s: np.ndarray, area: float) -> None:
         o = self.outputs
-        o["x"], o["v"], o["p_a"], o["q_a"] = self.stages.total, self.v, self.pa, self.A.f
-        o["active_area"] = area
+        o["x"], o["v"], o["p_a"], o["q_a"] = st.total, self.v, self.pa, self.A.f
+        o["active_area"] = float(_active_area(st.x, st.area_row, st.stroke_row, 0.0))
         o["volume_in_a"] = self.volume_in_a
-        self.samples["p_a"] = pa_s
+        self.samples["p_a"] = np.empty(0)
+
+    def samples_per_step(self, h: float) -> int:
+        return max(1, round(h * self.p.sample_rate))
 
     def step(self, t: float, h: float) -> None:
-        prm = self.p
-        n = max(1, round(h * prm.sample_rate))
-        dt = h / n
-        m = prm.mass
-        p_amb = prm.ambient_pressure
-        f_g = -m * G * math.sin(math.radians(prm.angle))
-        c, z, connected = self.A.c, self.A.zc, self.A.connected
-        rod_c, rod_z = (self.rod.c, self.rod.zc) if self.rod.connected else (0.0, 0.0)
+        n = self.samples_per_step(h)
+        out_pa = np.empty(n)
         st = self.stages
-        pa, v, bz, bdz = self.pa, self.v, self.z, self.dz  # bz, bdz: LuGre bristles
-        tm = self.terms
-        lugre = tm[K.T_LG_ON] > 0.0
-        air = tm[K.T_AIR_X0] > 0.0
-        q = 0.0
-        out = np.empty(n)
-        area = self._active_area(v)
-        for i in range(n):
-            x = st.total
-            # which stage moves: by the sign of the motion, or at rest by the net force
-            if v > 0.0:
-                area = self._active_area(1.0)
-            elif v < 0.0:
-                area = self._active_area(-1.0)
-            else:
-                a_ext, a_ret = self._active_area(1.0), self._active_area(-1.0)
-                area = a_ext if (pa - p_amb) * a_ext + f_g - rod_c > 0.0 else a_ret
-            f_drive = (pa - p_amb) * area + f_g - rod_c
-            f_eff = K.effect_force(tm, self.coupling_area, self.coupling_end, x, v, pa, p_amb,
-                                   bz, bdz, 0.0)
-            limit = K.static_limit(tm, pa, p_amb)
-            if limit > 0.0 and abs(v) < prm.stick_velocity and abs(f_drive) <= limit:
-                v = 0.0
-            else:
-                v = (v + dt / m * (f_drive + f_eff)) / (1.0 + dt * rod_z / m)
-            moved = st.extend_by(v * dt)
-            if abs(moved - v * dt) > 1e-15:  # reached an end of the whole stroke
-                v = 0.0
-            if lugre:
-                bz_new = K.lugre_z(tm, bz, v, dt)
-                bdz = (bz_new - bz) / dt
-                bz = bz_new
-            leak = (tm[K.T_LEAK_I] + tm[K.T_LEAK_A]) * max(pa - p_amb, 0.0)
-            vol = prm.dead_volume + st.volume()
-            k = dt * (K.bulk_modulus(tm, pa, self.be) if air else self.be) / vol
-            if connected:
-                pa_new = (pa + k * (c / z - moved * area / dt - leak)) / (1.0 + k / z)
-                q = (c - pa_new) / z
-            else:
-                pa_new = pa + k * (-moved * area / dt - leak)
-            pa = max(pa_new, self.p_vap)
-            self.volume_in_a += q * dt
-            out[i] = pa
-        self.pa, self.v, self.z, self.dz = pa, v, bz, bdz
-        self.A.f, self.A.e = q, pa
-        self.rod.f = -v
-        self.rod.e = rod_c + rod_z * v
-        self._publish(out, area)
+        pt = self.ports_in()
+        telescopic_step(pt, 0, 1, self.param_row, self.state_row, st.x, st.area_row, st.stroke_row,
+                        self.terms, self.coupling_area, self.coupling_end, n, out_pa,
+                        self._out, h)
+        self.ports_out()
+        self.outputs.update(zip(TELE_OUT._fields, self._out.tolist(), strict=True))
+        self.samples["p_a"] = out_pa

@@ -32,6 +32,7 @@ from ..physics.component import PORT
 from ..physics.cylinder import CYLINDER_OUT, cylinder_step
 from ..physics.pump import PUMP_OUT, pump_step
 from ..physics.tank import TANK_OUT, tank_step
+from ..physics.telescopic import TELE_OUT, telescopic_step
 from ..physics.valve import VALVE_OUT, valve_step
 
 # port table columns (the components' layout, ``physics.component.PORT``)
@@ -40,7 +41,8 @@ P_C, P_ZC, P_E, P_F, P_VOID, P_CONN = PORT
 
 def _loop(k0, k1, h, pt, conn, ring_a, ring_b, u_in, pports, pp, pst, prec, vports, vp, vst,
           dead, vrec, tports, tp, tst, trec, cports, cst, cgeo, cterms, carea, cend, cbound,
-          cflows, n_samples, n_sub, dt, crec, csa, csb, port_rec):
+          cflows, n_samples, n_sub, dt, crec, csa, csb, lports, lp, lst, lxs, lareas, lstrokes,
+          lstages, lterms, lnone, l_samples, lrec, lsa, port_rec):
     """Steps ``k0 .. k1-1``: each component's own kernel on the network's port table.
     Returns -1, or the index of the cylinder whose state left the finite range."""
     n_conn = conn.shape[0]
@@ -65,6 +67,11 @@ def _loop(k0, k1, h, pt, conn, ring_a, ring_b, u_in, pports, pp, pst, prec, vpor
                                  csa[j, k * ns:(k + 1) * ns], csb[j, k * ns:(k + 1) * ns],
                                  cflows[j], crec[j, k + 1]):
                 return j * (1 << 40) + k
+        for j in range(lp.shape[0]):
+            ns, n_st = l_samples[j], lstages[j]
+            telescopic_step(pt, lports[j, 0], lports[j, 1], lp[j], lst[j], lxs[j, :n_st],
+                            lareas[j, :n_st], lstrokes[j, :n_st], lterms[j], lnone, lnone, ns,
+                            lsa[j, k * ns:(k + 1) * ns], lrec[j, k + 1], h)
         for m in range(n_conn):
             n = conn[m, 2]
             ia, ib = conn[m, 0], conn[m, 1]
@@ -97,7 +104,7 @@ def plan(rig, comps: list, deferred: list) -> str | None:
     if not K.JIT:
         return "numba is off (HYDRIG_JIT=0)"
     for c in comps:
-        if c.kind not in ("command", "pump", "valve", "tank", "cylinder"):
+        if c.kind not in ("command", "pump", "valve", "tank", "cylinder", "telescopic"):
             return f"{c.name} is a {c.kind} component, which the compiled loop does not cover"
         if c.kind == "pump" and c.p.variable_displacement:
             return f"{c.name} has variable displacement"
@@ -137,7 +144,7 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
         ring_a[m, :] = pb.wave_out()
         ring_b[m, :] = pa.wave_out()
     by = {kind: [c for c in comps if c.kind == kind] for kind in
-          ("command", "pump", "valve", "tank", "cylinder")}
+          ("command", "pump", "valve", "tank", "cylinder", "telescopic")}
 
     # command: no inputs, so its outputs for every step come first, from the Python object
     cmd_out: dict[str, np.ndarray] = {}
@@ -209,6 +216,26 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
     csa = np.zeros((nc, n_steps * n_smax))
     csb = np.zeros((nc, n_steps * n_smax))
 
+    teles = by["telescopic"]
+    nl = len(teles)
+    lports = np.array([[index[id(c.A)], index[id(c.rod)]] for c in teles],
+                      dtype=np.int64).reshape(-1, 2)
+    lp = _rows([c.param_row for c in teles], nl)
+    lst = _rows([c.state_row for c in teles], nl)
+    lstages = np.array([c.stages.x.size for c in teles], dtype=np.int64)
+    n_lst = int(max(lstages, default=1))
+    lxs, lareas, lstrokes = (np.zeros((nl, n_lst)) for _ in range(3))
+    for j, c in enumerate(teles):
+        n = c.stages.x.size
+        lxs[j, :n], lareas[j, :n], lstrokes[j, :n] = (c.stages.x, c.stages.area_row,
+                                                       c.stages.stroke_row)
+    lterms = np.array([c.terms for c in teles]).reshape(nl, K.N_TERMS)
+    l_samples = np.array([c.samples_per_step(h) for c in teles], dtype=np.int64)
+    lrec = np.zeros((nl, n_steps + 1, len(TELE_OUT)))
+    for j, c in enumerate(teles):
+        lrec[j, 0] = [c.outputs[k] for k in TELE_OUT._fields]
+    lsa = np.zeros((nl, n_steps * int(max(l_samples, default=1))))
+
     end_of = {int(conn[m, side]): (m, side) for m in range(len(rig.connections))
               for side in (0, 1)}
     # the loop records line end (m, side) in columns 2*(2m + side) (e) and +1 (f)
@@ -223,7 +250,8 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
     # simulation's own
     args = (h, pt, conn, ring_a, ring_b, u_in, pports, pp, pst, prec, vports, vp, vst, dead,
             vrec, tports, tp, tst, trec, cports, cst, cgeo, cterms, carea, cend, cbound,
-            cflows, n_samples, n_sub, dt, crec, csa, csb, port_rec)
+            cflows, n_samples, n_sub, dt, crec, csa, csb, lports, lp, lst, lxs, lareas,
+            lstrokes, lstages, lterms, np.zeros(0), l_samples, lrec, lsa, port_rec)
     _loop(0, 0, *args)
     t0 = time.perf_counter()
     chunk = max(1, n_steps // 20) if progress is not None else n_steps
@@ -266,12 +294,21 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
         c.samples["p_a"] = samples[f"{c.name}.p_a"][-n:] if n_steps else np.empty(0)
         c.samples["p_b"] = samples[f"{c.name}.p_b"][-n:] if n_steps else np.empty(0)
 
+    for j, c in enumerate(teles):
+        c.state_row[:] = lst[j]
+        c.stages.x[:] = lxs[j, :c.stages.x.size]
+        c.outputs.update(zip(TELE_OUT._fields, lrec[j, -1].tolist(), strict=True))
+        n = int(l_samples[j])
+        samples[f"{c.name}.p_a"] = lsa[j, :n_steps * n].copy()
+        c.samples["p_a"] = samples[f"{c.name}.p_a"][-n:] if n_steps else np.empty(0)
+
     signals: dict[str, np.ndarray] = {}
     for c in by["command"]:
         for col, key in enumerate(c.outputs):
             signals[f"{c.name}.{key}"] = cmd_out[c.name][:, col]
     for group, rec, keys in ((pumps, prec, PUMP_OUTPUTS), (valves, vrec, VALVE_OUTPUTS),
-                             (tanks, trec, TANK_OUT._fields), (cyls, crec, CYLINDER_OUTPUTS)):
+                             (tanks, trec, TANK_OUT._fields), (cyls, crec, CYLINDER_OUTPUTS),
+                             (teles, lrec, TELE_OUT._fields)):
         for j, c in enumerate(group):
             for col, key in enumerate(keys):
                 signals[f"{c.name}.{key}"] = rec[j, :, col]
