@@ -94,12 +94,22 @@ def test_thesis_rig_with_cavitation_and_relief_and_the_end_state():
 
 
 def test_a_rig_it_does_not_cover_runs_in_python_and_says_why():
-    cfg = load_config(CONFIG_DIR / "thesis_impact.yaml", ["duration=0.2"])
+    cfg = load_config(CONFIG_DIR / "thesis_rig.yaml", [
+        "duration=0.2", "components.pump.variable_displacement=true"])
     res = run(cfg)
     assert res.info["engine"] == "python"
-    assert "impact" in res.info["python_because"]
+    assert "variable displacement" in res.info["python_because"]
     with pytest.raises(ConfigError, match="does not cover"):
         run(cfg, engine="compiled")
+
+
+def test_the_impact_rig_runs_compiled_with_the_python_numbers_and_end_state():
+    cfg = load_config(CONFIG_DIR / "thesis_impact.yaml", ["duration=1.6"])  # the drop at 1 s
+    a, b = run(cfg, engine="python"), run(cfg)
+    _same(a, b)
+    imp_a, imp_b = a.rig.components["impact"], b.rig.components["impact"]
+    assert imp_b.contacts == imp_a.contacts >= 1
+    np.testing.assert_allclose(imp_b.state_row, imp_a.state_row, rtol=1e-12, atol=1e-15)
 
 
 @pytest.mark.parametrize("profile", ["sequence", "step", "pwm", "ramp"])

@@ -8,6 +8,7 @@ import json
 import pytest
 from conftest import CONFIG_DIR
 from hydraulic_sim_pkg.cli import main
+from hydraulic_sim_pkg.sim.config import load_config
 
 CONFIGS = sorted(c for c in CONFIG_DIR.glob("*.yaml") if not c.stem.endswith("_map"))
 
@@ -38,8 +39,10 @@ def test_forcing_python_says_why(capsys, monkeypatch):
 @pytest.mark.parametrize("config", CONFIGS, ids=[c.stem for c in CONFIGS])
 def test_every_config_reports_its_engine(capsys, config):
     m = _simulate(capsys, str(config), "--duration", "0.2")
-    assert m["engine"] in ("compiled", "python")
-    if m["engine"] == "python":
+    if load_config(config).model == "network":  # impact, telescopic, every seed's rig
+        assert m["engine"] == "compiled", m.get("python_because")
+    else:  # the servo lever: a linear ODE, solved with scipy
+        assert m["engine"] == "python"
         assert isinstance(m["python_because"], str) and m["python_because"]
     assert m["process_time_s"] > 0.0
 

@@ -24,6 +24,9 @@ exchange; on approach, steps that land it within half the remaining gap; velocit
 potential, work done by the contact on the plate, energy dissipated in the contact and
 elastic energy stored in it; their sum stays equal to the sphere's initial energy
 (``energy_balance_error``).
+
+The equations are :func:`impact_step`, compiled, called by :meth:`ImpactLoad.step` and by
+the in-process compiled loop alike.
 """
 
 from __future__ import annotations
@@ -31,9 +34,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..errors import ConfigError
 from ..units import G
-from .component import Component
+from .component import PORT, Component
+from .jit import JIT, kernel
+from .layout import layout, pack, param_layout
 from .params import ParamSet, nonneg, param, positive
 
 
@@ -58,6 +65,135 @@ class ImpactParams(ParamSet):
     plate_initial_position: float = param(0.0, "m", "plate height at t = 0")
 
 
+IMPACT = param_layout("ImpactRow", ImpactParams, ("linear", "k_hertz"))
+IMPACT_STATE = layout("ImpactState", (
+    "zp", "vp", "zs", "vs", "released", "v_in", "in_contact", "contacts", "work_on_plate",
+    "dissipated", "elastic", "initial_energy", "energy_balance_error", "peak_force"))
+IMPACT_OUT = layout("ImpactOut", ("plate_z", "plate_v", "sphere_z", "sphere_v",
+                                  "contact_force", "energy_error"))
+
+
+def sphere_energy(prm: np.ndarray, st: np.ndarray) -> float:
+    """Kinetic plus potential energy of the sphere (potential from z = 0) [J]."""
+    ms = prm[IMPACT.sphere_mass]
+    return 0.5 * ms * st[IMPACT_STATE.vs] ** 2 + ms * G * st[IMPACT_STATE.zs]
+
+
+def _contact_force(prm: np.ndarray, st: np.ndarray, d: float, dd: float
+                   ) -> tuple[float, float]:
+    """(total contact force, its elastic part) for penetration d and its rate dd."""
+    if d <= 0.0:
+        return 0.0, 0.0
+    if prm[IMPACT.linear] > 0.0:
+        fe = prm[IMPACT.linear_stiffness] * d
+        return max(fe + prm[IMPACT.linear_damping] * dd, 0.0), fe
+    fe = prm[IMPACT.k_hertz] * d ** 1.5
+    v_in = max(st[IMPACT_STATE.v_in], 1e-3)
+    lam = 3.0 * (1.0 - prm[IMPACT.restitution] ** 2) / (4.0 * v_in)
+    return max(fe * (1.0 + lam * dd), 0.0), fe
+
+
+def _omega(prm: np.ndarray, st: np.ndarray, d: float, m_eff: float) -> float:
+    """Angular frequency of the contact linearised at penetration ``d`` [rad/s], with the
+    damping's rate limit folded in (an explicit damper needs dt < 2 m/C)."""
+    if prm[IMPACT.linear] > 0.0:
+        k, c = prm[IMPACT.linear_stiffness], prm[IMPACT.linear_damping]
+    else:
+        d = max(d, 1e-7)
+        k_h = prm[IMPACT.k_hertz]
+        k = 1.5 * k_h * math.sqrt(d)
+        c = k_h * d ** 1.5 * 3.0 * (1.0 - prm[IMPACT.restitution] ** 2) / (
+            4.0 * max(st[IMPACT_STATE.v_in], 1e-3))
+    return max(math.sqrt(k / m_eff), 0.1 * c / m_eff)
+
+
+def impact_step(pt: np.ndarray, ir: int, prm: np.ndarray, st: np.ndarray, out: np.ndarray,
+                t: float, h: float) -> None:
+    """One exchange step of the sphere and plate on port row ``ir`` (the rod), with the
+    adaptive sub-steps of the module docstring; ``st`` in ``IMPACT_STATE``, ``out`` gets
+    ``IMPACT_OUT``."""
+    S = IMPACT_STATE
+    ms, mp, r = prm[IMPACT.sphere_mass], prm[IMPACT.plate_mass], prm[IMPACT.sphere_radius]
+    free_step, contact_step = prm[IMPACT.free_step], prm[IMPACT.contact_step]
+    drop = prm[IMPACT.drop_height]
+    if pt[ir, PORT.connected] > 0.0:
+        c, z = pt[ir, PORT.c], pt[ir, PORT.zc]
+    else:
+        c, z = mp * G, 0.0
+    tau = 0.0
+    f_c = 0.0
+    f_max = 0.0
+    m_eff = ms * mp / (ms + mp)
+    while tau < h - 1e-15:
+        if st[S.released] <= 0.0 and t + tau >= prm[IMPACT.release_time]:
+            st[S.released] = 1.0
+        released = st[S.released] > 0.0
+        gap = (st[S.zs] - r) - st[S.zp]
+        closing = st[S.vp] - st[S.vs]  # > 0 when approaching
+        dt = min(free_step, h - tau)
+        if released:
+            if gap <= 0.0:  # in contact: resolve the contact's own period
+                dt = min(dt, max(contact_step, 0.05 / _omega(prm, st, -gap, m_eff)))
+            elif closing > 0.0 and gap < closing * free_step * 2.0 + 1e-6:
+                # about to touch: land within a small fraction of the step
+                dt = min(dt, max(contact_step, 0.5 * gap / closing))
+        d = -gap
+        if d > 0.0 and st[S.in_contact] <= 0.0:
+            st[S.in_contact] = 1.0
+            st[S.contacts] += 1.0
+            st[S.v_in] = max(closing, 1e-3)
+        elif d <= 0.0:
+            st[S.in_contact] = 0.0
+        f_c, f_el = _contact_force(prm, st, d, closing)
+        # velocities: rod impedance implicit; sphere held until release
+        vp, vs = st[S.vp], st[S.vs]
+        vp_new = (vp + dt / mp * (c - mp * G - f_c)) / (1.0 + dt * z / mp)
+        if released:
+            vs_new = vs + dt / ms * (f_c - ms * G)
+        else:
+            vs_new = vp_new if d > 0.0 else 0.0
+        # ledger: power of the contact force on each body, midpoint velocities
+        vp_mid, vs_mid = 0.5 * (vp + vp_new), 0.5 * (vs + vs_new)
+        st[S.work_on_plate] += -f_c * vp_mid * dt  # the plate receives -F_c
+        elastic_power = f_el * (vp_mid - vs_mid)
+        st[S.dissipated] += (f_c - f_el) * (vp_mid - vs_mid) * dt
+        st[S.elastic] += elastic_power * dt
+        st[S.vp], st[S.vs] = vp_new, vs_new
+        st[S.zp] += vp_new * dt
+        if released:
+            st[S.zs] += vs_new * dt
+        else:
+            st[S.zs] = st[S.zp] + r + drop
+            st[S.initial_energy] = sphere_energy(prm, st)
+            st[S.work_on_plate] = st[S.dissipated] = st[S.elastic] = 0.0
+        f_max = max(f_max, f_c)
+        tau += dt
+    st[S.peak_force] = max(st[S.peak_force], f_max)
+    if st[S.released] > 0.0:
+        total = sphere_energy(prm, st) + st[S.work_on_plate] + st[S.dissipated] + \
+            st[S.elastic]
+        scale = max(st[S.initial_energy] - ms * G * (st[S.zp] + r), 1.0)
+        st[S.energy_balance_error] = (total - st[S.initial_energy]) / scale
+    pt[ir, PORT.f] = st[S.vp]
+    pt[ir, PORT.e] = c - z * st[S.vp]
+    out[IMPACT_OUT.plate_z], out[IMPACT_OUT.plate_v] = st[S.zp], st[S.vp]
+    out[IMPACT_OUT.sphere_z], out[IMPACT_OUT.sphere_v] = st[S.zs], st[S.vs]
+    out[IMPACT_OUT.contact_force] = f_c
+    out[IMPACT_OUT.energy_error] = st[S.energy_balance_error]
+
+
+if JIT:
+    sphere_energy = kernel(sphere_energy)
+    _contact_force = kernel(_contact_force)
+    _omega = kernel(_omega)
+    impact_step = kernel(impact_step)
+
+
+def _state_property(name: str, kind: type = float) -> property:
+    i = getattr(IMPACT_STATE, name)
+    return property(lambda self: kind(self.state_row[i]))
+
+
 class ImpactLoad(Component):
     kind = "impact"
     Params = ImpactParams
@@ -73,119 +209,40 @@ class ImpactLoad(Component):
         nu, e_mod = params.poisson_ratio, params.youngs_modulus
         self.e_star = 1.0 / (2.0 * (1.0 - nu * nu) / e_mod)
         self.k_hertz = 4.0 / 3.0 * self.e_star * math.sqrt(params.sphere_radius)
-        self.zp = params.plate_initial_position
-        self.vp = 0.0
-        self.zs = self.zp + params.sphere_radius + params.drop_height  # sphere centre
-        self.vs = 0.0
-        self.released = False
-        self.v_in = 0.0  # approach speed of the current contact
-        self.in_contact = False
-        self.contacts = 0
-        # energy ledger [J]
-        self.work_on_plate = 0.0
-        self.dissipated = 0.0
-        self.elastic = 0.0
-        self.initial_energy = self.sphere_energy()
-        self.energy_balance_error = 0.0
-        self.peak_force = 0.0
+        self.param_row = pack(IMPACT, params, linear=params.model == "linear",
+                              k_hertz=self.k_hertz)
+        zp = params.plate_initial_position
+        self.state_row = np.zeros(len(IMPACT_STATE))
+        st = self.state_row
+        st[IMPACT_STATE.zp] = zp
+        st[IMPACT_STATE.zs] = zp + params.sphere_radius + params.drop_height  # sphere centre
+        st[IMPACT_STATE.initial_energy] = self.sphere_energy()
+        self._out = np.zeros(len(IMPACT_OUT))
+
+    # the state, read-only views [m, m/s, J, N]
+    zp, vp, zs, vs = (_state_property(n) for n in ("zp", "vp", "zs", "vs"))
+    released = _state_property("released", bool)
+    contacts = _state_property("contacts", int)
+    work_on_plate, dissipated, elastic = (_state_property(n) for n in (
+        "work_on_plate", "dissipated", "elastic"))
+    initial_energy = _state_property("initial_energy")
+    energy_balance_error = _state_property("energy_balance_error")
+    peak_force = _state_property("peak_force")
 
     def sphere_energy(self) -> float:
         """Kinetic plus potential energy of the sphere (potential from z = 0) [J]."""
-        return 0.5 * self.p.sphere_mass * self.vs ** 2 + self.p.sphere_mass * G * self.zs
+        return float(sphere_energy(self.param_row, self.state_row))
 
     def initialize(self, t0: float) -> None:
         self.rod.f = self.vp
-        self._publish(0.0)
-
-    def _publish(self, force: float) -> None:
         o = self.outputs
         o["plate_z"], o["plate_v"] = self.zp, self.vp
         o["sphere_z"], o["sphere_v"] = self.zs, self.vs
-        o["contact_force"] = force
+        o["contact_force"] = 0.0
         o["energy_error"] = self.energy_balance_error
 
-    def _contact_force(self, d: float, dd: float) -> tuple[float, float]:
-        """(total contact force, its elastic part) for penetration d and its rate dd."""
-        p = self.p
-        if d <= 0.0:
-            return 0.0, 0.0
-        if p.model == "linear":
-            fe = p.linear_stiffness * d
-            return max(fe + p.linear_damping * dd, 0.0), fe
-        fe = self.k_hertz * d ** 1.5
-        v_in = max(self.v_in, 1e-3)
-        lam = 3.0 * (1.0 - p.restitution ** 2) / (4.0 * v_in)
-        return max(fe * (1.0 + lam * dd), 0.0), fe
-
-    def _omega(self, d: float, m_eff: float) -> float:
-        """Angular frequency of the contact linearised at penetration ``d`` [rad/s], with the
-        damping's rate limit folded in (an explicit damper needs dt < 2 m/C)."""
-        p = self.p
-        if p.model == "linear":
-            k, c = p.linear_stiffness, p.linear_damping
-        else:
-            d = max(d, 1e-7)
-            k = 1.5 * self.k_hertz * math.sqrt(d)
-            c = self.k_hertz * d ** 1.5 * 3.0 * (1.0 - p.restitution ** 2) / (
-                4.0 * max(self.v_in, 1e-3))
-        return max(math.sqrt(k / m_eff), 0.1 * c / m_eff)
-
     def step(self, t: float, h: float) -> None:
-        p = self.p
-        c, z = (self.rod.c, self.rod.zc) if self.rod.connected else (
-            p.plate_mass * G, 0.0)
-        ms, mp, r = p.sphere_mass, p.plate_mass, p.sphere_radius
-        tau = 0.0
-        f_c = 0.0
-        f_max = 0.0
-        m_eff = ms * mp / (ms + mp)
-        while tau < h - 1e-15:
-            if not self.released and t + tau >= p.release_time:
-                self.released = True
-            gap = (self.zs - r) - self.zp
-            closing = self.vp - self.vs  # > 0 when approaching
-            dt = min(p.free_step, h - tau)
-            if self.released:
-                if gap <= 0.0:  # in contact: resolve the contact's own period
-                    dt = min(dt, max(p.contact_step, 0.05 / self._omega(-gap, m_eff)))
-                elif closing > 0.0 and gap < closing * p.free_step * 2.0 + 1e-6:
-                    # about to touch: land within a small fraction of the step
-                    dt = min(dt, max(p.contact_step, 0.5 * gap / closing))
-            d = -gap
-            if d > 0.0 and not self.in_contact:
-                self.in_contact = True
-                self.contacts += 1
-                self.v_in = max(closing, 1e-3)
-            elif d <= 0.0:
-                self.in_contact = False
-            f_c, f_el = self._contact_force(d, closing)
-            # velocities: rod impedance implicit; sphere held until release
-            vp_new = (self.vp + dt / mp * (c - mp * G - f_c)) / (1.0 + dt * z / mp)
-            if self.released:
-                vs_new = self.vs + dt / ms * (f_c - ms * G)
-            else:
-                vs_new = vp_new if d > 0.0 else 0.0
-            # ledger: power of the contact force on each body, midpoint velocities
-            vp_mid, vs_mid = 0.5 * (self.vp + vp_new), 0.5 * (self.vs + vs_new)
-            self.work_on_plate += -f_c * vp_mid * dt  # the plate receives -F_c
-            elastic_power = f_el * (vp_mid - vs_mid)
-            self.dissipated += (f_c - f_el) * (vp_mid - vs_mid) * dt
-            self.elastic += elastic_power * dt
-            self.vp, self.vs = vp_new, vs_new
-            self.zp += vp_new * dt
-            if self.released:
-                self.zs += vs_new * dt
-            else:
-                self.zs = self.zp + r + p.drop_height
-                self.initial_energy = self.sphere_energy()
-                self.work_on_plate = self.dissipated = self.elastic = 0.0
-            f_max = max(f_max, f_c)
-            tau += dt
-        self.peak_force = max(self.peak_force, f_max)
-        if self.released:
-            total = self.sphere_energy() + self.work_on_plate + self.dissipated + self.elastic
-            scale = max(self.initial_energy - ms * G * (self.zp + r), 1.0)
-            self.energy_balance_error = (total - self.initial_energy) / scale
-        self.rod.f = self.vp
-        self.rod.e = c - z * self.vp
-        self._publish(f_c)
+        pt = self.ports_in()
+        impact_step(pt, 0, self.param_row, self.state_row, self._out, t, h)
+        self.ports_out()
+        self.outputs.update(zip(IMPACT_OUT._fields, self._out.tolist(), strict=True))

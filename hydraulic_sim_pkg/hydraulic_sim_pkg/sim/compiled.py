@@ -30,6 +30,7 @@ from ..errors import SimulationError
 from ..physics import kernels as K
 from ..physics.component import PORT
 from ..physics.cylinder import CYLINDER_OUT, cylinder_step
+from ..physics.impact import IMPACT_OUT, impact_step
 from ..physics.pump import PUMP_OUT, pump_step
 from ..physics.tank import TANK_OUT, tank_step
 from ..physics.telescopic import TELE_OUT, telescopic_step
@@ -42,7 +43,7 @@ P_C, P_ZC, P_E, P_F, P_VOID, P_CONN = PORT
 def _loop(k0, k1, h, pt, conn, ring_a, ring_b, u_in, pports, pp, pst, prec, vports, vp, vst,
           dead, vrec, tports, tp, tst, trec, cports, cst, cgeo, cterms, carea, cend, cbound,
           cflows, n_samples, n_sub, dt, crec, csa, csb, lports, lp, lst, lxs, lareas, lstrokes,
-          lstages, lterms, lnone, l_samples, lrec, lsa, port_rec):
+          lstages, lterms, lnone, l_samples, lrec, lsa, xports, xp, xst, xrec, port_rec):
     """Steps ``k0 .. k1-1``: each component's own kernel on the network's port table.
     Returns -1, or the index of the cylinder whose state left the finite range."""
     n_conn = conn.shape[0]
@@ -72,6 +73,8 @@ def _loop(k0, k1, h, pt, conn, ring_a, ring_b, u_in, pports, pp, pst, prec, vpor
             telescopic_step(pt, lports[j, 0], lports[j, 1], lp[j], lst[j], lxs[j, :n_st],
                             lareas[j, :n_st], lstrokes[j, :n_st], lterms[j], lnone, lnone, ns,
                             lsa[j, k * ns:(k + 1) * ns], lrec[j, k + 1], h)
+        for j in range(xp.shape[0]):
+            impact_step(pt, xports[j], xp[j], xst[j], xrec[j, k + 1], t, h)
         for m in range(n_conn):
             n = conn[m, 2]
             ia, ib = conn[m, 0], conn[m, 1]
@@ -104,7 +107,8 @@ def plan(rig, comps: list, deferred: list) -> str | None:
     if not K.JIT:
         return "numba is off (HYDRIG_JIT=0)"
     for c in comps:
-        if c.kind not in ("command", "pump", "valve", "tank", "cylinder", "telescopic"):
+        if c.kind not in ("command", "pump", "valve", "tank", "cylinder", "telescopic",
+                          "impact"):
             return f"{c.name} is a {c.kind} component, which the compiled loop does not cover"
         if c.kind == "pump" and c.p.variable_displacement:
             return f"{c.name} has variable displacement"
@@ -144,7 +148,7 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
         ring_a[m, :] = pb.wave_out()
         ring_b[m, :] = pa.wave_out()
     by = {kind: [c for c in comps if c.kind == kind] for kind in
-          ("command", "pump", "valve", "tank", "cylinder", "telescopic")}
+          ("command", "pump", "valve", "tank", "cylinder", "telescopic", "impact")}
 
     # command: no inputs, so its outputs for every step come first, from the Python object
     cmd_out: dict[str, np.ndarray] = {}
@@ -236,6 +240,14 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
         lrec[j, 0] = [c.outputs[k] for k in TELE_OUT._fields]
     lsa = np.zeros((nl, n_steps * int(max(l_samples, default=1))))
 
+    impacts = by["impact"]
+    xports = np.array([index[id(c.rod)] for c in impacts], dtype=np.int64)
+    xp = _rows([c.param_row for c in impacts], len(impacts))
+    xst = _rows([c.state_row for c in impacts], len(impacts))
+    xrec = np.zeros((len(impacts), n_steps + 1, len(IMPACT_OUT)))
+    for j, c in enumerate(impacts):
+        xrec[j, 0] = [c.outputs[k] for k in IMPACT_OUT._fields]
+
     end_of = {int(conn[m, side]): (m, side) for m in range(len(rig.connections))
               for side in (0, 1)}
     # the loop records line end (m, side) in columns 2*(2m + side) (e) and +1 (f)
@@ -251,7 +263,8 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
     args = (h, pt, conn, ring_a, ring_b, u_in, pports, pp, pst, prec, vports, vp, vst, dead,
             vrec, tports, tp, tst, trec, cports, cst, cgeo, cterms, carea, cend, cbound,
             cflows, n_samples, n_sub, dt, crec, csa, csb, lports, lp, lst, lxs, lareas,
-            lstrokes, lstages, lterms, np.zeros(0), l_samples, lrec, lsa, port_rec)
+            lstrokes, lstages, lterms, np.zeros(0), l_samples, lrec, lsa, xports, xp, xst,
+            xrec, port_rec)
     _loop(0, 0, *args)
     t0 = time.perf_counter()
     chunk = max(1, n_steps // 20) if progress is not None else n_steps
@@ -302,13 +315,18 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
         samples[f"{c.name}.p_a"] = lsa[j, :n_steps * n].copy()
         c.samples["p_a"] = samples[f"{c.name}.p_a"][-n:] if n_steps else np.empty(0)
 
+    for j, c in enumerate(impacts):
+        c.state_row[:] = xst[j]
+        c.outputs.update(zip(IMPACT_OUT._fields, xrec[j, -1].tolist(), strict=True))
+
     signals: dict[str, np.ndarray] = {}
     for c in by["command"]:
         for col, key in enumerate(c.outputs):
             signals[f"{c.name}.{key}"] = cmd_out[c.name][:, col]
     for group, rec, keys in ((pumps, prec, PUMP_OUTPUTS), (valves, vrec, VALVE_OUTPUTS),
                              (tanks, trec, TANK_OUT._fields), (cyls, crec, CYLINDER_OUTPUTS),
-                             (teles, lrec, TELE_OUT._fields)):
+                             (teles, lrec, TELE_OUT._fields),
+                             (impacts, xrec, IMPACT_OUT._fields)):
         for j, c in enumerate(group):
             for col, key in enumerate(keys):
                 signals[f"{c.name}.{key}"] = rec[j, :, col]
