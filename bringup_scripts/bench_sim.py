@@ -7,7 +7,13 @@ implicit solver cannot take the sign jump): pump node, 4/3 valve orifices, chamb
 end stop. Radau at rtol 1e-8 is the reference solution; Radau at looser tolerances shows its
 cost at the accuracy our lockstep run reaches. Figures are printed, not asserted.
 
-    python bringup_scripts/bench_sim.py [--duration 20]
+``--loop-only`` prints instead the compiled loop's own time (``Result.wall_time``: no import,
+rig build, cache load or compile; the transducer's block included) for the thesis rig at
+1 ms and 0.1 ms and for the impact and telescopic configs, per exchange step beside the
+plain rig's, best of ``--repeat`` runs. For scale: Hopsan 2.24 (C++, TLM) ran the thesis rig
+for 20 s at 1e-4 s in 0.032 s on this machine (629x real time).
+
+    python bringup_scripts/bench_sim.py [--duration 20] [--loop-only [--repeat 3]]
 """
 
 from __future__ import annotations
@@ -31,6 +37,30 @@ from hydraulic_sim_pkg.sim.runner import run  # noqa: E402
 from hydraulic_sim_pkg.units import P_ATM  # noqa: E402
 
 CONFIG = ROOT / "hydraulic_sim_pkg" / "config" / "thesis_rig.yaml"
+CONFIGS = ROOT / "hydraulic_sim_pkg" / "config"
+
+
+def loop_only(duration: float, repeat: int) -> None:
+    """The compiled loop's own time per run and per exchange step, best of ``repeat``."""
+    cases = (("thesis rig, h = 1 ms", CONFIG, ["exchange_step=1e-3"]),
+             ("thesis rig, h = 0.1 ms", CONFIG, ["exchange_step=1e-4"]),
+             ("thesis impact, h = 0.1 ms", CONFIGS / "thesis_impact.yaml", []),
+             ("telescopic rig, h = 1 ms", CONFIGS / "telescopic_rig.yaml", []),
+             ("telescopic rig, h = 0.1 ms", CONFIGS / "telescopic_rig.yaml",
+              ["exchange_step=1e-4"]))
+    print(f"compiled loop only, {duration:g} s simulated, best of {repeat}")
+    print(f"{'run':30s} {'engine':>9s} {'loop s':>8s} {'x real time':>11s} {'us/step':>8s}")
+    per_step: dict[float, float] = {}
+    for label, path, overrides in cases:
+        cfg = load_config(path, overrides)
+        run(cfg, 0.05)  # load the compiled loop outside the timing
+        res = min((run(cfg, duration) for _ in range(repeat)), key=lambda r: r.wall_time)
+        h = res.info["exchange_step"]
+        us = res.wall_time / res.info["steps"] * 1e6
+        ratio = f"  ({us / per_step[h]:.2f}x the thesis rig's)" if h in per_step else ""
+        per_step.setdefault(h, us)
+        print(f"{label:30s} {res.info['engine']:>9s} {res.wall_time:8.4f} "
+              f"{duration / res.wall_time:11.0f} {us:8.2f}{ratio}")
 
 
 def reference(cfg, duration: float, rtol: float):
@@ -107,7 +137,13 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--duration", type=float, default=20.0)
+    ap.add_argument("--loop-only", action="store_true",
+                    help="only the compiled loop's own time, for each config")
+    ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
+    if args.loop_only:
+        loop_only(args.duration, args.repeat)
+        return 0
     cfg = load_config(CONFIG)
     stroke, t_cmd = 0.4, cfg.raw["components"]["command"]["start"]
     run(cfg, 0.05)  # load the compiled kernel outside the timing
