@@ -122,20 +122,21 @@ class Component:
         port = Port(name, domain, description)
         self.ports[name] = port
         self._pt = np.zeros((len(self.ports), len(PORT)))
+        self._port_list = list(self.ports.values())
         return port
 
     # -- the port table a kernel steps (rows in the order the ports were added) -------------
     def ports_in(self) -> np.ndarray:
         """This component's port table, filled from its ports (wave, impedance, state)."""
         pt = self._pt
-        for i, p in enumerate(self.ports.values()):  # in PORT's order
-            pt[i] = (p.c, p.zc, p.e, p.f, p.void, 1.0 if p.connected else 0.0)
+        pt[:] = [(p.c, p.zc, p.e, p.f, p.void, 1.0 if p.connected else 0.0)  # PORT's order
+                 for p in self._port_list]
         return pt
 
     def ports_out(self) -> None:
         """Efforts, flows and cavities from the port table back into the ports."""
         e, f, void = PORT.e, PORT.f, PORT.void
-        for p, row in zip(self.ports.values(), self._pt.tolist(), strict=True):
+        for p, row in zip(self._port_list, self._pt.tolist(), strict=True):
             p.e, p.f, p.void = row[e], row[f], row[void]
 
     def attach_effect(self, effect) -> None:
