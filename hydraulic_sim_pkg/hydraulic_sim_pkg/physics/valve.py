@@ -131,7 +131,7 @@ class DirectionalValve43(Component):
         self.state_row = pack(VALVE_STATE, spool=0.0, dead_slot=0.0)
         self.param_row = np.empty(0)  # set by prepare(h)
         self.dead_ring = np.zeros(0)  # the last n_dead commands, a ring (see valve_step)
-        self._prepared_for = (0.0, 0.0, 0.0)  # (h, tau, dead time) of param_row
+        self._prepared_for: tuple = ()  # (h, dead time, tau, overlap, p_vap) of param_row
         self._out = np.zeros(len(VALVE_OUT))
 
     spool = property(lambda self: float(self.state_row[VALVE_STATE.spool]),
@@ -140,7 +140,7 @@ class DirectionalValve43(Component):
     def initialize(self, t0: float) -> None:
         for eff in self.effects:
             eff.configure_valve(self)
-        self._prepared_for = (0.0, 0.0, 0.0)
+        self._prepared_for = ()
         self.dead_ring = np.zeros(0)
         self.state_row[VALVE_STATE.dead_slot] = 0.0
         self.outputs.update(spool=self.spool, q_pa=0.0, q_bt=0.0, q_pb=0.0, q_at=0.0)
@@ -148,14 +148,14 @@ class DirectionalValve43(Component):
     def prepare(self, h: float) -> None:
         """The parameter row for exchange step ``h`` (spool decay, dead time in steps); a
         change of ``h`` or of the dead time restarts the dead-time ring empty."""
-        key = (h, self.tau, self.dead_time)
+        key = (h, self.dead_time, self.tau, self.overlap, self.vapour_pressure)
         if key == self._prepared_for:
             return
         n_dead = round(self.dead_time / h) if self.dead_time > 0.0 else 0
         self.param_row = pack(VALVE, self.p, tau=self.tau, overlap=self.overlap,
                               n_dead=n_dead, decay=math.exp(-h / self.tau),
                               vapour_pressure=self.vapour_pressure)
-        if n_dead != self.dead_ring.size or key[::2] != self._prepared_for[::2]:
+        if key[:2] != self._prepared_for[:2]:
             self.dead_ring = np.zeros(max(n_dead, 1))
             self.state_row[VALVE_STATE.dead_slot] = 0.0
         self._prepared_for = key
