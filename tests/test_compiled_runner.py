@@ -11,28 +11,32 @@ import numpy as np
 import pytest
 from conftest import CONFIG_DIR
 from hydraulic_sim_pkg.errors import ConfigError
+from hydraulic_sim_pkg.physics.effects import registry
 from hydraulic_sim_pkg.sim.config import load_config
 from hydraulic_sim_pkg.sim.runner import run
 
 IDENT = CONFIG_DIR / "thesis_ident.yaml"
-EFFECTS = [
-    (None, {}),
-    ("internal_leakage", {"coefficient": 2e-12}),
-    ("external_leakage", {"coefficient_a": 2e-12}),
-    ("valve_dead_time", {"dead_time": 0.05}),
-    ("valve_overlap", {"overlap": 2.0}),
-    ("valve_time_constant", {"time_constant": 0.03}),
-    ("pump_volumetric_efficiency", {"efficiency_at_rated": 0.85}),
-    ("telescopic_coupling", {}),
-    ("oil_temperature", {"temperature": 330.0}),
-    ("hose_compliance", {"wall_modulus": 1e8}),
-    ("line_friction", {"resistance_factor": 2.0}),
-    ("entrained_air", {"air_fraction": 0.02}),
-    ("lugre_friction", {}),
-    ("stribeck_friction", {}),
-    ("end_cushion", {"damping": 1e5}),
-    ("sensor_lag", {"time_constant": 0.01}),
-]
+# every registered effect (built-in and from entry points); where a default would be too weak
+# to show in a 6 s identification run, a stronger value
+STRONGER = {
+    "internal_leakage": {"coefficient": 2e-12},
+    "external_leakage": {"coefficient_a": 2e-12, "coefficient_b": 1e-12},
+    "valve_overlap": {"overlap": 2.0},
+    "pump_volumetric_efficiency": {"efficiency_at_rated": 0.85},
+    "oil_temperature": {"temperature": 330.0},
+    "hose_compliance": {"wall_modulus": 1e8},
+    "line_friction": {"resistance_factor": 2.0},
+    "entrained_air": {"air_fraction": 0.02},
+    "end_cushion": {"damping": 1e5},
+    "sensor_lag": {"time_constant": 0.01},
+    "coulomb_friction": {"coulomb_force": 600.0, "static_force": 900.0},
+}
+EFFECTS = sorted(registry.available())
+
+
+@pytest.fixture(scope="module")
+def baseline():
+    return run(load_config(IDENT, ["duration=6.0"]), engine="compiled")
 
 
 def _same(a, b) -> None:
@@ -48,12 +52,25 @@ def _same(a, b) -> None:
                                    err_msg=key)
 
 
-@pytest.mark.parametrize(("effect", "params"), EFFECTS, ids=[e or "baseline" for e, _ in EFFECTS])
-def test_compiled_loop_equals_the_python_components(effect, params):
-    cfg = load_config(IDENT, ["duration=6.0"])
-    if effect:
-        cfg = cfg.with_effect(effect, True, **params)
-    _same(run(cfg, engine="python"), run(cfg, engine="compiled"))
+def test_the_registry_is_what_the_tests_cover():
+    assert set(STRONGER) <= set(EFFECTS)
+    assert len(EFFECTS) >= 19  # the built-ins
+
+
+@pytest.mark.parametrize("effect", EFFECTS)
+def test_compiled_loop_equals_the_python_components(effect, baseline):
+    cfg = load_config(IDENT, ["duration=6.0"]).with_effect(effect, True,
+                                                          **STRONGER.get(effect, {}))
+    auto = run(cfg)
+    if effect not in registry.BUILTIN:  # a user's plug-in may still force the Python loop
+        if auto.info["engine"] == "python":
+            assert auto.info["python_because"]
+            return
+    assert auto.info["engine"] == "compiled", auto.info.get("python_because")
+    _same(run(cfg, engine="python"), auto)
+    # and it acts: some signal or sample differs from the run without it
+    assert any(not np.array_equal(auto[k], baseline[k]) for k in baseline.signals) or any(
+        not np.array_equal(auto[k], baseline[k]) for k in baseline.samples), effect
 
 
 def test_thesis_rig_with_cavitation_and_relief_and_the_end_state():
@@ -78,12 +95,22 @@ def test_thesis_rig_with_cavitation_and_relief_and_the_end_state():
 
 
 def test_a_rig_it_does_not_cover_runs_in_python_and_says_why():
-    cfg = load_config(CONFIG_DIR / "thesis_impact.yaml", ["duration=0.2"])
+    cfg = load_config(CONFIG_DIR / "thesis_rig.yaml", [
+        "duration=0.2", "components.pump.variable_displacement=true"])
     res = run(cfg)
     assert res.info["engine"] == "python"
-    assert "impact" in res.info["python_because"]
+    assert "variable displacement" in res.info["python_because"]
     with pytest.raises(ConfigError, match="does not cover"):
         run(cfg, engine="compiled")
+
+
+def test_the_impact_rig_runs_compiled_with_the_python_numbers_and_end_state():
+    cfg = load_config(CONFIG_DIR / "thesis_impact.yaml", ["duration=1.6"])  # the drop at 1 s
+    a, b = run(cfg, engine="python"), run(cfg)
+    _same(a, b)
+    imp_a, imp_b = a.rig.components["impact"], b.rig.components["impact"]
+    assert imp_b.contacts == imp_a.contacts >= 1
+    np.testing.assert_allclose(imp_b.state_row, imp_a.state_row, rtol=1e-12, atol=1e-15)
 
 
 @pytest.mark.parametrize("profile", ["sequence", "step", "pwm", "ramp"])
@@ -105,3 +132,34 @@ def test_command_block_equals_its_steps(profile):
     block = b.steps(n, h)
     assert block.tolist() == one
     assert b.outputs == a.outputs
+
+
+TELESCOPIC = CONFIG_DIR / "telescopic_rig.yaml"
+
+
+def test_the_telescopic_rig_runs_compiled_with_the_python_numbers_and_end_state():
+    cfg = load_config(TELESCOPIC, ["duration=12.5"])  # lift, hold, the start of the lowering
+    a, b = run(cfg, engine="python"), run(cfg)
+    _same(a, b)
+    tele_a, tele_b = a.rig.components["tele"], b.rig.components["tele"]
+    np.testing.assert_array_equal(tele_b.stages.x, tele_a.stages.x)
+    np.testing.assert_allclose(tele_b.state_row, tele_a.state_row, rtol=1e-12, atol=1e-15)
+    assert tele_b.outputs == pytest.approx(tele_a.outputs, rel=1e-12, abs=1e-12)
+
+
+@pytest.mark.parametrize("effect", sorted(n for n, c in registry.available().items()
+                                          if c.target == "cylinder"))
+def test_every_cylinder_effect_on_the_telescopic_compiled_equals_python(effect):
+    cfg = load_config(TELESCOPIC, [
+        "duration=0.5", "components.pump.start_time=0.0",
+        "components.command.times=[0.0, 0.0, 0.3, 0.35]",
+        "components.tele.initial_extension=0.37"]).with_effect(effect, True,
+                                                               **STRONGER.get(effect, {}))
+    try:
+        a = run(cfg, engine="python")
+    except ConfigError as exc:  # refused (telescopic_coupling): by both engines alike
+        assert effect in str(exc)
+        with pytest.raises(ConfigError, match=effect):
+            run(cfg)
+        return
+    _same(a, run(cfg))

@@ -57,6 +57,9 @@ def step_response(t: np.ndarray, y: np.ndarray, t_step: float, y0: float, y1: fl
     """Rise time (10-90 %), overshoot (% of the step), 2 % settling time after ``t_step``."""
     sel = (t >= t_step) & (t <= t_end)
     ts, ys = t[sel] - t_step, y[sel]
+    if ts.size == 0:  # the run ends before the step (a short --duration): nothing to measure
+        return {"rise_time_s": None, "overshoot_pct": None, "settling_time_s": None,
+                "final_error_pct": None}
     span = y1 - y0
     frac = (ys - y0) / span
 
