@@ -807,8 +807,9 @@ def part_score(base: np.ndarray, cand: np.ndarray, counts: np.ndarray, held: np.
     # parts with samples and with error to explain (a part already within ~1.4 noise floors,
     # before the pump starts, say, has nothing to tell about any effect)
     ok = (counts[held] >= 20) & (base[held] > 2.0 * counts[held])  # (blocks, 2)
-    logr = np.where(ok, np.log((cand[held] + counts[held]) / (base[held] + counts[held])),
-                    0.0)
+    c, b, n = cand[held], base[held], counts[held]
+    logr = np.zeros(ok.shape)
+    logr[ok] = np.log((c[ok] + n[ok]) / (b[ok] + n[ok]))
     per_block, n_per_block = logr.sum(axis=1), ok.sum(axis=1)
     if n_per_block.sum() == 0:
         return 1.0, 1.0
