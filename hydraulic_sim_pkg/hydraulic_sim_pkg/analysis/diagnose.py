@@ -256,8 +256,18 @@ def combine(current: Candidate, best: dict[str, float], new: Candidate) -> Candi
 _TARGET: Target | None = None
 _MASKS: tuple[np.ndarray, np.ndarray] | None = None
 _BINS: np.ndarray | None = None  # per grid point: 2 * block + (1 in a line transient)
-#: (baseline bin SSE, samples per bin, fit blocks' bins) for ranking by parts (parent only)
-_PARTS: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+#: (baseline bin SSE, samples per bin, fit blocks' bins, held-out blocks' bins) for ranking
+#: by parts (parent process only)
+_PARTS: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
+
+
+def _rank_key(f: _Fit) -> float:
+    """What the ranking sorts by: the held-out part score (the held-out error without
+    part sums)."""
+    if _PARTS is None or f.best.get("bins") is None:
+        return f.best["error_after"]
+    base_bins, counts, _, held = _PARTS
+    return part_score(base_bins, f.best["bins"], counts, held)[0]
 
 
 def _init(target: Target, masks: tuple[np.ndarray, np.ndarray],
@@ -631,7 +641,7 @@ def _leaders(fits: list[_Fit], opt: DiagnoseOptions) -> list[_Fit]:
         # far from the noise (a model-form mismatch dominates the sum of squares): the
         # candidates best by what they leave of every part of the run come first, then the
         # best by the sum of squares, alternately
-        base_bins, counts, fit_blocks = _PARTS
+        base_bins, counts, fit_blocks, _ = _PARTS
         by_part = sorted(order, key=lambda f: part_score(
             base_bins, f.best["bins"], counts, fit_blocks)[0]
             if f.best.get("bins") is not None else math.inf)
@@ -671,7 +681,7 @@ def _search(cands: list[Candidate], opt: DiagnoseOptions, sims: _Sims, log) -> l
     # arrival, still deserves the values that match it)
     ranked = [f for f in fits if "params" in f.best]
     if ranked:
-        lead = min(ranked, key=lambda f: f.best["error_after"])
+        lead = min(ranked, key=_rank_key)  # the ranking's leader (diagnose sorts alike)
         if lead.refined:
             final = _Fit(lead.cand, opt, objective="all")
             final.run(sims, [dict(lead.best["params"])])
@@ -975,7 +985,7 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
     counts = np.bincount(bins[base.evaluation.mask()], minlength=2 * n_blocks) * len(
         target.names)
     base_bins = _bin_sse(base.evaluation)
-    _PARTS = (base_bins, counts, fit_blocks)
+    _PARTS = (base_bins, counts, fit_blocks, held_blocks)
     pool = (ProcessPoolExecutor(max_workers=workers, mp_context=get_context("fork"),
                                 initializer=_init, initargs=(target, masks, bins))
             if workers > 1 else None)
