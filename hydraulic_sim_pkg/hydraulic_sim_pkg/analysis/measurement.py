@@ -65,10 +65,16 @@ class MeasuredRun:
 
 def from_hydac(path: str | Path, map_path: str | Path | None = None) -> MeasuredRun:
     """Read a HYDAC logger export through a channel map (default: the reference rig's)."""
-    from ..io.channel_map import load_channel_map, map_channels
     from ..io.hydac import read_hydac
 
-    meas = read_hydac(path)
+    return hydac_run(path, read_hydac(path), map_path)
+
+
+def hydac_run(path: str | Path, meas, map_path: str | Path | None = None) -> MeasuredRun:
+    """A read logger export (``io.hydac.read_hydac``) as rig signals, through a channel map:
+    SI, gauge pressures made absolute."""
+    from ..io.channel_map import load_channel_map, map_channels
+
     cmap = load_channel_map(map_path)
     signals: dict[str, Series] = {}
     for m in map_channels(cmap, meas):

@@ -42,7 +42,6 @@ import numpy as np
 
 from ..errors import BagError, ConfigError
 from ..io.channel_map import ChannelMap, load_channel_map
-from ..units import P_ATM
 from .compare import (
     CompareOptions,
     Comparison,
@@ -54,7 +53,7 @@ from .compare import (
     signal_metrics,
     timing,
 )
-from .measurement import MeasuredRun, Series
+from .measurement import MeasuredRun, Series, hydac_run
 
 WALL_CLOCK_NS = 5 * 10**17  # stamps after 1985 (5e8 s) are wall clock, not sim time
 _FLUID = "sensor_msgs/msg/FluidPressure"
@@ -272,24 +271,14 @@ def load_logger(path: str | Path, map_path: str | Path | None = None) -> LoggerR
             run, start = load_measured(path, map_path), None
         t = next(iter(run.signals.values())).t
         return LoggerRun(run, start, float(np.median(np.diff(t))) if t.size > 1 else 1e-3)
-    from ..io.channel_map import map_channels
     from ..io.hydac import read_hydac
 
     meas = read_hydac(path)
-    cmap = load_channel_map(map_path)
-    signals: dict[str, Series] = {}
-    for m in map_channels(cmap, meas):
-        info = m.channel.info
-        values = m.channel.values.astype(float)
-        if info.is_pressure and info.is_gauge:
-            values = values + P_ATM
-        signals[m.signal] = Series(meas.time, values, info.si_unit)
     start = None
     if meas.start_time is not None:
         st = meas.start_time
         start = calendar.timegm(st.timetuple()) * 1_000_000_000 + st.microsecond * 1000
-    run = MeasuredRun(str(path), signals, {k: str(v) for k, v in meas.metadata.items()},
-                      list(meas.repairs) + list(meas.notes))
+    run = hydac_run(path, meas, map_path)
     return LoggerRun(run, start, meas.sample_period)
 
 
