@@ -226,7 +226,7 @@ def cmd_diagnose(args) -> int:
     opt = DiagnoseOptions(workers=args.workers,
                           candidates=tuple(args.candidates) if args.candidates else None)
     run_compare(measured, cfg, out, "before", _options(args))
-    diag = diagnose(measured, cfg, opt, _options(args), progress=not (args.quiet or args.json))
+    diag = diagnose(measured, cfg, opt, _options(args), progress=not args.quiet)
     result = diag.as_dict()
     if args.apply and diag.chosen and diag.verdict in ("explained", "partly explained"):
         best = diag.chosen

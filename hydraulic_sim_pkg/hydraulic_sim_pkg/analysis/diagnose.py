@@ -116,7 +116,7 @@ class DiagnoseOptions:
     consistency_tolerance: float = 0.25  # see consistency()
     confidence: float = 0.95  # ... with this confidence (block bootstrap)
     max_effects: int = 3  # forward selection: at most this many effects together
-    second: int = 4  # candidates tried on top of the current selection
+    second: int = 2  # candidates refined on top of the current selection (all are screened)
     bootstrap: int = 2000  # resamplings of the held-out blocks
 
 
@@ -328,6 +328,7 @@ class _Sims:
 
     def __init__(self, pool: ProcessPoolExecutor | None) -> None:
         self.pool = pool
+        self.count = 0  # simulations run, every stage
 
     def map(self, effect: str, points: list[dict[str, float]]) -> list:
         return self._run([(effect, p) for p in points])
@@ -339,6 +340,7 @@ class _Sims:
             f.record([p], [out])
 
     def _run(self, tasks: list) -> list:
+        self.count += len(tasks)
         if self.pool is None:
             return [_sim_task(t) for t in tasks]
         return list(self.pool.map(_sim_task, tasks))
@@ -540,16 +542,45 @@ class _Fit:
                 u_best = k.to_u(self.best["params"][k.name])
                 span = first_span if k is knobs[0] else (0.15 if k.log else
                                                          0.05 * (k.hi - k.lo))
+                last: list[tuple[float, float]] = []
                 for _ in range(opt.polish_rounds // 2 if many else opt.polish_rounds):
                     lo_u = max(k.to_u(k.lo), u_best - span)
                     hi_u = min(k.to_u(k.hi), u_best + span)
                     if hi_u <= lo_u:
                         break
                     fixed = dict(self.best["params"])
-                    self.run(sims, [{**fixed, k.name: k.from_u(float(u))}
-                                    for u in np.linspace(lo_u, hi_u, opt.polish)])
+                    us = [float(u) for u in np.linspace(lo_u, hi_u, opt.polish)]
+                    outs = self.run(sims, [{**fixed, k.name: k.from_u(u)} for u in us])
+                    last = [(u, o[1]) for u, o in zip(us, outs, strict=True) if o is not None]
                     u_best = k.to_u(self.best["params"][k.name])
                     span = 2.0 * (hi_u - lo_u) / (opt.polish - 1)
+                self._vertex(sims, k, last)
+
+    def _vertex(self, sims: _Sims, k: Knob, points: list[tuple[float, float]]) -> None:
+        """One more point of ``k``: the vertex of the parabola through the best of the last
+        polish round and its two neighbours (squared error against the parameter). A smooth
+        effect's error is quadratic near its optimum, and some are steep there (1e-3 off in
+        an air fraction of 3.6 % costs two noise floors in the position): the grid alone
+        stops one spacing short."""
+        pts = sorted(points)
+        if len(pts) < 3 or "params" not in self.best:
+            return
+        i = min(range(len(pts)), key=lambda j: pts[j][1])
+        if i == 0 or i == len(pts) - 1:
+            return  # the best is on the round's edge: no bracket
+        (u1, e1), (u2, e2), (u3, e3) = pts[i - 1], pts[i], pts[i + 1]
+        y1, y2, y3 = e1 * e1, e2 * e2, e3 * e3
+        den = (u1 - u2) * (u1 - u3) * (u2 - u3)
+        if den == 0.0:
+            return
+        a = (u3 * (y2 - y1) + u2 * (y1 - y3) + u1 * (y3 - y2)) / den
+        b = (u3 * u3 * (y1 - y2) + u2 * u2 * (y3 - y1) + u1 * u1 * (y2 - y3)) / den
+        if a <= 0.0:
+            return
+        u = -b / (2.0 * a)
+        if not (u1 < u < u3) or abs(u - u2) < 1e-9 * (u3 - u1):
+            return
+        self.run(sims, [{**self.best["params"], k.name: k.from_u(u)}])
 
     def simplex(self, sims: _Sims) -> None:
         """Nelder-Mead over all parameters (search space scaled to each range), when a
@@ -629,7 +660,8 @@ class _Fit:
                 "signature": self.cand.signature, "history": self.history}
 
 
-def _leaders(fits: list[_Fit], opt: DiagnoseOptions) -> list[_Fit]:
+def _leaders(fits: list[_Fit], opt: DiagnoseOptions,
+             ref_bins: np.ndarray | None = None) -> list[_Fit]:
     """Candidates worth refining, best first: all with a fitted point, except that once the
     best one is within ``clear`` noise floors, those more than ``refine_factor`` times
     worse are dropped (they cannot overtake a candidate that already explains the run)."""
@@ -642,31 +674,38 @@ def _leaders(fits: list[_Fit], opt: DiagnoseOptions) -> list[_Fit]:
         # candidates best by what they leave of every part of the run come first, then the
         # best by the sum of squares, alternately
         base_bins, counts, fit_blocks, _ = _PARTS
+        if ref_bins is not None:  # a forward-selection step: judged against what is left
+            base_bins = ref_bins
         by_part = sorted(order, key=lambda f: part_score(
             base_bins, f.best["bins"], counts, fit_blocks)[0]
             if f.best.get("bins") is not None else math.inf)
         mixed: list[_Fit] = []
         for a, b in zip(by_part, order, strict=True):
-            mixed += [f for f in (a, b) if f not in mixed]
+            for f in (a, b):
+                if f not in mixed:  # (a is b when both orders agree)
+                    mixed.append(f)
         order = mixed
     return order
 
 
-def _search(cands: list[Candidate], opt: DiagnoseOptions, sims: _Sims, log) -> list[dict]:
+def _search(cands: list[Candidate], opt: DiagnoseOptions, sims: _Sims, log,
+            ref_bins: np.ndarray | None = None) -> list[dict]:
     """Scan every candidate (all scan simulations at once), then refine the leaders, each
-    in its own thread so that their simulations share the pool."""
+    in its own thread so that their simulations share the pool. ``ref_bins``: the per-bin
+    error the leaders are judged against (default: the baseline's; a forward-selection
+    step passes what the current selection leaves)."""
     fits = [_Fit(c, opt) for c in cands]
     sims.batch([(f, p) for f in fits for p in f.scan_points()])
     for _ in range(opt.steps):  # a parabola through the best three, every candidate at once
         sims.batch([(f, p) for f in fits for p in f.vertex_points()])
     for f in fits:
         log(f"scanned {f.cand.effect:28s} error {f.best.get('error_after', math.inf):10.4g}")
-    top = _leaders(fits, opt)[: opt.refine]
+    top = _leaders(fits, opt, ref_bins)[: opt.refine]
     sims.batch([(f, p) for f in top for p in f.local_points()])
     for f in top:
         log(f"local scan {f.cand.effect:25s} error {f.best.get('error_after', math.inf):10.4g}"
             f" (fit {f.best['error_fit']:.4g})")
-    top = _leaders(top, opt)
+    top = _leaders(top, opt, ref_bins)
     if sims.pool is None:
         for f in top:
             f.refine(sims)
@@ -966,7 +1005,8 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
 
     def log(msg: str) -> None:
         if progress:
-            print(f"  {msg}", file=sys.stderr, flush=True)
+            print(f"  {time.perf_counter() - t_start:6.1f} s  {msg}", file=sys.stderr,
+                  flush=True)
 
     log(f"baseline error {base.metrics['error']:.3g} noise floors; {len(cands)} candidates, "
         f"{workers} workers")
@@ -1011,15 +1051,19 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
             if current is None:
                 trial = [by_name[n] for n in pool_order[:2]]
             else:
+                # every other candidate is screened again on top of the selection (the
+                # first ranking was made against the baseline, where the first effect's
+                # error hid the second's: a 1 bar offset under a leak ranks near the end)
                 others = [n for n in pool_order if n not in current.effect.split("+")]
                 joint = [combine(current, current_res["params"], cand_by_name[n])
-                         for n in others[: opt.second]]
+                         for n in others]
                 if not joint:
                     break
                 cand_by_name.update({c.effect: c for c in joint})
-                log(f"on top of {current.effect}: {', '.join(c.effect for c in joint)}")
-                sub = DiagnoseOptions(**{**opt.__dict__, "refine": 2})
-                trial = [r for r in _search(joint, sub, sims, log) if "params" in r]
+                log(f"on top of {current.effect}: {len(joint)} candidates screened again")
+                sub = DiagnoseOptions(**{**opt.__dict__, "refine": opt.second})
+                trial = [r for r in _search(joint, sub, sims, log, current_bins)
+                         if "params" in r]
             if not trial:
                 break
             best, step = None, None
@@ -1070,7 +1114,8 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
         base, opt, ranking, selected_entry, final_ev, events, e_before_held)
     timings = {"total_s": round(time.perf_counter() - t_start, 2), "workers": workers,
                "candidates": len(cands),
-               "simulations": sum(r["sims"] for r in ranking)}
+               "simulations": sims.count,
+               "simulations_ranking": sum(r["sims"] for r in ranking)}
     return Diagnosis(base, ranking, verdict, summary, noise, timings, selected, mismatch,
                      steps, selected_entry if selected else None)
 
