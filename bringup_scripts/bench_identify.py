@@ -79,9 +79,13 @@ def main() -> int:
                     "the model's puts the model's discretisation into the data)")
     ap.add_argument("--model-step", type=float, metavar="S",
                     help="diagnose with this exchange step (default: the config's)")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a value of the diagnosis' config (repeatable), e.g. "
+                    "'effects.telescopic_coupling.unknown=[stage_areas, stage_strokes]' to "
+                    "fit the stage geometry too")
     args = ap.parse_args()
-    cfg = load_config(args.config, [f"exchange_step={args.model_step}"]
-                      if args.model_step else None)
+    cfg = load_config(args.config, [*([f"exchange_step={args.model_step}"]
+                                      if args.model_step else []), *args.set] or None)
     if args.truth == "own":
         if args.not_in_library is not None or args.analog_command:
             ap.error("--not-in-library and --analog-command need a generator truth")

@@ -461,13 +461,13 @@ class _Fit:
         k0 = self.cand.knobs[0]
         return (k0.to_u(k0.hi) - k0.to_u(k0.lo)) / max(self.opt.scan - 1, 1)
 
-    def refine(self, sims: _Sims) -> None:
+    def refine(self, sims: _Sims, polish: bool = True) -> None:
         """Least squares from the best point so far (Jacobian columns in parallel), a scalar
-        polish of each parameter, and the command's sub-sample timing."""
+        polish of each parameter (unless ``polish`` is False: :meth:`finish` does it later,
+        for the candidates still in contention), and the command's sub-sample timing."""
         if "params" not in self.best:
             return
         opt, knobs = self.opt, self.cand.knobs
-        local_step = 2.0 * self._spacing() / max(opt.local_scan - 1, 1)
         lo = np.array([k.to_u(k.lo) for k in knobs])
         hi = np.array([k.to_u(k.hi) for k in knobs])
         u0 = np.array([k.to_u(min(max(self.best["params"][k.name], k.lo), k.hi))
@@ -520,7 +520,14 @@ class _Fit:
                 self.uncertainty[k.name] = k.from_u(float(x)) * sd_u if k.log else sd_u
         except (ValueError, np.linalg.LinAlgError) as exc:
             self.best["fit_note"] = f"refinement stopped: {exc}"
-        self.polish(sims, local_step)
+        if polish:
+            self.finish(sims)
+        else:
+            self.shift(sims)
+
+    def finish(self, sims: _Sims) -> None:
+        """The polish after the least squares, and the command's timing once more."""
+        self.polish(sims, 2.0 * self._spacing() / max(self.opt.local_scan - 1, 1))
         self.shift(sims)
 
     def polish(self, sims: _Sims, first_span: float) -> None:
@@ -602,9 +609,12 @@ class _Fit:
         z0 = np.array([(k.to_u(self.best["params"][k.name]) - a) / w
                        for k, a, w in zip(knobs, lo, width, strict=True)])
         simplex = [z0] + [z0 + 0.02 * np.eye(len(knobs))[i] for i in range(len(knobs))]
+        # converged when the simplex' errors agree to 0.1 % (far above the noise, an
+        # absolute tolerance is never met and the whole budget goes)
+        fatol = 1e-3 * max(float(self.best["error_fit"]), 1.0)
         minimize(err, z0, method="Nelder-Mead",
                  options={"initial_simplex": np.array(simplex), "maxfev": self.opt.simplex,
-                          "xatol": 1e-5, "fatol": 1e-3})
+                          "xatol": 1e-5, "fatol": fatol})
 
     def polish_valleys(self, sims: _Sims) -> None:
         """Along the principal directions of the least-squares Jacobian (in search space
@@ -618,10 +628,11 @@ class _Fit:
         jz = self.jac * width  # d residual / d (u / width)
         _, vecs = np.linalg.eigh(jz.T @ jz)
         # eigh: ascending, the flattest direction first (the three flattest of a geometry)
+        rounds = opt.polish_rounds // 2 if "+" in self.cand.effect else opt.polish_rounds
         for i in range(min(len(knobs), 3)):
             d = vecs[:, i] * width
             span = 0.25
-            for _ in range(opt.polish_rounds):
+            for _ in range(rounds):
                 u0 = np.array([k.to_u(self.best["params"][k.name]) for k in knobs])
                 rest = {n: v for n, v in self.best["params"].items()
                         if n not in {k.name for k in knobs}}
@@ -706,12 +717,33 @@ def _search(cands: list[Candidate], opt: DiagnoseOptions, sims: _Sims, log,
         log(f"local scan {f.cand.effect:25s} error {f.best.get('error_after', math.inf):10.4g}"
             f" (fit {f.best['error_fit']:.4g})")
     top = _leaders(top, opt, ref_bins)
-    if sims.pool is None:
+
+    def each(fn, fits_: list[_Fit]) -> None:
+        if sims.pool is None:
+            for f in fits_:
+                fn(f)
+        else:
+            with ThreadPoolExecutor(max_workers=max(len(fits_), 1)) as threads:
+                list(threads.map(fn, fits_))
+
+    each(lambda f: f.refine(sims, polish=False), top)
+    # the polish (the larger part of the budget) only for the candidates still in contention
+    # after the least squares: the best by what it leaves of every part of the run, and any
+    # within 1.5 times its part score
+    if len(top) > 1 and _PARTS is not None:
+        ref = _PARTS[0] if ref_bins is None else ref_bins
+        score = {id(f): part_score(ref, f.best["bins"], _PARTS[1], _PARTS[2])[0]
+                 if f.best.get("bins") is not None else math.inf for f in top}
+        order = sorted(top, key=lambda f: score[id(f)])
+        lead = score[id(order[0])]
+        close = [f for i, f in enumerate(order) if i == 0 or score[id(f)] <= 1.5 * lead]
         for f in top:
-            f.refine(sims)
+            if f not in close:
+                log(f"not polished {f.cand.effect:23s} part score {score[id(f)]:.3g} "
+                    f"(best {lead:.3g})")
     else:
-        with ThreadPoolExecutor(max_workers=max(len(top), 1)) as threads:
-            list(threads.map(lambda f: f.refine(sims), top))
+        close = top
+    each(lambda f: f.finish(sims), close)
     for f in top:
         log(f"refined {f.cand.effect:28s} error {f.best.get('error_after', math.inf):10.4g}")
     results = [f.result() for f in fits]
