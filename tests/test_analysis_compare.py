@@ -172,3 +172,32 @@ def test_compare_with_a_noisy_command_channel_and_no_quiet_phase(ident_cfg):
     target = prepare(MeasuredRun("late", late), ident_cfg)
     assert any("robust" in n for n in target.notes)
     assert 0.6 * nf_clean < target.noise["cylinder/port_a"] / 1e5 < 1.6 * nf_clean
+
+
+def test_a_pressure_input_clipped_at_its_range_end_is_reported_and_left_out(ident_cfg):
+    # a transducer whose offset pushes tank pressure below the input's lower range end: the
+    # logger holds that one value, noiseless, through the quiet phase and every low-pressure
+    # phase; its flat quiet phase must not become a zero noise floor (1e18 noise floors of
+    # error were seen), and the held samples are facts of the file, not model error
+    from hydraulic_sim_pkg.analysis.compare import clipped_spans, prepare
+
+    syn = measure(ident_cfg, {}, offset=0.131, seed=5, channels=CHANNELS)
+    clean = prepare(syn.measured, ident_cfg)
+    s = syn.measured.signals["cylinder/port_a"]
+    low = float(np.percentile(s.values, 20))
+    clipped = np.maximum(s.values, low)
+    spans = clipped_spans(clipped)
+    assert any(s.t[a] < 0.2 < s.t[b - 1] for a, b, _ in spans), "the quiet phase is held"
+    noisy = np.random.default_rng(1).normal(0.0, 1.0, 10_000)
+    assert not clipped_spans(noisy), "a noisy signal has no held runs"
+    syn.measured.signals["cylinder/port_a"] = Series(s.t, clipped, s.unit)
+    target = prepare(syn.measured, ident_cfg)
+    notes = " ".join(target.notes)
+    assert "channel cylinder/port_a" in notes and "clipped at its range end" in notes
+    nf = target.noise["cylinder/port_a"]
+    assert 0.5 * clean.noise["cylinder/port_a"] < nf < 2.0 * clean.noise["cylinder/port_a"]
+    obs = target.observed["cylinder/port_a"]
+    # (the emulated transducer itself reads its lower range end near 0 bar: those few
+    # samples are left out of the clean record too)
+    assert np.isnan(obs).sum() > np.isnan(clean.observed["cylinder/port_a"]).sum() + 500
+    assert np.mean(obs[np.isfinite(obs)] <= low * 1.001) < 0.02  # what is left is above it

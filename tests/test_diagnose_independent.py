@@ -68,3 +68,17 @@ def test_an_internal_leak_is_selected_against_its_confounders(cfg):
     assert "internal_leakage" in case.selected, (case.verdict, case.summary)
     hidden, fitted = case.fitted["internal_leakage"]["coefficient"]
     assert fitted == pytest.approx(hidden, rel=0.25)
+
+
+def test_two_hidden_effects_are_both_selected(cfg):
+    # a 1.3 bar offset under a leak ten times the plausible minimum: against the baseline
+    # the offset ranks near the end (the leak's error hides it), so the forward selection
+    # must screen every candidate again on top of the leak to find it
+    opt = DiagnoseOptions(candidates=("internal_leakage", "sensor_offset", "sensor_gain",
+                                      "viscous_friction", "valve_overlap", "line_friction",
+                                      "pump_volumetric_efficiency"))
+    case = run_case(cfg, "internal_leakage+sensor_offset", seed=1, options=opt,
+                    truth=TruthGenerator("lumped"))
+    assert set(case.selected) == {"internal_leakage", "sensor_offset"}, (case.verdict,
+                                                                         case.summary)
+    assert case.claims, case.summary

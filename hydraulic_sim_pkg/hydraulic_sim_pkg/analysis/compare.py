@@ -92,6 +92,28 @@ def robust_sigma(y: np.ndarray) -> float:
     return float(np.sqrt(np.mean(a * a) / 6.0) / np.sqrt(0.873))
 
 
+def clipped_spans(y: np.ndarray, min_run: int = 20) -> list[tuple[int, int, float]]:
+    """Runs of samples held at the record's own extreme value: ``(start, stop, value)``.
+
+    An analogue input saturates at its range end (a transducer's offset pushing tank
+    pressure below the input's 0 or -1 bar, an over-pressure spike beyond full scale); the
+    logger then writes that one value over and over, without the noise every other sample
+    has. ``min_run`` equal samples at the minimum or maximum, on a channel that has noise
+    elsewhere, are taken as clipped."""
+    y = np.asarray(y, dtype=float)
+    fin = np.isfinite(y)
+    if y.size < 2 * min_run or not fin.any():
+        return []
+    out = []
+    for value in (float(np.min(y[fin])), float(np.max(y[fin]))):
+        at = np.concatenate(([False], y == value, [False]))
+        edges = np.flatnonzero(np.diff(at.astype(np.int8)))
+        for a, b in zip(edges[0::2], edges[1::2], strict=True):
+            if b - a >= min_run:
+                out.append((int(a), int(b), value))
+    return out
+
+
 @dataclass(frozen=True)
 class CommandChanges:
     """A logged command as a piecewise-constant profile (see :func:`command_changes`)."""
@@ -361,14 +383,40 @@ def prepare(measured: MeasuredRun, cfg: RigConfig, options: CompareOptions | Non
         base, spread = float(np.median(head)), float(np.std(head))
         moving = np.flatnonzero(np.isfinite(y) & (np.abs(y - base) > 10 * spread + 1e3))
         t_cmd = float(grid[moving[0]]) if moving.size else float(grid[-1])
+    for n in names:  # an input at its range end reads nothing of the rig: left out
+        ser = measured.signals[n]
+        spans = clipped_spans(ser.values) if robust_sigma(np.asarray(ser.values, float)) \
+            > 0.0 else []
+        if not spans:
+            continue
+        t_ser = np.asarray(ser.t, dtype=float)
+        dt = 1.0 / opt.rate
+        count = 0
+        for a, b, _ in spans:
+            t0, t1 = float(t_ser[a]), float(t_ser[b - 1])
+            observed[n][(grid >= t0 - dt) & (grid <= t1 + dt)] = np.nan
+            count += b - a
+        a, b, value = max(spans, key=lambda s_: s_[1] - s_[0])
+        end = "lowest" if value <= np.nanmin(ser.values) else "highest"
+        notes.append(f"{measured.source}, channel {n}: {count} samples in {len(spans)} run(s) "
+                     f"held at the record's {end} value {value:.6g} {ser.unit} (the longest "
+                     f"from t = {float(ser.t[a]):.4f} to {float(ser.t[b - 1]):.4f} s): the "
+                     "input is clipped at its range end there; those samples are left out "
+                     "of the comparison")
     finite = np.isfinite(observed[names[0]])
     t_first = float(grid[np.argmax(finite)]) if finite.any() else 0.0
     quiet = (grid > t_first + opt.skip_start) & (grid < t_cmd - 0.02)
     noise = {}
     for n in names:
         sigma = _noise_floor(grid, observed[n], quiet)
+        robust = _noise_floor_robust(measured.signals[n], opt.rate)
+        if np.isfinite(sigma) and np.isfinite(robust) and 0.0 < sigma < 0.25 * robust:
+            notes.append(f"{n}: the quiet phase is flatter ({sigma:.3g}) than the noise of "
+                         f"the whole record ({robust:.3g} {measured.signals[n].unit}): held "
+                         "or clipped there; the record's noise is used")
+            sigma = robust
         if not np.isfinite(sigma) or sigma <= 0.0:
-            sigma = _noise_floor_robust(measured.signals[n], opt.rate)
+            sigma = robust
             unit = measured.signals[n].unit
             if np.isfinite(sigma) and sigma > 0.0:
                 notes.append(f"{n}: no quiet phase before the command; noise floor "
@@ -624,8 +672,9 @@ def timing(ev: Evaluation) -> dict[str, Any]:
     t_cmd = float(g[on[0]])
     name = tg.names[0]
     for side, y in (("measured", tg.observed[name]), ("model", ev.model[name])):
-        base = float(np.nanmedian(y[(g < t_cmd) & (g > tg.options.skip_start)])) if np.any(
-            g < t_cmd) else float(y[0])
+        before = y[(g < t_cmd) & (g > tg.options.skip_start)]
+        before = before[np.isfinite(before)]  # (none where the input was clipped)
+        base = float(np.median(before)) if before.size else float(y[0])
         rise = np.flatnonzero((g >= t_cmd) & (y > base + 0.5e5))
         out[f"buildup_delay_s_{side}"] = round(float(g[rise[0]]) - t_cmd, 4) if rise.size \
             else None

@@ -441,6 +441,19 @@ class _Fit:
             return []
         return [{**rest, k0.name: k0.from_u(u)}]
 
+    def sweep(self, sims: _Sims, passes: int = 2) -> None:
+        """Each parameter over its whole range in turn (``scan`` points, the others at the
+        best point so far), ``passes`` times: with many parameters (a telescopic stage
+        geometry marked unknown) a Latin hypercube of a few dozen points leaves most of
+        the space unseen, and a stage stroke that is far off puts the least squares into
+        the wrong stage order, a local minimum it does not leave."""
+        for _ in range(passes):
+            for k in self.cand.knobs[: self.cand.n_new]:
+                base = dict(self.best["params"])
+                self.run(sims, [{**base, k.name: k.from_u(float(u))}
+                                for u in np.linspace(k.to_u(k.lo), k.to_u(k.hi),
+                                                     self.opt.scan)])
+
     def local_points(self) -> list[dict[str, float]]:
         """A finer scan of the first parameter over one coarse spacing either side of the
         best scan point (so the true value is inside whatever point won): some parameters
@@ -468,6 +481,8 @@ class _Fit:
         if "params" not in self.best:
             return
         opt, knobs = self.opt, self.cand.knobs
+        if self.cand.n_new > 3 and "+" not in self.cand.effect:
+            self.sweep(sims)
         lo = np.array([k.to_u(k.lo) for k in knobs])
         hi = np.array([k.to_u(k.hi) for k in knobs])
         u0 = np.array([k.to_u(min(max(self.best["params"][k.name], k.lo), k.hi))
