@@ -8,13 +8,21 @@ A third-party package adds an effect by declaring, in its ``pyproject.toml``::
 where ``MyEffect`` subclasses :class:`~hydraulic_sim_pkg.physics.effects.base.Effect`. It is
 then switched on in a rig YAML like any built-in one (``effects: {my_effect: {enabled: true}}``)
 and becomes a candidate of ``hydrig diagnose``.
+
+An effect in a single file (such as the one ``hydrig diagnose --propose`` writes) is
+registered without installing it by :func:`load_file`, or by naming the file in the
+environment variable ``HYDRIG_EFFECT_FILES`` (several separated by ``os.pathsep``).
 """
 
 from __future__ import annotations
 
 import importlib
+import importlib.util
+import os
+import sys
 from functools import cache
 from importlib.metadata import entry_points
+from pathlib import Path
 
 from ...errors import ConfigError
 from .base import Effect
@@ -46,6 +54,8 @@ _BUILTIN = {
 }
 #: names of the effects shipped with this package (the rest come from entry points)
 BUILTIN = frozenset(_BUILTIN)
+#: effects registered at run time (:func:`register`, :func:`load_file`)
+_REGISTERED: dict[str, type[Effect]] = {}
 
 
 @cache
@@ -67,7 +77,40 @@ def available() -> dict[str, type[Effect]]:
             raise ConfigError(f"entry point {ep.name} clashes with a registered effect",
                               key=ENTRY_POINT_GROUP)
         out[ep.name] = cls
+    for path in filter(None, os.environ.get("HYDRIG_EFFECT_FILES", "").split(os.pathsep)):
+        cls = _import_file(path)
+        out.setdefault(cls.name, cls)
+    for name, cls in _REGISTERED.items():
+        out.setdefault(name, cls)
     return out
+
+
+def _import_file(path: str | Path) -> type[Effect]:
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"effect file {path} does not exist", key="HYDRIG_EFFECT_FILES")
+    spec = importlib.util.spec_from_file_location(f"hydrig_effect_file_{path.stem}", path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod  # dataclasses look their module up while it is built
+    spec.loader.exec_module(mod)
+    cls = getattr(mod, "EFFECT", None)
+    if not (isinstance(cls, type) and issubclass(cls, Effect) and cls.name):
+        raise ConfigError(f"{path}: EFFECT is not a named Effect subclass", source=str(path))
+    return cls
+
+
+def register(cls: type[Effect]) -> type[Effect]:
+    """Register ``cls`` for this process (a built-in or installed one of the same name wins)."""
+    if cls.name in BUILTIN:
+        raise ConfigError(f"effect {cls.name} clashes with a built-in effect", key=cls.name)
+    _REGISTERED[cls.name] = cls
+    available.cache_clear()
+    return cls
+
+
+def load_file(path: str | Path) -> type[Effect]:
+    """Import the effect module at ``path`` (its ``EFFECT`` class) and register it."""
+    return register(_import_file(path))
 
 
 def get(name: str, *, source: str | None = None) -> type[Effect]:
