@@ -75,6 +75,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     d.add_argument("--apply", action="store_true", help="write a new config with the leading "
                    "effect enabled at its fitted values, and compare it")
     d.add_argument("--candidates", nargs="+", metavar="EFFECT", help="only these effects")
+    d.add_argument("--propose", action="store_true", help="fit the residual force and flows "
+                   "with a sparse set of basis terms and write them as a plug-in effect file "
+                   "(done anyway when the verdict is 'not in library' or 'partly explained')")
+    d.add_argument("--advise", action="store_true", help="say which leading candidates this "
+                   "run cannot tell apart, and which test run would (simulated)")
     d.add_argument("--workers", type=int, default=0, help="processes (default: one per core)")
     d.add_argument("--quiet", action="store_true", help="no progress on stderr")
     d.set_defaults(func=cmd_diagnose)
@@ -238,6 +243,11 @@ def cmd_diagnose(args) -> int:
         result["applied"] = {"effect": best["effect"], "config": str(path),
                              "error_after": after["error"],
                              "failure_windows_after": len(after["failure_windows"])}
+    from .beyond import beyond, print_beyond
+
+    result.update(beyond(diag, measured, out, _options(args), propose=args.propose or
+                         diag.verdict in ("not in library", "partly explained"),
+                         advise=args.advise))
     (out / "diagnose.json").write_text(json.dumps(result, indent=1, default=float))
     ledger.append(out / "ledger.jsonl", "diagnose", {
         "config": cfg.source, "config_hash": cfg.digest(), "verdict": result["verdict"],
@@ -276,6 +286,7 @@ def cmd_diagnose(args) -> int:
               f"floors, {a['failure_windows_after']} failure windows")
     print(f"  ({result['timing']['candidates']} candidates, "
           f"{result['timing']['simulations']} simulations, {result['timing']['total_s']} s)")
+    print_beyond(result)
     return 0
 
 

@@ -558,11 +558,17 @@ def propose(comparison, out_dir: str | Path, options: ProposeOptions | None = No
     """Fit the residual force and flows of ``comparison``, write the terms as a plug-in and
     compare the model with it again: each group of terms (force, flows, both) is simulated
     and the one that lowers the error most is kept (by at least ``min_gain`` of it)."""
+    import dataclasses
+
+    from ..errors import ConfigError, SimulationError
     from ..physics.effects import registry
-    from .compare import compare
+    from .compare import CompareOptions, compare
     from .residual import residuals
 
     opt = options or ProposeOptions()
+    # the comparisons with a term skip the finer-step check (its numbers are the baseline's)
+    compare_options = dataclasses.replace(compare_options or CompareOptions(),
+                                          check_step=False)
     out_dir = Path(out_dir)
     r = residuals(comparison)
     fits = {tg: fit_target(tg, r, opt) for tg in TARGETS}
@@ -579,31 +585,36 @@ def propose(comparison, out_dir: str | Path, options: ProposeOptions | None = No
     best: tuple[float, list[Term], str, Path, Path] | None = None
     origin = f"{measured.source} against {cfg.source}"
     for grp in groups:
-        name = effect_name(grp, opt.name)
-        path = write_plugin(grp, out_dir / f"{name}.py", name, origin)
-        registry.load_file(path)
-        grp = [Term(t.target, t.kind, t.coef, dict(t.shape)) for t in grp]
-        regressed = [t.coef for t in grp]
-        err_reg = float(comparison.evaluation.target.evaluate(cfg.with_effect(
-            name, True, **{f"t{i}_coef": t.coef for i, t in enumerate(grp, 1)})).error())
-        if opt.polish and err_reg < err0:
-            polish(comparison.evaluation.target, cfg, name, grp, opt.polish)
-            keep = [abs(t.coef) >= 0.05 * abs(c) for t, c in zip(grp, regressed, strict=True)]
-            if not all(keep) and any(keep):  # a term the simulation turned off
-                grp = [t for t, k in zip(grp, keep, strict=True) if k]
-                regressed = [c for c, k in zip(regressed, keep, strict=True) if k]
-                name = effect_name(grp, opt.name)
-                path = write_plugin(grp, out_dir / f"{name}.py", name, origin)
-                registry.load_file(path)
-        new = cfg.with_effect(name, True, **{f"t{i}_coef": t.coef for i, t in
-                                             enumerate(grp, 1)})
-        comp = compare(measured, new, compare_options)
-        err = float(comp.metrics["error"])
-        trials.append({"effect": name, "terms": [t.equation() for t in grp],
-                       "coefficients_regressed": [float(f"{c:.4g}") for c in regressed],
-                       "error_regressed": round(err_reg, 4), "error_after": round(err, 4)})
-        if best is None or err < best[0]:
-            best = (err, grp, name, path, comp)
+        try:
+            name = effect_name(grp, opt.name)
+            path = write_plugin(grp, out_dir / f"{name}.py", name, origin)
+            registry.load_file(path)
+            grp = [Term(t.target, t.kind, t.coef, dict(t.shape)) for t in grp]
+            regressed = [t.coef for t in grp]
+            err_reg = float(comparison.evaluation.target.evaluate(cfg.with_effect(
+                name, True, **{f"t{i}_coef": t.coef for i, t in enumerate(grp, 1)})).error())
+            if opt.polish and err_reg < err0:
+                polish(comparison.evaluation.target, cfg, name, grp, opt.polish)
+                keep = [abs(t.coef) >= 0.05 * abs(c)
+                        for t, c in zip(grp, regressed, strict=True)]
+                if not all(keep) and any(keep):  # a term the simulation turned off
+                    grp = [t for t, k in zip(grp, keep, strict=True) if k]
+                    regressed = [c for c, k in zip(regressed, keep, strict=True) if k]
+                    name = effect_name(grp, opt.name)
+                    path = write_plugin(grp, out_dir / f"{name}.py", name, origin)
+                    registry.load_file(path)
+            new = cfg.with_effect(name, True, **{f"t{i}_coef": t.coef for i, t in
+                                                 enumerate(grp, 1)})
+            comp = compare(measured, new, compare_options)
+            err = float(comp.metrics["error"])
+            trials.append({"effect": name, "terms": [t.equation() for t in grp],
+                           "coefficients_regressed": [float(f"{c:.4g}") for c in regressed],
+                           "error_regressed": round(err_reg, 4), "error_after": round(err, 4)})
+            if best is None or err < best[0]:
+                best = (err, grp, name, path, comp)
+        except (SimulationError, ConfigError) as exc:  # the term made the model unstable
+            trials.append({"effect": effect_name(grp, opt.name), "terms": [
+                t.equation() for t in grp], "error_after": None, "note": str(exc)})
     notes = list(r.notes)
     if best is None or best[0] > (1.0 - min_gain) * err0:
         notes.append("no proposed term lowers the error by " f"{100 * min_gain:.0f} % or more "

@@ -154,6 +154,8 @@ def write_report(out_dir: str | Path, output: str | Path | None = None) -> Path:
                 f"{mm['error_elsewhere']:.4g} elsewhere)</h3><table><tr><th>signal</th>"
                 "<th>time [s]</th><th>phase</th><th>noise floors</th><th>status</th>"
                 f"<th>kind</th></tr>{rows}</table>")
+    if diag:
+        parts += _beyond_parts(diag, out_dir, plt)
     # 4. the ledger
     errs = [e for e in entries if e.get("kind") == "compare"]
     if errs:
@@ -196,3 +198,72 @@ def write_report(out_dir: str | Path, output: str | Path | None = None) -> Path:
     output = Path(output) if output else out_dir / "report.html"
     output.write_text(doc, encoding="utf-8")
     return output
+
+
+def _beyond_parts(diag: dict[str, Any], out_dir: Path, plt) -> list[str]:
+    """The proposed term (residual force/flow with the fitted terms) and the advice (the
+    recommended test run simulated with each look-alike effect)."""
+    out: list[str] = []
+    prop = diag.get("proposal")
+    npz = out_dir / "proposed.npz"
+    if prop is not None:
+        rows = "".join(f"<tr><td>{html.escape(t['equation'])}</td><td>{html.escape(t['words'])}"
+                       "</td></tr>" for t in prop["terms"])
+        head = (f"<h2>Proposed term: {html.escape(str(prop['effect']))}</h2><p>error "
+                f"{prop['error_before']:.4g} &rarr; "
+                + (f"{prop['error_after']:.4g}" if prop["error_after"] is not None else "-")
+                + f" noise floors with it; plug-in file {html.escape(str(prop['plugin']))}"
+                "</p>" + "".join(f"<p>note: {html.escape(n)}</p>" for n in prop["notes"]))
+        rows = rows or "<tr><td colspan=2>none kept</td></tr>"
+        out.append(head + f"<table><tr><th>equation</th><th>in words</th></tr>{rows}</table>")
+        if npz.is_file():
+            with np.load(npz) as z:
+                a = {k: z[k] for k in z.files}
+            fig, axes = plt.subplots(3, 1, figsize=(11, 8), sharex=True)
+            for ax, tg, scale, unit in zip(axes, ("force", "flow_a", "flow_b"),
+                                           (1.0, 6e4, 6e4), ("N", "L/min", "L/min"),
+                                           strict=True):
+                m = a[f"{tg}_valid"].astype(bool)
+                y = np.where(m, a[tg], np.nan) * scale
+                band = a[f"{tg}_band"] * scale
+                ax.fill_between(a["t"], -3 * band, 3 * band, color="0.85", label="3 sigma band")
+                ax.plot(a["t"], y, lw=0.8, color="k", label="unexplained")
+                ax.plot(a["t"], np.where(m, a[f"{tg}_fit"], np.nan) * scale, lw=1.0,
+                        color="tab:red", label="proposed terms")
+                ax.set_ylabel(f"{tg.replace('_', ' ')} [{unit}]")
+                ax.grid(True, alpha=0.3)
+                ax.legend(fontsize=8, loc="best")
+            axes[0].set_title("What the model does not explain: force on the rod (+ extending) "
+                              "and flow leaving each chamber")
+            axes[-1].set_xlabel("time [s]")
+            fig.tight_layout()
+            out.append(f'<img src="{_png(fig)}" alt="residual force and flow">')
+    for i, adv in enumerate(diag.get("advice") or []):
+        rows = "".join(
+            f"<tr><td>{html.escape(r['run'])}</td><td>{html.escape(r['what'])}</td><td>"
+            + ("-" if r["separation"] is None else f"{r['separation']:.3g}") + "</td></tr>"
+            for r in adv["runs"])
+        out.append(f"<h2>Advice: {html.escape(' vs '.join(adv['pair']))}</h2><p>"
+                   f"{html.escape(adv.get('text', ''))}</p><table><tr><th>test run</th><th>"
+                   f"what</th><th>separation [noise floors]</th></tr>{rows}</table>")
+        path = out_dir / f"advice-{i}.npz"
+        if path.is_file():
+            with np.load(path) as z:
+                a = {k: z[k] for k in z.files}
+            names = [k.split(":", 1)[1] for k in a if k.startswith("a:")]
+            fig, axes = plt.subplots(len(names), 1, figsize=(11, 2.8 * len(names) + 0.5),
+                                     sharex=True, squeeze=False)
+            for ax, key in zip(axes[:, 0], names, strict=True):
+                unit_bar = "port" in key
+                sc, off = (1e5, 1.01325) if unit_bar else (1.0, 0.0)
+                for side, lab in (("a", adv["pair"][0]), ("b", adv["pair"][1])):
+                    ax.plot(a["t"], a[f"{side}:{key}"] / sc - off, lw=1.0, label=lab)
+                ax.set_ylabel(key.replace("__", "/") + (" [bar gauge]" if unit_bar else ""))
+                ax.grid(True, alpha=0.3)
+                ax.legend(fontsize=8)
+            axes[0, 0].set_title(f"Recommended test run '{adv.get('recommended')}' simulated "
+                                 "with each effect at its fitted values")
+            axes[-1, 0].set_xlabel("time [s]")
+            fig.tight_layout()
+            out.append(f'<img src="{_png(fig)}" alt="advice">')
+    return out
