@@ -16,9 +16,10 @@ For each leading candidate (an effect at its fitted values, from the diagnosis' 
 - **Look-alike pairs.** Two candidates, each at its own fitted values, give model outputs
   that differ by ``D`` noise floors (RMS over signals of RMS(model_i - model_j) / noise
   floor, the comparison's error measure); when ``D`` is below ``pair_threshold`` (the
-  comparison's failure-window threshold), or below what the better of the two leaves of
-  the measurement (the model's structural mismatch: differences smaller than what no
-  candidate explains are no evidence), the run cannot tell them apart. Also given: the
+  comparison's failure-window threshold), or below ``mismatch_factor`` times what the
+  better of the two leaves of the measurement (the model's structural mismatch, which is
+  not white noise: a difference between two fits no larger than it is no evidence for
+  either), the run cannot tell them apart. Also given: the
   cosine between the changes each makes to the baseline model.
 """
 
@@ -41,6 +42,8 @@ class IdentOptions:
     rel_step: float = 0.03  # forward-difference step in u (log: 3 %)
     max_relative: float = 0.5  # sd(ln theta) beyond this: not identified
     pair_threshold: float = 4.0  # noise floors
+    #: ... or within this factor of what the better of the two leaves of the measurement
+    mismatch_factor: float = 1.5
 
 
 def _knobs(effect: str, values: dict[str, float]) -> dict[str, tuple[float, float, bool]]:
@@ -181,7 +184,7 @@ def identifiability(comparison, fits: list[tuple[str, dict[str, float]]],
         pairs.append({"pair": [ea, eb], "params": [va, vb], "distance": round(d, 4),
                       "cosine": round(cos, 4), "errors": [round(eva.error(), 4),
                                                           round(evb.error(), 4)],
-                      "indistinguishable": bool(d < max(opt.pair_threshold, min(
-                          eva.error(), evb.error())))})
+                      "indistinguishable": bool(d < max(opt.pair_threshold, opt.mismatch_factor
+                                                        * min(eva.error(), evb.error())))})
     pairs.sort(key=lambda p: p["distance"])
     return Identifiability(cands, pairs, float(comparison.metrics["error"]))

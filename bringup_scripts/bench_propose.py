@@ -1,0 +1,114 @@
+"""Proposed terms and experiment advice on data from the independent truth generator.
+
+Part 1 (``--propose``): each effect the library lacks (friction_band, threshold_leak,
+position_load) hidden in tests/truthgen lumped runs of thesis_ident.yaml (values drawn per
+seed), the residual's proposed terms, and the error before / with them against the
+no-effect mismatch (a run with nothing hidden, same seed).
+
+Part 2 (``--advise``): look-alike pairs on the reference test (extend and hold, a
+pressure-only logger): the first effect hidden, both fitted, the pair's distance on that
+run, the test run advised, its separation when simulated with each fitted effect, and the
+rank of the hidden effect when the advised run (made by the truth generator with the same
+hidden values) is diagnosed.
+
+    nice -n 10 python bringup_scripts/bench_propose.py --propose --seeds 1 2
+    nice -n 10 python bringup_scripts/bench_propose.py --advise
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+PAIRS = [  # (hidden, look-alike, hidden values)
+    ("viscous_friction", "seal_pressure_friction", {"coefficient": 6000.0}),
+    ("sensor_offset", "seal_pressure_friction", {"offset": 1.0e5}),
+    ("external_leakage", "pump_volumetric_efficiency", {"coefficient_a": 3e-12}),
+    ("internal_leakage", "external_leakage", {"coefficient": 3e-12}),
+    ("valve_time_constant", "valve_dead_time", {"time_constant": 0.05}),
+]
+
+
+def bench_propose(seeds: list[int], work: Path) -> None:
+    import json
+
+    from hydraulic_sim_pkg.analysis.propose import propose
+
+    from tests.propose_helpers import baseline, dataset
+    from tests.truthgen import make
+
+    print(f"{'hidden':15s} {'seed':>4s} {'truth':44s} {'none':>6s} {'before':>7s} "
+          f"{'after':>7s} {'ratio':>6s} {'s':>5s}  proposed")
+    for seed in seeds:
+        none = baseline(dataset(work / f"none{seed}", {}, seed=seed)).metrics["error"]
+        for eff in ("friction_band", "threshold_leak", "position_load"):
+            ds = make("lumped", effects=(eff,), seed=seed)
+            out = work / f"{eff}{seed}"
+            ds.write(out)
+            from hydraulic_sim_pkg.analysis.measurement import load_measured
+
+            m = load_measured(out / "export.txt", out / "export_map.yaml")
+            comp = baseline(m)
+            t0 = time.perf_counter()
+            prop = propose(comp, out / "proposed")
+            dt = time.perf_counter() - t0
+            after = prop.error_after if prop.error_after is not None else float("nan")
+            truth = json.dumps({k: float(f"{v:.4g}") for k, v in ds.hidden[eff].items()})
+            print(f"{eff:15s} {seed:4d} {truth:44s} {none:6.1f} {prop.error_before:7.1f} "
+                  f"{after:7.1f} {after / none:6.2f} {dt:5.0f}  "
+                  + " | ".join(t.equation() for t in prop.terms), flush=True)
+
+
+def bench_advise(work: Path) -> None:
+    from hydraulic_sim_pkg.analysis.advise import advise_pair
+    from hydraulic_sim_pkg.analysis.identifiability import identifiability
+
+    from tests.propose_helpers import dataset, diagnose_pair, extend_hold_config
+
+    ref_cfg = extend_hold_config(work / "extend_hold.yaml")
+    print(f"{'hidden':26s} {'look-alike':28s} {'D ref':>7s} {'mismatch':>8s} {'alike':>5s} "
+          f"{'advised run':22s} {'sep':>7s} {'rank':>4s} {'s':>4s}")
+    for hidden, other, values in PAIRS:
+        t0 = time.perf_counter()
+        out = work / f"{hidden}-{other}"
+        ref = dataset(out / "ref", {hidden: values}, ref_cfg, p1_only=True)
+        dg = diagnose_pair(ref, ref_cfg, (hidden, other))
+        fits = [(r["effect"], r.get("params_applied", r["params"])) for r in dg.ranking]
+        ident = identifiability(dg.baseline, fits)
+        pair = next(p for p in ident.pairs if set(p["pair"]) == {hidden, other})
+        adv = advise_pair(dg.baseline, pair, out)
+        new = dataset(out / "advised", {hidden: values}, Path(adv["config"]), p1_only=True)
+        dg2 = diagnose_pair(new, Path(adv["config"]), (hidden, other))
+        rank = [r["effect"] for r in dg2.ranking].index(hidden) + 1
+        mism = min(pair["errors"])
+        print(f"{hidden:26s} {other:28s} {pair['distance']:7.1f} {mism:8.1f} "
+              f"{'yes' if pair['indistinguishable'] else 'no':>5s} {adv['recommended']:22s} "
+              f"{adv['separation']:7.1f} {rank:4d} {time.perf_counter() - t0:4.0f}", flush=True)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--propose", action="store_true")
+    ap.add_argument("--advise", action="store_true")
+    ap.add_argument("--seeds", type=int, nargs="+", default=[1])
+    ap.add_argument("--work", help="directory for the data (default: a temporary one)")
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(args.work or tmp)
+        work.mkdir(parents=True, exist_ok=True)
+        if args.propose or not args.advise:
+            bench_propose(args.seeds, work)
+        if args.advise or not args.propose:
+            bench_advise(work)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
