@@ -229,7 +229,7 @@ def _beyond_parts(diag: dict[str, Any], out_dir: Path, plt) -> list[str]:
                 ax.fill_between(a["t"], -3 * band, 3 * band, color="0.85", label="3 sigma band")
                 ax.plot(a["t"], y, lw=0.8, color="k", label="unexplained")
                 ax.plot(a["t"], np.where(m, a[f"{tg}_fit"], np.nan) * scale, lw=1.0,
-                        color="tab:red", label="proposed terms")
+                        color="tab:red", label="proposed terms (the regression's values)")
                 ax.set_ylabel(f"{tg.replace('_', ' ')} [{unit}]")
                 ax.grid(True, alpha=0.3)
                 ax.legend(fontsize=8, loc="best")
