@@ -69,7 +69,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--config hydraulic_sim_pkg/config/thesis_rig.yaml --apply\n\n"
         "verdicts: adequate; explained (with the structural mismatch left); partly "
         "explained;\n  no effect found (what is left is line transients or numerical); "
-        "not in library",
+        "not in library\n\nafter 'not in library' or 'partly explained' (or with --propose): "
+        "the terms fitted to the\n  residual force/flow, written as a plug-in effect file; "
+        "with --advise: the\n  candidates this run cannot tell apart and the test run that "
+        "would (README,\n  'Beyond the library')",
         formatter_class=argparse.RawDescriptionHelpFormatter)
     _common(d)
     d.add_argument("--apply", action="store_true", help="write a new config with the leading "
