@@ -80,7 +80,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     d.add_argument("--candidates", nargs="+", metavar="EFFECT", help="only these effects")
     d.add_argument("--propose", action="store_true", help="fit the residual force and flows "
                    "with a sparse set of basis terms and write them as a plug-in effect file "
-                   "(done anyway when the verdict is 'not in library' or 'partly explained')")
+                   "(done anyway when the verdict is 'not in library' or 'partly explained', "
+                   "unless --no-propose)")
+    d.add_argument("--no-propose", action="store_true", help="never fit proposed terms")
     d.add_argument("--advise", action="store_true", help="say which leading candidates this "
                    "run cannot tell apart, and which test run would (simulated)")
     d.add_argument("--workers", type=int, default=0, help="processes (default: one per core)")
@@ -248,9 +250,9 @@ def cmd_diagnose(args) -> int:
                              "failure_windows_after": len(after["failure_windows"])}
     from .beyond import beyond, print_beyond
 
-    result.update(beyond(diag, measured, out, _options(args), propose=args.propose or
-                         diag.verdict in ("not in library", "partly explained"),
-                         advise=args.advise))
+    result.update(beyond(diag, measured, out, _options(args), propose=not args.no_propose and (
+        args.propose or diag.verdict in ("not in library", "partly explained")),
+        advise=args.advise))
     (out / "diagnose.json").write_text(json.dumps(result, indent=1, default=float))
     ledger.append(out / "ledger.jsonl", "diagnose", {
         "config": cfg.source, "config_hash": cfg.digest(), "verdict": result["verdict"],
