@@ -116,6 +116,9 @@ def load_file(path: str | Path) -> type[Effect]:
 def get(name: str, *, source: str | None = None) -> type[Effect]:
     effects = available()
     if name not in effects:
-        raise ConfigError(f"unknown effect '{name}'; registered: {', '.join(sorted(effects))}",
+        hint = ("; an effect file written by hydrig diagnose --propose is registered by "
+                "naming it in HYDRIG_EFFECT_FILES") if name.startswith("proposed") else ""
+        raise ConfigError(f"unknown effect '{name}'; registered: {', '.join(sorted(effects))}"
+                          + hint,
                           source=source, key=f"effects.{name}")
     return effects[name]
