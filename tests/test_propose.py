@@ -18,6 +18,7 @@ if str(REPO) not in sys.path:  # the generator is imported as tests.truthgen (nu
 
 from hydraulic_sim_pkg.analysis.propose import ProposeOptions, Term, propose, write_plugin
 from hydraulic_sim_pkg.analysis.residual import savgol, savgol_coeffs
+from hydraulic_sim_pkg.errors import ConfigError
 from hydraulic_sim_pkg.physics.effects import registry
 
 from tests.propose_helpers import baseline, dataset
@@ -75,3 +76,20 @@ def test_a_hidden_friction_band_is_named_with_its_region_and_the_error_falls(tmp
     # the plug-in file and the config with it enabled are written
     cfg_text = open(prop.config).read()
     assert prop.name in cfg_text and open(prop.plugin).read().startswith(f'"""{prop.name}')
+
+
+def test_an_effect_file_named_in_the_environment_is_registered(tmp_path, monkeypatch):
+    path = write_plugin([Term("force", "constant", -200.0)], tmp_path / "proposed_env.py",
+                        "proposed_env", "a test")
+    monkeypatch.setenv("HYDRIG_EFFECT_FILES", str(path))
+    registry.available.cache_clear()
+    try:
+        cls = registry.get("proposed_env")
+        assert cls(cls.Params()).force(0.1, 0.0, 1e5, 1e5) == pytest.approx(-200.0)
+        monkeypatch.setenv("HYDRIG_EFFECT_FILES", str(tmp_path / "missing.py"))
+        registry.available.cache_clear()
+        with pytest.raises(ConfigError, match=r"missing\.py does not exist"):
+            registry.available()
+    finally:
+        monkeypatch.delenv("HYDRIG_EFFECT_FILES")
+        registry.available.cache_clear()
