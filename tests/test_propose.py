@@ -24,6 +24,16 @@ from hydraulic_sim_pkg.physics.effects import registry
 from tests.propose_helpers import baseline, dataset
 
 
+@pytest.fixture(autouse=True)
+def _registry_as_it_was():
+    """Effects registered by a test (load_file, propose) do not outlive it."""
+    before = dict(registry._REGISTERED)
+    yield
+    registry._REGISTERED.clear()
+    registry._REGISTERED.update(before)
+    registry.available.cache_clear()
+
+
 def test_savitzky_golay_differentiates_a_cubic_exactly_and_states_its_noise_gain():
     dt = 1e-3
     t = np.arange(0.0, 1.0, dt)

@@ -409,12 +409,16 @@ def plugin_source(terms: list[Term], name: str, origin: str) -> str:
     """The text of a plug-in effect module adding ``terms`` to the cylinder."""
     fields, force, flow_a, flow_b, lines = [], [], [], [], []
     for i, t in enumerate(terms, 1):
+        lo, hi = (0.0, 10.0 * t.coef) if t.coef > 0.0 else (10.0 * t.coef, 0.0) \
+            if t.coef < 0.0 else (-1.0, 1.0)
         fields.append(f"    t{i}_coef: float = param({t.coef!r}, {t.unit()!r}, "
-                      f"{('term ' + str(i) + ': ' + t.words())[:90]!r})")
+                      f"{('term ' + str(i) + ': ' + t.words())[:90]!r}, lo={lo!r}, "
+                      f"hi={hi!r})")
         for key, val in t.shape.items():
             unit, text = _SHAPE_SPEC[key]
             fields.append(f"    t{i}_{key}: float = param({val!r}, {unit!r}, "
-                          f"{('term ' + str(i) + ': ' + text)!r})")
+                          f"{('term ' + str(i) + ': ' + text)!r}, lo=0.0, "
+                          f"hi={1e8 if key == 'p0' else 10.0!r})")
         lines.append(f"  {i}. {t.equation()}\n     ({t.words()})")
         (force if t.target == "force" else flow_a if t.target == "flow_a" else flow_b
          ).append(f"        out += {_force_expr(t, i) if t.target == 'force' else _flow_expr(t, i)}"
@@ -457,6 +461,7 @@ def plugin_source(terms: list[Term], name: str, origin: str) -> str:
         f"    explanation = {textwrap.shorten(words, 300)!r}",
         '    signature = "the residual force/flow it was fitted to (see the docstring)"',
         "    Params = ProposedParams",
+        f"    fit_params = {tuple(f't{i}_coef' for i in range(1, len(terms) + 1))!r}",
         "",
         "    def __init__(self, params, *, fluid=None) -> None:",
         "        super().__init__(params, fluid=fluid)",
