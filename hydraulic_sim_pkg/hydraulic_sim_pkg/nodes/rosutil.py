@@ -146,32 +146,56 @@ class ServiceThread:
         self.stop()
 
     def _serve(self) -> None:
+        """Wait on the services and the publishers' QoS events; poll the subscriptions' QoS
+        events once per ``period_s``. A subscription's event wakes a wait set whenever the
+        subscription holds unread data (rmw_cyclonedds attaches the events to the reader's
+        status condition, DATA_AVAILABLE included), and the lockstep loop's subscriptions
+        nearly always do: waiting on them made this thread spin, holding the GIL against
+        the step loop (measured: more CPU than the loop itself, and each publish waiting for
+        the GIL). A zero-timeout wait on them tells which are really ready."""
         from rclpy.event_handler import EventHandler
 
         ctx = self.node.context
-        ws = None
-        shape = (0, 0)
+        ws = ws_sub = None
+        shape = (0, 0, 0)
+        next_poll = 0.0
         while not self._stop.is_set() and ctx.ok():
             # re-read each round: an observer subscribes after the thread has started
             srvs = list(self.node.services)
             events = [w for w in self.node.waitables if isinstance(w, EventHandler)]
+            sub_events = [ev for ev in events if _is_subscription_event(ev)]
+            pub_events = [ev for ev in events if not _is_subscription_event(ev)]
             if not srvs and not events:
                 self._stop.wait(self.period_s)
                 continue
             try:
                 with ctx.handle:
-                    if ws is None or shape != (len(srvs), len(events)):
-                        shape = (len(srvs), len(events))
-                        ws = _rclpy.WaitSet(0, 0, 0, 0, len(srvs), len(events), ctx.handle)
+                    if ws is None or shape != (len(srvs), len(pub_events), len(sub_events)):
+                        shape = (len(srvs), len(pub_events), len(sub_events))
+                        ws = _rclpy.WaitSet(0, 0, 0, 0, len(srvs), len(pub_events),
+                                            ctx.handle)
+                        ws_sub = _rclpy.WaitSet(0, 0, 0, 0, 0, len(sub_events), ctx.handle)
                     ws.clear_entities()
                     for srv in srvs:
                         with srv.handle:
                             ws.add_service(srv.handle)
-                    for ev in events:
+                    for ev in pub_events:
                         ev.add_to_wait_set(ws)
-                    ws.wait(int(self.period_s * 1e9))
-                for ev in events:  # QoS events: their callbacks report by topic name
-                    if ev.is_ready(ws) and (info := ev.take_data()) is not None:
+                    if srvs or pub_events:
+                        ws.wait(int(self.period_s * 1e9))
+                if not (srvs or pub_events):
+                    self._stop.wait(self.period_s)
+                ready = [ev for ev in pub_events if ev.is_ready(ws)]
+                if sub_events and time.monotonic() >= next_poll:
+                    next_poll = time.monotonic() + self.period_s
+                    with ctx.handle:
+                        ws_sub.clear_entities()
+                        for ev in sub_events:
+                            ev.add_to_wait_set(ws_sub)
+                        ws_sub.wait(0)
+                    ready += [ev for ev in sub_events if ev.is_ready(ws_sub)]
+                for ev in ready:  # QoS events: their callbacks report by topic name
+                    if (info := ev.take_data()) is not None:
                         try:
                             ev.callback(info)
                         except Exception as exc:
@@ -192,6 +216,10 @@ class ServiceThread:
                 if self._stop.is_set() or not ctx.ok():
                     return
                 raise
+
+
+def _is_subscription_event(ev: Any) -> bool:
+    return type(ev.event_type).__name__.startswith("rcl_subscription")
 
 
 class QosReport:
