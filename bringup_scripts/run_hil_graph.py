@@ -12,9 +12,11 @@ publishing the same topics. Both are the package's generic ``lockstep_node`` wit
 ``components`` list (``rig_launch`` starts one process per component instead, too many for
 a real-time run on a small machine); parameters, start-up, shutdown and the per-node
 summaries (real-time factor, publish lag p50/p99/max against the wall clock) are those of
-``nodes.launcher``. Prints each node's summary and the number of steps published later than
-one exchange step after their wall-clock target (from the lag maximum and p99 only: the
-nodes report no full count).
+``nodes.launcher``. Prints each node's summary and, in real time, the overruns: every step a
+node published more than ``--overrun-ms`` (default one exchange step) after its wall-clock
+target, counted by the node itself (``nodes.lockstep``; also warned about in its log as it
+happens, on ``diagnostics`` and, with ``--record``, in the bag's ``custom_data``
+``hydrig.overruns``). The last line is ``run_hil_graph: overruns: N step(s) in all ...``.
 """
 
 from __future__ import annotations
@@ -28,7 +30,13 @@ import time
 from pathlib import Path
 
 from hydraulic_sim_pkg.errors import GraphError
-from hydraulic_sim_pkg.nodes.launcher import Launcher, executable, recorder_topics, summaries
+from hydraulic_sim_pkg.nodes.launcher import (
+    Launcher,
+    executable,
+    overrun_report,
+    recorder_topics,
+    summaries,
+)
 from hydraulic_sim_pkg.nodes.params import ProcessSpec, params_document, write_params
 from hydraulic_sim_pkg.sim.config import load_config
 from hydraulic_sim_pkg.sim.rig import build_rig
@@ -62,13 +70,21 @@ def main() -> int:
     ap.add_argument("--duration", type=float, default=0.0, help="s (default: the config's)")
     ap.add_argument("--record", metavar="BAG", help="record every topic to this rosbag2 (MCAP)")
     ap.add_argument("--log-dir", help="node logs (default: a new temporary directory)")
+    ap.add_argument("--overrun-ms", type=float, default=0.0,
+                    help="real time: ms after its target past which a step is an overrun "
+                         "(default: one exchange step)")
     a = ap.parse_args()
     rig = build_rig(load_config(a.config))
     procs = processes(rig)
     log_dir = Path(a.log_dir) if a.log_dir else Path(tempfile.mkdtemp(prefix="hydrig_hil_"))
     log_dir.mkdir(parents=True, exist_ok=True)
+    extra = {"wait_for_nodes": ",".join(p.name for p in procs)}
+    if a.overrun_ms:
+        extra["overrun_ms"] = a.overrun_ms
+    if a.record:
+        extra["recorder"] = "bag_recorder"
     doc = params_document(a.config, procs, duration=a.duration, realtime=a.realtime,
-                          extra={"wait_for_nodes": ",".join(p.name for p in procs)})
+                          extra=extra)
     params_file = log_dir / "params.yaml"
     write_params(params_file, doc)
     launcher = Launcher(log_dir)
@@ -96,15 +112,14 @@ def main() -> int:
     finally:
         launcher.close()
     ok = all(c.proc.returncode == 0 for c in launcher.children)
-    h = rig.exchange_step
-    for name, s in summaries(log_dir).items():
-        late = "lag within one step" if s.get("lag_max_ms", 0.0) <= h * 1e3 else (
-            "over one step at the maximum" + (", and at p99" if s.get("lag_p99_ms", 0.0)
-                                              > h * 1e3 else ""))
-        print(f"{name}: {json.dumps(s)} ({late})")
+    found = summaries(log_dir)
+    for name, s in found.items():
+        print(f"{name}: {json.dumps(s)}")
     for c in launcher.children:
         if c.proc.returncode != 0:
             print(f"{c.name} exited with {c.proc.returncode}: see {c.log}", file=sys.stderr)
+    if (line := overrun_report(found)) is not None:
+        print(f"run_hil_graph: {line}")
     return 0 if ok else 1
 
 

@@ -23,7 +23,7 @@ pytestmark = pytest.mark.ros
 def graph_env() -> dict[str, str]:
     env = dict(os.environ)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    env["ROS_DOMAIN_ID"] = str(1 + os.getpid() % 100)
+    env.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))  # the shell's, if set
     return env
 
 

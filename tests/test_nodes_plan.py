@@ -64,3 +64,26 @@ def test_processes_and_params_file(rig, tmp_path: Path) -> None:
     p = doc["/rig2/valve"]["ros__parameters"]
     assert p["components"] == "valve,tank" and p["realtime"] is True
     assert Path(p["config"]) == CONFIG.resolve()
+
+
+def test_lookahead_is_the_whole_delay_of_the_lines() -> None:
+    from hydraulic_sim_pkg.nodes.plan import lookahead
+
+    fine = build_rig(load_config(CONFIG, ["exchange_step=1e-4"]))
+    lines = {c.line.name: c.line.delay_steps for c in fine.connections}
+    # the 1.5 m cylinder hoses: 14.6 steps of 0.1 ms (14 whole, 0.6 interpolated), the
+    # 2 m pump hose 19.5: a node steps that many before it needs the far end's waves
+    assert sorted(lines.values()) == [9, 14, 14, 19]
+    assert lookahead(make_plan(fine, ["valve", "tank"], window=100), 100) == 14
+    assert lookahead(make_plan(fine, ["cylinder"], window=100), 100) == 14
+    assert lookahead(make_plan(fine, ["pump"], window=100), 100) == 19
+    # the command source and the transducer sink wait on windows only: half the window
+    assert lookahead(make_plan(fine, ["command"], window=100), 100) == 50
+    assert lookahead(make_plan(fine, ["sensor"], window=100), 100) == 50
+    coarse = build_rig(load_config(CONFIG))  # 1 ms: 1.46 and 1.95 steps, one whole each
+    assert lookahead(make_plan(coarse, ["valve", "tank"], window=100), 100) == 1
+    hil = build_rig(load_config(CONFIG.parent / "hil_testbed.yaml"))
+    hw = [n for n in hil.components if n != "emulated"]
+    # scalar signals both ways (sensed pressure in, flow demand out): step by step
+    assert lookahead(make_plan(hil, ["emulated"], window=100), 100) == 1
+    assert lookahead(make_plan(hil, hw, window=100), 100) == 1

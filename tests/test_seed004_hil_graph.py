@@ -1,14 +1,18 @@
-"""Seed 004 as a two-node graph (emulated cylinder | hardware) against the in-process run."""
+"""Seed 004 as a two-node graph (emulated cylinder | hardware) in real time, against the
+in-process run, with its overruns reported (the count, whatever it is on a loaded machine)."""
 
 from __future__ import annotations
 
+import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / "hydraulic_sim_pkg" / "config" / "hil_testbed.yaml"
@@ -28,18 +32,42 @@ def joint_series(bag: Path, topic: str) -> dict[str, np.ndarray]:
     return out
 
 
-def test_two_node_hil_graph_equals_in_process(tmp_path: Path) -> None:
+def test_two_node_hil_graph_in_real_time_equals_in_process(tmp_path: Path) -> None:
+    from hydraulic_sim_pkg.io.bagfile import read_bag
     from hydraulic_sim_pkg.sim.config import load_config
     from hydraulic_sim_pkg.sim.runner import run
 
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               ROS_DOMAIN_ID=str(1 + os.getpid() % 100))
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    env.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
     bag = tmp_path / "hil"
     proc = subprocess.run(
         [sys.executable, str(REPO / "bringup_scripts" / "run_hil_graph.py"), str(CONFIG),
-         "--duration", str(DURATION), "--record", str(bag), "--log-dir", str(tmp_path / "logs")],
+         "--realtime", "--duration", str(DURATION), "--record", str(bag),
+         "--log-dir", str(tmp_path / "logs")],
         env=env, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stdout + proc.stderr
+    # the overruns are reported: by each node's summary, in one line at exit, in the bag's
+    # custom_data and on diagnostics (how many there are depends on the machine's load)
+    summaries = {line.split(":", 1)[0]: json.loads(line.split(": ", 1)[1])
+                 for line in proc.stdout.splitlines() if line.startswith("hil_")}
+    assert set(summaries) == {"hil_software", "hil_hardware"}, proc.stdout
+    counts = {name: s["overruns"] for name, s in summaries.items()}
+    assert all(isinstance(c, int) and 0 <= c <= DURATION / 1e-3 for c in counts.values())
+    assert all(s["realtime"] and s["overrun_threshold_ms"] == 1.0 for s in summaries.values())
+    total = re.search(r"^run_hil_graph: overruns: (\d+) step\(s\) in all", proc.stdout, re.M)
+    assert total and int(total.group(1)) == sum(counts.values()), proc.stdout
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    in_bag = json.loads(meta["custom_data"]["hydrig.overruns"])
+    assert in_bag == {f"/{name}": c for name, c in counts.items()}
+    final = {}
+    for _, msg in read_bag(bag, ["/diagnostics"])["/diagnostics"]:
+        for st in msg.status:
+            values = {kv.key: kv.value for kv in st.values}
+            if st.message.startswith("done"):
+                final[st.name] = (int(values["overruns"]), st.level)
+    assert {name.split(":")[0]: c for name, (c, _) in final.items()} == {
+        f"/{name}": c for name, c in counts.items()}
+    assert all((lvl == b"\x01" or lvl == 1) == (c > 0) for c, lvl in final.values())
     ref = run(load_config(CONFIG), DURATION)
     n = round(DURATION / 1e-3)
     emu = joint_series(bag, "/emulated/ports")

@@ -121,6 +121,18 @@ def summaries(log_dir: Path) -> dict[str, dict[str, Any]]:
     return out
 
 
+def overrun_report(found: dict[str, dict[str, Any]]) -> str | None:
+    """One line with every real-time node's overrun count (None: not a real-time run)."""
+    rows = [(name, s["overruns"], s.get("overrun_threshold_ms", 0.0))
+            for name, s in found.items() if isinstance(s.get("overruns"), int)]
+    if not rows:
+        return None
+    total = sum(r[1] for r in rows)
+    return (f"overruns: {total} step(s) in all published later than their wall-clock target "
+            f"plus {max(r[2] for r in rows):.3g} ms (" + ", ".join(f"{n} {c}" for n, c, _ in rows)
+            + ")")
+
+
 def recorder_topics(procs: Sequence[ProcessSpec], rig: Any, *, absent: Sequence[str] = (),
                     publish_raw: bool = False, monitor: bool = False) -> list[str]:
     """``topic:type:qos`` entries of everything the graph publishes, and the topic of each
@@ -183,6 +195,9 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--publish-raw", action="store_true",
                     help="the transducer emulator also publishes its raw 10 kHz batches")
     ap.add_argument("--separate-tanks", action="store_true")
+    ap.add_argument("--lookahead", type=int, default=0, metavar="N",
+                    help="steps a node steps between two waits for its neighbours (0, the "
+                         "default: the smallest whole delay of its lines; 1: step by step)")
     ap.add_argument("--set", dest="overrides", action="append", default=[],
                     metavar="KEY=VALUE", help="config override (as hydrig simulate --set)")
     ap.add_argument("--log-dir", help="node logs (default: a new temporary directory)")
@@ -202,6 +217,8 @@ def launch(a: argparse.Namespace) -> int:
     log_dir.mkdir(parents=True, exist_ok=True)
     extra: dict[str, Any] = {"publish_raw": bool(a.publish_raw),
                              "wait_for_nodes": ",".join(p.name for p in procs)}
+    if a.lookahead:
+        extra["lookahead"] = a.lookahead
     if a.no_clock:
         extra["publish_clock"] = "false"
     if a.record:
@@ -277,8 +294,11 @@ def launch(a: argparse.Namespace) -> int:
             ok = False
             tail = c.log.read_text(errors="replace").strip().splitlines()[-3:]
             print(f"run_rig: {c.name} exited with {rc}: " + " | ".join(tail), file=sys.stderr)
-    for name, s in summaries(log_dir).items():
+    found = summaries(log_dir)
+    for name, s in found.items():
         print(f"run_rig: {name}: " + json.dumps(s), file=sys.stderr)
+    if (line := overrun_report(found)) is not None:
+        print(f"run_rig: {line}", file=sys.stderr)
     return 0 if ok else 1
 
 

@@ -20,8 +20,18 @@ Start: a node that has built its rig, warmed up its kernels, made its publishers
 
 Modes: as fast as possible (default), or ``realtime:=true``: every node publishes step ``j``
 not before ``start + j h``; its lag (publish time minus that target) is measured and
-published on ``diagnostics`` (p50, p99, max). With a recorder, no node runs more than
+published on ``diagnostics`` (p50, p99, max). A step published more than ``overrun_ms``
+(default: one exchange step) after its target is an *overrun*: each is counted, a warning
+says how many there were (at most one line a second, with the worst lag), the
+``diagnostics`` status turns WARN with ``overruns`` (in all) and ``overruns_window`` (since
+the last status), and the summary at exit has ``overruns``; with a recorder the bag's
+``custom_data`` has them too (``hydrig.overruns``). With a recorder, no node runs more than
 ``record_window`` steps ahead of the recorder's ``recorder/progress`` (back-pressure).
+
+Lookahead: a node waits for its neighbours once per block of ``lookahead`` steps (the
+smallest whole delay of its lines to other nodes, ``plan.lookahead``) and then steps the
+block, publishing every step as it is done: the same inputs as step by step, so the same
+numbers, with the lines' own delay hiding the transport's latency.
 
 Failures: a neighbour that disappears (no publisher left on the topic it was waiting on) or
 sends nothing within ``step_timeout`` ends the node with a :class:`GraphError` naming it.
@@ -48,7 +58,15 @@ from ..errors import GraphError
 from ..physics.line import half_arrive, half_push, line_arrive, line_push
 from ..sim.config import load_config
 from ..sim.rig import Rig, build_rig
-from .plan import Plan, is_pure_sink, make_plan, port_names, progress_topic, read_remotely
+from .plan import (
+    Plan,
+    is_pure_sink,
+    lookahead,
+    make_plan,
+    port_names,
+    progress_topic,
+    read_remotely,
+)
 from .rosutil import (
     Interrupted,
     RawWaitSet,
@@ -87,6 +105,11 @@ PARAMETERS = (
     ("publish_hosted", False, "also publish hosted components no other node reads"),
     ("wait_for_nodes", "", "the clock master starts once these nodes are ready "
                            "(comma separated; rig_params fills it)"),
+    ("lookahead", 0, "steps stepped between two waits for the neighbours; 0: the smallest "
+                     "whole delay of the node's lines (plan.lookahead), 1: step by step; "
+                     "capped at that delay"),
+    ("overrun_ms", 0.0, "real time: ms after its target past which a step counts as an "
+                        "overrun; 0: one exchange step"),
     ("sink_batch", 0, "exchange steps per sink block; 0: 10 fast, 1 real time"),
     ("recorder", "", "node name of a bag recorder: match it first, then stay within "
                      "record_window steps of its progress"),
@@ -117,11 +140,19 @@ class LockstepNode(ReportingNode):
         self.window = int(p("window").value)
         self.plan: Plan = make_plan(self.rig, comps, window=self.window, absent=self.absent,
                                     node=self.me)
+        self.block = lookahead(self.plan, self.window)
+        if int(p("lookahead").value) > 0:
+            self.block = min(self.block, int(p("lookahead").value))
         duration = float(p("duration").value) or self.rig.duration
         self.h = self.rig.exchange_step
         self.h_ns = round(self.h * 1e9)
         self.n_steps = round(duration / self.h)
         self.realtime = bool(p("realtime").value)
+        self.overrun_s = (float(p("overrun_ms").value) * 1e-3) or self.h
+        self.overruns = 0  # steps published later than overrun_s after their target
+        self._over_window = 0  # since the last diagnostics status
+        self._over_log = [0, 0.0, 0, 0.0]  # since the last warning: count, worst lag, step, t
+        self._diag_step = 0  # the step of the last diagnostics status
         self.step_timeout = float(p("step_timeout").value)
         self.start_timeout = float(p("start_timeout").value)
         clock = str(p("publish_clock").value).lower()
@@ -139,7 +170,8 @@ class LockstepNode(ReportingNode):
         self._make_io()
         self.get_logger().info(
             f"stepping {', '.join(c.name for c in self.plan.local)}: {self.n_steps} steps of "
-            f"{self.h * 1e3:g} ms, {'real time' if self.realtime else 'as fast as possible'}"
+            f"{self.h * 1e3:g} ms, {'real time' if self.realtime else 'as fast as possible'}, "
+            f"waiting once per {self.block} step(s) (lookahead)"
             + (f", recorded by {self.recorder}" if self.recorder else ""))
 
     def _warm_up(self, cfg: Any) -> None:
@@ -475,7 +507,7 @@ class LockstepNode(ReportingNode):
                 and not self.out_ports and not self.out_samples and not self.in_ports
                 and not self.in_scalars and not self.is_clock_master and bool(self.in_samples))
 
-    def _run_sink(self, t0: float, lags: np.ndarray | None) -> None:
+    def _run_sink(self, t0: float, lags: np.ndarray | None, wall0: float) -> None:
         """Step a chunk-invariant sink once per block of ``sink_batch`` exchange steps.
 
         The transducer gives the same numbers fed step by step or in blocks (its docstring;
@@ -488,6 +520,7 @@ class LockstepNode(ReportingNode):
         h, b = self.h, self.sink_batch
         chunks: list[list[np.ndarray]] = [[] for _ in self.in_samples]
         first = 0
+        last_diag = time.monotonic()
         for k in range(self.n_steps):
             if Stop.requested:
                 raise Interrupted
@@ -509,8 +542,15 @@ class LockstepNode(ReportingNode):
             self._publish(first, first * h, (k + 1) * self.h_ns)
             if lags is not None:
                 now = time.time()
-                lags[first:k + 1] = now - (t0 + np.arange(first + 1, k + 2) * h)
+                done = lags[first:k + 1] = now - (t0 + np.arange(first + 1, k + 2) * h)
+                late = int(np.count_nonzero(done > self.overrun_s))
+                if late:
+                    worst = int(np.argmax(done))
+                    self._overrun(first + worst + 1, float(done[worst]), late)
             first = k + 1
+            if time.monotonic() - last_diag > 0.5:
+                last_diag = time.monotonic()
+                self._diagnostics(first, time.perf_counter() - wall0, lags, final=False)
 
     def run(self) -> dict[str, Any]:
         plan, h, h_ns = self.plan, self.h, self.h_ns
@@ -536,10 +576,12 @@ class LockstepNode(ReportingNode):
         self.t_start = time.time()
         cpu0 = time.process_time()
         last_diag = time.monotonic()
+        block, last = self.block, self.n_steps - 1
         for k in range(0 if self._is_batchable_sink() else self.n_steps):
             if Stop.requested:
                 raise Interrupted
-            self._wait_inputs(k)
+            if k % block == 0:  # what the whole block needs (plan.lookahead)
+                self._wait_inputs(min(k + block - 1, last))
             if self.rec_sub is not None and k - self.rec_step > self.record_window:
                 self._wait_recorder(k)
             t = k * h
@@ -573,7 +615,9 @@ class LockstepNode(ReportingNode):
                     time.sleep(delay)
             self._publish(k, t, stamp)
             if realtime:
-                lags[k] = time.time() - target
+                lag = lags[k] = time.time() - target
+                if lag > self.overrun_s:
+                    self._overrun(j, lag, 1)
             if k % 200 == 0:
                 self._prune(k)
                 now = time.monotonic()
@@ -581,7 +625,8 @@ class LockstepNode(ReportingNode):
                     last_diag = now
                     self._diagnostics(j, time.perf_counter() - wall0, lags, final=False)
         if self._is_batchable_sink():
-            self._run_sink(t0, lags)
+            self._run_sink(t0, lags, wall0)
+        self._overrun_warning(final=True)
         wall = time.perf_counter() - wall0
         self.t_end = time.time()
         self.cpu_s = time.process_time() - cpu0
@@ -618,22 +663,60 @@ class LockstepNode(ReportingNode):
             for j in [j for j in store if j < horizon]:
                 del store[j]
 
-    def _stats(self, lags: np.ndarray | None, n: int) -> dict[str, float]:
-        if lags is None or n == 0:
+    # -- overruns (real time) ---------------------------------------------------------------
+    def _overrun(self, j: int, lag: float, count: int) -> None:
+        """``count`` steps (the worst of them ``j``, ``lag`` s late) missed their slot."""
+        self.overruns += count
+        self._over_window += count
+        log = self._over_log
+        if log[0] == 0 or lag > log[1]:
+            log[1], log[2] = lag, j
+        log[0] += count
+        if time.monotonic() - log[3] >= 1.0:
+            self._overrun_warning()
+
+    def _overrun_warning(self, final: bool = False) -> None:
+        """The overruns since the last warning, in one line (at most one a second)."""
+        count, worst, j, _ = self._over_log
+        if count:
+            self.get_logger().warning(
+                f"overrun: {count} step(s) published more than "
+                f"{self.overrun_s * 1e3:.3g} ms after their wall-clock target (worst "
+                f"{worst * 1e3:.3g} ms, step {j}, sim time {j * self.h:.4f} s); "
+                f"{self.overruns} of {self.n_steps} steps in all"
+                + (" at the end of the run" if final else ""))
+        self._over_log = [0, 0.0, 0, time.monotonic()]
+
+    def _stats(self, lags: np.ndarray | None, n: int, since: int = 0) -> dict[str, float]:
+        if lags is None or n <= since:
             return {}
-        done = lags[:n] * 1e3
+        done = lags[since:n] * 1e3
         return {"lag_p50_ms": float(np.percentile(done, 50)),
                 "lag_p99_ms": float(np.percentile(done, 99)),
                 "lag_max_ms": float(done.max())}
 
     def _diagnostics(self, j: int, wall: float, lags: np.ndarray | None, final: bool) -> None:
-        stats = {"step": j, "steps": self.n_steps, "sim_time_s": j * self.h,
-                 "real_time_factor": (j * self.h / wall) if wall > 0 else 0.0,
-                 "mode": "realtime" if self.realtime else "fast", **self._stats(lags, j)}
+        """The lockstep status on ``diagnostics``: speed, and in real time the lag
+        percentiles (since the last status while running; over the whole run at the end)
+        and the overruns (WARN when there were any in the window, or at the end in all)."""
+        stats: dict[str, Any] = {
+            "step": j, "steps": self.n_steps, "sim_time_s": j * self.h,
+            "real_time_factor": (j * self.h / wall) if wall > 0 else 0.0,
+            "mode": "realtime" if self.realtime else "fast", "lookahead": self.block,
+            **self._stats(lags, j, 0 if final else self._diag_step)}
+        late = self.overruns if final else self._over_window
+        if self.realtime:
+            stats.update(overruns=self.overruns, overruns_window=self._over_window,
+                         overrun_threshold_ms=self.overrun_s * 1e3)
+        self._diag_step, self._over_window = j, 0
+        message = "done" if final else "running"
+        if late:
+            message += (f": {self.overruns} overrun(s) in all" if final else
+                        f": {late} overrun(s) since the last status, {self.overruns} in all")
         status = DiagnosticStatus(
-            level=DiagnosticStatus.OK, name=f"{self.me}: lockstep",
-            hardware_id=",".join(c.name for c in self.plan.local),
-            message="done" if final else "running",
+            level=DiagnosticStatus.WARN if late else DiagnosticStatus.OK,
+            name=f"{self.me}: lockstep",
+            hardware_id=",".join(c.name for c in self.plan.local), message=message,
             values=[KeyValue(key=key, value=f"{v:.6g}" if isinstance(v, float) else str(v))
                     for key, v in stats.items()])
         msg = DiagnosticArray(status=[status])
@@ -662,7 +745,9 @@ class LockstepNode(ReportingNode):
                 "t_start": self.t_start, "t_end": self.t_end, "cpu_s": self.cpu_s,
                 "lag_std_ms": float(np.std(lags) * 1e3) if lags is not None else None,
                 "qos_events": self.qos_report.events,
-                "recorder_wait_s": self.recorder_wait_s,
+                "recorder_wait_s": self.recorder_wait_s, "lookahead": self.block,
+                **({"overruns": self.overruns, "overrun_threshold_ms": self.overrun_s * 1e3}
+                   if self.realtime else {}),
                 **self._stats(lags, self.n_steps)}
 
 

@@ -19,6 +19,15 @@ The rules are those of ``sim.runner`` (its docstring): at loop ``k`` (interval
   queue can overflow.
 
 Each dependency is one ``Need``: "the latest step seen on topic T must be >= k + offset".
+
+Lookahead (:func:`lookahead`): a line of ``n`` whole delay steps lets each end run ``n``
+steps before it needs the far end's later waves (the interpolation of a fractional delay
+reads ring entries ``k - n`` and ``k - n - 1``, both there by loop ``k``), so a node waits
+once per block of ``B`` steps, ``B`` the smallest ``n`` of its lines to other nodes, for
+what the whole block needs, and then steps the block: the same inputs at every step as step
+by step, so the same numbers. No deadlock: the node furthest behind, at step ``P``, needs
+its neighbours at ``P + B - n <= P``, which they have (and blocks within half the window
+keep the producer-consumer windows clear, :func:`lookahead`).
 """
 
 from __future__ import annotations
@@ -105,6 +114,32 @@ class Plan:
     def ports_names(self, comp: Component) -> list[str]:
         """The JointState names of ``comp``: connected ports, then scalar outputs."""
         return port_names(comp)
+
+
+def is_pure_source(rig: Rig, name: str) -> bool:
+    """A component with no lines and no input signals (the command source): it never waits
+    for anyone but the window, so a consumer may run ahead of it by any block."""
+    return (not any(name in (c.a[0], c.b[0]) for c in rig.connections)
+            and not any(s.dst[0] == name for s in rig.signals))
+
+
+def lookahead(plan: Plan, window: int) -> int:
+    """Steps the node of ``plan`` may step between two waits (module docstring): the
+    smallest whole delay of its lines to other nodes; 1 with a scalar or same-step sample
+    input from a component that depends on it in turn; at most half the ``window`` (a
+    producer held by the window waits for its consumer at ``k + B - window``, and the
+    consumer for it at up to ``k + B - 1``: with both blocks within half the window, the one
+    behind can always go on)."""
+    rig = plan.rig
+    block = window // 2
+    for comp, off in plan.ports_offsets.items():
+        if off <= -window or (off == 0 and is_pure_source(rig, comp)):
+            continue  # a window, or a source that runs ahead by itself
+        block = min(block, 1 - off)
+    for src, _ in plan.sample_sources:
+        if plan.ports_offsets.get(src, -window) > -window and not is_pure_source(rig, src):
+            block = 1
+    return max(1, block)
 
 
 def is_pure_sink(rig: Rig, name: str) -> bool:

@@ -27,6 +27,10 @@ the valve command), and the latest sim time seen for other headerless topics. So
 starts at the run's wall-clock start, and log time - origin = the stamps' sim time.
 Ctrl-C / SIGTERM drain what has arrived and close the bag; ``HYDRIG_READY`` is printed once
 subscribed.
+
+Overruns: the lockstep nodes' real-time overrun counts, read off their ``diagnostics``
+statuses (key ``overruns``, the latest of each node), go into ``custom_data`` as
+``hydrig.overruns`` (JSON, node -> count) when the bag is closed, and into the summary.
 """
 
 from __future__ import annotations
@@ -161,6 +165,7 @@ class Recorder:
         self.neither = 0
         self.last_progress = -1
         self.t_ready = time.time()
+        self.overruns: dict[str, int] = {}  # lockstep node -> its latest overrun count
         node.qos_report.on_incompatible = self._on_incompatible
 
     # -- subscriptions --------------------------------------------------------------------
@@ -281,7 +286,35 @@ class Recorder:
             st.registered = True
         self.writer.write_raw(st.resolved, self.origin_ns + sim, data)
         st.count += 1
+        if st.msgtype == topics.DIAGNOSTIC_ARRAY:
+            self._read_overruns(data)
         return True
+
+    def _read_overruns(self, data: bytes) -> None:
+        """The ``overruns`` of every lockstep status in a DiagnosticArray."""
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.serialization import deserialize_message
+
+        try:
+            msg = deserialize_message(data, DiagnosticArray)
+        except Exception:  # not ours to judge: it is recorded as it came
+            return
+        for status in msg.status:
+            if not status.name.endswith(": lockstep"):
+                continue
+            for kv in status.values:
+                if kv.key == "overruns":
+                    try:
+                        self.overruns[status.name.rsplit(":", 1)[0]] = int(kv.value)
+                    except ValueError:
+                        pass
+
+    def write_overruns(self) -> None:
+        if self.overruns:
+            import json
+
+            self.writer.set_custom_data("hydrig.overruns", json.dumps(self.overruns,
+                                                                      sort_keys=True))
 
     def drain(self) -> int:
         """Take and write what has arrived; returns how many messages were taken."""
@@ -327,6 +360,7 @@ class Recorder:
                 "unmatched_stamps": self.neither, "not_written": len(self.held),
                 "stamps": {st.resolved: dict(st.clock.counts) for st in self.streams
                            if st.msgtype in STAMPED},
+                **({"node_overruns": dict(self.overruns)} if self.overruns else {}),
                 "qos_events": self.node.qos_report.events}
 
 
@@ -367,6 +401,7 @@ def record(node: Node, serve: Callable[[], None]) -> int:
         if rec.origin_ns is None and rec.held:
             rec.set_origin(round(rec.t_ready * 1e9))
             rec.drain()
+        rec.write_overruns()
     print_summary(rec.summary(bag, time.perf_counter() - t0))
     return 0
 
