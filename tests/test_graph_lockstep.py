@@ -1,4 +1,4 @@
-"""The node graph (separate processes, real DDS) against the in-process runner."""
+"""The node graph (separate processes, real DDS) against the in-process runner, to 1e-9."""
 
 from __future__ import annotations
 
@@ -73,7 +73,7 @@ def joint_series(bag: Path, topic: str) -> dict[str, np.ndarray]:
 
 def close(a: np.ndarray, b: np.ndarray) -> None:
     scale = max(float(np.max(np.abs(b))), 1e-12)
-    np.testing.assert_allclose(a, b, rtol=1e-6, atol=1e-6 * scale)
+    np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9 * scale)
 
 
 def test_graph_equals_in_process(graph_run, reference) -> None:

@@ -2,6 +2,7 @@
 
     rig_launch CONFIG [--record BAG] [--realtime] [--duration S] [--namespace NS]
                [--absent sensor] [--monitor] [--set KEY=VALUE] [--log-dir DIR]
+               [--group A,B,...] [--lookahead N]
 
 Executables are resolved the way ``ros2 run`` does (``get_package_prefix`` then
 ``lib/hydraulic_sim_pkg/``); parameters go through one generated params file
@@ -154,8 +155,11 @@ def recorder_topics(procs: Sequence[ProcessSpec], rig: Any, *, absent: Sequence[
             out.append(f"{t.pressure_topic(name)}:{t.FLUID_PRESSURE}:sensor_publish")
             if publish_raw and name in running:
                 out.append(f"{t.samples_topic(name, 'raw')}:{t.FLOAT64_MULTI_ARRAY}:exchange")
+    proc_of = {c: p.name for p in procs for c in p.components}
     for s in rig.signals:
         if s.src[0] in running:  # published even when the consumer is absent
+            if proc_of[s.src[0]] == proc_of.get(s.dst[0]):
+                continue  # source and consumer in one process: nothing on the wire
             if s.samples:
                 out.append(f"{t.samples_topic(*s.src)}:{t.FLOAT64_MULTI_ARRAY}:exchange")
             else:
@@ -168,9 +172,10 @@ def recorder_topics(procs: Sequence[ProcessSpec], rig: Any, *, absent: Sequence[
 def step_topics(procs: Sequence[ProcessSpec], rig: Any) -> list[str]:
     """Headerless topics published once per exchange step: the scalar signals (valve
     command) between two running components."""
-    running = {c for p in procs for c in p.components}
+    proc_of = {c: p.name for p in procs for c in p.components}
     return [f"{s.dst[0]}/{s.dst[1]}" for s in rig.signals
-            if not s.samples and s.src[0] in running]
+            if not s.samples and s.src[0] in proc_of
+            and proc_of[s.src[0]] != proc_of.get(s.dst[0])]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -195,6 +200,9 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--publish-raw", action="store_true",
                     help="the transducer emulator also publishes its raw 10 kHz batches")
     ap.add_argument("--separate-tanks", action="store_true")
+    ap.add_argument("--group", action="append", default=[], metavar="A,B,...",
+                    help="host these components in one lockstep_node process, named after the "
+                         "first (repeatable)")
     ap.add_argument("--lookahead", type=int, default=0, metavar="N",
                     help="steps a node steps between two waits for its neighbours (0, the "
                          "default: the smallest whole delay of its lines; 1: step by step)")
@@ -212,7 +220,8 @@ def build_parser() -> argparse.ArgumentParser:
 def launch(a: argparse.Namespace) -> int:
     rig = build_rig(load_config(a.config, a.overrides))
     absent = [s for s in a.absent.split(",") if s]
-    procs = plan_processes(rig, absent=absent, separate_tanks=a.separate_tanks)
+    groups = [[c.strip() for c in g.split(",") if c.strip()] for g in a.group]
+    procs = plan_processes(rig, absent=absent, separate_tanks=a.separate_tanks, groups=groups)
     log_dir = Path(a.log_dir) if a.log_dir else Path(tempfile.mkdtemp(prefix="hydrig_graph_"))
     log_dir.mkdir(parents=True, exist_ok=True)
     extra: dict[str, Any] = {"publish_raw": bool(a.publish_raw),

@@ -100,7 +100,8 @@ PARAMETERS = (
     ("step_timeout", 5.0, "s without a neighbour's step before a GraphError"),
     ("start_timeout", 60.0, "s to wait for the other nodes at start"),
     ("publish_raw", False, "publish the transducer's raw sample batches"),
-    ("publish_clock", "auto", "publish /clock: auto (the command node) | true | false"),
+    ("publish_clock", "auto", "publish /clock: auto (the command node) | true | false (the "
+                              "command node still starts the run)"),
     ("clock_every", 10, "publish /clock every n exchange steps"),
     ("publish_hosted", False, "also publish hosted components no other node reads"),
     ("wait_for_nodes", "", "the clock master starts once these nodes are ready "
@@ -156,8 +157,13 @@ class LockstepNode(ReportingNode):
         self.step_timeout = float(p("step_timeout").value)
         self.start_timeout = float(p("start_timeout").value)
         clock = str(p("publish_clock").value).lower()
-        self.is_clock_master = (any(c.kind == "command" for c in self.plan.local)
-                                if clock == "auto" else clock in ("true", "1", "yes"))
+        # the clock master starts the run (barrier, lockstep/start): the command node, or
+        # the node told publish_clock:=true; /clock itself only unless publish_clock:=false
+        # (a second rig on the domain still needs its start)
+        has_command = any(c.kind == "command" for c in self.plan.local)
+        self.is_clock_master = has_command if clock in ("auto", "false", "0", "no") else (
+            clock in ("true", "1", "yes"))
+        self.publishes_clock = self.is_clock_master and clock not in ("false", "0", "no")
         self._warm_up(cfg)
         self.publish_raw = bool(p("publish_raw").value)
         self.publish_hosted = bool(p("publish_hosted").value)
@@ -290,7 +296,7 @@ class LockstepNode(ReportingNode):
             self.out_pressure.append([comp, src, noise * noise, comp.sample_rate["out"], 0,
                                       pub, raw])
         self.clock_pub = (self.create_publisher(Clock, topics.CLOCK, qos.CLOCK)
-                          if self.is_clock_master else None)
+                          if self.publishes_clock else None)
         self.start_pub = (self.create_publisher(Float64, topics.LOCKSTEP_START, qos.EXCHANGE)
                           if self.is_clock_master else None)
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,

@@ -45,8 +45,22 @@ class ProcessSpec:
     parameters: dict[str, Any] = field(default_factory=dict)
 
 
-def plan_processes(rig: Rig, *, absent: Sequence[str] = (), separate_tanks: bool = False
-                   ) -> list[ProcessSpec]:
+def plan_processes(rig: Rig, *, absent: Sequence[str] = (), separate_tanks: bool = False,
+                   groups: Sequence[Sequence[str]] = ()) -> list[ProcessSpec]:
+    """The graph's processes. ``groups``: components hosted together in one
+    ``lockstep_node`` process each, named after the group's first component (fewer
+    processes and DDS hops on a small machine; the lines between them are stepped inside
+    the node, as in-process); every other component as above."""
+    grouped: dict[str, str] = {}
+    for group in groups:
+        for name in group:
+            if name not in rig.components:
+                raise HydrigError(f"group {','.join(group)}: the rig has no component "
+                                  f"{name!r} (components: {', '.join(rig.components)})")
+            if name in grouped or name in absent:
+                raise HydrigError(f"group {','.join(group)}: {name} is "
+                                  f"{'absent' if name in absent else 'in two groups'}")
+            grouped[name] = group[0]
     host: dict[str, str] = {}
     if not separate_tanks:
         for name, comp in rig.components.items():
@@ -56,13 +70,16 @@ def plan_processes(rig: Rig, *, absent: Sequence[str] = (), separate_tanks: bool
                      if name in (c.a[0], c.b[0])]
             if len(set(peers)) == 1 and rig.components[peers[0]].kind != "tank":
                 host[name] = peers[0]
-    procs: dict[str, ProcessSpec] = {}
+    procs: dict[str, ProcessSpec] = {g[0]: ProcessSpec(g[0], "lockstep_node", list(g))
+                                     for g in groups if g}
+    host = {t: p for t, p in host.items() if t not in grouped}
     for name, comp in rig.components.items():
-        if name in absent or name in host:
+        if name in absent or name in host or name in grouped:
             continue
         exe = EXECUTABLE_OF_KIND.get(comp.kind, "lockstep_node")
         procs[name] = ProcessSpec(name, exe, [name])
     for tank, peer in host.items():
+        peer = grouped.get(peer, peer)  # a tank beside a grouped component joins its group
         if peer in procs and tank not in absent:
             procs[peer].components.append(tank)
         elif tank not in absent:
