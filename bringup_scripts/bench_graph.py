@@ -1,18 +1,29 @@
 #!/usr/bin/env python3
-"""Benchmark the rig's node graph: real-time factor as fast as possible, lag in real time.
+"""Benchmark the rig's node graph: real-time factor as fast as possible, lag and overruns in
+real time.
 
     bringup_scripts/bench_graph.py [CONFIG] [--duration 20] [--mode fast|realtime|both]
+                                   [--step 1e-3 --step 1e-4] [--load N] [--compare]
 
-Runs ``run_rig.sh`` (each node its own process, real DDS on loopback, no recorder) and reads
-every node's summary. Real-time factor = simulated time / wall time from the clock master's
-first step to the last node's last step. Real-time lag of a node = wall time at which it
-published step k minus (start + k h); jitter = its standard deviation. Targets (issue 3):
-fast >= 2x real time, real-time p99 lag < 5 ms.
+Runs ``run_rig.sh`` (each component its own process, real DDS on loopback, no recorder) and
+reads every node's summary. Real-time factor = simulated time / wall time from the clock
+master's first step to the last node's last step. Real-time lag of a node = wall time at
+which it published step k minus (start + k h); an *overrun* is a step published more than
+one exchange step after its target (each node counts them, ``nodes.lockstep``).
+
+``--step`` (repeatable) sets the exchange step (default: 1 ms and 0.1 ms as fast as
+possible, the config's in real time); ``--compare`` also runs the fast mode step by step
+(``--lookahead 1``: a wait per step, the graph before the lookahead) for the ratio in the
+same run; ``--load N`` starts N busy-loop processes beside the graph (a loaded machine:
+the real-time run then prints how many steps overran). Targets (issue 10): as fast as
+possible >= 3x real time at 1 ms and >= 1x at 0.1 ms on 2 cores; real-time p99 lag < 2 ms
+on a quiet machine. Run it with ``nice -n 10`` on a shared machine.
 """
 
 from __future__ import annotations
 
 import argparse
+import multiprocessing
 import os
 import subprocess
 import sys
@@ -22,52 +33,98 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "hydraulic_sim_pkg"))
 
+TARGET_FAST = {1e-3: 3.0, 1e-4: 1.0}
+TARGET_P99_MS = 2.0
 
-def run_graph(config: str, duration: float, realtime: bool) -> dict[str, dict]:
+
+def run_graph(config: str, duration: float, realtime: bool, step: float | None,
+              lookahead: int = 0) -> dict[str, dict]:
     from hydraulic_sim_pkg.nodes.launcher import summaries
 
     log_dir = Path(tempfile.mkdtemp(prefix="bench_graph_"))
     cmd = [str(ROOT / "bringup_scripts" / "run_rig.sh"), config, "--duration", str(duration),
            "--log-dir", str(log_dir)] + (["--realtime"] if realtime else [])
+    cmd += ["--set", f"exchange_step={step!r}"] if step else []
+    cmd += ["--lookahead", str(lookahead)] if lookahead else []
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                ROS_DOMAIN_ID=os.environ.get("ROS_DOMAIN_ID", str(1 + os.getpid() % 100)))
     proc = subprocess.run(cmd, env=env, capture_output=True, text=True,
-                          timeout=duration * 10 + 120)
+                          timeout=duration * 60 + 120)
     if proc.returncode != 0:
         sys.exit(f"bench_graph: the graph failed:\n{proc.stderr[-2000:]}")
     return {k: v for k, v in summaries(log_dir).items() if "steps" in v}
 
 
+def fast_factor(s: dict[str, dict], duration: float) -> tuple[float, int, float]:
+    master = next(v for v in s.values() if v.get("clock_master"))
+    wall = max(v["t_end"] for v in s.values()) - master["t_start"]
+    return duration / wall, master["steps"], wall
+
+
+def _busy() -> None:
+    while True:
+        pass
+
+
 def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("config", nargs="?",
                     default=str(ROOT / "hydraulic_sim_pkg" / "config" / "thesis_rig.yaml"))
     ap.add_argument("--duration", type=float, default=20.0, help="simulated s (default 20)")
     ap.add_argument("--mode", choices=("fast", "realtime", "both"), default="both")
+    ap.add_argument("--step", type=float, action="append",
+                    help="exchange step [s] (repeatable; default: 1e-3 and 1e-4 as fast as "
+                         "possible, the config's in real time)")
+    ap.add_argument("--compare", action="store_true",
+                    help="also run as fast as possible step by step (--lookahead 1)")
+    ap.add_argument("--load", type=int, default=0, metavar="N",
+                    help="N busy-loop processes beside the graph")
     a = ap.parse_args()
-    print(f"bench_graph: {a.config}, {a.duration:g} s simulated, {os.cpu_count()} cores")
+    print(f"bench_graph: {a.config}, {a.duration:g} s simulated, {os.cpu_count()} cores"
+          + (f", {a.load} busy process(es) beside it" if a.load else ""))
+    busy = [multiprocessing.Process(target=_busy, daemon=True) for _ in range(a.load)]
+    for p in busy:
+        p.start()
     ok = True
-    if a.mode in ("fast", "both"):
-        s = run_graph(a.config, a.duration, realtime=False)
-        master = next(v for v in s.values() if v.get("clock_master"))
-        wall = max(v["t_end"] for v in s.values()) - master["t_start"]
-        steps = master["steps"]
-        rtf = a.duration / wall
-        print(f"  as fast as possible: {len(s)} lockstep processes, {steps} exchange steps "
-              f"in {wall:.2f} s wall: {steps / wall:.0f} steps/s, real-time factor "
-              f"{rtf:.2f}x (target >= 2x: {'met' if rtf >= 2 else 'NOT met'})")
-        ok &= rtf >= 2
-    if a.mode in ("realtime", "both"):
-        s = run_graph(a.config, a.duration, realtime=True)
-        print("  real time: lag of each node's step k behind start + k h [ms]")
-        worst = 0.0
-        for name, v in sorted(s.items()):
-            print(f"    {name:10s} p50 {v['lag_p50_ms']:6.3f}  p99 {v['lag_p99_ms']:6.3f}  "
-                  f"max {v['lag_max_ms']:7.3f}  jitter (std) {v['lag_std_ms']:6.3f}")
-            worst = max(worst, v["lag_p99_ms"])
-        print(f"  worst p99 lag {worst:.3f} ms (target < 5 ms: "
-              f"{'met' if worst < 5 else 'NOT met'})")
-        ok &= worst < 5
+    try:
+        if a.mode in ("fast", "both"):
+            for step in a.step or [1e-3, 1e-4]:
+                s = run_graph(a.config, a.duration, False, step)
+                rtf, steps, wall = fast_factor(s, a.duration)
+                blocks = ", ".join(f"{n} {v['lookahead']}" for n, v in sorted(s.items()))
+                target = TARGET_FAST.get(step)
+                verdict = (f" (target >= {target:g}x: {'met' if rtf >= target else 'NOT met'})"
+                           if target else "")
+                print(f"  as fast as possible, step {step * 1e3:g} ms: {len(s)} processes, "
+                      f"{steps} steps in {wall:.2f} s wall: {steps / wall:.0f} steps/s, "
+                      f"real-time factor {rtf:.2f}x{verdict}; lookahead: {blocks}")
+                ok &= target is None or rtf >= target
+                if a.compare:
+                    s1 = run_graph(a.config, a.duration, False, step, lookahead=1)
+                    rtf1, _, wall1 = fast_factor(s1, a.duration)
+                    print(f"    step by step (--lookahead 1): {wall1:.2f} s wall, "
+                          f"{rtf1:.2f}x; the lookahead gives {rtf / rtf1:.2f}x")
+        if a.mode in ("realtime", "both"):
+            steps = a.step if (a.step and a.mode == "realtime") else [None]
+            for step in steps:
+                s = run_graph(a.config, a.duration, True, step)
+                h = next(iter(s.values()))["exchange_step"]
+                print(f"  real time, step {h * 1e3:g} ms: lag of each node's step k behind "
+                      "start + k h [ms]; overruns: steps later than one step")
+                worst, total = 0.0, 0
+                for name, v in sorted(s.items()):
+                    print(f"    {name:10s} p50 {v['lag_p50_ms']:7.3f}  p99 {v['lag_p99_ms']:7.3f}"
+                          f"  max {v['lag_max_ms']:8.3f}  jitter (std) {v['lag_std_ms']:6.3f}"
+                          f"  overruns {v['overruns']:6d} of {v['steps']}")
+                    worst = max(worst, v["lag_p99_ms"])
+                    total += v["overruns"]
+                print(f"  worst p99 lag {worst:.3f} ms (target < {TARGET_P99_MS:g} ms on a quiet "
+                      f"machine: {'met' if worst < TARGET_P99_MS else 'NOT met'}); overruns "
+                      f"{total} in all")
+                ok &= worst < TARGET_P99_MS
+    finally:
+        for p in busy:
+            p.terminate()
     return 0 if ok else 1
 
 

@@ -29,6 +29,11 @@ def ports_topic(component: str) -> str:
     return f"{component}/ports"
 
 
+def ports_block_topic(component: str) -> str:
+    """The lockstep exchange of ``component`` in blocks of steps (Float64MultiArray)."""
+    return f"{component}/ports_block"
+
+
 def samples_topic(component: str, signal: str) -> str:
     """High-rate batch of ``component``'s sampled signal (Float64MultiArray)."""
     return f"{component}/samples/{signal}"
@@ -58,8 +63,10 @@ TOPICS: tuple[TopicSpec, ...] = (
     TopicSpec(
         ports_topic("<component>"), JOINT_STATE,
         "effort Pa or N; velocity m^3/s or m/s; position SI unit of the output", "exchange",
-        "every lockstep node, once per component per exchange step (not a pure sink such as "
-        "the transducer, whose FluidPressure is its progress, nor a hosted tank nobody reads)",
+        "every lockstep node, once per component per exchange step while anything subscribes "
+        "(the recorder, ros2 topic echo: checked once per block; the lockstep itself reads "
+        "ports_block) (not a pure sink such as the transducer, whose FluidPressure is its "
+        "progress, nor a hosted tank nobody reads)",
         "One entry per connected port (name = port id; effort = e, velocity = f, positive "
         "into the component; position = NaN) then one per scalar output (name = output name; "
         "position = value; effort = velocity = NaN). header.stamp = sim time at the end of "
@@ -67,12 +74,26 @@ TOPICS: tuple[TopicSpec, ...] = (
         "header.frame_id = component name.",
     ),
     TopicSpec(
+        ports_block_topic("<component>"), FLOAT64_MULTI_ARRAY,
+        "data[0] step, data[1] s, then the values of ports (Pa or N, m^3/s or m/s) and outputs "
+        "(SI)", "exchange",
+        "every lockstep node, once per component per block of its lookahead (the smallest "
+        "whole delay of its lines to other nodes, in exchange steps; 1 when a line is "
+        "shorter than two steps)",
+        "The lockstep exchange: B steps in one message. layout.dim[0] = (label = steps, size "
+        "= B, stride = B*m), dim[1] = (label = the m column names, comma separated: "
+        "<port>.e, <port>.f per connected port, then the outputs; size = stride = m), "
+        "data_offset = 2; data[0] = first step j0 (step j ends at j * exchange_step), data[1] "
+        "= exchange_step; then B rows of m values, row i = step j0 + i.",
+    ),
+    TopicSpec(
         samples_topic("<component>", "<signal>"), FLOAT64_MULTI_ARRAY,
         "data[0] s, data[1] Hz, samples in the signal's SI unit (Pa)", "exchange",
         "a lockstep node whose sampled output feeds a node in the graph (cylinder p_a), and "
         "the transducer emulator's raw 10 kHz batch on request (sensor/samples/raw)",
-        "One batch per exchange step: layout.dim[0] = (label = signal, size = stride = n), "
-        "layout.data_offset = 2, data[0] = sim time at the start of the step, data[1] = "
+        "One batch per block of the producer's lookahead (per exchange step when it is 1): "
+        "layout.dim[0] = (label = signal, size = stride = n), "
+        "layout.data_offset = 2, data[0] = sim time at the start of the block, data[1] = "
         "sample rate, data[2+i] = sample i at data[0] + (i+1)/data[1].",
     ),
     TopicSpec(
@@ -86,8 +107,8 @@ TOPICS: tuple[TopicSpec, ...] = (
     ),
     TopicSpec(
         command_topic("<valve>"), FLOAT64, "V", "sensor_publish",
-        "command_node", "Valve command u(t) as applied, one per exchange step (the lockstep "
-        "itself reads the stamped value from command/ports).",
+        "command_node", "Valve command u(t) as applied, one per exchange step while anything "
+        "subscribes (the lockstep itself reads the value from command/ports_block).",
     ),
     TopicSpec(
         CLOCK, CLOCK_TYPE, "s (sim time)", "clock", "the clock master (command_node)",
@@ -122,7 +143,9 @@ TOPICS: tuple[TopicSpec, ...] = (
         DIAGNOSTICS, DIAGNOSTIC_ARRAY, "key/value strings (ms, Pa, 1)", "diagnostics",
         "every lockstep node (lag, speed), residual_monitor_node (error, alarm)",
         "Relative: /diagnostics at the root, /<ns>/diagnostics per rig. Lockstep status "
-        "(step, real-time factor, lag p50/p99/max in ms) at about 2 Hz and at the end; the "
+        "(step, real-time factor, lookahead; in real time lag p50/p99/max in ms since the last "
+        "status, overruns in all and since the last status, overrun_threshold_ms: WARN when "
+        "there were overruns) at about 2 Hz and at the end (over the whole run); the "
         "residual monitor's window RMS/max error, noise floor and level OK/WARN/ERROR (WARN "
         "above 4, ERROR above 10 noise floors). header.stamp = sim time.",
     ),

@@ -58,6 +58,7 @@ from ..errors import GraphError
 from ..physics.line import half_arrive, half_push, line_arrive, line_push
 from ..sim.config import load_config
 from ..sim.rig import Rig, build_rig
+from .blocks import BlockCodec, block_columns, block_topic
 from .plan import (
     Plan,
     is_pure_sink,
@@ -204,12 +205,14 @@ class LockstepNode(ReportingNode):
         # remote ports messages we read
         self.remote = sorted(plan.ports_offsets)
         self.r_index = {c: i for i, c in enumerate(self.remote)}
-        self.r_topic = [progress_topic(rig, c) for c in self.remote]
         self.r_sink = [is_pure_sink(rig, c) for c in self.remote]
-        self.r_codec = [None if sink else cdr.JointStateCodec(port_names(rig.components[c]), c)
+        # a pure sink's progress is its FluidPressure; every other component's, its blocks
+        self.r_topic = [progress_topic(rig, c) if sink else block_topic(c)
+                        for c, sink in zip(self.remote, self.r_sink, strict=True)]
+        self.r_codec = [None if sink else BlockCodec(columns_of(rig.components[c]))
                         for c, sink in zip(self.remote, self.r_sink, strict=True)]
         self.r_sub = [self.ws.add(FluidPressure, t, qos.SENSOR_PUBLISH) if sink
-                      else self.ws.add(JointState, t, qos.EXCHANGE)
+                      else self.ws.add(Float64MultiArray, t, qos.EXCHANGE)
                       for t, sink in zip(self.r_topic, self.r_sink, strict=True)]
         self.r_store: list[dict[int, tuple]] = [{} for _ in self.remote]
         self.latest = [0 for _ in self.remote]
@@ -222,11 +225,13 @@ class LockstepNode(ReportingNode):
         self.in_ports = []
         for rp in plan.remote_ports:
             ri = self.r_index[rp.remote_component]
-            idx = self.r_codec[ri].names.index(rp.remote_port)
+            cols = self.r_codec[ri].columns
+            ie, jf = cols.index(f"{rp.remote_port}.e"), cols.index(f"{rp.remote_port}.f")
             line = line_of[id(rp.local)].line
             far = rig.port((rp.remote_component, rp.remote_port))
             st = line.half_state(far.e - line.zs * far.f)
-            self.in_ports.append((rp.local, ri, idx, line.zs, rp.delay, st, line.half_params()))
+            self.in_ports.append((rp.local, ri, ie, jf, line.zs, rp.delay, st,
+                                  line.half_params()))
         self.in_lines = []
         for il in plan.internal_lines:
             line = line_of[id(il.a)].line
@@ -237,7 +242,7 @@ class LockstepNode(ReportingNode):
         self.in_scalars = []
         for rs in plan.remote_scalars:
             ri = self.r_index[rs.src_component]
-            idx = self.r_codec[ri].names.index(rs.src_output)
+            idx = self.r_codec[ri].columns.index(rs.src_output)
             self.in_scalars.append((rs.dst, rs.dst_key, ri, idx, rs.initial))
         # remote sample streams
         self.s_sources = list(plan.sample_sources)
@@ -266,14 +271,17 @@ class LockstepNode(ReportingNode):
             ports = [comp.ports[n] for n in names if n in comp.ports]
             codec = cdr.JointStateCodec(names, comp.name)
             pub = self.create_publisher(JointState, topics.ports_topic(comp.name), qos.EXCHANGE)
-            self.out_ports.append((comp, ports, len(comp.outputs), codec, pub))
+            bpub = self.create_publisher(Float64MultiArray, block_topic(comp.name),
+                                         qos.EXCHANGE)
+            self.out_ports.append((comp, ports, len(comp.outputs), codec, pub,
+                                   BlockCodec(columns_of(comp)), bpub, []))
         self.out_samples = []
         for cname, sig in plan.sample_outputs:
             comp = rig.components[cname]
             pub = self.create_publisher(Float64MultiArray, topics.samples_topic(cname, sig),
                                         qos.EXCHANGE)
             self.out_samples.append((comp, sig, comp.sample_rate[sig],
-                                     cdr.SampleBatchCodec(sig), pub))
+                                     cdr.SampleBatchCodec(sig), [], pub))
         self.out_scalars = []
         for cname, out, dst, dkey in plan.scalar_outputs:
             pub = self.create_publisher(Float64, f"{dst}/{dkey}", qos.SENSOR_PUBLISH)
@@ -301,7 +309,7 @@ class LockstepNode(ReportingNode):
                           if self.is_clock_master else None)
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
                                               qos.DIAGNOSTICS)
-        self.stream_pubs = ([e[-1] for e in self.out_ports] + [e[-1] for e in self.out_samples]
+        self.stream_pubs = ([e[4] for e in self.out_ports] + [e[-1] for e in self.out_samples]
                             + [e[-1] for e in self.out_scalars]
                             + [e[5] for e in self.out_pressure]
                             + [e[6][0] for e in self.out_pressure if e[6] is not None]
@@ -319,9 +327,12 @@ class LockstepNode(ReportingNode):
         if self.r_sink[ri]:
             j = cdr.decode_header_stamp(data) // self.h_ns
         else:
-            stamp, pos, vel, eff = self.r_codec[ri].decode(data)
-            j = cdr.step_of_stamp(stamp, self.h_ns)
-            self.r_store[ri][j] = (pos, vel, eff)
+            j0, steps, values = self.r_codec[ri].decode(data)
+            m = self.r_codec[ri].width
+            store = self.r_store[ri]
+            for i in range(steps):
+                store[j0 + i] = values[i * m:(i + 1) * m]
+            j = j0 + steps - 1
         if j > self.latest[ri]:
             self.latest[ri] = j
         return True
@@ -332,7 +343,12 @@ class LockstepNode(ReportingNode):
             return False
         batch = cdr.SampleBatchCodec.decode(data)
         j = round(batch.t_start / self.h) + 1
-        self.s_store[si][j] = np.asarray(batch.values)
+        values = np.asarray(batch.values)
+        steps = max(1, round(len(values) / (batch.rate * self.h)))  # a block of steps
+        per = len(values) // steps
+        for i in range(steps):
+            self.s_store[si][j + i] = values[i * per:(i + 1) * per]
+        j += steps - 1
         if j > self.s_latest[si]:
             self.s_latest[si] = j
         return True
@@ -569,6 +585,7 @@ class LockstepNode(ReportingNode):
         elif self.realtime:
             t0 = self._wait_start()
         lags = np.zeros(self.n_steps) if self.realtime else None
+        self._check_observed()
         local = plan.local
         steppers = [c.step for c in local]
         in_ports, in_scalars, in_samples = self.in_ports, self.in_scalars, self.in_samples
@@ -592,14 +609,14 @@ class LockstepNode(ReportingNode):
                 self._wait_recorder(k)
             t = k * h
             # inputs, by the runner's rules
-            for port, ri, idx, zs, n, lst, lpar in in_ports:
+            for port, ri, ie, jf, zs, n, lst, lpar in in_ports:
                 j = k - n + 1  # the far end's step j = end of its loop k - n
                 if j >= 1:
-                    _, vel, eff = r_store[ri][j]
-                    half_push(lst, lpar, 0, k - n, eff[idx] - zs * vel[idx])
+                    row = r_store[ri][j]
+                    half_push(lst, lpar, 0, k - n, row[ie] - zs * row[jf])
                 port.c = half_arrive(lst, lpar, 0, k)
             for dst, key, ri, idx, init in in_scalars:
-                dst[key] = init if k == 0 else r_store[ri][k][0][idx]
+                dst[key] = init if k == 0 else r_store[ri][k][idx]
             for dst, key, si in in_samples:
                 dst[key] = s_store[si].pop(k + 1)
             for pa, pb, lst, lpar, _ in in_lines:
@@ -620,6 +637,8 @@ class LockstepNode(ReportingNode):
                 if delay > 0:
                     time.sleep(delay)
             self._publish(k, t, stamp)
+            if k % block == block - 1 or k == last:
+                self._publish_block(k)
             if realtime:
                 lag = lags[k] = time.time() - target
                 if lag > self.overrun_s:
@@ -641,17 +660,24 @@ class LockstepNode(ReportingNode):
         return self._summary(wall, lags)
 
     def _publish(self, k: int, t: float, stamp: int) -> None:
-        for comp, ports, n_out, codec, pub in self.out_ports:
+        """Step ``k``: into the blocks, and per step to whoever listens (recorder, CLI)."""
+        observed = self.observed
+        for comp, ports, n_out, codec, pub, _, _, rows in self.out_ports:
             outs = list(comp.outputs.values())
-            pub.publish(codec.encode(stamp, [NAN] * len(ports) + outs,
-                                     [p.f for p in ports] + [NAN] * n_out,
-                                     [p.e for p in ports] + [NAN] * n_out))
-        for comp, sig, rate, codec, pub in self.out_samples:
-            pub.publish(codec.encode(t, rate, comp.samples[sig]))
+            for p in ports:
+                rows += (p.e, p.f)
+            rows += outs
+            if observed:
+                pub.publish(codec.encode(stamp, [NAN] * len(ports) + outs,
+                                         [p.f for p in ports] + [NAN] * n_out,
+                                         [p.e for p in ports] + [NAN] * n_out))
+        for comp, sig, _, _, chunks, _ in self.out_samples:
+            chunks.append(comp.samples[sig])
         if self.clock_pub is not None and (k + 1) % self.clock_every == 0:
             self.clock_pub.publish(cdr.clock_cdr(stamp))
-        for outputs, key, pub in self.out_scalars:
-            pub.publish(cdr.float64_cdr(outputs[key]))
+        if observed:
+            for outputs, key, pub in self.out_scalars:
+                pub.publish(cdr.float64_cdr(outputs[key]))
         for entry in self.out_pressure:
             comp, frame, var, rate, count, pub, raw = entry
             for value in comp.samples["out"]:
@@ -662,6 +688,26 @@ class LockstepNode(ReportingNode):
             if raw is not None:
                 rpub, rcodec, rrate = raw
                 rpub.publish(rcodec.encode(t, rrate, comp.samples["raw"]))
+
+    def _publish_block(self, k: int) -> None:
+        """The block that ends with step ``k``: one message per component (its port
+        variables and outputs, ``nodes.blocks``) and one sample batch per stream; then
+        whether anyone listens to the per-step topics (checked once per block)."""
+        for *_, bcodec, bpub, rows in self.out_ports:
+            if not rows:
+                continue
+            steps = len(rows) // bcodec.width
+            bpub.publish(bcodec.encode(k + 2 - steps, self.h, rows))
+            rows.clear()
+        for _, _, rate, codec, chunks, pub in self.out_samples:
+            t = (k + 1 - len(chunks)) * self.h
+            pub.publish(codec.encode(t, rate, np.concatenate(chunks)))
+            chunks.clear()
+        self._check_observed()
+
+    def _check_observed(self) -> None:
+        self.observed = any(e[4].get_subscription_count() for e in self.out_ports) or any(
+            e[2].get_subscription_count() for e in self.out_scalars)
 
     def _prune(self, k: int) -> None:
         horizon = k - 2 * self.window - 10
@@ -755,6 +801,11 @@ class LockstepNode(ReportingNode):
                 **({"overruns": self.overruns, "overrun_threshold_ms": self.overrun_s * 1e3}
                    if self.realtime else {}),
                 **self._stats(lags, self.n_steps)}
+
+
+def columns_of(comp: Any) -> list[str]:
+    """The block columns of ``comp``: its connected ports' (e, f), then its outputs."""
+    return block_columns([n for n, p in comp.ports.items() if p.connected], list(comp.outputs))
 
 
 def default_component(rig: Rig, kinds: Sequence[str], node: str) -> str:

@@ -256,14 +256,20 @@ class Recorder:
             sim = self.latest_sim
         return sim
 
-    def _check_step(self, st: Stream, sim: int) -> None:
-        """Gaps in a per-step stream (ports, sample batches)."""
+    def _check_step(self, st: Stream, sim: int, data: bytes) -> None:
+        """Gaps in a per-step stream (ports, sample batches: a batch may hold a block of
+        steps, from its start time to ``sim``, its end)."""
         if self.h_ns <= 0 or not (st.msgtype == topics.JOINT_STATE
                                   or "/samples/" in st.resolved):
             return
-        step = round(sim / self.h_ns)
-        if st.next_step and step > st.next_step:
-            st.gaps.append((st.next_step, step - 1))
+        step = first = round(sim / self.h_ns)
+        if st.msgtype == topics.FLOAT64_MULTI_ARRAY:
+            try:
+                first = round(cdr.SampleBatchCodec.decode(data).t_start * 1e9 / self.h_ns) + 1
+            except Exception:
+                pass
+        if st.next_step and first > st.next_step:
+            st.gaps.append((st.next_step, first - 1))
         st.next_step = step + 1
 
     # -- writing ------------------------------------------------------------------------------
@@ -273,7 +279,7 @@ class Recorder:
         sim = self.sim_time(st, data)
         if sim is None:
             return False
-        self._check_step(st, sim)
+        self._check_step(st, sim, data)
         self.latest_sim = max(self.latest_sim, sim)
         st.latest_ns = max(st.latest_ns, sim)
         if not st.registered:
