@@ -38,7 +38,7 @@ TARGET_P99_MS = 2.0
 
 
 def run_graph(config: str, duration: float, realtime: bool, step: float | None,
-              lookahead: int = 0) -> dict[str, dict]:
+              lookahead: int = 0, groups: list[str] | None = None) -> dict[str, dict]:
     from hydraulic_sim_pkg.nodes.launcher import summaries
 
     log_dir = Path(tempfile.mkdtemp(prefix="bench_graph_"))
@@ -46,6 +46,7 @@ def run_graph(config: str, duration: float, realtime: bool, step: float | None,
            "--log-dir", str(log_dir)] + (["--realtime"] if realtime else [])
     cmd += ["--set", f"exchange_step={step!r}"] if step else []
     cmd += ["--lookahead", str(lookahead)] if lookahead else []
+    cmd += [a for g in groups or [] for a in ("--group", g)]
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                ROS_DOMAIN_ID=os.environ.get("ROS_DOMAIN_ID", str(1 + os.getpid() % 100)))
     proc = subprocess.run(cmd, env=env, capture_output=True, text=True,
@@ -59,6 +60,15 @@ def fast_factor(s: dict[str, dict], duration: float) -> tuple[float, int, float]
     master = next(v for v in s.values() if v.get("clock_master"))
     wall = max(v["t_end"] for v in s.values()) - master["t_start"]
     return duration / wall, master["steps"], wall
+
+
+def cpu_bound(s: dict[str, dict], duration: float, cores: int) -> tuple[float, float]:
+    """(CPU s of all nodes per simulated s, the real-time factor that CPU allows on
+    ``cores`` idle cores): what the run would reach if nothing else ran on the machine and
+    no node waited for another (a bound, not a measurement of the wall time)."""
+    cpu = sum(v["cpu_s"] for v in s.values())
+    busiest = max(v["cpu_s"] for v in s.values())
+    return cpu / duration, duration / max(cpu / cores, busiest)
 
 
 def _busy() -> None:
@@ -79,9 +89,14 @@ def main() -> int:
                     help="also run as fast as possible step by step (--lookahead 1)")
     ap.add_argument("--load", type=int, default=0, metavar="N",
                     help="N busy-loop processes beside the graph")
+    ap.add_argument("--group", action="append", default=[], metavar="A,B,...",
+                    help="host these components in one process (run_rig --group; "
+                         "repeatable), e.g. --group command,pump,valve,tank")
     a = ap.parse_args()
-    print(f"bench_graph: {a.config}, {a.duration:g} s simulated, {os.cpu_count()} cores"
-          + (f", {a.load} busy process(es) beside it" if a.load else ""))
+    print(f"bench_graph: {a.config}, {a.duration:g} s simulated, {os.cpu_count()} cores, "
+          f"load average {os.getloadavg()[0]:.1f} at the start"
+          + (f", {a.load} busy process(es) beside it" if a.load else "")
+          + (f", groups {' '.join(a.group)}" if a.group else ""))
     busy = [multiprocessing.Process(target=_busy, daemon=True) for _ in range(a.load)]
     for p in busy:
         p.start()
@@ -89,25 +104,31 @@ def main() -> int:
     try:
         if a.mode in ("fast", "both"):
             for step in a.step or [1e-3, 1e-4]:
-                s = run_graph(a.config, a.duration, False, step)
+                s = run_graph(a.config, a.duration, False, step, groups=a.group)
                 rtf, steps, wall = fast_factor(s, a.duration)
+                cpu, bound = cpu_bound(s, a.duration, os.cpu_count() or 2)
                 blocks = ", ".join(f"{n} {v['lookahead']}" for n, v in sorted(s.items()))
                 target = TARGET_FAST.get(step)
                 verdict = (f" (target >= {target:g}x: {'met' if rtf >= target else 'NOT met'})"
                            if target else "")
                 print(f"  as fast as possible, step {step * 1e3:g} ms: {len(s)} processes, "
                       f"{steps} steps in {wall:.2f} s wall: {steps / wall:.0f} steps/s, "
-                      f"real-time factor {rtf:.2f}x{verdict}; lookahead: {blocks}")
+                      f"real-time factor {rtf:.2f}x{verdict}; lookahead: {blocks}; CPU "
+                      f"{cpu:.2f} s per simulated s (the CPU alone allows {bound:.2f}x on idle "
+                      f"cores)")
                 ok &= target is None or rtf >= target
                 if a.compare:
-                    s1 = run_graph(a.config, a.duration, False, step, lookahead=1)
+                    s1 = run_graph(a.config, a.duration, False, step, lookahead=1,
+                                   groups=a.group)
                     rtf1, _, wall1 = fast_factor(s1, a.duration)
+                    cpu1, _ = cpu_bound(s1, a.duration, os.cpu_count() or 2)
                     print(f"    step by step (--lookahead 1): {wall1:.2f} s wall, "
-                          f"{rtf1:.2f}x; the lookahead gives {rtf / rtf1:.2f}x")
+                          f"{rtf1:.2f}x, CPU {cpu1:.2f} s per simulated s; the lookahead "
+                          f"gives {rtf / rtf1:.2f}x")
         if a.mode in ("realtime", "both"):
             steps = a.step if (a.step and a.mode == "realtime") else [None]
             for step in steps:
-                s = run_graph(a.config, a.duration, True, step)
+                s = run_graph(a.config, a.duration, True, step, groups=a.group)
                 h = next(iter(s.values()))["exchange_step"]
                 print(f"  real time, step {h * 1e3:g} ms: lag of each node's step k behind "
                       "start + k h [ms]; overruns: steps later than one step")

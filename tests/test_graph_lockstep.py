@@ -116,9 +116,13 @@ def test_bag_holds_published_values(graph_run) -> None:
     cmd = [m.data for _, m in data["/valve/command"]]
     u = [m.position[0] for _, m in data["/command/ports"]]
     assert cmd == u and max(u) == 10.0  # the step command, as published
-    batches = data["/cylinder/samples/p_a"]
-    assert len(batches) == round(DURATION / 1e-3)
-    assert batches[0][1].layout.data_offset == 2 and len(batches[0][1].data) == 12
+    batches = [m for _, m in data["/cylinder/samples/p_a"]]  # blocks of 10 steps
+    assert all(m.layout.data_offset == 2 and m.data[1] == 1e4 for m in batches)
+    sizes = [len(m.data) - 2 for m in batches]
+    assert sum(sizes) == 10 * round(DURATION / 1e-3) and all(n % 10 == 0 for n in sizes)
+    starts = np.array([m.data[0] for m in batches])  # contiguous: each starts where the last
+    np.testing.assert_allclose(starts[1:], starts[:-1] + np.array(sizes[:-1]) / 1e4,
+                               atol=1e-12)  # ended
     summary = {}
     for line in (logs / "bag_recorder.log").read_text().splitlines():
         if line.startswith("HYDRIG_SUMMARY "):

@@ -84,10 +84,11 @@ def test_every_message_is_in_the_bag_with_log_time_origin_plus_sim_time(loaded_r
     cmd = data["/valve/command"]  # headerless: the sim time of its step
     assert len(cmd) == n
     np.testing.assert_array_equal([t - origin for t, _ in cmd], steps)
-    batches = data["/cylinder/samples/p_a"]
-    assert len(batches) == n
+    batches = data["/cylinder/samples/p_a"]  # blocks of steps: every sample once
+    assert sum(len(m.data) - 2 for _, m in batches) == 10 * n
     np.testing.assert_allclose([(t - origin) * 1e-9 for t, _ in batches],
-                               [m.data[0] + 1e-3 for _, m in batches], atol=1e-9)
+                               [m.data[0] + (len(m.data) - 2) / m.data[1] for _, m in batches],
+                               atol=1e-9)  # log time = the end of the batch
     clock = data["/clock"]
     assert len(clock) == n // 10
     np.testing.assert_array_equal([t - origin for t, _ in clock],

@@ -91,7 +91,8 @@ TOPICS: tuple[TopicSpec, ...] = (
         "data[0] s, data[1] Hz, samples in the signal's SI unit (Pa)", "exchange",
         "a lockstep node whose sampled output feeds a node in the graph (cylinder p_a), and "
         "the transducer emulator's raw 10 kHz batch on request (sensor/samples/raw)",
-        "One batch per block of the producer's lookahead (per exchange step when it is 1): "
+        "One batch per block of steps (the producer's lookahead, and as fast as possible at "
+        "least 10 steps; in real time per exchange step when the lookahead is 1): "
         "layout.dim[0] = (label = signal, size = stride = n), "
         "layout.data_offset = 2, data[0] = sim time at the start of the block, data[1] = "
         "sample rate, data[2+i] = sample i at data[0] + (i+1)/data[1].",

@@ -145,6 +145,11 @@ class LockstepNode(ReportingNode):
         self.block = lookahead(self.plan, self.window)
         if int(p("lookahead").value) > 0:
             self.block = min(self.block, int(p("lookahead").value))
+        # sample streams feed sinks, which wait on windows only: as fast as possible they go
+        # out in blocks of at least 10 steps (fewer wake-ups of the sink), within the window's
+        # margin (plan.lookahead); in real time with the ports, so the sink is not held back
+        self.sample_block = self.block if bool(p("realtime").value) else min(
+            max(self.block, 10), max(1, self.window // 2 - 1))
         duration = float(p("duration").value) or self.rig.duration
         self.h = self.rig.exchange_step
         self.h_ns = round(self.h * 1e9)
@@ -599,7 +604,7 @@ class LockstepNode(ReportingNode):
         self.t_start = time.time()
         cpu0 = time.process_time()
         last_diag = time.monotonic()
-        block, last = self.block, self.n_steps - 1
+        block, sblock, last = self.block, self.sample_block, self.n_steps - 1
         for k in range(0 if self._is_batchable_sink() else self.n_steps):
             if Stop.requested:
                 raise Interrupted
@@ -639,6 +644,8 @@ class LockstepNode(ReportingNode):
             self._publish(k, t, stamp)
             if k % block == block - 1 or k == last:
                 self._publish_block(k)
+            if k % sblock == sblock - 1 or k == last:
+                self._publish_samples(k)
             if realtime:
                 lag = lags[k] = time.time() - target
                 if lag > self.overrun_s:
@@ -691,19 +698,23 @@ class LockstepNode(ReportingNode):
 
     def _publish_block(self, k: int) -> None:
         """The block that ends with step ``k``: one message per component (its port
-        variables and outputs, ``nodes.blocks``) and one sample batch per stream; then
-        whether anyone listens to the per-step topics (checked once per block)."""
+        variables and outputs, ``nodes.blocks``); then whether anyone listens to the
+        per-step topics (checked once per block)."""
         for *_, bcodec, bpub, rows in self.out_ports:
             if not rows:
                 continue
             steps = len(rows) // bcodec.width
             bpub.publish(bcodec.encode(k + 2 - steps, self.h, rows))
             rows.clear()
-        for _, _, rate, codec, chunks, pub in self.out_samples:
-            t = (k + 1 - len(chunks)) * self.h
-            pub.publish(codec.encode(t, rate, np.concatenate(chunks)))
-            chunks.clear()
         self._check_observed()
+
+    def _publish_samples(self, k: int) -> None:
+        """The sample batches of the steps up to ``k`` (one per stream)."""
+        for _, _, rate, codec, chunks, pub in self.out_samples:
+            if chunks:
+                t = (k + 1 - len(chunks)) * self.h
+                pub.publish(codec.encode(t, rate, np.concatenate(chunks)))
+                chunks.clear()
 
     def _check_observed(self) -> None:
         self.observed = any(e[4].get_subscription_count() for e in self.out_ports) or any(
