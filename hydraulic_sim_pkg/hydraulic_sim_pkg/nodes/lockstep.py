@@ -28,10 +28,13 @@ the last status), and the summary at exit has ``overruns``; with a recorder the 
 ``custom_data`` has them too (``hydrig.overruns``). With a recorder, no node runs more than
 ``record_window`` steps ahead of the recorder's ``recorder/progress`` (back-pressure).
 
-Lookahead: a node waits for its neighbours once per block of ``lookahead`` steps (the
-smallest whole delay of its lines to other nodes, ``plan.lookahead``) and then steps the
-block, publishing every step as it is done: the same inputs as step by step, so the same
-numbers, with the lines' own delay hiding the transport's latency.
+Lookahead: as fast as possible, a node waits for its neighbours once per block of
+``lookahead`` steps (the smallest whole delay of its lines to other nodes,
+``plan.lookahead``), steps the block and sends it in one message per component
+(``<component>/ports_block``, ``nodes.blocks``): the same inputs as step by step, so the
+same numbers, with the lines' own delay hiding the transport's latency. In real time the
+nodes go step by step unless ``lookahead`` is set (a block goes out when its last step is
+due, which would hold back a consumer with a shorter block or line, or a sink).
 
 Failures: a neighbour that disappears (no publisher left on the topic it was waiting on) or
 sends nothing within ``step_timeout`` ends the node with a :class:`GraphError` naming it.
@@ -108,8 +111,8 @@ PARAMETERS = (
     ("wait_for_nodes", "", "the clock master starts once these nodes are ready "
                            "(comma separated; rig_params fills it)"),
     ("lookahead", 0, "steps stepped between two waits for the neighbours; 0: the smallest "
-                     "whole delay of the node's lines (plan.lookahead), 1: step by step; "
-                     "capped at that delay"),
+                     "whole delay of the node's lines (plan.lookahead) as fast as possible, 1 "
+                     "(step by step) in real time; capped at that delay"),
     ("overrun_ms", 0.0, "real time: ms after its target past which a step counts as an "
                         "overrun; 0: one exchange step"),
     ("sink_batch", 0, "exchange steps per sink block; 0: 10 fast, 1 real time"),
@@ -145,6 +148,11 @@ class LockstepNode(ReportingNode):
         self.block = lookahead(self.plan, self.window)
         if int(p("lookahead").value) > 0:
             self.block = min(self.block, int(p("lookahead").value))
+        elif bool(p("realtime").value):
+            # in real time a block goes out when its last step is due, up to B - 1 steps
+            # after its first: a consumer whose own block or whose line is shorter would
+            # wait for it (and a sink for its source's whole block), so step by step
+            self.block = 1
         # sample streams feed sinks, which wait on windows only: as fast as possible they go
         # out in blocks of at least 10 steps (fewer wake-ups of the sink), within the window's
         # margin (plan.lookahead); in real time with the ports, so the sink is not held back
