@@ -28,10 +28,13 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]  # ~30 s, most of it node start
 
 GRAPHS = {
     # name: config, duration, overrides, groups (the rest: one process each)
-    # the sphere released at 0.3 s (not 1 s) strikes the plate at 0.75 s
-    "impact": ("thesis_impact.yaml", 0.85, ["impact.release_time=0.3"],
+    # the sphere released at 0.05 s from 0.2 m (not 1 s, 1 m) strikes the plate at 0.25 s
+    "impact": ("thesis_impact.yaml", 0.3, ["impact.release_time=0.05", "impact.drop_height=0.2"],
                ["command,pump,valve,tank", "cylinder,sensor"]),
-    "tele": ("telescopic_rig.yaml", 0.7, ["exchange_step=1e-4"], ["command,pump,valve,tank"]),
+    # the lift starts at 0.05 s (not 0.5 s): the pressure rises 7 bar, the stage moves 3 mm
+    "tele": ("telescopic_rig.yaml", 0.25, ["exchange_step=1e-4", "pump.start_time=0.05",
+                                           "command.times=[0.0, 0.05, 10.5, 11.5]"],
+             ["command,pump,valve,tank", "tele,sensor"]),
 }
 
 
@@ -110,7 +113,7 @@ def test_graph_equals_in_process_to_1e_9(graphs, name: str) -> None:
     if name == "impact":  # the strike is in the run, and in the graph's numbers
         force = [m.position[list(m.name).index("contact_force")]
                  for _, m in read_bag(bag, [f"/{name}/impact/ports"])[f"/{name}/impact/ports"]]
-        assert max(force) > 1e6
+        assert max(force) > 5e5
     sensor = f"/{name}/sensor/pressure"
     t, p = read_fluid_pressure(bag, [sensor])[sensor]
     close(p, ref["sensor.out"], sensor)
@@ -124,6 +127,6 @@ def test_graph_equals_in_process_to_1e_9(graphs, name: str) -> None:
                 block[log.stem] = json.loads(line.split(" ", 1)[1])["lookahead"]
     # both at 0.1 ms: the 1.5 m hoses are 14 whole steps long; the impact's steel rod is
     # shorter than one step, so the cylinder and the impact go step by step
-    want = ({"command": 14, "tele": 14, "sensor": 50} if name == "tele" else
+    want = ({"command": 14, "tele": 14} if name == "tele" else
             {"command": 14, "cylinder": 1, "impact": 1})
     assert block == want
