@@ -205,7 +205,8 @@ def build_parser() -> argparse.ArgumentParser:
                          "first (repeatable)")
     ap.add_argument("--lookahead", type=int, default=0, metavar="N",
                     help="steps a node steps between two waits for its neighbours (0, the "
-                         "default: the smallest whole delay of its lines; 1: step by step)")
+                         "default: the smallest whole delay of its lines as fast as "
+                         "possible, step by step in real time; 1: step by step)")
     ap.add_argument("--set", dest="overrides", action="append", default=[],
                     metavar="KEY=VALUE", help="config override (as hydrig simulate --set)")
     ap.add_argument("--log-dir", help="node logs (default: a new temporary directory)")
