@@ -1,4 +1,4 @@
-"""The node graph (separate processes, real DDS) against the in-process runner."""
+"""The node graph (separate processes, real DDS) against the in-process runner, to 1e-9."""
 
 from __future__ import annotations
 
@@ -23,7 +23,7 @@ pytestmark = pytest.mark.ros
 def graph_env() -> dict[str, str]:
     env = dict(os.environ)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    env["ROS_DOMAIN_ID"] = str(1 + os.getpid() % 100)
+    env.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))  # the shell's, if set
     return env
 
 
@@ -73,7 +73,7 @@ def joint_series(bag: Path, topic: str) -> dict[str, np.ndarray]:
 
 def close(a: np.ndarray, b: np.ndarray) -> None:
     scale = max(float(np.max(np.abs(b))), 1e-12)
-    np.testing.assert_allclose(a, b, rtol=1e-6, atol=1e-6 * scale)
+    np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9 * scale)
 
 
 def test_graph_equals_in_process(graph_run, reference) -> None:
@@ -116,9 +116,13 @@ def test_bag_holds_published_values(graph_run) -> None:
     cmd = [m.data for _, m in data["/valve/command"]]
     u = [m.position[0] for _, m in data["/command/ports"]]
     assert cmd == u and max(u) == 10.0  # the step command, as published
-    batches = data["/cylinder/samples/p_a"]
-    assert len(batches) == round(DURATION / 1e-3)
-    assert batches[0][1].layout.data_offset == 2 and len(batches[0][1].data) == 12
+    batches = [m for _, m in data["/cylinder/samples/p_a"]]  # blocks of 10 steps
+    assert all(m.layout.data_offset == 2 and m.data[1] == 1e4 for m in batches)
+    sizes = [len(m.data) - 2 for m in batches]
+    assert sum(sizes) == 10 * round(DURATION / 1e-3) and all(n % 10 == 0 for n in sizes)
+    starts = np.array([m.data[0] for m in batches])  # contiguous: each starts where the last
+    np.testing.assert_allclose(starts[1:], starts[:-1] + np.array(sizes[:-1]) / 1e4,
+                               atol=1e-12)  # ended
     summary = {}
     for line in (logs / "bag_recorder.log").read_text().splitlines():
         if line.startswith("HYDRIG_SUMMARY "):

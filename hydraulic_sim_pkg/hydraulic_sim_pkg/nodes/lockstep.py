@@ -20,8 +20,21 @@ Start: a node that has built its rig, warmed up its kernels, made its publishers
 
 Modes: as fast as possible (default), or ``realtime:=true``: every node publishes step ``j``
 not before ``start + j h``; its lag (publish time minus that target) is measured and
-published on ``diagnostics`` (p50, p99, max). With a recorder, no node runs more than
+published on ``diagnostics`` (p50, p99, max). A step published more than ``overrun_ms``
+(default: one exchange step) after its target is an *overrun*: each is counted, a warning
+says how many there were (at most one line a second, with the worst lag), the
+``diagnostics`` status turns WARN with ``overruns`` (in all) and ``overruns_window`` (since
+the last status), and the summary at exit has ``overruns``; with a recorder the bag's
+``custom_data`` has them too (``hydrig.overruns``). With a recorder, no node runs more than
 ``record_window`` steps ahead of the recorder's ``recorder/progress`` (back-pressure).
+
+Lookahead: as fast as possible, a node waits for its neighbours once per block of
+``lookahead`` steps (the smallest whole delay of its lines to other nodes,
+``plan.lookahead``), steps the block and sends it in one message per component
+(``<component>/ports_block``, ``nodes.blocks``): the same inputs as step by step, so the
+same numbers, with the lines' own delay hiding the transport's latency. In real time the
+nodes go step by step unless ``lookahead`` is set (a block goes out when its last step is
+due, which would hold back a consumer with a shorter block or line, or a sink).
 
 Failures: a neighbour that disappears (no publisher left on the topic it was waiting on) or
 sends nothing within ``step_timeout`` ends the node with a :class:`GraphError` naming it.
@@ -48,7 +61,16 @@ from ..errors import GraphError
 from ..physics.line import half_arrive, half_push, line_arrive, line_push
 from ..sim.config import load_config
 from ..sim.rig import Rig, build_rig
-from .plan import Plan, is_pure_sink, make_plan, port_names, progress_topic, read_remotely
+from .blocks import BlockCodec, block_columns, block_topic
+from .plan import (
+    Plan,
+    is_pure_sink,
+    lookahead,
+    make_plan,
+    port_names,
+    progress_topic,
+    read_remotely,
+)
 from .rosutil import (
     Interrupted,
     RawWaitSet,
@@ -82,11 +104,17 @@ PARAMETERS = (
     ("step_timeout", 5.0, "s without a neighbour's step before a GraphError"),
     ("start_timeout", 60.0, "s to wait for the other nodes at start"),
     ("publish_raw", False, "publish the transducer's raw sample batches"),
-    ("publish_clock", "auto", "publish /clock: auto (the command node) | true | false"),
+    ("publish_clock", "auto", "publish /clock: auto (the command node) | true | false (the "
+                              "command node still starts the run)"),
     ("clock_every", 10, "publish /clock every n exchange steps"),
     ("publish_hosted", False, "also publish hosted components no other node reads"),
     ("wait_for_nodes", "", "the clock master starts once these nodes are ready "
                            "(comma separated; rig_params fills it)"),
+    ("lookahead", 0, "steps stepped between two waits for the neighbours; 0: the smallest "
+                     "whole delay of the node's lines (plan.lookahead) as fast as possible, 1 "
+                     "(step by step) in real time; capped at that delay"),
+    ("overrun_ms", 0.0, "real time: ms after its target past which a step counts as an "
+                        "overrun; 0: one exchange step"),
     ("sink_batch", 0, "exchange steps per sink block; 0: 10 fast, 1 real time"),
     ("recorder", "", "node name of a bag recorder: match it first, then stay within "
                      "record_window steps of its progress"),
@@ -117,16 +145,39 @@ class LockstepNode(ReportingNode):
         self.window = int(p("window").value)
         self.plan: Plan = make_plan(self.rig, comps, window=self.window, absent=self.absent,
                                     node=self.me)
+        self.block = lookahead(self.plan, self.window)
+        if int(p("lookahead").value) > 0:
+            self.block = min(self.block, int(p("lookahead").value))
+        elif bool(p("realtime").value):
+            # in real time a block goes out when its last step is due, up to B - 1 steps
+            # after its first: a consumer whose own block or whose line is shorter would
+            # wait for it (and a sink for its source's whole block), so step by step
+            self.block = 1
+        # sample streams feed sinks, which wait on windows only: as fast as possible they go
+        # out in blocks of at least 10 steps (fewer wake-ups of the sink), within the window's
+        # margin (plan.lookahead); in real time with the ports, so the sink is not held back
+        self.sample_block = self.block if bool(p("realtime").value) else min(
+            max(self.block, 10), max(1, self.window // 2 - 1))
         duration = float(p("duration").value) or self.rig.duration
         self.h = self.rig.exchange_step
         self.h_ns = round(self.h * 1e9)
         self.n_steps = round(duration / self.h)
         self.realtime = bool(p("realtime").value)
+        self.overrun_s = (float(p("overrun_ms").value) * 1e-3) or self.h
+        self.overruns = 0  # steps published later than overrun_s after their target
+        self._over_window = 0  # since the last diagnostics status
+        self._over_log = [0, 0.0, 0, 0.0]  # since the last warning: count, worst lag, step, t
+        self._diag_step = 0  # the step of the last diagnostics status
         self.step_timeout = float(p("step_timeout").value)
         self.start_timeout = float(p("start_timeout").value)
         clock = str(p("publish_clock").value).lower()
-        self.is_clock_master = (any(c.kind == "command" for c in self.plan.local)
-                                if clock == "auto" else clock in ("true", "1", "yes"))
+        # the clock master starts the run (barrier, lockstep/start): the command node, or
+        # the node told publish_clock:=true; /clock itself only unless publish_clock:=false
+        # (a second rig on the domain still needs its start)
+        has_command = any(c.kind == "command" for c in self.plan.local)
+        self.is_clock_master = has_command if clock in ("auto", "false", "0", "no") else (
+            clock in ("true", "1", "yes"))
+        self.publishes_clock = self.is_clock_master and clock not in ("false", "0", "no")
         self._warm_up(cfg)
         self.publish_raw = bool(p("publish_raw").value)
         self.publish_hosted = bool(p("publish_hosted").value)
@@ -139,7 +190,8 @@ class LockstepNode(ReportingNode):
         self._make_io()
         self.get_logger().info(
             f"stepping {', '.join(c.name for c in self.plan.local)}: {self.n_steps} steps of "
-            f"{self.h * 1e3:g} ms, {'real time' if self.realtime else 'as fast as possible'}"
+            f"{self.h * 1e3:g} ms, {'real time' if self.realtime else 'as fast as possible'}, "
+            f"waiting once per {self.block} step(s) (lookahead)"
             + (f", recorded by {self.recorder}" if self.recorder else ""))
 
     def _warm_up(self, cfg: Any) -> None:
@@ -166,12 +218,14 @@ class LockstepNode(ReportingNode):
         # remote ports messages we read
         self.remote = sorted(plan.ports_offsets)
         self.r_index = {c: i for i, c in enumerate(self.remote)}
-        self.r_topic = [progress_topic(rig, c) for c in self.remote]
         self.r_sink = [is_pure_sink(rig, c) for c in self.remote]
-        self.r_codec = [None if sink else cdr.JointStateCodec(port_names(rig.components[c]), c)
+        # a pure sink's progress is its FluidPressure; every other component's, its blocks
+        self.r_topic = [progress_topic(rig, c) if sink else block_topic(c)
+                        for c, sink in zip(self.remote, self.r_sink, strict=True)]
+        self.r_codec = [None if sink else BlockCodec(columns_of(rig.components[c]))
                         for c, sink in zip(self.remote, self.r_sink, strict=True)]
         self.r_sub = [self.ws.add(FluidPressure, t, qos.SENSOR_PUBLISH) if sink
-                      else self.ws.add(JointState, t, qos.EXCHANGE)
+                      else self.ws.add(Float64MultiArray, t, qos.EXCHANGE)
                       for t, sink in zip(self.r_topic, self.r_sink, strict=True)]
         self.r_store: list[dict[int, tuple]] = [{} for _ in self.remote]
         self.latest = [0 for _ in self.remote]
@@ -184,11 +238,13 @@ class LockstepNode(ReportingNode):
         self.in_ports = []
         for rp in plan.remote_ports:
             ri = self.r_index[rp.remote_component]
-            idx = self.r_codec[ri].names.index(rp.remote_port)
+            cols = self.r_codec[ri].columns
+            ie, jf = cols.index(f"{rp.remote_port}.e"), cols.index(f"{rp.remote_port}.f")
             line = line_of[id(rp.local)].line
             far = rig.port((rp.remote_component, rp.remote_port))
             st = line.half_state(far.e - line.zs * far.f)
-            self.in_ports.append((rp.local, ri, idx, line.zs, rp.delay, st, line.half_params()))
+            self.in_ports.append((rp.local, ri, ie, jf, line.zs, rp.delay, st,
+                                  line.half_params()))
         self.in_lines = []
         for il in plan.internal_lines:
             line = line_of[id(il.a)].line
@@ -199,7 +255,7 @@ class LockstepNode(ReportingNode):
         self.in_scalars = []
         for rs in plan.remote_scalars:
             ri = self.r_index[rs.src_component]
-            idx = self.r_codec[ri].names.index(rs.src_output)
+            idx = self.r_codec[ri].columns.index(rs.src_output)
             self.in_scalars.append((rs.dst, rs.dst_key, ri, idx, rs.initial))
         # remote sample streams
         self.s_sources = list(plan.sample_sources)
@@ -228,14 +284,17 @@ class LockstepNode(ReportingNode):
             ports = [comp.ports[n] for n in names if n in comp.ports]
             codec = cdr.JointStateCodec(names, comp.name)
             pub = self.create_publisher(JointState, topics.ports_topic(comp.name), qos.EXCHANGE)
-            self.out_ports.append((comp, ports, len(comp.outputs), codec, pub))
+            bpub = self.create_publisher(Float64MultiArray, block_topic(comp.name),
+                                         qos.EXCHANGE)
+            self.out_ports.append((comp, ports, len(comp.outputs), codec, pub,
+                                   BlockCodec(columns_of(comp)), bpub, []))
         self.out_samples = []
         for cname, sig in plan.sample_outputs:
             comp = rig.components[cname]
             pub = self.create_publisher(Float64MultiArray, topics.samples_topic(cname, sig),
                                         qos.EXCHANGE)
             self.out_samples.append((comp, sig, comp.sample_rate[sig],
-                                     cdr.SampleBatchCodec(sig), pub))
+                                     cdr.SampleBatchCodec(sig), [], pub))
         self.out_scalars = []
         for cname, out, dst, dkey in plan.scalar_outputs:
             pub = self.create_publisher(Float64, f"{dst}/{dkey}", qos.SENSOR_PUBLISH)
@@ -258,12 +317,12 @@ class LockstepNode(ReportingNode):
             self.out_pressure.append([comp, src, noise * noise, comp.sample_rate["out"], 0,
                                       pub, raw])
         self.clock_pub = (self.create_publisher(Clock, topics.CLOCK, qos.CLOCK)
-                          if self.is_clock_master else None)
+                          if self.publishes_clock else None)
         self.start_pub = (self.create_publisher(Float64, topics.LOCKSTEP_START, qos.EXCHANGE)
                           if self.is_clock_master else None)
         self.diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS,
                                               qos.DIAGNOSTICS)
-        self.stream_pubs = ([e[-1] for e in self.out_ports] + [e[-1] for e in self.out_samples]
+        self.stream_pubs = ([e[4] for e in self.out_ports] + [e[-1] for e in self.out_samples]
                             + [e[-1] for e in self.out_scalars]
                             + [e[5] for e in self.out_pressure]
                             + [e[6][0] for e in self.out_pressure if e[6] is not None]
@@ -281,9 +340,12 @@ class LockstepNode(ReportingNode):
         if self.r_sink[ri]:
             j = cdr.decode_header_stamp(data) // self.h_ns
         else:
-            stamp, pos, vel, eff = self.r_codec[ri].decode(data)
-            j = cdr.step_of_stamp(stamp, self.h_ns)
-            self.r_store[ri][j] = (pos, vel, eff)
+            j0, steps, values = self.r_codec[ri].decode(data)
+            m = self.r_codec[ri].width
+            store = self.r_store[ri]
+            for i in range(steps):
+                store[j0 + i] = values[i * m:(i + 1) * m]
+            j = j0 + steps - 1
         if j > self.latest[ri]:
             self.latest[ri] = j
         return True
@@ -294,7 +356,12 @@ class LockstepNode(ReportingNode):
             return False
         batch = cdr.SampleBatchCodec.decode(data)
         j = round(batch.t_start / self.h) + 1
-        self.s_store[si][j] = np.asarray(batch.values)
+        values = np.asarray(batch.values)
+        steps = max(1, round(len(values) / (batch.rate * self.h)))  # a block of steps
+        per = len(values) // steps
+        for i in range(steps):
+            self.s_store[si][j + i] = values[i * per:(i + 1) * per]
+        j += steps - 1
         if j > self.s_latest[si]:
             self.s_latest[si] = j
         return True
@@ -475,7 +542,7 @@ class LockstepNode(ReportingNode):
                 and not self.out_ports and not self.out_samples and not self.in_ports
                 and not self.in_scalars and not self.is_clock_master and bool(self.in_samples))
 
-    def _run_sink(self, t0: float, lags: np.ndarray | None) -> None:
+    def _run_sink(self, t0: float, lags: np.ndarray | None, wall0: float) -> None:
         """Step a chunk-invariant sink once per block of ``sink_batch`` exchange steps.
 
         The transducer gives the same numbers fed step by step or in blocks (its docstring;
@@ -488,6 +555,7 @@ class LockstepNode(ReportingNode):
         h, b = self.h, self.sink_batch
         chunks: list[list[np.ndarray]] = [[] for _ in self.in_samples]
         first = 0
+        last_diag = time.monotonic()
         for k in range(self.n_steps):
             if Stop.requested:
                 raise Interrupted
@@ -509,8 +577,15 @@ class LockstepNode(ReportingNode):
             self._publish(first, first * h, (k + 1) * self.h_ns)
             if lags is not None:
                 now = time.time()
-                lags[first:k + 1] = now - (t0 + np.arange(first + 1, k + 2) * h)
+                done = lags[first:k + 1] = now - (t0 + np.arange(first + 1, k + 2) * h)
+                late = int(np.count_nonzero(done > self.overrun_s))
+                if late:
+                    worst = int(np.argmax(done))
+                    self._overrun(first + worst + 1, float(done[worst]), late)
             first = k + 1
+            if time.monotonic() - last_diag > 0.5:
+                last_diag = time.monotonic()
+                self._diagnostics(first, time.perf_counter() - wall0, lags, final=False)
 
     def run(self) -> dict[str, Any]:
         plan, h, h_ns = self.plan, self.h, self.h_ns
@@ -523,6 +598,7 @@ class LockstepNode(ReportingNode):
         elif self.realtime:
             t0 = self._wait_start()
         lags = np.zeros(self.n_steps) if self.realtime else None
+        self._check_observed()
         local = plan.local
         steppers = [c.step for c in local]
         in_ports, in_scalars, in_samples = self.in_ports, self.in_scalars, self.in_samples
@@ -536,22 +612,24 @@ class LockstepNode(ReportingNode):
         self.t_start = time.time()
         cpu0 = time.process_time()
         last_diag = time.monotonic()
+        block, sblock, last = self.block, self.sample_block, self.n_steps - 1
         for k in range(0 if self._is_batchable_sink() else self.n_steps):
             if Stop.requested:
                 raise Interrupted
-            self._wait_inputs(k)
+            if k % block == 0:  # what the whole block needs (plan.lookahead)
+                self._wait_inputs(min(k + block - 1, last))
             if self.rec_sub is not None and k - self.rec_step > self.record_window:
                 self._wait_recorder(k)
             t = k * h
             # inputs, by the runner's rules
-            for port, ri, idx, zs, n, lst, lpar in in_ports:
+            for port, ri, ie, jf, zs, n, lst, lpar in in_ports:
                 j = k - n + 1  # the far end's step j = end of its loop k - n
                 if j >= 1:
-                    _, vel, eff = r_store[ri][j]
-                    half_push(lst, lpar, 0, k - n, eff[idx] - zs * vel[idx])
+                    row = r_store[ri][j]
+                    half_push(lst, lpar, 0, k - n, row[ie] - zs * row[jf])
                 port.c = half_arrive(lst, lpar, 0, k)
             for dst, key, ri, idx, init in in_scalars:
-                dst[key] = init if k == 0 else r_store[ri][k][0][idx]
+                dst[key] = init if k == 0 else r_store[ri][k][idx]
             for dst, key, si in in_samples:
                 dst[key] = s_store[si].pop(k + 1)
             for pa, pb, lst, lpar, _ in in_lines:
@@ -572,8 +650,14 @@ class LockstepNode(ReportingNode):
                 if delay > 0:
                     time.sleep(delay)
             self._publish(k, t, stamp)
+            if k % block == block - 1 or k == last:
+                self._publish_block(k)
+            if k % sblock == sblock - 1 or k == last:
+                self._publish_samples(k)
             if realtime:
-                lags[k] = time.time() - target
+                lag = lags[k] = time.time() - target
+                if lag > self.overrun_s:
+                    self._overrun(j, lag, 1)
             if k % 200 == 0:
                 self._prune(k)
                 now = time.monotonic()
@@ -581,7 +665,8 @@ class LockstepNode(ReportingNode):
                     last_diag = now
                     self._diagnostics(j, time.perf_counter() - wall0, lags, final=False)
         if self._is_batchable_sink():
-            self._run_sink(t0, lags)
+            self._run_sink(t0, lags, wall0)
+        self._overrun_warning(final=True)
         wall = time.perf_counter() - wall0
         self.t_end = time.time()
         self.cpu_s = time.process_time() - cpu0
@@ -590,17 +675,24 @@ class LockstepNode(ReportingNode):
         return self._summary(wall, lags)
 
     def _publish(self, k: int, t: float, stamp: int) -> None:
-        for comp, ports, n_out, codec, pub in self.out_ports:
+        """Step ``k``: into the blocks, and per step to whoever listens (recorder, CLI)."""
+        observed = self.observed
+        for comp, ports, n_out, codec, pub, _, _, rows in self.out_ports:
             outs = list(comp.outputs.values())
-            pub.publish(codec.encode(stamp, [NAN] * len(ports) + outs,
-                                     [p.f for p in ports] + [NAN] * n_out,
-                                     [p.e for p in ports] + [NAN] * n_out))
-        for comp, sig, rate, codec, pub in self.out_samples:
-            pub.publish(codec.encode(t, rate, comp.samples[sig]))
+            for p in ports:
+                rows += (p.e, p.f)
+            rows += outs
+            if observed:
+                pub.publish(codec.encode(stamp, [NAN] * len(ports) + outs,
+                                         [p.f for p in ports] + [NAN] * n_out,
+                                         [p.e for p in ports] + [NAN] * n_out))
+        for comp, sig, _, _, chunks, _ in self.out_samples:
+            chunks.append(comp.samples[sig])
         if self.clock_pub is not None and (k + 1) % self.clock_every == 0:
             self.clock_pub.publish(cdr.clock_cdr(stamp))
-        for outputs, key, pub in self.out_scalars:
-            pub.publish(cdr.float64_cdr(outputs[key]))
+        if observed:
+            for outputs, key, pub in self.out_scalars:
+                pub.publish(cdr.float64_cdr(outputs[key]))
         for entry in self.out_pressure:
             comp, frame, var, rate, count, pub, raw = entry
             for value in comp.samples["out"]:
@@ -612,28 +704,90 @@ class LockstepNode(ReportingNode):
                 rpub, rcodec, rrate = raw
                 rpub.publish(rcodec.encode(t, rrate, comp.samples["raw"]))
 
+    def _publish_block(self, k: int) -> None:
+        """The block that ends with step ``k``: one message per component (its port
+        variables and outputs, ``nodes.blocks``); then whether anyone listens to the
+        per-step topics (checked once per block)."""
+        for *_, bcodec, bpub, rows in self.out_ports:
+            if not rows:
+                continue
+            steps = len(rows) // bcodec.width
+            bpub.publish(bcodec.encode(k + 2 - steps, self.h, rows))
+            rows.clear()
+        self._check_observed()
+
+    def _publish_samples(self, k: int) -> None:
+        """The sample batches of the steps up to ``k`` (one per stream)."""
+        for _, _, rate, codec, chunks, pub in self.out_samples:
+            if chunks:
+                t = (k + 1 - len(chunks)) * self.h
+                pub.publish(codec.encode(t, rate, np.concatenate(chunks)))
+                chunks.clear()
+
+    def _check_observed(self) -> None:
+        self.observed = any(e[4].get_subscription_count() for e in self.out_ports) or any(
+            e[2].get_subscription_count() for e in self.out_scalars)
+
     def _prune(self, k: int) -> None:
         horizon = k - 2 * self.window - 10
         for store in self.r_store:
             for j in [j for j in store if j < horizon]:
                 del store[j]
 
-    def _stats(self, lags: np.ndarray | None, n: int) -> dict[str, float]:
-        if lags is None or n == 0:
+    # -- overruns (real time) ---------------------------------------------------------------
+    def _overrun(self, j: int, lag: float, count: int) -> None:
+        """``count`` steps (the worst of them ``j``, ``lag`` s late) missed their slot."""
+        self.overruns += count
+        self._over_window += count
+        log = self._over_log
+        if log[0] == 0 or lag > log[1]:
+            log[1], log[2] = lag, j
+        log[0] += count
+        if time.monotonic() - log[3] >= 1.0:
+            self._overrun_warning()
+
+    def _overrun_warning(self, final: bool = False) -> None:
+        """The overruns since the last warning, in one line (at most one a second)."""
+        count, worst, j, _ = self._over_log
+        if count:
+            self.get_logger().warning(
+                f"overrun: {count} step(s) published more than "
+                f"{self.overrun_s * 1e3:.3g} ms after their wall-clock target (worst "
+                f"{worst * 1e3:.3g} ms, step {j}, sim time {j * self.h:.4f} s); "
+                f"{self.overruns} of {self.n_steps} steps in all"
+                + (" at the end of the run" if final else ""))
+        self._over_log = [0, 0.0, 0, time.monotonic()]
+
+    def _stats(self, lags: np.ndarray | None, n: int, since: int = 0) -> dict[str, float]:
+        if lags is None or n <= since:
             return {}
-        done = lags[:n] * 1e3
+        done = lags[since:n] * 1e3
         return {"lag_p50_ms": float(np.percentile(done, 50)),
                 "lag_p99_ms": float(np.percentile(done, 99)),
                 "lag_max_ms": float(done.max())}
 
     def _diagnostics(self, j: int, wall: float, lags: np.ndarray | None, final: bool) -> None:
-        stats = {"step": j, "steps": self.n_steps, "sim_time_s": j * self.h,
-                 "real_time_factor": (j * self.h / wall) if wall > 0 else 0.0,
-                 "mode": "realtime" if self.realtime else "fast", **self._stats(lags, j)}
+        """The lockstep status on ``diagnostics``: speed, and in real time the lag
+        percentiles (since the last status while running; over the whole run at the end)
+        and the overruns (WARN when there were any in the window, or at the end in all)."""
+        stats: dict[str, Any] = {
+            "step": j, "steps": self.n_steps, "sim_time_s": j * self.h,
+            "real_time_factor": (j * self.h / wall) if wall > 0 else 0.0,
+            "mode": "realtime" if self.realtime else "fast", "lookahead": self.block,
+            **self._stats(lags, j, 0 if final else self._diag_step)}
+        late = self.overruns if final else self._over_window
+        if self.realtime:
+            stats.update(overruns=self.overruns, overruns_window=self._over_window,
+                         overrun_threshold_ms=self.overrun_s * 1e3)
+        self._diag_step, self._over_window = j, 0
+        message = "done" if final else "running"
+        if late:
+            message += (f": {self.overruns} overrun(s) in all" if final else
+                        f": {late} overrun(s) since the last status, {self.overruns} in all")
         status = DiagnosticStatus(
-            level=DiagnosticStatus.OK, name=f"{self.me}: lockstep",
-            hardware_id=",".join(c.name for c in self.plan.local),
-            message="done" if final else "running",
+            level=DiagnosticStatus.WARN if late else DiagnosticStatus.OK,
+            name=f"{self.me}: lockstep",
+            hardware_id=",".join(c.name for c in self.plan.local), message=message,
             values=[KeyValue(key=key, value=f"{v:.6g}" if isinstance(v, float) else str(v))
                     for key, v in stats.items()])
         msg = DiagnosticArray(status=[status])
@@ -662,8 +816,15 @@ class LockstepNode(ReportingNode):
                 "t_start": self.t_start, "t_end": self.t_end, "cpu_s": self.cpu_s,
                 "lag_std_ms": float(np.std(lags) * 1e3) if lags is not None else None,
                 "qos_events": self.qos_report.events,
-                "recorder_wait_s": self.recorder_wait_s,
+                "recorder_wait_s": self.recorder_wait_s, "lookahead": self.block,
+                **({"overruns": self.overruns, "overrun_threshold_ms": self.overrun_s * 1e3}
+                   if self.realtime else {}),
                 **self._stats(lags, self.n_steps)}
+
+
+def columns_of(comp: Any) -> list[str]:
+    """The block columns of ``comp``: its connected ports' (e, f), then its outputs."""
+    return block_columns([n for n, p in comp.ports.items() if p.connected], list(comp.outputs))
 
 
 def default_component(rig: Rig, kinds: Sequence[str], node: str) -> str:
