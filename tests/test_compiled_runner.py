@@ -31,7 +31,9 @@ STRONGER = {
     "sensor_lag": {"time_constant": 0.01},
     "coulomb_friction": {"coulomb_force": 600.0, "static_force": 900.0},
 }
-EFFECTS = sorted(registry.available())
+#: every effect with a host in the thesis rig (the seed 004 variable pump's effects act on a
+#: component the compiled loop does not cover: tests/test_seed_diagnose.py)
+EFFECTS = sorted(n for n, c in registry.available().items() if c.target != "variable_pump")
 
 
 @pytest.fixture(scope="module")

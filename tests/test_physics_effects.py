@@ -18,7 +18,10 @@ from hydraulic_sim_pkg.units import P_ATM
 
 RIG = CONFIG_DIR / "thesis_rig.yaml"
 SHORT = 3.0  # s: the piston is at 0.09 m, moving
-TARGETS = {"fluid", "hose", "pump", "valve", "cylinder", "sensor"}
+TARGETS = {"fluid", "hose", "pump", "valve", "cylinder", "sensor", "variable_pump"}
+#: the effects that have something to act on in the thesis rig (those of the seed 004
+#: variable pump act on hil_testbed.yaml: tests/test_seed_diagnose.py)
+ON_THESIS_RIG = sorted(n for n, c in registry.available().items() if c.target != "variable_pump")
 # parameters chosen so that the effect acts within the short run
 EXTRA = {"end_cushion": {"length": 0.35}}
 
@@ -55,7 +58,7 @@ def test_every_effect_is_declared():
             assert pname in specs, f"{name}: fit parameter {pname} is not declared"
 
 
-@pytest.mark.parametrize("name", sorted(registry.available()))
+@pytest.mark.parametrize("name", ON_THESIS_RIG)
 def test_each_effect_changes_the_run_and_stays_finite(name, base_cfg, baseline):
     cls = registry.available()[name]
     res = run(base_cfg.with_effect(name, True, **EXTRA.get(name, {})), duration=SHORT)

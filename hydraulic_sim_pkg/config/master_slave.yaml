@@ -64,4 +64,14 @@ lines:                             # the tube's water column: two 5 in halves
   - {from: master.A, to: tube.A, kind: hose, length: 5 in, bore: 0.125 in}
   - {from: tube.B, to: slave.A, kind: hose, length: 5 in, bore: 0.125 in}
 
-effects: {}
+# The effects are off; their entries give the rig's scale, around which `hydrig diagnose`
+# searches when it tries them as candidates (the library's defaults are a 400 N seal on
+# an 80 mm bore). Attached to the first ram cylinder, the master, unless `component` says.
+effects:
+  coulomb_friction: {coulomb_force: 0.2, static_force: 0.3}
+  seal_pressure_friction: {base_force: 0.1, pressure_coefficient: 1.0e-5}
+  stribeck_friction: {coulomb_force: 0.2, static_force: 0.4, viscous_coefficient: 0.5}
+  lugre_friction: {coulomb_force: 0.2, static_force: 0.4, bristle_stiffness: 1.0e4,
+                   bristle_damping: 100.0, viscous_coefficient: 0.5}
+  viscous_friction: {coefficient: 1.0}
+  end_cushion: {length: 2 mm, damping: 200.0}

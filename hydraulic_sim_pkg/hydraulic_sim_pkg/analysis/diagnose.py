@@ -202,23 +202,30 @@ def candidates(cfg: RigConfig, options: DiagnoseOptions | None = None) -> list[C
     opt = options or DiagnoseOptions()
     enabled = set(cfg.enabled_effects())
     kinds = {(e or {}).get("type") for e in (cfg.get("components") or {}).values()}
-    target_types = {"cylinder": {"cylinder"}, "valve": {"valve_4_3"}, "pump": {"fixed_pump"},
+    target_types = {"cylinder": {"cylinder", "ram_cylinder", "emulated_cylinder"},
+                    "valve": {"valve_4_3"}, "pump": {"fixed_pump"},
                     "sensor": {"pressure_transducer"}, "fluid": None, "hose": None}
     out = []
     for name, cls in sorted(registry.available().items()):
         if name in enabled or (opt.candidates and name not in opt.candidates):
             continue
         need = target_types.get(cls.target, {cls.target})
+        if need is not None and cls.hosts:  # an effect that needs more (a chamber)
+            need = need & set(cls.hosts)
         if need is not None and not (need & kinds):
             continue
         specs = cls.Params.specs()
         names = list(cls.fit_params) or [n for n, (_, d) in specs.items()
                                           if isinstance(d, (int, float))
                                           and not isinstance(d, bool)][:2]
-        knobs = [_knob(n, specs[n][0], float(specs[n][1])) for n in names]
+        # a (disabled) entry of the effect in the config gives the rig's scale: the search
+        # is centred on its values (a 1 N seal on a 20 mm cylinder, not the library's 400 N)
+        entry = (cfg.get("effects") or {}).get(name) or {}
+        knobs = [_knob(n, specs[n][0], float(specs[n][0].check(
+            n, entry.get(n, specs[n][1]), source=cfg.source, key=f"effects.{name}.{n}")))
+            for n in names]
         # parameters the user marks unknown in the config are fitted too (a tuple, such as
         # the telescopic stage areas, element by element)
-        entry = (cfg.get("effects") or {}).get(name) or {}
         for n in entry.get("unknown") or ():
             if n not in specs:
                 raise ConfigError(f"effect {name} has no parameter {n!r} (it has: "

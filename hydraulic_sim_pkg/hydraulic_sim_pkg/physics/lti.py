@@ -12,21 +12,28 @@ instants. ``advance(u)`` holds ``u`` over one step and returns the output at its
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from scipy import signal
 
 
+@lru_cache(maxsize=256)
+def _discretize(num: tuple[float, ...], den: tuple[float, ...], h: float
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """(Ad, Bd, Cd, Dd) of G = num/den held over h (cached: a diagnosis builds the same
+    filters for every run, and the matrix exponential is a tenth of a short run's time)."""
+    a, b, c, d = signal.tf2ss(list(num), list(den))
+    if a.size == 0:  # a static gain
+        return np.zeros((0, 0)), np.zeros(0), np.zeros(0), float(np.atleast_2d(d)[0, 0])
+    ad, bd, cd, dd, _ = signal.cont2discrete((a, b, c, d), h, method="zoh")
+    return ad, bd[:, 0], cd[0], float(dd[0, 0])
+
+
 class ZohFilter:
     def __init__(self, num: list[float], den: list[float], h: float) -> None:
-        a, b, c, d = signal.tf2ss(num, den)
-        if a.size == 0:  # a static gain
-            self.ad = np.zeros((0, 0))
-            self.bd = np.zeros((0, 1))
-            self.cd = np.zeros((1, 0))
-            self.dd = float(np.atleast_2d(d)[0, 0])
-        else:
-            ad, bd, cd, dd, _ = signal.cont2discrete((a, b, c, d), h, method="zoh")
-            self.ad, self.bd, self.cd, self.dd = ad, bd[:, 0], cd[0], float(dd[0, 0])
+        self.ad, self.bd, self.cd, self.dd = _discretize(
+            tuple(float(x) for x in num), tuple(float(x) for x in den), float(h))
         self.h = h
         self.x = np.zeros(self.ad.shape[0])
         self._dc = float(np.polyval(num, 0.0) / np.polyval(den, 0.0))

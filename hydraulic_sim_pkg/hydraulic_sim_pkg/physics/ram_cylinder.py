@@ -46,6 +46,9 @@ water column, whose inertia reflected to the piston is rho L A^2 / A_tube, about
 the seed's tube, stop over a few milliseconds instead of within one exchange step, where a
 TLM coupling cannot conserve energy); ``stop_stiffness = 0`` clamps inelastically instead.
 
+A latch holds the rod until ``release_time`` (the experimenter lets the master mass go, as
+in the seed's runs, which start at rest): until then the chamber takes no flow.
+
 Sub-steps: semi-implicit Euler (velocity implicit in the rod's viscous terms and the
 bumper's damping, Karnopp stiction; then position; then the chamber pressure with the TLM
 line implicit), at least ``substeps`` per exchange step and enough that the oil column's
@@ -115,6 +118,8 @@ class RamCylinderParams(ParamSet):
     stop_stiffness: float = nonneg(1.0e6, "N/m", "end-stop bumper stiffness k_stop "
                                    "(0: inelastic clamp)")
     stop_damping: float = nonneg(2.0e3, "N s/m", "end-stop bumper damping c_stop")
+    release_time: float = nonneg(0.0, "s", "the rod is held (a latch on the carriage) until "
+                                 "then; 0: free from the start", hi=1e3)
 
     @property
     def area(self) -> float:
@@ -358,6 +363,13 @@ class RamCylinder(Component):
         return max(int(p.substeps), math.ceil(h * w * 20.0))
 
     def step(self, t: float, h: float) -> None:
+        if t + h <= self.p.release_time:  # held: a closed end, p = c, no flow
+            if self.A.connected:
+                self._state[R_P] = self.A.c
+            self.A.f = 0.0
+            self.A.e = float(self._state[R_P])
+            self._publish()
+            return
         if self._n_sub[0] != h:
             self._n_sub = (h, self.substeps_for(h))
         n = self._n_sub[1]

@@ -7,9 +7,14 @@ seed's best-fit pump model (seed 004, eq. 1):
     G_P(s) = exp(-Td s) / ((s/wn)^2 + 2 zeta (s/wn) + 1),   wn = 24.85 rad/s,
                                                           2 zeta = 1.63, Td = 0.06-0.08 s
 
-the dead time as a delay line of round(Td/h) exchange steps, the second-order lag in exact
-zero-order-hold form (``physics.lti``), so a step command gives the analytic response at
-every exchange instant. D is clipped to +-max_displacement after the lag.
+the dead time as a delay line of Td/h exchange steps (a fraction of a step interpolated
+linearly between the two commands around it, as the hoses' delays are, so that a fit of Td
+sees a smooth response), the second-order lag in exact zero-order-hold form
+(``physics.lti``), so a step command gives the analytic response at every exchange instant
+when Td is a whole number of steps. D is clipped to +-max_displacement after the lag.
+
+Effects that act here: ``pump_dead_time`` (Td) and ``pump_displacement_dynamics`` (wn,
+zeta); each replaces the pump's own parameter.
 
 Flow out of port P at shaft speed n [rev/s], with the volumetric loss as a laminar leakage
 K_leak (the pressure-dependent efficiency the seed's flow controller compensates by a
@@ -61,24 +66,37 @@ class VariablePump(Component):
         self.displacement = params.initial_displacement
         self._lag: ZohFilter | None = None
         self._delay: deque[float] = deque()
+        self._frac = 0.0  # the fraction of a step in Td / h
         self._h = 0.0
+        # G_P as the effects leave it (initialize)
+        self.dead_time = params.dead_time
+        self.natural_frequency = params.natural_frequency
+        self.damping_ratio = params.damping_ratio
         self.energy_out = 0.0  # hydraulic energy delivered, J
 
     def transfer_function(self) -> tuple[list[float], list[float]]:
         """num, den of G_P without the dead time."""
-        wn, z = self.p.natural_frequency, self.p.damping_ratio
+        wn, z = self.natural_frequency, self.damping_ratio
         return [1.0], [1.0 / wn ** 2, 2.0 * z / wn, 1.0]
 
     def _setup(self, h: float) -> None:
         num, den = self.transfer_function()
         self._lag = ZohFilter(num, den, h)
         self._lag.reset(self.displacement)
-        n = max(0, round(self.p.dead_time / h))
-        self._delay = deque([self.displacement] * n)
+        steps = self.dead_time / h
+        n = math.floor(steps + 1e-9)
+        self._frac = steps - n if steps - n > 1e-9 else 0.0
+        # the commands of the last n (+1 for the interpolated fraction) steps
+        self._delay = deque([self.displacement] * (n + (1 if self._frac else 0)))
         self._h = h
 
     def initialize(self, t0: float) -> None:
         self.displacement = self.p.initial_displacement
+        self.dead_time = self.p.dead_time
+        self.natural_frequency = self.p.natural_frequency
+        self.damping_ratio = self.p.damping_ratio
+        for eff in self.effects:
+            eff.configure_pump(self)
         self._h = 0.0
         self.port.f = 0.0
         self.outputs.update(displacement=self.displacement, q=0.0, p=self.port.e)
@@ -90,7 +108,10 @@ class VariablePump(Component):
         cmd = self.inputs["displacement_command"]
         if self._delay:
             self._delay.append(cmd)
-            cmd = self._delay.popleft()
+            older = self._delay.popleft()
+            # Td = (n + f) h: the command n + 1 steps ago (older) and n steps ago
+            cmd = older if not self._frac else \
+                (1.0 - self._frac) * self._delay[0] + self._frac * older
         d = self._lag.advance(cmd)
         d_max = prm.max_displacement
         self.displacement = min(max(d, -d_max), d_max)

@@ -15,7 +15,7 @@ from ..physics.command import CommandSource
 from ..physics.component import Component, Port
 from ..physics.cylinder import Cylinder
 from ..physics.effects import registry
-from ..physics.effects.base import Effect
+from ..physics.effects.base import TARGET_TYPES, Effect
 from ..physics.fluid import Fluid, FluidParams, fluid_from_params
 from ..physics.pump import FixedPump
 from ..physics.tank import Tank
@@ -151,12 +151,14 @@ def build_rig(cfg: RigConfig) -> Rig:
 
     types = _component_types()
     comps: dict[str, Component] = {}
+    ctypes: dict[str, str] = {}  # component -> its type in the YAML
     for cname, entry in (cfg.get("components") or {}).items():
         if not isinstance(entry, dict) or "type" not in entry:
             raise ConfigError("each component needs a 'type'", source=src,
                               key=f"components.{cname}")
         entry = dict(entry)
         ctype = entry.pop("type")
+        ctypes[cname] = ctype
         if ctype not in types:
             raise ConfigError(f"unknown component type {ctype!r}; known: "
                               f"{', '.join(sorted(types))}", source=src,
@@ -177,13 +179,16 @@ def build_rig(cfg: RigConfig) -> Rig:
         if eff.target in ("fluid", "hose"):
             attached.append((eff, eff.target))
             continue
-        names = [target] if target else [n for n, c in comps.items()
-                                         if c.kind == eff.target or
-                                         (eff.target == "cylinder" and c.kind == "telescopic")]
+        hosts = eff.hosts or TARGET_TYPES.get(eff.target, (eff.target,))
+        names = [target] if target else [n for n in comps if ctypes[n] in hosts]
         if not names or names[0] not in comps:
             raise ConfigError(f"effect {eff.name} acts on a {eff.target}, and the rig has "
                               f"none{f' named {target!r}' if target else ''}", source=src,
                               key=f"effects.{eff.name}")
+        if ctypes[names[0]] not in hosts:
+            raise ConfigError(f"effect {eff.name} does not act on {names[0]!r}, a "
+                              f"{ctypes[names[0]]} (it acts on: {', '.join(hosts)})",
+                              source=src, key=f"effects.{eff.name}.component")
         comps[names[0]].attach_effect(eff)
         attached.append((eff, names[0]))
 

@@ -12,13 +12,16 @@ Targets and hooks:
 - ``fluid``: ``apply_fluid(FluidParams) -> FluidParams`` before the rig is built;
 - ``hose``: ``apply_hose_bulk_modulus(be, bore) -> be`` for each hose's wave speed;
 - ``pump``: ``configure_pump(pump)`` (set attributes such as the leakage conductance);
+- ``variable_pump``: ``configure_pump(pump)`` (the seed 004 pump's dead time and lag);
 - ``valve``: ``configure_valve(valve)`` (time constant, dead time, overlap);
-- ``cylinder`` (and ``telescopic``): built-in effects fill the compiled kernel's terms vector
-  in ``kernel_terms`` (``physics.kernels`` holds their one implementation). A plug-in effect
-  implements instead ``force(x, v, pa, pb)`` [N, +x = extending] for loads and kinetic
-  friction, ``static_limit(pa, pb)`` [N] for stiction (Karnopp), ``leakage(x, pa, pb)`` ->
-  ``(q_out_a, q_out_b)`` [m^3/s] leaving each chamber, and ``advance(dt, x, v)`` for its own
-  state; the cylinder calls them every sub-step;
+- ``cylinder`` (the rig YAML types ``cylinder``, ``telescopic_cylinder``, ``ram_cylinder``,
+  ``emulated_cylinder``; ``hosts`` narrows them): built-in effects fill the compiled
+  kernel's terms vector in ``kernel_terms`` (``physics.kernels`` holds their one
+  implementation). A plug-in effect implements instead ``force(x, v, pa, pb)``
+  [N, +x = extending] for loads and kinetic friction, ``static_limit(pa, pb)`` [N] for
+  stiction (Karnopp), ``leakage(x, pa, pb)`` -> ``(q_out_a, q_out_b)`` [m^3/s] leaving
+  each chamber, and ``advance(dt, x, v)`` for its own state; the cylinder calls them
+  every sub-step;
 - ``sensor``: ``transform(samples, dt) -> samples`` on the transducer's 10 kHz samples [Pa].
 """
 
@@ -34,6 +37,18 @@ if TYPE_CHECKING:
     from ..fluid import FluidParams
 
 
+#: component types of a rig YAML that carry the effects of each target (the rig builder
+#: attaches an effect with no ``component`` to the first of them; the diagnosis tries an
+#: effect only on a rig that has one)
+TARGET_TYPES: dict[str, tuple[str, ...]] = {
+    "cylinder": ("cylinder", "telescopic_cylinder", "ram_cylinder", "emulated_cylinder"),
+    "valve": ("valve_4_3",), "pump": ("fixed_pump",), "variable_pump": ("variable_pump",),
+    "sensor": ("pressure_transducer",),
+}
+#: the cylinders with chambers (for the effects that need one)
+CHAMBERED = ("cylinder", "telescopic_cylinder", "ram_cylinder")
+
+
 class Effect:
     name: ClassVar[str] = ""
     target: ClassVar[str] = ""
@@ -42,6 +57,10 @@ class Effect:
     Params: ClassVar[type[ParamSet]] = ParamSet
     #: parameters the diagnosis fits (the rest keep their defaults); empty: all numeric ones
     fit_params: ClassVar[tuple[str, ...]] = ()
+    #: the component types (as a rig YAML names them) the effect acts on, where that is
+    #: narrower than every type of its target (a leak needs a chamber: not the emulated
+    #: cylinder); empty: all of them
+    hosts: ClassVar[tuple[str, ...]] = ()
 
     def __init__(self, params: ParamSet, *, fluid=None) -> None:
         self.params = params

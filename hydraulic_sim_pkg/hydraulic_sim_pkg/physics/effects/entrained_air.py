@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from ...units import P_ATM
 from .. import kernels as K
 from ..params import ParamSet, param, positive
-from .base import Effect
+from .base import CHAMBERED, Effect
 
 
 @dataclass(frozen=True)
@@ -24,6 +24,7 @@ class AirParams(ParamSet):
 class EntrainedAir(Effect):
     name = "entrained_air"
     target = "cylinder"
+    hosts = CHAMBERED
     explanation = "air bubbles in the oil: a much softer fluid until the pressure is high"
     signature = "slow, rounded pressure build-up; delay before motion; lower frequency ringing"
     fit_params = ("air_fraction",)

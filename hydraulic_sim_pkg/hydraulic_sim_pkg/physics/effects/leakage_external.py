@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 from .. import kernels as K
 from ..params import ParamSet, nonneg
-from .base import Effect
+from .base import CHAMBERED, Effect
 
 
 @dataclass(frozen=True)
@@ -22,6 +22,7 @@ class ExternalLeakageParams(ParamSet):
 class ExternalLeakage(Effect):
     name = "external_leakage"
     target = "cylinder"
+    hosts = CHAMBERED
     explanation = "oil lost past the seals to the outside: less oil does work"
     signature = "speed lower than expected in proportion to chamber pressure; oil lost for good"
     Params = ExternalLeakageParams

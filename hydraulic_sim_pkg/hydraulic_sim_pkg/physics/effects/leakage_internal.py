@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 from .. import kernels as K
 from ..params import ParamSet, nonneg, positive
-from .base import Effect
+from .base import CHAMBERED, Effect
 
 
 @dataclass(frozen=True)
@@ -23,6 +23,7 @@ class InternalLeakageParams(ParamSet):
 class InternalLeakage(Effect):
     name = "internal_leakage"
     target = "cylinder"
+    hosts = CHAMBERED
     explanation = "worn piston seal: oil flows from the high- to the low-pressure chamber"
     signature = "speed lower than pump flow over area, in proportion to the load pressure; "\
         "drift at rest"

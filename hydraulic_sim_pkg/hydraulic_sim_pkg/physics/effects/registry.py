@@ -31,6 +31,8 @@ _BUILTIN = {
     "internal_leakage": "leakage_internal",
     "external_leakage": "leakage_external",
     "pump_volumetric_efficiency": "pump_volumetric_efficiency",
+    "pump_dead_time": "pump_dead_time",  # variable_pump (seed 004)
+    "pump_displacement_dynamics": "pump_displacement_dynamics",
     "valve_time_constant": "valve_time_constant",
     "valve_dead_time": "valve_dead_time",
     "valve_overlap": "valve_overlap",

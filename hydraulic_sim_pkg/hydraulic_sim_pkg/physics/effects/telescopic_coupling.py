@@ -43,6 +43,7 @@ class CouplingParams(ParamSet):
 class TelescopicCoupling(Effect):
     name = "telescopic_coupling"
     target = "cylinder"
+    hosts = ("cylinder", "telescopic_cylinder")
     explanation = "a coupled telescopic cylinder pushed in by the rod: a load that steps up " \
         "at each of its stage changes"
     signature = "pressure steps at fixed stroke positions; slower extension after the last"
