@@ -4,6 +4,7 @@ beside the measured values, and which seal friction law explains the measured tr
 
     python bringup_scripts/bench_master_slave.py            # the table and the friction fit
     python bringup_scripts/bench_master_slave.py --quick    # the rolling diaphragm only
+    python bringup_scripts/bench_master_slave.py --precharge  # pre-charge x air only
 
 Each row is `hydrig simulate master_slave.yaml` with the cylinder preset of
 ``sim.transmission.CYLINDERS`` and the row's masses and pre-charge set. The efficiencies:
@@ -90,12 +91,34 @@ def friction_fit() -> None:
                 print(f"  K={k_minor:3.1f} best {law} for {key}: {v:g} (rms {err:.3f})")
 
 
+def precharge_with_air(air_fractions: tuple[float, ...] = (0.0, 0.005, 0.01, 0.02)) -> None:
+    """Table 6's pre-charges on the rolling diaphragm's two measured mass pairs, with
+    undissolved air in the chambers (the one way a pre-charge acts on a liquid loop)."""
+    pressures = (0.0, 5.0, 20.0, 30.0, 40.0)
+    print("\nrolling diaphragm, eq. 21 (work ratio) by pre-charge [psi gauge] and air "
+          "fraction at 1 atm:")
+    print(f"{'masses g':>9s} {'air':>5s} " + " ".join(f"{pc:>13.0f}" for pc in pressures)
+          + "  measured")
+    for (m1, m2), meas in (((1.0, 0.0), "0.168 +- 0.044"), ((1.4, 0.5), "0.371 +- 0.024")):
+        for air in air_fractions:
+            cells = []
+            for pc in pressures:
+                e = simulate("rolling_diaphragm", m1, m2, pc, air_fraction=air)
+                cells.append(f"{e['efficiency']:.3f} ({e['efficiency_work']:.3f})")
+            print(f"{f'{m1*1e3:.0f}/{m2*1e3:.0f}':>9s} {air:5.3f} " + " ".join(
+                f"{c:>13s}" for c in cells) + f"  {meas}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="the rolling diaphragm only")
+    ap.add_argument("--precharge", action="store_true",
+                    help="only the pre-charge x undissolved air table")
     args = ap.parse_args()
-    table(["rolling_diaphragm"] if args.quick else list(T.CYLINDERS))
-    friction_fit()
+    if not args.precharge:
+        table(["rolling_diaphragm"] if args.quick else list(T.CYLINDERS))
+        friction_fit()
+    precharge_with_air()
 
 
 if __name__ == "__main__":

@@ -1,73 +1,42 @@
 """The seed 003 and 004 rigs in the diagnosis: a hidden effect found, nothing claimed without.
 
-Both datasets are made by the model itself (``sim.runner.run`` with the effect enabled),
-then put through what the rigs measure: seed 003's drawstring encoders (0.002 in counts,
-half a count of jitter) and a chamber pressure transducer (200 Pa of noise), seed 004's
-supply pressure transducer (0.2 bar of noise) and the logged valve command. They are no
-test of the model's form (the thesis rig has an independent generator, tests/truthgen;
-these rigs do not yet): they test that the seed rigs' components join the effect library,
-the candidate selection and the search, and that the search finds a hidden value away
-from the library's (or the config's) default.
-
-The diagnosis runs with small search settings (scan, refine, polish) so that both cases
-take well under a minute; bringup_scripts/bench_seed_diagnose.py runs them with every
-candidate of the rig and prints the figures.
+The data: tests/seed_rig_data.py (the model with the effect hidden, through the rigs'
+sensors; for seed 003 also an independent rigid-column generator, held against the model
+here and diagnosed in the bench). The diagnosis runs with small search
+settings, the seed 004 case with the supply side's candidates only;
+bringup_scripts/bench_seed_diagnose.py runs both with every candidate of the rig.
 """
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
-from hydraulic_sim_pkg.analysis.compare import CompareOptions
-from hydraulic_sim_pkg.analysis.diagnose import DiagnoseOptions, candidates, diagnose
-from hydraulic_sim_pkg.analysis.measurement import MeasuredRun, Series
+from hydraulic_sim_pkg.analysis.compare import compare
+from hydraulic_sim_pkg.analysis.diagnose import candidates, diagnose
 from hydraulic_sim_pkg.errors import ConfigError
 from hydraulic_sim_pkg.physics.effects.pump_dead_time import PumpDeadTime, PumpDeadTimeParams
 from hydraulic_sim_pkg.physics.variable_pump import VariablePump, VariablePumpParams
 from hydraulic_sim_pkg.sim.config import RigConfig, load_config
 from hydraulic_sim_pkg.sim.rig import build_rig
-from hydraulic_sim_pkg.sim.runner import Result, run
+from hydraulic_sim_pkg.sim.runner import run
+from seed_rig_data import (
+    CONFIGS,
+    HIL_COMPARE,
+    HIL_OPTIONS,
+    MS_COMPARE,
+    MS_OPTIONS,
+    hil_config,
+    hil_measurement,
+    master_slave_config,
+    master_slave_independent,
+    master_slave_measurement,
+)
 
-CONFIGS = Path(__file__).resolve().parents[1] / "hydraulic_sim_pkg" / "config"
 
 # -- seed 003: the master-slave transmission, a dry seal on the master ------------------------
-#: the master mass is let go at 0.15 s (the runs of seed 003 start at rest); the record ends
-#: before the master reaches its bottom stop (the actuation the seed's efficiency is taken
-#: over; the stop's impact is a line transient that the phases of compare do not yet mark
-#: on a ram cylinder)
-MS_SETS = ["duration=0.45", "master.release_time=0.15"]
-MS_END = 0.315  # s
-MS_SIGNALS = {"master/port_a": "master.p", "master/position": "master.x",
-              "slave/position": "slave.x"}
-ENCODER_COUNT = 0.002 * 0.0254  # m, seed 003: 2048 CPR on a 1.39 in pulley
-
-
-def master_slave_measurement(res: Result, seed: int = 3) -> MeasuredRun:
-    rng = np.random.default_rng(seed)
-    t = res.t[1:]
-    keep = t < MS_END
-
-    def encoder(x: np.ndarray) -> np.ndarray:
-        return np.round(x / ENCODER_COUNT + rng.normal(0.0, 0.5, x.size)) * ENCODER_COUNT
-
-    return MeasuredRun("synthetic: master_slave.yaml through encoders and a transducer", {
-        "master/port_a": Series(t[keep], res["master.p"][1:][keep]
-                                + rng.normal(0.0, 200.0, keep.sum()), "Pa"),
-        "master/position": Series(t[keep], encoder(res["master.x"][1:][keep]), "m"),
-        "slave/position": Series(t[keep], encoder(res["slave.x"][1:][keep]), "m")})
-
-
-MS_COMPARE = CompareOptions(model_signals=MS_SIGNALS, check_step=False, skip_start=0.0)
-MS_OPTIONS = DiagnoseOptions(scan=7, local_scan=3, refine=3, steps=2, polish=3,
-                             polish_rounds=1, max_nfev=6, simplex=0, lhs=4, block=0.02,
-                             event_window=0.03, second=2, max_effects=2, bootstrap=500)
-
-
 @pytest.fixture(scope="module")
 def master_slave() -> RigConfig:
-    return load_config(CONFIGS / "master_slave.yaml", MS_SETS)
+    return master_slave_config()
 
 
 def test_the_seed_rigs_have_their_effects_as_candidates(master_slave) -> None:
@@ -115,6 +84,27 @@ def test_master_slave_hidden_seal_friction_is_found(master_slave) -> None:
     assert out["error_before"] > 10.0
 
 
+def test_an_independent_rigid_column_generator_agrees_with_the_model(master_slave) -> None:
+    """The rig from code that shares nothing with the model (one degree of freedom,
+    incompressible water, Churchill's friction factor): the model with the same seal is
+    within a few noise floors of it on the encoders, the model without it far off; the
+    chamber pressure keeps the release transient of the model's compressible lines."""
+    def errors(cfg, seal: float) -> dict[str, float]:
+        ev = compare(master_slave_independent(seal), cfg, MS_COMPARE).evaluation
+        m = ev.mask()
+        return {n: float(np.sqrt(np.nanmean(ev.residual[n][m] ** 2)) / ev.target.noise[n])
+                for n in ev.target.names}
+
+    seal = 0.6
+    with_seal = master_slave.with_effect("coulomb_friction", True, coulomb_force=seal,
+                                         static_force=seal)
+    matched, missing = errors(with_seal, seal), errors(master_slave, seal)
+    for name in ("master/position", "slave/position"):
+        assert matched[name] < 6.0 and missing[name] > 5.0 * matched[name], (matched, missing)
+    assert matched["master/port_a"] < 25.0 < missing["master/port_a"]
+    assert errors(master_slave, 0.0)["master/position"] < 6.0  # and with no seal in either
+
+
 def test_master_slave_without_a_hidden_effect_claims_nothing(master_slave) -> None:
     out = diagnose(master_slave_measurement(run(master_slave), seed=4), master_slave,
                    MS_OPTIONS, MS_COMPARE).as_dict()
@@ -122,33 +112,9 @@ def test_master_slave_without_a_hidden_effect_claims_nothing(master_slave) -> No
 
 
 # -- seed 004: the HIL testbed, a longer pump dead time ---------------------------------------
-#: the valve opens at 0.2 s and the supply set point steps to 15 MPa at 0.5 s; 1.2 s of it
-HIL_SETS = ["valve_command.times=[0.2]", "valve_command.values=[4.0]", "duration=1.2"]
-HIL_COMPARE = CompareOptions(model_signals={"supply/pressure": "supply_pump.p",
-                                            "valve/command": "valve_command.u"},
-                             check_step=False)
-#: CI: the candidates on the supply side (the pump's dynamics and the valve's timing); the
-#: full list of the rig (the emulated cylinder's friction laws, the valve's overlap, the
-#: hoses, the fluid) is bringup_scripts/bench_seed_diagnose.py's
-HIL_OPTIONS = DiagnoseOptions(scan=5, local_scan=3, refine=2, steps=2, polish=3,
-                              polish_rounds=1, max_nfev=6, simplex=0, lhs=3, block=0.25,
-                              event_window=0.1, second=2, max_effects=2, bootstrap=500,
-                              candidates=("pump_dead_time", "pump_displacement_dynamics",
-                                          "valve_time_constant", "valve_dead_time"))
-
-
-def hil_measurement(res: Result, seed: int = 1) -> MeasuredRun:
-    rng = np.random.default_rng(seed)
-    t = res.t[1:]
-    return MeasuredRun("synthetic: hil_testbed.yaml, supply pressure and valve command", {
-        "supply/pressure": Series(t, res["supply_pump.p"][1:] + rng.normal(0, 2e4, t.size),
-                                  "Pa"),
-        "valve/command": Series(t, res["valve_command.u"][:-1], "V")})
-
-
 @pytest.fixture(scope="module")
 def hil_testbed() -> RigConfig:
-    return load_config(CONFIGS / "hil_testbed.yaml", HIL_SETS)
+    return hil_config()
 
 
 @pytest.mark.parametrize("effect, params, own", [

@@ -71,7 +71,7 @@ effects:
   coulomb_friction: {coulomb_force: 0.2, static_force: 0.3}
   seal_pressure_friction: {base_force: 0.1, pressure_coefficient: 1.0e-5}
   stribeck_friction: {coulomb_force: 0.2, static_force: 0.4, viscous_coefficient: 0.5}
-  lugre_friction: {coulomb_force: 0.2, static_force: 0.4, bristle_stiffness: 1.0e4,
+  lugre_friction: {coulomb_force: 0.2, static_force: 0.4, bristle_stiffness: 10000.0,
                    bristle_damping: 100.0, viscous_coefficient: 0.5}
   viscous_friction: {coefficient: 1.0}
   end_cushion: {length: 2 mm, damping: 200.0}

@@ -219,11 +219,13 @@ def candidates(cfg: RigConfig, options: DiagnoseOptions | None = None) -> list[C
                                           if isinstance(d, (int, float))
                                           and not isinstance(d, bool)][:2]
         # a (disabled) entry of the effect in the config gives the rig's scale: the search
-        # is centred on its values (a 1 N seal on a 20 mm cylinder, not the library's 400 N)
+        # is centred on its positive values (a 0.2 N seal on an 18 mm bore, not 400 N)
         entry = (cfg.get("effects") or {}).get(name) or {}
-        knobs = [_knob(n, specs[n][0], float(specs[n][0].check(
-            n, entry.get(n, specs[n][1]), source=cfg.source, key=f"effects.{name}.{n}")))
-            for n in names]
+        scale = {n: float(specs[n][0].check(n, entry[n], source=cfg.source,
+                                            key=f"effects.{name}.{n}"))
+                 for n in names if n in entry}
+        knobs = [_knob(n, specs[n][0], scale[n] if scale.get(n, 0.0) > 0.0
+                       else float(specs[n][1])) for n in names]
         # parameters the user marks unknown in the config are fitted too (a tuple, such as
         # the telescopic stage areas, element by element)
         for n in entry.get("unknown") or ():
