@@ -50,6 +50,12 @@ def test_every_config_reports_its_engine(capsys, config):
         assert m["engine"] == "python"
         assert isinstance(m["python_because"], str) and m["python_because"]
     assert m["process_time_s"] > 0.0
+    # the seed rigs' own figures (issue 12): the flow loop's -3 dB bandwidth, eq. 21
+    if config.stem == "hil_testbed":
+        assert 2.5 < m["bandwidth_hz"] < 4.5 and m["hil"]["phase_at_bandwidth_deg"] < -150
+    if config.stem == "master_slave":
+        assert 0.0 < m["efficiency"] < 1.0 and set(m["efficiency_components"]) == {
+            "master", "conduit", "slave"}
 
 
 def test_servo_lever_poles_are_json(capsys):
