@@ -35,9 +35,8 @@ CONFIGS = Path(__file__).resolve().parents[1] / "hydraulic_sim_pkg" / "config"
 #: transient that compare's phases do not yet mark on a ram cylinder)
 MS_SETS = ["duration=0.45", "master.release_time=0.15"]
 MS_END = 0.315  # s
-#: the master's pressure first: compare finds the quiet phase on the first signal
-MS_SIGNALS = {"master/port_a": "master.p", "master/position": "master.x",
-              "slave/position": "slave.x"}
+#: the config's rig signals (its ``measured_signals``, as the command line reads them)
+MS_SIGNALS = dict(load_config(CONFIGS / "master_slave.yaml").get("measured_signals"))
 ENCODER_COUNT = 0.002 * 0.0254  # m, seed 003: 2048 CPR on a 1.39 in pulley
 MS_COMPARE = CompareOptions(model_signals=MS_SIGNALS, check_step=False, skip_start=0.0)
 #: small search settings (CI): 0.17 s of motion in 20 ms blocks
@@ -68,9 +67,8 @@ def master_slave_measurement(res: Result, seed: int = 3) -> MeasuredRun:
 # -- seed 004: hil_testbed.yaml ----------------------------------------------------------------
 #: the valve opens at 0.2 s and the supply set point steps to 15 MPa at 0.5 s; 1.2 s of it
 HIL_SETS = ["valve_command.times=[0.2]", "valve_command.values=[4.0]", "duration=1.2"]
-HIL_COMPARE = CompareOptions(model_signals={"supply/pressure": "supply_pump.p",
-                                            "valve/command": "valve_command.u"},
-                             check_step=False)
+HIL_COMPARE = CompareOptions(model_signals=dict(load_config(
+    CONFIGS / "hil_testbed.yaml").get("measured_signals")), check_step=False)
 #: the candidates on the supply side (the pump's dynamics and the valve's timing), for CI;
 #: the rig's full list adds the emulated cylinder's friction laws, the valve's overlap, the
 #: hoses and the fluid (the bench)

@@ -9,11 +9,15 @@ bringup_scripts/bench_seed_diagnose.py runs both with every candidate of the rig
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 from hydraulic_sim_pkg.analysis.compare import compare
 from hydraulic_sim_pkg.analysis.diagnose import candidates, diagnose
+from hydraulic_sim_pkg.cli import main
 from hydraulic_sim_pkg.errors import ConfigError
+from hydraulic_sim_pkg.io.hydac_writer import ChannelSpec, write_hydac
 from hydraulic_sim_pkg.physics.effects.pump_dead_time import PumpDeadTime, PumpDeadTimeParams
 from hydraulic_sim_pkg.physics.variable_pump import VariablePump, VariablePumpParams
 from hydraulic_sim_pkg.sim.config import RigConfig, load_config
@@ -23,8 +27,10 @@ from seed_rig_data import (
     CONFIGS,
     HIL_COMPARE,
     HIL_OPTIONS,
+    HIL_SETS,
     MS_COMPARE,
     MS_OPTIONS,
+    P_ATM,
     hil_config,
     hil_measurement,
     master_slave_config,
@@ -169,3 +175,28 @@ def test_hil_without_a_hidden_effect_claims_nothing(hil_testbed) -> None:
     out = diagnose(hil_measurement(run(hil_testbed), seed=2), hil_testbed, HIL_OPTIONS,
                    HIL_COMPARE).as_dict()
     assert out["verdict"] == "adequate" and not out["selected"]
+
+
+def test_hydrig_compare_reads_a_logger_export_of_the_testbed(hil_testbed, tmp_path, capsys
+                                                             ) -> None:
+    """The command line on a real file: the testbed's signals come from its config
+    (``measured_signals``), the logger file from the writer; the model that lacks the
+    longer dead time is far off, the one with it within the noise."""
+    truth = run(hil_testbed.with_effect("pump_dead_time", True, dead_time=0.1))
+    meas = hil_measurement(truth)
+    ps, u = meas.signals["supply/pressure"], meas.signals["valve/command"]
+    export, cmap = tmp_path / "testbed.txt", tmp_path / "testbed_map.yaml"
+    write_hydac(export, ps.t, [ChannelSpec("PS", "bar", ps.values - P_ATM, decimals=4),
+                               ChannelSpec("U", "V", u.values, decimals=3)])
+    cmap.write_text("channels:\n  PS: supply/pressure\n  U: valve/command\n")
+    base = ["compare", "--measured", str(export), "--map", str(cmap), "--config",
+            str(CONFIGS / "hil_testbed.yaml"), "--out", str(tmp_path), "--json"]
+    base += [a for s in HIL_SETS for a in ("--set", s)]
+    errors = []
+    for extra in ([], ["--set", "pump_dead_time.enabled=true",
+                       "--set", "pump_dead_time.dead_time=0.1"]):
+        assert main(base + extra) == 0
+        out = json.loads(capsys.readouterr().out)
+        assert set(out["signals"]) == {"supply/pressure"}
+        errors.append(out["error"])
+    assert errors[1] < 2.0 < 20.0 < errors[0], errors

@@ -89,6 +89,13 @@ components:
     dead_time: 0.07
     leak_conductance: 1.0e-12
 
+# What the testbed measures, for `hydrig compare` and `diagnose` (rig signal -> model
+# output): the supply and workport B pressures, the valve command
+measured_signals:
+  supply/pressure: supply_pump.p
+  workport_b/pressure: pump_b.p
+  valve/command: valve_command.u
+
 lines:
   - {from: supply_pump.P, to: valve.P, kind: hose, length: 3.0, bore: 37 mm}
   - {from: valve.A, to: drain.T, kind: hose, length: 1.0, bore: 19 mm}

@@ -60,6 +60,14 @@ components:
     bore: 0.125 in
     minor_loss: 1.5
 
+# What the rig measures, for `hydrig compare` and `diagnose` (rig signal -> model output):
+# the drawstring encoders of both carriages (seed 003, 3.2.d) and a transducer on the
+# master's chamber (not in the seed; the first signal, where compare finds the quiet start)
+measured_signals:
+  master/port_a: master.p
+  master/position: master.x
+  slave/position: slave.x
+
 lines:                             # the tube's water column: two 5 in halves
   - {from: master.A, to: tube.A, kind: hose, length: 5 in, bore: 0.125 in}
   - {from: tube.B, to: slave.A, kind: hose, length: 5 in, bore: 0.125 in}

@@ -110,10 +110,21 @@ def _load(args):
     return cfg, measured
 
 
-def _options(args):
+def _options(args, cfg=None):
+    """Compare options; a config's ``measured_signals`` (rig signal -> model output, as
+    ``master/position: master.x``) add to the reference rig's (``DEFAULT_MODEL_SIGNALS``)."""
+    from ..errors import ConfigError
     from .compare import CompareOptions
+    from .measurement import DEFAULT_MODEL_SIGNALS
 
-    return CompareOptions(rate=args.rate, command_shift=args.command_shift)
+    extra = (cfg.get("measured_signals") if cfg is not None else None) or {}
+    if not isinstance(extra, dict) or not all(isinstance(k, str) and isinstance(v, str)
+                                              for k, v in extra.items()):
+        raise ConfigError("measured_signals must map rig signals to model outputs "
+                          "(master/position: master.x)", source=cfg.source,
+                          key="measured_signals")
+    return CompareOptions(rate=args.rate, command_shift=args.command_shift,
+                          model_signals={**DEFAULT_MODEL_SIGNALS, **extra})
 
 
 def run_compare(measured, cfg, out: Path, label: str, options=None) -> dict[str, Any]:
@@ -167,7 +178,7 @@ def cmd_compare(args) -> int:
     cfg, measured = _load(args)
     out = Path(args.out)
     s = run_compare(measured, cfg, out, args.label or (", ".join(cfg.enabled_effects())
-                                                         or "base"), _options(args))
+                                                         or "base"), _options(args, cfg))
     if args.json:
         json.dump(s, sys.stdout, indent=2, default=float)
         print()
@@ -199,7 +210,7 @@ def cmd_compare_recorded(args) -> int:
     result: dict[str, Any] = {"recorded": s}
     if cfg is not None:  # the re-simulated run beside it, on the same logger file
         result["simulated"] = run_compare(logger.run, cfg, out, "re-simulated: " + (
-            ", ".join(cfg.enabled_effects()) or "base"), _options(args))
+            ", ".join(cfg.enabled_effects()) or "base"), _options(args, cfg))
     if args.json:
         json.dump(result if cfg is not None else s, sys.stdout, indent=2, default=float)
         print()
@@ -225,14 +236,14 @@ def cmd_diagnose(args) -> int:
     out = Path(args.out)
     opt = DiagnoseOptions(workers=args.workers,
                           candidates=tuple(args.candidates) if args.candidates else None)
-    run_compare(measured, cfg, out, "before", _options(args))
-    diag = diagnose(measured, cfg, opt, _options(args), progress=not (args.quiet or args.json))
+    run_compare(measured, cfg, out, "before", _options(args, cfg))
+    diag = diagnose(measured, cfg, opt, _options(args, cfg), progress=not (args.quiet or args.json))
     result = diag.as_dict()
     if args.apply and diag.chosen and diag.verdict in ("explained", "partly explained"):
         best = diag.chosen
         path = out / f"{Path(cfg.source).stem}+{best['effect']}.yaml"
         new = apply(cfg, best, path)
-        opt_after = _options(args)
+        opt_after = _options(args, cfg)
         opt_after.command_shift = best.get("command_shift_applied_s", best["command_shift_s"])
         after = run_compare(measured, new, out, f"with {best['effect']}", opt_after)
         result["applied"] = {"effect": best["effect"], "config": str(path),

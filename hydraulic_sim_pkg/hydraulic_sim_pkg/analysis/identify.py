@@ -29,7 +29,7 @@ import numpy as np
 
 from ..physics.effects import registry
 from ..sim.config import RigConfig
-from .diagnose import DiagnoseOptions, diagnose
+from .diagnose import DiagnoseOptions, candidates, diagnose
 from .measurement import MeasuredRun
 from .synthetic import measure
 
@@ -212,6 +212,7 @@ def summary(cases: list[Case]) -> dict[str, Any]:
 
 
 def hideable(cfg: RigConfig) -> list[str]:
-    """Registered effects that the config does not enable (what can be hidden)."""
-    enabled = set(cfg.enabled_effects())
-    return [n for n in sorted(registry.available()) if n not in enabled]
+    """Registered effects that the config does not enable and that have something to act on
+    in its rig (what can be hidden: the diagnosis's candidates; not the seed 004 pump's
+    effects on a rig with a fixed pump)."""
+    return [c.effect for c in candidates(cfg)]

@@ -38,7 +38,8 @@ from ..errors import ConfigError
 
 _TOP_KEYS = {"name", "description", "source", "model", "exchange_step", "duration",
              "initial_pressure", "fluid", "components", "lines", "signals", "effects",
-             "metrics", "servo", "notes", "fractional_delays"}
+             "metrics", "servo", "notes", "fractional_delays",
+             "measured_signals"}  # rig signal -> model output, for compare (analysis.cli)
 
 
 @dataclass
