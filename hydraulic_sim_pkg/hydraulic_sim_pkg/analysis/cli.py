@@ -76,6 +76,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "effect enabled at its fitted values, and compare it")
     d.add_argument("--candidates", nargs="+", metavar="EFFECT", help="only these effects")
     d.add_argument("--workers", type=int, default=0, help="processes (default: one per core)")
+    d.add_argument("--block", type=float, default=0.5, metavar="S", help="length of the "
+                   "alternate fit / held-out blocks (default 0.5 s; a short run needs short "
+                   "blocks: seed 003's 0.17 s stroke takes 0.02)")
+    d.add_argument("--event-window", type=float, default=0.4, metavar="S", help="the line "
+                   "transients after a valve switching or an end stop (default 0.4 s)")
     d.add_argument("--quiet", action="store_true", help="no progress on stderr")
     d.set_defaults(func=cmd_diagnose)
     r = sub.add_parser("report", help="write the HTML report of a compare/diagnose directory",
@@ -234,7 +239,8 @@ def cmd_diagnose(args) -> int:
 
     cfg, measured = _load(args)
     out = Path(args.out)
-    opt = DiagnoseOptions(workers=args.workers,
+    opt = DiagnoseOptions(workers=args.workers, block=args.block,
+                          event_window=args.event_window,
                           candidates=tuple(args.candidates) if args.candidates else None)
     run_compare(measured, cfg, out, "before", _options(args, cfg))
     diag = diagnose(measured, cfg, opt, _options(args, cfg), progress=not (args.quiet or args.json))
