@@ -86,6 +86,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     d.add_argument("--advise", action="store_true", help="say which leading candidates this "
                    "run cannot tell apart, and which test run would (simulated)")
     d.add_argument("--workers", type=int, default=0, help="processes (default: one per core)")
+    d.add_argument("--block", type=float, default=0.5, metavar="S", help="length of the "
+                   "alternate fit / held-out blocks (default 0.5 s; a short run needs short "
+                   "blocks: seed 003's 0.17 s stroke takes 0.02)")
+    d.add_argument("--event-window", type=float, default=0.4, metavar="S", help="the line "
+                   "transients after a valve switching or an end stop (default 0.4 s)")
     d.add_argument("--quiet", action="store_true", help="no progress on stderr")
     d.set_defaults(func=cmd_diagnose)
     r = sub.add_parser("report", help="write the HTML report of a compare/diagnose directory",
@@ -120,10 +125,21 @@ def _load(args):
     return cfg, measured
 
 
-def _options(args):
+def _options(args, cfg=None):
+    """Compare options; a config's ``measured_signals`` (rig signal -> model output, as
+    ``master/position: master.x``) add to the reference rig's (``DEFAULT_MODEL_SIGNALS``)."""
+    from ..errors import ConfigError
     from .compare import CompareOptions
+    from .measurement import DEFAULT_MODEL_SIGNALS
 
-    return CompareOptions(rate=args.rate, command_shift=args.command_shift)
+    extra = (cfg.get("measured_signals") if cfg is not None else None) or {}
+    if not isinstance(extra, dict) or not all(isinstance(k, str) and isinstance(v, str)
+                                              for k, v in extra.items()):
+        raise ConfigError("measured_signals must map rig signals to model outputs "
+                          "(master/position: master.x)", source=cfg.source,
+                          key="measured_signals")
+    return CompareOptions(rate=args.rate, command_shift=args.command_shift,
+                          model_signals={**DEFAULT_MODEL_SIGNALS, **extra})
 
 
 def run_compare(measured, cfg, out: Path, label: str, options=None) -> dict[str, Any]:
@@ -177,7 +193,7 @@ def cmd_compare(args) -> int:
     cfg, measured = _load(args)
     out = Path(args.out)
     s = run_compare(measured, cfg, out, args.label or (", ".join(cfg.enabled_effects())
-                                                         or "base"), _options(args))
+                                                         or "base"), _options(args, cfg))
     if args.json:
         json.dump(s, sys.stdout, indent=2, default=float)
         print()
@@ -209,7 +225,7 @@ def cmd_compare_recorded(args) -> int:
     result: dict[str, Any] = {"recorded": s}
     if cfg is not None:  # the re-simulated run beside it, on the same logger file
         result["simulated"] = run_compare(logger.run, cfg, out, "re-simulated: " + (
-            ", ".join(cfg.enabled_effects()) or "base"), _options(args))
+            ", ".join(cfg.enabled_effects()) or "base"), _options(args, cfg))
     if args.json:
         json.dump(result if cfg is not None else s, sys.stdout, indent=2, default=float)
         print()
@@ -233,16 +249,17 @@ def cmd_diagnose(args) -> int:
 
     cfg, measured = _load(args)
     out = Path(args.out)
-    opt = DiagnoseOptions(workers=args.workers,
+    opt = DiagnoseOptions(workers=args.workers, block=args.block,
+                          event_window=args.event_window,
                           candidates=tuple(args.candidates) if args.candidates else None)
-    run_compare(measured, cfg, out, "before", _options(args))
-    diag = diagnose(measured, cfg, opt, _options(args), progress=not args.quiet)
+    run_compare(measured, cfg, out, "before", _options(args, cfg))
+    diag = diagnose(measured, cfg, opt, _options(args, cfg), progress=not args.quiet)
     result = diag.as_dict()
     if args.apply and diag.chosen and diag.verdict in ("explained", "partly explained"):
         best = diag.chosen
         path = out / f"{Path(cfg.source).stem}+{best['effect']}.yaml"
         new = apply(cfg, best, path)
-        opt_after = _options(args)
+        opt_after = _options(args, cfg)
         opt_after.command_shift = best.get("command_shift_applied_s", best["command_shift_s"])
         after = run_compare(measured, new, out, f"with {best['effect']}", opt_after)
         result["applied"] = {"effect": best["effect"], "config": str(path),
@@ -250,7 +267,7 @@ def cmd_diagnose(args) -> int:
                              "failure_windows_after": len(after["failure_windows"])}
     from .beyond import beyond, print_beyond
 
-    result.update(beyond(diag, measured, out, _options(args), propose=not args.no_propose and (
+    result.update(beyond(diag, measured, out, _options(args, cfg), propose=not args.no_propose and (
         args.propose or diag.verdict in ("not in library", "partly explained")),
         advise=args.advise))
     (out / "diagnose.json").write_text(json.dumps(result, indent=1, default=float))
