@@ -46,11 +46,12 @@ enable and that have something to act on in the rig. For each:
    absorbing the form's error), or it removes ``strong_gain`` of all the squared error (and
    ``strong_gain_lower`` with confidence). A fit that passes the first test but not the
    second is reported as *compensation*; a selected one whose value the transients and the
-   rest of the run set differently (:func:`consistency`) carries a note saying so. Then the
-   next ``second``
-   candidates are fitted on top of the selection, all parameters of the chosen effects
-   refitted together, and the best is selected by the same test against what is left; up
-   to ``max_effects`` effects.
+   rest of the run set differently (:func:`consistency`) carries a note saying so. Then
+   every other candidate is screened again on top of the selection (against what it
+   leaves), the best ``second`` refitted with all parameters of the chosen effects
+   together, and the best is selected by the same test against what is left, with the
+   stricter bound ``max_part_score_next`` (what is left is mostly the model's form, and
+   compensating fits remove up to ~40 % of it); up to ``max_effects`` effects.
 
 Verdicts: the model is *adequate* when its error is within ``adequate`` noise floors and no
 failure window is open. Otherwise the selected effects *explain* the run when their error is
@@ -111,6 +112,7 @@ class DiagnoseOptions:
     event_window: float = 0.4  # s after a valve switching or an end stop: line transients
     max_part_score: float = 0.75  # an effect must leave at most this share of the typical
     #                               part's squared error (part_score), with confidence ...
+    max_part_score_next: float = 0.5  # the same for the second and third effect
     strong_gain: float = 0.75  # ... outside the transients too, unless it removes this
     strong_gain_lower: float = 0.5  # share of all of it (and this share with confidence)
     consistency_tolerance: float = 0.25  # see consistency()
@@ -829,7 +831,7 @@ class Diagnosis:
 
 def _step(res: dict[str, Any], current_bins: np.ndarray, current_err: float,
           all_blocks: np.ndarray, counts: np.ndarray, rng: np.random.Generator,
-          opt: DiagnoseOptions) -> dict[str, Any]:
+          opt: DiagnoseOptions, first: bool = True) -> dict[str, Any]:
     """One forward-selection step's figures and decision for the fit ``res``.
 
     The confidence bounds resample all blocks (the fit has one to a few parameters against
@@ -856,8 +858,15 @@ def _step(res: dict[str, Any], current_bins: np.ndarray, current_err: float,
     # model's form is good; or it removes most of the whole run's squared error, and half of
     # it with confidence (strong_gain: the compensations seen for a mismatched line model
     # remove 30-40 %)
-    found = upper <= opt.max_part_score and g["all"][0] > 0.0
-    outside = up_out <= opt.max_part_score
+    # after the first effect what is left is mostly the model's form, and a candidate
+    # that absorbs a part of it removes up to ~40 % of a typical part's error (independent
+    # data with hose friction: a valve dead time at its lower bound, then some air, upper
+    # bounds 0.61 and 0.68); a second real effect leaves far less (a 1.3 bar offset under a
+    # leak: upper bound 0.15), so later steps are held to the stricter bound
+    limit = opt.max_part_score if first else opt.max_part_score_next
+    step["part_score_limit"] = limit
+    found = upper <= limit and g["all"][0] > 0.0
+    outside = up_out <= limit
     strong = g["all"][0] >= opt.strong_gain and g["all"][1] >= opt.strong_gain_lower
     step["significant"] = bool((found and outside) or strong)
     if found and not step["significant"]:
@@ -1126,7 +1135,8 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
             best, step = None, None
             for res in sorted(trial, key=lambda r: part_score(
                     current_bins, r["bins"], counts, held_blocks)[0])[:2]:
-                step = _step(res, current_bins, current_err, all_blocks, counts, rng, opt)
+                step = _step(res, current_bins, current_err, all_blocks, counts, rng, opt,
+                             first=current is None)
                 steps.append(step)
                 log(f"selection: {res['effect']} part score {step['part_score']:.3f} "
                     f"(upper {step['part_score_upper']:.3f}), gain {step['gain']:.3f}; "
@@ -1135,7 +1145,7 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
                 if step["significant"]:
                     best = res
                     break
-                if step["part_score_upper"] > opt.max_part_score:
+                if step["part_score_upper"] > step["part_score_limit"]:
                     break  # the next one leaves more: no need to look at it
             if best is None:
                 break
