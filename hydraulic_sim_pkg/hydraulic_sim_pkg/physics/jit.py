@@ -89,8 +89,19 @@ if JIT:
         caching.CacheImpl._locator_classes.insert(0, _SourcesLocator)
 
 
-def kernel[F: Callable](fn: F) -> F:
-    """Compile ``fn`` (nopython, cached on disk under the kernel-sources stamp)."""
+def kernel[F: Callable](fn: F, *, network: bool = False) -> F:
+    """Compile ``fn`` (nopython, cached on disk under the kernel-sources stamp).
+
+    Every kernel is inlined into the compiled functions that call it (numba IR inlining,
+    ``inline="always"``): a call between separately cached numba functions is an opaque call
+    into another object file, which LLVM cannot inline and which passes every array as a
+    reference-counted struct. ``error_model="numpy"``: a float division by zero gives inf or
+    nan instead of a test and a raise on every division (the state then leaves the finite
+    range, which the callers check). ``network=True`` is for a loop over a whole network
+    (``sim.compiled``): it allocates nothing, so it runs without numba's reference counting
+    (``_nrt=False``), which otherwise increments and decrements a counter for every row
+    view handed to a kernel (more than half of the step's time).
+    """
     global _STAMP, _KERNEL_FILES
     if not JIT:
         return fn
@@ -101,5 +112,8 @@ def kernel[F: Callable](fn: F) -> F:
     if src not in _KERNEL_FILES:
         raise RuntimeError(f"{src}: compiled functions live in physics/ or sim/compiled.py "
                            "(the files the compile cache is keyed on)")
+    opts: dict = {"error_model": "numpy", "inline": "always"}
+    if network:
+        opts = {"error_model": "numpy", "_nrt": False}
     # without the guard (a numba without the locator hook) compile every run, never stale
-    return numba.njit(cache=_CACHE_GUARDED, fastmath=False, nogil=True)(fn)
+    return numba.njit(cache=_CACHE_GUARDED, fastmath=False, nogil=True, **opts)(fn)

@@ -90,37 +90,50 @@ from . import kernels as K
 from .component import Port
 
 # half-line parameter row (one table row per direction; the kernels take the table and the
-# row index, not a row view, which numba would refcount on every call): ring length n,
-# fractional-delay section (b0, b1, a1), friction section (b0, b1, a1); each section is
-# y = b0 x + b1 x_prev - a1 y_prev
-H_N, H_B0D, H_B1D, H_A1D, H_B0F, H_B1F, H_A1F = range(7)
-N_HPAR = 7
+# row index, not a row view, which numba would refcount on every call): ring delay n, the
+# ring's index mask (its length is the power of two >= n, so a slot is ``k & mask``, not a
+# division), fractional-delay section (b0, b1, a1), friction section (b0, b1, a1); each
+# section is y = b0 x + b1 x_prev - a1 y_prev, skipped when it is the identity (b0 = 1,
+# b1 = a1 = 0: the same number)
+H_N, H_MASK, H_B0D, H_B1D, H_A1D, H_B0F, H_B1F, H_A1F = range(8)
+N_HPAR = 8
 # half-line state row: delay-section (x_prev, y_prev), friction-section (x_prev, y_prev),
-# then the ring of the far end's outgoing waves (slot k % n written at the end of step k)
+# then the ring of the far end's outgoing waves (the wave of step j in slot j & mask, read
+# at step j + n)
 S_XD, S_YD, S_XF, S_YF = range(4)
 S_RING = 4
 KAPPA = 1.25  # Krus et al.: corner of the friction filter, W1 = 1 / (KAPPA T)
 
 
+def ring_length(n: int) -> int:
+    """The ring's length for a delay of ``n`` steps: the power of two >= n."""
+    return 1 << max(0, int(n) - 1).bit_length()
+
+
 def half_arrive(st: np.ndarray, par: np.ndarray, i: int, k: int) -> float:
     """The wave that reaches the end of half line ``i`` (row ``i`` of ``st``/``par``) during
-    step ``k``: ring entry ``k - n``, interpolated with the one before it, through the
-    wall-friction filter. Call once per step."""
-    n = int(par[i, H_N])
-    d = st[i, S_RING + k % n]
-    y = par[i, H_B0D] * d + par[i, H_B1D] * st[i, S_XD] - par[i, H_A1D] * st[i, S_YD]
-    st[i, S_XD] = d
-    st[i, S_YD] = y
-    c = par[i, H_B0F] * y + par[i, H_B1F] * st[i, S_XF] - par[i, H_A1F] * st[i, S_YF]
-    st[i, S_XF] = y
-    st[i, S_YF] = c
+    step ``k``: the far end's wave of step ``k - n``, interpolated with the one before it,
+    through the wall-friction filter. Call once per step."""
+    d = st[i, S_RING + ((k - int(par[i, H_N])) & int(par[i, H_MASK]))]
+    b0, b1, a1 = par[i, H_B0D], par[i, H_B1D], par[i, H_A1D]
+    y = d
+    if b1 != 0.0 or a1 != 0.0 or b0 != 1.0:
+        y = b0 * d + b1 * st[i, S_XD] - a1 * st[i, S_YD]
+        st[i, S_XD] = d
+        st[i, S_YD] = y
+    b0, b1, a1 = par[i, H_B0F], par[i, H_B1F], par[i, H_A1F]
+    c = y
+    if b1 != 0.0 or a1 != 0.0 or b0 != 1.0:
+        c = b0 * y + b1 * st[i, S_XF] - a1 * st[i, S_YF]
+        st[i, S_XF] = y
+        st[i, S_YF] = c
     return c
 
 
 def half_push(st: np.ndarray, par: np.ndarray, i: int, k: int, wave: float) -> None:
     """Store in half line ``i`` the far end's outgoing wave of step ``k`` (``w = e - zs f``
-    at that end)."""
-    st[i, S_RING + k % int(par[i, H_N])] = wave
+    at that end); it arrives at step ``k + n``."""
+    st[i, S_RING + (k & int(par[i, H_MASK]))] = wave
 
 
 def line_arrive(st: np.ndarray, par: np.ndarray, k: int) -> tuple[float, float]:
@@ -191,11 +204,13 @@ class Line:
     def half_params(self) -> np.ndarray:
         """The parameters of one direction, as a one-row table (both directions alike)."""
         b0, b1, a1 = self.friction
-        return np.array([[self.delay_steps, 1.0 - self.frac, self.frac, 0.0, b0, b1, a1]])
+        mask = ring_length(self.delay_steps) - 1
+        return np.array([[self.delay_steps, mask, 1.0 - self.frac, self.frac, 0.0, b0, b1,
+                          a1]])
 
     def half_state(self, wave: float) -> np.ndarray:
         """A quiescent one-row state table of one direction: every stored wave ``wave``."""
-        return np.full((1, S_RING + self.delay_steps), wave, dtype=float)
+        return np.full((1, S_RING + ring_length(self.delay_steps)), wave, dtype=float)
 
     def state(self, wave_to_a: float, wave_to_b: float) -> tuple[np.ndarray, np.ndarray]:
         """(state, params) tables of both directions, rows 0: towards a, 1: towards b."""

@@ -33,7 +33,30 @@ from ..errors import ConfigError
 from ..units import P_ATM
 from .component import Component
 from .filters import fir_decimated, first_order_lag, hamming_lowpass
+from .jit import JIT, kernel
 from .params import ParamSet, nonneg, param, positive
+
+
+def acquire(y: np.ndarray, gain: float, offset: float, noise: np.ndarray, lo: float,
+            hi: float, lsb: float) -> np.ndarray:
+    """The datasheet errors, the noise (``noise[n]``, or none when empty), the saturation and
+    the quantisation of the module docstring, sample by sample in one pass (the numbers of
+    the numpy expressions ``clip(gain * y + offset + noise, lo, hi)``, then
+    ``clip(lo + lsb * round((y - lo) / lsb), lo, hi)``)."""
+    out = np.empty(y.size)
+    noisy = noise.size > 0
+    for n in range(y.size):
+        v = gain * y[n] + offset
+        if noisy:
+            v = v + noise[n]
+        v = min(max(v, lo), hi)
+        v = lo + lsb * np.rint((v - lo) / lsb)
+        out[n] = min(max(v, lo), hi)
+    return out
+
+
+if JIT:
+    acquire = kernel(acquire)
 
 
 @dataclass(frozen=True)
@@ -102,12 +125,10 @@ class PressureTransducer(Component):
         y = first_order_lag(x, self._a, self._lag_state)
         for eff in self.effects:
             y = eff.transform(y, self.dt)
-        y = (1.0 + prm.gain_error) * y + prm.offset_error
-        if prm.noise_std > 0.0:
-            y = y + self._rng.normal(0.0, prm.noise_std, y.size)
-        y = np.clip(y, prm.range_min, prm.range_max)
-        y = np.clip(prm.range_min + self.lsb * np.round((y - prm.range_min) / self.lsb),
-                    prm.range_min, prm.range_max)
+        noise = (prm.noise_std * self._rng.standard_normal(y.size) if prm.noise_std > 0.0
+                 else np.empty(0))  # the draws of rng.normal(0, noise_std), to the bit
+        y = acquire(y, 1.0 + prm.gain_error, prm.offset_error, noise, prm.range_min,
+                    prm.range_max, self.lsb)
         m = self.decimation
         if m > 1:
             if self._fir_history is None:  # start settled at the first value

@@ -89,7 +89,7 @@ def _loop(k0, k1, h, pt, conn, lst, lpar, lzs, u_in, pports, pp, pst, prec, vpor
 
 
 if K.JIT:
-    _loop = K.jit(_loop)
+    _loop = K.jit(_loop, network=True)
 
 
 # -- planning and running -------------------------------------------------------------------
@@ -142,7 +142,8 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
     conn = np.array([[index[id(rig.port(c.a))], index[id(rig.port(c.b))], c.line.delay_steps]
                      for c in rig.connections], dtype=np.int64).reshape(-1, 3)
     n_max = max([c.line.delay_steps for c in rig.connections], default=1)
-    lst = np.zeros((2 * len(rig.connections), L.S_RING + n_max))  # physics.line half lines
+    # physics.line half lines: state (ring of the longest line) and parameters
+    lst = np.zeros((2 * len(rig.connections), L.S_RING + L.ring_length(n_max)))
     lpar = np.zeros((2 * len(rig.connections), L.N_HPAR))
     lzs = np.array([c.line.zs for c in rig.connections], dtype=float)
     for m, c in enumerate(rig.connections):  # quiescent: the far end's initial wave
