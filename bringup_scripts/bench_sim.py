@@ -7,11 +7,13 @@ implicit solver cannot take the sign jump): pump node, 4/3 valve orifices, chamb
 end stop. Radau at rtol 1e-8 is the reference solution; Radau at looser tolerances shows its
 cost at the accuracy our lockstep run reaches. Figures are printed, not asserted.
 
-``--loop-only`` prints instead the compiled loop's own time (``Result.wall_time``: no import,
-rig build, cache load or compile; the transducer's block included) for the thesis rig at
-1 ms and 0.1 ms and for the impact and telescopic configs, per exchange step beside the
-plain rig's, best of ``--repeat`` runs. For scale: Hopsan 2.24 (C++, TLM) ran the thesis rig
-for 20 s at 1e-4 s in 0.032 s on this machine (629x real time).
+``--loop-only`` prints instead the compiled loop's own time (no import, rig build, cache
+load or compile; the transducer's block included), as CPU seconds of the simulating thread
+and as wall seconds, for the thesis rig at 1 ms and 0.1 ms and for the impact and
+telescopic configs, per exchange step beside the plain rig's, best of ``--repeat`` runs. On
+a machine shared with other work the CPU figure is the one to quote (the wall figure then
+counts the time the thread waited for a core). For scale: Hopsan 2.24 (C++, TLM) ran the
+thesis rig for 20 s at 1e-4 s in 0.032 s on this machine (629x real time).
 
     python bringup_scripts/bench_sim.py [--duration 20] [--loop-only [--repeat 3]]
 """
@@ -41,26 +43,33 @@ CONFIGS = ROOT / "hydraulic_sim_pkg" / "config"
 
 
 def loop_only(duration: float, repeat: int) -> None:
-    """The compiled loop's own time per run and per exchange step, best of ``repeat``."""
+    """The compiled loop's own time per run and per exchange step, best of ``repeat``: CPU
+    seconds of the simulating thread (``Result.info["cpu_time_s"]``, what a shared machine
+    does not blur) and wall seconds (``Result.wall_time``), side by side."""
     cases = (("thesis rig, h = 1 ms", CONFIG, ["exchange_step=1e-3"]),
              ("thesis rig, h = 0.1 ms", CONFIG, ["exchange_step=1e-4"]),
              ("thesis impact, h = 0.1 ms", CONFIGS / "thesis_impact.yaml", []),
              ("telescopic rig, h = 1 ms", CONFIGS / "telescopic_rig.yaml", []),
              ("telescopic rig, h = 0.1 ms", CONFIGS / "telescopic_rig.yaml",
               ["exchange_step=1e-4"]))
-    print(f"compiled loop only, {duration:g} s simulated, best of {repeat}")
-    print(f"{'run':30s} {'engine':>9s} {'loop s':>8s} {'x real time':>11s} {'us/step':>8s}")
+    print(f"compiled loop only (with the transducer's block), {duration:g} s simulated, best "
+          f"of {repeat}; for scale: Hopsan 2.24 ran the thesis rig at 0.1 ms at 629x here")
+    print(f"{'run':28s} {'engine':>8s} {'CPU s':>7s} {'x real':>7s} {'wall s':>7s} "
+          f"{'x real':>7s} {'ns/step':>8s}  per step vs the thesis rig")
     per_step: dict[float, float] = {}
     for label, path, overrides in cases:
         cfg = load_config(path, overrides)
         run(cfg, 0.05)  # load the compiled loop outside the timing
-        res = min((run(cfg, duration) for _ in range(repeat)), key=lambda r: r.wall_time)
+        runs = [run(cfg, duration) for _ in range(repeat)]
+        cpu = min(r.info.get("cpu_time_s", r.wall_time) for r in runs)
+        wall = min(r.wall_time for r in runs)
+        res = runs[0]
         h = res.info["exchange_step"]
-        us = res.wall_time / res.info["steps"] * 1e6
-        ratio = f"  ({us / per_step[h]:.2f}x the thesis rig's)" if h in per_step else ""
-        per_step.setdefault(h, us)
-        print(f"{label:30s} {res.info['engine']:>9s} {res.wall_time:8.4f} "
-              f"{duration / res.wall_time:11.0f} {us:8.2f}{ratio}")
+        ns = cpu / res.info["steps"] * 1e9
+        ratio = f"  {ns / per_step[h]:.2f}x" if h in per_step else ""
+        per_step.setdefault(h, ns)
+        print(f"{label:28s} {res.info['engine']:>8s} {cpu:7.4f} {duration / cpu:7.0f} "
+              f"{wall:7.4f} {duration / wall:7.0f} {ns:8.0f}{ratio}")
 
 
 def reference(cfg, duration: float, rtol: float):

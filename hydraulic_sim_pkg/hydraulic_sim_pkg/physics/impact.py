@@ -73,37 +73,43 @@ IMPACT_OUT = layout("ImpactOut", ("plate_z", "plate_v", "sphere_z", "sphere_v",
                                   "contact_force", "energy_error"))
 
 
+def _sphere_energy(ms: float, vs: float, zs: float) -> float:
+    """Kinetic plus potential energy of a sphere of mass ``ms`` at height ``zs`` moving at
+    ``vs`` (potential from z = 0) [J]."""
+    return 0.5 * ms * vs ** 2 + ms * G * zs
+
+
 def sphere_energy(prm: np.ndarray, st: np.ndarray) -> float:
-    """Kinetic plus potential energy of the sphere (potential from z = 0) [J]."""
-    ms = prm[IMPACT.sphere_mass]
-    return 0.5 * ms * st[IMPACT_STATE.vs] ** 2 + ms * G * st[IMPACT_STATE.zs]
+    """Kinetic plus potential energy of the sphere in state row ``st`` [J]."""
+    return _sphere_energy(prm[IMPACT.sphere_mass], st[IMPACT_STATE.vs], st[IMPACT_STATE.zs])
 
 
-def _contact_force(prm: np.ndarray, st: np.ndarray, d: float, dd: float
+def _contact_force(prm: np.ndarray, d: float, d15: float, dd: float, v_in: float
                    ) -> tuple[float, float]:
-    """(total contact force, its elastic part) for penetration d and its rate dd."""
+    """(total contact force, its elastic part) for penetration d (``d15 = d ** 1.5``) and
+    its rate dd, approach speed ``v_in``."""
     if d <= 0.0:
         return 0.0, 0.0
     if prm[IMPACT.linear] > 0.0:
         fe = prm[IMPACT.linear_stiffness] * d
         return max(fe + prm[IMPACT.linear_damping] * dd, 0.0), fe
-    fe = prm[IMPACT.k_hertz] * d ** 1.5
-    v_in = max(st[IMPACT_STATE.v_in], 1e-3)
-    lam = 3.0 * (1.0 - prm[IMPACT.restitution] ** 2) / (4.0 * v_in)
+    fe = prm[IMPACT.k_hertz] * d15
+    lam = 3.0 * (1.0 - prm[IMPACT.restitution] ** 2) / (4.0 * max(v_in, 1e-3))
     return max(fe * (1.0 + lam * dd), 0.0), fe
 
 
-def _omega(prm: np.ndarray, st: np.ndarray, d: float, m_eff: float) -> float:
-    """Angular frequency of the contact linearised at penetration ``d`` [rad/s], with the
-    damping's rate limit folded in (an explicit damper needs dt < 2 m/C)."""
+def _omega(prm: np.ndarray, d: float, d15: float, m_eff: float, v_in: float) -> float:
+    """Angular frequency of the contact linearised at penetration ``d`` (``d15 = d ** 1.5``)
+    [rad/s], with the damping's rate limit folded in (an explicit damper needs dt < 2 m/C)."""
     if prm[IMPACT.linear] > 0.0:
         k, c = prm[IMPACT.linear_stiffness], prm[IMPACT.linear_damping]
     else:
-        d = max(d, 1e-7)
+        if d < 1e-7:
+            d, d15 = 1e-7, 1e-7 ** 1.5
         k_h = prm[IMPACT.k_hertz]
         k = 1.5 * k_h * math.sqrt(d)
-        c = k_h * d ** 1.5 * 3.0 * (1.0 - prm[IMPACT.restitution] ** 2) / (
-            4.0 * max(st[IMPACT_STATE.v_in], 1e-3))
+        c = k_h * d15 * 3.0 * (1.0 - prm[IMPACT.restitution] ** 2) / (
+            4.0 * max(v_in, 1e-3))
     return max(math.sqrt(k / m_eff), 0.1 * c / m_eff)
 
 
@@ -111,42 +117,47 @@ def impact_step(pt: np.ndarray, ir: int, prm: np.ndarray, st: np.ndarray, out: n
                 t: float, h: float) -> None:
     """One exchange step of the sphere and plate on port row ``ir`` (the rod), with the
     adaptive sub-steps of the module docstring; ``st`` in ``IMPACT_STATE``, ``out`` gets
-    ``IMPACT_OUT``."""
+    ``IMPACT_OUT``. The sub-steps run on local copies of the state (written back once)."""
     S = IMPACT_STATE
     ms, mp, r = prm[IMPACT.sphere_mass], prm[IMPACT.plate_mass], prm[IMPACT.sphere_radius]
     free_step, contact_step = prm[IMPACT.free_step], prm[IMPACT.contact_step]
-    drop = prm[IMPACT.drop_height]
+    drop, t_release = prm[IMPACT.drop_height], prm[IMPACT.release_time]
+    hertz = prm[IMPACT.linear] <= 0.0
     if pt[ir, PORT.connected] > 0.0:
         c, z = pt[ir, PORT.c], pt[ir, PORT.zc]
     else:
         c, z = mp * G, 0.0
+    zp, vp, zs, vs = st[S.zp], st[S.vp], st[S.zs], st[S.vs]
+    released, v_in, in_contact = st[S.released] > 0.0, st[S.v_in], st[S.in_contact] > 0.0
+    contacts, work, dissipated, elastic = (st[S.contacts], st[S.work_on_plate],
+                                           st[S.dissipated], st[S.elastic])
+    initial_energy = st[S.initial_energy]
     tau = 0.0
     f_c = 0.0
     f_max = 0.0
     m_eff = ms * mp / (ms + mp)
     while tau < h - 1e-15:
-        if st[S.released] <= 0.0 and t + tau >= prm[IMPACT.release_time]:
-            st[S.released] = 1.0
-        released = st[S.released] > 0.0
-        gap = (st[S.zs] - r) - st[S.zp]
-        closing = st[S.vp] - st[S.vs]  # > 0 when approaching
+        if not released and t + tau >= t_release:
+            released = True
+        gap = (zs - r) - zp
+        closing = vp - vs  # > 0 when approaching
+        d = -gap
+        d15 = d ** 1.5 if (d > 0.0 and hertz) else 0.0
         dt = min(free_step, h - tau)
         if released:
             if gap <= 0.0:  # in contact: resolve the contact's own period
-                dt = min(dt, max(contact_step, 0.05 / _omega(prm, st, -gap, m_eff)))
+                dt = min(dt, max(contact_step, 0.05 / _omega(prm, d, d15, m_eff, v_in)))
             elif closing > 0.0 and gap < closing * free_step * 2.0 + 1e-6:
                 # about to touch: land within a small fraction of the step
                 dt = min(dt, max(contact_step, 0.5 * gap / closing))
-        d = -gap
-        if d > 0.0 and st[S.in_contact] <= 0.0:
-            st[S.in_contact] = 1.0
-            st[S.contacts] += 1.0
-            st[S.v_in] = max(closing, 1e-3)
+        if d > 0.0 and not in_contact:
+            in_contact = True
+            contacts += 1.0
+            v_in = max(closing, 1e-3)
         elif d <= 0.0:
-            st[S.in_contact] = 0.0
-        f_c, f_el = _contact_force(prm, st, d, closing)
+            in_contact = False
+        f_c, f_el = _contact_force(prm, d, d15, closing, v_in)
         # velocities: rod impedance implicit; sphere held until release
-        vp, vs = st[S.vp], st[S.vs]
         vp_new = (vp + dt / mp * (c - mp * G - f_c)) / (1.0 + dt * z / mp)
         if released:
             vs_new = vs + dt / ms * (f_c - ms * G)
@@ -154,35 +165,42 @@ def impact_step(pt: np.ndarray, ir: int, prm: np.ndarray, st: np.ndarray, out: n
             vs_new = vp_new if d > 0.0 else 0.0
         # ledger: power of the contact force on each body, midpoint velocities
         vp_mid, vs_mid = 0.5 * (vp + vp_new), 0.5 * (vs + vs_new)
-        st[S.work_on_plate] += -f_c * vp_mid * dt  # the plate receives -F_c
+        work += -f_c * vp_mid * dt  # the plate receives -F_c
         elastic_power = f_el * (vp_mid - vs_mid)
-        st[S.dissipated] += (f_c - f_el) * (vp_mid - vs_mid) * dt
-        st[S.elastic] += elastic_power * dt
-        st[S.vp], st[S.vs] = vp_new, vs_new
-        st[S.zp] += vp_new * dt
+        dissipated += (f_c - f_el) * (vp_mid - vs_mid) * dt
+        elastic += elastic_power * dt
+        vp, vs = vp_new, vs_new
+        zp += vp_new * dt
         if released:
-            st[S.zs] += vs_new * dt
+            zs += vs_new * dt
         else:
-            st[S.zs] = st[S.zp] + r + drop
-            st[S.initial_energy] = sphere_energy(prm, st)
-            st[S.work_on_plate] = st[S.dissipated] = st[S.elastic] = 0.0
+            zs = zp + r + drop
+            initial_energy = _sphere_energy(ms, vs, zs)
+            work = dissipated = elastic = 0.0
         f_max = max(f_max, f_c)
         tau += dt
+    st[S.zp], st[S.vp], st[S.zs], st[S.vs] = zp, vp, zs, vs
+    st[S.released] = 1.0 if released else 0.0
+    st[S.v_in] = v_in
+    st[S.in_contact] = 1.0 if in_contact else 0.0
+    st[S.contacts], st[S.work_on_plate] = contacts, work
+    st[S.dissipated], st[S.elastic] = dissipated, elastic
+    st[S.initial_energy] = initial_energy
     st[S.peak_force] = max(st[S.peak_force], f_max)
-    if st[S.released] > 0.0:
-        total = sphere_energy(prm, st) + st[S.work_on_plate] + st[S.dissipated] + \
-            st[S.elastic]
-        scale = max(st[S.initial_energy] - ms * G * (st[S.zp] + r), 1.0)
-        st[S.energy_balance_error] = (total - st[S.initial_energy]) / scale
-    pt[ir, PORT.f] = st[S.vp]
-    pt[ir, PORT.e] = c - z * st[S.vp]
-    out[IMPACT_OUT.plate_z], out[IMPACT_OUT.plate_v] = st[S.zp], st[S.vp]
-    out[IMPACT_OUT.sphere_z], out[IMPACT_OUT.sphere_v] = st[S.zs], st[S.vs]
+    if released:
+        total = _sphere_energy(ms, vs, zs) + work + dissipated + elastic
+        scale = max(initial_energy - ms * G * (zp + r), 1.0)
+        st[S.energy_balance_error] = (total - initial_energy) / scale
+    pt[ir, PORT.f] = vp
+    pt[ir, PORT.e] = c - z * vp
+    out[IMPACT_OUT.plate_z], out[IMPACT_OUT.plate_v] = zp, vp
+    out[IMPACT_OUT.sphere_z], out[IMPACT_OUT.sphere_v] = zs, vs
     out[IMPACT_OUT.contact_force] = f_c
     out[IMPACT_OUT.energy_error] = st[S.energy_balance_error]
 
 
 if JIT:
+    _sphere_energy = kernel(_sphere_energy)
     sphere_energy = kernel(sphere_energy)
     _contact_force = kernel(_contact_force)
     _omega = kernel(_omega)

@@ -181,6 +181,10 @@ def cylinder_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, tc_area: np
     has_static = tm[T_FS] > 0.0 or tm[T_SEAL_F0] > 0.0 or tm[T_SEAL_KP] > 0.0 or xstatic > 0.0
     lugre = tm[T_LG_ON] > 0.0
     coupled = tm[T_TC_ON] > 0.0
+    # the probe finds b = 0 exactly when no term depends on the speed's magnitude (Coulomb
+    # and seal friction depend on its sign only): then it is skipped
+    probe = (tm[T_B] != 0.0 or tm[T_STR_VS] > 0.0 or tm[T_CUSH_B] > 0.0 or lugre
+             or coupled)
     k_i, k_a, k_b, p_amb = tm[T_LEAK_I], tm[T_LEAK_A], tm[T_LEAK_B], tm[T_P_AMB]
     air = tm[T_AIR_X0] > 0.0
     void_a, void_b = st[S_VOIDA], st[S_VOIDB]
@@ -198,7 +202,7 @@ def cylinder_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, tc_area: np
             else:
                 # velocity-dependent forces linearised (implicit): b = -dF/dv >= 0
                 b_eff = 0.0
-                if v != 0.0:
+                if probe and v != 0.0:
                     dv = 1e-3 * abs(v)
                     f_probe = effect_force(tm, tc_area, tc_end, x, v + (dv if v > 0.0 else -dv),
                                            pa, pb, z, dz, pushed)

@@ -133,7 +133,8 @@ def plan(rig, comps: list, deferred: list) -> str | None:
 def run_compiled(rig, comps: list, n_steps: int, h: float,
                  progress: Callable[[float, float], None] | None, duration: float):
     """Run ``comps`` (all covered by :func:`plan`) for ``n_steps``; returns (signals at the
-    exchange rate with the initial row, samples {key: array}, wall seconds). Leaves every
+    exchange rate with the initial row, samples {key: array}, wall seconds, CPU seconds of
+    this thread). Leaves every
     component and port in the state the Python loop would have left it in."""
     ports = [p for c in comps for p in c.ports.values()]
     index = {id(p): i for i, p in enumerate(ports)}
@@ -270,7 +271,7 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
             gstrokes, gstages, gterms, np.zeros(0), g_samples, grec, gsa, xports, xp, xst,
             xrec, port_rec)
     _loop(0, 0, *args)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.thread_time()
     chunk = max(1, n_steps // 20) if progress is not None else n_steps
     for k0 in range(0, n_steps, max(chunk, 1)):
         k1 = min(n_steps, k0 + chunk)
@@ -283,7 +284,7 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
                 f"(p_a={st[K.S_PA]}, p_b={st[K.S_PB]}, v={st[K.S_V]})")
         if progress is not None:
             progress(k1 * h, duration)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.thread_time() - c0
 
     # write the end state back into the Python objects
     for p, row in zip(ports, pt, strict=True):
@@ -341,4 +342,4 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
                 col = 2 * (2 * m + side)
                 signals[f"{c.name}.{name}.e"] = port_rec[:, col]
                 signals[f"{c.name}.{name}.f"] = port_rec[:, col + 1]
-    return signals, samples, wall
+    return signals, samples, wall, cpu

@@ -72,7 +72,7 @@ def summarize(res: Result) -> dict[str, Any]:
         "enabled_effects": rig.config.enabled_effects(),
         "duration_s": float(res.t[-1]),
         "exchange_step_s": rig.exchange_step,
-        "wall_time_s": round(res.wall_time, 4),
+        "wall_time_s": float(f"{res.wall_time:.4g}"),  # a millisecond run keeps 4 digits
         "real_time_factor": round(float(res.t[-1]) / res.wall_time, 2) if res.wall_time else None,
         "pressure_extremes_bar": {},
     }

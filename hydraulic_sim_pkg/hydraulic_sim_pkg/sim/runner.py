@@ -155,9 +155,9 @@ def run(
     if engine == "compiled" and why is not None:
         raise ConfigError(f"the compiled loop does not cover this rig: {why}", key="engine")
     if why is None:
-        signals, streams_out, wall = compiled.run_compiled(rig, comps, n_steps, h, progress,
-                                                           duration)
-        t0 = time.perf_counter()
+        signals, streams_out, wall, cpu = compiled.run_compiled(rig, comps, n_steps, h,
+                                                                progress, duration)
+        t0, c0 = time.perf_counter(), time.thread_time()
         for s in rig.signals:  # the deferred sinks' whole input, from the loop's streams
             if s.samples and rig.components[s.dst[0]] in deferred:
                 comp = rig.components[s.dst[0]]
@@ -169,12 +169,13 @@ def run(
         samples = {k: streams_out.get(k, np.empty(0)) for k in sample_chunks}
         return Result(rig, np.arange(n_steps + 1) * h, signals, samples, sample_rate,
                       wall + time.perf_counter() - t0,
-                      {"steps": n_steps, "exchange_step": h, "engine": "compiled"})
+                      {"steps": n_steps, "exchange_step": h, "engine": "compiled",
+                       "cpu_time_s": cpu + time.thread_time() - c0})
 
     streams = [(sample_chunks[f"{c.name}.{k}"], c.samples, k) for c in comps
                for k in c.sample_rate]
     snapshot()
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.thread_time()
     report_every = max(1, n_steps // 20)
     for k in range(n_steps):
         t = k * h
@@ -201,7 +202,7 @@ def run(
         comp.step(0.0, duration)
         for key in comp.sample_rate:
             sample_chunks[f"{comp.name}.{key}"].append(comp.samples[key])
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.thread_time() - c0
 
     signals: dict[str, np.ndarray] = {}
     for prefix, keys, _, rows in out_rec:
@@ -218,7 +219,7 @@ def run(
     samples = {k: (np.concatenate(v) if v else np.empty(0)) for k, v in sample_chunks.items()}
     return Result(rig, np.arange(n_steps + 1) * h, signals, samples, sample_rate, wall,
                   {"steps": n_steps, "exchange_step": h, "engine": "python",
-                   "python_because": why})
+                   "python_because": why, "cpu_time_s": cpu})
 
 
 def print_progress(t: float, total: float) -> None:
