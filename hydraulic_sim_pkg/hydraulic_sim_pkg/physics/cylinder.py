@@ -43,6 +43,7 @@ from ..units import P_ATM, G
 from . import kernels as K
 from .component import PORT, Component
 from .effects.base import overrides
+from .effects.compiled_law import CylinderLaws, has_laws
 from .jit import JIT, kernel
 from .layout import layout
 from .params import ParamSet, nonneg, param, positive
@@ -76,11 +77,14 @@ CYLINDER_OUT = layout("CylinderOut", ("x", "v", "p_a", "p_b", "q_a", "q_b", "vol
 def cylinder_step(pt: np.ndarray, ia: int, ib: int, ir: int, st: np.ndarray, g: np.ndarray,
                   tm: np.ndarray, tc_area: np.ndarray, tc_end: np.ndarray, bd: np.ndarray,
                   n_samples: int, n_sub: int, dt: float, out_pa: np.ndarray,
-                  out_pb: np.ndarray, flows: np.ndarray, out: np.ndarray) -> bool:
+                  out_pb: np.ndarray, flows: np.ndarray, out: np.ndarray, law_f: tuple,
+                  law_s: tuple, law_a: tuple, q0: int, nq: int, lp: np.ndarray,
+                  ls: np.ndarray) -> bool:
     """One exchange step of the cylinder on port rows ``ia, ib, ir`` (chambers, rod) of
-    ``pt``: the line boundary into ``bd``, the sub-steps (``kernels.cylinder_substeps``),
-    the ports' efforts and flows; ``out`` gets ``CYLINDER_OUT``. False when the state left
-    the finite range (the ports are then left as they were)."""
+    ``pt``: the line boundary into ``bd``, the sub-steps (``kernels.cylinder_substeps``,
+    with the plug-in laws ``q0 .. q0 + nq - 1``), the ports' efforts and flows; ``out`` gets
+    ``CYLINDER_OUT``. False when the state left the finite range (the ports are then left
+    as they were)."""
     rod_on = pt[ir, PORT.connected] > 0.0
     bd[K.B_CA], bd[K.B_ZA] = pt[ia, PORT.c], pt[ia, PORT.zc]
     bd[K.B_CB], bd[K.B_ZB] = pt[ib, PORT.c], pt[ib, PORT.zc]
@@ -88,7 +92,7 @@ def cylinder_step(pt: np.ndarray, ia: int, ib: int, ir: int, st: np.ndarray, g: 
     bd[K.B_RODC] = pt[ir, PORT.c] if rod_on else 0.0
     bd[K.B_RODZ] = pt[ir, PORT.zc] if rod_on else 0.0
     K.cylinder_substeps(st, g, tm, tc_area, tc_end, bd, n_samples, n_sub, dt, out_pa, out_pb,
-                        flows)
+                        flows, law_f, law_s, law_a, q0, nq, lp, ls)
     v, pa, pb = st[K.S_V], st[K.S_PA], st[K.S_PB]
     if not (math.isfinite(pa) and math.isfinite(pb) and math.isfinite(v)):
         return False
@@ -143,7 +147,9 @@ class Cylinder(Component):
         self.terms = K.new_terms(params.ambient_pressure, params.stroke)
         self.coupling_area = np.zeros(0)
         self.coupling_end = np.zeros(0)
-        self._plugins: list = []
+        self._plugins: list = []  # plug-ins with Python hooks (the Python loop)
+        self.laws = CylinderLaws([])  # plug-ins with compiled laws (effects.compiled_law)
+        self._hook_laws = self.laws  # the same, when Python hooks run beside them
         self._split = (0.0, 1, 1, 0.0)  # (h, samples per step, sub-steps per sample, dt)
 
     @classmethod
@@ -164,6 +170,7 @@ class Cylinder(Component):
     def initialize(self, t0: float) -> None:
         self.terms = K.new_terms(self.p.ambient_pressure, self.p.stroke)
         self._plugins = []
+        with_laws = []
         for eff in self.effects:
             eff.configure_cylinder(self)
             if eff.kernel_terms(self.terms, self):
@@ -171,7 +178,13 @@ class Cylinder(Component):
             if overrides(eff, "bulk_modulus"):
                 raise ConfigError(f"effect {eff.name}: a plug-in cannot change the cylinder's "
                                   "bulk modulus; use a built-in effect", key=f"effects.{eff.name}")
-            self._plugins.append(eff)
+            (with_laws if has_laws(eff) else self._plugins).append(eff)
+        self._hook_laws = CylinderLaws([])
+        if with_laws and self._plugins:  # one path for all: the laws called from Python
+            self._hook_laws = CylinderLaws(with_laws)
+            self._plugins += with_laws
+            with_laws = []
+        self.laws = CylinderLaws(with_laws)
         self.A.e, self.B.e = self.pa, self.pb
         self._publish(np.empty(0), np.empty(0))
 
@@ -194,9 +207,11 @@ class Cylinder(Component):
         pb_s = np.empty(n_samples)
         if not self._plugins:
             pt = self.ports_in()
+            lw = self.laws
             if cylinder_step(pt, 0, 1, 2, self._state, self._geom, self.terms,
                              self.coupling_area, self.coupling_end, self._bound, n_samples,
-                             n_sub, dt, pa_s, pb_s, self._flows, self._out):
+                             n_sub, dt, pa_s, pb_s, self._flows, self._out, lw.force,
+                             lw.static, lw.advance, 0, lw.count, lw.params, lw.state):
                 self.ports_out()
                 self._publish(pa_s, pb_s)
                 return
@@ -218,21 +233,39 @@ class Cylinder(Component):
 
     def _step_with_plugins(self, n_samples: int, n_sub: int, dt: float, pa_s: np.ndarray,
                            pb_s: np.ndarray) -> None:
-        """Plug-in effects' Python hooks, evaluated every sub-step around the kernel."""
+        """Plug-in effects' Python hooks, evaluated every sub-step around the kernel (an
+        effect with compiled laws among them: its laws, called from Python)."""
         s, bd = self._state, self._bound
         one = np.empty(1)
         one_b = np.empty(1)
+        lw = self._hook_laws
+        rows = {id(e): q for q, e in enumerate(lw.effects)}
+        hooks = [(e, rows.get(id(e), -1)) for e in self._plugins]
+
+        def force(e, q, x, v, pa, pb):
+            return lw.force[q](lw.params[q], lw.state[q], x, v, pa, pb) if q >= 0 else \
+                e.force(x, v, pa, pb)
+
+        def static(e, q, x, v, pa, pb):
+            return lw.static[q](lw.params[q], lw.state[q], x, v, pa, pb) if q >= 0 else \
+                e.static_limit(pa, pb)
+
         for i in range(n_samples):
             for _ in range(n_sub):
                 x, v, pa, pb = s[K.S_X], s[K.S_V], s[K.S_PA], s[K.S_PB]
-                bd[K.B_XF] = sum(e.force(x, v, pa, pb) for e in self._plugins)
-                bd[K.B_XSTATIC] = sum(e.static_limit(pa, pb) for e in self._plugins)
-                leaks = [e.leakage(x, pa, pb) for e in self._plugins]
+                bd[K.B_XF] = sum(force(e, q, x, v, pa, pb) for e, q in hooks)
+                bd[K.B_XSTATIC] = sum(static(e, q, x, v, pa, pb) for e, q in hooks)
+                leaks = [e.leakage(x, pa, pb) for e, q in hooks if q < 0]
                 bd[K.B_XLA] = sum(la for la, _ in leaks)
                 bd[K.B_XLB] = sum(lb for _, lb in leaks)
                 K.cylinder_substeps(s, self._geom, self.terms, self.coupling_area,
-                                    self.coupling_end, bd, 1, 1, dt, one, one_b, self._flows)
-                for e in self._plugins:
-                    e.advance(dt, s[K.S_X], s[K.S_V])
+                                    self.coupling_end, bd, 1, 1, dt, one, one_b, self._flows,
+                                    lw.force, lw.static, lw.advance, 0, 0, lw.params,
+                                    lw.state)
+                for e, q in hooks:
+                    if q >= 0:
+                        lw.advance[q](lw.params[q], lw.state[q], dt, s[K.S_X], s[K.S_V])
+                    else:
+                        e.advance(dt, s[K.S_X], s[K.S_V])
             pa_s[i] = one[0]
             pb_s[i] = one_b[0]

@@ -161,14 +161,18 @@ def cavitate(p_new: float, void: float, p_vap: float, compliance: float) -> tupl
 def cylinder_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, tc_area: np.ndarray,
                       tc_end: np.ndarray, bd: np.ndarray, n_samples: int, n_sub: int,
                       dt: float, out_pa: np.ndarray, out_pb: np.ndarray,
-                      flows_out: np.ndarray) -> None:
+                      flows_out: np.ndarray, law_f: tuple, law_s: tuple, law_a: tuple,
+                      q0: int, nq: int, lp: np.ndarray, ls: np.ndarray) -> None:
     """Advance the double-acting cylinder ``n_samples * n_sub`` steps of ``dt`` (in place).
 
     Equations: see ``physics.cylinder``. Semi-implicit Euler: velocity (rod impedance and the
     effects' velocity-dependent forces implicit, linearised with ``b = -dF/dv`` from a probe;
     Karnopp stiction), position with end stops, then the chamber pressures with the line
     terms implicit; ``out_pa``/``out_pb`` get the pressures at each sample and
-    ``flows_out`` the port flows (into A, into B) of the last sub-step.
+    ``flows_out`` the port flows (into A, into B) of the last sub-step. Plug-in laws
+    (``effects.compiled_law``) ``q0 .. q0 + nq - 1`` of ``law_*`` (parameter rows ``lp``,
+    state rows ``ls``): their forces and static limits before each sub-step (in place of
+    ``bd``'s ``B_XF``, ``B_XSTATIC``), their state after it.
     """
     x, v, pa, pb = st[S_X], st[S_V], st[S_PA], st[S_PB]
     z, dz, pushed = st[S_Z], st[S_DZ], st[S_PUSHED]
@@ -191,8 +195,16 @@ def cylinder_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, tc_area: np
     va_in, vb_in, e_hyd, e_fric = 0.0, 0.0, 0.0, 0.0
     qa = 0.0
     qb = 0.0
+    has_static_terms = has_static
     for i in range(n_samples):
         for _ in range(n_sub):
+            if nq > 0:  # plug-in laws, at the state before the sub-step
+                xf = 0.0
+                xstatic = 0.0
+                for q in range(q0, q0 + nq):
+                    xf += law_f[q](lp[q], ls[q], x, v, pa, pb)
+                    xstatic += law_s[q](lp[q], ls[q], x, v, pa, pb)
+                has_static = has_static_terms or xstatic > 0.0
             f_drive = pa * aa - pb * ab + fconst - rod_c + xf
             f_eff = effect_force(tm, tc_area, tc_end, x, v, pa, pb, z, dz, pushed)
             v_old = v
@@ -255,6 +267,8 @@ def cylinder_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, tc_area: np
             va_in += qa * dt
             vb_in += qb * dt
             e_hyd += (pa * qa + pb * qb) * dt
+            for q in range(q0, q0 + nq):
+                law_a[q](lp[q], ls[q], dt, x, v)
         out_pa[i] = pa
         out_pb[i] = pb
     st[S_X], st[S_V], st[S_PA], st[S_PB] = x, v, pa, pb

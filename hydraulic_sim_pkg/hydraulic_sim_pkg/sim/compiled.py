@@ -33,6 +33,7 @@ from ..physics import kernels as K
 from ..physics import line as L
 from ..physics.component import PORT
 from ..physics.cylinder import CYLINDER_OUT, cylinder_step
+from ..physics.effects.compiled_law import CylinderLaws
 from ..physics.impact import IMPACT_OUT, impact_step
 from ..physics.pump import PUMP_OUT, pump_step
 from ..physics.tank import TANK_OUT, tank_step
@@ -46,7 +47,8 @@ P_C, P_ZC, P_E, P_F, P_VOID, P_CONN = PORT
 def _loop(k0, k1, h, pt, conn, lst, lpar, lzs, u_in, pports, pp, pst, prec, vports, vp, vst,
           dead, vrec, tports, tp, tst, trec, cports, cst, cgeo, cterms, carea, cend, cbound,
           cflows, n_samples, n_sub, dt, crec, csa, csb, gports, gp, gst, gxs, gareas, gstrokes,
-          gstages, gterms, gnone, g_samples, grec, gsa, xports, xp, xst, xrec, port_rec):
+          gstages, gterms, gnone, g_samples, grec, gsa, xports, xp, xst, xrec, port_rec,
+          law_f, law_s, law_a, claw, lp, ls):
     """Steps ``k0 .. k1-1``: each component's own kernel on the network's port table.
     Returns -1, or the index of the cylinder whose state left the finite range."""
     n_conn = conn.shape[0]
@@ -68,7 +70,8 @@ def _loop(k0, k1, h, pt, conn, lst, lpar, lzs, u_in, pports, pp, pst, prec, vpor
             if not cylinder_step(pt, cports[j, 0], cports[j, 1], cports[j, 2], cst[j], cgeo[j],
                                  cterms[j], carea[j], cend[j], cbound[j], ns, n_sub[j], dt[j],
                                  csa[j, k * ns:(k + 1) * ns], csb[j, k * ns:(k + 1) * ns],
-                                 cflows[j], crec[j, k + 1]):
+                                 cflows[j], crec[j, k + 1], law_f, law_s, law_a, claw[j, 0],
+                                 claw[j, 1], lp, ls):
                 return j * (1 << 40) + k
         for j in range(gp.shape[0]):
             ns, n_st = g_samples[j], gstages[j]
@@ -114,7 +117,10 @@ def plan(rig, comps: list, deferred: list) -> str | None:
         if c.kind == "pump" and c.p.variable_displacement:
             return f"{c.name} has variable displacement"
         if c.kind == "cylinder" and c._plugins:
-            return f"{c.name} has plug-in effects"
+            names = ", ".join(e.name for e in c._plugins)
+            return (f"{c.name} has plug-in effects with Python hooks only ({names}); give them "
+                    "compiled laws (force_law, physics/effects/compiled_law.py) to run "
+                    "compiled")
         if c.kind == "command" and c.inputs:
             return f"{c.name} has inputs"
     for s in rig.signals:
@@ -221,6 +227,15 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
     crec = np.zeros((nc, n_steps + 1, len(CYLINDER_OUT)))
     for j, c in enumerate(cyls):
         crec[j, 0] = [c.outputs[k] for k in CYLINDER_OUTPUTS]
+    # the plug-ins' compiled laws of every cylinder, stacked (cylinder j: rows claw[j])
+    law_effects = [e for c in cyls for e in c.laws.effects]
+    laws = CylinderLaws(law_effects)
+    claw = np.zeros((max(nc, 1), 2), dtype=np.int64)
+    q = 0
+    for j, c in enumerate(cyls):
+        claw[j] = (q, c.laws.count)
+        laws.state[q:q + c.laws.count, :c.laws.state.shape[1]] = c.laws.state[:c.laws.count]
+        q += c.laws.count
     n_smax = int(max(n_samples, default=1))
     csa = np.zeros((nc, n_steps * n_smax))
     csb = np.zeros((nc, n_steps * n_smax))
@@ -269,7 +284,8 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
             vrec, tports, tp, tst, trec, cports, cst, cgeo, cterms, carea, cend, cbound,
             cflows, n_samples, n_sub, dt, crec, csa, csb, gports, gp, gst, gxs, gareas,
             gstrokes, gstages, gterms, np.zeros(0), g_samples, grec, gsa, xports, xp, xst,
-            xrec, port_rec)
+            xrec, port_rec, laws.force, laws.static, laws.advance, claw, laws.params,
+            laws.state)
     _loop(0, 0, *args)
     t0, c0 = time.perf_counter(), time.thread_time()
     chunk = max(1, n_steps // 20) if progress is not None else n_steps
@@ -302,6 +318,8 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
         t.outputs.update(zip(TANK_OUT._fields, trec[j, -1].tolist(), strict=True))
     samples: dict[str, np.ndarray] = {}
     for j, c in enumerate(cyls):
+        q, n = claw[j]
+        c.laws.state[:n] = laws.state[q:q + n, :c.laws.state.shape[1]]
         c._state[:] = cst[j]
         c._bound[:] = cbound[j]
         c._flows[:] = cflows[j]

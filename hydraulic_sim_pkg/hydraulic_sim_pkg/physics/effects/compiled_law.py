@@ -1,0 +1,114 @@
+"""Plug-in cylinder effects as compiled laws: how a user's effect runs in the compiled loop.
+
+A plug-in acting on a double-acting cylinder may give its physics as plain functions that
+numba can compile (``math`` and arithmetic on floats, no Python objects), instead of the
+Python hooks ``force``/``static_limit``/``advance`` of :class:`~.base.Effect`:
+
+    force_law(p, s, x, v, pa, pb) -> float       load or kinetic friction [N], +x = extending
+    static_law(p, s, x, v, pa, pb) -> float      breakaway force at rest [N] (Karnopp)
+    advance_law(p, s, dt, x, v) -> None          the effect's own state after each sub-step
+
+``p`` is the effect's parameter row (every numeric parameter of its ``Params``, in
+declaration order: ``param_layout`` names the slots, so ``p[BAND.force]`` reads like the
+equation), ``s`` its state row (slots ``state_names``, zero at the start). The cylinder's
+kernel (``physics.kernels.cylinder_substeps``) calls them at every sub-step exactly where it
+takes the Python hooks' values (forces and the static limit before the sub-step, the state
+after it), so the compiled loop, the Python loop and a ROS node give the same numbers.
+
+The laws are compiled here with one fixed signature each and handed to the kernel as
+function pointers (numba's first-class functions), so the kernel and the network loop are
+compiled and cached once, whatever plug-ins a run has; only the small laws themselves are
+compiled in each process. An effect without laws keeps the Python hooks and the Python loop.
+"""
+
+from __future__ import annotations
+
+import warnings
+from typing import Any
+
+import numpy as np
+
+from ..jit import JIT
+from ..layout import pack, param_layout
+
+LAW_HOOKS = ("force_law", "static_law", "advance_law")
+
+if JIT:
+    import numba
+    from numba import types
+    from numba.core.errors import NumbaExperimentalFeatureWarning
+
+    _ROW = types.float64[::1]
+    #: ``(p, s, x, v, pa, pb) -> float``: force_law and static_law
+    FORCE_SIG = types.float64(_ROW, _ROW, types.float64, types.float64, types.float64,
+                              types.float64)
+    #: ``(p, s, dt, x, v) -> None``: advance_law
+    ADVANCE_SIG = types.none(_ROW, _ROW, types.float64, types.float64, types.float64)
+    warnings.filterwarnings("ignore", category=NumbaExperimentalFeatureWarning)
+
+
+def no_force(p: np.ndarray, s: np.ndarray, x: float, v: float, pa: float, pb: float) -> float:
+    """The law of an effect that has none: 0 N."""
+    return 0.0
+
+
+def no_advance(p: np.ndarray, s: np.ndarray, dt: float, x: float, v: float) -> None:
+    """The state law of an effect that has none."""
+
+
+_compiled: dict[Any, Any] = {}
+
+
+def _compile(fn, sig):
+    """``fn`` compiled with ``sig`` (once per function and process)."""
+    if not JIT:
+        return fn
+    key = (fn, str(sig))
+    if key not in _compiled:
+        _compiled[key] = numba.njit(sig, error_model="numpy")(fn)
+    return _compiled[key]
+
+
+def has_laws(effect) -> bool:
+    """True when ``effect`` gives its cylinder physics as compiled laws."""
+    return getattr(type(effect), "force_law", None) is not None or \
+        getattr(type(effect), "static_law", None) is not None or \
+        getattr(type(effect), "advance_law", None) is not None
+
+
+class CylinderLaws:
+    """The compiled laws of a list of plug-in effects, with their parameter and state rows
+    stacked (row ``q`` for effect ``q``), as the cylinder kernel takes them."""
+
+    def __init__(self, effects: list) -> None:
+        self.effects = list(effects)
+        n = max(len(self.effects), 1)  # the kernel always gets one row (laws unused at 0)
+        forces, statics, advances, prows, srows = [], [], [], [], []
+        for e in self.effects:
+            cls = type(e)
+            forces.append(_compile(getattr(cls, "force_law", None) or no_force, FORCE_SIG
+                                   if JIT else None))
+            statics.append(_compile(getattr(cls, "static_law", None) or no_force, FORCE_SIG
+                                    if JIT else None))
+            advances.append(_compile(getattr(cls, "advance_law", None) or no_advance,
+                                     ADVANCE_SIG if JIT else None))
+            prows.append(pack(param_layout(f"{cls.__name__}Row", type(e.params)), e.params))
+            srows.append(np.zeros(len(getattr(cls, "state_names", ()))))
+        if not self.effects:
+            forces = statics = [_compile(no_force, FORCE_SIG if JIT else None)]
+            advances = [_compile(no_advance, ADVANCE_SIG if JIT else None)]
+        self.count = len(self.effects)
+        self.force = tuple(forces)
+        self.static = tuple(statics)
+        self.advance = tuple(advances)
+        self.params = _table(prows, n)
+        self.state = _table(srows, n)
+
+
+def _table(rows: list[np.ndarray], n: int) -> np.ndarray:
+    """Rows stacked into an ``n x max(len)`` table (at least 1 x 1), zero-padded."""
+    width = max([r.size for r in rows], default=0) or 1
+    out = np.zeros((n, width))
+    for q, r in enumerate(rows):
+        out[q, :r.size] = r
+    return out
