@@ -60,10 +60,12 @@ def loop_only(duration: float, repeat: int) -> None:
     for label, path, overrides in cases:
         cfg = load_config(path, overrides)
         run(cfg, 0.05)  # load the compiled loop outside the timing
-        runs = [run(cfg, duration) for _ in range(repeat)]
-        cpu = min(r.info.get("cpu_time_s", r.wall_time) for r in runs)
-        wall = min(r.wall_time for r in runs)
-        res = runs[0]
+        cpu = wall = math.inf
+        for _ in range(repeat):  # one result alive at a time (its memory is reused)
+            res = None
+            res = run(cfg, duration)
+            cpu = min(cpu, res.info.get("cpu_time_s", res.wall_time))
+            wall = min(wall, res.wall_time)
         h = res.info["exchange_step"]
         ns = cpu / res.info["steps"] * 1e9
         ratio = f"  {ns / per_step[h]:.2f}x" if h in per_step else ""
