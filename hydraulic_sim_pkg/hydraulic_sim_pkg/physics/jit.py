@@ -89,6 +89,17 @@ if JIT:
         caching.CacheImpl._locator_classes.insert(0, _SourcesLocator)
 
 
+def cache_guarded() -> bool:
+    """True when numba's disk cache is keyed on the kernel sources (the locator is in)."""
+    global _STAMP, _KERNEL_FILES
+    if not JIT:
+        return False
+    if _STAMP is None:
+        _KERNEL_FILES = frozenset(os.path.realpath(f) for f in kernel_sources())
+        _STAMP = sources_hash()
+    return _CACHE_GUARDED
+
+
 def kernel[F: Callable](fn: F, *, network: bool = False) -> F:
     """Compile ``fn`` (nopython, cached on disk under the kernel-sources stamp).
 

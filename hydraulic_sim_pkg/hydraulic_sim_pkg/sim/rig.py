@@ -6,53 +6,49 @@ runner and every ROS node build the same rig from the same file and then step th
 
 from __future__ import annotations
 
+import importlib
 from dataclasses import dataclass, field
 from typing import Any
 
 from ..errors import ConfigError
 from ..physics import line as tlm
-from ..physics.command import CommandSource
 from ..physics.component import Component, Port
-from ..physics.cylinder import Cylinder
 from ..physics.effects import registry
 from ..physics.effects.base import Effect
 from ..physics.fluid import Fluid, FluidParams, fluid_from_params
-from ..physics.pump import FixedPump
-from ..physics.tank import Tank
-from ..physics.valve import DirectionalValve43
 from ..units import P_ATM
 from .config import RigConfig
 
+# component type -> (module under physics/, class); a module is imported only when a config
+# uses its type (the seed 004 controllers pull in scipy.signal, seconds of start-up)
+_COMPONENT_TYPES = {
+    "command": ("command", "CommandSource"),
+    "fixed_pump": ("pump", "FixedPump"),
+    "valve_4_3": ("valve", "DirectionalValve43"),
+    "tank": ("tank", "Tank"),
+    "cylinder": ("cylinder", "Cylinder"),
+    "telescopic_cylinder": ("telescopic", "TelescopicCylinder"),
+    "pressure_transducer": ("transducer", "PressureTransducer"),
+    "impact": ("impact", "ImpactLoad"),
+    "ram_cylinder": ("ram_cylinder", "RamCylinder"),  # seed 003
+    "tube": ("tube", "Tube"),
+    "variable_pump": ("variable_pump", "VariablePump"),  # seed 004
+    "sampled_sensor": ("sampled_sensor", "SampledSensor"),
+    "pressure_controller": ("pressure_controller", "PressureController"),
+    "flow_controller": ("flow_controller", "FlowController"),
+    "emulated_cylinder": ("emulated_cylinder", "EmulatedCylinder"),
+}
+
+
+def _component_type(name: str) -> type[Component]:
+    """The class of component type ``name`` (its module imported now)."""
+    module, cls = _COMPONENT_TYPES[name]
+    return getattr(importlib.import_module(f"..physics.{module}", __package__), cls)
+
 
 def _component_types() -> dict[str, type[Component]]:
-    from ..physics.emulated_cylinder import EmulatedCylinder
-    from ..physics.flow_controller import FlowController
-    from ..physics.impact import ImpactLoad
-    from ..physics.pressure_controller import PressureController
-    from ..physics.ram_cylinder import RamCylinder
-    from ..physics.sampled_sensor import SampledSensor
-    from ..physics.telescopic import TelescopicCylinder
-    from ..physics.transducer import PressureTransducer
-    from ..physics.tube import Tube
-    from ..physics.variable_pump import VariablePump
-
-    return {
-        "command": CommandSource,
-        "fixed_pump": FixedPump,
-        "valve_4_3": DirectionalValve43,
-        "tank": Tank,
-        "cylinder": Cylinder,
-        "telescopic_cylinder": TelescopicCylinder,
-        "pressure_transducer": PressureTransducer,
-        "impact": ImpactLoad,
-        "ram_cylinder": RamCylinder,  # seed 003
-        "tube": Tube,
-        "variable_pump": VariablePump,  # seed 004
-        "sampled_sensor": SampledSensor,
-        "pressure_controller": PressureController,
-        "flow_controller": FlowController,
-        "emulated_cylinder": EmulatedCylinder,
-    }
+    """Every component type and its class (imports every component module)."""
+    return {name: _component_type(name) for name in _COMPONENT_TYPES}
 
 
 @dataclass
@@ -149,7 +145,6 @@ def build_rig(cfg: RigConfig) -> Rig:
     for eff, _ in effects:
         eff.fluid = fluid
 
-    types = _component_types()
     comps: dict[str, Component] = {}
     for cname, entry in (cfg.get("components") or {}).items():
         if not isinstance(entry, dict) or "type" not in entry:
@@ -157,11 +152,11 @@ def build_rig(cfg: RigConfig) -> Rig:
                               key=f"components.{cname}")
         entry = dict(entry)
         ctype = entry.pop("type")
-        if ctype not in types:
+        if ctype not in _COMPONENT_TYPES:
             raise ConfigError(f"unknown component type {ctype!r}; known: "
-                              f"{', '.join(sorted(types))}", source=src,
+                              f"{', '.join(sorted(_COMPONENT_TYPES))}", source=src,
                               key=f"components.{cname}.type")
-        cls = types[ctype]
+        cls = _component_type(ctype)
         params = cls.Params.from_mapping(entry, source=src, section=f"components.{cname}")
         try:
             comps[cname] = cls.build(cname, params, fluid) if hasattr(cls, "build") else \

@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import jit
 from ..jit import JIT
 from ..layout import pack, param_layout
 
@@ -60,12 +61,16 @@ _compiled: dict[Any, Any] = {}
 
 
 def _compile(fn, sig):
-    """``fn`` compiled with ``sig`` (once per function and process)."""
+    """``fn`` compiled with ``sig`` (once per function and process; the null laws of this
+    module cached on disk under the kernel-sources stamp, a user's laws compiled afresh in
+    each process, so an edit of them is never served stale)."""
     if not JIT:
         return fn
     key = (fn, str(sig))
     if key not in _compiled:
-        _compiled[key] = numba.njit(sig, error_model="numpy")(fn)
+        ours = fn in (no_force, no_advance)
+        _compiled[key] = numba.njit(sig, error_model="numpy",
+                                    cache=ours and jit.cache_guarded())(fn)
     return _compiled[key]
 
 
