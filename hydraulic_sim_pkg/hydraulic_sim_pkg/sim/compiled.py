@@ -18,6 +18,10 @@ A test holds every signal and every 10 kHz sample against the Python loop
 (``tests/test_compiled_runner.py``); any component, effect hook or signal that is not
 covered here makes :func:`plan` say why, and the runner falls back to the Python loop. The
 command source has no inputs: its outputs are computed by the Python object before the loop.
+A plug-in cylinder effect with compiled laws (``physics.effects.compiled_law``) is stepped
+here too: its laws reach the cylinder kernel as function pointers, so this loop is compiled
+and cached once whatever the plug-ins. The kernels are inlined into the loop and the loop
+runs without numba's reference counting (``physics.jit.kernel(network=True)``).
 """
 
 
