@@ -18,6 +18,10 @@ A test holds every signal and every 10 kHz sample against the Python loop
 (``tests/test_compiled_runner.py``); any component, effect hook or signal that is not
 covered here makes :func:`plan` say why, and the runner falls back to the Python loop. The
 command source has no inputs: its outputs are computed by the Python object before the loop.
+A plug-in cylinder effect with compiled laws (``physics.effects.compiled_law``) is stepped
+here too: its laws reach the cylinder kernel as function pointers, so this loop is compiled
+and cached once whatever the plug-ins. The kernels are inlined into the loop and the loop
+runs without numba's reference counting (``physics.jit.kernel(network=True)``).
 """
 
 
@@ -33,6 +37,7 @@ from ..physics import kernels as K
 from ..physics import line as L
 from ..physics.component import PORT
 from ..physics.cylinder import CYLINDER_OUT, cylinder_step
+from ..physics.effects.compiled_law import CylinderLaws
 from ..physics.impact import IMPACT_OUT, impact_step
 from ..physics.pump import PUMP_OUT, pump_step
 from ..physics.tank import TANK_OUT, tank_step
@@ -46,7 +51,8 @@ P_C, P_ZC, P_E, P_F, P_VOID, P_CONN = PORT
 def _loop(k0, k1, h, pt, conn, lst, lpar, lzs, u_in, pports, pp, pst, prec, vports, vp, vst,
           dead, vrec, tports, tp, tst, trec, cports, cst, cgeo, cterms, carea, cend, cbound,
           cflows, n_samples, n_sub, dt, crec, csa, csb, gports, gp, gst, gxs, gareas, gstrokes,
-          gstages, gterms, gnone, g_samples, grec, gsa, xports, xp, xst, xrec, port_rec):
+          gstages, gterms, gnone, g_samples, grec, gsa, xports, xp, xst, xrec, port_rec,
+          law_f, law_s, law_a, claw, lp, ls):
     """Steps ``k0 .. k1-1``: each component's own kernel on the network's port table.
     Returns -1, or the index of the cylinder whose state left the finite range."""
     n_conn = conn.shape[0]
@@ -68,7 +74,8 @@ def _loop(k0, k1, h, pt, conn, lst, lpar, lzs, u_in, pports, pp, pst, prec, vpor
             if not cylinder_step(pt, cports[j, 0], cports[j, 1], cports[j, 2], cst[j], cgeo[j],
                                  cterms[j], carea[j], cend[j], cbound[j], ns, n_sub[j], dt[j],
                                  csa[j, k * ns:(k + 1) * ns], csb[j, k * ns:(k + 1) * ns],
-                                 cflows[j], crec[j, k + 1]):
+                                 cflows[j], crec[j, k + 1], law_f, law_s, law_a, claw[j, 0],
+                                 claw[j, 1], lp, ls):
                 return j * (1 << 40) + k
         for j in range(gp.shape[0]):
             ns, n_st = g_samples[j], gstages[j]
@@ -89,7 +96,7 @@ def _loop(k0, k1, h, pt, conn, lst, lpar, lzs, u_in, pports, pp, pst, prec, vpor
 
 
 if K.JIT:
-    _loop = K.jit(_loop)
+    _loop = K.jit(_loop, network=True)
 
 
 # -- planning and running -------------------------------------------------------------------
@@ -114,7 +121,10 @@ def plan(rig, comps: list, deferred: list) -> str | None:
         if c.kind == "pump" and c.p.variable_displacement:
             return f"{c.name} has variable displacement"
         if c.kind == "cylinder" and c._plugins:
-            return f"{c.name} has plug-in effects"
+            names = ", ".join(e.name for e in c._plugins)
+            return (f"{c.name} has plug-in effects with Python hooks only ({names}); give them "
+                    "compiled laws (force_law, physics/effects/compiled_law.py) to run "
+                    "compiled")
         if c.kind == "command" and c.inputs:
             return f"{c.name} has inputs"
     for s in rig.signals:
@@ -133,7 +143,8 @@ def plan(rig, comps: list, deferred: list) -> str | None:
 def run_compiled(rig, comps: list, n_steps: int, h: float,
                  progress: Callable[[float, float], None] | None, duration: float):
     """Run ``comps`` (all covered by :func:`plan`) for ``n_steps``; returns (signals at the
-    exchange rate with the initial row, samples {key: array}, wall seconds). Leaves every
+    exchange rate with the initial row, samples {key: array}, wall seconds, CPU seconds of
+    this thread). Leaves every
     component and port in the state the Python loop would have left it in."""
     ports = [p for c in comps for p in c.ports.values()]
     index = {id(p): i for i, p in enumerate(ports)}
@@ -142,7 +153,8 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
     conn = np.array([[index[id(rig.port(c.a))], index[id(rig.port(c.b))], c.line.delay_steps]
                      for c in rig.connections], dtype=np.int64).reshape(-1, 3)
     n_max = max([c.line.delay_steps for c in rig.connections], default=1)
-    lst = np.zeros((2 * len(rig.connections), L.S_RING + n_max))  # physics.line half lines
+    # physics.line half lines: state (ring of the longest line) and parameters
+    lst = np.zeros((2 * len(rig.connections), L.S_RING + L.ring_length(n_max)))
     lpar = np.zeros((2 * len(rig.connections), L.N_HPAR))
     lzs = np.array([c.line.zs for c in rig.connections], dtype=float)
     for m, c in enumerate(rig.connections):  # quiescent: the far end's initial wave
@@ -219,6 +231,15 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
     crec = np.zeros((nc, n_steps + 1, len(CYLINDER_OUT)))
     for j, c in enumerate(cyls):
         crec[j, 0] = [c.outputs[k] for k in CYLINDER_OUTPUTS]
+    # the plug-ins' compiled laws of every cylinder, stacked (cylinder j: rows claw[j])
+    law_effects = [e for c in cyls for e in c.laws.effects]
+    laws = CylinderLaws(law_effects)
+    claw = np.zeros((max(nc, 1), 2), dtype=np.int64)
+    q = 0
+    for j, c in enumerate(cyls):
+        claw[j] = (q, c.laws.count)
+        laws.state[q:q + c.laws.count, :c.laws.state.shape[1]] = c.laws.state[:c.laws.count]
+        q += c.laws.count
     n_smax = int(max(n_samples, default=1))
     csa = np.zeros((nc, n_steps * n_smax))
     csb = np.zeros((nc, n_steps * n_smax))
@@ -267,9 +288,10 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
             vrec, tports, tp, tst, trec, cports, cst, cgeo, cterms, carea, cend, cbound,
             cflows, n_samples, n_sub, dt, crec, csa, csb, gports, gp, gst, gxs, gareas,
             gstrokes, gstages, gterms, np.zeros(0), g_samples, grec, gsa, xports, xp, xst,
-            xrec, port_rec)
+            xrec, port_rec, laws.force, laws.static, laws.advance, claw, laws.params,
+            laws.state)
     _loop(0, 0, *args)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.thread_time()
     chunk = max(1, n_steps // 20) if progress is not None else n_steps
     for k0 in range(0, n_steps, max(chunk, 1)):
         k1 = min(n_steps, k0 + chunk)
@@ -282,7 +304,7 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
                 f"(p_a={st[K.S_PA]}, p_b={st[K.S_PB]}, v={st[K.S_V]})")
         if progress is not None:
             progress(k1 * h, duration)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.thread_time() - c0
 
     # write the end state back into the Python objects
     for p, row in zip(ports, pt, strict=True):
@@ -300,6 +322,8 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
         t.outputs.update(zip(TANK_OUT._fields, trec[j, -1].tolist(), strict=True))
     samples: dict[str, np.ndarray] = {}
     for j, c in enumerate(cyls):
+        q, n = claw[j]
+        c.laws.state[:n] = laws.state[q:q + n, :c.laws.state.shape[1]]
         c._state[:] = cst[j]
         c._bound[:] = cbound[j]
         c._flows[:] = cflows[j]
@@ -340,4 +364,4 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
                 col = 2 * (2 * m + side)
                 signals[f"{c.name}.{name}.e"] = port_rec[:, col]
                 signals[f"{c.name}.{name}.f"] = port_rec[:, col + 1]
-    return signals, samples, wall
+    return signals, samples, wall, cpu
