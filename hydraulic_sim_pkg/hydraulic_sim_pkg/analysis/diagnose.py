@@ -118,7 +118,7 @@ class DiagnoseOptions:
     consistency_tolerance: float = 0.25  # see consistency()
     confidence: float = 0.95  # ... with this confidence (block bootstrap)
     max_effects: int = 3  # forward selection: at most this many effects together
-    second: int = 2  # candidates refined on top of the current selection (all are screened)
+    second: int = 4  # candidates refined on top of the current selection (all are screened)
     bootstrap: int = 2000  # resamplings of the held-out blocks
 
 
@@ -1132,9 +1132,10 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
                          if "params" in r]
             if not trial:
                 break
-            best, step = None, None
-            for res in sorted(trial, key=lambda r: part_score(
-                    current_bins, r["bins"], counts, held_blocks)[0])[:2]:
+            best, step, best_step = None, None, None
+            ordered = sorted(trial, key=lambda r: part_score(
+                current_bins, r["bins"], counts, held_blocks)[0])[:2]
+            for res in ordered:
                 step = _step(res, current_bins, current_err, all_blocks, counts, rng, opt,
                              first=current is None)
                 steps.append(step)
@@ -1143,12 +1144,28 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
                     f"consistent {step['consistency']['consistent']} -> "
                     f"{'kept' if step['significant'] else 'not kept'}")
                 if step["significant"]:
-                    best = res
+                    best, best_step = res, step
                     break
                 if step["part_score_upper"] > step["part_score_limit"]:
                     break  # the next one leaves more: no need to look at it
             if best is None:
                 break
+            # the simpler of two that explain alike: an effect nested in another (viscous
+            # friction in LuGre's sigma_2) is chosen when it leaves about as much
+            for other in ordered:
+                n_other = cand_by_name[other["effect"]].n_new
+                if other is best or n_other >= cand_by_name[best["effect"]].n_new:
+                    continue
+                st = _step(other, current_bins, current_err, all_blocks, counts, rng, opt,
+                           first=current is None)
+                if st["significant"] and st["part_score"] <= 1.1 * best_step[
+                        "part_score"] + 0.02:
+                    st["note"] = (f"chosen over {best['effect']} (part score "
+                                  f"{best_step['part_score']:.3g}): as good with fewer "
+                                  "parameters")
+                    steps.append(st)
+                    log(f"selection: {other['effect']} as good with fewer parameters -> kept")
+                    best, best_step = other, st
             current, current_res = cand_by_name[best["effect"]], best
             current_bins, current_err = best["bins"], best["error_after"]
             if current_err <= 2.0 * opt.explained:  # what is left is about the noise: an
