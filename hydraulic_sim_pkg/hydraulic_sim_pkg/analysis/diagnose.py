@@ -1132,7 +1132,7 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
                          if "params" in r]
             if not trial:
                 break
-            best, step, best_step = None, None, None
+            best, step = None, None
             ordered = sorted(trial, key=lambda r: part_score(
                 current_bins, r["bins"], counts, held_blocks)[0])[:2]
             for res in ordered:
@@ -1144,28 +1144,12 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
                     f"consistent {step['consistency']['consistent']} -> "
                     f"{'kept' if step['significant'] else 'not kept'}")
                 if step["significant"]:
-                    best, best_step = res, step
+                    best = res
                     break
                 if step["part_score_upper"] > step["part_score_limit"]:
                     break  # the next one leaves more: no need to look at it
             if best is None:
                 break
-            # the simpler of two that explain alike: an effect nested in another (viscous
-            # friction in LuGre's sigma_2) is chosen when it leaves about as much
-            for other in ordered:
-                n_other = cand_by_name[other["effect"]].n_new
-                if other is best or n_other >= cand_by_name[best["effect"]].n_new:
-                    continue
-                st = _step(other, current_bins, current_err, all_blocks, counts, rng, opt,
-                           first=current is None)
-                if st["significant"] and st["part_score"] <= 1.1 * best_step[
-                        "part_score"] + 0.02:
-                    st["note"] = (f"chosen over {best['effect']} (part score "
-                                  f"{best_step['part_score']:.3g}): as good with fewer "
-                                  "parameters")
-                    steps.append(st)
-                    log(f"selection: {other['effect']} as good with fewer parameters -> kept")
-                    best, best_step = other, st
             current, current_res = cand_by_name[best["effect"]], best
             current_bins, current_err = best["bins"], best["error_after"]
             if current_err <= 2.0 * opt.explained:  # what is left is about the noise: an
