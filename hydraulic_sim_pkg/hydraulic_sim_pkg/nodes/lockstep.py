@@ -487,6 +487,20 @@ class LockstepNode(ReportingNode):
                                  f"at step {k + 1} of {self.n_steps}")
             self.ws.wait_one(self.rec_sub, POLL_S)
 
+    def _wait_inputs_discovered(self) -> None:
+        """Before this node says it is ready: a publisher is seen on every topic it reads.
+        The master's barrier sees each node's ready publisher, not the pairs between the
+        nodes; on a busy machine the discovery between two of them (a cylinder and its
+        transducer) took over 5 s, both waited for each other's first step and the step
+        timeout ended the run."""
+        inputs = [*self.r_topic, *(topics.samples_topic(c, sig) for c, sig in self.s_sources)]
+
+        def missing() -> list[str]:
+            return [t for t in inputs if self.count_publishers(t) == 0]
+
+        wait_until(lambda: not missing(), self.start_timeout,
+                   f"a publisher on {', '.join(missing()) or 'its inputs'}", self.me)
+
     # -- start -------------------------------------------------------------------------------
     def _barrier(self) -> float:
         """The clock master waits until every lockstep component publishes; returns t0."""
@@ -592,6 +606,7 @@ class LockstepNode(ReportingNode):
         t0 = 0.0
         if self.recorder:
             self._wait_recorder_matched()
+        self._wait_inputs_discovered()
         self.ready_pub = self.create_publisher(Float64, topics.LOCKSTEP_READY, qos.EXCHANGE)
         if self.is_clock_master:
             t0 = self._barrier()
