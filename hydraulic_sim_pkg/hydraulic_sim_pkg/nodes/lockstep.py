@@ -493,13 +493,23 @@ class LockstepNode(ReportingNode):
         nodes; on a busy machine the discovery between two of them (a cylinder and its
         transducer) took over 5 s, both waited for each other's first step and the step
         timeout ended the run."""
-        inputs = [*self.r_topic, *(topics.samples_topic(c, sig) for c, sig in self.s_sources)]
+        # (a pure sink's progress is left out: a real sensor driver in its place may start
+        # after the graph)
+        inputs = [t for t, sink in zip(self.r_topic, self.r_sink, strict=True) if not sink]
+        inputs += [topics.samples_topic(c, sig) for c, sig in self.s_sources]
 
         def missing() -> list[str]:
             return [t for t in inputs if self.count_publishers(t) == 0]
 
-        wait_until(lambda: not missing(), self.start_timeout,
-                   f"a publisher on {', '.join(missing()) or 'its inputs'}", self.me)
+        deadline = time.monotonic() + self.start_timeout
+        while missing():
+            if Stop.requested:
+                raise Interrupted
+            if time.monotonic() > deadline:
+                raise GraphError(f"node {self.me}: timed out after {self.start_timeout:g} s "
+                                 f"waiting for a publisher on {', '.join(missing())} (its "
+                                 f"neighbours not started; at step 1 of {self.n_steps})")
+            time.sleep(0.05)
 
     # -- start -------------------------------------------------------------------------------
     def _barrier(self) -> float:
