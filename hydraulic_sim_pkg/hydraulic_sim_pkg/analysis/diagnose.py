@@ -1146,8 +1146,8 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
                 if step["significant"]:
                     best = res
                     break
-                if step["part_score_upper"] > step["part_score_limit"]:
-                    break  # the next one leaves more: no need to look at it
+                # (the next one is judged too: its point score is higher, but its bound can
+                # be lower; on MOC data a leak's was, behind a line_friction of wide bound)
             if best is None:
                 break
             current, current_res = cand_by_name[best["effect"]], best
