@@ -29,13 +29,13 @@ import tempfile
 import time
 from pathlib import Path
 
-from hydraulic_sim_pkg.errors import GraphError
 from hydraulic_sim_pkg.nodes.launcher import (
     Launcher,
     executable,
     overrun_report,
     recorder_topics,
     summaries,
+    wait_ready,
 )
 from hydraulic_sim_pkg.nodes.params import ProcessSpec, params_document, write_params
 from hydraulic_sim_pkg.sim.config import load_config
@@ -49,18 +49,6 @@ def processes(rig, software: tuple[str, ...] = ("emulated",)) -> list[ProcessSpe
     hw = [n for n in rig.components if n not in software]
     return [ProcessSpec("hil_software", "lockstep_node", sw),
             ProcessSpec("hil_hardware", "lockstep_node", hw)]
-
-
-def _wait_ready(child, timeout: float) -> None:
-    """Until the recorder says HYDRIG_READY (its subscriptions are up)."""
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if "HYDRIG_READY" in child.log.read_text(errors="replace"):
-            return
-        if child.proc.poll() is not None:
-            raise GraphError(f"{child.name} ended at start: {child.log.read_text()[-500:]}")
-        time.sleep(0.05)
-    raise GraphError(f"{child.name} not ready within {timeout:g} s (log {child.log})")
 
 
 def main() -> int:
@@ -96,7 +84,7 @@ def main() -> int:
                 executable("bag_recorder"), "--ros-args", "-p",
                 f"bag:={Path(a.record).resolve()}", "-p",
                 f"topics:={','.join(recorder_topics(procs, rig))}"])
-            _wait_ready(rec, 30.0)
+            wait_ready(rec, 30.0)
         for spec in procs:
             launcher.start(spec.name, "lockstep", [
                 executable(spec.executable), "--ros-args", "-r", f"__node:={spec.name}",

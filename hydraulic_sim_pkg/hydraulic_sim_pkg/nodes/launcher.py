@@ -269,7 +269,7 @@ def launch(a: argparse.Namespace) -> int:
             launcher.start(exe, "observer", [executable(exe), "--ros-args", *ns_args,
                                              *rest.split()])
         if a.record:
-            _wait_ready(launcher.children[0], 20.0)
+            wait_ready(launcher.children[0], 20.0)
         for spec in procs:
             launcher.start(spec.name, "lockstep", [
                 executable(spec.executable), "--ros-args", "-r", f"__node:={spec.name}",
@@ -312,7 +312,8 @@ def launch(a: argparse.Namespace) -> int:
     return 0 if ok else 1
 
 
-def _wait_ready(child: Child, timeout: float) -> None:
+def wait_ready(child: Child, timeout: float) -> None:
+    """Until ``child`` (the recorder) logs HYDRIG_READY: its subscriptions are up."""
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         if "HYDRIG_READY" in child.log.read_text(errors="replace"):
