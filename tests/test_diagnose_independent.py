@@ -43,6 +43,19 @@ def test_no_hidden_effect_claims_none_despite_the_mismatch(cfg):
     case = run_case(cfg, None, seed=11, options=opt, truth=TruthGenerator("lumped"))
     assert case.error_before > 5.0, "the two model forms differ: there is mismatch"
     assert not case.claims and case.selected == [], (case.verdict, case.summary)
+    # and says so: what is left is the model's form (line transients, numerical, or within
+    # 2 % of the signals' levels), not an effect missing from the library
+    assert case.verdict == "no effect found", case.summary
+
+
+def test_an_effect_the_library_lacks_is_not_taken_for_model_form(cfg):
+    # a position-dependent friction band (+1.5-2 kN over a part of the stroke) leaves, in the
+    # extension's low pressure, a residual of tens of per cent of the level: "not in library"
+    opt = DiagnoseOptions(candidates=("viscous_friction", "coulomb_friction", "line_friction",
+                                      "sensor_offset"))
+    case = run_case(cfg, "friction_band", seed=1, options=opt, truth=TruthGenerator("lumped"))
+    assert case.selected == [] and case.verdict == "not in library", (case.verdict,
+                                                                      case.summary)
 
 
 @pytest.mark.parametrize("analog", [False, True], ids=["logged command", "analogue command"])
@@ -51,10 +64,9 @@ def test_a_sensor_offset_is_selected_and_explained_with_the_mismatch_left(cfg, a
     case = run_case(cfg, "sensor_offset", seed=3, options=opt,
                     truth=TruthGenerator("lumped", analog_command=analog))
     assert case.selected == ["sensor_offset"], (case.verdict, case.summary)
-    # claimed: "explained" with the structural mismatch left, or "partly explained" when a
-    # window of the model's form lies outside the line transients (a few tens of noise
-    # floors of mismatch against a 0.3 bar offset); the mismatch biases the fit a little
-    assert case.claims, case.summary
+    # "explained", with a few tens of noise floors of structural mismatch left (line
+    # transients, and within 2 % of the levels); the mismatch biases the fit a little
+    assert case.verdict == "explained", case.summary
     hidden, fitted = case.fitted["sensor_offset"]["offset"]
     assert fitted == pytest.approx(hidden, rel=0.2)
 

@@ -57,12 +57,15 @@ Verdicts: the model is *adequate* when its error is within ``adequate`` noise fl
 failure window is open. Otherwise the selected effects *explain* the run when their error is
 within ``explained`` noise floors, or when every failure window that remains lies in the
 line transients (``event_window`` seconds after a valve switching or an end stop, where hose
-and valve dynamics differ most between any model and a rig) or is numerical: "explained,
-with N noise floors of structural mismatch left". Selected effects that leave failure
-windows of unknown kind elsewhere are *partly explained*. With nothing selected: *no effect
-found* when what remains lies in the line transients (model form, not a missing effect), else
-*not in library* (see the failure windows for its signature). ``mismatch`` attributes every
-baseline failure window: explained by the selected effects, or remaining, and of what kind.
+and valve dynamics differ most between any model and a rig), is numerical, or is within
+``form_tolerance`` (2 %) of the signal's level (:func:`form_ratio`; the structural-mismatch
+budget: two careful models of one rig differ by that much in steady levels and speeds):
+"explained, with N noise floors of structural mismatch left". Selected effects that leave
+failure windows of unknown kind elsewhere are *partly explained*. With nothing selected: *no
+effect found* when what remains is of those structural kinds (model form, not a missing
+effect), else *not in library* (see the failure windows for its signature). ``mismatch``
+attributes every baseline failure window: explained by the selected effects, or remaining,
+and of what kind.
 
 Parallel work: every stage hands all the simulations it can run at once to a process pool
 (all candidates' scan points together; a local scan's points; a Jacobian's columns), and the
@@ -87,6 +90,7 @@ from scipy.optimize import least_squares, minimize
 from ..errors import ConfigError, SimulationError
 from ..physics.effects import registry
 from ..sim.config import RigConfig
+from ..units import P_ATM
 from .compare import CompareOptions, Comparison, Target, compare, failure_windows, phases
 
 
@@ -110,6 +114,8 @@ class DiagnoseOptions:
     candidates: tuple[str, ...] | None = None  # restrict to these effects
     lhs: int = 9  # global stage of a multi-parameter candidate: this many points per parameter
     event_window: float = 0.4  # s after a valve switching or an end stop: line transients
+    form_tolerance: float = 0.02  # a window left within this share of the signal's level is
+    #                               model form, not a missing effect (attribute())
     max_part_score: float = 0.75  # an effect must leave at most this share of the typical
     #                               part's squared error (part_score), with confidence ...
     max_part_score_next: float = 0.5  # the same for the second and third effect
@@ -882,7 +888,8 @@ def _step(res: dict[str, Any], current_bins: np.ndarray, current_err: float,
 
 def event_mask(ev, labels: np.ndarray, window: float) -> np.ndarray:
     """Grid points within ``window`` seconds after a valve switching (a change of the
-    model's command) or an end stop (the rod arriving at either end): where the hoses'
+    model's command) or an end stop (the rod arriving at either end, in the model or in the
+    measurement): where the hoses'
     water hammer and the valve's transients live, and where a lumped or lossless line model
     differs most from a real rig (the structural mismatch that no effect should absorb)."""
     g = ev.target.grid
@@ -899,6 +906,12 @@ def event_mask(ev, labels: np.ndarray, window: float) -> np.ndarray:
         x = res.signals[f"{cyl}.x"]
         low = (x <= 1e-3).astype(int)
         times += [float(t[i + 1]) for i in np.flatnonzero(np.diff(low) > 0)]
+    for name in ev.target.names:  # the measured arrivals too: a rod that arrives earlier or
+        if ev.target.measured.signals[name].unit != "m":  # later than the model's rings
+            continue  # where the model's does not
+        x = np.nan_to_num(ev.target.observed[name], nan=np.nanmedian(ev.target.observed[name]))
+        for at_end in (x <= x.min() + 1e-3, x >= x.max() - 1e-3):
+            times += [float(g[i + 1]) for i in np.flatnonzero(np.diff(at_end.astype(int)) > 0)]
     out = np.zeros(g.shape, bool)
     for t0 in times:
         out |= (g >= t0) & (g < t0 + window)
@@ -1015,13 +1028,39 @@ def _values(entry: dict[str, Any]) -> dict[str, float]:
     return {**entry["params"], SHIFT: entry["command_shift_s"]}
 
 
+def form_ratio(target: Target, labels: np.ndarray, r: np.ndarray, sel: np.ndarray,
+               signal: str) -> float:
+    """RMS of the residual ``r`` over the window ``sel`` relative to the RMS *level* of the
+    measured signal there: a pressure's gauge level, or how far any other signal (the
+    position) has moved since its phase began (a speed a few per cent off accumulates as
+    a position error of that share of the travel)."""
+    y = target.observed[signal]
+    idx = np.flatnonzero(sel)
+    if not idx.size:
+        return math.inf
+    if target.measured.signals[signal].unit == "Pa":
+        level = y[idx] - P_ATM
+    else:
+        j = int(idx[0])
+        while j > 0 and labels[j - 1] == labels[idx[0]]:
+            j -= 1
+        level = y[idx] - y[j]
+    den = float(np.sqrt(np.nanmean(level * level)))
+    num = float(np.sqrt(np.mean(r * r)))
+    return num / den if den > 0.0 else math.inf
+
+
 def attribute(base: Comparison, ev, labels: np.ndarray, events: np.ndarray,
-              numerical: float | None, explained_by: str | None) -> list[dict[str, Any]]:
+              numerical: float | None, explained_by: str | None,
+              form_tolerance: float = 0.02) -> list[dict[str, Any]]:
     """Each baseline failure window: what the final model ``ev`` leaves of it (RMS over its
     span, in noise floors); explained when that is below the failure threshold, else
     remaining, and then of what kind: line dynamics after a valve switching or at an end
     stop (most of it lies in a line transient), numerical (the model's own discretisation
-    error is as large), or unknown."""
+    error is as large), model form (what is left is within ``form_tolerance`` of the
+    signal's level, :func:`form_ratio`: two careful, independent models of one rig with the
+    same parameters differ by that much, in hose losses, integrator and friction
+    regularisation, and no missing effect is claimed on it), or unknown."""
     target = base.evaluation.target
     g = target.grid
     threshold = target.options.threshold
@@ -1035,16 +1074,28 @@ def attribute(base: Comparison, ev, labels: np.ndarray, events: np.ndarray,
         if left <= threshold:
             item["status"] = f"explained by {explained_by}" if explained_by else "gone"
         else:
-            share = float(np.mean(events[sel])) if sel.any() else 0.0
-            if share >= 0.5:
+            # what lies in the line transients is judged by its share of the window's
+            # squared residual (a long window can end in an end stop's spike); the rest of
+            # the window by what it leaves outside them
+            ev_in = events[sel]
+            share = float(np.sum(r[ev_in] ** 2) / np.sum(r * r)) if np.any(r) else 0.0
+            rest = sel & ~events
+            r_rest = ev.residual[w["signal"]][rest]
+            left_rest = (float(np.sqrt(np.mean(r_rest ** 2)) / target.noise[w["signal"]])
+                         if r_rest.size else 0.0)
+            ratio = form_ratio(target, labels, r_rest, rest, w["signal"])
+            if share >= 0.5 or left_rest <= threshold:
                 kind = ("line dynamics at an end stop" if w["phase"] in ("end of stroke",
                                                                           "impact")
                         else "line dynamics after a valve switching")
-            elif numerical is not None and numerical >= 0.5 * left:
+            elif numerical is not None and numerical >= 0.5 * left_rest:
                 kind = "numerical (the model's step)"
+            elif ratio <= form_tolerance:
+                kind = f"model form ({100.0 * ratio:.2g} % of the level)"
             else:
                 kind = "unknown"
-            item.update(status="remaining", kind=kind)
+            item.update(status="remaining", kind=kind,
+                        share_of_level=round(ratio, 5) if math.isfinite(ratio) else None)
         out.append(item)
     return out
 
@@ -1196,7 +1247,7 @@ def _verdict(base: Comparison, opt: DiagnoseOptions, ranking: list[dict[str, Any
     ev0 = base.evaluation
     labels = base.labels
     if chosen is None or final_ev is None:
-        attr = attribute(base, ev0, labels, events, numerical, None)
+        attr = attribute(base, ev0, labels, events, numerical, None, opt.form_tolerance)
         unknown = [w for w in attr if w.get("kind") == "unknown"]
         mismatch = {"error": base.metrics["error"],
                     "error_in_line_transients": round(ev0.error(events), 3),
@@ -1211,14 +1262,17 @@ def _verdict(base: Comparison, opt: DiagnoseOptions, ranking: list[dict[str, Any
             return "not in library", summary, [], mismatch
         return ("no effect found",
                 f"no candidate removes a significant share of the error; what remains "
-                f"({base.metrics['error']:.3g} noise floors) lies in the line transients after "
-                "valve switchings and end stops (the model's form: hoses, line losses) or is "
-                "numerical: no missing effect is claimed", [], mismatch)
+                f"({base.metrics['error']:.3g} noise floors of structural mismatch) lies in "
+                "the line transients after valve switchings and end stops, is numerical, or "
+                f"is within {100 * opt.form_tolerance:.2g} % of the signals' levels (the "
+                "model's form: hoses, line losses, integrator): no missing effect is claimed",
+                [], mismatch)
     names = chosen["effect"].split("+")
     params = parts(chosen["effect"], _values(chosen))
     selected = [{"effect": n, "params": {k: v for k, v in params[n].items() if k != SHIFT},
                  "explanation": registry.get(n).explanation} for n in names]
-    attr = attribute(base, final_ev, phases(final_ev), events, numerical, " + ".join(names))
+    attr = attribute(base, final_ev, phases(final_ev), events, numerical, " + ".join(names),
+                     opt.form_tolerance)
     err_all = round(final_ev.error(), 3)
     mismatch = {"error": err_all, "error_in_line_transients": round(final_ev.error(events), 3),
                 "error_elsewhere": round(final_ev.error(~events), 3), "windows": attr}
@@ -1234,7 +1288,8 @@ def _verdict(base: Comparison, opt: DiagnoseOptions, ranking: list[dict[str, Any
         return ("explained", f"missing: {what} ({expl}); the held-out error falls from "
                 f"{e_before_held:.3g} to {chosen['error_after']:.3g} noise floors, with "
                 f"{err_all:.3g} noise floors of structural mismatch left (in the line "
-                "transients after valve switchings and end stops, or numerical)",
+                "transients after valve switchings and end stops, numerical, or within "
+                f"{100 * opt.form_tolerance:.2g} % of the signals' levels)",
                 selected, mismatch)
     return ("partly explained", f"{what} ({expl}) removes a significant share of the "
             f"error (held-out {e_before_held:.3g} -> {chosen['error_after']:.3g} noise "
