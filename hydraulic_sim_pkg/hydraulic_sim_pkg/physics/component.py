@@ -83,6 +83,7 @@ class Port:
     f: float = 0.0  # flow into the component at the end of the step [m^3/s] or [m/s]
     connected: bool = False
     void: float = 0.0  # vapour cavity at this line end [m^3]
+    line_volume: float = 0.0  # oil in the hose attached here [m^3] (set by ``Line.attach``)
 
     def floor(self, p_min: float, h: float) -> None:
         """Cavitation at this line end (:func:`port_floor`, the one implementation)."""

@@ -51,7 +51,9 @@ T_TC_VR = 26  # tanh regularisation velocity [m/s]
 T_TC_AMAX = 27  # largest stage area [m^2]
 T_P_AMB = 28  # ambient pressure [Pa]
 T_STROKE = 29  # stroke [m]
-N_TERMS = 30
+T_AIR_VHA = 30  # oil volume of the hose(s) at port A whose air is lumped into chamber A [m^3]
+T_AIR_VHB = 31  # the same at port B [m^3]
+N_TERMS = 32
 
 # -- cylinder state vector ----------------------------------------------------------------
 (S_X, S_V, S_PA, S_PB, S_Z, S_DZ, S_PUSHED, S_VOIDA, S_VINA, S_VINB, S_EHYD, S_EFRIC,
@@ -123,15 +125,43 @@ def static_limit(tm: np.ndarray, pa: float, pb: float) -> float:
                                                        + max(pb - p_amb, 0.0))
 
 
-def bulk_modulus(tm: np.ndarray, p: float, be: float) -> float:
-    """Effective bulk modulus with entrained air (Merritt eq. 2-27, isothermal air)."""
+def air_compressibility(tm: np.ndarray, p: float) -> float:
+    """The free air's share ``x(p)/p`` of ``1/Be_eff`` [1/Pa] (Merritt eq. 2-27, isothermal
+    air): ``x(p) = x0 (p0/p) / (1 - x0 + x0 p0/p)``, the air's volume fraction at ``p``."""
     x0 = tm[T_AIR_X0]
     if x0 <= 0.0:
-        return be
+        return 0.0
     p = max(p, 1.0e3)
     ratio = x0 * tm[T_AIR_P0] / p
-    x = ratio / (1.0 - x0 + ratio)
-    return 1.0 / (1.0 / be + x / p)
+    return ratio / (1.0 - x0 + ratio) / p
+
+
+def bulk_modulus(tm: np.ndarray, p: float, be: float) -> float:
+    """Effective bulk modulus with entrained air (Merritt eq. 2-27, isothermal air)."""
+    if tm[T_AIR_X0] <= 0.0:
+        return be
+    return 1.0 / (1.0 / be + air_compressibility(tm, p))
+
+
+def chamber_modulus(tm: np.ndarray, p: float, be: float, vol: float, hose_vol: float) -> float:
+    """Bulk modulus of a chamber of volume ``vol`` whose capacitance also takes the free air
+    of ``hose_vol`` of oil in the hoses at its port (``entrained_air``).
+
+    The capacitance of oil with air, ``C = V / Be_eff`` with ``1/Be_eff = 1/Be + x(p)/p``
+    (Merritt eq. 2-27), summed over the chamber and its hose; the hose's oil part
+    ``V_h / Be`` stays in the TLM line (its wave speed), its air part ``V_h x(p)/p`` is
+    lumped here, at the hose's cylinder end::
+
+        C = V / Be + (V + V_h) x(p)/p,    Be_chamber = V / C
+
+    Lumping is good while the hose's pressure follows the chamber's (the valve's
+    restriction at the hose's far end, the line's transit time short beside the
+    pressure build-up), and air compliance, where it matters (low pressure), dominates the
+    oil's by orders of magnitude. ``hose_vol = 0``: :func:`bulk_modulus`.
+    """
+    if hose_vol <= 0.0:
+        return bulk_modulus(tm, p, be)
+    return 1.0 / (1.0 / be + air_compressibility(tm, p) * (1.0 + hose_vol / vol))
 
 
 def lugre_z(tm: np.ndarray, z: float, v: float, dt: float) -> float:
@@ -246,8 +276,8 @@ def cylinder_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, tc_area: np
             lb = -k_i * (pa - pb) + k_b * max(pb - p_amb, 0.0) + xlb
             vol_a = g[G_V0A] + aa * x
             vol_b = g[G_V0B] + ab * (stroke - x)
-            be_a = bulk_modulus(tm, pa, be0) if air else be0
-            be_b = bulk_modulus(tm, pb, be0) if air else be0
+            be_a = chamber_modulus(tm, pa, be0, vol_a, tm[T_AIR_VHA]) if air else be0
+            be_b = chamber_modulus(tm, pb, be0, vol_b, tm[T_AIR_VHB]) if air else be0
             ka = dt * be_a / vol_a
             kb = dt * be_b / vol_b
             if a_open:
@@ -287,7 +317,9 @@ if JIT:
     coupling_area = jit(coupling_area)
     effect_force = jit(effect_force)
     static_limit = jit(static_limit)
+    air_compressibility = jit(air_compressibility)
     bulk_modulus = jit(bulk_modulus)
+    chamber_modulus = jit(chamber_modulus)
     lugre_z = jit(lugre_z)
     cavitate = jit(cavitate)
     cylinder_substeps = jit(cylinder_substeps)

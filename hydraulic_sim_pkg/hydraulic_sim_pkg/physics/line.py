@@ -174,6 +174,7 @@ class Line:
     resistance: float = 0.0  # steady resistance R [Pa s/m^3]
     exchange_step: float = 0.0
     notes: list[str] = field(default_factory=list)
+    volume: float = 0.0  # oil the hose holds, A_line * L [m^3] (0: a rod link)
 
     def __post_init__(self) -> None:
         if not (self.zc > 0.0 and math.isfinite(self.zc)):
@@ -200,6 +201,7 @@ class Line:
             port.e = initial_effort
             port.f = 0.0
             port.connected = True
+            port.line_volume = self.volume
 
     def half_params(self) -> np.ndarray:
         """The parameters of one direction, as a one-row table (both directions alike)."""
@@ -336,7 +338,8 @@ def hose(name: str, length: float, bore: float, density: float, bulk_modulus: fl
     h = exchange_step
     if viscosity is None:
         n, frac, notes = _split_delay(name, t_phys, h, fractional)
-        return Line(name, zc, n, t_phys, frac, zc, exchange_step=h, notes=notes)
+        return Line(name, zc, n, t_phys, frac, zc, exchange_step=h, notes=notes,
+                    volume=area * length)
     r_lam = 128.0 * density * viscosity * length / (math.pi * bore ** 4)
     r = resistance_factor * r_lam
     if r / 2.0 >= 0.5 * zc:
@@ -351,7 +354,8 @@ def hose(name: str, length: float, bore: float, density: float, bulk_modulus: fl
     if abs(volume - 1.0) > 1e-3:
         notes = [*notes, f"holds {volume:.4g} times the hose's oil at low frequency (the "
                  "friction filter's delay)"]
-    return Line(name, zc + r / 2.0, n, t_phys, frac, zc - r / 2.0, filt, r, h, notes)
+    return Line(name, zc + r / 2.0, n, t_phys, frac, zc - r / 2.0, filt, r, h, notes,
+                volume=area * length)
 
 
 def rod_link(name: str, length: float, diameter: float, exchange_step: float,

@@ -18,7 +18,8 @@ and, at a steady flow, the speed by ``q/A_k+1 - q/A_k``: the signature in a meas
 The moving mass is lumped (stage masses are small beside the load; say so if yours are not).
 :class:`StagePack` holds the ordering logic. Friction, leakage, entrained air and end
 cushions act through the same terms as on the double-acting cylinder (``physics.kernels``:
-LuGre with its bristle state z, the bulk modulus ``Be(p)`` of ``entrained_air``); leakage here
+LuGre with its bristle state z, the bulk modulus ``Be(p)`` of ``entrained_air``, with the
+air of the hose at port A lumped into the chamber); leakage here
 leaves the single chamber. An effect that sets a term this cylinder has no use for (a
 ``telescopic_coupling``, leakage from a chamber B) is refused with an error naming both.
 """
@@ -162,11 +163,11 @@ class TelescopicParams(ParamSet):
 
 
 # the kernel terms this cylinder reads (physics.kernels.effect_force, static_limit, lugre_z,
-# bulk_modulus and its own leakage); an effect that sets any other term is refused
+# chamber_modulus and its own leakage); an effect that sets any other term is refused
 _TERMS_READ = frozenset((
     K.T_FC, K.T_FS, K.T_STR_DF, K.T_STR_VS, K.T_B, K.T_SEAL_F0, K.T_SEAL_KP, K.T_LEAK_I,
     K.T_LEAK_A, K.T_AIR_X0, K.T_AIR_P0, K.T_CUSH_L, K.T_CUSH_B, K.T_LG_ON, K.T_LG_FC, K.T_LG_FS,
-    K.T_LG_VS, K.T_LG_S0, K.T_LG_S1, K.T_LG_S2, K.T_P_AMB, K.T_STROKE))
+    K.T_LG_VS, K.T_LG_S0, K.T_LG_S1, K.T_LG_S2, K.T_P_AMB, K.T_STROKE, K.T_AIR_VHA))
 _TERM_NAMES = {v: k for k, v in vars(K).items() if k.startswith("T_") and isinstance(v, int)}
 
 
@@ -224,7 +225,7 @@ def telescopic_step(pt: np.ndarray, ia: int, ir: int, prm: np.ndarray, st: np.nd
             bz = bz_new
         leak = (tm[K.T_LEAK_I] + tm[K.T_LEAK_A]) * max(pa - p_amb, 0.0)
         vol = prm[TELE.dead_volume] + _volume(xs, areas)
-        k = dt * (K.bulk_modulus(tm, pa, be) if air else be) / vol
+        k = dt * (K.chamber_modulus(tm, pa, be, vol, tm[K.T_AIR_VHA]) if air else be) / vol
         if connected:
             pa_new = (pa + k * (c / z - moved * area / dt - leak)) / (1.0 + k / z)
             q = (c - pa_new) / z

@@ -2,7 +2,21 @@
 
 ``1/Be_eff = 1/Be_oil + x(p)/p``, ``x(p) = x0 (p0/p) / (1 - x0 + x0 p0/p)``: air fraction
 ``x0`` at ``p0`` compressed isothermally (``physics.kernels.bulk_modulus``); acts on the
-cylinder chambers.
+cylinder chambers and on the oil of the hoses attached to them.
+
+The air is in all the oil, the hoses' too. On a double-acting or telescopic cylinder the
+air of the hose at each port (its oil volume ``V_h = A_line L``) is lumped into that
+chamber's capacitance (``physics.kernels.chamber_modulus``)::
+
+    C_a = V_a / Be_oil + (V_a + V_h,a) x(p_a)/p_a
+
+while the TLM hose keeps the oil's wave speed. Where the air matters (low pressure) its
+compliance is orders of magnitude above the oil's (x0 = 0.036 at 1 bar: x/p = 3.6e-7 1/Pa
+against 1/Be = 1.1e-9 1/Pa), so the hose behaves as a volume at the chamber's pressure and
+lumping it at the cylinder end is a good approximation (the valve's restriction sits at the
+hose's far end). The whole hose volume goes to the cylinder end: a hose between two
+chambers would count it twice (no such rig uses this effect). The ram cylinder keeps its
+chamber-only air (its own ``air_fraction``).
 """
 
 from __future__ import annotations
@@ -33,6 +47,10 @@ class EntrainedAir(Effect):
     def kernel_terms(self, t, component) -> bool:
         t[K.T_AIR_X0] = self.params.air_fraction
         t[K.T_AIR_P0] = self.params.reference_pressure
+        if getattr(component, "kind", "") in ("cylinder", "telescopic"):
+            ports = component.ports
+            t[K.T_AIR_VHA] = ports["A"].line_volume if "A" in ports else 0.0
+            t[K.T_AIR_VHB] = ports["B"].line_volume if "B" in ports else 0.0
         return True
 
 
