@@ -19,6 +19,7 @@ import numpy as np
 
 from .jit import JIT
 from .jit import kernel as jit  # the other physics modules' compiled functions use it too
+from .orifice import orifice_flow
 
 # -- terms vector -------------------------------------------------------------------------
 T_FC = 0  # Coulomb sliding force [N] (sum)
@@ -53,12 +54,15 @@ T_P_AMB = 28  # ambient pressure [Pa]
 T_STROKE = 29  # stroke [m]
 T_AIR_VHA = 30  # oil volume of the hose(s) at port A whose air is lumped into chamber A [m^3]
 T_AIR_VHB = 31  # the same at port B [m^3]
-N_TERMS = 32
+T_TC_V0 = 32  # telescopic chamber's dead volume (all stages in) [m^3]
+T_TC_COMP = 33  # telescopic chamber compressible (1.0): its pressure is a state (S_PT)
+T_TC_DPT = 34  # laminar/turbulent transition of its return restriction [Pa]
+N_TERMS = 35
 
 # -- cylinder state vector ----------------------------------------------------------------
 (S_X, S_V, S_PA, S_PB, S_Z, S_DZ, S_PUSHED, S_VOIDA, S_VINA, S_VINB, S_EHYD, S_EFRIC,
- S_VOIDB) = range(13)
-N_STATE = 13
+ S_VOIDB, S_PT) = range(14)  # S_PT: telescopic chamber pressure (gauge) [Pa]
+N_STATE = 14
 
 # -- geometry vector ----------------------------------------------------------------------
 G_AA, G_AB, G_S, G_V0A, G_V0B, G_M, G_FCONST, G_VSTICK, G_PVAP, G_BE = range(10)
@@ -111,11 +115,43 @@ def effect_force(tm: np.ndarray, tc_area: np.ndarray, tc_end: np.ndarray, x: flo
         if travel >= pushed - 1e-9:
             area = coupling_area(tc_area, tc_end, pushed)
             if area > 0.0:
-                q = area * v / tm[T_TC_KR]
-                p_t = tm[T_TC_PB] + q * q
                 f_seal = tm[T_TC_SEAL] * area / tm[T_TC_AMAX]
-                f -= (area * p_t + f_seal) * math.tanh(v / tm[T_TC_VR])
+                if tm[T_TC_COMP] > 0.0:  # the chamber's pressure force: cylinder_substeps
+                    f -= f_seal * math.tanh(v / tm[T_TC_VR])
+                else:
+                    q = area * v / tm[T_TC_KR]
+                    p_t = tm[T_TC_PB] + q * q
+                    f -= (area * p_t + f_seal) * math.tanh(v / tm[T_TC_VR])
     return f
+
+
+def coupling_volume(tm: np.ndarray, tc_area: np.ndarray, tc_end: np.ndarray,
+                    pushed: float) -> float:
+    """Oil in the telescopic chamber after ``pushed`` m [m^3]: its dead volume and the
+    stages not yet pushed in (``tc_area`` ascending, ``tc_end`` the travel at each end)."""
+    vol = tm[T_TC_V0]
+    start = 0.0
+    for i in range(tc_area.size):
+        if tc_area[i] > 0.0 and tc_end[i] > pushed:
+            vol += tc_area[i] * (tc_end[i] - max(pushed, start))
+        start = tc_end[i]
+    return vol
+
+
+def coupling_pressure(tm: np.ndarray, p_t: float, q_in: float, c_t: float,
+                      dt: float) -> float:
+    """The telescopic chamber's pressure (gauge) after ``dt``: backward Euler of
+    ``C_t dp_t/dt = q_in - Q_r(p_t - p_back)`` (``effects.telescopic_coupling``).
+
+    With ``Z = dt / C_t`` the implicit step is ``p' = c1 - Z Q_r``, ``c1 = p_t + Z q_in``: a
+    pressure behind an impedance, so the orifice law's closed form between line ends
+    (``orifice.orifice_flow``) solves it exactly, stable for any ``C_t`` (``C_t -> 0``: the
+    algebraic ``Q_r = q_in``).
+    """
+    z = dt / c_t
+    c1 = p_t + z * q_in
+    q = orifice_flow(tm[T_TC_KR], c1 - tm[T_TC_PB], z, tm[T_TC_DPT])
+    return c1 - z * q
 
 
 def static_limit(tm: np.ndarray, pa: float, pb: float) -> float:
@@ -222,6 +258,8 @@ def cylinder_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, tc_area: np
     k_i, k_a, k_b, p_amb = tm[T_LEAK_I], tm[T_LEAK_A], tm[T_LEAK_B], tm[T_P_AMB]
     air = tm[T_AIR_X0] > 0.0
     void_a, void_b = st[S_VOIDA], st[S_VOIDB]
+    chamber_t = coupled and tm[T_TC_COMP] > 0.0  # the telescopic chamber's pressure state
+    p_t = st[S_PT]
     va_in, vb_in, e_hyd, e_fric = 0.0, 0.0, 0.0, 0.0
     qa = 0.0
     qb = 0.0
@@ -251,7 +289,32 @@ def cylinder_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, tc_area: np
                     b_eff = -(f_probe - f_eff) / (dv if v > 0.0 else -dv)
                     if b_eff < 0.0:
                         b_eff = 0.0
-                v = (v + dt / m * (f_drive + f_eff + b_eff * v)) / (1.0 + dt * (rod_z + b_eff) / m)
+                v_free = (v + dt / m * (f_drive + f_eff + b_eff * v)) / \
+                    (1.0 + dt * (rod_z + b_eff) / m)
+                if chamber_t and v >= 0.0 and x - tm[T_TC_X0] >= pushed - 1e-9:
+                    # in contact: the chamber's force -A_k p_t', p_t' implicit (the orifice
+                    # linearised, G = dQ_r/dp), so the piston sees the impedance z_t
+                    area_t = coupling_area(tc_area, tc_end, pushed)
+                    if area_t > 0.0:
+                        c_t = coupling_volume(tm, tc_area, tc_end, pushed) / \
+                            (bulk_modulus(tm, p_t + p_amb, be0) if air else be0)
+                        u = p_t - tm[T_TC_PB]
+                        q_r = orifice_flow(tm[T_TC_KR], u, 0.0, tm[T_TC_DPT])
+                        gain = tm[T_TC_KR] / (math.sqrt(tm[T_TC_DPT]) if abs(u) < tm[T_TC_DPT]
+                                              else 2.0 * math.sqrt(abs(u)))
+                        w = dt / (c_t + dt * gain)
+                        z_t = area_t * area_t * w
+                        f_t0 = -area_t * (p_t - w * q_r)
+                        v = (v + dt / m * (f_drive + f_eff + f_t0 + b_eff * v)) / \
+                            (1.0 + dt * (rod_z + b_eff + z_t) / m)
+                        if v < 0.0:  # the rod only pushes: it leaves (v_free < 0) or
+                            v = min(v_free, 0.0)  # is held by the chamber this sub-step
+                        else:
+                            e_fric -= (f_t0 - z_t * v) * v * dt
+                    else:
+                        v = v_free
+                else:
+                    v = v_free
                 if has_static and v * v_old < 0.0:
                     v = 0.0
             e_fric -= f_eff * v * dt
@@ -270,6 +333,13 @@ def cylinder_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, tc_area: np
                 z = z_new
             if coupled:
                 travel = x - tm[T_TC_X0]
+                q_t = 0.0
+                if chamber_t and travel > pushed:
+                    q_t = coupling_area(tc_area, tc_end, pushed) * (travel - pushed) / dt
+                if chamber_t:  # the chamber over the step: displaced oil in, orifice out
+                    c_t = coupling_volume(tm, tc_area, tc_end, pushed) / \
+                        (bulk_modulus(tm, p_t + p_amb, be0) if air else be0)
+                    p_t = coupling_pressure(tm, p_t, q_t, c_t, dt)
                 if travel > pushed:
                     pushed = travel
             la = k_i * (pa - pb) + k_a * max(pa - p_amb, 0.0) + xla
@@ -305,6 +375,7 @@ def cylinder_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, tc_area: np
     st[S_Z], st[S_DZ], st[S_PUSHED] = z, dz, pushed
     st[S_VOIDA] = void_a
     st[S_VOIDB] = void_b
+    st[S_PT] = p_t
     st[S_VINA] += va_in
     st[S_VINB] += vb_in
     st[S_EHYD] += e_hyd
@@ -321,5 +392,7 @@ if JIT:
     bulk_modulus = jit(bulk_modulus)
     chamber_modulus = jit(chamber_modulus)
     lugre_z = jit(lugre_z)
+    coupling_volume = jit(coupling_volume)
+    coupling_pressure = jit(coupling_pressure)
     cavitate = jit(cavitate)
     cylinder_substeps = jit(cylinder_substeps)

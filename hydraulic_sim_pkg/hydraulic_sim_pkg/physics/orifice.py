@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 
-from . import kernels as K
+from .jit import JIT, kernel
 
 
 def orifice_flow(k: float, dc: float, zs: float, dp_t: float) -> float:
@@ -42,6 +42,6 @@ def orifice_flow(k: float, dc: float, zs: float, dp_t: float) -> float:
     return q if dc > 0.0 else -q
 
 
-if K.JIT:  # compiled: the valve's Python step and the compiled network loop call the same
-    orifice_flow = K.jit(orifice_flow)
+if JIT:  # compiled: the valve's Python step and the compiled network loop call the same
+    orifice_flow = kernel(orifice_flow)
 

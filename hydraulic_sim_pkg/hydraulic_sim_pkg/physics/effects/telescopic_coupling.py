@@ -4,16 +4,30 @@ In the reference rig, the main cylinder's rod pushes a telescopic cylinder in as
 (seed 000, section 4: "as the main hydraulic cylinder extends, the telescopic cylinder
 contracts"). Its stages give way smallest first (``physics.telescopic.StagePack``); the oil
 they displace leaves through the telescopic cylinder's port and hose, a restriction with
-conductance K_r, to tank. On the main rod, from the contact position on:
+conductance K_r, to tank. On the main rod, from the contact position on, each stage change
+(A_k stepping up) raises the force, and the main cylinder's pressure, by a step. When the
+largest stage needs more than the relief setting allows, the pump's flow splits over the
+relief valve and the extension slows: the 11 s model against 13 s measured, and the
+pressure rise at 9.3 s, of seed 000.
 
-    Q_t = A_k * v                                        flow out of the telescopic cylinder
-    p_t = p_back + (Q_t / K_r)^2                         its pressure (turbulent restriction)
-    F   = -(A_k * p_t + F_seal,k) * tanh(v / v_r)        for v > 0 (pushing), else 0
+The telescopic chamber holds oil (with air, when ``entrained_air`` is on): its pressure p_t
+(gauge) is a state (Merritt eq. 2-7 for a chamber, eq. 2-27 for Be_eff), filled by the
+displaced oil and drained through the restriction (``compressible: true``, the default):
 
-so each stage change (A_k stepping up) raises the force, and the main cylinder's pressure,
-by a step. When the largest stage needs more than the relief setting allows, the pump's flow
-splits over the relief valve and the extension slows: the 11 s model against 13 s measured,
-and the pressure rise at 9.3 s, of seed 000.
+    V_t = V_t0 + sum_i A_i (e_i - max(pushed, e_i-1))    dead volume + stages not yet in
+    dp_t/dt = Be_eff(p_t) / V_t * (A_k v - Q_r),          -dV_t/dt = A_k v while pushed
+    Q_r = K_r sign(u) sqrt(|u|), u = p_t - p_back         (laminar below dp_t: K_r u / sqrt(dp_t))
+    F   = -A_k p_t - F_seal,k tanh(v / v_r)               in contact (the rod pushing), else 0
+
+integrated by backward Euler at the cylinder's sub-step (``kernels.coupling_pressure``, exact
+for the orifice law, stable for any V_t), with the force implicit in the piston's velocity
+(the orifice linearised). The rod only pushes: if the chamber would drive it back, it leaves
+the telescopic (whose stages stay in). Closed chamber through the restriction, no push: the
+analytic relaxation ``sqrt(u(t)) = sqrt(u0) - K_r Be t / (2 V_t)``; at a steady push,
+``p_t -> p_back + (A_k v / K_r)^2``. ``compressible: false`` is the limit ``Be/V_t -> inf``,
+the former algebraic law:
+
+    p_t = p_back + (A_k v / K_r)^2,   F = -(A_k p_t + F_seal,k) tanh(v / v_r)   for v > 0
 """
 
 from __future__ import annotations
@@ -23,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import kernels as K
-from ..params import ParamSet, nonneg, positive
+from ..params import ParamSet, nonneg, param, positive
 from .base import Effect
 
 
@@ -38,6 +52,12 @@ class CouplingParams(ParamSet):
     seal_force: float = nonneg(200.0, "N", "seal friction of a stage, per m^2 scaled: "
                                "F_seal,k = seal_force * A_k / A_max")
     regularisation_velocity: float = positive(1e-3, "m/s", "v_r of the tanh")
+    dead_volume: float = positive(2.0e-4, "m^3", "oil in the telescopic chamber with every "
+                                  "stage in: its base, port and return hose (V_t0)")
+    compressible: bool = param(True, "1", "the chamber's pressure is a state (false: the "
+                               "algebraic limit of an incompressible chamber)")
+    transition_pressure: float = positive(2.0e3, "Pa", "laminar/turbulent transition dp_t of "
+                                          "the return restriction")
 
 
 class TelescopicCoupling(Effect):
@@ -57,6 +77,11 @@ class TelescopicCoupling(Effect):
                                                    p.back_pressure)
         t[K.T_TC_SEAL], t[K.T_TC_VR] = p.seal_force, p.regularisation_velocity
         t[K.T_TC_AMAX] = max(p.stage_areas)
+        t[K.T_TC_V0], t[K.T_TC_DPT] = p.dead_volume, p.transition_pressure
+        t[K.T_TC_COMP] = 1.0 if p.compressible else 0.0
+        state = getattr(component, "_state", None)
+        if state is not None and state.size == K.N_STATE:
+            state[K.S_PT] = p.back_pressure  # at rest: the tank's back pressure
         # pushed in smallest first: areas ascending, with the travel at which each ends
         order = sorted(range(len(p.stage_areas)), key=lambda i: p.stage_areas[i])
         component.coupling_area = np.array([p.stage_areas[i] for i in order])
