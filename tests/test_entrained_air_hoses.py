@@ -1,4 +1,5 @@
-"""entrained_air in the hoses: the air of a hose's oil is lumped into the chamber it feeds.
+"""entrained_air in the hoses and the pump: the air of a hose's oil is lumped into the chamber
+it feeds, and the pump draws aerated oil.
 
 The check is physical: a cylinder fed through a 1.5 m hose with air in it must behave as one
 fed through a short hose whose missing oil volume sits in the chamber's dead volume instead
@@ -80,3 +81,21 @@ def test_air_in_a_long_hose_acts_as_the_same_volume_in_the_chamber(monkeypatch):
         # the lumped hose air matches the equal chamber volume to a few per cent of that
         # (what is left: the short and the long line's own waves)
         assert to_lumped < 0.1 * to_former, (key, to_lumped, to_former)
+
+
+def test_the_pump_delivers_its_swept_volume_of_aerated_oil_at_the_outlet_pressure():
+    # the displacement fills at the inlet (1 atm) with oil and air, and the air is
+    # compressed to the outlet pressure: the pump delivers s(p) of its swept volume
+    base = load_config(IDENT, ["duration=3.0"])
+    plain = run(base, engine="compiled")
+    aerated = run(base.with_effect("entrained_air", True, air_fraction=AIR), engine="compiled")
+    mid = (plain.t > 2.0) & (plain.t < 3.0)  # extending, the relief closed
+    s = K.free_air_volume(AIR, 1.01325e5, aerated.signals["pump.p"][mid])
+    assert np.all((s > 0.95) & (s < 0.99))
+    q0, q1 = plain.signals["pump.q"][mid], aerated.signals["pump.q"][mid]
+    np.testing.assert_allclose(q1 / q0, s, rtol=2e-3)
+    # and the rod extends slower by as much (less what the rising pressure stores)
+    i0, i1 = np.flatnonzero(mid)[[0, -1]]
+    run0, run1 = (r.signals["cylinder.x"][i1] - r.signals["cylinder.x"][i0]
+                  for r in (plain, aerated))
+    assert run1 / run0 == pytest.approx(float(np.mean(s)), abs=0.015)

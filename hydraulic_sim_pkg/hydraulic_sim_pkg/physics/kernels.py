@@ -161,15 +161,21 @@ def static_limit(tm: np.ndarray, pa: float, pb: float) -> float:
                                                        + max(pb - p_amb, 0.0))
 
 
+def free_air_volume(x0: float, p0: float, p: float) -> float:
+    """``s(p) = 1 - x0 + x0 p0/p``: the volume at ``p`` of what is a unit volume at ``p0``
+    with a fraction ``x0`` of free air (isothermal air; the oil's own compression is left
+    to its bulk modulus)."""
+    return 1.0 - x0 + x0 * p0 / p
+
+
 def air_compressibility(tm: np.ndarray, p: float) -> float:
     """The free air's share ``x(p)/p`` of ``1/Be_eff`` [1/Pa] (Merritt eq. 2-27, isothermal
-    air): ``x(p) = x0 (p0/p) / (1 - x0 + x0 p0/p)``, the air's volume fraction at ``p``."""
+    air): ``x(p) = (x0 p0/p) / s(p)``, the air's volume fraction at ``p``."""
     x0 = tm[T_AIR_X0]
     if x0 <= 0.0:
         return 0.0
     p = max(p, 1.0e3)
-    ratio = x0 * tm[T_AIR_P0] / p
-    return ratio / (1.0 - x0 + ratio) / p
+    return x0 * tm[T_AIR_P0] / p / free_air_volume(x0, tm[T_AIR_P0], p) / p
 
 
 def bulk_modulus(tm: np.ndarray, p: float, be: float) -> float:
@@ -388,6 +394,7 @@ if JIT:
     coupling_area = jit(coupling_area)
     effect_force = jit(effect_force)
     static_limit = jit(static_limit)
+    free_air_volume = jit(free_air_volume)
     air_compressibility = jit(air_compressibility)
     bulk_modulus = jit(bulk_modulus)
     chamber_modulus = jit(chamber_modulus)

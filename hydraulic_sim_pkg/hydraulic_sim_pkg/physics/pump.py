@@ -2,7 +2,7 @@
 
 Delivered flow (port ``P``, flow out of the pump is ``-f``):
 
-    Q_geo    = D * n_rev * eta_v                      D [m^3/rev], n_rev [rev/s]
+    Q_geo    = D * n_rev * eta_v * s(p) / s(p_in)     D [m^3/rev], n_rev [rev/s]
     Q_relief = G_r * max(p - p_crack, 0)              relief valve, pressure-flow gradient G_r
     Q_leak   = K_leak * (p - p_tank)                  leakage (``pump_volumetric_efficiency``)
     Q_out    = Q_geo - Q_relief - Q_leak
@@ -11,6 +11,13 @@ With the TLM boundary ``p = c - Zc*f`` and ``f = -Q_out`` this is piecewise line
 and is solved exactly each step (no iteration, stable for any gradient):
 
     p = (c + Zc*(Q_geo + G_r*p_crack*[open] + K_leak*p_tank)) / (1 + Zc*(G_r*[open] + K_leak))
+
+Free air in the oil (``entrained_air``, a fraction x0 at p0): the displacement fills at the
+inlet pressure p_in with oil and air, and the air is compressed to the outlet pressure p, so
+the pump delivers ``s(p) / s(p_in)`` of its swept volume, ``s(p) = 1 - x0 + x0 p0/p``
+(``kernels.free_air_volume``; isothermal air): at 200 bar about ``1 - x0``. The air goes with
+the oil to the chambers, where ``entrained_air`` makes it compliant; ``s(p)`` is taken at the
+outlet pressure of the step before (without air, 1).
 
 Option (seed 004, eq. for G_P): the displacement follows its command through a second-order
 lag with dead time, ``G_P(s) = exp(-Td s) / ((s/wn)^2 + 2 zeta s/wn + 1)``, wn = 24.85 rad/s,
@@ -26,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..units import P_ATM
+from . import kernels as K
 from .component import PORT, Component, port_floor
 from .jit import JIT, kernel
 from .layout import layout, pack, param_layout
@@ -80,7 +88,8 @@ if JIT:
     _ramp_mean = kernel(_ramp_mean)
 
 #: the kernel's rows: parameters (PumpParams, then what the rig and effects set), state, outputs
-PUMP = param_layout("PumpRow", PumpParams, ("leak_conductance", "vapour_pressure"))
+PUMP = param_layout("PumpRow", PumpParams, ("leak_conductance", "vapour_pressure",
+                                            "inlet_air", "air_reference_pressure"))
 PUMP_STATE = layout("PumpState", ("fraction", "energy_out"))
 PUMP_OUT = layout("PumpOut", ("p", "q", "q_relief", "fraction"))
 
@@ -93,6 +102,11 @@ def pump_step(pt: np.ndarray, i: int, prm: np.ndarray, st: np.ndarray, out: np.n
     ramp = _ramp_mean(t - prm[PUMP.start_time], h, prm[PUMP.ramp_time])
     q_geo = prm[PUMP.displacement] * st[PUMP_STATE.fraction] * prm[PUMP.speed] / (
         2.0 * math.pi) * ramp * prm[PUMP.volumetric_efficiency]
+    x0 = prm[PUMP.inlet_air]
+    if x0 > 0.0:  # aerated oil: the swept volume filled at p_in, delivered at p (last step's)
+        p0 = prm[PUMP.air_reference_pressure]
+        q_geo *= K.free_air_volume(x0, p0, max(pt[i, PORT.e], 1.0e3)) / \
+            K.free_air_volume(x0, p0, prm[PUMP.tank_pressure])
     zc, c = pt[i, PORT.zc], pt[i, PORT.c]
     k_leak = prm[PUMP.leak_conductance]
     p_tank = prm[PUMP.tank_pressure]
@@ -130,6 +144,7 @@ class FixedPump(Component):
         self.p = params
         self.port = self.add_port("P", "hydraulic", "pressure port")
         self.leak_conductance = 0.0  # set by pump_volumetric_efficiency
+        self.inlet_air = (0.0, P_ATM)  # free air (x0 at p0) in the oil drawn: entrained_air
         self._rate = 0.0
         self._delay: deque[float] = deque()
         self.state_row = pack(PUMP_STATE, fraction=0.0 if params.variable_displacement
@@ -147,7 +162,9 @@ class FixedPump(Component):
         for eff in self.effects:
             eff.configure_pump(self)
         self.param_row = pack(PUMP, self.p, leak_conductance=self.leak_conductance,
-                              vapour_pressure=self.vapour_pressure)
+                              vapour_pressure=self.vapour_pressure,
+                              inlet_air=self.inlet_air[0],
+                              air_reference_pressure=self.inlet_air[1])
         self.port.f = 0.0
         self.outputs.update(p=self.port.e, q=0.0, q_relief=0.0, fraction=self.fraction)
         if self.p.variable_displacement:

@@ -187,6 +187,8 @@ def build_rig(cfg: RigConfig) -> Rig:
         comps[names[0]].attach_effect(eff)
         attached.append((eff, names[0]))
 
+    for eff, _ in attached:  # effects that act beyond their host (entrained_air: the pumps)
+        eff.configure_rig(comps)
     hose_effects = [e for e, t in attached if t == "hose"]
     friction = [e.hose_friction() for e in hose_effects if hasattr(e, "hose_friction")]
     fractional = cfg.get("fractional_delays", True)

@@ -79,6 +79,10 @@ class Effect:
     def configure_valve(self, valve) -> None:
         pass
 
+    def configure_rig(self, components: dict) -> None:
+        """Act on other components of the rig than the host as well (called once, by the
+        rig builder, after every effect is attached and before the components start)."""
+
     def configure_cylinder(self, cylinder) -> None:
         pass
 

@@ -17,6 +17,12 @@ lumping it at the cylinder end is a good approximation (the valve's restriction 
 hose's far end). The whole hose volume goes to the cylinder end: a hose between two
 chambers would count it twice (no such rig uses this effect). The ram cylinder keeps its
 chamber-only air (its own ``air_fraction``).
+
+The same air is in the oil the pumps draw: a fixed pump's swept volume fills at its inlet
+pressure with oil and air, so it delivers ``s(p)/s(p_in)`` of it at the outlet pressure p,
+``s(p) = 1 - x0 + x0 p0/p`` (``physics.pump``): with x0 = 0.036 the cylinder extends 2-4 %
+slower than the displacement says, a steady-state sign of air that the chambers' compliance
+alone cannot give.
 """
 
 from __future__ import annotations
@@ -43,6 +49,11 @@ class EntrainedAir(Effect):
     signature = "slow, rounded pressure build-up; delay before motion; lower frequency ringing"
     fit_params = ("air_fraction",)
     Params = AirParams
+
+    def configure_rig(self, components: dict) -> None:
+        for comp in components.values():
+            if getattr(comp, "kind", "") == "pump":
+                comp.inlet_air = (self.params.air_fraction, self.params.reference_pressure)
 
     def kernel_terms(self, t, component) -> bool:
         t[K.T_AIR_X0] = self.params.air_fraction
