@@ -123,3 +123,39 @@ def test_errors_name_bag_and_topic(tmp_path: Path) -> None:
     (junk / "metadata.yaml").write_text("this: [is not a bag\n")
     with pytest.raises(BagError, match=str(junk)):
         read_bag(junk)
+
+
+def test_custom_data_read_from_the_bag_metadata(tmp_path: Path) -> None:
+    from hydraulic_sim_pkg.analysis.measurement import from_bag
+    from hydraulic_sim_pkg.io.bagfile import bag_custom_data
+
+    path = tmp_path / "run"
+    origin = 1_765_000_000_123_456_789  # a wall-clock origin: log time = origin + sim time
+    with BagWriter(path) as bag:
+        bag.add_connection("/valve/command", FLOAT64)
+        bag.add_connection("/sensor/pressure", FLUID_PRESSURE)
+        bag.set_custom_data("hydrig.sim_time_origin_ns", str(origin))
+        bag.set_custom_data("hydrig.note", "a: b, 'quoted'")
+        stamps = [1_000_000 * j for j in range(1, 6)]
+        bag.write_many_raw("/valve/command", [origin + s for s in stamps],
+                           float64_cdr([0.0, 1.0, 2.0, 3.0, 4.0]))
+        bag.write_many_raw("/sensor/pressure", [origin + s for s in stamps],
+                           fluid_pressure_cdr(stamps, [1e5] * 5, "sensor"))
+    custom = bag_custom_data(path)
+    assert custom == {"hydrig.sim_time_origin_ns": str(origin), "hydrig.note": "a: b, 'quoted'"}
+    mcap = next(path.glob("*.mcap"))
+    assert bag_custom_data(mcap) == custom  # a storage file: the metadata beside it
+    run = from_bag(path)  # the Float64 log times less the origin: on the stamps' time base
+    np.testing.assert_allclose(run.signals["valve/command"].t, np.arange(5) * 1e-3,
+                               atol=1e-12)
+    np.testing.assert_allclose(run.signals["sensor"].t, np.arange(5) * 1e-3, atol=1e-12)
+    with BagWriter(tmp_path / "plain") as bag:
+        bag.add_connection("/x", FLOAT64)
+    assert bag_custom_data(tmp_path / "plain") == {}
+    with pytest.raises(BagError, match="no such bag"):
+        bag_custom_data(tmp_path / "nothing")
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    (bad / "metadata.yaml").write_text("rosbag2_bagfile_information:\n  custom_data: [1, 2]\n")
+    with pytest.raises(BagError, match="custom_data is a list"):
+        bag_custom_data(bad)

@@ -107,6 +107,29 @@ def test_recorded_graph_against_a_logger_with_its_own_clock(graph_bag, tmp_path,
     assert entry["model_bag"] == str(graph_bag) and "alignment" in entry
 
 
+def test_recorded_bag_reads_its_time_origin_from_the_metadata(graph_bag) -> None:
+    """The recorder's log times are the run's wall-clock origin + sim time: the origin is
+    read from the bag's custom_data, so the valve command (Float64, log time only) lands on
+    the same sim-time base as the transducer's stamps (before, the origin read as 0 and the
+    command sat 1.7e9 s after the pressure)."""
+    import yaml
+    from hydraulic_sim_pkg.analysis.measurement import from_bag
+    from hydraulic_sim_pkg.io.bagfile import bag_custom_data
+
+    meta = yaml.safe_load((graph_bag / "metadata.yaml").read_text())
+    custom = bag_custom_data(graph_bag)
+    assert custom == {k: str(v) for k, v in
+                      meta["rosbag2_bagfile_information"]["custom_data"].items()}
+    assert int(custom["hydrig.sim_time_origin_ns"]) > 1.7e18
+    run = from_bag(graph_bag)
+    cmd, p = run.signals["valve/command"], run.signals["sensor"]
+    n = round(GRAPH_DURATION / 1e-3)
+    assert cmd.t.size == n
+    np.testing.assert_allclose(cmd.t, np.arange(n) * 1e-3, atol=1e-9)  # steps 1 .. n
+    assert abs(p.t[0]) < 1e-9 and abs(p.t[-1] - cmd.t[-1]) < 1e-3
+    assert cmd.values[int(0.6 / 1e-3)] == 10.0  # the step at 0.5 s, at its sim time
+
+
 def write_wall_clock_bag(path: Path, res) -> None:
     """The in-process run as a bag stamped in wall-clock time (EPOCH + sim time)."""
     base = calendar.timegm(EPOCH.timetuple()) * 10**9

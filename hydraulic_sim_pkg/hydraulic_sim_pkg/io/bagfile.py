@@ -217,13 +217,34 @@ def bag_topics(path: str | Path) -> dict[str, str]:
 
 
 def bag_custom_data(path: str | Path) -> dict[str, str]:
-    """The ``custom_data`` of the bag's metadata (empty when it has none)."""
-    reader = _open_reader(Path(path))
+    """The ``custom_data`` of the bag's metadata (empty when it has none).
+
+    Read from the bag's ``metadata.yaml`` (rosbag2 format: the mapping
+    ``rosbag2_bagfile_information.custom_data``, string keys and values; rosbag2 writes it
+    from metadata version 7 on). The installed ``rosbags`` Reader does not expose it (no
+    ``Reader.metadata``). ``path`` is the bag directory or a storage file in it; a storage
+    file without a ``metadata.yaml`` beside it has no custom data."""
+    import yaml
+
+    path = Path(path)
+    if not path.exists():
+        raise BagError(f"{path}: no such bag")
+    meta = (path if path.is_dir() else path.parent) / "metadata.yaml"
+    if not meta.is_file():
+        if path.is_dir():
+            raise BagError(f"{path}: unreadable bag: no metadata.yaml")
+        return {}
     try:
-        # rosbags sets ``metadata`` for the newer metadata versions only
-        return dict(getattr(getattr(reader, "metadata", None), "custom", None) or {})
-    finally:
-        reader.close()
+        doc = yaml.safe_load(meta.read_text(encoding="utf-8"))
+    except (yaml.YAMLError, OSError, UnicodeDecodeError) as exc:
+        raise BagError(f"{meta}: unreadable bag metadata: {exc}") from exc
+    info = doc.get("rosbag2_bagfile_information") if isinstance(doc, dict) else None
+    if not isinstance(info, dict):
+        raise BagError(f"{meta}: not rosbag2 metadata (no rosbag2_bagfile_information)")
+    custom = info.get("custom_data") or {}
+    if not isinstance(custom, dict):
+        raise BagError(f"{meta}: custom_data is a {type(custom).__name__}, not a mapping")
+    return {str(k): str(v) for k, v in custom.items()}
 
 
 def _select(path: Path, reader: Reader, topics: Iterable[str] | None) -> list[Connection]:

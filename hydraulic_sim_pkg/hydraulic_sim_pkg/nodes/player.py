@@ -23,6 +23,7 @@ from rosbags.rosbag2 import Reader
 from hydraulic_msgs_py import cdr, qos, topics
 
 from ..errors import BagError, GraphError
+from ..io.bagfile import bag_custom_data
 from .rosutil import (
     Interrupted,
     Stop,
@@ -76,8 +77,7 @@ def play(node: Node, serve: Callable[[], None]) -> int:
     except Exception as exc:
         raise BagError(f"{bag}: unreadable bag: {exc}") from exc
     try:
-        custom = getattr(getattr(reader, "metadata", None), "custom", None) or {}
-        origin = int(custom.get("hydrig.sim_time_origin_ns", 0))
+        origin = int(bag_custom_data(bag).get("hydrig.sim_time_origin_ns", 0) or 0)
         conns = [c for c in reader.connections if c.topic != topics.CLOCK
                  and (not wanted or c.topic in wanted)]
         pubs = {c.id: node.create_publisher(msg_class(c.msgtype), c.topic, qos_for(c.topic))
