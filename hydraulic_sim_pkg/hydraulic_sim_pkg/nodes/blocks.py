@@ -25,6 +25,7 @@ from __future__ import annotations
 import struct
 from collections.abc import Sequence
 
+import numpy as np
 from hydraulic_msgs_py.cdr import ENCAPSULATION, CdrError
 
 from hydraulic_msgs_py import topics
@@ -58,6 +59,9 @@ class BlockCodec:
         self.width = len(self.columns)
         self._label = ",".join(self.columns)
         self._templates: dict[int, tuple[bytes, int]] = {}
+        # where dim[0].size (the block's steps) sits: after the encapsulation, the dims'
+        # count and the label "steps" (4 + 4 + 4 + 6, padded to 4)
+        self._steps_at = 4 + 4 + 4 + 8
 
     def _template(self, steps: int) -> tuple[bytes, int]:
         tpl = self._templates.get(steps)
@@ -89,6 +93,34 @@ class BlockCodec:
         buf = bytearray(tpl)
         struct.pack_into(f"<{n + 2}d", buf, at, float(first_step), exchange_step, *rows)
         return bytes(buf)
+
+    def encode_array(self, first_step: int, exchange_step: float, rows: np.ndarray) -> bytes:
+        """:meth:`encode` of a ``B x width`` float64 array (the same bytes, no per-value
+        packing)."""
+        steps, width = rows.shape
+        if width != self.width or not steps:
+            raise CdrError(f"block of shape {rows.shape} is not rows of {self.width} "
+                           f"({self._label})")
+        tpl, at = self._template(steps)
+        head = struct.pack("<2d", float(first_step), exchange_step)
+        return tpl[:at] + head + np.ascontiguousarray(rows, dtype="<f8").tobytes()
+
+    def decode_array(self, data: bytes | memoryview) -> tuple[int, np.ndarray]:
+        """(first step, the ``B x width`` rows) of a block: :meth:`decode`'s numbers as an
+        array (a view of ``data``). The header is checked against the expected bytes; any
+        other layout goes through :meth:`decode` and its error."""
+        try:
+            (steps,) = struct.unpack_from("<I", data, self._steps_at)
+        except struct.error:
+            steps = 0
+        tpl = self._templates.get(steps) if steps else None
+        if tpl is None and 0 < steps <= 1 << 16:
+            tpl = self._template(steps)
+        if tpl is None or len(data) != len(tpl[0]) or data[:tpl[1]] != tpl[0][:tpl[1]]:
+            j0, steps, values = self.decode(data)
+            return j0, np.array(values).reshape(steps, self.width)
+        values = np.frombuffer(data, dtype="<f8", offset=tpl[1])
+        return round(values[0]), values[2:].reshape(steps, self.width)
 
     def decode(self, data: bytes | memoryview) -> tuple[int, int, tuple[float, ...]]:
         """(first step, number of steps, the values row after row)."""

@@ -60,6 +60,7 @@ from hydraulic_msgs_py import cdr, qos, topics
 from ..errors import GraphError
 from ..physics.line import half_arrive, half_push, line_arrive, line_push
 from ..sim.config import load_config
+from ..sim.node_loop import NodeLoop, ring_size, why_not
 from ..sim.rig import Rig, build_rig
 from .blocks import BlockCodec, block_columns, block_topic
 from .plan import (
@@ -116,6 +117,8 @@ PARAMETERS = (
     ("overrun_ms", 0.0, "real time: ms after its target past which a step counts as an "
                         "overrun; 0: one exchange step"),
     ("sink_batch", 0, "exchange steps per sink block; 0: 10 fast, 1 real time"),
+    ("compiled", True, "step the block in one compiled call (sim.node_loop) when it covers "
+                       "the node's components; false: the Python components, step by step"),
     ("recorder", "", "node name of a bag recorder: match it first, then stay within "
                      "record_window steps of its progress"),
     ("record_window", qos.RECORD_WINDOW, "steps this node may run ahead of the recorder"),
@@ -188,10 +191,17 @@ class LockstepNode(ReportingNode):
         self.recorder = str(p("recorder").value)
         self.record_window = max(1, int(p("record_window").value))
         self._make_io()
+        self.fast: NodeLoop | None = None
+        self.rbuf: np.ndarray | None = None
+        why = why_not(self.plan) if bool(p("compiled").value) else "parameter compiled:=false"
+        if why is None:
+            self._make_fast()
         self.get_logger().info(
             f"stepping {', '.join(c.name for c in self.plan.local)}: {self.n_steps} steps of "
             f"{self.h * 1e3:g} ms, {'real time' if self.realtime else 'as fast as possible'}, "
-            f"waiting once per {self.block} step(s) (lookahead)"
+            f"waiting once per {self.block} step(s) (lookahead), "
+            + ("in compiled blocks (sim.node_loop)" if self.fast is not None else
+               f"by the Python components ({why})")
             + (f", recorded by {self.recorder}" if self.recorder else ""))
 
     def _warm_up(self, cfg: Any) -> None:
@@ -332,6 +342,28 @@ class LockstepNode(ReportingNode):
         self.rec_step = 0
         self.recorder_wait_s = 0.0  # time held back by the recorder (back-pressure)
 
+    def _make_fast(self) -> None:
+        """The compiled block stepper (``sim.node_loop``) over this node's components, the
+        remote rows kept in its ring ``rbuf``; loaded (or compiled) here, before ready."""
+        widths = [codec.width if codec is not None else 1 for codec in self.r_codec]
+        n_max = max([e[5] for e in self.in_ports], default=1)
+        ring = ring_size(n_max, self.window, self.block)
+        ports = [(port, ri, ie, jf, n, st, par, zs)
+                 for port, ri, ie, jf, zs, n, st, par in self.in_ports]
+        lines = [(pa, pb, st, par, zs) for pa, pb, st, par, zs in self.in_lines]
+        fast = NodeLoop(self.plan, self.h, self.n_steps, self.block, widths, ring, ports, lines)
+        fast.set_remote_scalar_columns([(ri, idx) for _, _, ri, idx, _ in self.in_scalars])
+        fast.warm_up()
+        # the per-step scalar topics read the source's column of its rows
+        self._scalar_source, self._scalar_col = {}, {}
+        for outputs, key, _ in self.out_scalars:
+            comp = next(c for c in self.plan.local if c.outputs is outputs)
+            self._scalar_source[id(outputs)] = comp.name
+            self._scalar_col[(id(outputs), key)] = columns_of(comp).index(key)
+        self.k_now = 0
+        self.fast, self.rbuf, self.ring = fast, fast.rbuf, ring
+        self.ring_margin = ring - n_max - 2  # a row this far ahead would overwrite one in use
+
     # -- taking messages ------------------------------------------------------------------
     def _take_ports(self, ri: int) -> bool:
         data = self.ws.take(self.r_sub[ri])
@@ -339,6 +371,16 @@ class LockstepNode(ReportingNode):
             return False
         if self.r_sink[ri]:
             j = cdr.decode_header_stamp(data) // self.h_ns
+        elif self.rbuf is not None:
+            j0, rows = self.r_codec[ri].decode_array(data)
+            steps = rows.shape[0]
+            j = j0 + steps - 1
+            if j - self.k_now >= self.ring_margin:
+                raise GraphError(f"node {self.me}: {self.remote[ri]} sent step {j}, "
+                                 f"{j - self.k_now} steps ahead of step {self.k_now + 1}: "
+                                 f"more than the {self.ring}-row ring holds")
+            slots = np.arange(j0, j0 + steps) % self.ring
+            self.rbuf[ri, slots, :rows.shape[1]] = rows
         else:
             j0, steps, values = self.r_codec[ri].decode(data)
             m = self.r_codec[ri].width
@@ -611,6 +653,75 @@ class LockstepNode(ReportingNode):
                 last_diag = time.monotonic()
                 self._diagnostics(first, time.perf_counter() - wall0, lags, final=False)
 
+    def _run_fast(self, t0: float, lags: np.ndarray | None, wall0: float) -> None:
+        """The loop in compiled blocks (``sim.node_loop``): per block of ``lookahead`` steps,
+        wait for what the block needs, step it in one call, publish its rows; the per-step
+        topics (JointState and scalars to an observer, ``/clock``) from the same rows."""
+        fast, h, n = self.fast, self.h, self.n_steps
+        assert fast is not None
+        realtime, block = self.realtime, self.block
+        local = self.plan.local
+        last_diag = time.monotonic()
+        pending = 0  # steps of samples not yet sent
+        for k0 in range(0, n, block):
+            if Stop.requested:
+                raise Interrupted
+            k1 = min(n, k0 + block)
+            self.k_now = k0
+            self._wait_inputs(k1 - 1)
+            if self.rec_sub is not None and k1 - 1 - self.rec_step > self.record_window:
+                self._wait_recorder(k1 - 1)
+            fast.step(k0, k1)
+            rows = {c.name: fast.rows(c, k0, k1) for c in local}
+            if realtime:
+                delay = t0 + k1 * h - time.time()
+                if delay > 0:
+                    time.sleep(delay)
+            self._publish_fast(k0, k1, rows)
+            for comp, sig, _, _, chunks, _ in self.out_samples:
+                chunks.append(fast.samples(comp, sig, k0, k1))
+            pending += k1 - k0
+            if pending >= self.sample_block or k1 == n:
+                for _, _, rate, codec, chunks, pub in self.out_samples:
+                    pub.publish(codec.encode((k1 - pending) * h, rate, np.concatenate(chunks)))
+                    chunks.clear()
+                pending = 0
+            if lags is not None:
+                now = time.time()
+                done = lags[k0:k1] = now - (t0 + np.arange(k0 + 1, k1 + 1) * h)
+                late = int(np.count_nonzero(done > self.overrun_s))
+                if late:
+                    worst = int(np.argmax(done))
+                    self._overrun(k0 + worst + 1, float(done[worst]), late)
+            now = time.monotonic()
+            if now - last_diag > 0.5:
+                last_diag = now
+                self._diagnostics(k1, time.perf_counter() - wall0, lags, final=False)
+
+    def _publish_fast(self, k0: int, k1: int, rows: dict[str, np.ndarray]) -> None:
+        """Steps ``k0+1 .. k1`` of the compiled loop: the block messages, and per step to
+        whoever listens (``_publish``'s topics)."""
+        observed = self.observed
+        if observed or self.clock_pub is not None:
+            for b, k in enumerate(range(k0, k1)):
+                stamp = (k + 1) * self.h_ns
+                if observed:
+                    for comp, ports, n_out, codec, pub, _, _, _ in self.out_ports:
+                        row = rows[comp.name][b].tolist()
+                        np_ = len(ports)
+                        pub.publish(codec.encode(stamp, [NAN] * np_ + row[2 * np_:],
+                                                 row[1:2 * np_:2] + [NAN] * n_out,
+                                                 row[0:2 * np_:2] + [NAN] * n_out))
+                    for outputs, key, pub in self.out_scalars:
+                        comp = self._scalar_source[id(outputs)]
+                        col = self._scalar_col[(id(outputs), key)]
+                        pub.publish(cdr.float64_cdr(float(rows[comp][b, col])))
+                if self.clock_pub is not None and (k + 1) % self.clock_every == 0:
+                    self.clock_pub.publish(cdr.clock_cdr(stamp))
+        for comp, *_, bcodec, bpub, _ in self.out_ports:
+            bpub.publish(bcodec.encode_array(k0 + 1, self.h, rows[comp.name]))
+        self._check_observed()
+
     def run(self) -> dict[str, Any]:
         plan, h, h_ns = self.plan, self.h, self.h_ns
         t0 = 0.0
@@ -638,7 +749,10 @@ class LockstepNode(ReportingNode):
         cpu0 = time.process_time()
         last_diag = time.monotonic()
         block, sblock, last = self.block, self.sample_block, self.n_steps - 1
-        for k in range(0 if self._is_batchable_sink() else self.n_steps):
+        if self.fast is not None:
+            self._run_fast(t0, lags, wall0)
+        for k in range(0 if (self._is_batchable_sink() or self.fast is not None)
+                       else self.n_steps):
             if Stop.requested:
                 raise Interrupted
             if k % block == 0:  # what the whole block needs (plan.lookahead)
@@ -873,7 +987,10 @@ def main_for(node_name: str, kinds: Sequence[str], args: Sequence[str] | None = 
                 if prof_dir:  # developer aid: a cProfile of the step loop per node
                     import cProfile
 
-                    prof = cProfile.Profile()
+                    # HYDRIG_PROFILE_CPU=1: CPU time of the process (a wall-clock profile
+                    # counts the time a publish or wait spends descheduled)
+                    prof = (cProfile.Profile(time.process_time)
+                            if os.environ.get("HYDRIG_PROFILE_CPU") == "1" else cProfile.Profile())
                     summary = prof.runcall(node.run)
                     prof.dump_stats(os.path.join(prof_dir, node.get_name() + ".prof"))
                 else:

@@ -3,11 +3,11 @@
 numba's disk cache checks only the source of the cached function's own file: after an edit
 of ``physics/kernels.py`` a cached ``sim.compiled._loop``, which inlines the kernels, kept the
 old code. Here every compiled function's cache entry is stamped with a hash of the sources of
-*all* kernel modules (every ``.py`` file under ``physics/`` and ``sim/compiled.py``), so an
-edit of any of them invalidates every entry and the next call compiles again. The stamp is
-checked by numba itself when it loads an entry (its index holds the stamp it was written
-with), through a cache locator registered for this package's files only; other packages'
-numba functions are untouched.
+*all* kernel modules (every ``.py`` file under ``physics/``, ``sim/compiled.py`` and
+``sim/node_loop.py``), so an edit of any of them invalidates every entry and the next call
+compiles again. The stamp is checked by numba itself when it loads an entry (its index holds
+the stamp it was written with), through a cache locator registered for this package's files
+only; other packages' numba functions are untouched.
 
 ``HYDRIG_JIT=0`` in the environment (or numba missing) makes ``kernel`` return the function
 unchanged, so the same code runs as plain Python.
@@ -28,6 +28,7 @@ def kernel_sources() -> list[Path]:
     """The files whose source stamps every compiled function's cache entry."""
     files = sorted((_PKG / "physics").rglob("*.py"))
     files.append(_PKG / "sim" / "compiled.py")
+    files.append(_PKG / "sim" / "node_loop.py")  # a graph node's block of steps
     return [f for f in files if f.is_file()]
 
 
@@ -121,8 +122,8 @@ def kernel[F: Callable](fn: F, *, network: bool = False) -> F:
         _KERNEL_FILES = frozenset(os.path.realpath(f) for f in kernel_sources())
         _STAMP = sources_hash()
     if src not in _KERNEL_FILES:
-        raise RuntimeError(f"{src}: compiled functions live in physics/ or sim/compiled.py "
-                           "(the files the compile cache is keyed on)")
+        raise RuntimeError(f"{src}: compiled functions live in physics/, sim/compiled.py or "
+                           "sim/node_loop.py (the files the compile cache is keyed on)")
     opts: dict = {"error_model": "numpy", "inline": "always"}
     if network:
         opts = {"error_model": "numpy", "_nrt": False}

@@ -1,0 +1,391 @@
+"""One lockstep node's components stepped a block at a time in one compiled call (numba).
+
+ROS-free. A graph node (``nodes.lockstep``) hosts one component or a small group and trades
+its line ends' waves with the other nodes a block of ``B`` exchange steps at a time (the
+lines' whole delay, ``nodes.plan.lookahead``). Stepping that block from Python costs, per
+step, a call of every component's ``step`` wrapper and of the line kernels, and for the
+cylinder numba's unboxing of the plug-in law tuples (about 0.3 ms a call, more than the
+physics). :class:`NodeLoop` instead hands the whole block to :func:`_block`, which calls for
+every step exactly what the node's Python loop calls, in the same order, so the numbers are
+the same:
+
+- each remote line end: ``physics.line.half_push`` of the far port's wave ``e - Zs f`` from
+  the far component's step ``j = k - n + 1`` (rows of the neighbour's block messages, kept
+  in the ring ``rbuf``), then ``half_arrive``; each line inside the node: both halves;
+- each valve's command: a remote or local command source's output of step ``j = k`` (the
+  initial output at ``k = 0``), or the valve's constant input;
+- each component's own compiled kernel (``physics.pump.pump_step``, ``valve_step``,
+  ``tank_step``, ``cylinder_step``, ``telescopic_step``, ``impact_step``), the same the
+  components' ``step`` and ``sim.compiled`` call; a command source's outputs come from its
+  Python object (``Command.steps``), computed for the whole run at the start.
+
+The block's outgoing rows (each connected port's ``e``, ``f``, then the outputs, the
+layout of ``nodes.blocks``) and 10 kHz samples come back in arrays. Components and signals
+this does not cover make :meth:`NodeLoop.build` say why, and the node steps the Python
+components as before.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from ..physics import kernels as K
+from ..physics import line as L
+from ..physics.component import PORT, Component
+from ..physics.cylinder import CYLINDER_OUT, cylinder_step
+from ..physics.effects.compiled_law import CylinderLaws
+from ..physics.impact import IMPACT_OUT, impact_step
+from ..physics.pump import PUMP_OUT, pump_step
+from ..physics.tank import TANK_OUT, tank_step
+from ..physics.telescopic import TELE_OUT, telescopic_step
+from ..physics.valve import VALVE_OUT, valve_step
+
+P_C, P_ZC, P_E, P_F, P_VOID, P_CONN = PORT
+KINDS = ("command", "pump", "valve", "tank", "cylinder", "telescopic", "impact")
+OUT_FIELDS = {"pump": PUMP_OUT._fields, "valve": VALVE_OUT._fields, "tank": TANK_OUT._fields,
+              "cylinder": CYLINDER_OUT._fields, "telescopic": TELE_OUT._fields,
+              "impact": IMPACT_OUT._fields, "command": ("u",)}
+
+# the cylinders' plug-in laws when they have none: module constants, so that the compiled
+# block takes no function-typed argument (numba unboxes those on every call from Python)
+_NO_LAWS = CylinderLaws([])
+_LAW_F, _LAW_S, _LAW_A = _NO_LAWS.force, _NO_LAWS.static, _NO_LAWS.advance
+
+
+def _block(k0, k1, h, pt, lst, lpar, rp, rzs, rbuf, il, ilzs, umode, uri, uval, ucmd,
+           pports, pp, pst, prec, vports, vp, vst, dead, vrec, tports, tp, tst, trec,
+           cports, cst, cgeo, cterms, carea, cend, cbound, cflows, n_samples, n_sub, dt, crec,
+           csa, csb, gports, gp, gst, gxs, gareas, gstrokes, gstages, gterms, gnone, g_samples,
+           grec, gsa, xports, xp, xst, xrec, erec, lp, ls):
+    """Steps ``k0 .. k1-1`` of one node (module docstring); records at ``k - k0``. Returns
+    -1, or ``j * 2**40 + k`` for cylinder ``j`` whose state left the finite range at ``k``.
+
+    ``rp`` rows: (half-line row in ``lst``, port row, remote index, column of e, column of
+    f, whole delay n); ``il`` rows: (half-line row towards a, port a, port b) of the lines
+    inside the node (the row towards b follows); ``umode`` per valve: 0 constant ``uval``,
+    1 remote (``uri``: remote index, column; ``uval`` its initial output), 2 local command
+    ``ucmd[j]`` (row 0: the initial output)."""
+    ring = rbuf.shape[1]
+    for k in range(k0, k1):
+        b = k - k0
+        t = k * h
+        for i in range(rp.shape[0]):
+            row, port, ri, ie, jf, n = rp[i, 0], rp[i, 1], rp[i, 2], rp[i, 3], rp[i, 4], rp[i, 5]
+            j = k - n + 1
+            if j >= 1:
+                slot = j % ring
+                L.half_push(lst, lpar, row, k - n,
+                            rbuf[ri, slot, ie] - rzs[i] * rbuf[ri, slot, jf])
+            pt[port, P_C] = L.half_arrive(lst, lpar, row, k)
+        for m in range(il.shape[0]):
+            row = il[m, 0]
+            pt[il[m, 1], P_C] = L.half_arrive(lst, lpar, row, k)
+            pt[il[m, 2], P_C] = L.half_arrive(lst, lpar, row + 1, k)
+        for j in range(pp.shape[0]):
+            pump_step(pt, pports[j], pp[j], pst[j], prec[j, b], t, h)
+        for j in range(vp.shape[0]):
+            mode = umode[j]
+            u = uval[j]
+            if mode == 1 and k >= 1:
+                u = rbuf[uri[j, 0], k % ring, uri[j, 1]]
+            elif mode == 2:
+                u = ucmd[j, k]
+            valve_step(pt, vports[j, 0], vports[j, 1], vports[j, 2], vports[j, 3], vp[j],
+                       vst[j], dead[j], vrec[j, b], u, h)
+        for j in range(tp.shape[0]):
+            tank_step(pt, tports[j], tp[j], tst[j], trec[j, b], h)
+        for j in range(cports.shape[0]):
+            ns = n_samples[j]
+            if not cylinder_step(pt, cports[j, 0], cports[j, 1], cports[j, 2], cst[j], cgeo[j],
+                                 cterms[j], carea[j], cend[j], cbound[j], ns, n_sub[j], dt[j],
+                                 csa[j, b * ns:(b + 1) * ns], csb[j, b * ns:(b + 1) * ns],
+                                 cflows[j], crec[j, b], _LAW_F, _LAW_S, _LAW_A, 0, 0, lp, ls):
+                return j * (1 << 40) + k
+        for j in range(gp.shape[0]):
+            ns, n_st = g_samples[j], gstages[j]
+            telescopic_step(pt, gports[j, 0], gports[j, 1], gp[j], gst[j], gxs[j, :n_st],
+                            gareas[j, :n_st], gstrokes[j, :n_st], gterms[j], gnone, gnone, ns,
+                            gsa[j, b * ns:(b + 1) * ns], grec[j, b], h)
+        for j in range(xp.shape[0]):
+            impact_step(pt, xports[j], xp[j], xst[j], xrec[j, b], t, h)
+        for m in range(il.shape[0]):
+            row, ia, ib = il[m, 0], il[m, 1], il[m, 2]
+            L.half_push(lst, lpar, row, k, pt[ib, P_E] - ilzs[m] * pt[ib, P_F])
+            L.half_push(lst, lpar, row + 1, k, pt[ia, P_E] - ilzs[m] * pt[ia, P_F])
+        for i in range(pt.shape[0]):
+            erec[b, i, 0] = pt[i, P_E]
+            erec[b, i, 1] = pt[i, P_F]
+    return -1
+
+
+if K.JIT:
+    _block = K.jit(_block, network=True)
+
+
+def _rows(rows: list[np.ndarray], n: int) -> np.ndarray:
+    return np.array(rows, dtype=float).reshape(n, -1) if n else np.zeros((0, 1))
+
+
+def _ints(rows: list, width: int) -> np.ndarray:
+    return np.array(rows, dtype=np.int64).reshape(-1, width)
+
+
+def why_not(plan: Any) -> str | None:
+    """None when :class:`NodeLoop` covers the node of ``plan`` (a ``nodes.plan.Plan``), else
+    why not (the node then steps its Python components)."""
+    if not K.JIT:
+        return "numba is off (HYDRIG_JIT=0)"
+    for c in plan.local:
+        if c.kind not in KINDS:
+            return f"{c.name} is a {c.kind} component"
+        if list(c.outputs) != list(OUT_FIELDS[c.kind]):
+            return f"{c.name}'s outputs {list(c.outputs)} are not its kernel's"
+        if c.kind == "pump" and c.p.variable_displacement:
+            return f"{c.name} has variable displacement"
+        if c.kind == "cylinder" and (c._plugins or c.laws.count):
+            return f"{c.name} has plug-in effects"
+        if c.kind == "command" and c.inputs:
+            return f"{c.name} has inputs"
+        if c.kind == "telescopic" and (c.coupling_area.size or c.coupling_end.size):
+            return f"{c.name} has coupling stages"
+        if c.input_samples:
+            return f"{c.name} takes samples"
+    for rs in plan.remote_scalars:
+        if not _is_valve_command(plan, rs.dst, rs.dst_key):
+            return f"scalar input {rs.dst_key} from {rs.src_component}"
+    for s in plan.internal_signals:
+        if s.samples or not _is_valve_command(plan, s.dst, s.dst_key):
+            return f"internal signal {s.src_key} -> {s.dst_key}"
+        if not any(c.kind == "command" and c.outputs is s.src for c in plan.local):
+            return f"internal signal {s.src_key} not from a command source"
+    if plan.remote_samples or plan.sample_sources:
+        return "it takes sample streams"
+    for cname, sig in plan.sample_outputs:
+        kind = plan.rig.components[cname].kind
+        if (kind, sig) not in (("cylinder", "p_a"), ("cylinder", "p_b"), ("telescopic", "p_a")):
+            return f"sample stream {cname}.{sig}"
+    fed = [id(rs.dst) for rs in plan.remote_scalars] + [id(s.dst) for s in plan.internal_signals]
+    if len(set(fed)) != len(fed):
+        return "a valve with two command signals"
+    return None
+
+
+def _is_valve_command(plan: Any, dst: dict, key: str) -> bool:
+    return key == "command" and any(c.kind == "valve" and c.inputs is dst for c in plan.local)
+
+
+class NodeLoop:
+    """The compiled block stepper of one node (module docstring).
+
+    ``remote``: the remote components whose block rows the node receives, in the node's
+    order; ``widths``: their row widths; ``ports``: the node's remote line ends as
+    ``(local port, remote index, column of e, column of f, delay n, half-line state row,
+    half-line params row, Zs)``; ``lines``: the lines inside the node as ``(port a, port b,
+    state rows, params rows, Zs)``, as ``nodes.lockstep`` sets them up.
+    """
+
+    def __init__(self, plan: Any, h: float, n_steps: int, max_block: int,
+                 widths: Sequence[int], ring: int, ports: Sequence[tuple],
+                 lines: Sequence[tuple]) -> None:
+        self.plan, self.h, self.n_steps, self.max_block = plan, h, n_steps, max_block
+        comps: list[Component] = list(plan.local)
+        by = {kind: [c for c in comps if c.kind == kind] for kind in KINDS}
+        self.by = by
+        all_ports = [p for c in comps for p in c.ports.values()]
+        self.index = index = {id(p): i for i, p in enumerate(all_ports)}
+        self.pt = np.array([[p.c, p.zc, p.e, p.f, p.void, 1.0 if p.connected else 0.0]
+                            for p in all_ports], dtype=float).reshape(len(all_ports), len(PORT))
+        B = max_block
+        # half lines: the remote ends' rows, then two per line inside the node
+        halves = [(st[0], par[0]) for (_, _, _, _, _, st, par, _) in ports]
+        for (_, _, st, par, _) in lines:
+            halves += [(st[0], par[0]), (st[1], par[1])]
+        width = max([s.size for s, _ in halves], default=L.S_RING + 1)
+        self.lst = np.zeros((max(len(halves), 1), width))
+        self.lpar = np.zeros((max(len(halves), 1), L.N_HPAR))
+        for r, (s, par) in enumerate(halves):
+            self.lst[r, :s.size] = s
+            self.lpar[r] = par
+        self.rp = _ints([(r, index[id(p)], ri, ie, jf, n)
+                         for r, (p, ri, ie, jf, n, _, _, _) in enumerate(ports)], 6)
+        self.rzs = np.array([p[7] for p in ports], dtype=float)
+        self.rbuf = np.zeros((max(len(widths), 1), ring, max([*widths, 1])))
+        self.il = _ints([(len(ports) + 2 * m, index[id(pa)], index[id(pb)])
+                         for m, (pa, pb, _, _, _) in enumerate(lines)], 3)
+        self.ilzs = np.array([ln[4] for ln in lines], dtype=float)
+
+        # valve commands
+        valves = by["valve"]
+        self.umode = np.zeros(len(valves), dtype=np.int64)
+        self.uri = np.zeros((len(valves), 2), dtype=np.int64)
+        self.uval = np.array([v.inputs["command"] for v in valves], dtype=float)
+        self.ucmd = np.zeros((len(valves), 1))
+        self.cmd_rows: dict[str, np.ndarray] = {}
+        for c in by["command"]:  # every output of the run, first (no inputs)
+            rows = np.empty(n_steps + 1)
+            rows[0] = c.outputs["u"]
+            rows[1:] = c.steps(n_steps, h)
+            self.cmd_rows[c.name] = rows
+        if plan.internal_signals:
+            self.ucmd = np.zeros((len(valves), n_steps + 1))
+        self._remote_scalar_src: list[tuple[int, Any]] = []
+        for j, v in enumerate(valves):
+            for rs in plan.remote_scalars:
+                if rs.dst is v.inputs:
+                    self.umode[j] = 1
+                    self.uval[j] = rs.initial
+                    self._remote_scalar_src.append((j, rs))
+            for s in plan.internal_signals:
+                if s.dst is v.inputs:
+                    src = next(c for c in by["command"] if c.outputs is s.src)
+                    self.umode[j] = 2
+                    self.ucmd[j] = self.cmd_rows[src.name]
+
+        pumps, tanks = by["pump"], by["tank"]
+        self.pports = np.array([index[id(p.port)] for p in pumps], dtype=np.int64)
+        self.pp = _rows([p.param_row for p in pumps], len(pumps))
+        self.pst = _rows([p.state_row for p in pumps], len(pumps))
+        self.prec = np.zeros((len(pumps), B, len(PUMP_OUT)))
+        for v in valves:
+            v.prepare(h)
+        self.vports = _ints([[index[id(v.P)], index[id(v.T)], index[id(v.A)], index[id(v.B)]]
+                             for v in valves], 4)
+        self.vp = _rows([v.param_row for v in valves], len(valves))
+        self.vst = _rows([v.state_row for v in valves], len(valves))
+        self.dead = np.zeros((len(valves), max([v.dead_ring.size for v in valves], default=1)))
+        for j, v in enumerate(valves):
+            self.dead[j, :v.dead_ring.size] = v.dead_ring
+        self.vrec = np.zeros((len(valves), B, len(VALVE_OUT)))
+        self.tports = np.array([index[id(t.port)] for t in tanks], dtype=np.int64)
+        self.tp = _rows([t.param_row for t in tanks], len(tanks))
+        self.tst = _rows([t.state_row for t in tanks], len(tanks))
+        self.trec = np.zeros((len(tanks), B, len(TANK_OUT)))
+
+        cyls = by["cylinder"]
+        nc = len(cyls)
+        self.cst = np.array([c._state for c in cyls]).reshape(nc, K.N_STATE)
+        self.cgeo = np.array([c._geom for c in cyls]).reshape(nc, K.N_GEOM)
+        self.cterms = np.array([c.terms for c in cyls]).reshape(nc, K.N_TERMS)
+        n_tc = max([c.coupling_area.size for c in cyls], default=0)
+        self.carea = np.zeros((nc, n_tc))
+        self.cend = np.full((nc, n_tc), np.inf)
+        for j, c in enumerate(cyls):
+            self.carea[j, :c.coupling_area.size] = c.coupling_area
+            self.cend[j, :c.coupling_end.size] = c.coupling_end
+        self.cbound = np.array([c._bound for c in cyls]).reshape(nc, K.N_BOUND)
+        self.cflows = np.array([c._flows for c in cyls]).reshape(nc, 2)
+        self.cports = _ints([[index[id(c.A)], index[id(c.B)], index[id(c.rod)]] for c in cyls],
+                            3)
+        self.n_samples = np.array([max(1, round(h * c.p.sample_rate)) for c in cyls],
+                                  dtype=np.int64)
+        self.n_sub = np.array([int(c.p.substeps) for c in cyls], dtype=np.int64)
+        self.dt = np.array([h / (self.n_samples[j] * self.n_sub[j]) for j in range(nc)],
+                           dtype=float)
+        self.crec = np.zeros((nc, B, len(CYLINDER_OUT)))
+        n_smax = int(max(self.n_samples, default=1))
+        self.csa = np.zeros((nc, B * n_smax))
+        self.csb = np.zeros((nc, B * n_smax))
+
+        teles = by["telescopic"]
+        ng = len(teles)
+        self.gports = _ints([[index[id(c.A)], index[id(c.rod)]] for c in teles], 2)
+        self.gp = _rows([c.param_row for c in teles], ng)
+        self.gst = _rows([c.state_row for c in teles], ng)
+        self.gstages = np.array([c.stages.x.size for c in teles], dtype=np.int64)
+        n_gst = int(max(self.gstages, default=1))
+        self.gxs, self.gareas, self.gstrokes = (np.zeros((ng, n_gst)) for _ in range(3))
+        for j, c in enumerate(teles):
+            n = c.stages.x.size
+            self.gxs[j, :n], self.gareas[j, :n], self.gstrokes[j, :n] = (
+                c.stages.x, c.stages.area_row, c.stages.stroke_row)
+        self.gterms = np.array([c.terms for c in teles]).reshape(ng, K.N_TERMS)
+        self.g_samples = np.array([c.samples_per_step(h) for c in teles], dtype=np.int64)
+        self.grec = np.zeros((ng, B, len(TELE_OUT)))
+        self.gsa = np.zeros((ng, B * int(max(self.g_samples, default=1))))
+
+        impacts = by["impact"]
+        self.xports = np.array([index[id(c.rod)] for c in impacts], dtype=np.int64)
+        self.xp = _rows([c.param_row for c in impacts], len(impacts))
+        self.xst = _rows([c.state_row for c in impacts], len(impacts))
+        self.xrec = np.zeros((len(impacts), B, len(IMPACT_OUT)))
+
+        self.erec = np.zeros((B, len(all_ports), 2))
+        self.args = (h, self.pt, self.lst, self.lpar, self.rp, self.rzs, self.rbuf, self.il,
+                     self.ilzs, self.umode, self.uri, self.uval, self.ucmd, self.pports,
+                     self.pp, self.pst, self.prec, self.vports, self.vp, self.vst, self.dead,
+                     self.vrec, self.tports, self.tp, self.tst, self.trec, self.cports,
+                     self.cst, self.cgeo, self.cterms, self.carea, self.cend, self.cbound,
+                     self.cflows, self.n_samples, self.n_sub, self.dt, self.crec, self.csa,
+                     self.csb, self.gports, self.gp, self.gst, self.gxs, self.gareas,
+                     self.gstrokes, self.gstages, self.gterms, np.zeros(0), self.g_samples,
+                     self.grec, self.gsa, self.xports, self.xp, self.xst, self.xrec, self.erec,
+                     _NO_LAWS.params, _NO_LAWS.state)
+        # what the node reads back per component: its rows (ports' e, f, then the outputs)
+        self._rec = {}
+        for kind, rec in (("pump", self.prec), ("valve", self.vrec), ("tank", self.trec),
+                          ("cylinder", self.crec), ("telescopic", self.grec),
+                          ("impact", self.xrec)):
+            for j, c in enumerate(by[kind]):
+                self._rec[c.name] = (rec, j)
+        self._cols = {c.name: [index[id(p)] for p in c.ports.values() if p.connected]
+                      for c in comps}
+
+    def set_remote_scalar_columns(self, columns: Sequence[tuple[int, int]]) -> None:
+        """(remote index, column) of each remote valve command, in ``plan.remote_scalars``
+        order (the node knows the remote components' columns)."""
+        by_rs = {id(rs): col for rs, col in zip(self.plan.remote_scalars, columns,
+                                                strict=True)}
+        for j, rs in self._remote_scalar_src:
+            self.uri[j] = by_rs[id(rs)]
+
+    def step(self, k0: int, k1: int) -> None:
+        """Steps ``k0 .. k1-1`` (at most ``max_block``); the records then hold them."""
+        code = _block(k0, k1, *self.args)
+        if code >= 0:
+            from ..errors import SimulationError
+
+            j, k = divmod(int(code), 1 << 40)
+            st = self.cst[j]
+            raise SimulationError(
+                f"{self.by['cylinder'][j].name}: state left the finite range at t = "
+                f"{k * self.h:.6g} s (p_a={st[K.S_PA]}, p_b={st[K.S_PB]}, v={st[K.S_V]})")
+
+    def rows(self, comp: Component, k0: int, k1: int) -> np.ndarray:
+        """``comp``'s rows of steps ``k0+1 .. k1`` (its connected ports' e, f, then its
+        outputs; ``nodes.blocks``' columns), after :meth:`step` of that block."""
+        n = k1 - k0
+        cols = self._cols[comp.name]
+        ef = self.erec[:n, cols, :].reshape(n, 2 * len(cols))
+        if comp.kind == "command":
+            outs = self.cmd_rows[comp.name][k0 + 1:k1 + 1, None]
+        else:
+            rec, j = self._rec[comp.name]
+            outs = rec[j, :n]
+        return np.ascontiguousarray(np.hstack([ef, outs]))
+
+    def samples(self, comp: Component, sig: str, k0: int, k1: int) -> np.ndarray:
+        """``comp``'s samples ``sig`` over steps ``k0 .. k1-1`` (a copy)."""
+        n = k1 - k0
+        if comp.kind == "cylinder":
+            j = self.by["cylinder"].index(comp)
+            ns = int(self.n_samples[j])
+            return (self.csa if sig == "p_a" else self.csb)[j, :n * ns].copy()
+        j = self.by["telescopic"].index(comp)
+        ns = int(self.g_samples[j])
+        return self.gsa[j, :n * ns].copy()
+
+    def warm_up(self) -> None:
+        """Load (or compile) the block function: zero steps."""
+        _block(0, 0, *self.args)
+
+
+def ring_size(max_delay: int, window: int, block: int) -> int:
+    """Slots of the ring of received rows: the oldest still read (``k - n``) to the newest a
+    neighbour may have sent (up to the window and a block ahead), with margin."""
+    return L.ring_length(max_delay + window + 2 * block + 16)
+
+
+__all__ = ["NodeLoop", "ring_size", "why_not"]
