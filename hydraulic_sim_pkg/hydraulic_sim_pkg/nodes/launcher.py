@@ -220,6 +220,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 def launch(a: argparse.Namespace) -> int:
     rig = build_rig(load_config(a.config, a.overrides))
+    from ..sim.node_loop import warm
+
+    took = warm()  # once here, not in every node at once (a cold numba cache)
+    if took > 2.0:
+        print(f"run_rig: compiled the nodes' block loop in {took:.0f} s (numba cache was "
+              "cold)", file=sys.stderr, flush=True)
     absent = [s for s in a.absent.split(",") if s]
     groups = [[c.strip() for c in g.split(",") if c.strip()] for g in a.group]
     procs = plan_processes(rig, absent=absent, separate_tanks=a.separate_tanks, groups=groups)

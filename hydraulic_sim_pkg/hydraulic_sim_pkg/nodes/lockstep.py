@@ -9,9 +9,14 @@ topology off ``rig.connections`` / ``rig.signals`` (``nodes.plan``). Per exchang
 publishes one ``sensor_msgs/JointState`` per component on ``<component>/ports`` (plus the
 high-rate batches a remote node consumes, the transducer's FluidPressure, the valve command
 and ``/clock`` if it is the clock master) and takes its neighbours' messages raw from an
-rclpy wait set, no executor in the loop. The node owns no equation: ``Component.step`` does,
-and each line end's incoming direction is stepped by ``physics.line``'s kernels from the far
-port's (e, f) (fractional delay, wall friction), as in the in-process loops.
+rclpy wait set, no executor in the loop. The node owns no equation: each line end's incoming
+direction is stepped by ``physics.line``'s kernels from the far port's (e, f) (fractional
+delay, wall friction), and each component by its own compiled kernel, as in the in-process
+loops. Where ``sim.node_loop`` covers the node's components (the pump, valve, tank, cylinder,
+telescopic cylinder, impact and command source, and a transducer fed inside the node; no
+plug-in effects), a whole block of steps is one compiled call that takes the neighbours'
+rows and gives the block's rows back; otherwise (``compiled:=false``, or a component it does
+not cover: the start-up line says which) the node calls ``Component.step`` step by step.
 
 Start: a node that has built its rig, warmed up its kernels, made its publishers (and, with
 ``recorder`` set, been matched by the recorder on every one of them) makes a publisher on
@@ -60,7 +65,7 @@ from hydraulic_msgs_py import cdr, qos, topics
 from ..errors import GraphError
 from ..physics.line import half_arrive, half_push, line_arrive, line_push
 from ..sim.config import load_config
-from ..sim.node_loop import NodeLoop, ring_size, why_not
+from ..sim.node_loop import NodeLoop, inner_lines, ring_size, why_not
 from ..sim.rig import Rig, build_rig
 from .blocks import BlockCodec, block_columns, block_topic
 from .plan import (
@@ -255,13 +260,7 @@ class LockstepNode(ReportingNode):
             st = line.half_state(far.e - line.zs * far.f)
             self.in_ports.append((rp.local, ri, ie, jf, line.zs, rp.delay, st,
                                   line.half_params()))
-        self.in_lines = []
-        for il in plan.internal_lines:
-            line = line_of[id(il.a)].line
-            a_end = line_of[id(il.a)].a
-            pa, pb = (il.a, il.b) if rig.port(a_end) is il.a else (il.b, il.a)
-            st, par = line.state(pb.e - line.zs * pb.f, pa.e - line.zs * pa.f)
-            self.in_lines.append((pa, pb, st, par, line.zs))
+        self.in_lines = inner_lines(plan)
         self.in_scalars = []
         for rs in plan.remote_scalars:
             ri = self.r_index[rs.src_component]
@@ -350,8 +349,8 @@ class LockstepNode(ReportingNode):
         ring = ring_size(n_max, self.window, self.block)
         ports = [(port, ri, ie, jf, n, st, par, zs)
                  for port, ri, ie, jf, zs, n, st, par in self.in_ports]
-        lines = [(pa, pb, st, par, zs) for pa, pb, st, par, zs in self.in_lines]
-        fast = NodeLoop(self.plan, self.h, self.n_steps, self.block, widths, ring, ports, lines)
+        fast = NodeLoop(self.plan, self.h, self.n_steps, self.block, widths, ring, ports,
+                        self.in_lines)
         fast.set_remote_scalar_columns([(ri, idx) for _, _, ri, idx, _ in self.in_scalars])
         fast.warm_up()
         # the per-step scalar topics read the source's column of its rows
@@ -361,6 +360,7 @@ class LockstepNode(ReportingNode):
             self._scalar_source[id(outputs)] = comp.name
             self._scalar_col[(id(outputs), key)] = columns_of(comp).index(key)
         self.k_now = 0
+        self._next_observed = 0.0
         self.fast, self.rbuf, self.ring = fast, fast.rbuf, ring
         self.ring_margin = ring - n_max - 2  # a row this far ahead would overwrite one in use
 
@@ -660,7 +660,10 @@ class LockstepNode(ReportingNode):
         fast, h, n = self.fast, self.h, self.n_steps
         assert fast is not None
         realtime, block = self.realtime, self.block
-        local = self.plan.local
+        row_comps = [e[0] for e in self.out_ports]
+        row_comps += [self.plan.rig.components[self._scalar_source[id(o)]]
+                      for o, _, _ in self.out_scalars]
+        row_comps = list({c.name: c for c in row_comps}.values())
         last_diag = time.monotonic()
         pending = 0  # steps of samples not yet sent
         for k0 in range(0, n, block):
@@ -672,7 +675,8 @@ class LockstepNode(ReportingNode):
             if self.rec_sub is not None and k1 - 1 - self.rec_step > self.record_window:
                 self._wait_recorder(k1 - 1)
             fast.step(k0, k1)
-            rows = {c.name: fast.rows(c, k0, k1) for c in local}
+            fast.step_sinks(k0, k1)
+            rows = {c.name: fast.rows(c, k0, k1) for c in row_comps}
             if realtime:
                 delay = t0 + k1 * h - time.time()
                 if delay > 0:
@@ -720,7 +724,12 @@ class LockstepNode(ReportingNode):
                     self.clock_pub.publish(cdr.clock_cdr(stamp))
         for comp, *_, bcodec, bpub, _ in self.out_ports:
             bpub.publish(bcodec.encode_array(k0 + 1, self.h, rows[comp.name]))
-        self._check_observed()
+        if self.out_pressure:
+            self._publish_pressure(k0 * self.h)
+        now = time.monotonic()
+        if now >= self._next_observed:  # an observer that joins late misses <= 20 ms
+            self._next_observed = now + 0.02
+            self._check_observed()
 
     def run(self) -> dict[str, Any]:
         plan, h, h_ns = self.plan, self.h, self.h_ns
@@ -832,6 +841,11 @@ class LockstepNode(ReportingNode):
         if observed:
             for outputs, key, pub in self.out_scalars:
                 pub.publish(cdr.float64_cdr(outputs[key]))
+        self._publish_pressure(t)
+
+    def _publish_pressure(self, t: float) -> None:
+        """The transducers' output samples of the last step (or block) starting at ``t``:
+        one FluidPressure each, stamped at its own time; the raw batch with publish_raw."""
         for entry in self.out_pressure:
             comp, frame, var, rate, count, pub, raw = entry
             for value in comp.samples["out"]:

@@ -138,7 +138,10 @@ def why_not(plan: Any) -> str | None:
     why not (the node then steps its Python components)."""
     if not K.JIT:
         return "numba is off (HYDRIG_JIT=0)"
+    sinks = local_sinks(plan)
     for c in plan.local:
+        if c in sinks:
+            continue
         if c.kind not in KINDS:
             return f"{c.name} is a {c.kind} component"
         if list(c.outputs) != list(OUT_FIELDS[c.kind]):
@@ -157,6 +160,8 @@ def why_not(plan: Any) -> str | None:
         if not _is_valve_command(plan, rs.dst, rs.dst_key):
             return f"scalar input {rs.dst_key} from {rs.src_component}"
     for s in plan.internal_signals:
+        if s.samples and any(s.dst is c.input_samples for c in sinks):
+            continue
         if s.samples or not _is_valve_command(plan, s.dst, s.dst_key):
             return f"internal signal {s.src_key} -> {s.dst_key}"
         if not any(c.kind == "command" and c.outputs is s.src for c in plan.local):
@@ -171,6 +176,28 @@ def why_not(plan: Any) -> str | None:
     if len(set(fed)) != len(fed):
         return "a valve with two command signals"
     return None
+
+
+def local_sinks(plan: Any) -> list[Component]:
+    """The node's chunk-invariant sinks (the transducer, ``Component.deferrable``) fed only
+    by local sample streams the compiled block makes (a cylinder's or a telescopic
+    cylinder's ``p_a``, ``p_b``): the node steps them from Python once per block, with the
+    block's samples (the same numbers as step by step)."""
+    made = {("cylinder", "p_a"), ("cylinder", "p_b"), ("telescopic", "p_a")}
+    out = []
+    for c in plan.local:
+        if not c.deferrable or any(p.connected for p in c.ports.values()):
+            continue
+        feeds = [s for s in plan.internal_signals if s.dst is c.input_samples]
+        if any(s.dst is c.inputs for s in plan.internal_signals) or any(
+                s.dst is c.inputs or s.dst is c.input_samples
+                for s in (*plan.remote_scalars, *plan.remote_samples)):
+            continue
+        srcs = [next((d for d in plan.local if d.samples is s.src), None) for s in feeds]
+        if feeds and all(d is not None and (d.kind, s.src_key) in made
+                         for d, s in zip(srcs, feeds, strict=True)):
+            out.append(c)
+    return out
 
 
 def _is_valve_command(plan: Any, dst: dict, key: str) -> bool:
@@ -191,7 +218,12 @@ class NodeLoop:
                  widths: Sequence[int], ring: int, ports: Sequence[tuple],
                  lines: Sequence[tuple]) -> None:
         self.plan, self.h, self.n_steps, self.max_block = plan, h, n_steps, max_block
-        comps: list[Component] = list(plan.local)
+        self.sinks = local_sinks(plan)
+        comps: list[Component] = [c for c in plan.local if c not in self.sinks]
+        # a sink's feeds: (source component, its signal, the sink's input_samples, key)
+        self.feeds = {c.name: [(next(d for d in comps if d.samples is s.src), s.src_key,
+                                s.dst, s.dst_key) for s in plan.internal_signals
+                               if s.dst is c.input_samples] for c in self.sinks}
         by = {kind: [c for c in comps if c.kind == kind] for kind in KINDS}
         self.by = by
         all_ports = [p for c in comps for p in c.ports.values()]
@@ -332,6 +364,8 @@ class NodeLoop:
                 self._rec[c.name] = (rec, j)
         self._cols = {c.name: [index[id(p)] for p in c.ports.values() if p.connected]
                       for c in comps}
+        self._buf = {c.name: np.zeros((B, 2 * len(self._cols[c.name]) + len(c.outputs)))
+                     for c in comps}
 
     def set_remote_scalar_columns(self, columns: Sequence[tuple[int, int]]) -> None:
         """(remote index, column) of each remote valve command, in ``plan.remote_scalars``
@@ -358,13 +392,23 @@ class NodeLoop:
         outputs; ``nodes.blocks``' columns), after :meth:`step` of that block."""
         n = k1 - k0
         cols = self._cols[comp.name]
-        ef = self.erec[:n, cols, :].reshape(n, 2 * len(cols))
+        buf = self._buf[comp.name][:n]  # reused: valid until the next block
+        m = 2 * len(cols)
+        if m:
+            buf[:, :m] = self.erec[:n, cols, :].reshape(n, m)
         if comp.kind == "command":
-            outs = self.cmd_rows[comp.name][k0 + 1:k1 + 1, None]
+            buf[:, m] = self.cmd_rows[comp.name][k0 + 1:k1 + 1]
         else:
             rec, j = self._rec[comp.name]
-            outs = rec[j, :n]
-        return np.ascontiguousarray(np.hstack([ef, outs]))
+            buf[:, m:] = rec[j, :n]
+        return buf
+
+    def step_sinks(self, k0: int, k1: int) -> None:
+        """The local sinks over steps ``k0 .. k1-1``, fed the block's samples."""
+        for c in self.sinks:
+            for src, key, dst, dkey in self.feeds[c.name]:
+                dst[dkey] = self.samples(src, key, k0, k1)
+            c.step(k0 * self.h, (k1 - k0) * self.h)
 
     def samples(self, comp: Component, sig: str, k0: int, k1: int) -> np.ndarray:
         """``comp``'s samples ``sig`` over steps ``k0 .. k1-1`` (a copy)."""
@@ -382,10 +426,41 @@ class NodeLoop:
         _block(0, 0, *self.args)
 
 
+def warm() -> float:
+    """Load the compiled block function from numba's disk cache, compiling it first when the
+    cache is cold (a minute on a busy machine): the launcher calls this before it starts
+    the nodes, so that they load it instead of each compiling it at once. Returns the
+    seconds it took."""
+    import time
+    from types import SimpleNamespace
+
+    t0 = time.perf_counter()
+    if K.JIT:
+        empty = SimpleNamespace(local=[], remote_scalars=[], internal_signals=[], rig=None)
+        NodeLoop(empty, 1e-3, 0, 1, [], 16, [], []).warm_up()
+    return time.perf_counter() - t0
+
+
+def inner_lines(plan: Any) -> list[tuple]:
+    """The lines inside the node of ``plan`` as ``(port a, port b, state rows, params rows,
+    Zs)``: quiescent, each direction holding the far end's initial wave (as ``sim.runner``
+    starts them)."""
+    rig = plan.rig
+    line_of = {id(rig.port(end)): con for con in rig.connections for end in (con.a, con.b)}
+    out = []
+    for il in plan.internal_lines:
+        con = line_of[id(il.a)]
+        line = con.line
+        pa, pb = (il.a, il.b) if rig.port(con.a) is il.a else (il.b, il.a)
+        st, par = line.state(pb.e - line.zs * pb.f, pa.e - line.zs * pa.f)
+        out.append((pa, pb, st, par, line.zs))
+    return out
+
+
 def ring_size(max_delay: int, window: int, block: int) -> int:
     """Slots of the ring of received rows: the oldest still read (``k - n``) to the newest a
     neighbour may have sent (up to the window and a block ahead), with margin."""
     return L.ring_length(max_delay + window + 2 * block + 16)
 
 
-__all__ = ["NodeLoop", "ring_size", "why_not"]
+__all__ = ["NodeLoop", "inner_lines", "local_sinks", "ring_size", "warm", "why_not"]
