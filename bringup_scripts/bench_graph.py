@@ -4,6 +4,7 @@ real time.
 
     bringup_scripts/bench_graph.py [CONFIG] [--duration 20] [--mode fast|realtime|both]
                                    [--step 1e-3 --step 1e-4] [--load N] [--compare]
+                                   [--baseline] [--repeat N] [--group A,B,...]
 
 Runs ``run_rig.sh`` (each component its own process, real DDS on loopback, no recorder) and
 reads every node's summary. Real-time factor = simulated time / wall time from the clock
@@ -11,6 +12,9 @@ master's first step to the last node's last step. Real-time lag of a node = wall
 which it published step k minus (start + k h); an *overrun* is a step published more than
 one exchange step after its target (each node counts them, ``nodes.lockstep``).
 
+``--baseline`` also runs the nodes stepping their Python components step by step
+(``run_rig --python-steps``, the graph before ``sim.node_loop``) and prints the ratio;
+``--repeat N`` runs each case N times, alternating, and keeps the best of each.
 ``--step`` (repeatable) sets the exchange step (default: 1 ms and 0.1 ms as fast as
 possible, the config's in real time); ``--compare`` also runs the fast mode step by step
 (``--lookahead 1``: a wait per step, the graph before the lookahead) for the ratio in the
@@ -38,7 +42,8 @@ TARGET_P99_MS = 2.0
 
 
 def run_graph(config: str, duration: float, realtime: bool, step: float | None,
-              lookahead: int = 0, groups: list[str] | None = None) -> dict[str, dict]:
+              lookahead: int = 0, groups: list[str] | None = None,
+              python_steps: bool = False) -> dict[str, dict]:
     from hydraulic_sim_pkg.nodes.launcher import summaries
 
     log_dir = Path(tempfile.mkdtemp(prefix="bench_graph_"))
@@ -47,6 +52,7 @@ def run_graph(config: str, duration: float, realtime: bool, step: float | None,
     cmd += ["--set", f"exchange_step={step!r}"] if step else []
     cmd += ["--lookahead", str(lookahead)] if lookahead else []
     cmd += [a for g in groups or [] for a in ("--group", g)]
+    cmd += ["--python-steps"] if python_steps else []
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                ROS_DOMAIN_ID=os.environ.get("ROS_DOMAIN_ID", str(1 + os.getpid() % 100)))
     proc = subprocess.run(cmd, env=env, capture_output=True, text=True,
@@ -87,6 +93,14 @@ def main() -> int:
                          "possible, the config's in real time)")
     ap.add_argument("--compare", action="store_true",
                     help="also run as fast as possible step by step (--lookahead 1)")
+    ap.add_argument("--baseline", action="store_true",
+                    help="also run as fast as possible with the nodes stepping their Python "
+                         "components step by step (--python-steps: the graph before the "
+                         "compiled node blocks), alternating with the compiled runs, for the "
+                         "ratio in the same run")
+    ap.add_argument("--repeat", type=int, default=1, metavar="N",
+                    help="run each fast case N times (alternating with --baseline) and report "
+                         "the best (a shared machine's load varies from run to run)")
     ap.add_argument("--load", type=int, default=0, metavar="N",
                     help="N busy-loop processes beside the graph")
     ap.add_argument("--group", action="append", default=[], metavar="A,B,...",
@@ -104,7 +118,18 @@ def main() -> int:
     try:
         if a.mode in ("fast", "both"):
             for step in a.step or [1e-3, 1e-4]:
-                s = run_graph(a.config, a.duration, False, step, groups=a.group)
+                best: tuple | None = None
+                base: tuple | None = None
+                for _ in range(max(1, a.repeat)):
+                    s_ = run_graph(a.config, a.duration, False, step, groups=a.group)
+                    if best is None or fast_factor(s_, a.duration)[0] > best[0]:
+                        best = (fast_factor(s_, a.duration)[0], s_)
+                    if a.baseline:
+                        b_ = run_graph(a.config, a.duration, False, step, groups=a.group,
+                                       python_steps=True)
+                        if base is None or fast_factor(b_, a.duration)[0] > base[0]:
+                            base = (fast_factor(b_, a.duration)[0], b_)
+                s = best[1]
                 rtf, steps, wall = fast_factor(s, a.duration)
                 cpu, bound = cpu_bound(s, a.duration, os.cpu_count() or 2)
                 blocks = ", ".join(f"{n} {v['lookahead']}" for n, v in sorted(s.items()))
@@ -117,6 +142,13 @@ def main() -> int:
                       f"{cpu:.2f} s per simulated s (the CPU alone allows {bound:.2f}x on idle "
                       f"cores)")
                 ok &= target is None or rtf >= target
+                if base is not None:
+                    cpu0, _ = cpu_bound(base[1], a.duration, os.cpu_count() or 2)
+                    print(f"    Python components step by step (--python-steps): "
+                          f"{base[0]:.2f}x, CPU {cpu0:.2f} s per simulated s; the compiled "
+                          f"blocks give {rtf / base[0]:.2f}x"
+                          + (f" (best of {a.repeat} each, alternating)" if a.repeat > 1
+                             else ""))
                 if a.compare:
                     s1 = run_graph(a.config, a.duration, False, step, lookahead=1,
                                    groups=a.group)

@@ -35,7 +35,7 @@ def test_plan_offsets_follow_the_runner_rules(rig) -> None:
     assert cyl.sample_outputs == [("cylinder", "p_a")]
     sensor = make_plan(rig, ["sensor"], window=100)
     assert sensor.sample_sources == [("cylinder", "p_a")]
-    assert is_pure_sink(rig, "sensor") and progress_topic(rig, "sensor") == "sensor/pressure"
+    assert is_pure_sink(rig, "sensor") and progress_topic(rig, "sensor") == "sensor/step"
     command = make_plan(rig, ["command"], window=100)
     assert command.ports_offsets == {"valve": -100}
     assert command.scalar_outputs == [("command", "u", "valve", "command")]
@@ -77,9 +77,10 @@ def test_lookahead_is_the_whole_delay_of_the_lines() -> None:
     assert lookahead(make_plan(fine, ["valve", "tank"], window=100), 100) == 14
     assert lookahead(make_plan(fine, ["cylinder"], window=100), 100) == 14
     assert lookahead(make_plan(fine, ["pump"], window=100), 100) == 19
-    # the command source and the transducer sink wait on windows only: half the window
-    assert lookahead(make_plan(fine, ["command"], window=100), 100) == 50
-    assert lookahead(make_plan(fine, ["sensor"], window=100), 100) == 50
+    # the command source and the transducer sink wait on windows only: half of what the
+    # window leaves beyond the progress topic's 10 steps
+    assert lookahead(make_plan(fine, ["command"], window=100), 100) == 45
+    assert lookahead(make_plan(fine, ["sensor"], window=100), 100) == 45
     coarse = build_rig(load_config(CONFIG))  # 1 ms: 1.46 and 1.95 steps, one whole each
     assert lookahead(make_plan(coarse, ["valve", "tank"], window=100), 100) == 1
     hil = build_rig(load_config(CONFIG.parent / "hil_testbed.yaml"))

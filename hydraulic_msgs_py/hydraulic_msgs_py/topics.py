@@ -34,6 +34,17 @@ def ports_block_topic(component: str) -> str:
     return f"{component}/ports_block"
 
 
+def step_topic(component: str) -> str:
+    """How far ``component`` has got (Clock: sim time at the end of its latest step), every
+    few steps: for the nodes that only wait on its progress (a window)."""
+    return f"{component}/step"
+
+
+#: a lockstep node sends its ``<component>/step`` at a block's end once this many steps
+#: have passed since the last (and at the last step)
+STEP_EVERY = 10
+
+
 def samples_topic(component: str, signal: str) -> str:
     """High-rate batch of ``component``'s sampled signal (Float64MultiArray)."""
     return f"{component}/samples/{signal}"
@@ -129,6 +140,14 @@ TOPICS: tuple[TopicSpec, ...] = (
         "every lockstep node, once built, warmed up and matched by the recorder",
         "Readiness by presence: the clock master starts the run when every node in its "
         "wait_for_nodes has a publisher on this topic.",
+    ),
+    TopicSpec(
+        step_topic("<component>"), CLOCK_TYPE, "s (sim time)", "progress",
+        "the lockstep node of <component>",
+        "Sim time at the end of the component's latest step, at a block's end once 10 steps "
+        "have passed (and at the last step): what a node that only waits on this "
+        "component's progress reads (the command source on its valve, a transducer node on "
+        "its cylinder) instead of every block of <component>/ports_block.",
     ),
     TopicSpec(
         RECORDER_PROGRESS, CLOCK_TYPE, "s (sim time)", "progress", "bag_recorder",

@@ -207,6 +207,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="steps a node steps between two waits for its neighbours (0, the "
                          "default: the smallest whole delay of its lines as fast as "
                          "possible, step by step in real time; 1: step by step)")
+    ap.add_argument("--python-steps", action="store_true",
+                    help="the nodes step their Python components step by step, not in "
+                         "compiled blocks (sim.node_loop; for comparison)")
     ap.add_argument("--set", dest="overrides", action="append", default=[],
                     metavar="KEY=VALUE", help="config override (as hydrig simulate --set)")
     ap.add_argument("--log-dir", help="node logs (default: a new temporary directory)")
@@ -235,6 +238,8 @@ def launch(a: argparse.Namespace) -> int:
                              "wait_for_nodes": ",".join(p.name for p in procs)}
     if a.lookahead:
         extra["lookahead"] = a.lookahead
+    if a.python_steps:
+        extra["compiled"] = False
     if a.no_clock:
         extra["publish_clock"] = "false"
     if a.record:

@@ -234,14 +234,17 @@ class LockstepNode(ReportingNode):
         self.remote = sorted(plan.ports_offsets)
         self.r_index = {c: i for i, c in enumerate(self.remote)}
         self.r_sink = [is_pure_sink(rig, c) for c in self.remote]
-        # a pure sink's progress is its FluidPressure; every other component's, its blocks
-        self.r_topic = [progress_topic(rig, c) if sink else block_topic(c)
-                        for c, sink in zip(self.remote, self.r_sink, strict=True)]
-        self.r_codec = [None if sink else BlockCodec(columns_of(rig.components[c]))
-                        for c, sink in zip(self.remote, self.r_sink, strict=True)]
-        self.r_sub = [self.ws.add(FluidPressure, t, qos.SENSOR_PUBLISH) if sink
+        # a component we only wait on (a window, no data read): its step topic, sent every
+        # few steps, instead of every block (each reader of a block costs its publisher)
+        # (a pure sink's is always one: no data is read from it)
+        self.r_step = [plan.ports_offsets[c] <= -self.window for c in self.remote]
+        self.r_topic = [progress_topic(rig, c) if step else block_topic(c)
+                        for c, step in zip(self.remote, self.r_step, strict=True)]
+        self.r_codec = [None if step else BlockCodec(columns_of(rig.components[c]))
+                        for c, step in zip(self.remote, self.r_step, strict=True)]
+        self.r_sub = [self.ws.add(Clock, t, qos.PROGRESS) if step
                       else self.ws.add(Float64MultiArray, t, qos.EXCHANGE)
-                      for t, sink in zip(self.r_topic, self.r_sink, strict=True)]
+                      for t, step in zip(self.r_topic, self.r_step, strict=True)]
         self.r_store: list[dict[int, tuple]] = [{} for _ in self.remote]
         self.latest = [0 for _ in self.remote]
         self.needs = [(self.r_index[c], off) for c, off in plan.ports_offsets.items()]
@@ -282,9 +285,13 @@ class LockstepNode(ReportingNode):
         self.started = False
         # publishers
         self.out_ports = []
+        self.step_pubs: list[Any] = []  # <component>/step of each of out_ports
+        self.step_sent = 0  # the step last sent on them
         local_names = {c.name for c in plan.local}
         for i, comp in enumerate(plan.local):
             if is_pure_sink(rig, comp.name):
+                self.step_pubs.append(self.create_publisher(
+                    Clock, topics.step_topic(comp.name), qos.PROGRESS))
                 continue
             if i > 0 and not self.publish_hosted and not read_remotely(rig, comp.name,
                                                                        local_names):
@@ -297,6 +304,8 @@ class LockstepNode(ReportingNode):
                                          qos.EXCHANGE)
             self.out_ports.append((comp, ports, len(comp.outputs), codec, pub,
                                    BlockCodec(columns_of(comp)), bpub, []))
+            self.step_pubs.append(self.create_publisher(Clock, topics.step_topic(comp.name),
+                                                        qos.PROGRESS))
         self.out_samples = []
         for cname, sig in plan.sample_outputs:
             comp = rig.components[cname]
@@ -369,8 +378,8 @@ class LockstepNode(ReportingNode):
         data = self.ws.take(self.r_sub[ri])
         if data is None:
             return False
-        if self.r_sink[ri]:
-            j = cdr.decode_header_stamp(data) // self.h_ns
+        if self.r_step[ri]:
+            j = cdr.decode_clock(data) // self.h_ns
         elif self.rbuf is not None:
             j0, rows = self.r_codec[ri].decode_array(data)
             steps = rows.shape[0]
@@ -641,6 +650,7 @@ class LockstepNode(ReportingNode):
                 if delay > 0:
                     time.sleep(delay)
             self._publish(first, first * h, (k + 1) * self.h_ns)
+            self._publish_step(k + 1)
             if lags is not None:
                 now = time.time()
                 done = lags[first:k + 1] = now - (t0 + np.arange(first + 1, k + 2) * h)
@@ -724,6 +734,7 @@ class LockstepNode(ReportingNode):
                     self.clock_pub.publish(cdr.clock_cdr(stamp))
         for comp, *_, bcodec, bpub, _ in self.out_ports:
             bpub.publish(bcodec.encode_array(k0 + 1, self.h, rows[comp.name]))
+        self._publish_step(k1)
         if self.out_pressure:
             self._publish_pressure(k0 * self.h)
         now = time.monotonic()
@@ -867,7 +878,17 @@ class LockstepNode(ReportingNode):
             steps = len(rows) // bcodec.width
             bpub.publish(bcodec.encode(k + 2 - steps, self.h, rows))
             rows.clear()
+        self._publish_step(k + 1)
         self._check_observed()
+
+    def _publish_step(self, j: int) -> None:
+        """``<component>/step`` = step ``j``, once ``STEP_EVERY`` steps have passed since
+        the last, and at the last step."""
+        if j - self.step_sent >= topics.STEP_EVERY or j == self.n_steps:
+            stamp = cdr.clock_cdr(j * self.h_ns)
+            for pub in self.step_pubs:
+                pub.publish(stamp)
+            self.step_sent = j
 
     def _publish_samples(self, k: int) -> None:
         """The sample batches of the steps up to ``k`` (one per stream)."""

@@ -126,12 +126,13 @@ def is_pure_source(rig: Rig, name: str) -> bool:
 def lookahead(plan: Plan, window: int) -> int:
     """Steps the node of ``plan`` may step between two waits (module docstring): the
     smallest whole delay of its lines to other nodes; 1 with a scalar or same-step sample
-    input from a component that depends on it in turn; at most half the ``window`` (a
-    producer held by the window waits for its consumer at ``k + B - window``, and the
-    consumer for it at up to ``k + B - 1``: with both blocks within half the window, the one
-    behind can always go on)."""
+    input from a component that depends on it in turn; at most half of what the ``window``
+    leaves beyond ``topics.STEP_EVERY`` (a producer held by the window waits for its
+    consumer at ``k + B - window``, which tells its progress only every ``STEP_EVERY``
+    steps, and the consumer for it at up to ``k + B - 1``: with both blocks within that
+    half, the one behind can always go on)."""
     rig = plan.rig
-    block = window // 2
+    block = max(1, (window - topics.STEP_EVERY) // 2)
     for comp, off in plan.ports_offsets.items():
         if off <= -window or (off == 0 and is_pure_source(rig, comp)):
             continue  # a window, or a source that runs ahead by itself
@@ -143,8 +144,9 @@ def lookahead(plan: Plan, window: int) -> int:
 
 
 def is_pure_sink(rig: Rig, name: str) -> bool:
-    """A transducer with no lines and no outputs read by anyone: it publishes no JointState;
-    its FluidPressure stream is its progress (a real driver takes its place)."""
+    """A transducer with no lines and no outputs read by anyone: it publishes no JointState
+    and no blocks, only its FluidPressure stream (a real driver may take its place, marked
+    absent) and its step topic."""
     comp = rig.components[name]
     return (comp.kind == "sensor"
             and not any(name in (c.a[0], c.b[0]) for c in rig.connections)
@@ -152,8 +154,12 @@ def is_pure_sink(rig: Rig, name: str) -> bool:
 
 
 def progress_topic(rig: Rig, name: str) -> str:
-    """The topic whose stamps tell how far component ``name`` has got."""
-    return topics.pressure_topic(name) if is_pure_sink(rig, name) else topics.ports_topic(name)
+    """The topic that tells a node which only waits on component ``name`` (a window) how
+    far it has got: its step topic, which its lockstep node sends every
+    ``topics.STEP_EVERY`` steps (a pure sink's too: reading its FluidPressure instead would
+    take one message per output sample). ``rig`` is not read; kept for the callers."""
+    del rig
+    return topics.step_topic(name)
 
 
 def read_remotely(rig: Rig, name: str, local: set[str]) -> bool:
