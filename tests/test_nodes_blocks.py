@@ -31,3 +31,26 @@ def test_block_round_trips_through_rclpy() -> None:
         codec.encode(1, 1e-3, rows[:4])
     with pytest.raises(CdrError, match="not steps x"):
         BlockCodec(["x"]).decode(data)
+
+
+def test_array_codec_gives_the_same_bytes_and_numbers() -> None:
+    import numpy as np
+    from hydraulic_msgs_py.cdr import CdrError
+    from hydraulic_sim_pkg.nodes.blocks import BlockCodec
+    from rclpy.serialization import deserialize_message, serialize_message
+    from std_msgs.msg import Float64MultiArray
+
+    codec = BlockCodec(["P.e", "P.f", "q"])
+    rows = np.arange(4 * 3, dtype=float).reshape(4, 3) * 1e5 - 7.25
+    data = codec.encode_array(100_001, 1e-3, rows)
+    assert data == codec.encode(100_001, 1e-3, rows.ravel().tolist())
+    j0, back = codec.decode_array(data)
+    assert j0 == 100_001 and np.array_equal(back, rows)
+    # rclpy's own bytes (padding unset) take the checked path's fallback, same numbers
+    j0, back = codec.decode_array(serialize_message(deserialize_message(data,
+                                                                        Float64MultiArray)))
+    assert j0 == 100_001 and np.array_equal(back, rows)
+    with pytest.raises(CdrError, match="not steps x"):
+        BlockCodec(["x"]).decode_array(data)
+    with pytest.raises(CdrError, match="not rows of 3"):
+        codec.encode_array(1, 1e-3, rows[:, :2])

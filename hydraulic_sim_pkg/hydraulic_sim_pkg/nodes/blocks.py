@@ -62,6 +62,7 @@ class BlockCodec:
         # where dim[0].size (the block's steps) sits: after the encapsulation, the dims'
         # count and the label "steps" (4 + 4 + 4 + 6, padded to 4)
         self._steps_at = 4 + 4 + 4 + 8
+        self._prefix: dict[int, tuple[int, int, bytes]] = {}  # steps: (size, at, header)
 
     def _template(self, steps: int) -> tuple[bytes, int]:
         tpl = self._templates.get(steps)
@@ -113,14 +114,17 @@ class BlockCodec:
             (steps,) = struct.unpack_from("<I", data, self._steps_at)
         except struct.error:
             steps = 0
-        tpl = self._templates.get(steps) if steps else None
-        if tpl is None and 0 < steps <= 1 << 16:
-            tpl = self._template(steps)
-        if tpl is None or len(data) != len(tpl[0]) or data[:tpl[1]] != tpl[0][:tpl[1]]:
+        known = self._prefix.get(steps)
+        if known is None and 0 < steps <= 1 << 16:
+            tpl, at = self._template(steps)
+            known = self._prefix[steps] = (len(tpl), at, tpl[:at])
+        if known is None or len(data) != known[0] or data[:known[1]] != known[2]:
             j0, steps, values = self.decode(data)
             return j0, np.array(values).reshape(steps, self.width)
-        values = np.frombuffer(data, dtype="<f8", offset=tpl[1])
-        return round(values[0]), values[2:].reshape(steps, self.width)
+        at = known[1]
+        j0 = int(struct.unpack_from("<d", data, at)[0])
+        rows = np.frombuffer(data, dtype="<f8", offset=at + 16).reshape(steps, self.width)
+        return j0, rows
 
     def decode(self, data: bytes | memoryview) -> tuple[int, int, tuple[float, ...]]:
         """(first step, number of steps, the values row after row)."""

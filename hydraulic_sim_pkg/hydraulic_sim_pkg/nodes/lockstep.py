@@ -388,8 +388,11 @@ class LockstepNode(ReportingNode):
                 raise GraphError(f"node {self.me}: {self.remote[ri]} sent step {j}, "
                                  f"{j - self.k_now} steps ahead of step {self.k_now + 1}: "
                                  f"more than the {self.ring}-row ring holds")
-            slots = np.arange(j0, j0 + steps) % self.ring
-            self.rbuf[ri, slots, :rows.shape[1]] = rows
+            s0 = j0 % self.ring
+            if s0 + steps <= self.ring:
+                self.rbuf[ri, s0:s0 + steps, :rows.shape[1]] = rows
+            else:
+                self.rbuf[ri, np.arange(j0, j0 + steps) % self.ring, :rows.shape[1]] = rows
         else:
             j0, steps, values = self.r_codec[ri].decode(data)
             m = self.r_codec[ri].width

@@ -59,7 +59,7 @@ def _block(k0, k1, h, pt, lst, lpar, rp, rzs, rbuf, il, ilzs, umode, uri, uval, 
            pports, pp, pst, prec, vports, vp, vst, dead, vrec, tports, tp, tst, trec,
            cports, cst, cgeo, cterms, carea, cend, cbound, cflows, n_samples, n_sub, dt, crec,
            csa, csb, gports, gp, gst, gxs, gareas, gstrokes, gstages, gterms, gnone, g_samples,
-           grec, gsa, xports, xp, xst, xrec, erec, lp, ls):
+           grec, gsa, xports, xp, xst, xrec, cmdout, ocol, ow, orow, lp, ls):
     """Steps ``k0 .. k1-1`` of one node (module docstring); records at ``k - k0``. Returns
     -1, or ``j * 2**40 + k`` for cylinder ``j`` whose state left the finite range at ``k``.
 
@@ -67,7 +67,11 @@ def _block(k0, k1, h, pt, lst, lpar, rp, rzs, rbuf, il, ilzs, umode, uri, uval, 
     f, whole delay n); ``il`` rows: (half-line row towards a, port a, port b) of the lines
     inside the node (the row towards b follows); ``umode`` per valve: 0 constant ``uval``,
     1 remote (``uri``: remote index, column; ``uval`` its initial output), 2 local command
-    ``ucmd[j]`` (row 0: the initial output)."""
+    ``ucmd[j]`` (row 0: the initial output). The rows the node sends, ``orow[o, k - k0]``
+    for component ``o``, are gathered per column ``c < ow[o]`` from ``ocol[o, c]`` =
+    (source, row, column): source 0 / 1 the effort / flow of port-table row ``row``, 2-7 the
+    output records of the pumps, valves, tanks, cylinders, telescopic cylinders, impacts
+    (``*rec[row, k - k0, column]``), 8 the command sources' outputs ``cmdout[row, k + 1]``."""
     ring = rbuf.shape[1]
     for k in range(k0, k1):
         b = k - k0
@@ -115,9 +119,28 @@ def _block(k0, k1, h, pt, lst, lpar, rp, rzs, rbuf, il, ilzs, umode, uri, uval, 
             row, ia, ib = il[m, 0], il[m, 1], il[m, 2]
             L.half_push(lst, lpar, row, k, pt[ib, P_E] - ilzs[m] * pt[ib, P_F])
             L.half_push(lst, lpar, row + 1, k, pt[ia, P_E] - ilzs[m] * pt[ia, P_F])
-        for i in range(pt.shape[0]):
-            erec[b, i, 0] = pt[i, P_E]
-            erec[b, i, 1] = pt[i, P_F]
+        for o in range(ow.shape[0]):
+            for c in range(ow[o]):
+                src, r, col = ocol[o, c, 0], ocol[o, c, 1], ocol[o, c, 2]
+                if src == 0:
+                    val = pt[r, P_E]
+                elif src == 1:
+                    val = pt[r, P_F]
+                elif src == 2:
+                    val = prec[r, b, col]
+                elif src == 3:
+                    val = vrec[r, b, col]
+                elif src == 4:
+                    val = trec[r, b, col]
+                elif src == 5:
+                    val = crec[r, b, col]
+                elif src == 6:
+                    val = grec[r, b, col]
+                elif src == 7:
+                    val = xrec[r, b, col]
+                else:
+                    val = cmdout[r, k + 1]
+                orow[o, b, c] = val
     return -1
 
 
@@ -344,7 +367,24 @@ class NodeLoop:
         self.xst = _rows([c.state_row for c in impacts], len(impacts))
         self.xrec = np.zeros((len(impacts), B, len(IMPACT_OUT)))
 
-        self.erec = np.zeros((B, len(all_ports), 2))
+        # the rows of every component, gathered in the loop (see _block)
+        cmds = by["command"]
+        self.cmdout = np.array([self.cmd_rows[c.name] for c in cmds]).reshape(
+            len(cmds), n_steps + 1) if cmds else np.zeros((0, 1))
+        source = {"pump": 2, "valve": 3, "tank": 4, "cylinder": 5, "telescopic": 6,
+                  "impact": 7, "command": 8}
+        self.row_index = {c.name: o for o, c in enumerate(comps)}
+        widths_out = [2 * sum(p.connected for p in c.ports.values()) + len(c.outputs)
+                      for c in comps]
+        self.ow = np.array(widths_out, dtype=np.int64)
+        self.ocol = np.zeros((len(comps), max([*widths_out, 1]), 3), dtype=np.int64)
+        for o, c in enumerate(comps):
+            cols = [(side, index[id(p)], 0) for p in c.ports.values() if p.connected
+                    for side in (0, 1)]
+            j = by[c.kind].index(c)
+            cols += [(source[c.kind], j, i) for i in range(len(c.outputs))]
+            self.ocol[o, :len(cols)] = cols
+        self.orow = np.zeros((len(comps), B, max([*widths_out, 1])))
         self.args = (h, self.pt, self.lst, self.lpar, self.rp, self.rzs, self.rbuf, self.il,
                      self.ilzs, self.umode, self.uri, self.uval, self.ucmd, self.pports,
                      self.pp, self.pst, self.prec, self.vports, self.vp, self.vst, self.dead,
@@ -353,19 +393,9 @@ class NodeLoop:
                      self.cflows, self.n_samples, self.n_sub, self.dt, self.crec, self.csa,
                      self.csb, self.gports, self.gp, self.gst, self.gxs, self.gareas,
                      self.gstrokes, self.gstages, self.gterms, np.zeros(0), self.g_samples,
-                     self.grec, self.gsa, self.xports, self.xp, self.xst, self.xrec, self.erec,
-                     _NO_LAWS.params, _NO_LAWS.state)
-        # what the node reads back per component: its rows (ports' e, f, then the outputs)
-        self._rec = {}
-        for kind, rec in (("pump", self.prec), ("valve", self.vrec), ("tank", self.trec),
-                          ("cylinder", self.crec), ("telescopic", self.grec),
-                          ("impact", self.xrec)):
-            for j, c in enumerate(by[kind]):
-                self._rec[c.name] = (rec, j)
-        self._cols = {c.name: [index[id(p)] for p in c.ports.values() if p.connected]
-                      for c in comps}
-        self._buf = {c.name: np.zeros((B, 2 * len(self._cols[c.name]) + len(c.outputs)))
-                     for c in comps}
+                     self.grec, self.gsa, self.xports, self.xp, self.xst, self.xrec,
+                     self.cmdout, self.ocol, self.ow, self.orow, _NO_LAWS.params,
+                     _NO_LAWS.state)
 
     def set_remote_scalar_columns(self, columns: Sequence[tuple[int, int]]) -> None:
         """(remote index, column) of each remote valve command, in ``plan.remote_scalars``
@@ -389,19 +419,10 @@ class NodeLoop:
 
     def rows(self, comp: Component, k0: int, k1: int) -> np.ndarray:
         """``comp``'s rows of steps ``k0+1 .. k1`` (its connected ports' e, f, then its
-        outputs; ``nodes.blocks``' columns), after :meth:`step` of that block."""
-        n = k1 - k0
-        cols = self._cols[comp.name]
-        buf = self._buf[comp.name][:n]  # reused: valid until the next block
-        m = 2 * len(cols)
-        if m:
-            buf[:, :m] = self.erec[:n, cols, :].reshape(n, m)
-        if comp.kind == "command":
-            buf[:, m] = self.cmd_rows[comp.name][k0 + 1:k1 + 1]
-        else:
-            rec, j = self._rec[comp.name]
-            buf[:, m:] = rec[j, :n]
-        return buf
+        outputs; ``nodes.blocks``' columns), after :meth:`step` of that block (a view,
+        valid until the next block)."""
+        o = self.row_index[comp.name]
+        return self.orow[o, :k1 - k0, :self.ow[o]]
 
     def step_sinks(self, k0: int, k1: int) -> None:
         """The local sinks over steps ``k0 .. k1-1``, fed the block's samples."""
