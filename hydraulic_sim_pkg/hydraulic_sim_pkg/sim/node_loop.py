@@ -480,8 +480,10 @@ def inner_lines(plan: Any) -> list[tuple]:
 
 def ring_size(max_delay: int, window: int, block: int) -> int:
     """Slots of the ring of received rows: the oldest still read (``k - n``) to the newest a
-    neighbour may have sent (up to the window and a block ahead), with margin."""
-    return L.ring_length(max_delay + window + 2 * block + 16)
+    neighbour may have sent: a source held only by the window runs up to ``window`` steps
+    ahead of the progress it reads, which lags by up to ``topics.STEP_EVERY``; twice the
+    window, with this node's block and margin on top."""
+    return L.ring_length(max_delay + 2 * window + 2 * block + 16)
 
 
 __all__ = ["NodeLoop", "inner_lines", "local_sinks", "ring_size", "warm", "why_not"]
