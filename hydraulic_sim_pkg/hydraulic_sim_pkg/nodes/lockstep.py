@@ -349,6 +349,8 @@ class LockstepNode(ReportingNode):
                         if self.recorder else None)
         self.rec_step = 0
         self.recorder_wait_s = 0.0  # time held back by the recorder (back-pressure)
+        self.observed = self.pressure_observed = True  # until run() checks
+        self._next_observed = 0.0
 
     def _make_fast(self) -> None:
         """The compiled block stepper (``sim.node_loop``) over this node's components, the
@@ -369,7 +371,6 @@ class LockstepNode(ReportingNode):
             self._scalar_source[id(outputs)] = comp.name
             self._scalar_col[(id(outputs), key)] = columns_of(comp).index(key)
         self.k_now = 0
-        self._next_observed = 0.0
         self.fast, self.rbuf, self.ring = fast, fast.rbuf, ring
         self.ring_margin = ring - n_max - 2  # a row this far ahead would overwrite one in use
 
@@ -654,6 +655,9 @@ class LockstepNode(ReportingNode):
                     time.sleep(delay)
             self._publish(first, first * h, (k + 1) * self.h_ns)
             self._publish_step(k + 1)
+            if time.monotonic() >= self._next_observed:  # an observer joining late
+                self._next_observed = time.monotonic() + 0.02
+                self._check_observed()
             if lags is not None:
                 now = time.time()
                 done = lags[first:k + 1] = now - (t0 + np.arange(first + 1, k + 2) * h)
@@ -862,6 +866,9 @@ class LockstepNode(ReportingNode):
         one FluidPressure each, stamped at its own time; the raw batch with publish_raw."""
         for entry in self.out_pressure:
             comp, frame, var, rate, count, pub, raw = entry
+            if not self.pressure_observed:  # (the stamps count on)
+                entry[4] = count + len(comp.samples["out"])
+                continue
             for value in comp.samples["out"]:
                 count += 1
                 pub.publish(cdr.fluid_pressure_cdr(round(count * 1e9 / rate), float(value),
@@ -904,6 +911,12 @@ class LockstepNode(ReportingNode):
     def _check_observed(self) -> None:
         self.observed = any(e[4].get_subscription_count() for e in self.out_ports) or any(
             e[2].get_subscription_count() for e in self.out_scalars)
+        # the transducer's streams are volatile: a reader gets what is sent once it has
+        # matched, so with none there is nothing to send (the graph itself reads them not)
+        self.pressure_observed = any(
+            e[5].get_subscription_count() or (e[6] is not None and
+                                              e[6][0].get_subscription_count())
+            for e in self.out_pressure)
 
     def _prune(self, k: int) -> None:
         horizon = k - 2 * self.window - 10
