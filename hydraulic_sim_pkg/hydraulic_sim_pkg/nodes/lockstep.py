@@ -47,6 +47,7 @@ sends nothing within ``step_timeout`` ends the node with a :class:`GraphError` n
 
 from __future__ import annotations
 
+import gc
 import math
 import os
 import time
@@ -750,6 +751,20 @@ class LockstepNode(ReportingNode):
             self._check_observed()
 
     def run(self) -> dict[str, Any]:
+        """The run, with Python's cyclic garbage collector held off (the loop makes no
+        cycles; a collection in the middle of a real-time step is a late step)."""
+        gc.collect()
+        gc.freeze()
+        was = gc.isenabled()
+        gc.disable()
+        try:
+            return self._run()
+        finally:
+            if was:
+                gc.enable()
+            gc.unfreeze()
+
+    def _run(self) -> dict[str, Any]:
         plan, h, h_ns = self.plan, self.h, self.h_ns
         t0 = 0.0
         if self.recorder:
