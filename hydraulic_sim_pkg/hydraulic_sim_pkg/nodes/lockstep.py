@@ -37,9 +37,12 @@ Lookahead: as fast as possible, a node waits for its neighbours once per block o
 ``lookahead`` steps (the smallest whole delay of its lines to other nodes,
 ``plan.lookahead``), steps the block and sends it in one message per component
 (``<component>/ports_block``, ``nodes.blocks``): the same inputs as step by step, so the
-same numbers, with the lines' own delay hiding the transport's latency. In real time the
-nodes go step by step unless ``lookahead`` is set (a block goes out when its last step is
-due, which would hold back a consumer with a shorter block or line, or a sink).
+same numbers, with the lines' own delay hiding the transport's latency. A neighbour it only
+waits on (a window: the command source's valve, a transducer and its cylinder) it follows
+on ``<component>/step`` (a Clock every ``topics.STEP_EVERY`` steps), not on every block.
+In real time the nodes go step by step unless ``lookahead`` is set (a block goes out when
+its last step is due, which would hold back a consumer with a shorter block or line, or a
+sink).
 
 Failures: a neighbour that disappears (no publisher left on the topic it was waiting on) or
 sends nothing within ``step_timeout`` ends the node with a :class:`GraphError` naming it.
