@@ -9,9 +9,14 @@ topology off ``rig.connections`` / ``rig.signals`` (``nodes.plan``). Per exchang
 publishes one ``sensor_msgs/JointState`` per component on ``<component>/ports`` (plus the
 high-rate batches a remote node consumes, the transducer's FluidPressure, the valve command
 and ``/clock`` if it is the clock master) and takes its neighbours' messages raw from an
-rclpy wait set, no executor in the loop. The node owns no equation: ``Component.step`` does,
-and each line end's incoming direction is stepped by ``physics.line``'s kernels from the far
-port's (e, f) (fractional delay, wall friction), as in the in-process loops.
+rclpy wait set, no executor in the loop. The node owns no equation: each line end's incoming
+direction is stepped by ``physics.line``'s kernels from the far port's (e, f) (fractional
+delay, wall friction), and each component by its own compiled kernel, as in the in-process
+loops. Where ``sim.node_loop`` covers the node's components (the pump, valve, tank, cylinder,
+telescopic cylinder, impact and command source, and a transducer fed inside the node; no
+plug-in effects), a whole block of steps is one compiled call that takes the neighbours'
+rows and gives the block's rows back; otherwise (``compiled:=false``, or a component it does
+not cover: the start-up line says which) the node calls ``Component.step`` step by step.
 
 Start: a node that has built its rig, warmed up its kernels, made its publishers (and, with
 ``recorder`` set, been matched by the recorder on every one of them) makes a publisher on
@@ -32,9 +37,12 @@ Lookahead: as fast as possible, a node waits for its neighbours once per block o
 ``lookahead`` steps (the smallest whole delay of its lines to other nodes,
 ``plan.lookahead``), steps the block and sends it in one message per component
 (``<component>/ports_block``, ``nodes.blocks``): the same inputs as step by step, so the
-same numbers, with the lines' own delay hiding the transport's latency. In real time the
-nodes go step by step unless ``lookahead`` is set (a block goes out when its last step is
-due, which would hold back a consumer with a shorter block or line, or a sink).
+same numbers, with the lines' own delay hiding the transport's latency. A neighbour it only
+waits on (a window: the command source's valve, a transducer and its cylinder) it follows
+on ``<component>/step`` (a Clock every ``topics.STEP_EVERY`` steps), not on every block.
+In real time the nodes go step by step unless ``lookahead`` is set (a block goes out when
+its last step is due, which would hold back a consumer with a shorter block or line, or a
+sink).
 
 Failures: a neighbour that disappears (no publisher left on the topic it was waiting on) or
 sends nothing within ``step_timeout`` ends the node with a :class:`GraphError` naming it.
@@ -42,6 +50,7 @@ sends nothing within ``step_timeout`` ends the node with a :class:`GraphError` n
 
 from __future__ import annotations
 
+import gc
 import math
 import os
 import time
@@ -60,6 +69,7 @@ from hydraulic_msgs_py import cdr, qos, topics
 from ..errors import GraphError
 from ..physics.line import half_arrive, half_push, line_arrive, line_push
 from ..sim.config import load_config
+from ..sim.node_loop import NodeLoop, inner_lines, ring_size, why_not
 from ..sim.rig import Rig, build_rig
 from .blocks import BlockCodec, block_columns, block_topic
 from .plan import (
@@ -116,6 +126,8 @@ PARAMETERS = (
     ("overrun_ms", 0.0, "real time: ms after its target past which a step counts as an "
                         "overrun; 0: one exchange step"),
     ("sink_batch", 0, "exchange steps per sink block; 0: 10 fast, 1 real time"),
+    ("compiled", True, "step the block in one compiled call (sim.node_loop) when it covers "
+                       "the node's components; false: the Python components, step by step"),
     ("recorder", "", "node name of a bag recorder: match it first, then stay within "
                      "record_window steps of its progress"),
     ("record_window", qos.RECORD_WINDOW, "steps this node may run ahead of the recorder"),
@@ -188,10 +200,17 @@ class LockstepNode(ReportingNode):
         self.recorder = str(p("recorder").value)
         self.record_window = max(1, int(p("record_window").value))
         self._make_io()
+        self.fast: NodeLoop | None = None
+        self.rbuf: np.ndarray | None = None
+        why = why_not(self.plan) if bool(p("compiled").value) else "parameter compiled:=false"
+        if why is None:
+            self._make_fast()
         self.get_logger().info(
             f"stepping {', '.join(c.name for c in self.plan.local)}: {self.n_steps} steps of "
             f"{self.h * 1e3:g} ms, {'real time' if self.realtime else 'as fast as possible'}, "
-            f"waiting once per {self.block} step(s) (lookahead)"
+            f"waiting once per {self.block} step(s) (lookahead), "
+            + ("in compiled blocks (sim.node_loop)" if self.fast is not None else
+               f"by the Python components ({why})")
             + (f", recorded by {self.recorder}" if self.recorder else ""))
 
     def _warm_up(self, cfg: Any) -> None:
@@ -219,14 +238,17 @@ class LockstepNode(ReportingNode):
         self.remote = sorted(plan.ports_offsets)
         self.r_index = {c: i for i, c in enumerate(self.remote)}
         self.r_sink = [is_pure_sink(rig, c) for c in self.remote]
-        # a pure sink's progress is its FluidPressure; every other component's, its blocks
-        self.r_topic = [progress_topic(rig, c) if sink else block_topic(c)
-                        for c, sink in zip(self.remote, self.r_sink, strict=True)]
-        self.r_codec = [None if sink else BlockCodec(columns_of(rig.components[c]))
-                        for c, sink in zip(self.remote, self.r_sink, strict=True)]
-        self.r_sub = [self.ws.add(FluidPressure, t, qos.SENSOR_PUBLISH) if sink
+        # a component we only wait on (a window, no data read): its step topic, sent every
+        # few steps, instead of every block (each reader of a block costs its publisher)
+        # (a pure sink's is always one: no data is read from it)
+        self.r_step = [plan.ports_offsets[c] <= -self.window for c in self.remote]
+        self.r_topic = [progress_topic(rig, c) if step else block_topic(c)
+                        for c, step in zip(self.remote, self.r_step, strict=True)]
+        self.r_codec = [None if step else BlockCodec(columns_of(rig.components[c]))
+                        for c, step in zip(self.remote, self.r_step, strict=True)]
+        self.r_sub = [self.ws.add(Clock, t, qos.PROGRESS) if step
                       else self.ws.add(Float64MultiArray, t, qos.EXCHANGE)
-                      for t, sink in zip(self.r_topic, self.r_sink, strict=True)]
+                      for t, step in zip(self.r_topic, self.r_step, strict=True)]
         self.r_store: list[dict[int, tuple]] = [{} for _ in self.remote]
         self.latest = [0 for _ in self.remote]
         self.needs = [(self.r_index[c], off) for c, off in plan.ports_offsets.items()]
@@ -245,13 +267,7 @@ class LockstepNode(ReportingNode):
             st = line.half_state(far.e - line.zs * far.f)
             self.in_ports.append((rp.local, ri, ie, jf, line.zs, rp.delay, st,
                                   line.half_params()))
-        self.in_lines = []
-        for il in plan.internal_lines:
-            line = line_of[id(il.a)].line
-            a_end = line_of[id(il.a)].a
-            pa, pb = (il.a, il.b) if rig.port(a_end) is il.a else (il.b, il.a)
-            st, par = line.state(pb.e - line.zs * pb.f, pa.e - line.zs * pa.f)
-            self.in_lines.append((pa, pb, st, par, line.zs))
+        self.in_lines = inner_lines(plan)
         self.in_scalars = []
         for rs in plan.remote_scalars:
             ri = self.r_index[rs.src_component]
@@ -273,9 +289,13 @@ class LockstepNode(ReportingNode):
         self.started = False
         # publishers
         self.out_ports = []
+        self.step_pubs: list[Any] = []  # <component>/step of each of out_ports
+        self.step_sent = 0  # the step last sent on them
         local_names = {c.name for c in plan.local}
         for i, comp in enumerate(plan.local):
             if is_pure_sink(rig, comp.name):
+                self.step_pubs.append(self.create_publisher(
+                    Clock, topics.step_topic(comp.name), qos.PROGRESS))
                 continue
             if i > 0 and not self.publish_hosted and not read_remotely(rig, comp.name,
                                                                        local_names):
@@ -288,6 +308,8 @@ class LockstepNode(ReportingNode):
                                          qos.EXCHANGE)
             self.out_ports.append((comp, ports, len(comp.outputs), codec, pub,
                                    BlockCodec(columns_of(comp)), bpub, []))
+            self.step_pubs.append(self.create_publisher(Clock, topics.step_topic(comp.name),
+                                                        qos.PROGRESS))
         self.out_samples = []
         for cname, sig in plan.sample_outputs:
             comp = rig.components[cname]
@@ -331,14 +353,51 @@ class LockstepNode(ReportingNode):
                         if self.recorder else None)
         self.rec_step = 0
         self.recorder_wait_s = 0.0  # time held back by the recorder (back-pressure)
+        self.observed = self.pressure_observed = True  # until run() checks
+        self._next_observed = 0.0
+
+    def _make_fast(self) -> None:
+        """The compiled block stepper (``sim.node_loop``) over this node's components, the
+        remote rows kept in its ring ``rbuf``; loaded (or compiled) here, before ready."""
+        widths = [codec.width if codec is not None else 1 for codec in self.r_codec]
+        n_max = max([e[5] for e in self.in_ports], default=1)
+        ring = ring_size(n_max, self.window, self.block)
+        ports = [(port, ri, ie, jf, n, st, par, zs)
+                 for port, ri, ie, jf, zs, n, st, par in self.in_ports]
+        fast = NodeLoop(self.plan, self.h, self.n_steps, self.block, widths, ring, ports,
+                        self.in_lines)
+        fast.set_remote_scalar_columns([(ri, idx) for _, _, ri, idx, _ in self.in_scalars])
+        fast.warm_up()
+        # the per-step scalar topics read the source's column of its rows
+        self._scalar_source, self._scalar_col = {}, {}
+        for outputs, key, _ in self.out_scalars:
+            comp = next(c for c in self.plan.local if c.outputs is outputs)
+            self._scalar_source[id(outputs)] = comp.name
+            self._scalar_col[(id(outputs), key)] = columns_of(comp).index(key)
+        self.k_now = 0
+        self.fast, self.rbuf, self.ring = fast, fast.rbuf, ring
+        self.ring_margin = ring - n_max - 2  # a row this far ahead would overwrite one in use
 
     # -- taking messages ------------------------------------------------------------------
     def _take_ports(self, ri: int) -> bool:
         data = self.ws.take(self.r_sub[ri])
         if data is None:
             return False
-        if self.r_sink[ri]:
-            j = cdr.decode_header_stamp(data) // self.h_ns
+        if self.r_step[ri]:
+            j = cdr.decode_clock(data) // self.h_ns
+        elif self.rbuf is not None:
+            j0, rows = self.r_codec[ri].decode_array(data)
+            steps = rows.shape[0]
+            j = j0 + steps - 1
+            if j - self.k_now >= self.ring_margin:
+                raise GraphError(f"node {self.me}: {self.remote[ri]} sent step {j}, "
+                                 f"{j - self.k_now} steps ahead of step {self.k_now + 1}: "
+                                 f"more than the {self.ring}-row ring holds")
+            s0 = j0 % self.ring
+            if s0 + steps <= self.ring:
+                self.rbuf[ri, s0:s0 + steps, :rows.shape[1]] = rows
+            else:
+                self.rbuf[ri, np.arange(j0, j0 + steps) % self.ring, :rows.shape[1]] = rows
         else:
             j0, steps, values = self.r_codec[ri].decode(data)
             m = self.r_codec[ri].width
@@ -599,6 +658,10 @@ class LockstepNode(ReportingNode):
                 if delay > 0:
                     time.sleep(delay)
             self._publish(first, first * h, (k + 1) * self.h_ns)
+            self._publish_step(k + 1)
+            if time.monotonic() >= self._next_observed:  # an observer joining late
+                self._next_observed = time.monotonic() + 0.02
+                self._check_observed()
             if lags is not None:
                 now = time.time()
                 done = lags[first:k + 1] = now - (t0 + np.arange(first + 1, k + 2) * h)
@@ -611,7 +674,100 @@ class LockstepNode(ReportingNode):
                 last_diag = time.monotonic()
                 self._diagnostics(first, time.perf_counter() - wall0, lags, final=False)
 
+    def _run_fast(self, t0: float, lags: np.ndarray | None, wall0: float) -> None:
+        """The loop in compiled blocks (``sim.node_loop``): per block of ``lookahead`` steps,
+        wait for what the block needs, step it in one call, publish its rows; the per-step
+        topics (JointState and scalars to an observer, ``/clock``) from the same rows."""
+        fast, h, n = self.fast, self.h, self.n_steps
+        assert fast is not None
+        realtime, block = self.realtime, self.block
+        row_comps = [e[0] for e in self.out_ports]
+        row_comps += [self.plan.rig.components[self._scalar_source[id(o)]]
+                      for o, _, _ in self.out_scalars]
+        row_comps = list({c.name: c for c in row_comps}.values())
+        last_diag = time.monotonic()
+        pending = 0  # steps of samples not yet sent
+        for k0 in range(0, n, block):
+            if Stop.requested:
+                raise Interrupted
+            k1 = min(n, k0 + block)
+            self.k_now = k0
+            self._wait_inputs(k1 - 1)
+            if self.rec_sub is not None and k1 - 1 - self.rec_step > self.record_window:
+                self._wait_recorder(k1 - 1)
+            fast.step(k0, k1)
+            fast.step_sinks(k0, k1)
+            rows = {c.name: fast.rows(c, k0, k1) for c in row_comps}
+            if realtime:
+                delay = t0 + k1 * h - time.time()
+                if delay > 0:
+                    time.sleep(delay)
+            self._publish_fast(k0, k1, rows)
+            for comp, sig, _, _, chunks, _ in self.out_samples:
+                chunks.append(fast.samples(comp, sig, k0, k1))
+            pending += k1 - k0
+            if pending >= self.sample_block or k1 == n:
+                for _, _, rate, codec, chunks, pub in self.out_samples:
+                    pub.publish(codec.encode((k1 - pending) * h, rate, np.concatenate(chunks)))
+                    chunks.clear()
+                pending = 0
+            if lags is not None:
+                now = time.time()
+                done = lags[k0:k1] = now - (t0 + np.arange(k0 + 1, k1 + 1) * h)
+                late = int(np.count_nonzero(done > self.overrun_s))
+                if late:
+                    worst = int(np.argmax(done))
+                    self._overrun(k0 + worst + 1, float(done[worst]), late)
+            now = time.monotonic()
+            if now - last_diag > 0.5:
+                last_diag = now
+                self._diagnostics(k1, time.perf_counter() - wall0, lags, final=False)
+
+    def _publish_fast(self, k0: int, k1: int, rows: dict[str, np.ndarray]) -> None:
+        """Steps ``k0+1 .. k1`` of the compiled loop: the block messages, and per step to
+        whoever listens (``_publish``'s topics)."""
+        observed = self.observed
+        if observed or self.clock_pub is not None:
+            for b, k in enumerate(range(k0, k1)):
+                stamp = (k + 1) * self.h_ns
+                if observed:
+                    for comp, ports, n_out, codec, pub, _, _, _ in self.out_ports:
+                        row = rows[comp.name][b].tolist()
+                        np_ = len(ports)
+                        pub.publish(codec.encode(stamp, [NAN] * np_ + row[2 * np_:],
+                                                 row[1:2 * np_:2] + [NAN] * n_out,
+                                                 row[0:2 * np_:2] + [NAN] * n_out))
+                    for outputs, key, pub in self.out_scalars:
+                        comp = self._scalar_source[id(outputs)]
+                        col = self._scalar_col[(id(outputs), key)]
+                        pub.publish(cdr.float64_cdr(float(rows[comp][b, col])))
+                if self.clock_pub is not None and (k + 1) % self.clock_every == 0:
+                    self.clock_pub.publish(cdr.clock_cdr(stamp))
+        for comp, *_, bcodec, bpub, _ in self.out_ports:
+            bpub.publish(bcodec.encode_array(k0 + 1, self.h, rows[comp.name]))
+        self._publish_step(k1)
+        if self.out_pressure:
+            self._publish_pressure(k0 * self.h)
+        now = time.monotonic()
+        if now >= self._next_observed:  # an observer that joins late misses <= 20 ms
+            self._next_observed = now + 0.02
+            self._check_observed()
+
     def run(self) -> dict[str, Any]:
+        """The run, with Python's cyclic garbage collector held off (the loop makes no
+        cycles; a collection in the middle of a real-time step is a late step)."""
+        gc.collect()
+        gc.freeze()
+        was = gc.isenabled()
+        gc.disable()
+        try:
+            return self._run()
+        finally:
+            if was:
+                gc.enable()
+            gc.unfreeze()
+
+    def _run(self) -> dict[str, Any]:
         plan, h, h_ns = self.plan, self.h, self.h_ns
         t0 = 0.0
         if self.recorder:
@@ -638,7 +794,10 @@ class LockstepNode(ReportingNode):
         cpu0 = time.process_time()
         last_diag = time.monotonic()
         block, sblock, last = self.block, self.sample_block, self.n_steps - 1
-        for k in range(0 if self._is_batchable_sink() else self.n_steps):
+        if self.fast is not None:
+            self._run_fast(t0, lags, wall0)
+        for k in range(0 if (self._is_batchable_sink() or self.fast is not None)
+                       else self.n_steps):
             if Stop.requested:
                 raise Interrupted
             if k % block == 0:  # what the whole block needs (plan.lookahead)
@@ -718,8 +877,16 @@ class LockstepNode(ReportingNode):
         if observed:
             for outputs, key, pub in self.out_scalars:
                 pub.publish(cdr.float64_cdr(outputs[key]))
+        self._publish_pressure(t)
+
+    def _publish_pressure(self, t: float) -> None:
+        """The transducers' output samples of the last step (or block) starting at ``t``:
+        one FluidPressure each, stamped at its own time; the raw batch with publish_raw."""
         for entry in self.out_pressure:
             comp, frame, var, rate, count, pub, raw = entry
+            if not self.pressure_observed:  # (the stamps count on)
+                entry[4] = count + len(comp.samples["out"])
+                continue
             for value in comp.samples["out"]:
                 count += 1
                 pub.publish(cdr.fluid_pressure_cdr(round(count * 1e9 / rate), float(value),
@@ -739,7 +906,17 @@ class LockstepNode(ReportingNode):
             steps = len(rows) // bcodec.width
             bpub.publish(bcodec.encode(k + 2 - steps, self.h, rows))
             rows.clear()
+        self._publish_step(k + 1)
         self._check_observed()
+
+    def _publish_step(self, j: int) -> None:
+        """``<component>/step`` = step ``j``, once ``STEP_EVERY`` steps have passed since
+        the last, and at the last step."""
+        if j - self.step_sent >= topics.STEP_EVERY or j == self.n_steps:
+            stamp = cdr.clock_cdr(j * self.h_ns)
+            for pub in self.step_pubs:
+                pub.publish(stamp)
+            self.step_sent = j
 
     def _publish_samples(self, k: int) -> None:
         """The sample batches of the steps up to ``k`` (one per stream)."""
@@ -752,6 +929,12 @@ class LockstepNode(ReportingNode):
     def _check_observed(self) -> None:
         self.observed = any(e[4].get_subscription_count() for e in self.out_ports) or any(
             e[2].get_subscription_count() for e in self.out_scalars)
+        # the transducer's streams are volatile: a reader gets what is sent once it has
+        # matched, so with none there is nothing to send (the graph itself reads them not)
+        self.pressure_observed = any(
+            e[5].get_subscription_count() or (e[6] is not None and
+                                              e[6][0].get_subscription_count())
+            for e in self.out_pressure)
 
     def _prune(self, k: int) -> None:
         horizon = k - 2 * self.window - 10
@@ -873,7 +1056,10 @@ def main_for(node_name: str, kinds: Sequence[str], args: Sequence[str] | None = 
                 if prof_dir:  # developer aid: a cProfile of the step loop per node
                     import cProfile
 
-                    prof = cProfile.Profile()
+                    # HYDRIG_PROFILE_CPU=1: CPU time of the process (a wall-clock profile
+                    # counts the time a publish or wait spends descheduled)
+                    prof = (cProfile.Profile(time.process_time)
+                            if os.environ.get("HYDRIG_PROFILE_CPU") == "1" else cProfile.Profile())
                     summary = prof.runcall(node.run)
                     prof.dump_stats(os.path.join(prof_dir, node.get_name() + ".prof"))
                 else:
