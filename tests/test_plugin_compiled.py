@@ -8,38 +8,24 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import CONFIG_DIR
+from conftest import CONFIG_DIR, REPO
 from hydraulic_sim_pkg.physics.effects import registry
 from hydraulic_sim_pkg.sim.config import load_config
 from hydraulic_sim_pkg.sim.runner import run
 
-# the README's example (a friction band over part of the stroke), its Python-hook twin, and
-# a stateful law (friction growing with the distance slid: advance_law) with its twin
+# the README's example (bringup_scripts/example_effects/friction_band.py, a friction band
+# over part of the stroke) with a static law added and its Python-hook twin, a stateful law
+# (friction growing with the distance slid: advance_law) and a leak (leak_a_law, leak_b_law),
+# each with its twin
 PLUGIN_SOURCE = '''
 import math
 from dataclasses import dataclass
 
+from friction_band import BAND, FrictionBand, band_force
+
 from hydraulic_sim_pkg.physics.effects.base import Effect
 from hydraulic_sim_pkg.physics.layout import layout, pack, param_layout
-from hydraulic_sim_pkg.physics.params import ParamSet, nonneg, positive
-
-
-@dataclass(frozen=True)
-class FrictionBandParams(ParamSet):
-    force: float = positive(1500.0, "N", "extra friction inside the band")
-    start: float = nonneg(0.15, "m", "where the band begins (piston position)")
-    end: float = positive(0.22, "m", "where it ends")
-    edge: float = positive(2e-3, "m", "width of the band's smoothed edges")
-    slip_velocity: float = positive(1e-3, "m/s", "tanh regularisation of the sign")
-
-
-BAND = param_layout("BandRow", FrictionBandParams)
-
-
-def band_force(p, s, x, v, pa, pb):
-    box = 0.5 * (math.tanh((x - p[BAND.start]) / p[BAND.edge])
-                 - math.tanh((x - p[BAND.end]) / p[BAND.edge]))
-    return -p[BAND.force] * box * math.tanh(v / p[BAND.slip_velocity])
+from hydraulic_sim_pkg.physics.params import ParamSet, nonneg
 
 
 def band_static(p, s, x, v, pa, pb):
@@ -48,26 +34,17 @@ def band_static(p, s, x, v, pa, pb):
     return p[BAND.force] * box
 
 
-class FrictionBand(Effect):
+class StickyBand(FrictionBand):
     name = "test_band"
-    target = "cylinder"
-    explanation = "extra friction over part of the stroke"
-    signature = "pressure raised in a position window while moving"
-    Params = FrictionBandParams
-    force_law = band_force
     static_law = band_static
 
 
 class FrictionBandHooks(FrictionBand):
     name = "test_band_hooks"
     force_law = None
-    static_law = None
 
     def force(self, x, v, pa, pb):
         return band_force(pack(BAND, self.params), None, x, v, pa, pb)
-
-    def static_limit(self, pa, pb):  # the hook form has no position here: no static limit
-        return 0.0
 
 
 @dataclass(frozen=True)
@@ -112,8 +89,50 @@ class WearHooks(Wear):
 
     def advance(self, dt, x, v):
         self.slid += abs(v) * dt
+
+
+@dataclass(frozen=True)
+class SeepParams(ParamSet):
+    conductance: float = nonneg(2e-11, "m^3/(s Pa)", "leak above the opening pressure")
+    opening: float = nonneg(5e5, "Pa", "gauge pressure above which it opens")
+
+
+SEEP = param_layout("SeepRow", SeepParams)
+
+
+def seep_a(p, s, x, v, pa, pb):
+    return p[SEEP.conductance] * max(pa - 101325.0 - p[SEEP.opening], 0.0)
+
+
+def seep_b(p, s, x, v, pa, pb):
+    return 0.5 * p[SEEP.conductance] * (pb - pa)
+
+
+class Seep(Effect):
+    name = "test_seep"
+    target = "cylinder"
+    explanation = "a leak from A that opens above a pressure, and one from B to A"
+    signature = "pressure falling at hold"
+    Params = SeepParams
+    leak_a_law = seep_a
+    leak_b_law = seep_b
+
+
+class SeepHooks(Seep):
+    name = "test_seep_hooks"
+    leak_a_law = None
+    leak_b_law = None
+
+    def leakage(self, x, pa, pb):
+        row = pack(SEEP, self.params)
+        return seep_a(row, None, x, 0.0, pa, pb), seep_b(row, None, x, 0.0, pa, pb)
 '''
-NAMES = ("test_band", "test_band_hooks", "test_wear", "test_wear_hooks")
+PLUGINS = {"friction_band": "friction_band:FrictionBand",  # the example as it stands
+           "test_band": "hydrig_law_plugin:StickyBand",
+           "test_band_hooks": "hydrig_law_plugin:FrictionBandHooks",
+           "test_wear": "hydrig_law_plugin:Wear", "test_wear_hooks": "hydrig_law_plugin:WearHooks",
+           "test_seep": "hydrig_law_plugin:Seep", "test_seep_hooks": "hydrig_law_plugin:SeepHooks"}
+EXAMPLES = REPO / "bringup_scripts" / "example_effects"
 IDENT = CONFIG_DIR / "thesis_ident.yaml"
 
 
@@ -125,16 +144,17 @@ def plugins(tmp_path_factory):
     dist.mkdir()
     (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: hydrig-law-plugin\n"
                                    "Version: 0.1\n")
-    classes = ("FrictionBand", "FrictionBandHooks", "Wear", "WearHooks")
     (dist / "entry_points.txt").write_text("[hydraulic_sim.effects]\n" + "".join(
-        f"{n} = hydrig_law_plugin:{c}\n" for n, c in zip(NAMES, classes, strict=True)))
-    sys.path.insert(0, str(tmp))
+        f"{n} = {v}\n" for n, v in PLUGINS.items()))
+    sys.path[:0] = [str(tmp), str(EXAMPLES)]
     importlib.invalidate_caches()
     registry.available.cache_clear()
     yield
     sys.path.remove(str(tmp))
+    sys.path.remove(str(EXAMPLES))
     registry.available.cache_clear()
     sys.modules.pop("hydrig_law_plugin", None)
+    sys.modules.pop("friction_band", None)
 
 
 def _close(a, b, rtol=1e-9) -> None:
@@ -149,7 +169,8 @@ def _close(a, b, rtol=1e-9) -> None:
 
 @pytest.mark.parametrize("law, hooks, params", [
     ("test_band", "test_band_hooks", {"force": 3000.0, "start": 0.01, "end": 0.03}),
-    ("test_wear", "test_wear_hooks", {"rate": 4.0e4})])
+    ("test_wear", "test_wear_hooks", {"rate": 4.0e4}),
+    ("test_seep", "test_seep_hooks", {"conductance": 4e-11, "opening": 5e5})])
 def test_a_plugin_with_laws_runs_compiled_with_the_python_hooks_numbers(plugins, law, hooks,
                                                                         params):
     base = load_config(IDENT, ["duration=2.2"])
@@ -162,26 +183,21 @@ def test_a_plugin_with_laws_runs_compiled_with_the_python_hooks_numbers(plugins,
     # the same laws stepped by the Python loop (Component.step: the same kernel)
     same = run(base.with_effect(law, True, **params), engine="python")
     _close(compiled, same, rtol=1e-12)
-    if law == "test_wear":  # (the band's hook form has no static limit: the next test)
+    if law != "test_band":  # (the band's hook form has no static limit: the next test)
         _close(compiled, python)
-    # it acts: the chamber pressure rises while the piston slides through it
+    # it acts: friction raises the chamber pressure while the piston slides (by 0.5 bar or
+    # more), the leak lowers it (4.2 kPa at the end of this short run)
     plain = run(base)
     dp = compiled.signals["cylinder.p_a"] - plain.signals["cylinder.p_a"]
-    assert float(np.max(dp)) > 0.5e5
+    assert float(np.max(dp)) > 0.5e5 if law != "test_seep" else float(np.max(-dp)) > 2e3
 
 
-def test_the_band_force_law_equals_its_python_hook(plugins):
-    # force only (the static law is what the hook form cannot have: its hook has no x)
-    import hydrig_law_plugin as m
-
-    class ForceOnly(m.FrictionBand):
-        name = "test_band_force_only"
-        static_law = None
-
-    registry.available()["test_band_force_only"] = ForceOnly
+def test_the_readme_example_band_equals_its_python_hook(plugins):
+    # the example file as it stands: force only (a static law is what the hook form cannot
+    # have: its hook has no x)
     base = load_config(IDENT, ["duration=2.2"])
     kw = {"force": 3000.0, "start": 0.01, "end": 0.03}
-    a = run(base.with_effect("test_band_force_only", True, **kw))
+    a = run(base.with_effect("friction_band", True, **kw))
     b = run(base.with_effect("test_band_hooks", True, **kw))
     assert (a.info["engine"], b.info["engine"]) == ("compiled", "python")
     _close(a, b)
@@ -193,4 +209,11 @@ def test_laws_beside_python_hooks_run_the_python_loop_with_both(plugins):
     res = run(cfg)
     assert res.info["engine"] == "python" and "test_band_hooks" in res.info["python_because"]
     assert res.rig.components["cylinder"]._hook_laws.count == 1
+    # a leak law called from Python beside a hook gives the leak hook's numbers
+    hooks = load_config(IDENT, ["duration=1.1"]).with_effect("test_band_hooks", True)
+    kw = {"conductance": 4e-11, "opening": 5e5}
+    a = run(hooks.with_effect("test_seep", True, **kw))
+    b = run(hooks.with_effect("test_seep_hooks", True, **kw))
+    assert a.rig.components["cylinder"]._hook_laws.count == 1
+    _close(a, b)
 

@@ -78,8 +78,8 @@ def cylinder_step(pt: np.ndarray, ia: int, ib: int, ir: int, st: np.ndarray, g: 
                   tm: np.ndarray, tc_area: np.ndarray, tc_end: np.ndarray, bd: np.ndarray,
                   n_samples: int, n_sub: int, dt: float, out_pa: np.ndarray,
                   out_pb: np.ndarray, flows: np.ndarray, out: np.ndarray, law_f: tuple,
-                  law_s: tuple, law_a: tuple, q0: int, nq: int, lp: np.ndarray,
-                  ls: np.ndarray) -> bool:
+                  law_s: tuple, law_la: tuple, law_lb: tuple, law_a: tuple, q0: int, nq: int,
+                  lp: np.ndarray, ls: np.ndarray) -> bool:
     """One exchange step of the cylinder on port rows ``ia, ib, ir`` (chambers, rod) of
     ``pt``: the line boundary into ``bd``, the sub-steps (``kernels.cylinder_substeps``,
     with the plug-in laws ``q0 .. q0 + nq - 1``), the ports' efforts and flows; ``out`` gets
@@ -92,7 +92,7 @@ def cylinder_step(pt: np.ndarray, ia: int, ib: int, ir: int, st: np.ndarray, g: 
     bd[K.B_RODC] = pt[ir, PORT.c] if rod_on else 0.0
     bd[K.B_RODZ] = pt[ir, PORT.zc] if rod_on else 0.0
     K.cylinder_substeps(st, g, tm, tc_area, tc_end, bd, n_samples, n_sub, dt, out_pa, out_pb,
-                        flows, law_f, law_s, law_a, q0, nq, lp, ls)
+                        flows, law_f, law_s, law_la, law_lb, law_a, q0, nq, lp, ls)
     v, pa, pb = st[K.S_V], st[K.S_PA], st[K.S_PB]
     if not (math.isfinite(pa) and math.isfinite(pb) and math.isfinite(v)):
         return False
@@ -211,7 +211,8 @@ class Cylinder(Component):
             if cylinder_step(pt, 0, 1, 2, self._state, self._geom, self.terms,
                              self.coupling_area, self.coupling_end, self._bound, n_samples,
                              n_sub, dt, pa_s, pb_s, self._flows, self._out, lw.force,
-                             lw.static, lw.advance, 0, lw.count, lw.params, lw.state):
+                             lw.static, lw.leak_a, lw.leak_b, lw.advance, 0, lw.count,
+                             lw.params, lw.state):
                 self.ports_out()
                 self._publish(pa_s, pb_s)
                 return
@@ -250,18 +251,24 @@ class Cylinder(Component):
             return lw.static[q](lw.params[q], lw.state[q], x, v, pa, pb) if q >= 0 else \
                 e.static_limit(pa, pb)
 
+        def leakage(e, q, x, v, pa, pb):
+            if q < 0:
+                return e.leakage(x, pa, pb)
+            p, st = lw.params[q], lw.state[q]
+            return lw.leak_a[q](p, st, x, v, pa, pb), lw.leak_b[q](p, st, x, v, pa, pb)
+
         for i in range(n_samples):
             for _ in range(n_sub):
                 x, v, pa, pb = s[K.S_X], s[K.S_V], s[K.S_PA], s[K.S_PB]
                 bd[K.B_XF] = sum(force(e, q, x, v, pa, pb) for e, q in hooks)
                 bd[K.B_XSTATIC] = sum(static(e, q, x, v, pa, pb) for e, q in hooks)
-                leaks = [e.leakage(x, pa, pb) for e, q in hooks if q < 0]
+                leaks = [leakage(e, q, x, v, pa, pb) for e, q in hooks]
                 bd[K.B_XLA] = sum(la for la, _ in leaks)
                 bd[K.B_XLB] = sum(lb for _, lb in leaks)
                 K.cylinder_substeps(s, self._geom, self.terms, self.coupling_area,
                                     self.coupling_end, bd, 1, 1, dt, one, one_b, self._flows,
-                                    lw.force, lw.static, lw.advance, 0, 0, lw.params,
-                                    lw.state)
+                                    lw.force, lw.static, lw.leak_a, lw.leak_b, lw.advance,
+                                    0, 0, lw.params, lw.state)
                 for e, q in hooks:
                     if q >= 0:
                         lw.advance[q](lw.params[q], lw.state[q], dt, s[K.S_X], s[K.S_V])

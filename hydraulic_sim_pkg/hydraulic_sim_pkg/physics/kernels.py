@@ -161,8 +161,9 @@ def cavitate(p_new: float, void: float, p_vap: float, compliance: float) -> tupl
 def cylinder_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, tc_area: np.ndarray,
                       tc_end: np.ndarray, bd: np.ndarray, n_samples: int, n_sub: int,
                       dt: float, out_pa: np.ndarray, out_pb: np.ndarray,
-                      flows_out: np.ndarray, law_f: tuple, law_s: tuple, law_a: tuple,
-                      q0: int, nq: int, lp: np.ndarray, ls: np.ndarray) -> None:
+                      flows_out: np.ndarray, law_f: tuple, law_s: tuple, law_la: tuple,
+                      law_lb: tuple, law_a: tuple, q0: int, nq: int, lp: np.ndarray,
+                      ls: np.ndarray) -> None:
     """Advance the double-acting cylinder ``n_samples * n_sub`` steps of ``dt`` (in place).
 
     Equations: see ``physics.cylinder``. Semi-implicit Euler: velocity (rod impedance and the
@@ -171,8 +172,9 @@ def cylinder_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, tc_area: np
     terms implicit; ``out_pa``/``out_pb`` get the pressures at each sample and
     ``flows_out`` the port flows (into A, into B) of the last sub-step. Plug-in laws
     (``effects.compiled_law``) ``q0 .. q0 + nq - 1`` of ``law_*`` (parameter rows ``lp``,
-    state rows ``ls``): their forces and static limits before each sub-step (in place of
-    ``bd``'s ``B_XF``, ``B_XSTATIC``), their state after it.
+    state rows ``ls``): their forces, static limits and leaks (flow leaving A, B) before
+    each sub-step (in place of ``bd``'s ``B_XF``, ``B_XSTATIC``, ``B_XLA``, ``B_XLB``), their
+    state after it.
     """
     x, v, pa, pb = st[S_X], st[S_V], st[S_PA], st[S_PB]
     z, dz, pushed = st[S_Z], st[S_DZ], st[S_PUSHED]
@@ -201,9 +203,13 @@ def cylinder_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, tc_area: np
             if nq > 0:  # plug-in laws, at the state before the sub-step
                 xf = 0.0
                 xstatic = 0.0
+                xla = 0.0
+                xlb = 0.0
                 for q in range(q0, q0 + nq):
                     xf += law_f[q](lp[q], ls[q], x, v, pa, pb)
                     xstatic += law_s[q](lp[q], ls[q], x, v, pa, pb)
+                    xla += law_la[q](lp[q], ls[q], x, v, pa, pb)
+                    xlb += law_lb[q](lp[q], ls[q], x, v, pa, pb)
                 has_static = has_static_terms or xstatic > 0.0
             f_drive = pa * aa - pb * ab + fconst - rod_c + xf
             f_eff = effect_force(tm, tc_area, tc_end, x, v, pa, pb, z, dz, pushed)

@@ -52,7 +52,7 @@ def _loop(k0, k1, h, pt, conn, lst, lpar, lzs, u_in, pports, pp, pst, prec, vpor
           dead, vrec, tports, tp, tst, trec, cports, cst, cgeo, cterms, carea, cend, cbound,
           cflows, n_samples, n_sub, dt, crec, csa, csb, gports, gp, gst, gxs, gareas, gstrokes,
           gstages, gterms, gnone, g_samples, grec, gsa, xports, xp, xst, xrec, port_rec,
-          law_f, law_s, law_a, claw, lp, ls):
+          law_f, law_s, law_la, law_lb, law_a, claw, lp, ls):
     """Steps ``k0 .. k1-1``: each component's own kernel on the network's port table.
     Returns -1, or the index of the cylinder whose state left the finite range."""
     n_conn = conn.shape[0]
@@ -74,8 +74,8 @@ def _loop(k0, k1, h, pt, conn, lst, lpar, lzs, u_in, pports, pp, pst, prec, vpor
             if not cylinder_step(pt, cports[j, 0], cports[j, 1], cports[j, 2], cst[j], cgeo[j],
                                  cterms[j], carea[j], cend[j], cbound[j], ns, n_sub[j], dt[j],
                                  csa[j, k * ns:(k + 1) * ns], csb[j, k * ns:(k + 1) * ns],
-                                 cflows[j], crec[j, k + 1], law_f, law_s, law_a, claw[j, 0],
-                                 claw[j, 1], lp, ls):
+                                 cflows[j], crec[j, k + 1], law_f, law_s, law_la, law_lb,
+                                 law_a, claw[j, 0], claw[j, 1], lp, ls):
                 return j * (1 << 40) + k
         for j in range(gp.shape[0]):
             ns, n_st = g_samples[j], gstages[j]
@@ -288,8 +288,8 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
             vrec, tports, tp, tst, trec, cports, cst, cgeo, cterms, carea, cend, cbound,
             cflows, n_samples, n_sub, dt, crec, csa, csb, gports, gp, gst, gxs, gareas,
             gstrokes, gstages, gterms, np.zeros(0), g_samples, grec, gsa, xports, xp, xst,
-            xrec, port_rec, laws.force, laws.static, laws.advance, claw, laws.params,
-            laws.state)
+            xrec, port_rec, laws.force, laws.static, laws.leak_a, laws.leak_b, laws.advance,
+            claw, laws.params, laws.state)
     _loop(0, 0, *args)
     t0, c0 = time.perf_counter(), time.thread_time()
     chunk = max(1, n_steps // 20) if progress is not None else n_steps

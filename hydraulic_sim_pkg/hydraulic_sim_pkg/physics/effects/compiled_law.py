@@ -6,14 +6,16 @@ Python hooks ``force``/``static_limit``/``advance`` of :class:`~.base.Effect`:
 
     force_law(p, s, x, v, pa, pb) -> float       load or kinetic friction [N], +x = extending
     static_law(p, s, x, v, pa, pb) -> float      breakaway force at rest [N] (Karnopp)
+    leak_a_law(p, s, x, v, pa, pb) -> float      flow leaving chamber A [m^3/s]
+    leak_b_law(p, s, x, v, pa, pb) -> float      flow leaving chamber B [m^3/s]
     advance_law(p, s, dt, x, v) -> None          the effect's own state after each sub-step
 
 ``p`` is the effect's parameter row (every numeric parameter of its ``Params``, in
 declaration order: ``param_layout`` names the slots, so ``p[BAND.force]`` reads like the
 equation), ``s`` its state row (slots ``state_names``, zero at the start). The cylinder's
 kernel (``physics.kernels.cylinder_substeps``) calls them at every sub-step exactly where it
-takes the Python hooks' values (forces and the static limit before the sub-step, the state
-after it), so the compiled loop, the Python loop and a ROS node give the same numbers.
+takes the Python hooks' values (forces, the static limit and the leaks before the sub-step,
+the state after it), so the compiled loop, the Python loop and a ROS node give the same numbers.
 
 The laws are compiled here with one fixed signature each and handed to the kernel as
 function pointers (numba's first-class functions), so the kernel and the network loop are
@@ -32,7 +34,7 @@ from .. import jit
 from ..jit import JIT
 from ..layout import pack, param_layout
 
-LAW_HOOKS = ("force_law", "static_law", "advance_law")
+LAW_HOOKS = ("force_law", "static_law", "leak_a_law", "leak_b_law", "advance_law")
 
 if JIT:
     import numba
@@ -40,7 +42,7 @@ if JIT:
     from numba.core.errors import NumbaExperimentalFeatureWarning
 
     _ROW = types.float64[::1]
-    #: ``(p, s, x, v, pa, pb) -> float``: force_law and static_law
+    #: ``(p, s, x, v, pa, pb) -> float``: force_law, static_law, leak_a_law, leak_b_law
     FORCE_SIG = types.float64(_ROW, _ROW, types.float64, types.float64, types.float64,
                               types.float64)
     #: ``(p, s, dt, x, v) -> None``: advance_law
@@ -49,7 +51,7 @@ if JIT:
 
 
 def no_force(p: np.ndarray, s: np.ndarray, x: float, v: float, pa: float, pb: float) -> float:
-    """The law of an effect that has none: 0 N."""
+    """The law of an effect that has none: 0 N (0 m^3/s for a leak law)."""
     return 0.0
 
 
@@ -76,9 +78,7 @@ def _compile(fn, sig):
 
 def has_laws(effect) -> bool:
     """True when ``effect`` gives its cylinder physics as compiled laws."""
-    return getattr(type(effect), "force_law", None) is not None or \
-        getattr(type(effect), "static_law", None) is not None or \
-        getattr(type(effect), "advance_law", None) is not None
+    return any(getattr(type(effect), hook, None) is not None for hook in LAW_HOOKS)
 
 
 class CylinderLaws:
@@ -88,23 +88,26 @@ class CylinderLaws:
     def __init__(self, effects: list) -> None:
         self.effects = list(effects)
         n = max(len(self.effects), 1)  # the kernel always gets one row (laws unused at 0)
-        forces, statics, advances, prows, srows = [], [], [], [], []
+        forces, statics, leaks_a, leaks_b, advances, prows, srows = [], [], [], [], [], [], []
+        sig = FORCE_SIG if JIT else None
         for e in self.effects:
             cls = type(e)
-            forces.append(_compile(getattr(cls, "force_law", None) or no_force, FORCE_SIG
-                                   if JIT else None))
-            statics.append(_compile(getattr(cls, "static_law", None) or no_force, FORCE_SIG
-                                    if JIT else None))
+            forces.append(_compile(getattr(cls, "force_law", None) or no_force, sig))
+            statics.append(_compile(getattr(cls, "static_law", None) or no_force, sig))
+            leaks_a.append(_compile(getattr(cls, "leak_a_law", None) or no_force, sig))
+            leaks_b.append(_compile(getattr(cls, "leak_b_law", None) or no_force, sig))
             advances.append(_compile(getattr(cls, "advance_law", None) or no_advance,
                                      ADVANCE_SIG if JIT else None))
             prows.append(pack(param_layout(f"{cls.__name__}Row", type(e.params)), e.params))
             srows.append(np.zeros(len(getattr(cls, "state_names", ()))))
         if not self.effects:
-            forces = statics = [_compile(no_force, FORCE_SIG if JIT else None)]
+            forces = statics = leaks_a = leaks_b = [_compile(no_force, sig)]
             advances = [_compile(no_advance, ADVANCE_SIG if JIT else None)]
         self.count = len(self.effects)
         self.force = tuple(forces)
         self.static = tuple(statics)
+        self.leak_a = tuple(leaks_a)
+        self.leak_b = tuple(leaks_b)
         self.advance = tuple(advances)
         self.params = _table(prows, n)
         self.state = _table(srows, n)
