@@ -20,18 +20,18 @@ from hydraulic_sim_pkg.analysis.propose import ProposeOptions, Term, propose, wr
 from hydraulic_sim_pkg.analysis.residual import savgol, savgol_coeffs
 from hydraulic_sim_pkg.errors import ConfigError
 from hydraulic_sim_pkg.physics.effects import registry
+from hydraulic_sim_pkg.physics.layout import pack, param_layout
+from hydraulic_sim_pkg.sim.config import load_config
+from hydraulic_sim_pkg.sim.runner import run
 
-from tests.propose_helpers import baseline, dataset
+from tests.propose_helpers import IDENT, baseline, dataset
 
 
 @pytest.fixture(autouse=True)
 def _registry_as_it_was():
-    """Effects registered by a test (load_file, propose) do not outlive it."""
-    before = dict(registry._REGISTERED)
-    yield
-    registry._REGISTERED.clear()
-    registry._REGISTERED.update(before)
-    registry.available.cache_clear()
+    """Effects registered by a test (load_file) do not outlive it."""
+    with registry.scope():
+        yield
 
 
 def test_savitzky_golay_differentiates_a_cubic_exactly_and_states_its_noise_gain():
@@ -58,14 +58,43 @@ def test_a_generated_plugin_loads_as_an_effect_and_acts_as_its_equation(tmp_path
                         "a test")
     cls = registry.load_file(path)
     assert registry.get("proposed_test_band") is cls
-    eff = cls(cls.Params())
-    assert eff.force(0.18, 0.1, 2e5, 1e5) == pytest.approx(-1500.0 * math.tanh(0.1 / 5e-3))
-    assert eff.force(0.30, 0.1, 2e5, 1e5) == 0.0
+    # compiled laws (the force on the rod, the flow leaving A; none for B) on its row
+    row, s = pack(param_layout("Row", cls.Params), cls.Params()), np.zeros(0)
+    assert getattr(cls, "leak_b_law", None) is None
+    assert cls.force_law(row, s, 0.18, 0.1, 2e5, 1e5) == pytest.approx(
+        -1500.0 * math.tanh(0.1 / 5e-3))
+    assert cls.force_law(row, s, 0.30, 0.1, 2e5, 1e5) == 0.0
     p_a = 101325.0 + 100e5
-    assert eff.leakage(0.1, p_a, 1e5)[0] == pytest.approx(2e-11 * 40e5)
-    assert eff.leakage(0.1, 101325.0 + 50e5, 1e5) == (0.0, 0.0)
+    assert cls.leak_a_law(row, s, 0.1, 0.0, p_a, 1e5) == pytest.approx(2e-11 * 40e5)
+    assert cls.leak_a_law(row, s, 0.1, 0.0, 101325.0 + 50e5, 1e5) == 0.0
     text = path.read_text()
     assert "0.150 m <= x <= 0.220 m" in text and "t1_coef" in text
+    # the model with it runs in the compiled loop and the terms act there: the leak out of A
+    # lowers p_a once it is above 60 bar, the band raises it only while x is in the window
+    cfg = load_config(IDENT, ["duration=2.5"])
+    plain = run(cfg)
+    res = run(cfg.with_effect("proposed_test_band", True))
+    assert res.info["engine"] == "compiled", res.info.get("python_because")
+    same = run(cfg.with_effect("proposed_test_band", True), engine="python")
+    assert np.allclose(res.signals["cylinder.p_a"], same.signals["cylinder.p_a"], rtol=1e-12)
+    dp = res.signals["cylinder.p_a"] - plain.signals["cylinder.p_a"]
+    assert float(np.max(np.abs(dp))) > 0.5e5
+
+
+def test_a_proposal_is_registered_for_its_own_comparisons_only(tmp_path):
+    # propose() registers each trial plug-in inside registry.scope(): afterwards the
+    # registry is as it was, so a second diagnosis in this process has the same candidates
+    before = set(registry.available())
+    comp = baseline(dataset(tmp_path / "band", {"friction_band": {
+        "force": 1600.0, "start": 0.12, "end": 0.20}}, seed=1))
+    prop = propose(comp, tmp_path / "out", ProposeOptions(polish=0, max_terms=1))
+    assert prop.name and prop.name.startswith("proposed")
+    assert prop.comparison.evaluation.result.info["engine"] == "compiled"
+    assert set(registry.available()) == before
+    assert not any(k.startswith("hydrig_effect_file_") for k in sys.modules)
+    # the kept file is registered again by naming it, and then runs as written
+    cls = registry.load_file(prop.plugin)
+    assert cls.name == prop.name and prop.name in registry.available()
 
 
 @pytest.mark.slow
@@ -95,7 +124,8 @@ def test_an_effect_file_named_in_the_environment_is_registered(tmp_path, monkeyp
     registry.available.cache_clear()
     try:
         cls = registry.get("proposed_env")
-        assert cls(cls.Params()).force(0.1, 0.0, 1e5, 1e5) == pytest.approx(-200.0)
+        row = pack(param_layout("Row", cls.Params), cls.Params())
+        assert cls.force_law(row, row, 0.1, 0.0, 1e5, 1e5) == pytest.approx(-200.0)
         monkeypatch.setenv("HYDRIG_EFFECT_FILES", str(tmp_path / "missing.py"))
         registry.available.cache_clear()
         with pytest.raises(ConfigError, match=r"missing\.py does not exist"):

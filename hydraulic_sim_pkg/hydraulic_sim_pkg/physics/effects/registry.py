@@ -12,6 +12,8 @@ and becomes a candidate of ``hydrig diagnose``.
 An effect in a single file (such as the one ``hydrig diagnose --propose`` writes) is
 registered without installing it by :func:`load_file`, or by naming the file in the
 environment variable ``HYDRIG_EFFECT_FILES`` (several separated by ``os.pathsep``).
+Registered inside ``with scope():``, it is registered for that block only (the proposal's
+trial effects: a later diagnosis in the same process does not take them for candidates).
 """
 
 from __future__ import annotations
@@ -20,6 +22,8 @@ import importlib
 import importlib.util
 import os
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from functools import cache
 from importlib.metadata import entry_points
 from pathlib import Path
@@ -56,6 +60,7 @@ _BUILTIN = {
 }
 #: names of the effects shipped with this package (the rest come from entry points)
 BUILTIN = frozenset(_BUILTIN)
+_FILE_MODULE = "hydrig_effect_file_"  # module name prefix of an effect file
 #: effects registered at run time (:func:`register`, :func:`load_file`)
 _REGISTERED: dict[str, type[Effect]] = {}
 
@@ -91,7 +96,7 @@ def _import_file(path: str | Path) -> type[Effect]:
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"effect file {path} does not exist", key="HYDRIG_EFFECT_FILES")
-    spec = importlib.util.spec_from_file_location(f"hydrig_effect_file_{path.stem}", path)
+    spec = importlib.util.spec_from_file_location(f"{_FILE_MODULE}{path.stem}", path)
     mod = importlib.util.module_from_spec(spec)
     sys.modules[spec.name] = mod  # dataclasses look their module up while it is built
     spec.loader.exec_module(mod)
@@ -108,6 +113,23 @@ def register(cls: type[Effect]) -> type[Effect]:
     _REGISTERED[cls.name] = cls
     available.cache_clear()
     return cls
+
+
+@contextmanager
+def scope() -> Iterator[None]:
+    """Effects registered (:func:`register`, :func:`load_file`) inside the block are
+    unregistered at its end, and the modules of the files it loaded are dropped; those
+    registered before it stay."""
+    before = dict(_REGISTERED)
+    modules = {k for k in sys.modules if k.startswith(_FILE_MODULE)}
+    try:
+        yield
+    finally:
+        _REGISTERED.clear()
+        _REGISTERED.update(before)
+        for k in [k for k in sys.modules if k.startswith(_FILE_MODULE) and k not in modules]:
+            del sys.modules[k]
+        available.cache_clear()
 
 
 def load_file(path: str | Path) -> type[Effect]:
