@@ -61,6 +61,23 @@ def _put_uint(out, pos, value, thousands):  # pragma: no cover - compiled below
 _put = njit(cache=True, nogil=True)(_put_uint) if AVAILABLE else _put_uint
 
 
+def _put_fraction_digits(out, pos, frac, digits, dec):  # pragma: no cover - compiled below
+    """Write the decimal mark ``dec`` and the ``digits`` last digits of ``frac`` >= 0
+    (leading zeros kept) at ``pos``; nothing when ``digits`` is 0."""
+    if digits <= 0:
+        return pos
+    out[pos] = dec
+    pos += 1
+    for k in range(digits - 1, -1, -1):
+        out[pos + k] = 48 + frac % 10
+        frac //= 10
+    return pos + digits
+
+
+_put_frac = (njit(cache=True, nogil=True)(_put_fraction_digits) if AVAILABLE
+             else _put_fraction_digits)
+
+
 def _format_py(ints, neg, decimals, p10, sep, dec, thousands, eol, quote,
                date_idx, date_bytes, date_offs, date_join, clock, clock_digits, out):
     # pragma: no cover - compiled below
@@ -102,14 +119,7 @@ def _format_py(ints, neg, decimals, p10, sep, dec, thousands, eol, quote,
             out[pos + 5] = 58
             out[pos + 6] = 48 + ss // 10
             out[pos + 7] = 48 + ss % 10
-            pos += 8
-            if clock_digits > 0:
-                out[pos] = dec
-                pos += 1
-                for k in range(clock_digits - 1, -1, -1):
-                    out[pos + k] = 48 + frac % 10
-                    frac //= 10
-                pos += clock_digits
+            pos = _put_frac(out, pos + 8, frac, clock_digits, dec)
             if quote:
                 out[pos] = 34
                 pos += 1
@@ -127,14 +137,7 @@ def _format_py(ints, neg, decimals, p10, sep, dec, thousands, eol, quote,
             unit = p10[nd]
             whole = v // unit
             frac = v - whole * unit
-            pos = _put(out, pos, whole, thousands)
-            if nd > 0:
-                out[pos] = dec
-                pos += 1
-                for k in range(nd - 1, -1, -1):
-                    out[pos + k] = 48 + frac % 10
-                    frac //= 10
-                pos += nd
+            pos = _put_frac(out, _put(out, pos, whole, thousands), frac, nd, dec)
             if quote:
                 out[pos] = 34
                 pos += 1
