@@ -5,14 +5,17 @@ position_load) hidden in tests/truthgen lumped runs of thesis_ident.yaml (values
 seed), the residual's proposed terms, and the error before / with them against the
 no-effect mismatch (a run with nothing hidden, same seed).
 
-Part 2 (``--advise``): look-alike pairs on the reference test (extend and hold, a
-pressure-only logger): the first effect hidden, both fitted, the pair's distance on that
-run, the test run advised, its separation when simulated with each fitted effect, and the
-rank of the hidden effect when the advised run (made by the truth generator with the same
-hidden values) is diagnosed.
+Part 2 (``--advise``): look-alike pairs on a reference test: the first effect hidden, both
+fitted, the pair's distance on that run, the test run advised, its separation when simulated
+with each fitted effect, and the rank of the hidden effect when the advised run (made by the
+truth generator with the same hidden values) is diagnosed. ``--reference ident`` (the
+default) is the full thesis_ident.yaml run the diagnosis uses, with its measured signals
+(P1, P2, rod position, valve command; extend, hold at relief, retract);
+``--reference extend_hold`` is the short extend-and-hold run with P1 only.
 
     nice -n 10 python bringup_scripts/bench_propose.py --propose --seeds 1 2
     nice -n 10 python bringup_scripts/bench_propose.py --advise
+    nice -n 10 python bringup_scripts/bench_propose.py --advise --reference extend_hold
 """
 
 from __future__ import annotations
@@ -26,7 +29,17 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-PAIRS = [  # (hidden, look-alike, hidden values)
+#: look-alike pairs on the full thesis_ident run (hidden, look-alike, hidden values); other
+#: pairs are told apart by it: seal-pressure friction from Stribeck (375 noise floors apart),
+#: valve dead time from its time constant (301), overlap from dead time (4826), internal
+#: from external leakage (622)
+IDENT_PAIRS = [
+    ("stribeck_friction", "lugre_friction", {}),
+    ("viscous_friction", "seal_pressure_friction", {"coefficient": 6000.0}),
+    ("sensor_offset", "sensor_gain", {}),
+]
+#: ... on the extend-and-hold run with P1 only
+PAIRS = [
     ("viscous_friction", "seal_pressure_friction", {"coefficient": 6000.0}),
     ("sensor_offset", "seal_pressure_friction", {"offset": 1.0e5}),
     ("external_leakage", "pump_volumetric_efficiency", {"coefficient_a": 3e-12}),
@@ -44,7 +57,7 @@ def bench_propose(seeds: list[int], work: Path) -> None:
     from tests.truthgen import make
 
     print(f"{'hidden':15s} {'seed':>4s} {'truth':44s} {'none':>6s} {'before':>7s} "
-          f"{'after':>7s} {'ratio':>6s} {'s':>5s}  proposed")
+          f"{'after':>7s} {'ratio':>6s} {'s':>5s} {'cpu s':>5s}  proposed")
     for seed in seeds:
         none = baseline(dataset(work / f"none{seed}", {}, seed=seed)).metrics["error"]
         for eff in ("friction_band", "threshold_leak", "position_load"):
@@ -55,35 +68,42 @@ def bench_propose(seeds: list[int], work: Path) -> None:
 
             m = load_measured(out / "export.txt", out / "export_map.yaml")
             comp = baseline(m)
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             prop = propose(comp, out / "proposed")
-            dt = time.perf_counter() - t0
+            dt, cpu = time.perf_counter() - t0, time.process_time() - c0
+            engines = {t.get("engine") for t in prop.trials}
             after = prop.error_after if prop.error_after is not None else float("nan")
             truth = json.dumps({k: float(f"{v:.4g}") for k, v in ds.hidden[eff].items()})
             print(f"{eff:15s} {seed:4d} {truth:44s} {none:6.1f} {prop.error_before:7.1f} "
-                  f"{after:7.1f} {after / none:6.2f} {dt:5.0f}  "
-                  + " | ".join(t.equation() for t in prop.terms), flush=True)
+                  f"{after:7.1f} {after / none:6.2f} {dt:5.0f} {cpu:5.0f}  "
+                  + " | ".join(t.equation() for t in prop.terms)
+                  + (f"  [loop: {', '.join(sorted(map(str, engines)))}]" if engines != {None}
+                     else ""), flush=True)
 
 
-def bench_advise(work: Path) -> None:
+def bench_advise(work: Path, reference: str) -> None:
     from hydraulic_sim_pkg.analysis.advise import advise_pair
     from hydraulic_sim_pkg.analysis.identifiability import identifiability
 
-    from tests.propose_helpers import dataset, diagnose_pair, extend_hold_config
+    from tests.propose_helpers import IDENT, dataset, diagnose_pair, extend_hold_config
 
-    ref_cfg = extend_hold_config(work / "extend_hold.yaml")
+    if reference == "ident":
+        ref_cfg, p1_only, pairs = IDENT, False, IDENT_PAIRS
+    else:
+        ref_cfg, p1_only, pairs = extend_hold_config(work / "extend_hold.yaml"), True, PAIRS
+    print(f"reference run: {ref_cfg.name}{' (P1 only)' if p1_only else ''}")
     print(f"{'hidden':26s} {'look-alike':28s} {'D ref':>7s} {'mismatch':>8s} {'alike':>5s} "
           f"{'advised run':22s} {'sep':>7s} {'rank':>4s} {'s':>4s}")
-    for hidden, other, values in PAIRS:
+    for hidden, other, values in pairs:
         t0 = time.perf_counter()
-        out = work / f"{hidden}-{other}"
-        ref = dataset(out / "ref", {hidden: values}, ref_cfg, p1_only=True)
+        out = work / f"{reference}-{hidden}-{other}"
+        ref = dataset(out / "ref", {hidden: values}, ref_cfg, p1_only=p1_only)
         dg = diagnose_pair(ref, ref_cfg, (hidden, other))
         fits = [(r["effect"], r.get("params_applied", r["params"])) for r in dg.ranking]
         ident = identifiability(dg.baseline, fits)
         pair = next(p for p in ident.pairs if set(p["pair"]) == {hidden, other})
         adv = advise_pair(dg.baseline, pair, out)
-        new = dataset(out / "advised", {hidden: values}, Path(adv["config"]), p1_only=True)
+        new = dataset(out / "advised", {hidden: values}, Path(adv["config"]), p1_only=p1_only)
         dg2 = diagnose_pair(new, Path(adv["config"]), (hidden, other))
         rank = [r["effect"] for r in dg2.ranking].index(hidden) + 1
         mism = min(pair["errors"])
@@ -98,6 +118,8 @@ def main() -> int:
     ap.add_argument("--propose", action="store_true")
     ap.add_argument("--advise", action="store_true")
     ap.add_argument("--seeds", type=int, nargs="+", default=[1])
+    ap.add_argument("--reference", choices=("ident", "extend_hold"), default="ident",
+                    help="the reference run of --advise (module doc)")
     ap.add_argument("--work", help="directory for the data (default: a temporary one)")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
@@ -106,7 +128,7 @@ def main() -> int:
         if args.propose or not args.advise:
             bench_propose(args.seeds, work)
         if args.advise or not args.propose:
-            bench_advise(work)
+            bench_advise(work, args.reference)
     return 0
 
 

@@ -1,9 +1,10 @@
-"""Experiment advice: two friction laws that the reference test (extend and hold, a
-pressure-only logger) cannot tell apart, fitted to independent data with one of them hidden;
-the advised test run separates them by more than 10 noise floors when simulated with each,
-and the diagnosis of that run, made by the truth generator, ranks the hidden one first
-(bench_propose.py --advise: more pairs). Also: the Fisher information of an offset, whose
-residual is linear in it, against its analytic value."""
+"""Experiment advice: two friction laws that the reference run (the full thesis_ident.yaml
+test with its measured signals: P1, P2, rod position, valve command) cannot tell apart,
+fitted to independent data with one of them hidden; the advised test run separates them by
+more than 10 noise floors when simulated with each, and the diagnosis of that run, made by
+the truth generator, ranks the hidden one first (bench_propose.py --advise: the other
+look-alike pairs of that run, and every candidate test run). Also: the Fisher information of
+an offset, whose residual is linear in it, against its analytic value."""
 
 from __future__ import annotations
 
@@ -17,10 +18,10 @@ from conftest import REPO
 if str(REPO) not in sys.path:  # the generator is imported as tests.truthgen (numba caches)
     sys.path.insert(0, str(REPO))
 
-from hydraulic_sim_pkg.analysis.advise import RUNS, advise_pair
+from hydraulic_sim_pkg.analysis.advise import AdviseOptions, advise_pair
 from hydraulic_sim_pkg.analysis.identifiability import identifiability
 
-from tests.propose_helpers import baseline, dataset, diagnose_pair, extend_hold_config
+from tests.propose_helpers import IDENT, baseline, dataset, diagnose_pair
 
 
 def test_the_fisher_information_of_a_sensor_offset_is_the_count_over_the_noise(tmp_path):
@@ -39,21 +40,24 @@ def test_the_fisher_information_of_a_sensor_offset_is_the_count_over_the_noise(t
 
 
 @pytest.mark.slow
-def test_advice_separates_viscous_from_seal_friction_and_the_advised_run_tells(tmp_path):
-    ref_cfg = extend_hold_config(tmp_path / "extend_hold.yaml")
+def test_advice_separates_viscous_from_seal_friction_on_the_reference_run(tmp_path):
     hidden = {"viscous_friction": {"coefficient": 6000.0}}
     pair = ("viscous_friction", "seal_pressure_friction")
-    ref = dataset(tmp_path / "ref", hidden, ref_cfg, p1_only=True)
-    dg = diagnose_pair(ref, ref_cfg, pair)
+    ref = dataset(tmp_path / "ref", hidden, IDENT)
+    dg = diagnose_pair(ref, IDENT, pair)
+    assert set(dg.baseline.evaluation.target.names) >= {
+        "cylinder/port_a", "cylinder/port_b", "cylinder/position"}
     fits = [(r["effect"], r.get("params_applied", r["params"])) for r in dg.ranking]
     ident = identifiability(dg.baseline, fits)
     alike = ident.indistinguishable
     assert [set(p["pair"]) for p in alike] == [set(pair)]
-    adv = advise_pair(dg.baseline, alike[0], tmp_path)
-    assert {r["run"] for r in adv["runs"]} == set(RUNS)
-    assert adv["separation"] >= 10.0 > alike[0]["distance"]
+    # a small set of the candidate runs (the bench simulates all of RUNS)
+    runs = ("throttled_retraction", "slow_extension")
+    adv = advise_pair(dg.baseline, alike[0], tmp_path, AdviseOptions(runs=runs))
+    assert [r["run"] for r in adv["runs"]] == list(runs)
+    assert adv["separation"] >= 10.0 and adv["separation"] > 3.0 * alike[0]["distance"]
     assert adv["separation"] == max(r["separation"] for r in adv["runs"])
     # the advised run, made by the truth generator with the same hidden friction
-    new = dataset(tmp_path / "advised", hidden, Path(adv["config"]), p1_only=True)
+    new = dataset(tmp_path / "advised", hidden, Path(adv["config"]))
     dg2 = diagnose_pair(new, Path(adv["config"]), pair)
     assert [r["effect"] for r in dg2.ranking] == list(pair)

@@ -640,7 +640,10 @@ def _propose(comparison, out_dir: str | Path, options: ProposeOptions | None,
             err = float(comp.metrics["error"])
             trials.append({"effect": name, "terms": [t.equation() for t in grp],
                            "coefficients_regressed": [float(f"{c:.4g}") for c in regressed],
-                           "error_regressed": round(err_reg, 4), "error_after": round(err, 4)})
+                           "error_regressed": round(err_reg, 4), "error_after": round(err, 4),
+                           "engine": comp.evaluation.result.info["engine"],
+                           "python_because": comp.evaluation.result.info.get(
+                               "python_because")})
             if best is None or err < best[0]:
                 best = (err, grp, name, path, comp)
         except (SimulationError, ConfigError) as exc:  # the term made the model unstable
