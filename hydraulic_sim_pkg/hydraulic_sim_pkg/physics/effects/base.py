@@ -21,7 +21,9 @@ Targets and hooks:
   [N, +x = extending] for loads and kinetic friction, ``static_limit(pa, pb)`` [N] for
   stiction (Karnopp), ``leakage(x, pa, pb)`` -> ``(q_out_a, q_out_b)`` [m^3/s] leaving
   each chamber, and ``advance(dt, x, v)`` for its own state; the cylinder calls them
-  every sub-step;
+  every sub-step (in the Python loop). To run in the compiled loop it gives the same
+  physics as compiled laws instead (``force_law``, ``static_law``, ``leak_a_law``,
+  ``leak_b_law``, ``advance_law``: ``effects.compiled_law``);
 - ``sensor``: ``transform(samples, dt) -> samples`` on the transducer's 10 kHz samples [Pa].
 """
 
