@@ -13,9 +13,15 @@ default) is the full thesis_ident.yaml run the diagnosis uses, with its measured
 (P1, P2, rod position, valve command; extend, hold at relief, retract);
 ``--reference extend_hold`` is the short extend-and-hold run with P1 only.
 
+Part 3 (``--loop``): one run of thesis_ident.yaml with a proposed plug-in (the friction band
+and the threshold leak of part 1) as generated, in compiled laws, against the same laws
+called as Python hooks every sub-step (the form the generator wrote before): CPU time of
+each, their ratio, and the largest difference of p_a.
+
     nice -n 10 python bringup_scripts/bench_propose.py --propose --seeds 1 2
     nice -n 10 python bringup_scripts/bench_propose.py --advise
     nice -n 10 python bringup_scripts/bench_propose.py --advise --reference extend_hold
+    nice -n 10 python bringup_scripts/bench_propose.py --loop
 """
 
 from __future__ import annotations
@@ -112,11 +118,63 @@ def bench_advise(work: Path, reference: str) -> None:
               f"{adv['separation']:7.1f} {rank:4d} {time.perf_counter() - t0:4.0f}", flush=True)
 
 
+def bench_loop(work: Path) -> None:
+    import numpy as np
+    from hydraulic_sim_pkg.analysis.propose import Term, write_plugin
+    from hydraulic_sim_pkg.physics.effects import registry
+    from hydraulic_sim_pkg.physics.layout import pack, param_layout
+    from hydraulic_sim_pkg.sim.config import load_config
+    from hydraulic_sim_pkg.sim.runner import run
+
+    from tests.propose_helpers import IDENT
+
+    cases = {"band": [Term("force", "band_friction", 1531.0, {"x1": 0.175, "x2": 0.252})],
+             "leak": [Term("flow_a", "threshold_leak", 4.111e-11, {"p0": 104e5})]}
+    cfg = load_config(IDENT)
+    print(f"{'plug-in':8s} {'compiled s':>10s} {'hooks s':>8s} {'ratio':>7s} {'max dp_a Pa':>11s}")
+    with registry.scope():
+        for case, terms in cases.items():
+            name = f"proposed_bench_{case}"
+            cls = registry.load_file(write_plugin(terms, work / f"{name}.py", name, "bench"))
+            row = param_layout("Row", cls.Params)
+            law_f = getattr(cls, "force_law", None)
+            law_a = getattr(cls, "leak_a_law", None)
+
+            class Hooks(cls):  # the same laws as Python hooks (the Python loop)
+                force_law = leak_a_law = None
+
+                def __init__(self, params, _r=row, **kw):
+                    super().__init__(params, **kw)
+                    self.row = pack(_r, params)
+
+                def force(self, x, v, pa, pb, _f=law_f):
+                    return _f(self.row, None, x, v, pa, pb) if _f else 0.0
+
+                def leakage(self, x, pa, pb, _f=law_a):
+                    return (_f(self.row, None, x, 0.0, pa, pb) if _f else 0.0), 0.0
+
+            Hooks.name = f"{name}_hooks"
+            registry.register(Hooks)
+            times, results = [], []
+            for eff in (name, Hooks.name):
+                c = cfg.with_effect(eff, True)
+                run(c)  # compiles the laws
+                c0 = time.process_time()
+                results.append(run(c))
+                times.append(time.process_time() - c0)
+            assert [r.info["engine"] for r in results] == ["compiled", "python"]
+            dp = float(np.max(np.abs(results[0].signals["cylinder.p_a"]
+                                     - results[1].signals["cylinder.p_a"])))
+            print(f"{case:8s} {times[0]:10.3f} {times[1]:8.1f} {times[1] / times[0]:7.0f} "
+                  f"{dp:11.3g}", flush=True)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--propose", action="store_true")
     ap.add_argument("--advise", action="store_true")
+    ap.add_argument("--loop", action="store_true", help="part 3 only (module doc)")
     ap.add_argument("--seeds", type=int, nargs="+", default=[1])
     ap.add_argument("--reference", choices=("ident", "extend_hold"), default="ident",
                     help="the reference run of --advise (module doc)")
@@ -125,6 +183,9 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(args.work or tmp)
         work.mkdir(parents=True, exist_ok=True)
+        if args.loop:
+            bench_loop(work)
+            return 0
         if args.propose or not args.advise:
             bench_propose(args.seeds, work)
         if args.advise or not args.propose:

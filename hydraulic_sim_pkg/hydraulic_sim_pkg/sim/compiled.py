@@ -123,8 +123,8 @@ def plan(rig, comps: list, deferred: list) -> str | None:
         if c.kind == "cylinder" and c._plugins:
             names = ", ".join(e.name for e in c._plugins)
             return (f"{c.name} has plug-in effects with Python hooks only ({names}); give them "
-                    "compiled laws (force_law, physics/effects/compiled_law.py) to run "
-                    "compiled")
+                    "compiled laws (force_law, static_law, leak_a_law, leak_b_law, "
+                    "advance_law: physics/effects/compiled_law.py) to run compiled")
         if c.kind == "command" and c.inputs:
             return f"{c.name} has inputs"
     for s in rig.signals:
