@@ -158,7 +158,8 @@ def bench_loop(work: Path) -> None:
             times, results = [], []
             for eff in (name, Hooks.name):
                 c = cfg.with_effect(eff, True)
-                run(c)  # compiles the laws
+                if eff == name:
+                    run(c)  # compiles the laws
                 c0 = time.process_time()
                 results.append(run(c))
                 times.append(time.process_time() - c0)
