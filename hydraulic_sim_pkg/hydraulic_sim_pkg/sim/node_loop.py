@@ -53,6 +53,7 @@ OUT_FIELDS = {"pump": PUMP_OUT._fields, "valve": VALVE_OUT._fields, "tank": TANK
 # block takes no function-typed argument (numba unboxes those on every call from Python)
 _NO_LAWS = CylinderLaws([])
 _LAW_F, _LAW_S, _LAW_A = _NO_LAWS.force, _NO_LAWS.static, _NO_LAWS.advance
+_LAW_LA, _LAW_LB = _NO_LAWS.leak_a, _NO_LAWS.leak_b
 
 
 def _block(k0, k1, h, pt, lst, lpar, rp, rzs, rbuf, il, ilzs, umode, uri, uval, ucmd,
@@ -106,7 +107,8 @@ def _block(k0, k1, h, pt, lst, lpar, rp, rzs, rbuf, il, ilzs, umode, uri, uval, 
             if not cylinder_step(pt, cports[j, 0], cports[j, 1], cports[j, 2], cst[j], cgeo[j],
                                  cterms[j], carea[j], cend[j], cbound[j], ns, n_sub[j], dt[j],
                                  csa[j, b * ns:(b + 1) * ns], csb[j, b * ns:(b + 1) * ns],
-                                 cflows[j], crec[j, b], _LAW_F, _LAW_S, _LAW_A, 0, 0, lp, ls):
+                                 cflows[j], crec[j, b], _LAW_F, _LAW_S, _LAW_LA, _LAW_LB,
+                                 _LAW_A, 0, 0, lp, ls):
                 return j * (1 << 40) + k
         for j in range(gp.shape[0]):
             ns, n_st = g_samples[j], gstages[j]
