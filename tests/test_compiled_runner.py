@@ -165,3 +165,38 @@ def test_every_cylinder_effect_on_the_telescopic_compiled_equals_python(effect):
             run(cfg)
         return
     _same(a, run(cfg))
+
+
+MASTER_SLAVE = CONFIG_DIR / "master_slave.yaml"
+
+
+def test_the_master_slave_rig_runs_compiled_with_the_python_numbers_and_end_state():
+    cfg = load_config(MASTER_SLAVE)  # the master falls, the slave is lifted through the tube
+    a, b = run(cfg, engine="python"), run(cfg)
+    _same(a, b)
+    for name in ("master", "slave", "tube"):
+        comp_a, comp_b = a.rig.components[name], b.rig.components[name]
+        assert comp_b.outputs == pytest.approx(comp_a.outputs, rel=1e-12, abs=1e-12), name
+    for name in ("master", "slave"):
+        np.testing.assert_allclose(b.rig.components[name]._state,
+                                   a.rig.components[name]._state, rtol=1e-12, atol=1e-15)
+    assert b.rig.components["tube"].energy_dissipated == pytest.approx(
+        a.rig.components["tube"].energy_dissipated, rel=1e-12)
+    assert b["slave.x"][-1] > 1e-3  # it moved
+
+
+@pytest.mark.parametrize("effect", sorted(n for n, c in registry.available().items()
+                                          if c.target == "cylinder"))
+def test_every_cylinder_effect_on_the_ram_cylinder_compiled_equals_python(effect):
+    cfg = load_config(MASTER_SLAVE, ["duration=0.15"]).with_effect(effect, True,
+                                                                   **STRONGER.get(effect, {}))
+    try:
+        a = run(cfg, engine="python")
+    except ConfigError as exc:  # refused (a plug-in, the telescopic coupling): by both alike
+        assert effect in str(exc)
+        with pytest.raises(ConfigError, match=effect):
+            run(cfg)
+        return
+    b = run(cfg)
+    assert b.info["engine"] == "compiled", b.info.get("python_because")
+    _same(a, b)

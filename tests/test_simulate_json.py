@@ -12,7 +12,7 @@ from hydraulic_sim_pkg.sim.config import load_config
 
 CONFIGS = sorted(c for c in CONFIG_DIR.glob("*.yaml") if not c.stem.endswith("_map"))
 # networks with a component that has no compiled kernel yet: the Python loop, and why
-PYTHON_NETWORKS = {"master_slave": "ram_cylinder", "hil_testbed": "variable_pump"}
+PYTHON_NETWORKS = {"hil_testbed": "variable_pump"}
 
 
 def _simulate(capsys, *args: str) -> dict:
@@ -44,7 +44,7 @@ def test_every_config_reports_its_engine(capsys, config):
     if config.stem in PYTHON_NETWORKS:  # a component the compiled loop does not cover
         assert m["engine"] == "python"
         assert PYTHON_NETWORKS[config.stem] in m["python_because"]
-    elif load_config(config).model == "network":  # impact, telescopic, seed 000's rig
+    elif load_config(config).model == "network":  # impact, telescopic, seed 000 and 003
         assert m["engine"] == "compiled", m.get("python_because")
     else:  # the servo lever: a linear ODE, solved with scipy
         assert m["engine"] == "python"

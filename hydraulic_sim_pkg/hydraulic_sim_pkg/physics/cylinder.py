@@ -72,6 +72,8 @@ class CylinderParams(ParamSet):
 
 CYLINDER_OUT = layout("CylinderOut", ("x", "v", "p_a", "p_b", "q_a", "q_b", "volume_in_a",
                                       "volume_in_b"))
+#: port signals :func:`cylinder_step` sets to an output, to the bit (recorded once)
+CYLINDER_PORT_OUT = {"A.e": "p_a", "A.f": "q_a", "B.e": "p_b", "B.f": "q_b"}
 
 
 def cylinder_step(pt: np.ndarray, ia: int, ib: int, ir: int, st: np.ndarray, g: np.ndarray,
@@ -93,16 +95,20 @@ def cylinder_step(pt: np.ndarray, ia: int, ib: int, ir: int, st: np.ndarray, g: 
     bd[K.B_RODZ] = pt[ir, PORT.zc] if rod_on else 0.0
     K.cylinder_substeps(st, g, tm, tc_area, tc_end, bd, n_samples, n_sub, dt, out_pa, out_pb,
                         flows, law_f, law_s, law_a, q0, nq, lp, ls)
+    # the flows read once, right after the kernel stored them: a later reload of the pair
+    # (after the port-table stores, which numba cannot tell from ``flows``) is one 16-byte
+    # load of two 8-byte stores, which the CPU cannot forward (a stall every step)
+    qa, qb = flows[0], flows[1]
     v, pa, pb = st[K.S_V], st[K.S_PA], st[K.S_PB]
     if not (math.isfinite(pa) and math.isfinite(pb) and math.isfinite(v)):
         return False
-    pt[ia, PORT.f], pt[ib, PORT.f] = flows[0], flows[1]
+    pt[ia, PORT.f], pt[ib, PORT.f] = qa, qb
     pt[ia, PORT.e], pt[ib, PORT.e] = pa, pb
     pt[ir, PORT.f] = -v
     pt[ir, PORT.e] = (pt[ir, PORT.c] + pt[ir, PORT.zc] * v) if rod_on else 0.0
     out[CYLINDER_OUT.x], out[CYLINDER_OUT.v] = st[K.S_X], v
     out[CYLINDER_OUT.p_a], out[CYLINDER_OUT.p_b] = pa, pb
-    out[CYLINDER_OUT.q_a], out[CYLINDER_OUT.q_b] = flows[0], flows[1]
+    out[CYLINDER_OUT.q_a], out[CYLINDER_OUT.q_b] = qa, qb
     out[CYLINDER_OUT.volume_in_a] = st[K.S_VINA]
     out[CYLINDER_OUT.volume_in_b] = st[K.S_VINB]
     return True

@@ -71,6 +71,8 @@ IMPACT_STATE = layout("ImpactState", (
     "dissipated", "elastic", "initial_energy", "energy_balance_error", "peak_force"))
 IMPACT_OUT = layout("ImpactOut", ("plate_z", "plate_v", "sphere_z", "sphere_v",
                                   "contact_force", "energy_error"))
+#: port signals :func:`impact_step` sets to an output, to the bit (recorded once)
+IMPACT_PORT_OUT = {"rod.f": "plate_v"}
 
 
 def _sphere_energy(ms: float, vs: float, zs: float) -> float:

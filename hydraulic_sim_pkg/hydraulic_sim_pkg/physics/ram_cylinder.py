@@ -71,8 +71,9 @@ import numpy as np
 from ..errors import ConfigError, SimulationError
 from ..units import P_ATM, G
 from . import kernels as K
-from .component import Component
+from .component import PORT, Component
 from .effects.base import overrides
+from .layout import layout
 from .params import ParamSet, nonneg, param, positive
 
 # state vector
@@ -145,13 +146,13 @@ def gap_shear(p: RamCylinderParams, viscosity: float) -> float:
     return math.pi * viscosity * p.bore * p.land_length / p.clearance
 
 
-def ram_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, c: float, zc: float,
-                 connected: bool, n_sub: int, dt: float) -> float:
+def ram_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, empty: np.ndarray, c: float,
+                 zc: float, connected: bool, n_sub: int, dt: float) -> float:
     """Advance the cylinder ``n_sub`` steps of ``dt`` in place; returns the last port flow.
 
-    Equations: module docstring. ``c``/``zc``: the line's wave and impedance at port A.
+    Equations: module docstring. ``c``/``zc``: the line's wave and impedance at port A;
+    ``empty``: an empty array (no telescopic stages; the kernels allocate nothing).
     """
-    empty = np.zeros(0)
     x, v, p, z, dz, void = st[R_X], st[R_V], st[R_P], st[R_Z], st[R_DZ], st[R_VOID]
     area, stroke, v0, m = g[Q_A], g[Q_S], g[Q_V0], g[Q_M]
     fconst, v_stick, p_vap, be0 = g[Q_FCONST], g[Q_VSTICK], g[Q_PVAP], g[Q_BE]
@@ -231,8 +232,41 @@ def ram_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, c: float, zc: fl
     return q
 
 
+_EMPTY = np.zeros(0)
+RAM_OUT = layout("RamOut", ("x", "v", "p", "q", "energy_port", "volume_in",
+                            "energy_friction", "energy_stop"))
+#: port signals :func:`ram_step` sets to an output, to the bit (recorded once)
+RAM_PORT_OUT = {"A.e": "p", "A.f": "q"}
+
+
+def ram_step(pt: np.ndarray, i: int, st: np.ndarray, g: np.ndarray, tm: np.ndarray,
+             empty: np.ndarray, out: np.ndarray, t: float, h: float, n_sub: int,
+             release_time: float) -> bool:
+    """One exchange step of the cylinder on port row ``i`` of ``pt``: held by the latch
+    until ``release_time`` (a closed end, p = c, no flow), else ``n_sub`` sub-steps of
+    :func:`ram_substeps`; ``out`` gets ``RAM_OUT``. False when the state left the finite
+    range (the port is then left as it was)."""
+    if t + h <= release_time:
+        if pt[i, PORT.connected] > 0.0:
+            st[R_P] = pt[i, PORT.c]
+        pt[i, PORT.f] = 0.0
+    else:
+        q = ram_substeps(st, g, tm, empty, pt[i, PORT.c], pt[i, PORT.zc],
+                         pt[i, PORT.connected] > 0.0, n_sub, h / n_sub)
+        if not (math.isfinite(st[R_P]) and math.isfinite(st[R_V])):
+            return False
+        pt[i, PORT.f] = q
+    pt[i, PORT.e] = st[R_P]
+    out[RAM_OUT.x], out[RAM_OUT.v], out[RAM_OUT.p] = st[R_X], st[R_V], st[R_P]
+    out[RAM_OUT.q] = pt[i, PORT.f]
+    out[RAM_OUT.energy_port], out[RAM_OUT.volume_in] = st[R_EPORT], st[R_VIN]
+    out[RAM_OUT.energy_friction], out[RAM_OUT.energy_stop] = st[R_EFRIC], st[R_ESTOP]
+    return True
+
+
 if K.JIT:
     ram_substeps = K.jit(ram_substeps)
+    ram_step = K.jit(ram_step)
 
 
 class RamCylinder(Component):
@@ -261,6 +295,7 @@ class RamCylinder(Component):
         self.back_pressure = params.back_pressure or self.initial_pressure
         self.terms = K.new_terms(params.ambient_pressure, params.stroke)
         self._n_sub = (0.0, 1)
+        self._out = np.zeros(len(RAM_OUT))
 
     @classmethod
     def build(cls, name: str, params: RamCylinderParams, fluid) -> RamCylinder:
@@ -348,10 +383,9 @@ class RamCylinder(Component):
 
     def _publish(self) -> None:
         s = self._state.tolist()
-        o = self.outputs
-        o["x"], o["v"], o["p"], o["q"] = s[R_X], s[R_V], s[R_P], self.A.f
-        o["energy_port"], o["volume_in"] = s[R_EPORT], s[R_VIN]
-        o["energy_friction"], o["energy_stop"] = s[R_EFRIC], s[R_ESTOP]
+        self.outputs.update(zip(RAM_OUT._fields, (s[R_X], s[R_V], s[R_P], self.A.f, s[R_EPORT],
+                                                  s[R_VIN], s[R_EFRIC], s[R_ESTOP]),
+                                strict=True))
 
     def substeps_for(self, h: float) -> int:
         """Sub-steps per exchange step: ``substeps`` at least, 20 per radian of the oil
@@ -363,22 +397,12 @@ class RamCylinder(Component):
         return max(int(p.substeps), math.ceil(h * w * 20.0))
 
     def step(self, t: float, h: float) -> None:
-        if t + h <= self.p.release_time:  # held: a closed end, p = c, no flow
-            if self.A.connected:
-                self._state[R_P] = self.A.c
-            self.A.f = 0.0
-            self.A.e = float(self._state[R_P])
-            self._publish()
-            return
         if self._n_sub[0] != h:
             self._n_sub = (h, self.substeps_for(h))
-        n = self._n_sub[1]
-        A = self.A
-        q = ram_substeps(self._state, self._geom, self.terms, A.c, A.zc, A.connected, n, h / n)
-        p = float(self._state[R_P])
-        if not (math.isfinite(p) and math.isfinite(self._state[R_V])):
+        pt = self.ports_in()
+        if not ram_step(pt, 0, self._state, self._geom, self.terms, _EMPTY, self._out, t, h,
+                        self._n_sub[1], self.p.release_time):
             raise SimulationError(f"{self.name}: state left the finite range at t = {t:.6g} s "
-                                  f"(p={p}, v={self._state[R_V]})")
-        A.f = float(q)
-        A.e = p
-        self._publish()
+                                  f"(p={self._state[R_P]}, v={self._state[R_V]})")
+        self.ports_out()
+        self.outputs.update(zip(RAM_OUT._fields, self._out.tolist(), strict=True))

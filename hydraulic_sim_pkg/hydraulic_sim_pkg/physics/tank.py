@@ -26,6 +26,8 @@ class TankParams(ParamSet):
 TANK = param_layout("TankRow", TankParams)
 TANK_STATE = layout("TankState", ("volume_in",))
 TANK_OUT = layout("TankOut", ("q",))
+#: port signals :func:`tank_step` sets to an output, to the bit (recorded once)
+TANK_PORT_OUT = {"T.f": "q"}
 
 
 def tank_step(pt: np.ndarray, i: int, prm: np.ndarray, st: np.ndarray, out: np.ndarray,

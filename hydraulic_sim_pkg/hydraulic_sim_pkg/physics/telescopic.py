@@ -173,6 +173,8 @@ _TERM_NAMES = {v: k for k, v in vars(K).items() if k.startswith("T_") and isinst
 TELE = param_layout("TelescopicRow", TelescopicParams, ("bulk_modulus", "vapour_pressure"))
 TELE_STATE = layout("TelescopicState", ("v", "p_a", "z", "dz", "volume_in_a"))
 TELE_OUT = layout("TelescopicOut", ("x", "v", "p_a", "q_a", "active_area", "volume_in_a"))
+#: port signals :func:`telescopic_step` sets to an output, to the bit (recorded once)
+TELE_PORT_OUT = {"A.e": "p_a", "A.f": "q_a"}
 
 
 def telescopic_step(pt: np.ndarray, ia: int, ir: int, prm: np.ndarray, st: np.ndarray,

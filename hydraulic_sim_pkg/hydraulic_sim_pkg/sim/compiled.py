@@ -8,8 +8,9 @@ the same lockstep loop (``sim.runner``: every line stepped by the kernels of
 ``physics.line``, ``half_arrive`` and ``half_push``, which the Python loop and the nodes call
 too; scalar signals one step late) in one compiled function that calls, for every component,
 the compiled kernel its own ``step`` calls: ``physics.pump.pump_step``,
-``physics.valve.valve_step``, ``physics.tank.tank_step``, ``physics.cylinder.cylinder_step``
-(with ``physics.component.port_floor`` inside them). No component or line equation is
+``physics.valve.valve_step``, ``physics.tank.tank_step``, ``physics.cylinder.cylinder_step``,
+``physics.ram_cylinder.ram_step``, ``physics.tube.tube_step`` (with
+``physics.component.port_floor`` inside them). No component or line equation is
 written here: this module lays the network's ports out in one port table
 (``physics.component.PORT``), stacks the components' parameter and state rows
 (``param_row``, ``state_row``) and the lines' half-line rows (``Line.state``: ``lst``,
@@ -36,12 +37,14 @@ from ..errors import SimulationError
 from ..physics import kernels as K
 from ..physics import line as L
 from ..physics.component import PORT
-from ..physics.cylinder import CYLINDER_OUT, cylinder_step
+from ..physics.cylinder import CYLINDER_OUT, CYLINDER_PORT_OUT, cylinder_step
 from ..physics.effects.compiled_law import CylinderLaws
-from ..physics.impact import IMPACT_OUT, impact_step
+from ..physics.impact import IMPACT_OUT, IMPACT_PORT_OUT, impact_step
 from ..physics.pump import PUMP_OUT, pump_step
-from ..physics.tank import TANK_OUT, tank_step
-from ..physics.telescopic import TELE_OUT, telescopic_step
+from ..physics.ram_cylinder import N_RGEOM, N_RSTATE, R_P, R_V, RAM_OUT, RAM_PORT_OUT, ram_step
+from ..physics.tank import TANK_OUT, TANK_PORT_OUT, tank_step
+from ..physics.telescopic import TELE_OUT, TELE_PORT_OUT, telescopic_step
+from ..physics.tube import TUBE_OUT, TUBE_PORT_OUT, tube_step
 from ..physics.valve import VALVE_OUT, valve_step
 
 # port table columns (the components' layout, ``physics.component.PORT``)
@@ -50,11 +53,17 @@ P_C, P_ZC, P_E, P_F, P_VOID, P_CONN = PORT
 
 def _loop(k0, k1, h, pt, conn, lst, lpar, lzs, u_in, pports, pp, pst, prec, vports, vp, vst,
           dead, vrec, tports, tp, tst, trec, cports, cst, cgeo, cterms, carea, cend, cbound,
-          cflows, n_samples, n_sub, dt, crec, csa, csb, gports, gp, gst, gxs, gareas, gstrokes,
-          gstages, gterms, gnone, g_samples, grec, gsa, xports, xp, xst, xrec, port_rec,
+          cflows, n_samples, n_sub, dt, crec, csa, csb, c_keep, gports, gp, gst, gxs, gareas,
+          gstrokes, gstages, gterms, gnone, g_samples, grec, gsa, g_keep, xports, xp, xst, xrec,
+          rports, rst, rg, rtm, rrec, rnsub, rrel, uports, up, ust, urec, rec_ports, port_rec,
           law_f, law_s, law_a, claw, lp, ls):
     """Steps ``k0 .. k1-1``: each component's own kernel on the network's port table.
-    Returns -1, or the index of the cylinder whose state left the finite range."""
+    Returns -1, or (j << 40) + k for cylinder j (ram cylinder j - number of cylinders) whose
+    state left the finite range at step k. A cylinder's
+    (telescopic cylinder's) samples go to ``csa``/``csb`` (``gsa``) only where ``c_keep``
+    (``g_keep``) says so, else to its first slots (they then equal an output, recorded once);
+    column q of ``port_rec`` records column ``rec_ports[q, 1]`` of port row
+    ``rec_ports[q, 0]``."""
     n_conn = conn.shape[0]
     for k in range(k0, k1):
         t = k * h
@@ -71,27 +80,33 @@ def _loop(k0, k1, h, pt, conn, lst, lpar, lzs, u_in, pports, pp, pst, prec, vpor
             tank_step(pt, tports[j], tp[j], tst[j], trec[j, k + 1], h)
         for j in range(cports.shape[0]):
             ns = n_samples[j]
+            s0 = k * ns * c_keep[j]
             if not cylinder_step(pt, cports[j, 0], cports[j, 1], cports[j, 2], cst[j], cgeo[j],
                                  cterms[j], carea[j], cend[j], cbound[j], ns, n_sub[j], dt[j],
-                                 csa[j, k * ns:(k + 1) * ns], csb[j, k * ns:(k + 1) * ns],
+                                 csa[j, s0:s0 + ns], csb[j, s0:s0 + ns],
                                  cflows[j], crec[j, k + 1], law_f, law_s, law_a, claw[j, 0],
                                  claw[j, 1], lp, ls):
                 return j * (1 << 40) + k
+        for j in range(rst.shape[0]):
+            if not ram_step(pt, rports[j], rst[j], rg[j], rtm[j], gnone, rrec[j, k + 1], t, h,
+                            rnsub[j], rrel[j]):
+                return (cports.shape[0] + j) * (1 << 40) + k
+        for j in range(up.shape[0]):
+            tube_step(pt, uports[j, 0], uports[j, 1], up[j], ust[j], urec[j, k + 1], h)
         for j in range(gp.shape[0]):
             ns, n_st = g_samples[j], gstages[j]
+            s0 = k * ns * g_keep[j]
             telescopic_step(pt, gports[j, 0], gports[j, 1], gp[j], gst[j], gxs[j, :n_st],
                             gareas[j, :n_st], gstrokes[j, :n_st], gterms[j], gnone, gnone, ns,
-                            gsa[j, k * ns:(k + 1) * ns], grec[j, k + 1], h)
+                            gsa[j, s0:s0 + ns], grec[j, k + 1], h)
         for j in range(xp.shape[0]):
             impact_step(pt, xports[j], xp[j], xst[j], xrec[j, k + 1], t, h)
         for m in range(n_conn):
             ia, ib = conn[m, 0], conn[m, 1]
             L.half_push(lst, lpar, 2 * m, k, pt[ib, P_E] - lzs[m] * pt[ib, P_F])
             L.half_push(lst, lpar, 2 * m + 1, k, pt[ia, P_E] - lzs[m] * pt[ia, P_F])
-        for m in range(port_rec.shape[1] // 2):
-            i = conn[m // 2, m % 2]
-            port_rec[k + 1, 2 * m] = pt[i, P_E]
-            port_rec[k + 1, 2 * m + 1] = pt[i, P_F]
+        for q in range(rec_ports.shape[0]):
+            port_rec[k + 1, q] = pt[rec_ports[q, 0], rec_ports[q, 1]]
     return -1
 
 
@@ -116,7 +131,7 @@ def plan(rig, comps: list, deferred: list) -> str | None:
         return "numba is off (HYDRIG_JIT=0)"
     for c in comps:
         if c.kind not in ("command", "pump", "valve", "tank", "cylinder", "telescopic",
-                          "impact"):
+                          "impact", "ram_cylinder", "tube"):
             return f"{c.name} is a {c.kind} component, which the compiled loop does not cover"
         if c.kind == "pump" and c.p.variable_displacement:
             return f"{c.name} has variable displacement"
@@ -163,7 +178,8 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
         lst[2 * m:2 * m + 2, :st.shape[1]] = st
         lpar[2 * m:2 * m + 2] = par
     by = {kind: [c for c in comps if c.kind == kind] for kind in
-          ("command", "pump", "valve", "tank", "cylinder", "telescopic", "impact")}
+          ("command", "pump", "valve", "tank", "cylinder", "telescopic", "impact",
+           "ram_cylinder", "tube")}
 
     # command: no inputs, so its outputs for every step come first, from the Python object
     cmd_out: dict[str, np.ndarray] = {}
@@ -240,9 +256,12 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
         claw[j] = (q, c.laws.count)
         laws.state[q:q + c.laws.count, :c.laws.state.shape[1]] = c.laws.state[:c.laws.count]
         q += c.laws.count
-    n_smax = int(max(n_samples, default=1))
-    csa = np.zeros((nc, n_steps * n_smax))
-    csb = np.zeros((nc, n_steps * n_smax))
+    # one sample per step equals the chamber pressure the step ends with, an output: then
+    # the samples are not written a second time (c_keep 0: the kernel writes slot 0 only)
+    c_keep = (n_samples > 1).astype(np.int64)
+    n_skeep = int(max(n_samples[n_samples > 1], default=0))
+    csa = np.zeros((nc, max(1, n_steps * n_skeep)))
+    csb = np.zeros((nc, max(1, n_steps * n_skeep)))
 
     teles = by["telescopic"]
     ng = len(teles)
@@ -262,7 +281,8 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
     grec = np.zeros((ng, n_steps + 1, len(TELE_OUT)))
     for j, c in enumerate(teles):
         grec[j, 0] = [c.outputs[k] for k in TELE_OUT._fields]
-    gsa = np.zeros((ng, n_steps * int(max(g_samples, default=1))))
+    g_keep = (g_samples > 1).astype(np.int64)
+    gsa = np.zeros((ng, max(1, n_steps * int(max(g_samples[g_samples > 1], default=0)))))
 
     impacts = by["impact"]
     xports = np.array([index[id(c.rod)] for c in impacts], dtype=np.int64)
@@ -272,24 +292,64 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
     for j, c in enumerate(impacts):
         xrec[j, 0] = [c.outputs[k] for k in IMPACT_OUT._fields]
 
-    end_of = {int(conn[m, side]): (m, side) for m in range(len(rig.connections))
-              for side in (0, 1)}
-    # the loop records line end (m, side) in columns 2*(2m + side) (e) and +1 (f)
-    port_rec = np.zeros((n_steps + 1, 4 * len(rig.connections)))
-    for m in range(len(rig.connections)):
-        for s in (0, 1):
-            i = int(conn[m, s])
-            port_rec[0, 2 * (2 * m + s)] = pt[i, P_E]
-            port_rec[0, 2 * (2 * m + s) + 1] = pt[i, P_F]
+    rams, tubes = by["ram_cylinder"], by["tube"]
+    nr = len(rams)
+    rports = np.array([index[id(c.A)] for c in rams], dtype=np.int64)
+    rst = np.array([c._state for c in rams]).reshape(nr, N_RSTATE)
+    rg = np.array([c._geom for c in rams]).reshape(nr, N_RGEOM)
+    rtm = np.array([c.terms for c in rams]).reshape(nr, K.N_TERMS)
+    rnsub = np.array([c.substeps_for(h) for c in rams], dtype=np.int64)
+    rrel = np.array([c.p.release_time for c in rams], dtype=float)
+    rrec = np.zeros((nr, n_steps + 1, len(RAM_OUT)))
+    for j, c in enumerate(rams):
+        rrec[j, 0] = [c.outputs[k] for k in RAM_OUT._fields]
+    uports = np.array([[index[id(c.A)], index[id(c.B)]] for c in tubes],
+                      dtype=np.int64).reshape(-1, 2)
+    up = _rows([c.param_row for c in tubes], len(tubes))
+    ust = _rows([c.state_row for c in tubes], len(tubes))
+    urec = np.zeros((len(tubes), n_steps + 1, len(TUBE_OUT)))
+    for j, c in enumerate(tubes):
+        urec[j, 0] = [c.outputs[k] for k in TUBE_OUT._fields]
+
+    # every connected port's effort and flow, as the Python runner records them: where the
+    # component's kernel sets one to an output, to the bit (``*_PORT_OUT``), that output's
+    # record; else a column of ``port_rec``, which the loop writes
+    recs = {id(c): (rec, j, lay, alias)
+            for group, rec, lay, alias in ((cyls, crec, CYLINDER_OUT, CYLINDER_PORT_OUT),
+                                           (tanks, trec, TANK_OUT, TANK_PORT_OUT),
+                                           (teles, grec, TELE_OUT, TELE_PORT_OUT),
+                                           (impacts, xrec, IMPACT_OUT, IMPACT_PORT_OUT),
+                                           (rams, rrec, RAM_OUT, RAM_PORT_OUT),
+                                           (tubes, urec, TUBE_OUT, TUBE_PORT_OUT))
+            for j, c in enumerate(group)}
+    port_keys: list[str] = []  # every port signal, in the Python runner's order
+    port_alias: dict[str, np.ndarray] = {}
+    rec_ports_list = []
+    for c in comps:
+        rec, j, lay, alias = recs.get(id(c), (None, 0, None, {}))
+        for name, p in c.ports.items():
+            if p.connected:
+                for col, tag in ((P_E, "e"), (P_F, "f")):
+                    key = f"{c.name}.{name}.{tag}"
+                    port_keys.append(key)
+                    if f"{name}.{tag}" in alias:
+                        port_alias[key] = rec[j, :, getattr(lay, alias[f"{name}.{tag}"])]
+                    else:
+                        rec_ports_list.append((index[id(p)], col))
+    rec_ports = np.array(rec_ports_list, dtype=np.int64).reshape(-1, 2)
+    port_rec = np.zeros((n_steps + 1, len(rec_ports_list)))
+    for q, (i, col) in enumerate(rec_ports_list):
+        port_rec[0, q] = pt[i, col]
 
     # zero steps first: loads (or compiles) the loop outside the timing, so ``wall`` is the
     # simulation's own
     args = (h, pt, conn, lst, lpar, lzs, u_in, pports, pp, pst, prec, vports, vp, vst, dead,
             vrec, tports, tp, tst, trec, cports, cst, cgeo, cterms, carea, cend, cbound,
-            cflows, n_samples, n_sub, dt, crec, csa, csb, gports, gp, gst, gxs, gareas,
-            gstrokes, gstages, gterms, np.zeros(0), g_samples, grec, gsa, xports, xp, xst,
-            xrec, port_rec, laws.force, laws.static, laws.advance, claw, laws.params,
-            laws.state)
+            cflows, n_samples, n_sub, dt, crec, csa, csb, c_keep, gports, gp, gst, gxs, gareas,
+            gstrokes, gstages, gterms, np.zeros(0), g_samples, grec, gsa, g_keep, xports, xp,
+            xst, xrec, rports, rst, rg, rtm, rrec, rnsub, rrel, uports, up, ust, urec,
+            rec_ports, port_rec, laws.force, laws.static, laws.advance, claw,
+            laws.params, laws.state)
     _loop(0, 0, *args)
     t0, c0 = time.perf_counter(), time.thread_time()
     chunk = max(1, n_steps // 20) if progress is not None else n_steps
@@ -298,6 +358,10 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
         code = _loop(k0, k1, *args)
         if code >= 0:
             j, k = divmod(int(code), 1 << 40)
+            if j >= nc:
+                raise SimulationError(
+                    f"{rams[j - nc].name}: state left the finite range at t = {k * h:.6g} s "
+                    f"(p={rst[j - nc, R_P]}, v={rst[j - nc, R_V]})")
             st = cst[j]
             raise SimulationError(
                 f"{cyls[j].name}: state left the finite range at t = {k * h:.6g} s "
@@ -329,8 +393,12 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
         c._flows[:] = cflows[j]
         c.outputs.update(zip(CYLINDER_OUTPUTS, crec[j, -1].tolist(), strict=True))
         n = int(n_samples[j])
-        samples[f"{c.name}.p_a"] = csa[j, :n_steps * n].copy()
-        samples[f"{c.name}.p_b"] = csb[j, :n_steps * n].copy()
+        if c_keep[j]:
+            samples[f"{c.name}.p_a"] = csa[j, :n_steps * n].copy()
+            samples[f"{c.name}.p_b"] = csb[j, :n_steps * n].copy()
+        else:  # one sample per step: the pressures each step ends with
+            samples[f"{c.name}.p_a"] = crec[j, 1:, CYLINDER_OUT.p_a].copy()
+            samples[f"{c.name}.p_b"] = crec[j, 1:, CYLINDER_OUT.p_b].copy()
         c.samples["p_a"] = samples[f"{c.name}.p_a"][-n:] if n_steps else np.empty(0)
         c.samples["p_b"] = samples[f"{c.name}.p_b"][-n:] if n_steps else np.empty(0)
 
@@ -339,12 +407,20 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
         c.stages.x[:] = gxs[j, :c.stages.x.size]
         c.outputs.update(zip(TELE_OUT._fields, grec[j, -1].tolist(), strict=True))
         n = int(g_samples[j])
-        samples[f"{c.name}.p_a"] = gsa[j, :n_steps * n].copy()
+        samples[f"{c.name}.p_a"] = (gsa[j, :n_steps * n] if g_keep[j]
+                                    else grec[j, 1:, TELE_OUT.p_a]).copy()
         c.samples["p_a"] = samples[f"{c.name}.p_a"][-n:] if n_steps else np.empty(0)
 
     for j, c in enumerate(impacts):
         c.state_row[:] = xst[j]
         c.outputs.update(zip(IMPACT_OUT._fields, xrec[j, -1].tolist(), strict=True))
+    for j, c in enumerate(rams):
+        c._state[:] = rst[j]
+        c._n_sub = (h, int(rnsub[j]))
+        c.outputs.update(zip(RAM_OUT._fields, rrec[j, -1].tolist(), strict=True))
+    for j, c in enumerate(tubes):
+        c.state_row[:] = ust[j]
+        c.outputs.update(zip(TUBE_OUT._fields, urec[j, -1].tolist(), strict=True))
 
     signals: dict[str, np.ndarray] = {}
     for c in by["command"]:
@@ -353,15 +429,12 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
     for group, rec, keys in ((pumps, prec, PUMP_OUTPUTS), (valves, vrec, VALVE_OUTPUTS),
                              (tanks, trec, TANK_OUT._fields), (cyls, crec, CYLINDER_OUTPUTS),
                              (teles, grec, TELE_OUT._fields),
-                             (impacts, xrec, IMPACT_OUT._fields)):
+                             (impacts, xrec, IMPACT_OUT._fields),
+                             (rams, rrec, RAM_OUT._fields), (tubes, urec, TUBE_OUT._fields)):
         for j, c in enumerate(group):
             for col, key in enumerate(keys):
                 signals[f"{c.name}.{key}"] = rec[j, :, col]
-    for c in comps:  # every connected port, as the Python runner records them
-        for name, p in c.ports.items():
-            if p.connected:
-                m, side = end_of[index[id(p)]]
-                col = 2 * (2 * m + side)
-                signals[f"{c.name}.{name}.e"] = port_rec[:, col]
-                signals[f"{c.name}.{name}.f"] = port_rec[:, col + 1]
+    columns = iter(range(len(rec_ports_list)))
+    for key in port_keys:
+        signals[key] = port_alias[key] if key in port_alias else port_rec[:, next(columns)]
     return signals, samples, wall, cpu
