@@ -158,6 +158,38 @@ def cavitate(p_new: float, void: float, p_vap: float, compliance: float) -> tupl
     return p_new, void
 
 
+def speed_damping(tm: np.ndarray, tc_area: np.ndarray, tc_end: np.ndarray, x: float,
+                  v: float, pa: float, pb: float, z: float, dz: float, pushed: float,
+                  f_eff: float) -> float:
+    """b = -dF/dv >= 0 of the built-in effects' force ``f_eff`` at ``v != 0``, by a probe at
+    ``v (1 + 1e-3)``: the linearisation that makes the velocity step implicit in them."""
+    dv = 1e-3 * abs(v) if v > 0.0 else -1e-3 * abs(v)
+    f_probe = effect_force(tm, tc_area, tc_end, x, v + dv, pa, pb, z, dz, pushed)
+    b = -(f_probe - f_eff) / dv
+    return 0.0 if b < 0.0 else b
+
+
+def chamber_step(p: float, q_disp: float, leak: float, vol: float, be: float, dt: float,
+                 c: float, zc: float, connected: bool, void: float,
+                 p_vap: float) -> tuple[float, float, float]:
+    """One step of a chamber's pressure (Merritt eq. 2-7): ``(p, q, void)`` after ``dt``.
+
+    ``q_disp``: the piston's displacement flow into the chamber (-A v on the cap side),
+    ``leak`` the leakage out of it, ``vol``/``be`` its volume and bulk modulus; a connected
+    port's TLM boundary ``q = (c - p) / zc`` is taken implicitly in p (a closed one: q = 0);
+    then the vapour cavity (:func:`cavitate`).
+    """
+    k = dt * be / vol
+    if connected:
+        p_new = (p + k * (c / zc + q_disp - leak)) / (1.0 + k / zc)
+        q = (c - p_new) / zc
+    else:
+        p_new = p + k * (q_disp - leak)
+        q = 0.0
+    p, void = cavitate(p_new, void, p_vap, vol / be)
+    return p, q, void
+
+
 def cylinder_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, tc_area: np.ndarray,
                       tc_end: np.ndarray, bd: np.ndarray, n_samples: int, n_sub: int,
                       dt: float, out_pa: np.ndarray, out_pb: np.ndarray,
@@ -215,12 +247,8 @@ def cylinder_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, tc_area: np
                 # velocity-dependent forces linearised (implicit): b = -dF/dv >= 0
                 b_eff = 0.0
                 if probe and v != 0.0:
-                    dv = 1e-3 * abs(v)
-                    f_probe = effect_force(tm, tc_area, tc_end, x, v + (dv if v > 0.0 else -dv),
-                                           pa, pb, z, dz, pushed)
-                    b_eff = -(f_probe - f_eff) / (dv if v > 0.0 else -dv)
-                    if b_eff < 0.0:
-                        b_eff = 0.0
+                    b_eff = speed_damping(tm, tc_area, tc_end, x, v, pa, pb, z, dz, pushed,
+                                          f_eff)
                 v = (v + dt / m * (f_drive + f_eff + b_eff * v)) / (1.0 + dt * (rod_z + b_eff) / m)
                 if has_static and v * v_old < 0.0:
                     v = 0.0
@@ -248,22 +276,10 @@ def cylinder_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, tc_area: np
             vol_b = g[G_V0B] + ab * (stroke - x)
             be_a = bulk_modulus(tm, pa, be0) if air else be0
             be_b = bulk_modulus(tm, pb, be0) if air else be0
-            ka = dt * be_a / vol_a
-            kb = dt * be_b / vol_b
-            if a_open:
-                pa_new = (pa + ka * (ca / za - aa * v - la)) / (1.0 + ka / za)
-                qa = (ca - pa_new) / za
-            else:
-                pa_new = pa + ka * (-aa * v - la)
-                qa = 0.0
-            if b_open:
-                pb_new = (pb + kb * (cb / zb + ab * v - lb)) / (1.0 + kb / zb)
-                qb = (cb - pb_new) / zb
-            else:
-                pb_new = pb + kb * (ab * v - lb)
-                qb = 0.0
-            pa, void_a = cavitate(pa_new, void_a, p_vap, vol_a / be_a)
-            pb, void_b = cavitate(pb_new, void_b, p_vap, vol_b / be_b)
+            pa, qa, void_a = chamber_step(pa, -aa * v, la, vol_a, be_a, dt, ca, za, a_open,
+                                          void_a, p_vap)
+            pb, qb, void_b = chamber_step(pb, ab * v, lb, vol_b, be_b, dt, cb, zb, b_open,
+                                          void_b, p_vap)
             va_in += qa * dt
             vb_in += qb * dt
             e_hyd += (pa * qa + pb * qb) * dt
@@ -290,4 +306,6 @@ if JIT:
     bulk_modulus = jit(bulk_modulus)
     lugre_z = jit(lugre_z)
     cavitate = jit(cavitate)
+    speed_damping = jit(speed_damping)
+    chamber_step = jit(chamber_step)
     cylinder_substeps = jit(cylinder_substeps)

@@ -179,9 +179,7 @@ def ram_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, empty: np.ndarra
         else:
             b_eff = 0.0
             if v != 0.0:
-                dv = 1e-3 * abs(v) if v > 0.0 else -1e-3 * abs(v)
-                f_probe = K.effect_force(tm, empty, empty, x, v + dv, p, p_back, z, dz, 0.0)
-                b_eff = max(-(f_probe - f_eff) / dv, 0.0)
+                b_eff = K.speed_damping(tm, empty, empty, x, v, p, p_back, z, dz, 0.0, f_eff)
             c_b = c_stop if soft else 0.0
             v = (v + dt / m * (f_drive + f_eff + b_eff * v)) / (1.0 + dt * (b_eff + c_b) / m)
             if has_static and not soft and v * v_old < 0.0:
@@ -211,14 +209,8 @@ def ram_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, empty: np.ndarra
         leak = k_gap * (p - p_side) + k_ext * max(p - p_amb, 0.0)
         vol = v0 + area * x
         be = K.bulk_modulus(tm, p, be0) if air else be0
-        kk = dt * be / vol
-        if connected:
-            p_new = (p + kk * (c / zc - area * v - leak)) / (1.0 + kk / zc)
-            q = (c - p_new) / zc
-        else:
-            p_new = p + kk * (-area * v - leak)
-            q = 0.0
-        p, void = K.cavitate(p_new, void, p_vap, vol / be)
+        p, q, void = K.chamber_step(p, -area * v, leak, vol, be, dt, c, zc, connected, void,
+                                    p_vap)
         e_port += p * q * dt
         e_leak += p * leak * dt
         v_in += q * dt

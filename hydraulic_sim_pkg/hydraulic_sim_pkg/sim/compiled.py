@@ -125,6 +125,15 @@ def _rows(rows: list[np.ndarray], n: int) -> np.ndarray:
     return np.array(rows, dtype=float).reshape(n, -1) if n else np.zeros((0, 1))
 
 
+def _record(group: list, lay, n_steps: int) -> np.ndarray:
+    """The outputs (layout ``lay``) of each component of ``group`` at every step: zeros, and
+    the initial outputs in row 0."""
+    rec = np.zeros((len(group), n_steps + 1, len(lay)))
+    for j, c in enumerate(group):
+        rec[j, 0] = [c.outputs[k] for k in lay._fields]
+    return rec
+
+
 def plan(rig, comps: list, deferred: list) -> str | None:
     """None when the compiled loop covers this rig, else the reason it does not."""
     if not K.JIT:
@@ -204,9 +213,7 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
     pports = np.array([index[id(p.port)] for p in pumps], dtype=np.int64)
     pp = _rows([p.param_row for p in pumps], len(pumps))
     pst = _rows([p.state_row for p in pumps], len(pumps))
-    prec = np.zeros((len(pumps), n_steps + 1, len(PUMP_OUT)))
-    for j, p in enumerate(pumps):
-        prec[j, 0] = [p.outputs[k] for k in PUMP_OUTPUTS]
+    prec = _record(pumps, PUMP_OUT, n_steps)
     for v in valves:
         v.prepare(h)
     vports = np.array([[index[id(v.P)], index[id(v.T)], index[id(v.A)], index[id(v.B)]]
@@ -216,15 +223,11 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
     dead = np.zeros((len(valves), max([v.dead_ring.size for v in valves], default=1)))
     for j, v in enumerate(valves):
         dead[j, :v.dead_ring.size] = v.dead_ring
-    vrec = np.zeros((len(valves), n_steps + 1, len(VALVE_OUT)))
-    for j, v in enumerate(valves):
-        vrec[j, 0] = [v.outputs[k] for k in VALVE_OUTPUTS]
+    vrec = _record(valves, VALVE_OUT, n_steps)
     tports = np.array([index[id(t.port)] for t in tanks], dtype=np.int64)
     tp = _rows([t.param_row for t in tanks], len(tanks))
     tst = _rows([t.state_row for t in tanks], len(tanks))
-    trec = np.zeros((len(tanks), n_steps + 1, len(TANK_OUT)))
-    for j, t in enumerate(tanks):
-        trec[j, 0] = [t.outputs[k] for k in TANK_OUT._fields]
+    trec = _record(tanks, TANK_OUT, n_steps)
 
     cyls = by["cylinder"]
     nc = len(cyls)
@@ -244,9 +247,7 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
     n_samples = np.array([max(1, round(h * c.p.sample_rate)) for c in cyls], dtype=np.int64)
     n_sub = np.array([int(c.p.substeps) for c in cyls], dtype=np.int64)
     dt = np.array([h / (n_samples[j] * n_sub[j]) for j in range(nc)], dtype=float)
-    crec = np.zeros((nc, n_steps + 1, len(CYLINDER_OUT)))
-    for j, c in enumerate(cyls):
-        crec[j, 0] = [c.outputs[k] for k in CYLINDER_OUTPUTS]
+    crec = _record(cyls, CYLINDER_OUT, n_steps)
     # the plug-ins' compiled laws of every cylinder, stacked (cylinder j: rows claw[j])
     law_effects = [e for c in cyls for e in c.laws.effects]
     laws = CylinderLaws(law_effects)
@@ -278,9 +279,7 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
                                                        c.stages.stroke_row)
     gterms = np.array([c.terms for c in teles]).reshape(ng, K.N_TERMS)
     g_samples = np.array([c.samples_per_step(h) for c in teles], dtype=np.int64)
-    grec = np.zeros((ng, n_steps + 1, len(TELE_OUT)))
-    for j, c in enumerate(teles):
-        grec[j, 0] = [c.outputs[k] for k in TELE_OUT._fields]
+    grec = _record(teles, TELE_OUT, n_steps)
     g_keep = (g_samples > 1).astype(np.int64)
     gsa = np.zeros((ng, max(1, n_steps * int(max(g_samples[g_samples > 1], default=0)))))
 
@@ -288,9 +287,7 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
     xports = np.array([index[id(c.rod)] for c in impacts], dtype=np.int64)
     xp = _rows([c.param_row for c in impacts], len(impacts))
     xst = _rows([c.state_row for c in impacts], len(impacts))
-    xrec = np.zeros((len(impacts), n_steps + 1, len(IMPACT_OUT)))
-    for j, c in enumerate(impacts):
-        xrec[j, 0] = [c.outputs[k] for k in IMPACT_OUT._fields]
+    xrec = _record(impacts, IMPACT_OUT, n_steps)
 
     rams, tubes = by["ram_cylinder"], by["tube"]
     nr = len(rams)
@@ -300,16 +297,12 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
     rtm = np.array([c.terms for c in rams]).reshape(nr, K.N_TERMS)
     rnsub = np.array([c.substeps_for(h) for c in rams], dtype=np.int64)
     rrel = np.array([c.p.release_time for c in rams], dtype=float)
-    rrec = np.zeros((nr, n_steps + 1, len(RAM_OUT)))
-    for j, c in enumerate(rams):
-        rrec[j, 0] = [c.outputs[k] for k in RAM_OUT._fields]
+    rrec = _record(rams, RAM_OUT, n_steps)
     uports = np.array([[index[id(c.A)], index[id(c.B)]] for c in tubes],
                       dtype=np.int64).reshape(-1, 2)
     up = _rows([c.param_row for c in tubes], len(tubes))
     ust = _rows([c.state_row for c in tubes], len(tubes))
-    urec = np.zeros((len(tubes), n_steps + 1, len(TUBE_OUT)))
-    for j, c in enumerate(tubes):
-        urec[j, 0] = [c.outputs[k] for k in TUBE_OUT._fields]
+    urec = _record(tubes, TUBE_OUT, n_steps)
 
     # every connected port's effort and flow, as the Python runner records them: where the
     # component's kernel sets one to an output, to the bit (``*_PORT_OUT``), that output's
