@@ -55,15 +55,16 @@ def _loop(k0, k1, h, pt, conn, lst, lpar, lzs, u_in, pports, pp, pst, prec, vpor
           dead, vrec, tports, tp, tst, trec, cports, cst, cgeo, cterms, carea, cend, cbound,
           cflows, n_samples, n_sub, dt, crec, csa, csb, c_keep, gports, gp, gst, gxs, gareas,
           gstrokes, gstages, gterms, gnone, g_samples, grec, gsa, g_keep, xports, xp, xst, xrec,
-          rports, rst, rg, rtm, rrec, rnsub, rrel, uports, up, ust, urec, rec_ports, port_rec,
-          law_f, law_s, law_a, claw, lp, ls):
+          rams, tubes, rec_ports, port_rec, law_f, law_s, law_a, claw, lp, ls):
     """Steps ``k0 .. k1-1``: each component's own kernel on the network's port table.
     Returns -1, or (j << 40) + k for cylinder j (ram cylinder j - number of cylinders) whose
     state left the finite range at step k. A cylinder's
     (telescopic cylinder's) samples go to ``csa``/``csb`` (``gsa``) only where ``c_keep``
     (``g_keep``) says so, else to its first slots (they then equal an output, recorded once);
     column q of ``port_rec`` records column ``rec_ports[q, 1]`` of port row
-    ``rec_ports[q, 0]``."""
+    ``rec_ports[q, 0]``. ``rams`` and ``tubes`` are None for a rig with none (numba then
+    compiles a loop without them: their kernels, inlined though never called, made the other
+    rigs' loop a quarter slower), else the tuples of their rows."""
     n_conn = conn.shape[0]
     for k in range(k0, k1):
         t = k * h
@@ -87,12 +88,16 @@ def _loop(k0, k1, h, pt, conn, lst, lpar, lzs, u_in, pports, pp, pst, prec, vpor
                                  cflows[j], crec[j, k + 1], law_f, law_s, law_a, claw[j, 0],
                                  claw[j, 1], lp, ls):
                 return j * (1 << 40) + k
-        for j in range(rst.shape[0]):
-            if not ram_step(pt, rports[j], rst[j], rg[j], rtm[j], gnone, rrec[j, k + 1], t, h,
-                            rnsub[j], rrel[j]):
-                return (cports.shape[0] + j) * (1 << 40) + k
-        for j in range(up.shape[0]):
-            tube_step(pt, uports[j, 0], uports[j, 1], up[j], ust[j], urec[j, k + 1], h)
+        if rams is not None:
+            rports, rst, rg, rtm, rrec, rnsub, rrel = rams
+            for j in range(rst.shape[0]):
+                if not ram_step(pt, rports[j], rst[j], rg[j], rtm[j], gnone, rrec[j, k + 1], t,
+                                h, rnsub[j], rrel[j]):
+                    return (cports.shape[0] + j) * (1 << 40) + k
+        if tubes is not None:
+            uports, up, ust, urec = tubes
+            for j in range(up.shape[0]):
+                tube_step(pt, uports[j, 0], uports[j, 1], up[j], ust[j], urec[j, k + 1], h)
         for j in range(gp.shape[0]):
             ns, n_st = g_samples[j], gstages[j]
             s0 = k * ns * g_keep[j]
@@ -340,9 +345,9 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
             vrec, tports, tp, tst, trec, cports, cst, cgeo, cterms, carea, cend, cbound,
             cflows, n_samples, n_sub, dt, crec, csa, csb, c_keep, gports, gp, gst, gxs, gareas,
             gstrokes, gstages, gterms, np.zeros(0), g_samples, grec, gsa, g_keep, xports, xp,
-            xst, xrec, rports, rst, rg, rtm, rrec, rnsub, rrel, uports, up, ust, urec,
-            rec_ports, port_rec, laws.force, laws.static, laws.advance, claw,
-            laws.params, laws.state)
+            xst, xrec, (rports, rst, rg, rtm, rrec, rnsub, rrel) if rams else None,
+            (uports, up, ust, urec) if tubes else None, rec_ports, port_rec, laws.force,
+            laws.static, laws.advance, claw, laws.params, laws.state)
     _loop(0, 0, *args)
     t0, c0 = time.perf_counter(), time.thread_time()
     chunk = max(1, n_steps // 20) if progress is not None else n_steps
