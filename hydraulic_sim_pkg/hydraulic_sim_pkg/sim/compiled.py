@@ -53,18 +53,16 @@ P_C, P_ZC, P_E, P_F, P_VOID, P_CONN = PORT
 
 def _loop(k0, k1, h, pt, conn, lst, lpar, lzs, u_in, pports, pp, pst, prec, vports, vp, vst,
           dead, vrec, tports, tp, tst, trec, cports, cst, cgeo, cterms, carea, cend, cbound,
-          cflows, n_samples, n_sub, dt, crec, csa, csb, c_keep, gports, gp, gst, gxs, gareas,
-          gstrokes, gstages, gterms, gnone, g_samples, grec, gsa, g_keep, xports, xp, xst, xrec,
+          cflows, n_samples, n_sub, dt, crec, csa, csb, gports, gp, gst, gxs, gareas,
+          gstrokes, gstages, gterms, gnone, g_samples, grec, gsa, xports, xp, xst, xrec,
           rams, tubes, rec_ports, port_rec, law_f, law_s, law_a, claw, lp, ls):
     """Steps ``k0 .. k1-1``: each component's own kernel on the network's port table.
     Returns -1, or (j << 40) + k for cylinder j (ram cylinder j - number of cylinders) whose
-    state left the finite range at step k. A cylinder's
-    (telescopic cylinder's) samples go to ``csa``/``csb`` (``gsa``) only where ``c_keep``
-    (``g_keep``) says so, else to its first slots (they then equal an output, recorded once);
-    column q of ``port_rec`` records column ``rec_ports[q, 1]`` of port row
-    ``rec_ports[q, 0]``. ``rams`` and ``tubes`` are None for a rig with none (numba then
-    compiles a loop without them: their kernels, inlined though never called, made the other
-    rigs' loop a quarter slower), else the tuples of their rows."""
+    state left the finite range at step k. Column q of ``port_rec`` records column
+    ``rec_ports[q, 1]`` of port row ``rec_ports[q, 0]``. ``rams`` and ``tubes`` are None for
+    a rig with none (numba then compiles a loop without them: their kernels, inlined though
+    never called, made the other rigs' loop a quarter slower), else the tuples of their
+    rows."""
     n_conn = conn.shape[0]
     for k in range(k0, k1):
         t = k * h
@@ -81,10 +79,9 @@ def _loop(k0, k1, h, pt, conn, lst, lpar, lzs, u_in, pports, pp, pst, prec, vpor
             tank_step(pt, tports[j], tp[j], tst[j], trec[j, k + 1], h)
         for j in range(cports.shape[0]):
             ns = n_samples[j]
-            s0 = k * ns * c_keep[j]
             if not cylinder_step(pt, cports[j, 0], cports[j, 1], cports[j, 2], cst[j], cgeo[j],
                                  cterms[j], carea[j], cend[j], cbound[j], ns, n_sub[j], dt[j],
-                                 csa[j, s0:s0 + ns], csb[j, s0:s0 + ns],
+                                 csa[j, k * ns:(k + 1) * ns], csb[j, k * ns:(k + 1) * ns],
                                  cflows[j], crec[j, k + 1], law_f, law_s, law_a, claw[j, 0],
                                  claw[j, 1], lp, ls):
                 return j * (1 << 40) + k
@@ -100,10 +97,9 @@ def _loop(k0, k1, h, pt, conn, lst, lpar, lzs, u_in, pports, pp, pst, prec, vpor
                 tube_step(pt, uports[j, 0], uports[j, 1], up[j], ust[j], urec[j, k + 1], h)
         for j in range(gp.shape[0]):
             ns, n_st = g_samples[j], gstages[j]
-            s0 = k * ns * g_keep[j]
             telescopic_step(pt, gports[j, 0], gports[j, 1], gp[j], gst[j], gxs[j, :n_st],
                             gareas[j, :n_st], gstrokes[j, :n_st], gterms[j], gnone, gnone, ns,
-                            gsa[j, s0:s0 + ns], grec[j, k + 1], h)
+                            gsa[j, k * ns:(k + 1) * ns], grec[j, k + 1], h)
         for j in range(xp.shape[0]):
             impact_step(pt, xports[j], xp[j], xst[j], xrec[j, k + 1], t, h)
         for m in range(n_conn):
@@ -262,12 +258,12 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
         claw[j] = (q, c.laws.count)
         laws.state[q:q + c.laws.count, :c.laws.state.shape[1]] = c.laws.state[:c.laws.count]
         q += c.laws.count
-    # one sample per step equals the chamber pressure the step ends with, an output: then
-    # the samples are not written a second time (c_keep 0: the kernel writes slot 0 only)
-    c_keep = (n_samples > 1).astype(np.int64)
-    n_skeep = int(max(n_samples[n_samples > 1], default=0))
-    csa = np.zeros((nc, max(1, n_steps * n_skeep)))
-    csb = np.zeros((nc, max(1, n_steps * n_skeep)))
+    # the samples are written even where one per step equals an output (the chamber pressure
+    # the step ends with): writing them to one slot instead made the impact and telescopic
+    # loops at 0.1 ms 15-40 % slower (bench_sim.py, side by side)
+    n_smax = int(max(n_samples, default=1))
+    csa = np.zeros((nc, n_steps * n_smax))
+    csb = np.zeros((nc, n_steps * n_smax))
 
     teles = by["telescopic"]
     ng = len(teles)
@@ -285,8 +281,7 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
     gterms = np.array([c.terms for c in teles]).reshape(ng, K.N_TERMS)
     g_samples = np.array([c.samples_per_step(h) for c in teles], dtype=np.int64)
     grec = _record(teles, TELE_OUT, n_steps)
-    g_keep = (g_samples > 1).astype(np.int64)
-    gsa = np.zeros((ng, max(1, n_steps * int(max(g_samples[g_samples > 1], default=0)))))
+    gsa = np.zeros((ng, n_steps * int(max(g_samples, default=1))))
 
     impacts = by["impact"]
     xports = np.array([index[id(c.rod)] for c in impacts], dtype=np.int64)
@@ -343,9 +338,9 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
     # simulation's own
     args = (h, pt, conn, lst, lpar, lzs, u_in, pports, pp, pst, prec, vports, vp, vst, dead,
             vrec, tports, tp, tst, trec, cports, cst, cgeo, cterms, carea, cend, cbound,
-            cflows, n_samples, n_sub, dt, crec, csa, csb, c_keep, gports, gp, gst, gxs, gareas,
-            gstrokes, gstages, gterms, np.zeros(0), g_samples, grec, gsa, g_keep, xports, xp,
-            xst, xrec, (rports, rst, rg, rtm, rrec, rnsub, rrel) if rams else None,
+            cflows, n_samples, n_sub, dt, crec, csa, csb, gports, gp, gst, gxs, gareas,
+            gstrokes, gstages, gterms, np.zeros(0), g_samples, grec, gsa, xports, xp, xst, xrec,
+            (rports, rst, rg, rtm, rrec, rnsub, rrel) if rams else None,
             (uports, up, ust, urec) if tubes else None, rec_ports, port_rec, laws.force,
             laws.static, laws.advance, claw, laws.params, laws.state)
     _loop(0, 0, *args)
@@ -391,12 +386,8 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
         c._flows[:] = cflows[j]
         c.outputs.update(zip(CYLINDER_OUTPUTS, crec[j, -1].tolist(), strict=True))
         n = int(n_samples[j])
-        if c_keep[j]:
-            samples[f"{c.name}.p_a"] = csa[j, :n_steps * n].copy()
-            samples[f"{c.name}.p_b"] = csb[j, :n_steps * n].copy()
-        else:  # one sample per step: the pressures each step ends with
-            samples[f"{c.name}.p_a"] = crec[j, 1:, CYLINDER_OUT.p_a].copy()
-            samples[f"{c.name}.p_b"] = crec[j, 1:, CYLINDER_OUT.p_b].copy()
+        samples[f"{c.name}.p_a"] = csa[j, :n_steps * n].copy()
+        samples[f"{c.name}.p_b"] = csb[j, :n_steps * n].copy()
         c.samples["p_a"] = samples[f"{c.name}.p_a"][-n:] if n_steps else np.empty(0)
         c.samples["p_b"] = samples[f"{c.name}.p_b"][-n:] if n_steps else np.empty(0)
 
@@ -405,8 +396,7 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
         c.stages.x[:] = gxs[j, :c.stages.x.size]
         c.outputs.update(zip(TELE_OUT._fields, grec[j, -1].tolist(), strict=True))
         n = int(g_samples[j])
-        samples[f"{c.name}.p_a"] = (gsa[j, :n_steps * n] if g_keep[j]
-                                    else grec[j, 1:, TELE_OUT.p_a]).copy()
+        samples[f"{c.name}.p_a"] = gsa[j, :n_steps * n].copy()
         c.samples["p_a"] = samples[f"{c.name}.p_a"][-n:] if n_steps else np.empty(0)
 
     for j, c in enumerate(impacts):
