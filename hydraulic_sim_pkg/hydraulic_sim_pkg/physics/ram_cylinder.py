@@ -71,8 +71,9 @@ import numpy as np
 from ..errors import ConfigError, SimulationError
 from ..units import P_ATM, G
 from . import kernels as K
-from .component import Component
+from .component import PORT, Component
 from .effects.base import overrides
+from .layout import layout
 from .params import ParamSet, nonneg, param, positive
 
 # state vector
@@ -145,13 +146,13 @@ def gap_shear(p: RamCylinderParams, viscosity: float) -> float:
     return math.pi * viscosity * p.bore * p.land_length / p.clearance
 
 
-def ram_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, c: float, zc: float,
-                 connected: bool, n_sub: int, dt: float) -> float:
+def ram_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, empty: np.ndarray, c: float,
+                 zc: float, connected: bool, n_sub: int, dt: float) -> float:
     """Advance the cylinder ``n_sub`` steps of ``dt`` in place; returns the last port flow.
 
-    Equations: module docstring. ``c``/``zc``: the line's wave and impedance at port A.
+    Equations: module docstring. ``c``/``zc``: the line's wave and impedance at port A;
+    ``empty``: an empty array (no telescopic stages; the kernels allocate nothing).
     """
-    empty = np.zeros(0)
     x, v, p, z, dz, void = st[R_X], st[R_V], st[R_P], st[R_Z], st[R_DZ], st[R_VOID]
     area, stroke, v0, m = g[Q_A], g[Q_S], g[Q_V0], g[Q_M]
     fconst, v_stick, p_vap, be0 = g[Q_FCONST], g[Q_VSTICK], g[Q_PVAP], g[Q_BE]
@@ -178,9 +179,7 @@ def ram_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, c: float, zc: fl
         else:
             b_eff = 0.0
             if v != 0.0:
-                dv = 1e-3 * abs(v) if v > 0.0 else -1e-3 * abs(v)
-                f_probe = K.effect_force(tm, empty, empty, x, v + dv, p, p_back, z, dz, 0.0)
-                b_eff = max(-(f_probe - f_eff) / dv, 0.0)
+                b_eff = K.speed_damping(tm, empty, empty, x, v, p, p_back, z, dz, 0.0, f_eff)
             c_b = c_stop if soft else 0.0
             v = (v + dt / m * (f_drive + f_eff + b_eff * v)) / (1.0 + dt * (b_eff + c_b) / m)
             if has_static and not soft and v * v_old < 0.0:
@@ -210,14 +209,8 @@ def ram_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, c: float, zc: fl
         leak = k_gap * (p - p_side) + k_ext * max(p - p_amb, 0.0)
         vol = v0 + area * x
         be = K.bulk_modulus(tm, p, be0) if air else be0
-        kk = dt * be / vol
-        if connected:
-            p_new = (p + kk * (c / zc - area * v - leak)) / (1.0 + kk / zc)
-            q = (c - p_new) / zc
-        else:
-            p_new = p + kk * (-area * v - leak)
-            q = 0.0
-        p, void = K.cavitate(p_new, void, p_vap, vol / be)
+        p, q, void = K.chamber_step(p, -area * v, leak, vol, be, dt, c, zc, connected, void,
+                                    p_vap)
         e_port += p * q * dt
         e_leak += p * leak * dt
         v_in += q * dt
@@ -231,8 +224,41 @@ def ram_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, c: float, zc: fl
     return q
 
 
+_EMPTY = np.zeros(0)
+RAM_OUT = layout("RamOut", ("x", "v", "p", "q", "energy_port", "volume_in",
+                            "energy_friction", "energy_stop"))
+#: port signals :func:`ram_step` sets to an output, to the bit (recorded once)
+RAM_PORT_OUT = {"A.e": "p", "A.f": "q"}
+
+
+def ram_step(pt: np.ndarray, i: int, st: np.ndarray, g: np.ndarray, tm: np.ndarray,
+             empty: np.ndarray, out: np.ndarray, t: float, h: float, n_sub: int,
+             release_time: float) -> bool:
+    """One exchange step of the cylinder on port row ``i`` of ``pt``: held by the latch
+    until ``release_time`` (a closed end, p = c, no flow), else ``n_sub`` sub-steps of
+    :func:`ram_substeps`; ``out`` gets ``RAM_OUT``. False when the state left the finite
+    range (the port is then left as it was)."""
+    if t + h <= release_time:
+        if pt[i, PORT.connected] > 0.0:
+            st[R_P] = pt[i, PORT.c]
+        pt[i, PORT.f] = 0.0
+    else:
+        q = ram_substeps(st, g, tm, empty, pt[i, PORT.c], pt[i, PORT.zc],
+                         pt[i, PORT.connected] > 0.0, n_sub, h / n_sub)
+        if not (math.isfinite(st[R_P]) and math.isfinite(st[R_V])):
+            return False
+        pt[i, PORT.f] = q
+    pt[i, PORT.e] = st[R_P]
+    out[RAM_OUT.x], out[RAM_OUT.v], out[RAM_OUT.p] = st[R_X], st[R_V], st[R_P]
+    out[RAM_OUT.q] = pt[i, PORT.f]
+    out[RAM_OUT.energy_port], out[RAM_OUT.volume_in] = st[R_EPORT], st[R_VIN]
+    out[RAM_OUT.energy_friction], out[RAM_OUT.energy_stop] = st[R_EFRIC], st[R_ESTOP]
+    return True
+
+
 if K.JIT:
     ram_substeps = K.jit(ram_substeps)
+    ram_step = K.jit(ram_step)
 
 
 class RamCylinder(Component):
@@ -261,6 +287,7 @@ class RamCylinder(Component):
         self.back_pressure = params.back_pressure or self.initial_pressure
         self.terms = K.new_terms(params.ambient_pressure, params.stroke)
         self._n_sub = (0.0, 1)
+        self._out = np.zeros(len(RAM_OUT))
 
     @classmethod
     def build(cls, name: str, params: RamCylinderParams, fluid) -> RamCylinder:
@@ -348,10 +375,9 @@ class RamCylinder(Component):
 
     def _publish(self) -> None:
         s = self._state.tolist()
-        o = self.outputs
-        o["x"], o["v"], o["p"], o["q"] = s[R_X], s[R_V], s[R_P], self.A.f
-        o["energy_port"], o["volume_in"] = s[R_EPORT], s[R_VIN]
-        o["energy_friction"], o["energy_stop"] = s[R_EFRIC], s[R_ESTOP]
+        self.outputs.update(zip(RAM_OUT._fields, (s[R_X], s[R_V], s[R_P], self.A.f, s[R_EPORT],
+                                                  s[R_VIN], s[R_EFRIC], s[R_ESTOP]),
+                                strict=True))
 
     def substeps_for(self, h: float) -> int:
         """Sub-steps per exchange step: ``substeps`` at least, 20 per radian of the oil
@@ -363,22 +389,12 @@ class RamCylinder(Component):
         return max(int(p.substeps), math.ceil(h * w * 20.0))
 
     def step(self, t: float, h: float) -> None:
-        if t + h <= self.p.release_time:  # held: a closed end, p = c, no flow
-            if self.A.connected:
-                self._state[R_P] = self.A.c
-            self.A.f = 0.0
-            self.A.e = float(self._state[R_P])
-            self._publish()
-            return
         if self._n_sub[0] != h:
             self._n_sub = (h, self.substeps_for(h))
-        n = self._n_sub[1]
-        A = self.A
-        q = ram_substeps(self._state, self._geom, self.terms, A.c, A.zc, A.connected, n, h / n)
-        p = float(self._state[R_P])
-        if not (math.isfinite(p) and math.isfinite(self._state[R_V])):
+        pt = self.ports_in()
+        if not ram_step(pt, 0, self._state, self._geom, self.terms, _EMPTY, self._out, t, h,
+                        self._n_sub[1], self.p.release_time):
             raise SimulationError(f"{self.name}: state left the finite range at t = {t:.6g} s "
-                                  f"(p={p}, v={self._state[R_V]})")
-        A.f = float(q)
-        A.e = p
-        self._publish()
+                                  f"(p={self._state[R_P]}, v={self._state[R_V]})")
+        self.ports_out()
+        self.outputs.update(zip(RAM_OUT._fields, self._out.tolist(), strict=True))
