@@ -23,6 +23,10 @@ Targets and hooks:
   each chamber, and ``advance(dt, x, v)`` for its own state; the cylinder calls them
   every sub-step;
 - ``sensor``: ``transform(samples, dt) -> samples`` on the transducer's 10 kHz samples [Pa].
+
+Any effect may also act beyond its host through ``configure_rig(components)``, called once
+by the rig builder before the components start (``entrained_air``: the air in the oil the
+fixed pumps draw).
 """
 
 from __future__ import annotations
