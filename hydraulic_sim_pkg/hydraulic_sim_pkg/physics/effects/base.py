@@ -25,6 +25,10 @@ Targets and hooks:
   physics as compiled laws instead (``force_law``, ``static_law``, ``leak_a_law``,
   ``leak_b_law``, ``advance_law``: ``effects.compiled_law``);
 - ``sensor``: ``transform(samples, dt) -> samples`` on the transducer's 10 kHz samples [Pa].
+
+Any effect may also act beyond its host through ``configure_rig(components)``, called once
+by the rig builder before the components start (``entrained_air``: the air in the oil the
+fixed pumps draw).
 """
 
 from __future__ import annotations
