@@ -12,7 +12,8 @@ pressure rise at 9.3 s, of seed 000.
 
 The telescopic chamber holds oil (with air, when ``entrained_air`` is on): its pressure p_t
 (gauge) is a state (Merritt eq. 2-7 for a chamber, eq. 2-27 for Be_eff), filled by the
-displaced oil and drained through the restriction (``compressible: true``, the default):
+displaced oil and drained through the restriction (``compressible: true``; the default is
+the thesis' algebraic law below, which the shipped example data were made with):
 
     V_t = V_t0 + sum_i A_i (e_i - max(pushed, e_i-1))    dead volume + stages not yet in
     dp_t/dt = Be_eff(p_t) / V_t * (A_k v - Q_r),          -dV_t/dt = A_k v while pushed
@@ -54,7 +55,7 @@ class CouplingParams(ParamSet):
     regularisation_velocity: float = positive(1e-3, "m/s", "v_r of the tanh")
     dead_volume: float = positive(2.0e-4, "m^3", "oil in the telescopic chamber with every "
                                   "stage in: its base, port and return hose (V_t0)")
-    compressible: bool = param(True, "1", "the chamber's pressure is a state (false: the "
+    compressible: bool = param(False, "1", "the chamber's pressure is a state (false: the "
                                "algebraic limit of an incompressible chamber)")
     transition_pressure: float = positive(2.0e3, "Pa", "laminar/turbulent transition dp_t of "
                                           "the return restriction")
