@@ -60,6 +60,8 @@ def main() -> int:
     ap.add_argument("--truth", choices=("own", *GEN_TRUTHS), default="own",
                     help="where the data come from (default: own, the project's model)")
     ap.add_argument("--seeds", type=int, default=1, help="random draws per effect")
+    ap.add_argument("--first-seed", type=int, default=1,
+                    help="number of the first draw (to add draws to an earlier run)")
     ap.add_argument("--effects", nargs="*", help="only these (default: every hideable one; "
                     "none after the flag: no single-effect cases)")
     ap.add_argument("--pairs", nargs="+", default=[], metavar="A+B",
@@ -113,7 +115,7 @@ def main() -> int:
           f"model: {Path(args.config).name}, step {cfg.get('exchange_step')} s", flush=True)
     print(f"{'hidden':34s} {'seed':>4s} {'rank':>5s} {'verdict':16s} {'before':>8s} "
           f"{'held-out':>8s} {'applied':>8s} {'s':>6s}  top three | fitted/hidden | noise")
-    for seed in range(1, args.seeds + 1):
+    for seed in range(args.first_seed, args.first_seed + args.seeds):
         rng = np.random.default_rng(seed)
         pairs = list(args.pairs)
         for _ in range(args.random_pairs if len(effects) >= 2 else 0):
