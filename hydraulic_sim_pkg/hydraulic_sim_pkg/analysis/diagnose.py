@@ -126,6 +126,7 @@ class DiagnoseOptions:
     max_effects: int = 3  # forward selection: at most this many effects together
     second: int = 4  # candidates refined on top of the current selection (all are screened)
     bootstrap: int = 2000  # resamplings of the held-out blocks
+    lookalike_margin: float = 0.05  # runners-up within this of the leader's part score ...
 
 
 @dataclass
@@ -817,6 +818,8 @@ class Diagnosis:
     steps: list[dict[str, Any]] = field(default_factory=list)  # the forward selection
     #: the selected effects as one fit (``"a+b"``, knobs ``"a:param"``): what ``apply`` writes
     chosen: dict[str, Any] | None = None
+    #: runners-up this run cannot tell from the leader (:func:`lookalikes`)
+    lookalikes: list[dict[str, Any]] = field(default_factory=list)
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -829,6 +832,7 @@ class Diagnosis:
             "mismatch": self.mismatch,
             "selection_steps": self.steps,
             "chosen": self.chosen,
+            "lookalikes": self.lookalikes,
             "ranking": self.ranking,
             "failure_windows": self.baseline.windows,
             "timing": self.timings,
@@ -1231,12 +1235,51 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
         entry["error_after_full_run"] = round(ev.error(), 4)
     verdict, summary, selected, mismatch = _verdict(
         base, opt, ranking, selected_entry, final_ev, events, e_before_held)
+    alike = lookalikes(ranking, opt) if selected and ranking and \
+        ranking[0]["effect"] == selected[0]["effect"] else []
+    if alike:
+        summary += "; on this run it cannot be told from " + ", ".join(
+            f"{a['effect']} (held-out part score within {a['part_score_margin']:.0%}, the "
+            f"two fitted models {a['distance']:.3g} noise floors apart)" for a in alike) + \
+            ": `hydrig diagnose --advise` proposes a test run that separates them"
     timings = {"total_s": round(time.perf_counter() - t_start, 2), "workers": workers,
                "candidates": len(cands),
                "simulations": sims.count,
                "simulations_ranking": sum(r["sims"] for r in ranking)}
     return Diagnosis(base, ranking, verdict, summary, noise, timings, selected, mismatch,
-                     steps, selected_entry if selected else None)
+                     steps, selected_entry if selected else None, alike)
+
+
+def lookalikes(ranking: list[dict[str, Any]], opt: DiagnoseOptions) -> list[dict[str, Any]]:
+    """The runners-up the run cannot tell from the leader: a held-out part score within
+    ``lookalike_margin`` of the leader's, and fitted models that differ by less than the
+    failure threshold or than 1.5 times what the better of the two leaves of the measurement
+    (``identifiability.distance``; the structural mismatch is not white noise, so a
+    difference no larger than it is no evidence for either). On a rig that moves at one speed
+    per direction, Coulomb-like seal friction and LuGre or Stribeck friction are such."""
+    from .identifiability import distance
+
+    lead = ranking[0]
+    if "part_score" not in lead:
+        return []
+    out_lead = _evaluate(lead["effect"], _values(lead))
+    if out_lead is None:
+        return []
+    ev_lead = out_lead[3]
+    target = ev_lead.target
+    found = []
+    for r in ranking[1:3]:
+        margin = r.get("part_score", math.inf) / max(lead["part_score"], 1e-12) - 1.0
+        if margin > opt.lookalike_margin:
+            continue
+        out = _evaluate(r["effect"], _values(r))
+        if out is None:
+            continue
+        d = distance(target, ev_lead, out[3])
+        if d < max(target.options.threshold, 1.5 * min(ev_lead.error(), out[3].error())):
+            found.append({"effect": r["effect"], "part_score_margin": round(max(margin, 0.0), 4),
+                          "distance": round(d, 3)})
+    return found
 
 
 def _verdict(base: Comparison, opt: DiagnoseOptions, ranking: list[dict[str, Any]],
