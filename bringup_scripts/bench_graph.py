@@ -168,12 +168,13 @@ def main() -> int:
                 for name, v in sorted(s.items()):
                     print(f"    {name:10s} p50 {v['lag_p50_ms']:7.3f}  p99 {v['lag_p99_ms']:7.3f}"
                           f"  max {v['lag_max_ms']:8.3f}  jitter (std) {v['lag_std_ms']:6.3f}"
-                          f"  overruns {v['overruns']:6d} of {v['steps']}")
+                          f"  overruns {v['overruns']:6d} of {v['steps']}  CPU {v['cpu_s']:6.2f} s")
                     worst = max(worst, v["lag_p99_ms"])
                     total += v["overruns"]
                 print(f"  worst p99 lag {worst:.3f} ms (target < {TARGET_P99_MS:g} ms on a quiet "
                       f"machine: {'met' if worst < TARGET_P99_MS else 'NOT met'}); overruns "
-                      f"{total} in all")
+                      f"{total} in all; CPU {sum(v['cpu_s'] for v in s.values()):.2f} s in "
+                      f"all; load average {os.getloadavg()[0]:.1f} at the end")
                 ok &= worst < TARGET_P99_MS
     finally:
         for p in busy:

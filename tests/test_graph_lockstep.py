@@ -132,6 +132,33 @@ def test_bag_holds_published_values(graph_run) -> None:
             assert len(read_bag(bag, [topic])[topic]) == count
 
 
+def test_a_group_hosting_the_cylinder_feeds_the_transducer_node(tmp_path: Path) -> None:
+    """The cylinder hosted (not first) in the command's group: nobody reads its ports, but
+    the transducer node waits on its step topic, which the group must publish (it hung 60 s
+    waiting for a publisher on cylinder/step); the samples are the in-process run's."""
+    from hydraulic_sim_pkg.io.bagfile import read_fluid_pressure
+    from hydraulic_sim_pkg.sim.config import load_config
+    from hydraulic_sim_pkg.sim.runner import run
+
+    duration = 0.3
+    bag = tmp_path / "grouped"
+    proc = launch(tmp_path, "--duration", str(duration), "--record", str(bag),
+                  "--group", "command,pump,valve,tank,cylinder")
+    try:
+        out, _ = proc.communicate(timeout=90)
+    finally:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+            proc.wait(timeout=30)
+    assert proc.returncode == 0, out
+    assert "cylinder/step" not in out
+    t, p = read_fluid_pressure(bag, ["/sensor/pressure"])["/sensor/pressure"]
+    ref = run(load_config(CONFIG), duration, stream=True)
+    assert len(p) == round(duration * 1000)
+    close(p, ref["sensor.out"])
+    np.testing.assert_allclose(t, ref.sample_time("sensor.out"), atol=1e-9)
+
+
 def test_killed_node_stops_its_neighbours(tmp_path: Path) -> None:
     from hydraulic_sim_pkg.io.bagfile import read_bag
 

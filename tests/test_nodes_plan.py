@@ -9,7 +9,13 @@ import yaml
 from hydraulic_sim_pkg.errors import GraphError
 from hydraulic_sim_pkg.nodes.params import main as params_main
 from hydraulic_sim_pkg.nodes.params import plan_processes
-from hydraulic_sim_pkg.nodes.plan import is_pure_sink, make_plan, progress_topic
+from hydraulic_sim_pkg.nodes.plan import (
+    is_pure_sink,
+    make_plan,
+    progress_topic,
+    read_remotely,
+    waited_on_remotely,
+)
 from hydraulic_sim_pkg.sim.config import load_config
 from hydraulic_sim_pkg.sim.rig import build_rig
 
@@ -39,6 +45,16 @@ def test_plan_offsets_follow_the_runner_rules(rig) -> None:
     command = make_plan(rig, ["command"], window=100)
     assert command.ports_offsets == {"valve": -100}
     assert command.scalar_outputs == [("command", "u", "valve", "command")]
+
+
+def test_a_hosted_cylinder_is_waited_on_by_its_transducer(rig) -> None:
+    group = {"command", "pump", "valve", "tank", "cylinder"}
+    # nobody outside reads the cylinder's ports, but the transducer node follows its step
+    assert not read_remotely(rig, "cylinder", group)
+    assert waited_on_remotely(rig, "cylinder", group)
+    assert not waited_on_remotely(rig, "tank", group)  # the tank: nothing outside at all
+    assert not waited_on_remotely(rig, "cylinder", group | {"sensor"})
+    assert waited_on_remotely(rig, "valve", {"command", "pump", "valve", "tank"})
 
 
 def test_absent_sensor_and_needed_absent(rig) -> None:

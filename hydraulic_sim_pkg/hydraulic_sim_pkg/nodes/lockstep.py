@@ -80,6 +80,7 @@ from .plan import (
     port_names,
     progress_topic,
     read_remotely,
+    waited_on_remotely,
 )
 from .rosutil import (
     Interrupted,
@@ -299,7 +300,13 @@ class LockstepNode(ReportingNode):
                 continue
             if i > 0 and not self.publish_hosted and not read_remotely(rig, comp.name,
                                                                        local_names):
-                continue  # a hosted component (the tank) nobody else reads
+                # a hosted component (the tank) nobody else reads: no ports, no blocks; its
+                # step topic still when a remote node waits on it (a group's cylinder and
+                # the transducer node it feeds)
+                if waited_on_remotely(rig, comp.name, local_names):
+                    self.step_pubs.append(self.create_publisher(
+                        Clock, topics.step_topic(comp.name), qos.PROGRESS))
+                continue
             names = port_names(comp)
             ports = [comp.ports[n] for n in names if n in comp.ports]
             codec = cdr.JointStateCodec(names, comp.name)

@@ -172,6 +172,17 @@ def read_remotely(rig: Rig, name: str, local: set[str]) -> bool:
         s.dst[0] == name and s.src[0] not in local for s in rig.signals)
 
 
+def waited_on_remotely(rig: Rig, name: str, local: set[str]) -> bool:
+    """Does a component outside ``local`` wait on ``name`` (a line or any signal between
+    them, sample streams included)? Such a node follows ``name``'s step topic (a window)
+    even when it reads no ports message of it: the transducer of a cylinder hosted, not
+    first, in a group of other components."""
+    return any(name in (c.a[0], c.b[0]) and not {c.a[0], c.b[0]} <= local
+               for c in rig.connections) or any(
+        name in (s.src[0], s.dst[0]) and not {s.src[0], s.dst[0]} <= local
+        for s in rig.signals)
+
+
 def port_names(comp: Component) -> list[str]:
     names = [p for p, port in comp.ports.items() if port.connected]
     names += list(comp.outputs)
