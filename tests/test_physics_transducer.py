@@ -51,6 +51,31 @@ def test_chunks_equal_one_block():
     np.testing.assert_allclose(out1, np.concatenate([o for _, o in parts]), rtol=1e-12, atol=0)
 
 
+def test_compiled_chunk_equals_the_python_chain(monkeypatch):
+    """``transducer_chunk`` (one compiled call, no effects) gives the Python chain's numbers
+    to the bit, chunk by chunk, saturation and noise included."""
+    from hydraulic_sim_pkg.physics import transducer as T
+
+    if not T.JIT:
+        pytest.skip("numba is off")
+    rng = np.random.default_rng(3)
+    p = P_ATM + 300 * BAR + 400 * BAR * np.sin(np.arange(5000) * 3e-3)  # clips at 600 bar
+    p[100:140] = P_ATM - 2 * BAR  # below range_min
+    cuts = np.cumsum(rng.integers(1, 40, 400))
+    chunks = np.split(p, cuts[cuts < p.size])
+    for kw in ({"seed": 2}, {"seed": 2, "noise_std": 0.0},
+               {"sample_rate": 1e3, "output_rate": 1e3}):
+        fast, slow = _sensor(**kw), _sensor(**kw)
+        got = [fast.process(c) for c in chunks]
+        with monkeypatch.context() as mp:
+            mp.setattr(T, "JIT", False)
+            want = [slow.process(c) for c in chunks]
+        for (r1, o1), (r2, o2) in zip(got, want, strict=True):
+            np.testing.assert_array_equal(r1, r2)
+            np.testing.assert_array_equal(o1, o2)
+        assert sum(o.size for _, o in got) == p.size // fast.decimation
+
+
 def test_quantisation_step_is_full_scale_over_2_to_bits():
     s = _sensor(noise_std=0.0, bits=10, time_constant=1e-4)
     assert s.lsb == pytest.approx(600e5 / 2 ** 10)

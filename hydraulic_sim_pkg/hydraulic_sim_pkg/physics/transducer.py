@@ -59,6 +59,48 @@ if JIT:
     acquire = kernel(acquire)
 
 
+def transducer_chunk(p: np.ndarray, ref: float, a: float, lag: np.ndarray, gain: float,
+                     offset: float, noise: np.ndarray, lo: float, hi: float, lsb: float,
+                     taps: np.ndarray, hist: np.ndarray, fresh: bool, phase: int,
+                     m: int) -> tuple[np.ndarray, np.ndarray]:
+    """:meth:`PressureTransducer.process` without effects in one compiled call, the same
+    kernels in the same order (the same numbers, to the bit): gauge, ``first_order_lag``
+    (state ``lag``), ``acquire``, then with ``m > 1`` the FIR over ``hist`` (the last
+    ``len(taps) - 1`` inputs, updated in place; filled with the first sample when ``fresh``)
+    at the output phase ``phase``, clipped. Returns (raw, out), absolute [Pa]."""
+    x = np.empty(p.size)
+    for n in range(p.size):
+        x[n] = p[n] - ref
+    y = acquire(first_order_lag(x, a, lag), gain, offset, noise, lo, hi, lsb)
+    if m <= 1:
+        out = y.copy()
+    else:
+        nh = hist.size
+        if fresh:
+            for i in range(nh):
+                hist[i] = y[0]
+        buf = np.empty(nh + y.size)
+        buf[:nh] = hist
+        buf[nh:] = y
+        out = fir_decimated(buf, taps, (m - 1 - phase) % m, m)
+        hist[:] = buf[buf.size - nh:]
+        for j in range(out.size):
+            v = out[j]
+            if v < lo:
+                out[j] = lo
+            elif v > hi:
+                out[j] = hi
+    for n in range(y.size):
+        y[n] += ref
+    for j in range(out.size):
+        out[j] += ref
+    return y, out
+
+
+if JIT:
+    transducer_chunk = kernel(transducer_chunk)
+
+
 @dataclass(frozen=True)
 class TransducerParams(ParamSet):
     section = "transducer"
@@ -122,6 +164,8 @@ class PressureTransducer(Component):
             return x, x
         if self._lag_state is None:  # start settled at the first value
             self._lag_state = np.array([x[0] * self._a])
+        if JIT and not self.effects:  # one compiled call (the same numbers)
+            return self._process_compiled(np.asarray(pressure, dtype=float))
         y = first_order_lag(x, self._a, self._lag_state)
         for eff in self.effects:
             y = eff.transform(y, self.dt)
@@ -143,6 +187,23 @@ class PressureTransducer(Component):
             out = y
         ref = prm.reference_pressure
         return y + ref, out + ref
+
+    def _process_compiled(self, pressure: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        prm = self.p
+        noise = (prm.noise_std * self._rng.standard_normal(pressure.size)
+                 if prm.noise_std > 0.0 else np.empty(0))
+        m = self.decimation
+        fresh = m > 1 and self._fir_history is None
+        if fresh:
+            self._fir_history = np.empty(self.taps.size - 1)
+        hist = self._fir_history if m > 1 else np.empty(0)
+        raw, out = transducer_chunk(pressure, prm.reference_pressure, self._a, self._lag_state,
+                                    1.0 + prm.gain_error, prm.offset_error, noise,
+                                    prm.range_min, prm.range_max, self.lsb, self.taps, hist,
+                                    fresh, self._phase, m)
+        if m > 1:
+            self._phase = (self._phase + pressure.size) % m
+        return raw, out
 
     def step(self, t: float, h: float) -> None:
         raw, out = self.process(self.input_samples["pressure"])
