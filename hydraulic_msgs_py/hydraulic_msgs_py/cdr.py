@@ -295,6 +295,7 @@ class SampleBatchCodec:
     def __init__(self, label: str) -> None:
         self.label = label
         self._templates: dict[int, tuple[bytes, int, int]] = {}
+        self._prefix: dict[int, tuple[int, int, bytes, int]] = {}  # bytes: the layout
 
     def _template(self, n: int) -> tuple[bytes, int, int]:
         tpl = self._templates.get(n)
@@ -316,6 +317,32 @@ class SampleBatchCodec:
         buf = bytearray(tpl)
         struct.pack_into(f"<{n + 2}d", buf, data_at, t_start, rate, *values)
         return bytes(buf)
+
+    def encode_array(self, t_start: float, rate: float, values: Any) -> bytes:
+        """:meth:`encode` of a float64 array (the same bytes, no per-value packing)."""
+        import numpy as np
+
+        tpl, _, data_at = self._template(len(values))
+        return (tpl[:data_at] + struct.pack("<2d", t_start, rate)
+                + np.ascontiguousarray(values, dtype="<f8").tobytes())
+
+    def decode_array(self, data: bytes | memoryview) -> tuple[float, float, Any]:
+        """(t_start, rate, the values as an array, a view of ``data``) of a batch of this
+        codec's label: :meth:`decode`'s numbers, the header checked against the expected
+        bytes; any other layout goes through :meth:`decode` and its error."""
+        import numpy as np
+
+        known = self._prefix.get(len(data))
+        if known is None:
+            n = (len(data) - len(self._template(0)[0])) // 8
+            tpl, _, data_at = self._template(max(n, 0))
+            known = self._prefix[len(data)] = (len(tpl), data_at, tpl[:data_at], n)
+        size, at, head, n = known
+        if len(data) != size or data[:at] != head:
+            b = self.decode(data)
+            return b.t_start, b.rate, np.asarray(b.values, dtype=float)
+        t_start, rate = struct.unpack_from("<2d", data, at)
+        return t_start, rate, np.frombuffer(data, dtype="<f8", offset=at + 16, count=n)
 
     @staticmethod
     def decode(data: bytes | memoryview) -> SampleBatch:

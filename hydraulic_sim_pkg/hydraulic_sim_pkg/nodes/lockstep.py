@@ -126,6 +126,10 @@ PARAMETERS = (
                      "(step by step) in real time; capped at that delay"),
     ("overrun_ms", 0.0, "real time: ms after its target past which a step counts as an "
                         "overrun; 0: one exchange step"),
+    ("input_delay", 0.2, "real time: a missing input of step j is waited for from its "
+                         "due time start + j h plus this many exchange steps (the node "
+                         "sleeps till then, then takes: its producers publish first, no "
+                         "wait-set wake-up per message); 0: wait at once"),
     ("sink_batch", 0, "exchange steps per sink block; 0: 10 fast, 1 real time"),
     ("compiled", True, "step the block in one compiled call (sim.node_loop) when it covers "
                        "the node's components; false: the Python components, step by step"),
@@ -181,6 +185,9 @@ class LockstepNode(ReportingNode):
         self._over_window = 0  # since the last diagnostics status
         self._over_log = [0, 0.0, 0, 0.0]  # since the last warning: count, worst lag, step, t
         self._diag_step = 0  # the step of the last diagnostics status
+        self.input_delay_s = (max(0.0, float(p("input_delay").value)) * self.h
+                              if self.realtime else 0.0)
+        self.t0 = 0.0  # the wall time of sim time 0 (real time)
         self.step_timeout = float(p("step_timeout").value)
         self.start_timeout = float(p("start_timeout").value)
         clock = str(p("publish_clock").value).lower()
@@ -278,6 +285,7 @@ class LockstepNode(ReportingNode):
         self.s_sources = list(plan.sample_sources)
         self.s_sub = [self.ws.add(Float64MultiArray, topics.samples_topic(c, s), qos.EXCHANGE)
                       for c, s in self.s_sources]
+        self.s_codec = [cdr.SampleBatchCodec(sig) for _, sig in self.s_sources]
         self.s_store: list[dict[int, np.ndarray]] = [{} for _ in self.s_sources]
         self.s_latest = [0 for _ in self.s_sources]
         self.in_samples = [(rs.dst, rs.dst_key, self.s_sources.index((rs.src_component,
@@ -420,14 +428,17 @@ class LockstepNode(ReportingNode):
         data = self.ws.take(self.s_sub[si])
         if data is None:
             return False
-        batch = cdr.SampleBatchCodec.decode(data)
-        j = round(batch.t_start / self.h) + 1
-        values = np.asarray(batch.values)
-        steps = max(1, round(len(values) / (batch.rate * self.h)))  # a block of steps
-        per = len(values) // steps
-        for i in range(steps):
-            self.s_store[si][j + i] = values[i * per:(i + 1) * per]
-        j += steps - 1
+        t_start, rate, values = self.s_codec[si].decode_array(data)
+        j = round(t_start / self.h) + 1
+        steps = max(1, round(len(values) / (rate * self.h)))  # a block of steps
+        store = self.s_store[si]
+        if steps == 1:
+            store[j] = values
+        else:
+            per = len(values) // steps
+            for i in range(steps):
+                store[j + i] = values[i * per:(i + 1) * per]
+            j += steps - 1
         if j > self.s_latest[si]:
             self.s_latest[si] = j
         return True
@@ -456,6 +467,8 @@ class LockstepNode(ReportingNode):
                     continue
                 if not start:
                     start = time.monotonic()
+                    if not self.r_step[ri] and self._sleep_till_due(need):
+                        continue
                 self.ws.wait_one(self.r_sub[ri], POLL_S)
                 self._after_wait(start, self.remote[ri], self.r_topic[ri], need, k)
         for si, (c, sig) in enumerate(self.s_sources):
@@ -465,8 +478,24 @@ class LockstepNode(ReportingNode):
                     continue
                 if not start:
                     start = time.monotonic()
+                    if self._sleep_till_due(k + 1):
+                        continue
                 self.ws.wait_one(self.s_sub[si], POLL_S)
                 self._after_wait(start, c, topics.samples_topic(c, sig), k + 1, k)
+
+    def _sleep_till_due(self, j: int) -> bool:
+        """Real time, ``input_delay`` > 0: sleep until step ``j``'s target plus the delay,
+        when that is less than a step away; True if it slept (take again, then wait).
+        A message due now is on its way: its producer woke at the same target, and a
+        wait-set wake-up per message costs more than one sleep (and every node waking at
+        once on 2 cores holds the producers back)."""
+        if not self.input_delay_s or not self.started:
+            return False
+        delay = self.t0 + j * self.h + self.input_delay_s - time.time()
+        if 0.0 < delay < self.h:
+            time.sleep(delay)
+            return True
+        return False
 
     def _after_wait(self, start: float, comp: str, topic: str, j: int, k: int) -> None:
         if Stop.requested:
@@ -628,7 +657,7 @@ class LockstepNode(ReportingNode):
     def _is_batchable_sink(self) -> bool:
         """A lone deferrable sink (the transducer) fed only by remote sample streams."""
         local = self.plan.local
-        return (self.sink_batch > 1 and len(local) == 1 and local[0].deferrable
+        return (self.sink_batch >= 1 and len(local) == 1 and local[0].deferrable
                 and not self.out_ports and not self.out_samples and not self.in_ports
                 and not self.in_scalars and not self.is_clock_master and bool(self.in_samples))
 
@@ -657,8 +686,9 @@ class LockstepNode(ReportingNode):
             if k + 1 - first < b and k + 1 < self.n_steps:
                 continue
             for i, (dst, key, _) in enumerate(self.in_samples):
-                dst[key] = np.concatenate(chunks[i])
-                chunks[i].clear()
+                part = chunks[i]
+                dst[key] = part[0] if len(part) == 1 else np.concatenate(part)
+                part.clear()
             comp.step(first * h, (k + 1 - first) * h)
             if self.realtime:
                 delay = t0 + (k + 1) * h - time.time()
@@ -670,12 +700,7 @@ class LockstepNode(ReportingNode):
                 self._next_observed = time.monotonic() + 0.02
                 self._check_observed()
             if lags is not None:
-                now = time.time()
-                done = lags[first:k + 1] = now - (t0 + np.arange(first + 1, k + 2) * h)
-                late = int(np.count_nonzero(done > self.overrun_s))
-                if late:
-                    worst = int(np.argmax(done))
-                    self._overrun(first + worst + 1, float(done[worst]), late)
+                self._lags(lags, first, k + 1, t0)
             first = k + 1
             if time.monotonic() - last_diag > 0.5:
                 last_diag = time.monotonic()
@@ -692,6 +717,9 @@ class LockstepNode(ReportingNode):
         row_comps += [self.plan.rig.components[self._scalar_source[id(o)]]
                       for o, _, _ in self.out_scalars]
         row_comps = list({c.name: c for c in row_comps}.values())
+        orow = fast.orow  # fast.rows(c, k0, k1) without the call
+        row_slots = [(c.name, fast.row_index[c.name], int(fast.ow[fast.row_index[c.name]]))
+                     for c in row_comps]
         last_diag = time.monotonic()
         pending = 0  # steps of samples not yet sent
         for k0 in range(0, n, block):
@@ -704,7 +732,8 @@ class LockstepNode(ReportingNode):
                 self._wait_recorder(k1 - 1)
             fast.step(k0, k1)
             fast.step_sinks(k0, k1)
-            rows = {c.name: fast.rows(c, k0, k1) for c in row_comps}
+            nb = k1 - k0
+            rows = {name: orow[o, :nb, :w] for name, o, w in row_slots}
             if realtime:
                 delay = t0 + k1 * h - time.time()
                 if delay > 0:
@@ -715,20 +744,31 @@ class LockstepNode(ReportingNode):
             pending += k1 - k0
             if pending >= self.sample_block or k1 == n:
                 for _, _, rate, codec, chunks, pub in self.out_samples:
-                    pub.publish(codec.encode((k1 - pending) * h, rate, np.concatenate(chunks)))
+                    values = chunks[0] if len(chunks) == 1 else np.concatenate(chunks)
+                    pub.publish(codec.encode_array((k1 - pending) * h, rate, values))
                     chunks.clear()
                 pending = 0
             if lags is not None:
-                now = time.time()
-                done = lags[k0:k1] = now - (t0 + np.arange(k0 + 1, k1 + 1) * h)
-                late = int(np.count_nonzero(done > self.overrun_s))
-                if late:
-                    worst = int(np.argmax(done))
-                    self._overrun(k0 + worst + 1, float(done[worst]), late)
+                self._lags(lags, k0, k1, t0)
             now = time.monotonic()
             if now - last_diag > 0.5:
                 last_diag = now
                 self._diagnostics(k1, time.perf_counter() - wall0, lags, final=False)
+
+    def _lags(self, lags: np.ndarray, k0: int, k1: int, t0: float) -> None:
+        """Steps ``k0+1 .. k1`` published now: their lags behind ``t0 + j h``, and the
+        overruns among them (one step: scalars, no array arithmetic)."""
+        now = time.time()
+        if k1 - k0 == 1:
+            lag = lags[k0] = now - (t0 + k1 * self.h)
+            if lag > self.overrun_s:
+                self._overrun(k1, lag, 1)
+            return
+        done = lags[k0:k1] = now - (t0 + np.arange(k0 + 1, k1 + 1) * self.h)
+        late = int(np.count_nonzero(done > self.overrun_s))
+        if late:
+            worst = int(np.argmax(done))
+            self._overrun(k0 + worst + 1, float(done[worst]), late)
 
     def _publish_fast(self, k0: int, k1: int, rows: dict[str, np.ndarray]) -> None:
         """Steps ``k0+1 .. k1`` of the compiled loop: the block messages, and per step to
@@ -786,6 +826,7 @@ class LockstepNode(ReportingNode):
         elif self.realtime:
             t0 = self._wait_start()
         lags = np.zeros(self.n_steps) if self.realtime else None
+        self.t0 = t0
         self._check_observed()
         local = plan.local
         steppers = [c.step for c in local]
@@ -914,7 +955,10 @@ class LockstepNode(ReportingNode):
             bpub.publish(bcodec.encode(k + 2 - steps, self.h, rows))
             rows.clear()
         self._publish_step(k + 1)
-        self._check_observed()
+        now = time.monotonic()
+        if now >= self._next_observed:  # an observer that joins late misses <= 20 ms
+            self._next_observed = now + 0.02
+            self._check_observed()
 
     def _publish_step(self, j: int) -> None:
         """``<component>/step`` = step ``j``, once ``STEP_EVERY`` steps have passed since
@@ -930,7 +974,8 @@ class LockstepNode(ReportingNode):
         for _, _, rate, codec, chunks, pub in self.out_samples:
             if chunks:
                 t = (k + 1 - len(chunks)) * self.h
-                pub.publish(codec.encode(t, rate, np.concatenate(chunks)))
+                values = chunks[0] if len(chunks) == 1 else np.concatenate(chunks)
+                pub.publish(codec.encode_array(t, rate, np.asarray(values, dtype=float)))
                 chunks.clear()
 
     def _check_observed(self) -> None:
