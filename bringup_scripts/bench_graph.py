@@ -43,7 +43,7 @@ TARGET_P99_MS = 2.0
 
 def run_graph(config: str, duration: float, realtime: bool, step: float | None,
               lookahead: int = 0, groups: list[str] | None = None,
-              python_steps: bool = False) -> dict[str, dict]:
+              python_steps: bool = False, extra: list[str] | None = None) -> dict[str, dict]:
     from hydraulic_sim_pkg.nodes.launcher import summaries
 
     log_dir = Path(tempfile.mkdtemp(prefix="bench_graph_"))
@@ -53,6 +53,7 @@ def run_graph(config: str, duration: float, realtime: bool, step: float | None,
     cmd += ["--lookahead", str(lookahead)] if lookahead else []
     cmd += [a for g in groups or [] for a in ("--group", g)]
     cmd += ["--python-steps"] if python_steps else []
+    cmd += extra or []
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                ROS_DOMAIN_ID=os.environ.get("ROS_DOMAIN_ID", str(1 + os.getpid() % 100)))
     proc = subprocess.run(cmd, env=env, capture_output=True, text=True,
@@ -106,11 +107,19 @@ def main() -> int:
     ap.add_argument("--group", action="append", default=[], metavar="A,B,...",
                     help="host these components in one process (run_rig --group; "
                          "repeatable), e.g. --group command,pump,valve,tank")
+    ap.add_argument("--rt-priority", type=int, default=0, metavar="P",
+                    help="real time: the nodes under SCHED_FIFO priority P (run_rig "
+                         "--rt-priority)")
+    ap.add_argument("--input-delay", type=float, default=None, metavar="STEPS",
+                    help="real time: the nodes' input_delay (run_rig --input-delay)")
     a = ap.parse_args()
+    rt_extra = (["--rt-priority", str(a.rt_priority)] if a.rt_priority else []) + (
+        ["--input-delay", str(a.input_delay)] if a.input_delay is not None else [])
     print(f"bench_graph: {a.config}, {a.duration:g} s simulated, {os.cpu_count()} cores, "
           f"load average {os.getloadavg()[0]:.1f} at the start"
           + (f", {a.load} busy process(es) beside it" if a.load else "")
-          + (f", groups {' '.join(a.group)}" if a.group else ""))
+          + (f", groups {' '.join(a.group)}" if a.group else "")
+          + (f", {' '.join(rt_extra)}" if rt_extra else ""))
     busy = [multiprocessing.Process(target=_busy, daemon=True) for _ in range(a.load)]
     for p in busy:
         p.start()
@@ -160,7 +169,7 @@ def main() -> int:
         if a.mode in ("realtime", "both"):
             steps = a.step if (a.step and a.mode == "realtime") else [None]
             for step in steps:
-                s = run_graph(a.config, a.duration, True, step, groups=a.group)
+                s = run_graph(a.config, a.duration, True, step, groups=a.group, extra=rt_extra)
                 h = next(iter(s.values()))["exchange_step"]
                 print(f"  real time, step {h * 1e3:g} ms: lag of each node's step k behind "
                       "start + k h [ms]; overruns: steps later than one step")

@@ -207,6 +207,13 @@ def build_parser() -> argparse.ArgumentParser:
                     help="steps a node steps between two waits for its neighbours (0, the "
                          "default: the smallest whole delay of its lines as fast as "
                          "possible, step by step in real time; 1: step by step)")
+    ap.add_argument("--rt-priority", type=int, default=0, metavar="P",
+                    help="real time: run each lockstep node under SCHED_FIFO priority P "
+                         "(1-99; refused without the right, then logged; 0, the default: "
+                         "the normal scheduler)")
+    ap.add_argument("--input-delay", type=float, default=None, metavar="STEPS",
+                    help="real time: a missing input is waited for from its due time plus "
+                         "this many exchange steps (the nodes' input_delay, default 0.2)")
     ap.add_argument("--python-steps", action="store_true",
                     help="the nodes step their Python components step by step, not in "
                          "compiled blocks (sim.node_loop; for comparison)")
@@ -240,6 +247,10 @@ def launch(a: argparse.Namespace) -> int:
         extra["lookahead"] = a.lookahead
     if a.python_steps:
         extra["compiled"] = False
+    if a.rt_priority:
+        extra["rt_priority"] = a.rt_priority
+    if a.input_delay is not None:
+        extra["input_delay"] = a.input_delay
     if a.no_clock:
         extra["publish_clock"] = "false"
     if a.record:

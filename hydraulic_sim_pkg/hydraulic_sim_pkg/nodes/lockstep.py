@@ -130,6 +130,9 @@ PARAMETERS = (
                          "due time start + j h plus this many exchange steps (the node "
                          "sleeps till then, then takes: its producers publish first, no "
                          "wait-set wake-up per message); 0: wait at once"),
+    ("rt_priority", 0, "real time: run the step loop under SCHED_FIFO at this priority "
+                       "(1-99, as ros2_control does; logged when refused); 0: the normal "
+                       "scheduler"),
     ("sink_batch", 0, "exchange steps per sink block; 0: 10 fast, 1 real time"),
     ("compiled", True, "step the block in one compiled call (sim.node_loop) when it covers "
                        "the node's components; false: the Python components, step by step"),
@@ -188,6 +191,7 @@ class LockstepNode(ReportingNode):
         self.input_delay_s = (max(0.0, float(p("input_delay").value)) * self.h
                               if self.realtime else 0.0)
         self.t0 = 0.0  # the wall time of sim time 0 (real time)
+        self.rt_priority = int(p("rt_priority").value) if self.realtime else 0
         self.step_timeout = float(p("step_timeout").value)
         self.start_timeout = float(p("start_timeout").value)
         clock = str(p("publish_clock").value).lower()
@@ -807,12 +811,41 @@ class LockstepNode(ReportingNode):
         gc.freeze()
         was = gc.isenabled()
         gc.disable()
+        policy = self._set_priority()
         try:
             return self._run()
         finally:
+            if policy is not None:
+                for tid in os.listdir("/proc/self/task"):
+                    try:
+                        os.sched_setscheduler(int(tid), *policy)
+                    except OSError:
+                        pass
             if was:
                 gc.enable()
             gc.unfreeze()
+
+    def _set_priority(self) -> tuple[int, os.sched_param] | None:
+        """``rt_priority`` > 0: the process's threads (the step loop and the DDS threads
+        that deliver its messages) under SCHED_FIFO at that priority; returns the policy to
+        restore, None when unchanged (refused: logged)."""
+        if self.rt_priority <= 0:
+            return None
+        old = (os.sched_getscheduler(0), os.sched_getparam(0))
+        prio = min(self.rt_priority, os.sched_get_priority_max(os.SCHED_FIFO))
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))
+            for tid in os.listdir("/proc/self/task"):
+                try:
+                    os.sched_setscheduler(int(tid), os.SCHED_FIFO, os.sched_param(prio))
+                except OSError:
+                    pass  # a thread that ended meanwhile
+        except OSError as exc:
+            self.get_logger().warning(f"rt_priority {prio}: SCHED_FIFO refused ({exc}); "
+                                      "the normal scheduler")
+            return None
+        self.get_logger().info(f"step loop under SCHED_FIFO priority {prio}")
+        return old
 
     def _run(self) -> dict[str, Any]:
         plan, h, h_ns = self.plan, self.h, self.h_ns

@@ -165,7 +165,10 @@ class PressureTransducer(Component):
         if self._lag_state is None:  # start settled at the first value
             self._lag_state = np.array([x[0] * self._a])
         if JIT and not self.effects:  # one compiled call (the same numbers)
-            return self._process_compiled(np.asarray(pressure, dtype=float))
+            p = np.ascontiguousarray(pressure, dtype=float)
+            # one compiled signature: a read-only view (a message's buffer) would be another,
+            # compiled at its first call, mid-run
+            return self._process_compiled(p if p.flags.writeable else p.copy())
         y = first_order_lag(x, self._a, self._lag_state)
         for eff in self.effects:
             y = eff.transform(y, self.dt)
