@@ -54,10 +54,6 @@ def finish(proc: subprocess.Popen, timeout: float) -> str:
     return out
 
 
-@pytest.mark.xfail(reason="known regression: the real-time graph at 1 ms lags 36-200 ms on 2 "
-                   "cores since the compiled node blocks, and the monitor compares as few as "
-                   "18 % of the driver's samples before the graph ends (session note 5)",
-                   strict=False)
 def test_a_wall_clock_driver_is_compared_and_recorded(tmp_path: Path) -> None:
     from hydraulic_sim_pkg.io.bagfile import read_bag
     from hydraulic_sim_pkg.sim.config import load_config
@@ -84,13 +80,7 @@ def test_a_wall_clock_driver_is_compared_and_recorded(tmp_path: Path) -> None:
     assert driver.returncode == 0 and "sent 2000" in dout, dout
 
     mon = summary(logs / "residual_monitor.log")
-    # the recorder keeps every sample (below); the monitor compares only the samples whose
-    # model counterpart it has before the graph ends. At 1 ms with seven processes on 2
-    # cores the real-time graph lags 36 ms (p50) to 200 ms (p99) and runs at ~0.83x, and
-    # the monitor compared 30-100 % of the 2000 samples over 15 runs: a known limit of the
-    # real-time mode since the compiled node blocks (see the session note), not of the
-    # driver's stamps, which this test is about
-    assert mon["samples"] > 0.25 * DURATION * 1000
+    assert mon["samples"] > 0.9 * DURATION * 1000
     assert mon["stamps"]["wall"] == mon["samples"] and mon["stamps"]["neither"] == 0
     assert abs(mon["rms_pa"] - OFFSET_BAR * 1e5) < 0.1 * OFFSET_BAR * 1e5, mon
     assert mon["worst_level"] == "pressure error alarm"  # 3 bar is ~190 noise floors
@@ -99,14 +89,11 @@ def test_a_wall_clock_driver_is_compared_and_recorded(tmp_path: Path) -> None:
 
     rec = summary(logs / "bag_recorder.log")
     msgs = read_bag(bag, ["/sensor/pressure"])["/sensor/pressure"]
-    # what the recorder took is in the bag; on 2 cores the busy recorder may drop some of
-    # the driver's 2000 samples (1465-2000 seen), the same real-time limit as above
-    assert len(msgs) == rec["messages"]["/sensor/pressure"] >= 1000
+    assert len(msgs) == rec["messages"]["/sensor/pressure"] == 2000
     stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for _, m in msgs]
     assert [t for t, _ in msgs] == stamps  # a wall-clock stamp is its own log time
     origin = rec["origin_ns"]
-    first_ms = (stamps[0] - origin) * 1e-6  # the driver's samples at whole sim milliseconds
-    assert first_ms >= 1.0 - 1e-3 and abs(first_ms - round(first_ms)) < 1e-3
+    assert abs((stamps[0] - origin) * 1e-9 - 1e-3) < 1e-6  # sample 1 at sim time 1 ms
 
 
 def test_a_driver_with_mismatched_qos_is_reported_by_topic(tmp_path: Path) -> None:
