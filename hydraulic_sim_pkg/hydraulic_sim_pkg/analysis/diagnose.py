@@ -225,12 +225,12 @@ def candidates(cfg: RigConfig, options: DiagnoseOptions | None = None) -> list[C
         if need is not None and not (need & kinds):
             continue
         specs = cls.Params.specs()
-        names = list(cls.fit_params) or [n for n, (_, d) in specs.items()
-                                          if isinstance(d, (int, float))
-                                          and not isinstance(d, bool)][:2]
         # a (disabled) entry of the effect in the config gives the rig's scale: the search
         # is centred on its positive values (a 0.2 N seal on an 18 mm bore, not 400 N)
         entry = (cfg.get("effects") or {}).get(name) or {}
+        names = list(cls.fit_params_given(tuple(entry.get("unknown") or ()))) or [
+            n for n, (_, d) in specs.items()
+            if isinstance(d, (int, float)) and not isinstance(d, bool)][:2]
         scale = {n: float(specs[n][0].check(n, entry[n], source=cfg.source,
                                             key=f"effects.{name}.{n}"))
                  for n in names if n in entry}
@@ -922,6 +922,45 @@ def event_mask(ev, labels: np.ndarray, window: float) -> np.ndarray:
     return out
 
 
+def stop_mask(ev, window: float, drop: float = 0.5, within: float = 0.02,
+              moving: float = 0.1) -> np.ndarray:
+    """Grid points within ``window`` seconds after the model's rod is stopped mid-stroke:
+    its speed falls by more than ``drop`` of itself within ``within`` seconds, from above
+    ``moving`` of the run's top speed, away from the ends. A mechanical stop such as a
+    telescopic stage engaging (the coupling's force steps by the area ratio,
+    ``effects.telescopic_coupling``) decelerates the rod as an end stop does, and the hoses
+    ring after it as they do after an end stop: the same structural mismatch of line
+    models (a lossless line's water hammer drives the meter-out port to the vapour pressure
+    where a lumped hose's falls by a bar). Only the model that carries the stop's cause
+    knows where it is, so this is for the final model of a diagnosis, not the baseline."""
+    g = ev.target.grid
+    res = ev.result
+    out = np.zeros(g.shape, bool)
+    cyl = next((n for n, c in res.rig.components.items() if c.kind == "cylinder"), None)
+    if cyl is None or f"{cyl}.v" not in res.signals:
+        return out
+    t = res.t + ev.offset
+    v, x = np.asarray(res.signals[f"{cyl}.v"]), np.asarray(res.signals[f"{cyl}.x"])
+    top = float(np.max(np.abs(v))) if v.size else 0.0
+    if top <= 0.0 or t.size < 3:
+        return out
+    stroke = float(np.max(x))
+    lag = max(1, int(round(within / max(float(np.median(np.diff(t))), 1e-9))))
+    ahead = np.minimum(np.arange(v.size) + lag, v.size - 1)
+    # the least speed over the next ``within`` seconds (a running minimum of |v|)
+    low = np.abs(v).copy()
+    for k in range(1, lag + 1):
+        low = np.minimum(low, np.abs(v[np.minimum(np.arange(v.size) + k, v.size - 1)]))
+    hit = (np.abs(v) > moving * top) & (low < (1.0 - drop) * np.abs(v)) \
+        & (x > 1e-3) & (x < stroke - 1e-3) & (np.abs(x[ahead]) < stroke - 1e-3)
+    starts = np.flatnonzero(np.diff(hit.astype(int)) > 0) + 1
+    if hit.size and hit[0]:
+        starts = np.r_[0, starts]
+    for i in starts:
+        out |= (g >= t[i]) & (g < t[i] + window)
+    return out
+
+
 def part_score(base: np.ndarray, cand: np.ndarray, counts: np.ndarray, held: np.ndarray,
                rng: np.random.Generator | None = None, n_boot: int = 0,
                confidence: float = 0.95) -> tuple[float, float]:
@@ -1314,6 +1353,9 @@ def _verdict(base: Comparison, opt: DiagnoseOptions, ranking: list[dict[str, Any
     params = parts(chosen["effect"], _values(chosen))
     selected = [{"effect": n, "params": {k: v for k, v in params[n].items() if k != SHIFT},
                  "explanation": registry.get(n).explanation} for n in names]
+    # the final model's own mid-stroke stops (a telescopic stage engaging) ring the lines
+    # as the end stops do: line transients too, for the attribution
+    events = events | stop_mask(final_ev, opt.event_window)
     attr = attribute(base, final_ev, phases(final_ev), events, numerical, " + ".join(names),
                      opt.form_tolerance)
     err_all = round(final_ev.error(), 3)

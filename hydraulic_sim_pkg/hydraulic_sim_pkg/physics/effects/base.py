@@ -68,6 +68,14 @@ class Effect:
     #: cylinder); empty: all of them
     hosts: ClassVar[tuple[str, ...]] = ()
 
+    @classmethod
+    def fit_params_given(cls, unknown: tuple[str, ...]) -> tuple[str, ...]:
+        """The ``fit_params`` when the user marks ``unknown`` parameters of the effect's
+        entry as unknown too (they are fitted besides these): an effect drops a parameter
+        the unknown ones make unidentifiable (one the data see only in a product with
+        them). Default: ``fit_params`` unchanged."""
+        return cls.fit_params
+
     def __init__(self, params: ParamSet, *, fluid=None) -> None:
         self.params = params
         self.fluid = fluid  # physics.fluid.Fluid of the run, set by the rig builder

@@ -12,8 +12,8 @@ pressure rise at 9.3 s, of seed 000.
 
 The telescopic chamber holds oil (with air, when ``entrained_air`` is on): its pressure p_t
 (gauge) is a state (Merritt eq. 2-7 for a chamber, eq. 2-27 for Be_eff), filled by the
-displaced oil and drained through the restriction (``compressible: true``; the default is
-the thesis' algebraic law below, which the shipped example data were made with):
+displaced oil and drained through the restriction (``compressible: true``, the default; the
+thesis' algebraic law below is ``compressible: false``):
 
     V_t = V_t0 + sum_i A_i (e_i - max(pushed, e_i-1))    dead volume + stages not yet in
     dp_t/dt = Be_eff(p_t) / V_t * (A_k v - Q_r),          -dV_t/dt = A_k v while pushed
@@ -55,8 +55,8 @@ class CouplingParams(ParamSet):
     regularisation_velocity: float = positive(1e-3, "m/s", "v_r of the tanh")
     dead_volume: float = positive(2.0e-4, "m^3", "oil in the telescopic chamber with every "
                                   "stage in: its base, port and return hose (V_t0)")
-    compressible: bool = param(False, "1", "the chamber's pressure is a state (false: the "
-                               "algebraic limit of an incompressible chamber)")
+    compressible: bool = param(True, "1", "the chamber's pressure is a state (false: the "
+                               "algebraic limit of an incompressible chamber, the thesis' law)")
     transition_pressure: float = positive(2.0e3, "Pa", "laminar/turbulent transition dp_t of "
                                           "the return restriction")
 
@@ -70,6 +70,21 @@ class TelescopicCoupling(Effect):
     signature = "pressure steps at fixed stroke positions; slower extension after the last"
     Params = CouplingParams
     fit_params = ("contact_position", "return_conductance")
+
+    @classmethod
+    def fit_params_given(cls, unknown: tuple[str, ...]) -> tuple[str, ...]:
+        """With the stage areas unknown, ``return_conductance`` keeps its entry's value: the
+        steady push sees the areas and K_r only as ``F_k = A_k p_t = A_k^3 v^2 / K_r^2``
+        (plus ``p_back``), so scaling every area by s and K_r by s^1.5 leaves every stage's
+        force (and the creep speed at the relief, ``v = K_r sqrt(F / A_k) / A_k``) as it
+        was; only the chamber's time constant ``2 V_t sqrt(u) / (Be K_r)`` moves, by 1/s.
+        Fitting both leaves that flat valley to the search, which wanders along it into the
+        areas' bounds and trades the contact position against them (on independent data:
+        a 51 mm contact for 26 mm). The fitted areas then carry K_r (``A_k / K_r^(2/3)`` is
+        what the data set)."""
+        if "stage_areas" in unknown:
+            return tuple(n for n in cls.fit_params if n != "return_conductance")
+        return cls.fit_params
 
     def kernel_terms(self, t, component) -> bool:
         p = self.params

@@ -1,0 +1,70 @@
+"""The thesis' missing effect, the telescopic coupling, found in data the model did not make.
+
+The independent truth generator (``tests/truthgen``, lumped form: its own chamber law in
+reference volume, RK4, base air in every volume) hides the coupling at a stage geometry and
+return conductance of its own draw, not the library's defaults. The diagnosis must rank it
+first and read "explained" (what is left is the line transients after valve switchings, end
+stops and the stages engaging, or within 2 % of the levels). The geometry is what a user
+reads off the telescopic cylinder's drawing (the config's entry carries it); the contact
+position and the return path's conductance are fitted. A few confounders keep it short;
+``bringup_scripts/bench_identify.py --truth lumped --effects telescopic_coupling --set
+'effects.telescopic_coupling.unknown=[stage_areas, stage_strokes]'`` fits the geometry too.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import pytest
+from conftest import CONFIG_DIR, REPO
+from hydraulic_sim_pkg.analysis.diagnose import DiagnoseOptions, candidates
+from hydraulic_sim_pkg.analysis.identify import run_case
+from hydraulic_sim_pkg.sim.config import load_config
+
+if str(REPO) not in sys.path:  # the generator is imported as tests.truthgen
+    sys.path.insert(0, str(REPO))
+
+from tests.truthgen.hidden import DEFAULTS
+from tests.truthgen.source import TruthGenerator
+
+SEED = 5  # stages 91, 26, 12 cm^2 x 111, 113, 84 mm; K_r 7.2e-8 m^3/(s Pa^0.5); contact 40 mm
+
+
+def test_with_the_areas_unknown_the_conductance_is_not_fitted_beside_them():
+    cfg = load_config(CONFIG_DIR / "thesis_ident.yaml",
+                      ["effects.telescopic_coupling.unknown=[stage_areas, stage_strokes]"])
+    (cand,) = [c for c in candidates(cfg) if c.effect == "telescopic_coupling"]
+    names = [k.name for k in cand.knobs]
+    # A_k^3 / K_r^2 is what the push force sees: the areas carry K_r
+    assert "return_conductance" not in names and names[0] == "contact_position"
+    assert {f"stage_areas[{i}]" for i in range(3)} <= set(names)
+    plain = [c for c in candidates(load_config(CONFIG_DIR / "thesis_ident.yaml"))
+             if c.effect == "telescopic_coupling"][0]
+    assert [k.name for k in plain.knobs] == ["contact_position", "return_conductance"]
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(900)
+def test_the_coupling_at_a_drawn_geometry_is_found_first_and_explained():
+    gen = TruthGenerator("lumped")
+    hidden = gen.draw("telescopic_coupling", np.random.default_rng(SEED))
+    default = DEFAULTS["telescopic_coupling"]
+    assert tuple(hidden["stage_areas"]) != default["stage_areas"]
+    assert tuple(hidden["stage_strokes"]) != default["stage_strokes"]
+    cfg = load_config(CONFIG_DIR / "thesis_ident.yaml")
+    cfg = cfg.with_effect("telescopic_coupling", False,
+                          stage_areas=list(hidden["stage_areas"]),
+                          stage_strokes=list(hidden["stage_strokes"]))
+    opt = DiagnoseOptions(candidates=("telescopic_coupling", "end_cushion", "external_leakage",
+                                      "seal_pressure_friction"))
+    case = run_case(cfg, "telescopic_coupling", seed=SEED, options=opt, truth=gen)
+    assert case.params == hidden  # the same draw as above
+    assert case.ranks["telescopic_coupling"] == 1, case.top3
+    assert case.verdict == "explained", case.summary
+    assert case.selected == ["telescopic_coupling"], case.summary
+    fit = case.fitted["telescopic_coupling"]
+    true_x0, x0 = fit["contact_position"]
+    assert x0 == pytest.approx(true_x0, abs=3e-3)
+    true_k, k = fit["return_conductance"]
+    assert k == pytest.approx(true_k, rel=0.05)
