@@ -39,8 +39,8 @@ def test_with_the_areas_unknown_the_conductance_is_not_fitted_beside_them():
     # A_k^3 / K_r^2 is what the push force sees: the areas carry K_r
     assert "return_conductance" not in names and names[0] == "contact_position"
     assert {f"stage_areas[{i}]" for i in range(3)} <= set(names)
-    plain = [c for c in candidates(load_config(CONFIG_DIR / "thesis_ident.yaml"))
-             if c.effect == "telescopic_coupling"][0]
+    plain = next(c for c in candidates(load_config(CONFIG_DIR / "thesis_ident.yaml"))
+                 if c.effect == "telescopic_coupling")
     assert [k.name for k in plain.knobs] == ["contact_position", "return_conductance"]
 
 

@@ -945,7 +945,7 @@ def stop_mask(ev, window: float, drop: float = 0.5, within: float = 0.02,
     if top <= 0.0 or t.size < 3:
         return out
     stroke = float(np.max(x))
-    lag = max(1, int(round(within / max(float(np.median(np.diff(t))), 1e-9))))
+    lag = max(1, round(within / max(float(np.median(np.diff(t))), 1e-9)))
     ahead = np.minimum(np.arange(v.size) + lag, v.size - 1)
     # the least speed over the next ``within`` seconds (a running minimum of |v|)
     low = np.abs(v).copy()
