@@ -130,7 +130,10 @@ def write_map(path: str | Path, signals) -> Path:
 
 def write_bag(syn: Synthetic, path: str | Path) -> Path:
     """The run as the ROS graph would record it: FluidPressure at the transducer's output
-    rate on ``/cylinder/port_a/pressure``, the command on ``/valve/command``."""
+    rate on ``/cylinder/port_a/pressure``, the command on ``/valve/command``, and the rod's
+    position on ``/cylinder/position`` as the logger took it (with its noise: a noiseless
+    channel has no noise floor, 1e-16 m, and a model's round-off against it counts as
+    millions of noise floors)."""
     from ..io.bagfile import BagWriter, float64_cdr, fluid_pressure_cdr
 
     res = syn.result
@@ -145,7 +148,8 @@ def write_bag(syn: Synthetic, path: str | Path) -> Path:
     stamps_c = base_ns + np.round((tc[kc] - syn.offset) * 1e9).astype(np.int64)
     scalars = {"/valve/command": res.signals["command.u"]}
     if "cylinder/position" in syn.measured.signals:
-        scalars["/cylinder/position"] = res.signals["cylinder.x"]
+        logged = syn.measured.signals["cylinder/position"]
+        scalars["/cylinder/position"] = np.interp(tc - syn.offset, logged.t, logged.values)
     path = Path(path)
     with BagWriter(path) as bag:
         bag.add_connection("/cylinder/port_a/pressure", "sensor_msgs/msg/FluidPressure")
