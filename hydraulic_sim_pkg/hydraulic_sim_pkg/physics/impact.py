@@ -88,7 +88,7 @@ def sphere_energy(prm: np.ndarray, st: np.ndarray) -> float:
 
 def _contact_force(prm: np.ndarray, d: float, d15: float, dd: float, v_in: float
                    ) -> tuple[float, float]:
-    """(total contact force, its elastic part) for penetration d (``d15 = d ** 1.5``) and
+    """(total contact force, its elastic part) for penetration d (``d15 = d^1.5``) and
     its rate dd, approach speed ``v_in``."""
     if d <= 0.0:
         return 0.0, 0.0
@@ -101,7 +101,7 @@ def _contact_force(prm: np.ndarray, d: float, d15: float, dd: float, v_in: float
 
 
 def _omega(prm: np.ndarray, d: float, d15: float, m_eff: float, v_in: float) -> float:
-    """Angular frequency of the contact linearised at penetration ``d`` (``d15 = d ** 1.5``)
+    """Angular frequency of the contact linearised at penetration ``d`` (``d15 = d^1.5``)
     [rad/s], with the damping's rate limit folded in (an explicit damper needs dt < 2 m/C)."""
     if prm[IMPACT.linear] > 0.0:
         k, c = prm[IMPACT.linear_stiffness], prm[IMPACT.linear_damping]
@@ -144,7 +144,9 @@ def impact_step(pt: np.ndarray, ir: int, prm: np.ndarray, st: np.ndarray, out: n
         gap = (zs - r) - zp
         closing = vp - vs  # > 0 when approaching
         d = -gap
-        d15 = d ** 1.5 if (d > 0.0 and hertz) else 0.0
+        # d^1.5 as d sqrt(d): the same power to round-off (within one unit in the last
+        # place), a square root instead of a call of pow (~100 of ~250 ns a step at rest)
+        d15 = d * math.sqrt(d) if (d > 0.0 and hertz) else 0.0
         dt = min(free_step, h - tau)
         if released:
             if gap <= 0.0:  # in contact: resolve the contact's own period

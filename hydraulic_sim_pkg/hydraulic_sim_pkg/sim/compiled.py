@@ -21,8 +21,11 @@ covered here makes :func:`plan` say why, and the runner falls back to the Python
 command source has no inputs: its outputs are computed by the Python object before the loop.
 A plug-in cylinder effect with compiled laws (``physics.effects.compiled_law``) is stepped
 here too: its laws reach the cylinder kernel as function pointers, so this loop is compiled
-and cached once whatever the plug-ins. The kernels are inlined into the loop and the loop
-runs without numba's reference counting (``physics.jit.kernel(network=True)``).
+and cached once whatever the plug-ins. A rig without plug-in laws passes ``laws=None``
+instead: numba then compiles a second loop (once, cached) with the null laws as constants
+and no law rows, so no law call, loop or test is left in the cylinder's sub-step. The
+kernels are inlined into the loop and the loop runs without numba's reference counting
+(``physics.jit.kernel(network=True)``).
 """
 
 
@@ -38,7 +41,7 @@ from ..physics import kernels as K
 from ..physics import line as L
 from ..physics.component import PORT
 from ..physics.cylinder import CYLINDER_OUT, CYLINDER_PORT_OUT, cylinder_step
-from ..physics.effects.compiled_law import CylinderLaws
+from ..physics.effects.compiled_law import NO_LAWS, CylinderLaws
 from ..physics.impact import IMPACT_OUT, IMPACT_PORT_OUT, impact_step
 from ..physics.pump import PUMP_OUT, pump_step
 from ..physics.ram_cylinder import N_RGEOM, N_RSTATE, R_P, R_V, RAM_OUT, RAM_PORT_OUT, ram_step
@@ -49,13 +52,17 @@ from ..physics.valve import VALVE_OUT, valve_step
 
 # port table columns (the components' layout, ``physics.component.PORT``)
 P_C, P_ZC, P_E, P_F, P_VOID, P_CONN = PORT
+# a rig without plug-in laws: the null laws as constants and no law rows (``nq = 0``), so
+# the law calls are compiled out of the cylinder's sub-step (function-typed arguments are
+# opaque indirect calls numba cannot inline)
+_NO_F, _NO_S, _NO_LA, _NO_LB, _NO_A = NO_LAWS
 
 
 def _loop(k0, k1, h, pt, conn, lst, lpar, lzs, u_in, pports, pp, pst, prec, vports, vp, vst,
           dead, vrec, tports, tp, tst, trec, cports, cst, cgeo, cterms, carea, cend, cbound,
           cflows, n_samples, n_sub, dt, crec, csa, csb, gports, gp, gst, gxs, gareas,
           gstrokes, gstages, gterms, gnone, g_samples, grec, gsa, xports, xp, xst, xrec,
-          rams, tubes, rec_ports, port_rec, law_f, law_s, law_la, law_lb, law_a, claw, lp, ls):
+          rams, tubes, rec_ports, port_rec, laws, claw, lp, ls):
     """Steps ``k0 .. k1-1``: each component's own kernel on the network's port table.
     Returns -1, or (j << 40) + k for cylinder j (ram cylinder j - number of cylinders) whose
     state left the finite range at step k. Column q of ``port_rec`` records column
@@ -79,11 +86,21 @@ def _loop(k0, k1, h, pt, conn, lst, lpar, lzs, u_in, pports, pp, pst, prec, vpor
             tank_step(pt, tports[j], tp[j], tst[j], trec[j, k + 1], h)
         for j in range(cports.shape[0]):
             ns = n_samples[j]
-            if not cylinder_step(pt, cports[j, 0], cports[j, 1], cports[j, 2], cst[j], cgeo[j],
-                                 cterms[j], carea[j], cend[j], cbound[j], ns, n_sub[j], dt[j],
-                                 csa[j, k * ns:(k + 1) * ns], csb[j, k * ns:(k + 1) * ns],
-                                 cflows[j], crec[j, k + 1], law_f, law_s, law_la, law_lb,
-                                 law_a, claw[j, 0], claw[j, 1], lp, ls):
+            if laws is None:  # no plug-in laws: constants, the law calls compiled out
+                ok = cylinder_step(pt, cports[j, 0], cports[j, 1], cports[j, 2], cst[j],
+                                   cgeo[j], cterms[j], carea[j], cend[j], cbound[j], ns,
+                                   n_sub[j], dt[j], csa[j, k * ns:(k + 1) * ns],
+                                   csb[j, k * ns:(k + 1) * ns], cflows[j], crec[j, k + 1],
+                                   _NO_F, _NO_S, _NO_LA, _NO_LB, _NO_A, 0, 0, lp, ls)
+            else:
+                law_f, law_s, law_la, law_lb, law_a = laws
+                ok = cylinder_step(pt, cports[j, 0], cports[j, 1], cports[j, 2], cst[j],
+                                   cgeo[j], cterms[j], carea[j], cend[j], cbound[j], ns,
+                                   n_sub[j], dt[j], csa[j, k * ns:(k + 1) * ns],
+                                   csb[j, k * ns:(k + 1) * ns], cflows[j], crec[j, k + 1],
+                                   law_f, law_s, law_la, law_lb, law_a, claw[j, 0],
+                                   claw[j, 1], lp, ls)
+            if not ok:
                 return j * (1 << 40) + k
         if rams is not None:
             rports, rst, rg, rtm, rrec, rnsub, rrel = rams
@@ -341,8 +358,9 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
             cflows, n_samples, n_sub, dt, crec, csa, csb, gports, gp, gst, gxs, gareas,
             gstrokes, gstages, gterms, np.zeros(0), g_samples, grec, gsa, xports, xp, xst, xrec,
             (rports, rst, rg, rtm, rrec, rnsub, rrel) if rams else None,
-            (uports, up, ust, urec) if tubes else None, rec_ports, port_rec, laws.force,
-            laws.static, laws.leak_a, laws.leak_b, laws.advance, claw, laws.params, laws.state)
+            (uports, up, ust, urec) if tubes else None, rec_ports, port_rec,
+            (laws.force, laws.static, laws.leak_a, laws.leak_b, laws.advance)
+            if laws.count else None, claw, laws.params, laws.state)
     _loop(0, 0, *args)
     t0, c0 = time.perf_counter(), time.thread_time()
     chunk = max(1, n_steps // 20) if progress is not None else n_steps

@@ -120,3 +120,10 @@ def _table(rows: list[np.ndarray], n: int) -> np.ndarray:
     for q, r in enumerate(rows):
         out[q, :r.size] = r
     return out
+
+
+#: the laws of a cylinder without plug-ins, as the kernel takes them (force, static, leak A,
+#: leak B, advance): compiled loops pass these as constants with no law rows (``nq = 0``), so
+#: the calls are compiled out (``sim.compiled``, ``sim.node_loop``)
+_NULL = CylinderLaws([])
+NO_LAWS = (_NULL.force, _NULL.static, _NULL.leak_a, _NULL.leak_b, _NULL.advance)
