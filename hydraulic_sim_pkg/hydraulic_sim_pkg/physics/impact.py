@@ -145,7 +145,8 @@ def impact_step(pt: np.ndarray, ir: int, prm: np.ndarray, st: np.ndarray, out: n
         closing = vp - vs  # > 0 when approaching
         d = -gap
         # d^1.5 as d sqrt(d): the same power to round-off (within one unit in the last
-        # place), a square root instead of a call of pow (~100 of ~250 ns a step at rest)
+        # place), a square root instead of a call of pow (impact_step alone, a sphere
+        # bouncing on a free plate at 0.1 ms: 250 -> 150 ns an exchange step)
         d15 = d * math.sqrt(d) if (d > 0.0 and hertz) else 0.0
         dt = min(free_step, h - tau)
         if released:
