@@ -1240,7 +1240,8 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
     if alike:
         summary += "; on this run it cannot be told from " + ", ".join(
             f"{a['effect']} (held-out part score within {a['part_score_margin']:.0%}, the "
-            f"two fitted models {a['distance']:.3g} noise floors apart)" for a in alike) + \
+            f"two fitted models {a['distance']:.3g} noise floors apart{_differ_note(a)})"
+            for a in alike) + \
             ": `hydrig diagnose --advise` proposes a test run that separates them"
     timings = {"total_s": round(time.perf_counter() - t_start, 2), "workers": workers,
                "candidates": len(cands),
@@ -1256,7 +1257,12 @@ def lookalikes(ranking: list[dict[str, Any]], opt: DiagnoseOptions) -> list[dict
     failure threshold or than 1.5 times what the better of the two leaves of the measurement
     (``identifiability.distance``; the structural mismatch is not white noise, so a
     difference no larger than it is no evidence for either). On a rig that moves at one speed
-    per direction, Coulomb-like seal friction and LuGre or Stribeck friction are such."""
+    per direction, Coulomb-like seal friction and LuGre or Stribeck friction are such.
+
+    Each comes with what the run does say: the held-out samples where the two fitted models
+    (both at their values fitted on the even blocks) differ by more than one noise floor
+    (:func:`where_they_differ`), the squared error each leaves there, and which of the two
+    they favour (``favours``, None within ``lookalike_margin``)."""
     from .identifiability import distance
 
     lead = ranking[0]
@@ -1267,6 +1273,7 @@ def lookalikes(ranking: list[dict[str, Any]], opt: DiagnoseOptions) -> list[dict
         return []
     ev_lead = out_lead[3]
     target = ev_lead.target
+    held_lead = _evaluate(lead["effect"], {**lead["params"], SHIFT: lead["command_shift_s"]})
     found = []
     for r in ranking[1:3]:
         margin = r.get("part_score", math.inf) / max(lead["part_score"], 1e-12) - 1.0
@@ -1277,9 +1284,55 @@ def lookalikes(ranking: list[dict[str, Any]], opt: DiagnoseOptions) -> list[dict
             continue
         d = distance(target, ev_lead, out[3])
         if d < max(target.options.threshold, 1.5 * min(ev_lead.error(), out[3].error())):
-            found.append({"effect": r["effect"], "part_score_margin": round(max(margin, 0.0), 4),
-                          "distance": round(d, 3)})
+            item = {"effect": r["effect"], "part_score_margin": round(max(margin, 0.0), 4),
+                    "distance": round(d, 3)}
+            if held_lead is not None and _MASKS is not None:
+                item.update(where_they_differ(held_lead[3], out[3], _MASKS[1], lead["effect"],
+                                              r["effect"], opt.lookalike_margin))
+            found.append(item)
     return found
+
+
+def _differ_note(item: dict[str, Any]) -> str:
+    n = item.get("samples_where_they_differ")
+    if not n:
+        return ""
+    fav = item.get("favours")
+    return (f"; on the {n} held-out samples where they differ, "
+            + (f"{fav} leaves less error" if fav else "neither leaves clearly less error"))
+
+
+def where_they_differ(ev_a, ev_b, held: np.ndarray, name_a: str, name_b: str,
+                      margin: float = 0.05) -> dict[str, Any]:
+    """Two fitted models judged where they disagree: the held-out samples at which their
+    outputs differ by more than one noise floor (sum over the signals of the squared
+    difference in noise floors above 1), the squared error (noise floors squared) each
+    leaves on them, and the name of the one with the smaller (None when they are within
+    ``margin`` of each other, or when the models differ nowhere). Everywhere else the two are
+    the same model, and the part score there only repeats the structural mismatch both
+    leave; these samples are where a friction law's own signature (a breakaway, a
+    velocity-proportional force at another speed) would show."""
+    target = ev_a.target
+    m = ev_a.mask() & ev_b.mask() & held
+    diff = np.zeros(m.shape)
+    sse_a = np.zeros(m.shape)
+    sse_b = np.zeros(m.shape)
+    for n in target.names:
+        s = target.noise[n]
+        diff += np.nan_to_num((ev_a.model[n] - ev_b.model[n]) / s) ** 2
+        sse_a += np.nan_to_num(ev_a.residual[n] / s) ** 2
+        sse_b += np.nan_to_num(ev_b.residual[n] / s) ** 2
+    sel = m & (diff > 1.0)
+    a, b = float(sse_a[sel].sum()), float(sse_b[sel].sum())
+    favours = None
+    if sel.any() and abs(a - b) > margin * max(min(a, b), 1e-12):
+        favours = name_a if a < b else name_b
+    grid = target.grid
+    return {"samples_where_they_differ": int(sel.sum()),
+            "times_where_they_differ_s": [round(float(grid[sel][0]), 3),
+                                          round(float(grid[sel][-1]), 3)] if sel.any() else [],
+            "held_out_sse_there": {name_a: round(a, 1), name_b: round(b, 1)},
+            "favours": favours}
 
 
 def _verdict(base: Comparison, opt: DiagnoseOptions, ranking: list[dict[str, Any]],

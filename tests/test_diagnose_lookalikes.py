@@ -1,0 +1,56 @@
+"""Look-alikes: a runner-up the run cannot tell from the leader is named, on independent data.
+
+LuGre friction hidden in the lumped truth generator (``tests/truthgen``; bench_identify's
+first draw, seed 108: F_c 357 N, F_s 1169 N, sigma2 971 N s/m) and diagnosed with the project's
+model, against the one friction law it is known to be confused with: a pressure-dependent
+Coulomb seal force. The identification run moves at one speed per direction, and in it the
+two laws differ only in the line transients (the retraction's start, the arrival at the
+bottom): the static force moves the generator's pressures by at most 0.06 bar for 30 ms
+(F_s 600 against 1500 N), and the model's not at all (its base Coulomb stiction holds the rod
+until it breaks away past the Stribeck velocity within a millisecond). Whichever leads, the
+answer must be honest: LuGre leads, or it is named as a look-alike with what the run says
+where the two fitted models differ.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import pytest
+from conftest import CONFIG_DIR, REPO
+from hydraulic_sim_pkg.analysis.diagnose import DiagnoseOptions, diagnose
+from hydraulic_sim_pkg.sim.config import load_config
+
+if str(REPO) not in sys.path:  # the generator is imported as tests.truthgen
+    sys.path.insert(0, str(REPO))
+
+from tests.truthgen.source import TruthGenerator
+
+SEED = 108  # bench_identify's first draw (seed * 101 + 7)
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(900)
+def test_lugre_leads_or_is_named_as_a_lookalike_of_the_seal_force():
+    cfg = load_config(CONFIG_DIR / "thesis_ident.yaml")
+    gen = TruthGenerator("lumped")
+    rng = np.random.default_rng(SEED)  # the draw of identify.run_case
+    hidden = {"lugre_friction": gen.draw("lugre_friction", rng)}
+    measured = gen.measure(hidden, SEED, float(rng.uniform(0.05, 0.25)))
+    # a lighter fit than the default (no Nelder-Mead, shorter polish): the two laws' part
+    # scores stay within a few per cent of each other either way
+    opt = DiagnoseOptions(candidates=("lugre_friction", "seal_pressure_friction"),
+                          simplex=0, polish_rounds=2, passes=1)
+    d = diagnose(measured, cfg, opt)
+    leader = d.ranking[0]["effect"]
+    print(d.summary, d.lookalikes, [(r["effect"], r["part_score"]) for r in d.ranking])
+    assert d.selected and d.selected[0]["effect"] == leader, d.summary
+    named = {a["effect"] for a in d.lookalikes}
+    assert leader == "lugre_friction" or "lugre_friction" in named, (d.summary, d.ranking)
+    for a in d.lookalikes:
+        assert a["part_score_margin"] <= opt.lookalike_margin
+        assert a["samples_where_they_differ"] > 0
+        assert a["favours"] in (None, leader, a["effect"])
+        assert set(a["held_out_sse_there"]) == {leader, a["effect"]}
+        assert a["effect"] in d.summary and "cannot be told from" in d.summary
