@@ -16,8 +16,10 @@ Free air in the oil (``entrained_air``, a fraction x0 at p0): the displacement f
 inlet pressure p_in with oil and air, and the air is compressed to the outlet pressure p, so
 the pump delivers ``s(p) / s(p_in)`` of its swept volume, ``s(p) = 1 - x0 + x0 p0/p``
 (``kernels.free_air_volume``; isothermal air): at 200 bar about ``1 - x0``. The air goes with
-the oil to the chambers, where ``entrained_air`` makes it compliant; ``s(p)`` is taken at the
-outlet pressure of the step before (without air, 1).
+the oil to the chambers, where ``entrained_air`` makes it compliant. ``s(p)`` is taken at the
+step's own outlet pressure: with it the TLM boundary is quadratic in ``p`` (``den p = a +
+zc Q_geo s(p)``), solved exactly for its positive root (``_aerated_outlet``); without air,
+``s = 1``.
 
 Option (seed 004, eq. for G_P): the displacement follows its command through a second-order
 lag with dead time, ``G_P(s) = exp(-Td s) / ((s/wn)^2 + 2 zeta s/wn + 1)``, wn = 24.85 rad/s,
@@ -83,7 +85,26 @@ def _ramp_mean(a: float, h: float, ramp: float) -> float:
     return (_ramp_integral(a + h, ramp) - _ramp_integral(a, ramp)) / h
 
 
+def _aerated_outlet(a: float, den: float, zq: float, x0: float, p0: float,
+                    p_min: float) -> float:
+    """The outlet pressure of ``den p = a + zq s(p)``, ``s(p) = 1 - x0 + x0 p0/p`` (the
+    pump's TLM boundary with the aerated delivery at this step's pressure): the positive root
+    of ``den p^2 - (a + zq (1 - x0)) p - zq x0 p0 = 0`` (one, for zq x0 p0 > 0), in the form
+    without cancellation for either sign of the linear term. Below ``p_min`` (a line that
+    pulls the outlet towards vacuum) ``s`` is held at ``s(p_min)`` and the boundary is linear
+    again: the delivery the caller takes at ``max(p, p_min)`` is the one solved for."""
+    bq = a + zq * (1.0 - x0)
+    cq = zq * x0 * p0
+    if cq > 0.0:
+        root = math.sqrt(bq * bq + 4.0 * den * cq)
+        p = (bq + root) / (2.0 * den) if bq >= 0.0 else 2.0 * cq / (root - bq)
+        if p >= p_min:
+            return p
+    return (a + zq * K.free_air_volume(x0, p0, p_min)) / den
+
+
 if JIT:
+    _aerated_outlet = kernel(_aerated_outlet)
     _ramp_integral = kernel(_ramp_integral)
     _ramp_mean = kernel(_ramp_mean)
 
@@ -103,21 +124,31 @@ def pump_step(pt: np.ndarray, i: int, prm: np.ndarray, st: np.ndarray, out: np.n
     q_geo = prm[PUMP.displacement] * st[PUMP_STATE.fraction] * prm[PUMP.speed] / (
         2.0 * math.pi) * ramp * prm[PUMP.volumetric_efficiency]
     x0 = prm[PUMP.inlet_air]
-    if x0 > 0.0:  # aerated oil: the swept volume filled at p_in, delivered at p (last step's)
-        p0 = prm[PUMP.air_reference_pressure]
-        q_geo *= K.free_air_volume(x0, p0, max(pt[i, PORT.e], 1.0e3)) / \
-            K.free_air_volume(x0, p0, prm[PUMP.tank_pressure])
     zc, c = pt[i, PORT.zc], pt[i, PORT.c]
     k_leak = prm[PUMP.leak_conductance]
     p_tank = prm[PUMP.tank_pressure]
     p_crack = prm[PUMP.relief_pressure]
-    # closed relief first
-    p = (c + zc * (q_geo + k_leak * p_tank)) / (1.0 + zc * k_leak)
-    q_relief = 0.0
-    if p > p_crack:
-        g = prm[PUMP.relief_gradient]
-        p = (c + zc * (q_geo + g * p_crack + k_leak * p_tank)) / (1.0 + zc * (g + k_leak))
-        q_relief = g * (p - p_crack)
+    if x0 > 0.0:  # aerated oil: the swept volume filled at p_in, delivered at this step's p
+        p0 = prm[PUMP.air_reference_pressure]
+        q_geo /= K.free_air_volume(x0, p0, p_tank)
+        # closed relief first, then open: p = (c + zc (q_geo s(p) + rest)) / den, exactly
+        p = _aerated_outlet(c + zc * k_leak * p_tank, 1.0 + zc * k_leak, zc * q_geo, x0, p0,
+                            1.0e3)
+        q_relief = 0.0
+        if p > p_crack:
+            g = prm[PUMP.relief_gradient]
+            p = _aerated_outlet(c + zc * (g * p_crack + k_leak * p_tank),
+                                1.0 + zc * (g + k_leak), zc * q_geo, x0, p0, 1.0e3)
+            q_relief = g * (p - p_crack)
+        q_geo *= K.free_air_volume(x0, p0, max(p, 1.0e3))
+    else:
+        # closed relief first
+        p = (c + zc * (q_geo + k_leak * p_tank)) / (1.0 + zc * k_leak)
+        q_relief = 0.0
+        if p > p_crack:
+            g = prm[PUMP.relief_gradient]
+            p = (c + zc * (q_geo + g * p_crack + k_leak * p_tank)) / (1.0 + zc * (g + k_leak))
+            q_relief = g * (p - p_crack)
     q_out = q_geo - q_relief - k_leak * (p - p_tank)
     pt[i, PORT.e] = p
     pt[i, PORT.f] = -q_out
