@@ -50,13 +50,18 @@ def test_hidden_effects_rank_first_and_their_fit_brings_the_error_to_the_noise(c
     for c in leaders:
         assert c.error_applied is not None, table
         assert c.verdict == "explained", table
-    # once applied, the error is within 1.5 noise floors for at least 85 % of the leaders.
-    # Two stay above: valve_dead_time (a delay's error is stepped near its optimum: 34.7
-    # noise floors at 0.4 ms off) and entrained_air, whose error against the air fraction is
-    # rough since the pump delivers aerated oil (1.17-1.84 noise floors within 1e-4 of the
-    # true fraction, 2.5 at 5e-4): its fit lands 5e-4 off (7.2 held out, 5.0 applied)
+    # once applied, the error is within 1.5 noise floors for at least 90 % of the leaders
+    # (85 % before two fixes, measured on this seed's cases alone at a load of 8-9):
+    # valve_dead_time, a delay the valve counts in whole exchange steps, left a stepped error
+    # that the polish stopped one step off (34.7 noise floors, 0.4 ms off); the diagnosis now
+    # tries the whole steps around the best point (Effect.stepped_params): 1.23, 0.112 s
+    # against 0.1122 s hidden (interpolating a fractional delay instead was rougher: 14-19
+    # noise floors at 0.1 ms off, not monotone out to 1 ms). entrained_air's error was rough
+    # since the pump took the aerated delivery at the last step's pressure (30.5 noise floors
+    # at 5e-5 below the true fraction, 5.5 above); solved at the step's own pressure it is
+    # smooth (5.5 and 5.6) and the fit lands 6e-6 off: 1.37 applied (5.0 before)
     within = sum(c.error_applied <= 1.5 for c in leaders)
-    assert within >= 0.85 * len(leaders), table
+    assert within >= 0.9 * len(leaders), table
 
 
 @pytest.mark.slow

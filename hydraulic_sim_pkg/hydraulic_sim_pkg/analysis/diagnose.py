@@ -562,7 +562,34 @@ class _Fit:
     def finish(self, sims: _Sims) -> None:
         """The polish after the least squares, and the command's timing once more."""
         self.polish(sims, 2.0 * self._spacing() / max(self.opt.local_scan - 1, 1))
+        self.whole_steps(sims)
         self.shift(sims)
+
+    def whole_steps(self, sims: _Sims, reach: int = 3) -> None:
+        """A parameter the model counts in whole exchange steps (``Effect.stepped_params``:
+        a delay) leaves an error that is flat within a step and jumps between steps, not
+        monotone a few steps out (line transients at another phase): the polish can stop
+        one step off (34.7 noise floors against 1.2). The whole steps within ``reach`` of
+        the best point are tried, all at once, at the best point's command timing and at
+        the default one (a sub-sample shift of the replayed command, fitted while the delay
+        was a step off, can move the command's edge across an exchange step: then no whole
+        step matches at that shift)."""
+        if "params" not in self.best:
+            return
+        h = float(_TARGET.config.get("exchange_step", 1e-3))
+        base = dict(self.best["params"])
+        shifts = [base] + ([{**base, SHIFT: _TARGET.options.command_shift}]
+                           if SHIFT in base else [])
+        pts = []
+        for k in self.cand.knobs:
+            name, _, param = k.name.rpartition(":")
+            if param not in registry.get(name or self.cand.effect).stepped_params:
+                continue
+            n0 = round(base[k.name] / h)
+            pts += [{**b, k.name: min(max(n * h, k.lo), k.hi)} for b in shifts
+                    for n in range(n0 - reach, n0 + reach + 1) if n >= 0]
+        if pts:
+            self.run(sims, pts)
 
     def polish(self, sims: _Sims, first_span: float) -> None:
         """Each parameter in turn (``passes`` times when there are several), by a grid that
@@ -792,6 +819,7 @@ def _search(cands: list[Candidate], opt: DiagnoseOptions, sims: _Sims, log,
             final.run(sims, [dict(lead.best["params"])])
             if "params" in final.best:
                 final.polish(sims, 2.0 * final._spacing() / max(opt.local_scan - 1, 1) / 4.0)
+                final.whole_steps(sims)
                 final.shift(sims)
                 res = results[fits.index(lead)]
                 res["applied"] = dict(final.best)

@@ -63,6 +63,9 @@ class Effect:
     Params: ClassVar[type[ParamSet]] = ParamSet
     #: parameters the diagnosis fits (the rest keep their defaults); empty: all numeric ones
     fit_params: ClassVar[tuple[str, ...]] = ()
+    #: parameters the model counts in whole exchange steps (a delay): their error is stepped,
+    #: and the diagnosis tries the whole steps around its best point as well
+    stepped_params: ClassVar[tuple[str, ...]] = ()
     #: the component types (as a rig YAML names them) the effect acts on, where that is
     #: narrower than every type of its target (a leak needs a chamber: not the emulated
     #: cylinder); empty: all of them

@@ -21,6 +21,7 @@ class ValveDeadTime(Effect):
     explanation = "the valve answers the command late (solenoid pull-in, switching delay)"
     signature = "the whole response shifted later by a constant time after each command"
     Params = DeadTimeParams
+    stepped_params = ("dead_time",)  # physics.valve: round(T_d / h) steps of the ring
 
     def configure_valve(self, valve) -> None:
         valve.dead_time = self.params.dead_time
