@@ -51,7 +51,8 @@ def test_hidden_effects_rank_first_and_their_fit_brings_the_error_to_the_noise(c
         assert c.error_applied is not None, table
         assert c.verdict == "explained", table
     # once applied, the error is within 1.5 noise floors for at least 90 % of the leaders
-    # (85 % before two fixes, measured on this seed's cases alone at a load of 8-9):
+    # (measured: 18 of 18, the 19th case, LuGre, ranks 3rd behind seal_pressure and
+    # Stribeck; it was 85 % before two fixes):
     # valve_dead_time, a delay the valve counts in whole exchange steps, left a stepped error
     # that the polish stopped one step off (34.7 noise floors, 0.4 ms off); the diagnosis now
     # tries the whole steps around the best point (Effect.stepped_params): 1.23, 0.112 s
