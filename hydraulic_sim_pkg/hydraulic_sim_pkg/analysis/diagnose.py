@@ -562,7 +562,34 @@ class _Fit:
     def finish(self, sims: _Sims) -> None:
         """The polish after the least squares, and the command's timing once more."""
         self.polish(sims, 2.0 * self._spacing() / max(self.opt.local_scan - 1, 1))
+        self.whole_steps(sims)
         self.shift(sims)
+
+    def whole_steps(self, sims: _Sims, reach: int = 3) -> None:
+        """A parameter the model counts in whole exchange steps (``Effect.stepped_params``:
+        a delay) leaves an error that is flat within a step and jumps between steps, not
+        monotone a few steps out (line transients at another phase): the polish can stop
+        one step off (34.7 noise floors against 1.2). The whole steps within ``reach`` of
+        the best point are tried, all at once, at the best point's command timing and at
+        the default one (a sub-sample shift of the replayed command, fitted while the delay
+        was a step off, can move the command's edge across an exchange step: then no whole
+        step matches at that shift)."""
+        if "params" not in self.best:
+            return
+        h = float(_TARGET.config.get("exchange_step", 1e-3))
+        base = dict(self.best["params"])
+        shifts = [base] + ([{**base, SHIFT: _TARGET.options.command_shift}]
+                           if SHIFT in base else [])
+        pts = []
+        for k in self.cand.knobs:
+            name, _, param = k.name.rpartition(":")
+            if param not in registry.get(name or self.cand.effect).stepped_params:
+                continue
+            n0 = round(base[k.name] / h)
+            pts += [{**b, k.name: min(max(n * h, k.lo), k.hi)} for b in shifts
+                    for n in range(n0 - reach, n0 + reach + 1) if n >= 0]
+        if pts:
+            self.run(sims, pts)
 
     def polish(self, sims: _Sims, first_span: float) -> None:
         """Each parameter in turn (``passes`` times when there are several), by a grid that
@@ -792,6 +819,7 @@ def _search(cands: list[Candidate], opt: DiagnoseOptions, sims: _Sims, log,
             final.run(sims, [dict(lead.best["params"])])
             if "params" in final.best:
                 final.polish(sims, 2.0 * final._spacing() / max(opt.local_scan - 1, 1) / 4.0)
+                final.whole_steps(sims)
                 final.shift(sims)
                 res = results[fits.index(lead)]
                 res["applied"] = dict(final.best)
@@ -1279,7 +1307,8 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
     if alike:
         summary += "; on this run it cannot be told from " + ", ".join(
             f"{a['effect']} (held-out part score within {a['part_score_margin']:.0%}, the "
-            f"two fitted models {a['distance']:.3g} noise floors apart)" for a in alike) + \
+            f"two fitted models {a['distance']:.3g} noise floors apart{_differ_note(a)})"
+            for a in alike) + \
             ": `hydrig diagnose --advise` proposes a test run that separates them"
     timings = {"total_s": round(time.perf_counter() - t_start, 2), "workers": workers,
                "candidates": len(cands),
@@ -1295,7 +1324,12 @@ def lookalikes(ranking: list[dict[str, Any]], opt: DiagnoseOptions) -> list[dict
     failure threshold or than 1.5 times what the better of the two leaves of the measurement
     (``identifiability.distance``; the structural mismatch is not white noise, so a
     difference no larger than it is no evidence for either). On a rig that moves at one speed
-    per direction, Coulomb-like seal friction and LuGre or Stribeck friction are such."""
+    per direction, Coulomb-like seal friction and LuGre or Stribeck friction are such.
+
+    Each comes with what the run does say: the held-out samples where the two fitted models
+    (both at their values fitted on the even blocks) differ by more than one noise floor
+    (:func:`where_they_differ`), the squared error each leaves there, and which of the two
+    they favour (``favours``, None within ``lookalike_margin``)."""
     from .identifiability import distance
 
     lead = ranking[0]
@@ -1306,6 +1340,7 @@ def lookalikes(ranking: list[dict[str, Any]], opt: DiagnoseOptions) -> list[dict
         return []
     ev_lead = out_lead[3]
     target = ev_lead.target
+    held_lead = _evaluate(lead["effect"], {**lead["params"], SHIFT: lead["command_shift_s"]})
     found = []
     for r in ranking[1:3]:
         margin = r.get("part_score", math.inf) / max(lead["part_score"], 1e-12) - 1.0
@@ -1316,9 +1351,55 @@ def lookalikes(ranking: list[dict[str, Any]], opt: DiagnoseOptions) -> list[dict
             continue
         d = distance(target, ev_lead, out[3])
         if d < max(target.options.threshold, 1.5 * min(ev_lead.error(), out[3].error())):
-            found.append({"effect": r["effect"], "part_score_margin": round(max(margin, 0.0), 4),
-                          "distance": round(d, 3)})
+            item = {"effect": r["effect"], "part_score_margin": round(max(margin, 0.0), 4),
+                    "distance": round(d, 3)}
+            if held_lead is not None and _MASKS is not None:
+                item.update(where_they_differ(held_lead[3], out[3], _MASKS[1], lead["effect"],
+                                              r["effect"], opt.lookalike_margin))
+            found.append(item)
     return found
+
+
+def _differ_note(item: dict[str, Any]) -> str:
+    n = item.get("samples_where_they_differ")
+    if not n:
+        return ""
+    fav = item.get("favours")
+    return (f"; on the {n} held-out samples where they differ, "
+            + (f"{fav} leaves less error" if fav else "neither leaves clearly less error"))
+
+
+def where_they_differ(ev_a, ev_b, held: np.ndarray, name_a: str, name_b: str,
+                      margin: float = 0.05) -> dict[str, Any]:
+    """Two fitted models judged where they disagree: the held-out samples at which their
+    outputs differ by more than one noise floor (sum over the signals of the squared
+    difference in noise floors above 1), the squared error (noise floors squared) each
+    leaves on them, and the name of the one with the smaller (None when they are within
+    ``margin`` of each other, or when the models differ nowhere). Everywhere else the two are
+    the same model, and the part score there only repeats the structural mismatch both
+    leave; these samples are where a friction law's own signature (a breakaway, a
+    velocity-proportional force at another speed) would show."""
+    target = ev_a.target
+    m = ev_a.mask() & ev_b.mask() & held
+    diff = np.zeros(m.shape)
+    sse_a = np.zeros(m.shape)
+    sse_b = np.zeros(m.shape)
+    for n in target.names:
+        s = target.noise[n]
+        diff += np.nan_to_num((ev_a.model[n] - ev_b.model[n]) / s) ** 2
+        sse_a += np.nan_to_num(ev_a.residual[n] / s) ** 2
+        sse_b += np.nan_to_num(ev_b.residual[n] / s) ** 2
+    sel = m & (diff > 1.0)
+    a, b = float(sse_a[sel].sum()), float(sse_b[sel].sum())
+    favours = None
+    if sel.any() and abs(a - b) > margin * max(min(a, b), 1e-12):
+        favours = name_a if a < b else name_b
+    grid = target.grid
+    return {"samples_where_they_differ": int(sel.sum()),
+            "times_where_they_differ_s": [round(float(grid[sel][0]), 3),
+                                          round(float(grid[sel][-1]), 3)] if sel.any() else [],
+            "held_out_sse_there": {name_a: round(a, 1), name_b: round(b, 1)},
+            "favours": favours}
 
 
 def _verdict(base: Comparison, opt: DiagnoseOptions, ranking: list[dict[str, Any]],
