@@ -34,11 +34,10 @@ def launch(tmp: Path, *args: str) -> subprocess.Popen:
         env=graph_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
-@pytest.fixture(scope="module")
-def graph_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path, str]:
-    tmp = tmp_path_factory.mktemp("graph")
-    bag = tmp / "run"
-    proc = launch(tmp, "--duration", str(DURATION), "--record", str(bag))
+def launch_to_end(tmp: Path, *args: str) -> str:
+    """``launch``, wait for the graph to end by itself (SIGINT if it does not within 90 s),
+    and require a clean exit; returns its output."""
+    proc = launch(tmp, *args)
     try:
         out, _ = proc.communicate(timeout=90)
     finally:
@@ -46,6 +45,14 @@ def graph_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path, str
             proc.send_signal(signal.SIGINT)
             proc.wait(timeout=30)
     assert proc.returncode == 0, out
+    return out
+
+
+@pytest.fixture(scope="module")
+def graph_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path, str]:
+    tmp = tmp_path_factory.mktemp("graph")
+    bag = tmp / "run"
+    out = launch_to_end(tmp, "--duration", str(DURATION), "--record", str(bag))
     return bag, tmp / "logs", out
 
 
@@ -142,15 +149,8 @@ def test_a_group_hosting_the_cylinder_feeds_the_transducer_node(tmp_path: Path) 
 
     duration = 0.3
     bag = tmp_path / "grouped"
-    proc = launch(tmp_path, "--duration", str(duration), "--record", str(bag),
-                  "--group", "command,pump,valve,tank,cylinder")
-    try:
-        out, _ = proc.communicate(timeout=90)
-    finally:
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
-            proc.wait(timeout=30)
-    assert proc.returncode == 0, out
+    out = launch_to_end(tmp_path, "--duration", str(duration), "--record", str(bag),
+                        "--group", "command,pump,valve,tank,cylinder")
     assert "cylinder/step" not in out
     t, p = read_fluid_pressure(bag, ["/sensor/pressure"])["/sensor/pressure"]
     ref = run(load_config(CONFIG), duration, stream=True)
