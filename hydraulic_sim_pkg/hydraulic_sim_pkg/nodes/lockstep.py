@@ -75,6 +75,7 @@ from .blocks import BlockCodec, block_columns, block_topic
 from .plan import (
     Plan,
     is_pure_sink,
+    is_pure_source,
     lookahead,
     make_plan,
     port_names,
@@ -215,6 +216,19 @@ class LockstepNode(ReportingNode):
         self.fast: NodeLoop | None = None
         self.rbuf: np.ndarray | None = None
         why = why_not(self.plan) if bool(p("compiled").value) else "parameter compiled:=false"
+        # real time: a node of pure sources (the command profile: no inputs, so it knows
+        # its future) sends each block half a step before the block's first step begins
+        # (start + (k0 - 1/2) h; not at k0 h, when every other node wakes to publish)
+        # instead of step by step when each is due: its consumer never waits for it, and
+        # gets one message per block; /clock still goes out on time (blocks of clock_every)
+        self.ahead = (self.realtime and why is None and int(p("lookahead").value) <= 0
+                      and all(is_pure_source(self.rig, c.name) for c in self.plan.local))
+        if self.ahead:
+            self.block = lookahead(self.plan, self.window)
+            if self.publishes_clock:
+                self.block = min(self.block, self.clock_every)
+                while self.clock_every % self.block:  # each block starts on a /clock step
+                    self.block -= 1
         if why is None:
             self._make_fast()
         self.get_logger().info(
@@ -739,30 +753,59 @@ class LockstepNode(ReportingNode):
             nb = k1 - k0
             rows = {name: orow[o, :nb, :w] for name, o, w in row_slots}
             if realtime:
-                delay = t0 + k1 * h - time.time()
+                # a sink's samples of this block are its input for the same interval: sent
+                # as soon as they are computed, so that the sink can publish its own steps
+                # when they are due instead of one DDS hop after (the sensor's lag)
+                pending = self._send_samples_fast(k0, k1, pending, early=True)
+                delay = t0 + (max(0.0, k0 - 0.5) if self.ahead else k1) * h - time.time()
                 if delay > 0:
                     time.sleep(delay)
             self._publish_fast(k0, k1, rows)
-            for comp, sig, _, _, chunks, _ in self.out_samples:
-                chunks.append(fast.samples(comp, sig, k0, k1))
-            pending += k1 - k0
-            if pending >= self.sample_block or k1 == n:
-                for _, _, rate, codec, chunks, pub in self.out_samples:
-                    values = chunks[0] if len(chunks) == 1 else np.concatenate(chunks)
-                    pub.publish(codec.encode_array((k1 - pending) * h, rate, values))
-                    chunks.clear()
-                pending = 0
+            if not realtime:
+                pending = self._send_samples_fast(k0, k1, pending, early=False)
             if lags is not None:
                 self._lags(lags, k0, k1, t0)
             now = time.monotonic()
             if now - last_diag > 0.5:
                 last_diag = now
                 self._diagnostics(k1, time.perf_counter() - wall0, lags, final=False)
+        if self.ahead and self.clock_pub is not None and n % self.clock_every == 0:
+            delay = t0 + n * h - time.time()  # the last /clock, when its step is due
+            if delay > 0:
+                time.sleep(delay)
+            self.clock_pub.publish(cdr.clock_cdr(n * self.h_ns))
+
+    def _send_samples_fast(self, k0: int, k1: int, pending: int, early: bool) -> int:
+        """Steps ``k0+1 .. k1`` of the sample streams (a remote sink's input) into their
+        batches, sent once ``sample_block`` steps are pending (every block when ``early``,
+        in real time); returns the steps still pending."""
+        if not self.out_samples:
+            return 0
+        fast, h = self.fast, self.h
+        assert fast is not None
+        for comp, sig, _, _, chunks, _ in self.out_samples:
+            chunks.append(fast.samples(comp, sig, k0, k1))
+        pending += k1 - k0
+        if early or pending >= self.sample_block or k1 == self.n_steps:
+            for _, _, rate, codec, chunks, pub in self.out_samples:
+                values = chunks[0] if len(chunks) == 1 else np.concatenate(chunks)
+                pub.publish(codec.encode_array((k1 - pending) * h, rate, values))
+                chunks.clear()
+            pending = 0
+        return pending
 
     def _lags(self, lags: np.ndarray, k0: int, k1: int, t0: float) -> None:
         """Steps ``k0+1 .. k1`` published now: their lags behind ``t0 + j h``, and the
-        overruns among them (one step: scalars, no array arithmetic)."""
+        overruns among them (one step: scalars, no array arithmetic). A block sent ahead
+        (``ahead``) is due half a step before its first step begins: each of its steps gets
+        that lag."""
         now = time.time()
+        if self.ahead:
+            lag = now - (t0 + max(0.0, k0 - 0.5) * self.h)
+            lags[k0:k1] = lag
+            if lag > self.overrun_s:
+                self._overrun(k0 + 1, lag, k1 - k0)
+            return
         if k1 - k0 == 1:
             lag = lags[k0] = now - (t0 + k1 * self.h)
             if lag > self.overrun_s:
@@ -792,8 +835,11 @@ class LockstepNode(ReportingNode):
                         comp = self._scalar_source[id(outputs)]
                         col = self._scalar_col[(id(outputs), key)]
                         pub.publish(cdr.float64_cdr(float(rows[comp][b, col])))
-                if self.clock_pub is not None and (k + 1) % self.clock_every == 0:
+                if (self.clock_pub is not None and (k + 1) % self.clock_every == 0
+                        and not self.ahead):
                     self.clock_pub.publish(cdr.clock_cdr(stamp))
+        if self.ahead and self.clock_pub is not None and k0 and k0 % self.clock_every == 0:
+            self.clock_pub.publish(cdr.clock_cdr(k0 * self.h_ns))  # half a step early
         for comp, *_, bcodec, bpub, _ in self.out_ports:
             bpub.publish(bcodec.encode_array(k0 + 1, self.h, rows[comp.name]))
         self._publish_step(k1)
@@ -910,6 +956,10 @@ class LockstepNode(ReportingNode):
             j = k + 1
             stamp = j * h_ns
             if realtime:
+                # a sink's samples first, as soon as computed (``_run_fast``)
+                self._collect_samples()
+                if k % sblock == sblock - 1 or k == last:
+                    self._publish_samples(k)
                 target = t0 + j * h
                 delay = target - time.time()
                 if delay > 0:
@@ -917,8 +967,10 @@ class LockstepNode(ReportingNode):
             self._publish(k, t, stamp)
             if k % block == block - 1 or k == last:
                 self._publish_block(k)
-            if k % sblock == sblock - 1 or k == last:
-                self._publish_samples(k)
+            if not realtime:
+                self._collect_samples()
+                if k % sblock == sblock - 1 or k == last:
+                    self._publish_samples(k)
             if realtime:
                 lag = lags[k] = time.time() - target
                 if lag > self.overrun_s:
@@ -951,14 +1003,17 @@ class LockstepNode(ReportingNode):
                 pub.publish(codec.encode(stamp, [NAN] * len(ports) + outs,
                                          [p.f for p in ports] + [NAN] * n_out,
                                          [p.e for p in ports] + [NAN] * n_out))
-        for comp, sig, _, _, chunks, _ in self.out_samples:
-            chunks.append(comp.samples[sig])
         if self.clock_pub is not None and (k + 1) % self.clock_every == 0:
             self.clock_pub.publish(cdr.clock_cdr(stamp))
         if observed:
             for outputs, key, pub in self.out_scalars:
                 pub.publish(cdr.float64_cdr(outputs[key]))
         self._publish_pressure(t)
+
+    def _collect_samples(self) -> None:
+        """The last step's samples of each stream a remote node reads, into its batch."""
+        for comp, sig, _, _, chunks, _ in self.out_samples:
+            chunks.append(comp.samples[sig])
 
     def _publish_pressure(self, t: float) -> None:
         """The transducers' output samples of the last step (or block) starting at ``t``:
