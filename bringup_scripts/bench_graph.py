@@ -43,7 +43,8 @@ TARGET_P99_MS = 2.0
 
 def run_graph(config: str, duration: float, realtime: bool, step: float | None,
               lookahead: int = 0, groups: list[str] | None = None,
-              python_steps: bool = False, extra: list[str] | None = None) -> dict[str, dict]:
+              python_steps: bool = False, extra: list[str] | None = None,
+              layout: str = "") -> dict[str, dict]:
     from hydraulic_sim_pkg.nodes.launcher import summaries
 
     log_dir = Path(tempfile.mkdtemp(prefix="bench_graph_"))
@@ -52,6 +53,7 @@ def run_graph(config: str, duration: float, realtime: bool, step: float | None,
     cmd += ["--set", f"exchange_step={step!r}"] if step else []
     cmd += ["--lookahead", str(lookahead)] if lookahead else []
     cmd += [a for g in groups or [] for a in ("--group", g)]
+    cmd += ["--layout", layout] if layout else []
     cmd += ["--python-steps"] if python_steps else []
     cmd += extra or []
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
@@ -107,6 +109,9 @@ def main() -> int:
     ap.add_argument("--group", action="append", default=[], metavar="A,B,...",
                     help="host these components in one process (run_rig --group; "
                          "repeatable), e.g. --group command,pump,valve,tank")
+    ap.add_argument("--layout", choices=("separate", "coupled"), default="",
+                    help="run_rig --layout: coupled hosts the components joined by lines "
+                         "shorter than two exchange steps in one process")
     ap.add_argument("--rt-priority", type=int, default=0, metavar="P",
                     help="real time: the nodes under SCHED_FIFO priority P (run_rig "
                          "--rt-priority)")
@@ -119,6 +124,7 @@ def main() -> int:
           f"load average {os.getloadavg()[0]:.1f} at the start"
           + (f", {a.load} busy process(es) beside it" if a.load else "")
           + (f", groups {' '.join(a.group)}" if a.group else "")
+          + (f", layout {a.layout}" if a.layout else "")
           + (f", {' '.join(rt_extra)}" if rt_extra else ""))
     busy = [multiprocessing.Process(target=_busy, daemon=True) for _ in range(a.load)]
     for p in busy:
@@ -130,12 +136,13 @@ def main() -> int:
                 best: tuple | None = None
                 base: tuple | None = None
                 for _ in range(max(1, a.repeat)):
-                    s_ = run_graph(a.config, a.duration, False, step, groups=a.group)
+                    s_ = run_graph(a.config, a.duration, False, step, groups=a.group,
+                                   layout=a.layout)
                     if best is None or fast_factor(s_, a.duration)[0] > best[0]:
                         best = (fast_factor(s_, a.duration)[0], s_)
                     if a.baseline:
                         b_ = run_graph(a.config, a.duration, False, step, groups=a.group,
-                                       python_steps=True)
+                                       layout=a.layout, python_steps=True)
                         if base is None or fast_factor(b_, a.duration)[0] > base[0]:
                             base = (fast_factor(b_, a.duration)[0], b_)
                 s = best[1]
@@ -160,7 +167,7 @@ def main() -> int:
                              else ""))
                 if a.compare:
                     s1 = run_graph(a.config, a.duration, False, step, lookahead=1,
-                                   groups=a.group)
+                                   groups=a.group, layout=a.layout)
                     rtf1, _, wall1 = fast_factor(s1, a.duration)
                     cpu1, _ = cpu_bound(s1, a.duration, os.cpu_count() or 2)
                     print(f"    step by step (--lookahead 1): {wall1:.2f} s wall, "
@@ -169,7 +176,8 @@ def main() -> int:
         if a.mode in ("realtime", "both"):
             steps = a.step if (a.step and a.mode == "realtime") else [None]
             for step in steps:
-                s = run_graph(a.config, a.duration, True, step, groups=a.group, extra=rt_extra)
+                s = run_graph(a.config, a.duration, True, step, groups=a.group, extra=rt_extra,
+                               layout=a.layout)
                 h = next(iter(s.values()))["exchange_step"]
                 print(f"  real time, step {h * 1e3:g} ms: lag of each node's step k behind "
                       "start + k h [ms]; overruns: steps later than one step")

@@ -52,7 +52,8 @@ def launch_to_end(tmp: Path, *args: str) -> str:
 def graph_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path, str]:
     tmp = tmp_path_factory.mktemp("graph")
     bag = tmp / "run"
-    out = launch_to_end(tmp, "--duration", str(DURATION), "--record", str(bag))
+    out = launch_to_end(tmp, "--duration", str(DURATION), "--record", str(bag),
+                        "--layout", "separate")  # one process per component
     return bag, tmp / "logs", out
 
 
@@ -159,11 +160,39 @@ def test_a_group_hosting_the_cylinder_feeds_the_transducer_node(tmp_path: Path) 
     np.testing.assert_allclose(t, ref.sample_time("sensor.out"), atol=1e-9)
 
 
+def test_the_default_coupled_layout_equals_in_process(tmp_path: Path) -> None:
+    """run_rig's default layout at 1 ms: pump, valve, cylinder and tank (1-step hoses) in
+    one process beside the command and the transducer nodes; every component's ports topic
+    is still published and recorded (publish_hosted), with the in-process numbers."""
+    from hydraulic_sim_pkg.io.bagfile import read_fluid_pressure
+    from hydraulic_sim_pkg.sim.config import load_config
+    from hydraulic_sim_pkg.sim.runner import run
+
+    duration = 0.3
+    bag = tmp_path / "coupled"
+    launch_to_end(tmp_path, "--duration", str(duration), "--record", str(bag))
+    logs = {p.stem for p in (tmp_path / "logs").glob("*.log")}
+    assert {"command", "pump", "sensor"} <= logs and not {"valve", "cylinder"} & logs
+    ref = run(load_config(CONFIG), duration, stream=True)
+    n = round(duration / 1e-3)
+    cyl = joint_series(bag, "/cylinder/ports")
+    assert len(cyl["stamp"]) == n
+    for key in ("x", "v", "p_a", "A.e", "A.f"):
+        close(cyl[key], ref[f"cylinder.{key}"][1:])
+    close(joint_series(bag, "/valve/ports")["spool"], ref["valve.spool"][1:])
+    close(joint_series(bag, "/pump/ports")["P.e"], ref["pump.P.e"][1:])
+    t, p = read_fluid_pressure(bag, ["/sensor/pressure"])["/sensor/pressure"]
+    assert len(p) == n
+    close(p, ref["sensor.out"])
+    np.testing.assert_allclose(t, ref.sample_time("sensor.out"), atol=1e-9)
+
+
 def test_killed_node_stops_its_neighbours(tmp_path: Path) -> None:
     from hydraulic_sim_pkg.io.bagfile import read_bag
 
     bag = tmp_path / "killed"
-    proc = launch(tmp_path, "--duration", "60", "--record", str(bag), "--grace", "20")
+    proc = launch(tmp_path, "--duration", "60", "--record", str(bag), "--grace", "20",
+                  "--layout", "separate")
     logs = tmp_path / "logs"
     try:
         deadline = time.monotonic() + 60

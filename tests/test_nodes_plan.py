@@ -7,8 +7,8 @@ from pathlib import Path
 import pytest
 import yaml
 from hydraulic_sim_pkg.errors import GraphError
+from hydraulic_sim_pkg.nodes.params import coupled_groups, plan_processes
 from hydraulic_sim_pkg.nodes.params import main as params_main
-from hydraulic_sim_pkg.nodes.params import plan_processes
 from hydraulic_sim_pkg.nodes.plan import (
     is_pure_sink,
     make_plan,
@@ -80,6 +80,27 @@ def test_processes_and_params_file(rig, tmp_path: Path) -> None:
     p = doc["/rig2/valve"]["ros__parameters"]
     assert p["components"] == "valve,tank" and p["realtime"] is True
     assert Path(p["config"]) == CONFIG.resolve()
+
+
+def test_coupled_layout_joins_the_components_of_one_step_lines(rig, tmp_path: Path) -> None:
+    """At 1 ms the thesis rig's hoses are 1.46-1.95 steps long: pump, valve and cylinder
+    would exchange every step, so ``--layout coupled`` hosts them (and the tank) in one
+    process; the command (a scalar, sent ahead) and the transducer (a sink) stay apart. At
+    0.1 ms every hose is 14 steps or more: one process each, as separate."""
+    assert coupled_groups(rig) == [["pump", "valve", "cylinder"]]
+    procs = plan_processes(rig, groups=coupled_groups(rig))
+    assert sorted((p.name, p.executable, tuple(p.components)) for p in procs) == [
+        ("command", "command_node", ("command",)),
+        ("pump", "lockstep_node", ("pump", "valve", "cylinder", "tank")),
+        ("sensor", "pressure_sensor_node", ("sensor",))]
+    assert coupled_groups(rig, absent=["valve"]) == []  # the lines to it: not there
+    fine = build_rig(load_config(CONFIG, ["exchange_step=1e-4"]))
+    assert coupled_groups(fine) == []
+    out = tmp_path / "params.yaml"
+    assert params_main([str(CONFIG), "-o", str(out), "--layout", "coupled"]) == 0
+    doc = yaml.safe_load(out.read_text())
+    assert doc["/pump"]["ros__parameters"]["components"] == "pump,valve,cylinder,tank"
+    assert doc["/pump"]["ros__parameters"]["wait_for_nodes"] == "pump,command,sensor"
 
 
 def test_lookahead_is_the_whole_delay_of_the_lines() -> None:

@@ -1,10 +1,13 @@
 """ros2 launch hydraulic_sim_pkg rig.launch.py [config:=FILE] [realtime:=true] [duration:=S]
 [namespace:=NS] [absent:=sensor] [record:=BAG] [record_all:=true] [monitor:=true]
+[layout:=coupled|separate]
 
 The rig's node graph as a ROS 2 launch description, for a full ROS install (``ros2 launch``);
 the same processes and parameters as ``rig_launch`` / ``run_rig.sh`` (``nodes.params``):
-one node per component, named after it (a tank hosted by its one neighbour), every node
-reading the same rig config; optionally the bag recorder and the residual monitor.
+one node per component, named after it (a tank hosted by its one neighbour; with
+``layout:=coupled``, the default, the components joined by lines shorter than two exchange
+steps in one ``lockstep_node``), every node reading the same rig config; optionally the bag
+recorder and the residual monitor.
 ``rig_launch`` stays the tool for tests and CI: it also collects the nodes' summaries and
 stops the recorder after the lockstep nodes.
 """
@@ -27,19 +30,22 @@ TRUE = ("1", "true", "yes", "on")
 
 def _nodes(context, *_args, **_kwargs):
     from hydraulic_sim_pkg.nodes.launcher import recorder_topics, step_topics
-    from hydraulic_sim_pkg.nodes.params import params_document, plan_processes
+    from hydraulic_sim_pkg.nodes.params import coupled_groups, params_document, plan_processes
     from hydraulic_sim_pkg.sim.config import load_config
     from hydraulic_sim_pkg.sim.rig import build_rig
 
     arg = {name: LaunchConfiguration(name).perform(context) for name in (
         "config", "realtime", "duration", "namespace", "absent", "record", "record_all",
-        "monitor", "overrides")}
+        "monitor", "overrides", "layout")}
     config = os.path.abspath(arg["config"])
     overrides = [s for s in arg["overrides"].split(";") if s]
     rig = build_rig(load_config(config, overrides))
     absent = [s for s in arg["absent"].split(",") if s]
-    procs = plan_processes(rig, absent=absent)
+    groups = coupled_groups(rig, absent) if arg["layout"] != "separate" else []
+    procs = plan_processes(rig, absent=absent, groups=groups)
     extra = {"wait_for_nodes": ",".join(p.name for p in procs)}
+    if groups:  # every component's ports topic, as in the separate layout
+        extra["publish_hosted"] = True
     if arg["record"]:
         extra["recorder"] = "bag_recorder"
     params_document(config, procs, namespace=arg["namespace"],
@@ -55,7 +61,8 @@ def _nodes(context, *_args, **_kwargs):
             rec["all"] = True
         else:
             rec["topics"] = ",".join(recorder_topics(procs, rig, absent=absent,
-                                                     monitor=arg["monitor"].lower() in TRUE))
+                                                     monitor=arg["monitor"].lower() in TRUE,
+                                                     publish_hosted=bool(groups)))
         out.append(Node(package=PACKAGE, executable="bag_recorder", name="bag_recorder",
                         namespace=ns, parameters=[rec], output="screen"))
     if arg["monitor"].lower() in TRUE:
@@ -95,5 +102,9 @@ def generate_launch_description() -> LaunchDescription:
                               description="start the residual monitor"),
         DeclareLaunchArgument("overrides", default_value="",
                               description="config overrides KEY=VALUE, ';' separated"),
+        DeclareLaunchArgument("layout", default_value="coupled",
+                              description="coupled: components joined by lines shorter than "
+                                          "two exchange steps in one process; separate: one "
+                                          "process per component"),
     ]
     return LaunchDescription([*args, OpaqueFunction(function=_nodes)])

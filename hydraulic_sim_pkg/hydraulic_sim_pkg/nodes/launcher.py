@@ -2,7 +2,12 @@
 
     rig_launch CONFIG [--record BAG] [--realtime] [--duration S] [--namespace NS]
                [--absent sensor] [--monitor] [--set KEY=VALUE] [--log-dir DIR]
-               [--group A,B,...] [--lookahead N]
+               [--group A,B,...] [--layout coupled|separate] [--lookahead N]
+
+Layout (``nodes.params``): by default the components joined by lines shorter than two
+exchange steps share a process (at 1 ms the thesis rig's pump, valve, cylinder and tank:
+they would exchange a DDS message per line and step); ``--layout separate`` runs every
+component in its own process, as ``rig_params`` writes it for ``ros2 run``.
 
 Executables are resolved the way ``ros2 run`` does (``get_package_prefix`` then
 ``lib/hydraulic_sim_pkg/``); parameters go through one generated params file
@@ -32,7 +37,14 @@ from typing import IO, Any
 from ..errors import GraphError, HydrigError
 from ..sim.config import load_config
 from ..sim.rig import build_rig
-from .params import ProcessSpec, params_document, plan_processes, write_params
+from .params import (
+    LAYOUTS,
+    ProcessSpec,
+    coupled_groups,
+    params_document,
+    plan_processes,
+    write_params,
+)
 
 PACKAGE = "hydraulic_sim_pkg"
 
@@ -135,9 +147,11 @@ def overrun_report(found: dict[str, dict[str, Any]]) -> str | None:
 
 
 def recorder_topics(procs: Sequence[ProcessSpec], rig: Any, *, absent: Sequence[str] = (),
-                    publish_raw: bool = False, monitor: bool = False) -> list[str]:
+                    publish_raw: bool = False, monitor: bool = False,
+                    publish_hosted: bool = False) -> list[str]:
     """``topic:type:qos`` entries of everything the graph publishes, and the topic of each
-    absent transducer (the real driver that takes its place)."""
+    absent transducer (the real driver that takes its place); ``publish_hosted``: the nodes'
+    parameter (the hosted components' ports too, as in the separate layout)."""
     from hydraulic_msgs_py import topics as t
 
     from .plan import is_pure_sink, read_remotely
@@ -146,8 +160,8 @@ def recorder_topics(procs: Sequence[ProcessSpec], rig: Any, *, absent: Sequence[
     running = {c for p in procs for c in p.components}
     for proc in procs:
         for i, name in enumerate(proc.components):
-            if is_pure_sink(rig, name) or (i > 0 and not read_remotely(rig, name,
-                                                                       set(proc.components))):
+            if is_pure_sink(rig, name) or (i > 0 and not publish_hosted and not read_remotely(
+                    rig, name, set(proc.components))):
                 continue  # publishes no JointState (see LockstepNode)
             out.append(f"{t.ports_topic(name)}:{t.JOINT_STATE}:exchange")
     for name, comp in rig.components.items():
@@ -203,6 +217,11 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--group", action="append", default=[], metavar="A,B,...",
                     help="host these components in one lockstep_node process, named after the "
                          "first (repeatable)")
+    ap.add_argument("--layout", choices=LAYOUTS, default="coupled",
+                    help="coupled (the default): the components joined by lines shorter "
+                         "than two exchange steps (which would exchange every step) in one "
+                         "lockstep_node process each, unless --group is given; separate: "
+                         "one process per component (a tank hosted by its neighbour)")
     ap.add_argument("--lookahead", type=int, default=0, metavar="N",
                     help="steps a node steps between two waits for its neighbours (0, the "
                          "default: the smallest whole delay of its lines as fast as "
@@ -238,6 +257,10 @@ def launch(a: argparse.Namespace) -> int:
               "cold)", file=sys.stderr, flush=True)
     absent = [s for s in a.absent.split(",") if s]
     groups = [[c.strip() for c in g.split(",") if c.strip()] for g in a.group]
+    hosted = False
+    if a.layout == "coupled" and not groups:
+        groups = coupled_groups(rig, absent)
+        hosted = bool(groups)  # every component's ports topic, as in the separate layout
     procs = plan_processes(rig, absent=absent, separate_tanks=a.separate_tanks, groups=groups)
     log_dir = Path(a.log_dir) if a.log_dir else Path(tempfile.mkdtemp(prefix="hydrig_graph_"))
     log_dir.mkdir(parents=True, exist_ok=True)
@@ -253,6 +276,8 @@ def launch(a: argparse.Namespace) -> int:
         extra["input_delay"] = a.input_delay
     if a.no_clock:
         extra["publish_clock"] = "false"
+    if hosted:
+        extra["publish_hosted"] = True
     if a.record:
         extra["recorder"] = "bag_recorder"
     doc = params_document(a.config, procs, namespace=a.namespace, duration=a.duration,
@@ -274,7 +299,8 @@ def launch(a: argparse.Namespace) -> int:
         if a.record:
             rec = ["-p", "all:=true"] if a.record_all else [
                 "-p", "topics:=" + ",".join(recorder_topics(
-                    procs, rig, absent=absent, publish_raw=a.publish_raw, monitor=a.monitor))]
+                    procs, rig, absent=absent, publish_raw=a.publish_raw, monitor=a.monitor,
+                    publish_hosted=hosted))]
             steps = ",".join(step_topics(procs, rig))
             launcher.start("bag_recorder", "observer", [
                 executable("bag_recorder"), "--ros-args", *ns_args, "-p",

@@ -119,7 +119,9 @@ PARAMETERS = (
     ("publish_clock", "auto", "publish /clock: auto (the command node) | true | false (the "
                               "command node still starts the run)"),
     ("clock_every", 10, "publish /clock every n exchange steps"),
-    ("publish_hosted", False, "also publish hosted components no other node reads"),
+    ("publish_hosted", False, "also publish hosted components no other node reads (their "
+                              "ports per step and blocks while anyone subscribes; the "
+                              "launcher's coupled layout sets it)"),
     ("wait_for_nodes", "", "the clock master starts once these nodes are ready "
                            "(comma separated; rig_params fills it)"),
     ("lookahead", 0, "steps stepped between two waits for the neighbours; 0: the smallest "
@@ -316,6 +318,8 @@ class LockstepNode(ReportingNode):
         self.started = False
         # publishers
         self.out_ports = []
+        self.quiet_blocks: set[int] = set()  # block publishers of hosted components
+        self.blocks_observed = False  # has any of them a subscriber
         self.step_pubs: list[Any] = []  # <component>/step of each of out_ports
         self.step_sent = 0  # the step last sent on them
         local_names = {c.name for c in plan.local}
@@ -324,8 +328,8 @@ class LockstepNode(ReportingNode):
                 self.step_pubs.append(self.create_publisher(
                     Clock, topics.step_topic(comp.name), qos.PROGRESS))
                 continue
-            if i > 0 and not self.publish_hosted and not read_remotely(rig, comp.name,
-                                                                       local_names):
+            hosted = i > 0 and not read_remotely(rig, comp.name, local_names)
+            if hosted and not self.publish_hosted:
                 # a hosted component (the tank) nobody else reads: no ports, no blocks; its
                 # step topic still when a remote node waits on it (a group's cylinder and
                 # the transducer node it feeds)
@@ -341,6 +345,8 @@ class LockstepNode(ReportingNode):
                                          qos.EXCHANGE)
             self.out_ports.append((comp, ports, len(comp.outputs), codec, pub,
                                    BlockCodec(columns_of(comp)), bpub, []))
+            if hosted:  # nobody in the graph reads its blocks: sent only while observed
+                self.quiet_blocks.add(id(bpub))
             self.step_pubs.append(self.create_publisher(Clock, topics.step_topic(comp.name),
                                                         qos.PROGRESS))
         self.out_samples = []
@@ -496,20 +502,23 @@ class LockstepNode(ReportingNode):
                     continue
                 if not start:
                     start = time.monotonic()
-                    if self._sleep_till_due(k + 1):
+                    # (its producer sends them as soon as computed, about half a step
+                    # before they are due: _run_fast)
+                    if self._sleep_till_due(k + 1, ahead=0.5):
                         continue
                 self.ws.wait_one(self.s_sub[si], POLL_S)
                 self._after_wait(start, c, topics.samples_topic(c, sig), k + 1, k)
 
-    def _sleep_till_due(self, j: int) -> bool:
-        """Real time, ``input_delay`` > 0: sleep until step ``j``'s target plus the delay,
-        when that is less than a step away; True if it slept (take again, then wait).
+    def _sleep_till_due(self, j: int, ahead: float = 0.0) -> bool:
+        """Real time, ``input_delay`` > 0: sleep until step ``j``'s target (``ahead`` steps
+        before it, for an input sent early) plus the delay, when that is less than a step
+        away; True if it slept (take again, then wait).
         A message due now is on its way: its producer woke at the same target, and a
         wait-set wake-up per message costs more than one sleep (and every node waking at
         once on 2 cores holds the producers back)."""
         if not self.input_delay_s or not self.started:
             return False
-        delay = self.t0 + j * self.h + self.input_delay_s - time.time()
+        delay = self.t0 + (j - ahead) * self.h + self.input_delay_s - time.time()
         if 0.0 < delay < self.h:
             time.sleep(delay)
             return True
@@ -841,7 +850,8 @@ class LockstepNode(ReportingNode):
         if self.ahead and self.clock_pub is not None and k0 and k0 % self.clock_every == 0:
             self.clock_pub.publish(cdr.clock_cdr(k0 * self.h_ns))  # half a step early
         for comp, *_, bcodec, bpub, _ in self.out_ports:
-            bpub.publish(bcodec.encode_array(k0 + 1, self.h, rows[comp.name]))
+            if self.blocks_observed or id(bpub) not in self.quiet_blocks:
+                bpub.publish(bcodec.encode_array(k0 + 1, self.h, rows[comp.name]))
         self._publish_step(k1)
         if self.out_pressure:
             self._publish_pressure(k0 * self.h)
@@ -1039,6 +1049,9 @@ class LockstepNode(ReportingNode):
         for *_, bcodec, bpub, rows in self.out_ports:
             if not rows:
                 continue
+            if not self.blocks_observed and id(bpub) in self.quiet_blocks:
+                rows.clear()
+                continue
             steps = len(rows) // bcodec.width
             bpub.publish(bcodec.encode(k + 2 - steps, self.h, rows))
             rows.clear()
@@ -1075,6 +1088,8 @@ class LockstepNode(ReportingNode):
             e[5].get_subscription_count() or (e[6] is not None and
                                               e[6][0].get_subscription_count())
             for e in self.out_pressure)
+        self.blocks_observed = any(e[6].get_subscription_count() for e in self.out_ports
+                                   if id(e[6]) in self.quiet_blocks)
 
     def _prune(self, k: int) -> None:
         horizon = k - 2 * self.window - 10

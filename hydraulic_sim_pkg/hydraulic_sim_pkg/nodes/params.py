@@ -5,7 +5,9 @@
 One process per component, named after it, with the executable of its kind; a tank (a
 boundary condition with one line) is hosted in the node of the component it connects to,
 which saves a process and a DDS hop per step on a 2-core machine (``--separate-tanks`` gives it
-its own). ROS-free: the launcher and this command share it.
+its own). ``--layout coupled``: components joined by lines shorter than two exchange steps
+(their nodes would exchange every step) share one ``lockstep_node`` process
+(:func:`coupled_groups`). ROS-free: the launcher and this command share it.
 """
 
 from __future__ import annotations
@@ -43,6 +45,37 @@ class ProcessSpec:
     executable: str
     components: list[str]
     parameters: dict[str, Any] = field(default_factory=dict)
+
+
+LAYOUTS = ("separate", "coupled")
+
+
+def coupled_groups(rig: Rig, absent: Sequence[str] = ()) -> list[list[str]]:
+    """The components joined, directly or through others, by lines of fewer than two whole
+    delay steps (``line.delay_steps`` < 2: a lookahead of one step, ``plan.lookahead``), as
+    groups of two or more in the rig's order; tanks are left to their host.
+
+    Such nodes exchange every step (two DDS messages per line, each ~50-100 us of CPU with
+    rclpy and Fast DDS on this machine), so on a small machine they run faster in one
+    process, where the lines are stepped inside the node as in-process. Lines of two or
+    more steps let the nodes run blocks between waits and stay apart; so do the command
+    source (a scalar signal, sent ahead) and the transducer (a sample batch)."""
+    names = [n for n, c in rig.components.items() if n not in absent and c.kind != "tank"]
+    parent = {n: n for n in names}
+
+    def root(n: str) -> str:
+        while parent[n] != n:
+            n = parent[n]
+        return n
+
+    for con in rig.connections:
+        a, b = con.a[0], con.b[0]
+        if a in parent and b in parent and con.line.delay_steps < 2:
+            parent[root(b)] = root(a)
+    groups: dict[str, list[str]] = {}
+    for n in names:
+        groups.setdefault(root(n), []).append(n)
+    return [g for g in groups.values() if len(g) > 1]
 
 
 def plan_processes(rig: Rig, *, absent: Sequence[str] = (), separate_tanks: bool = False,
@@ -128,13 +161,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--namespace", default="")
     ap.add_argument("--absent", default="", help="components not run (comma separated)")
     ap.add_argument("--separate-tanks", action="store_true")
+    ap.add_argument("--layout", choices=LAYOUTS, default="separate",
+                    help="separate: one process per component (default); coupled: "
+                         "components joined by lines shorter than two exchange steps in "
+                         "one process")
     ap.add_argument("--set", dest="overrides", action="append", default=[],
                     metavar="KEY=VALUE")
     a = ap.parse_args(argv)
     try:
         absent = [s for s in a.absent.split(",") if s]
         rig = build_rig(load_config(a.config, a.overrides))
-        procs = plan_processes(rig, absent=absent, separate_tanks=a.separate_tanks)
+        groups = coupled_groups(rig, absent) if a.layout == "coupled" else []
+        procs = plan_processes(rig, absent=absent, separate_tanks=a.separate_tanks,
+                               groups=groups)
         doc = params_document(a.config, procs, namespace=a.namespace, duration=a.duration,
                               realtime=a.realtime, absent=absent, overrides=a.overrides)
     except HydrigError as exc:
