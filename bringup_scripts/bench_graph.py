@@ -5,12 +5,15 @@ real time.
     bringup_scripts/bench_graph.py [CONFIG] [--duration 20] [--mode fast|realtime|both]
                                    [--step 1e-3 --step 1e-4] [--load N] [--compare]
                                    [--baseline] [--repeat N] [--group A,B,...]
+                                   [--layout separate|coupled]
 
-Runs ``run_rig.sh`` (each component its own process, real DDS on loopback, no recorder) and
-reads every node's summary. Real-time factor = simulated time / wall time from the clock
-master's first step to the last node's last step. Real-time lag of a node = wall time at
-which it published step k minus (start + k h); an *overrun* is a step published more than
-one exchange step after its target (each node counts them, ``nodes.lockstep``).
+Runs ``run_rig.sh`` (real DDS on loopback, no recorder; its default layout hosts the
+components joined by lines shorter than two exchange steps in one process, ``--layout
+separate`` one process per component) and reads every node's summary. Real-time factor =
+simulated time / wall time from the clock master's first step to the last node's last step.
+Real-time lag of a node = wall time at which it published step k minus (start + k h); an
+*overrun* is a step published more than one exchange step after its target (each node
+counts them, ``nodes.lockstep``).
 
 ``--baseline`` also runs the nodes stepping their Python components step by step
 (``run_rig --python-steps``, the graph before ``sim.node_loop``) and prints the ratio;

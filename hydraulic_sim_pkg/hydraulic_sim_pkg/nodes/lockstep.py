@@ -74,6 +74,7 @@ from ..sim.rig import Rig, build_rig
 from .blocks import BlockCodec, block_columns, block_topic
 from .plan import (
     Plan,
+    block_read_remotely,
     is_pure_sink,
     is_pure_source,
     lookahead,
@@ -318,7 +319,7 @@ class LockstepNode(ReportingNode):
         self.started = False
         # publishers
         self.out_ports = []
-        self.quiet_blocks: set[int] = set()  # block publishers of hosted components
+        self.quiet_blocks: set[int] = set()  # block publishers no lockstep node reads
         self.blocks_observed = False  # has any of them a subscriber
         self.step_pubs: list[Any] = []  # <component>/step of each of out_ports
         self.step_sent = 0  # the step last sent on them
@@ -345,7 +346,9 @@ class LockstepNode(ReportingNode):
                                          qos.EXCHANGE)
             self.out_ports.append((comp, ports, len(comp.outputs), codec, pub,
                                    BlockCodec(columns_of(comp)), bpub, []))
-            if hosted:  # nobody in the graph reads its blocks: sent only while observed
+            if hosted or not block_read_remotely(rig, comp.name, local_names):
+                # no node of the graph reads its blocks (a group's pump, whose lines are
+                # inside it): sent only while an observer subscribes
                 self.quiet_blocks.add(id(bpub))
             self.step_pubs.append(self.create_publisher(Clock, topics.step_topic(comp.name),
                                                         qos.PROGRESS))

@@ -172,6 +172,16 @@ def read_remotely(rig: Rig, name: str, local: set[str]) -> bool:
         s.dst[0] == name and s.src[0] not in local for s in rig.signals)
 
 
+def block_read_remotely(rig: Rig, name: str, local: set[str]) -> bool:
+    """Does a node outside ``local`` read the rows of ``name``'s ``ports_block`` (the far
+    end of a line to it, or a scalar output it takes)? A node that only waits on ``name``
+    (a window: the command on its valve, a transducer on its cylinder) reads its step topic
+    instead."""
+    return any(name in (c.a[0], c.b[0]) and not {c.a[0], c.b[0]} <= local
+               for c in rig.connections) or any(
+        s.src[0] == name and s.dst[0] not in local and not s.samples for s in rig.signals)
+
+
 def waited_on_remotely(rig: Rig, name: str, local: set[str]) -> bool:
     """Does a component outside ``local`` wait on ``name`` (a line or any signal between
     them, sample streams included)? Such a node follows ``name``'s step topic (a window)
