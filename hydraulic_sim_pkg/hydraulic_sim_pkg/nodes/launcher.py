@@ -316,8 +316,12 @@ def launch(a: argparse.Namespace) -> int:
             exe, _, rest = item.partition(":")
             launcher.start(exe, "observer", [executable(exe), "--ros-args", *ns_args,
                                              *rest.split()])
-        if a.record:
-            wait_ready(launcher.children[0], 20.0)
+        # the observers subscribed before the run starts: the monitor's measured topic is
+        # best effort and volatile, so a monitor that matches a driver late misses its first
+        # samples (seen with the 3-process layout, which starts sooner: 1731 of 2000)
+        for child in launcher.children:
+            if child.name in ("bag_recorder", "residual_monitor"):
+                wait_ready(child, 20.0 if child.name == "bag_recorder" else 60.0)
         for spec in procs:
             launcher.start(spec.name, "lockstep", [
                 executable(spec.executable), "--ros-args", "-r", f"__node:={spec.name}",
@@ -361,7 +365,8 @@ def launch(a: argparse.Namespace) -> int:
 
 
 def wait_ready(child: Child, timeout: float) -> None:
-    """Until ``child`` (the recorder) logs HYDRIG_READY: its subscriptions are up."""
+    """Until ``child`` (the recorder, the monitor) logs HYDRIG_READY: its subscriptions
+    are up."""
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         if "HYDRIG_READY" in child.log.read_text(errors="replace"):

@@ -264,6 +264,7 @@ def monitor(node: Node, serve: Callable[[], None]) -> int:
     s_start = ws.add(Float64, topics.LOCKSTEP_START, qos.EXCHANGE)
     pub = node.create_publisher(Float64, topics.RESIDUAL, qos.SENSOR_PUBLISH)
     diag = node.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, qos.DIAGNOSTICS)
+    print("HYDRIG_READY", flush=True)  # subscribed: the launcher starts the graph after this
     clock = StampClock(node.resolve_topic_name(measured), log.info, log.warning,
                        wall_tolerance_s=par["wall_tolerance_s"])
     held: list[tuple[int, float]] = []  # wall stamps waiting for lockstep/start
