@@ -871,6 +871,8 @@ class LockstepNode(ReportingNode):
         was = gc.isenabled()
         gc.disable()
         policy = self._set_priority()
+        if self.realtime and policy is None:
+            set_timer_slack(1000)
         try:
             return self._run()
         finally:
@@ -1186,6 +1188,19 @@ class LockstepNode(ReportingNode):
                 **({"overruns": self.overruns, "overrun_threshold_ms": self.overrun_s * 1e3}
                    if self.realtime else {}),
                 **self._stats(lags, self.n_steps)}
+
+
+def set_timer_slack(ns: int) -> bool:
+    """The calling thread's timer slack (``prctl(PR_SET_TIMERSLACK)``): under the normal
+    scheduler Linux may wake a sleep up to 50 us late to merge wake-ups; a real-time step
+    loop wants its deadline (``time.sleep`` already sleeps to an absolute
+    ``CLOCK_MONOTONIC`` deadline; SCHED_FIFO threads have no slack). False where refused."""
+    try:
+        import ctypes
+
+        return ctypes.CDLL(None, use_errno=True).prctl(29, ns, 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
 
 
 def columns_of(comp: Any) -> list[str]:
