@@ -19,5 +19,9 @@ case ":${AMENT_PREFIX_PATH:-}:" in
   *":$_root/.venv:"*) ;;
   *) export AMENT_PREFIX_PATH="${AMENT_PREFIX_PATH:+$AMENT_PREFIX_PATH:}$_root/.venv";;
 esac
-export PYTHONDONTWRITEBYTECODE=1
+# bytecode goes to the venv, not the source tree: writing none (PYTHONDONTWRITEBYTECODE)
+# made every process compile the package's ~60 modules from source, 0.1-0.15 s of a warm
+# `hydrig simulate`'s start-up (numba's compile cache stays in __pycache__ beside the kernels)
+unset PYTHONDONTWRITEBYTECODE
+export PYTHONPYCACHEPREFIX="$_root/.venv/pycache"
 export MPLBACKEND=Agg

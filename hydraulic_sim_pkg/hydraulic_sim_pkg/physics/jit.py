@@ -43,10 +43,46 @@ def sources_hash() -> str:
     return h.hexdigest()
 
 
+def _import_numba():
+    """``import numba`` without the two imports a run of this package never uses, which were
+    a third of a warm ``hydrig simulate``'s start-up:
+
+    - ``scipy.linalg`` (~0.35 s): numba's import probes for BLAS once
+      (``numba.np.arraymath._HAVE_BLAS``, used only to pick ``np.dot`` for the inner products
+      of ``np.cov``/``np.correlate``) by importing ``scipy.linalg.cython_blas``, and importing
+      that runs all of ``scipy.linalg``. During the probe that one module is a placeholder, so
+      the probe imports only ``scipy`` itself (and still finds no BLAS without scipy, and
+      still checks scipy's BLAS integer width); every real BLAS/LAPACK use in a compiled
+      function imports the real module when it is compiled (``numba.np.linalg.ensure_blas``).
+    - ``coverage`` (~0.1 s), when installed: numba imports it to report compiled lines to a
+      coverage measurement running in this process. One started before numba is imported
+      (``coverage run``, ``pytest --cov``) has imported ``coverage`` already and is untouched;
+      otherwise numba sees no ``coverage``.
+    """
+    import sys
+    import types
+
+    stub = None
+    if "scipy.linalg.cython_blas" not in sys.modules:
+        stub = types.ModuleType("scipy.linalg.cython_blas")
+        sys.modules[stub.__name__] = stub
+    hide_coverage = "coverage" not in sys.modules
+    if hide_coverage:
+        sys.modules["coverage"] = None  # ``import coverage`` raises ImportError
+    try:
+        import numba
+    finally:
+        if stub is not None and sys.modules.get(stub.__name__) is stub:
+            del sys.modules[stub.__name__]
+        if hide_coverage and "coverage" in sys.modules and sys.modules["coverage"] is None:
+            del sys.modules["coverage"]
+    return numba
+
+
 JIT = os.environ.get("HYDRIG_JIT", "1") != "0"
 if JIT:
     try:
-        import numba
+        numba = _import_numba()
         from numba.core import caching
     except ImportError:  # pragma: no cover - numba is in the requirements
         JIT = False
@@ -89,6 +125,36 @@ if JIT:
     if _CACHE_GUARDED and _SourcesLocator not in caching.CacheImpl._locator_classes:
         caching.CacheImpl._locator_classes.insert(0, _SourcesLocator)
 
+    class _QuickLoadCache(caching.FunctionCache):
+        """numba's disk cache of one of this package's functions, loading an entry without
+        first refreshing the compiler's registries.
+
+        ``Cache.load_overload`` refreshes the target context before it reads an entry: it
+        imports and installs every lowering and typing registry and numba's extension entry
+        points, ~0.6 s of CPU in the first load of a process, the larger half of a warm
+        ``hydrig simulate``'s start-up. A loaded entry is machine code (the rebuilt library
+        and its entry point) that needs none of them, only numba's runtime (NRT), which this
+        initialises as the refresh would. Whatever compiles (a cache miss, a new signature,
+        a stale entry) refreshes them itself first (``numba.core.compiler.CompilerBase``)."""
+
+        def load_overload(self, sig, target_context):
+            from numba.core.runtime import rtsys
+
+            rtsys.initialize(target_context)
+            with self._guard_against_spurious_io_errors():
+                return self._load_overload(sig, target_context)
+
+    _QUICK_LOAD = hasattr(caching.Cache, "_load_overload")
+
+
+def quick_load[D](dispatcher: D) -> D:
+    """``dispatcher`` (a cached numba function of this package) with its cache entries
+    loaded without numba's registry refresh (:class:`_QuickLoadCache`); unchanged without
+    numba, without a disk cache or with a numba whose cache is not the one known here."""
+    if JIT and _QUICK_LOAD and type(getattr(dispatcher, "_cache", None)) is caching.FunctionCache:
+        dispatcher._cache.__class__ = _QuickLoadCache
+    return dispatcher
+
 
 def cache_guarded() -> bool:
     """True when numba's disk cache is keyed on the kernel sources (the locator is in)."""
@@ -128,4 +194,4 @@ def kernel[F: Callable](fn: F, *, network: bool = False) -> F:
     if network:
         opts = {"error_model": "numpy", "_nrt": False}
     # without the guard (a numba without the locator hook) compile every run, never stale
-    return numba.njit(cache=_CACHE_GUARDED, fastmath=False, nogil=True, **opts)(fn)
+    return quick_load(numba.njit(cache=_CACHE_GUARDED, fastmath=False, nogil=True, **opts)(fn))

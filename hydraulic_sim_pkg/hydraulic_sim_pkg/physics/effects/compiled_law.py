@@ -71,8 +71,12 @@ def _compile(fn, sig):
     key = (fn, str(sig))
     if key not in _compiled:
         ours = fn in (no_force, no_advance)
-        _compiled[key] = numba.njit(sig, error_model="numpy",
-                                    cache=ours and jit.cache_guarded())(fn)
+        # as ``numba.njit(sig, ...)(fn)``, with the cache entry loaded quickly (``jit``)
+        disp = jit.quick_load(numba.njit(error_model="numpy",
+                                         cache=ours and jit.cache_guarded())(fn))
+        disp.compile(sig)
+        disp.disable_compile()
+        _compiled[key] = disp
     return _compiled[key]
 
 

@@ -138,6 +138,17 @@ def load_file(path: str | Path) -> type[Effect]:
 
 
 def get(name: str, *, source: str | None = None) -> type[Effect]:
+    """The class of effect ``name``. A built-in is imported alone: the scan of every
+    installed distribution's entry points and the import of every other effect module
+    (:func:`available`) were a tenth of a warm ``hydrig simulate``'s start-up, and no
+    registered effect can replace a built-in (an installed one of the same name is refused
+    by :func:`available`, which ``hydrig effects`` and the diagnosis call)."""
+    if name in _BUILTIN:
+        cls = importlib.import_module(f"{__package__}.{_BUILTIN[name]}").EFFECT
+        if cls.name != name:
+            raise RuntimeError(f"{_BUILTIN[name]}: EFFECT.name is {cls.name!r}, expected "
+                               f"{name!r}")
+        return cls
     effects = available()
     if name not in effects:
         hint = ("; an effect file written by hydrig diagnose --propose is registered by "
