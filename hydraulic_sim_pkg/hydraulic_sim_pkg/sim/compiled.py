@@ -21,11 +21,14 @@ covered here makes :func:`plan` say why, and the runner falls back to the Python
 command source has no inputs: its outputs are computed by the Python object before the loop.
 A plug-in cylinder effect with compiled laws (``physics.effects.compiled_law``) is stepped
 here too: its laws reach the cylinder kernel as function pointers, so this loop is compiled
-and cached once whatever the plug-ins. A rig without plug-in laws passes ``laws=None``
+and cached once per rig shape whatever the plug-ins. A rig without plug-in laws passes ``laws=None``
 instead: numba then compiles a second loop (once, cached) with the null laws as constants
 and no law rows, so no law call, loop or test is left in the cylinder's sub-step. The
 kernels are inlined into the loop and the loop runs without numba's reference counting
-(``physics.jit.kernel(network=True)``).
+(``physics.jit.kernel(network=True)``). Each kind of component the rig lacks is passed as
+None, so the loop numba compiles (once per rig shape, cached) holds only the kernels of the
+kinds the rig has: the seed 003 rig's loop (ram cylinders and a tube) compiled in 53 s of
+CPU with every kernel inlined, in 8.8 s with its own (load 7-10).
 """
 
 
@@ -58,67 +61,79 @@ P_C, P_ZC, P_E, P_F, P_VOID, P_CONN = PORT
 _NO_F, _NO_S, _NO_LA, _NO_LB, _NO_A = NO_LAWS
 
 
-def _loop(k0, k1, h, pt, conn, lst, lpar, lzs, u_in, pports, pp, pst, prec, vports, vp, vst,
-          dead, vrec, tports, tp, tst, trec, cports, cst, cgeo, cterms, carea, cend, cbound,
-          cflows, n_samples, n_sub, dt, crec, csa, csb, gports, gp, gst, gxs, gareas,
-          gstrokes, gstages, gterms, gnone, g_samples, grec, gsa, xports, xp, xst, xrec,
-          rams, tubes, rec_ports, port_rec, laws, claw, lp, ls):
+def _loop(k0, k1, h, pt, conn, lst, lpar, lzs, pumps, valves, tanks, cyls, n_cyl, teles,
+          gnone, impacts, rams, tubes, rec_ports, port_rec, laws, claw, lp, ls):
     """Steps ``k0 .. k1-1``: each component's own kernel on the network's port table.
-    Returns -1, or (j << 40) + k for cylinder j (ram cylinder j - number of cylinders) whose
-    state left the finite range at step k. Column q of ``port_rec`` records column
-    ``rec_ports[q, 1]`` of port row ``rec_ports[q, 0]``. ``rams`` and ``tubes`` are None for
-    a rig with none (numba then compiles a loop without them: their kernels, inlined though
-    never called, made the other rigs' loop a quarter slower), else the tuples of their
-    rows."""
+    Returns -1, or (j << 40) + k for cylinder j (ram cylinder j - ``n_cyl``) whose state left
+    the finite range at step k. Column q of ``port_rec`` records column ``rec_ports[q, 1]``
+    of port row ``rec_ports[q, 0]``. Each kind of component comes as the tuple of its rows,
+    or None for a rig with none of that kind: numba then compiles a loop without its kernel
+    (a None argument's branch is pruned before the kernels are inlined). A loop that
+    inlined every kernel, whichever the rig had, took minutes to compile for the seed 003
+    rig (numba's IR passes on the inlined function: the inlining itself, SSA, lowering),
+    and the unused kernels, inlined though never called, made the others' loop slower."""
     n_conn = conn.shape[0]
     for k in range(k0, k1):
         t = k * h
         for m in range(n_conn):  # line m: rows 2m (towards end a), 2m + 1 (towards b)
             pt[conn[m, 0], P_C] = L.half_arrive(lst, lpar, 2 * m, k)
             pt[conn[m, 1], P_C] = L.half_arrive(lst, lpar, 2 * m + 1, k)
-        for j in range(pp.shape[0]):
-            pump_step(pt, pports[j], pp[j], pst[j], prec[j, k + 1], t, h)
-        for j in range(vp.shape[0]):
-            ip, it, ia, ib = vports[j, 0], vports[j, 1], vports[j, 2], vports[j, 3]
-            valve_step(pt, ip, it, ia, ib, vp[j], vst[j], dead[j], vrec[j, k + 1], u_in[j, k],
-                       h)
-        for j in range(tp.shape[0]):
-            tank_step(pt, tports[j], tp[j], tst[j], trec[j, k + 1], h)
-        for j in range(cports.shape[0]):
-            ns = n_samples[j]
-            if laws is None:  # no plug-in laws: constants, the law calls compiled out
-                ok = cylinder_step(pt, cports[j, 0], cports[j, 1], cports[j, 2], cst[j],
-                                   cgeo[j], cterms[j], carea[j], cend[j], cbound[j], ns,
-                                   n_sub[j], dt[j], csa[j, k * ns:(k + 1) * ns],
-                                   csb[j, k * ns:(k + 1) * ns], cflows[j], crec[j, k + 1],
-                                   _NO_F, _NO_S, _NO_LA, _NO_LB, _NO_A, 0, 0, lp, ls)
-            else:
-                law_f, law_s, law_la, law_lb, law_a = laws
-                ok = cylinder_step(pt, cports[j, 0], cports[j, 1], cports[j, 2], cst[j],
-                                   cgeo[j], cterms[j], carea[j], cend[j], cbound[j], ns,
-                                   n_sub[j], dt[j], csa[j, k * ns:(k + 1) * ns],
-                                   csb[j, k * ns:(k + 1) * ns], cflows[j], crec[j, k + 1],
-                                   law_f, law_s, law_la, law_lb, law_a, claw[j, 0],
-                                   claw[j, 1], lp, ls)
-            if not ok:
-                return j * (1 << 40) + k
+        if pumps is not None:
+            pports, pp, pst, prec = pumps
+            for j in range(pp.shape[0]):
+                pump_step(pt, pports[j], pp[j], pst[j], prec[j, k + 1], t, h)
+        if valves is not None:
+            vports, vp, vst, dead, vrec, u_in = valves
+            for j in range(vp.shape[0]):
+                ip, it, ia, ib = vports[j, 0], vports[j, 1], vports[j, 2], vports[j, 3]
+                valve_step(pt, ip, it, ia, ib, vp[j], vst[j], dead[j], vrec[j, k + 1],
+                           u_in[j, k], h)
+        if tanks is not None:
+            tports, tp, tst, trec = tanks
+            for j in range(tp.shape[0]):
+                tank_step(pt, tports[j], tp[j], tst[j], trec[j, k + 1], h)
+        if cyls is not None:
+            (cports, cst, cgeo, cterms, carea, cend, cbound, cflows, n_samples, n_sub, dt,
+             crec, csa, csb) = cyls
+            for j in range(cports.shape[0]):
+                ns = n_samples[j]
+                if laws is None:  # no plug-in laws: constants, the law calls compiled out
+                    ok = cylinder_step(pt, cports[j, 0], cports[j, 1], cports[j, 2], cst[j],
+                                       cgeo[j], cterms[j], carea[j], cend[j], cbound[j], ns,
+                                       n_sub[j], dt[j], csa[j, k * ns:(k + 1) * ns],
+                                       csb[j, k * ns:(k + 1) * ns], cflows[j], crec[j, k + 1],
+                                       _NO_F, _NO_S, _NO_LA, _NO_LB, _NO_A, 0, 0, lp, ls)
+                else:
+                    law_f, law_s, law_la, law_lb, law_a = laws
+                    ok = cylinder_step(pt, cports[j, 0], cports[j, 1], cports[j, 2], cst[j],
+                                       cgeo[j], cterms[j], carea[j], cend[j], cbound[j], ns,
+                                       n_sub[j], dt[j], csa[j, k * ns:(k + 1) * ns],
+                                       csb[j, k * ns:(k + 1) * ns], cflows[j], crec[j, k + 1],
+                                       law_f, law_s, law_la, law_lb, law_a, claw[j, 0],
+                                       claw[j, 1], lp, ls)
+                if not ok:
+                    return j * (1 << 40) + k
         if rams is not None:
             rports, rst, rg, rtm, rrec, rnsub, rrel = rams
             for j in range(rst.shape[0]):
                 if not ram_step(pt, rports[j], rst[j], rg[j], rtm[j], gnone, rrec[j, k + 1], t,
                                 h, rnsub[j], rrel[j]):
-                    return (cports.shape[0] + j) * (1 << 40) + k
+                    return (n_cyl + j) * (1 << 40) + k
         if tubes is not None:
             uports, up, ust, urec = tubes
             for j in range(up.shape[0]):
                 tube_step(pt, uports[j, 0], uports[j, 1], up[j], ust[j], urec[j, k + 1], h)
-        for j in range(gp.shape[0]):
-            ns, n_st = g_samples[j], gstages[j]
-            telescopic_step(pt, gports[j, 0], gports[j, 1], gp[j], gst[j], gxs[j, :n_st],
-                            gareas[j, :n_st], gstrokes[j, :n_st], gterms[j], gnone, gnone, ns,
-                            gsa[j, k * ns:(k + 1) * ns], grec[j, k + 1], h)
-        for j in range(xp.shape[0]):
-            impact_step(pt, xports[j], xp[j], xst[j], xrec[j, k + 1], t, h)
+        if teles is not None:
+            gports, gp, gst, gxs, gareas, gstrokes, gstages, gterms, g_samples, grec, gsa = teles
+            for j in range(gp.shape[0]):
+                ns, n_st = g_samples[j], gstages[j]
+                telescopic_step(pt, gports[j, 0], gports[j, 1], gp[j], gst[j], gxs[j, :n_st],
+                                gareas[j, :n_st], gstrokes[j, :n_st], gterms[j], gnone, gnone,
+                                ns, gsa[j, k * ns:(k + 1) * ns], grec[j, k + 1], h)
+        if impacts is not None:
+            xports, xp, xst, xrec = impacts
+            for j in range(xp.shape[0]):
+                impact_step(pt, xports[j], xp[j], xst[j], xrec[j, k + 1], t, h)
         for m in range(n_conn):
             ia, ib = conn[m, 0], conn[m, 1]
             L.half_push(lst, lpar, 2 * m, k, pt[ib, P_E] - lzs[m] * pt[ib, P_F])
@@ -353,10 +368,15 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
 
     # zero steps first: loads (or compiles) the loop outside the timing, so ``wall`` is the
     # simulation's own
-    args = (h, pt, conn, lst, lpar, lzs, u_in, pports, pp, pst, prec, vports, vp, vst, dead,
-            vrec, tports, tp, tst, trec, cports, cst, cgeo, cterms, carea, cend, cbound,
-            cflows, n_samples, n_sub, dt, crec, csa, csb, gports, gp, gst, gxs, gareas,
-            gstrokes, gstages, gterms, np.zeros(0), g_samples, grec, gsa, xports, xp, xst, xrec,
+    args = (h, pt, conn, lst, lpar, lzs,
+            (pports, pp, pst, prec) if pumps else None,
+            (vports, vp, vst, dead, vrec, u_in) if valves else None,
+            (tports, tp, tst, trec) if tanks else None,
+            (cports, cst, cgeo, cterms, carea, cend, cbound, cflows, n_samples, n_sub, dt,
+             crec, csa, csb) if cyls else None, nc,
+            (gports, gp, gst, gxs, gareas, gstrokes, gstages, gterms, g_samples, grec, gsa)
+            if teles else None, np.zeros(0),
+            (xports, xp, xst, xrec) if impacts else None,
             (rports, rst, rg, rtm, rrec, rnsub, rrel) if rams else None,
             (uports, up, ust, urec) if tubes else None, rec_ports, port_rec,
             (laws.force, laws.static, laws.leak_a, laws.leak_b, laws.advance)
