@@ -124,7 +124,9 @@ class DiagnoseOptions:
     consistency_tolerance: float = 0.25  # see consistency()
     confidence: float = 0.95  # ... with this confidence (block bootstrap)
     max_effects: int = 3  # forward selection: at most this many effects together
-    second: int = 4  # candidates refined on top of the current selection (all are screened)
+    second: int = 6  # candidates refined on top of the current selection (all are screened;
+    #                  with 4 a viscous force under a valve lag was screened 5th and never
+    #                  refined: pairs on the lumped generator named both in 3 of 5, with 6 in 7 of 8)
     bootstrap: int = 2000  # resamplings of the held-out blocks
     lookalike_margin: float = 0.05  # runners-up within this of the leader's part score ...
 
@@ -771,7 +773,8 @@ def _search(cands: list[Candidate], opt: DiagnoseOptions, sims: _Sims, log,
     for _ in range(opt.steps):  # a parabola through the best three, every candidate at once
         sims.batch([(f, p) for f in fits for p in f.vertex_points()])
     for f in fits:
-        log(f"scanned {f.cand.effect:28s} error {f.best.get('error_after', math.inf):10.4g}")
+        log(f"scanned {f.cand.effect:28s} error {f.best.get('error_after', math.inf):10.4g}"
+            f" (fit {f.best.get('error_fit', math.inf):.4g})")
     top = _leaders(fits, opt, ref_bins)[: opt.refine]
     sims.batch([(f, p) for f in top for p in f.local_points()])
     for f in top:
