@@ -126,7 +126,7 @@ class DiagnoseOptions:
     max_effects: int = 3  # forward selection: at most this many effects together
     second: int = 6  # candidates refined on top of the current selection (all are screened;
     #                  with 4 a viscous force under a valve lag was screened 5th and never
-    #                  refined: pairs on the lumped generator named both in 3 of 5, with 6 in 7 of 8)
+    #                  refined: lumped-generator pairs named both in 3 of 5, with 6 in 7 of 8)
     bootstrap: int = 2000  # resamplings of the held-out blocks
     lookalike_margin: float = 0.05  # runners-up within this of the leader's part score ...
 
