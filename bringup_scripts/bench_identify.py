@@ -13,6 +13,15 @@ time; then the figures of issue 9's "Done when".
 moc-nofriction use the independent truth generator of the tests (tests/truthgen: other
 model forms, so the data carry model-form mismatch as a real rig's do). Every run ends with
 the no-effect case (nothing hidden: the diagnosis must claim nothing) unless --no-none.
+
+Ranks: "rank" is the hidden effect's place in the diagnosis' ranking of every candidate (the
+raw rank). On --truth moc the data always carry the hoses' wall friction; a model without
+`line_friction` may rank and select it above the hidden effect, so a second figure, after
+"|", is the rank among the other candidates when the diagnosis selected line_friction (a
+structural effect the model lacks, not a false finding); the summary gives both. A hidden
+effect of the generator that more than one library effect names is found by either
+(entrained_air: the generator's air sits in the chambers only, so the library's
+entrained_air or chamber_air); the case line says which ("as chamber_air").
 """
 
 from __future__ import annotations
@@ -127,15 +136,21 @@ def main() -> int:
             c = run_case(cfg, hidden, seed * 101 + 7, DiagnoseOptions(), truth=truth)
             cases.append(c)
             rank = "/".join(str(r or "-") for r in c.ranks.values()) or "-"
+            if c.beside:
+                rank += f"|{c.rank_beside_structural or '-'}"
+            alias = [f"as {f}" for n, f in c.found_as.items() if f and f != n]
             print(f"{hidden or '(none)':34s} {seed:4d} {rank:>5s} {c.verdict:16s} "
                   f"{c.error_before:8.3g} {c.error_after or float('nan'):8.3g} "
                   f"{c.error_applied or float('nan'):8.3g} {c.seconds:6.1f}  "
-                  f"{', '.join(c.top3)} | selected: {'+'.join(c.selected) or '-'} | "
+                  f"{', '.join(c.top3)} | selected: {'+'.join(c.selected) or '-'}"
+                  f"{' (' + ', '.join(alias) + ')' if alias else ''} | "
                   f"{_fmt_fit(c)} | {_fmt_noise(c)}", flush=True)
     s = summary(cases)
     print(f"\nhidden effect first: {s['hidden_first_percent']} % of {s['single']}, top three: "
           f"{s['top3_percent']} %, 'explained' for {s['explained_of_correct_leaders_percent']} "
           f"% of the correct leaders")
+    print(f"hidden effect first among the candidates but a selected structural effect the "
+          f"model lacks (line_friction on moc): {s['hidden_first_beside_structural_percent']} %")
     print(f"hidden effect selected: {s['hidden_selected_percent']} %, and nothing else (but "
           f"line_friction): {s['selected_only_hidden_percent']} %")
     print(f"no-effect runs: {s['no_effect_runs']}, claiming an effect: {s['no_effect_claims']}, "

@@ -27,6 +27,7 @@ STRONGER = {
     "hose_compliance": {"wall_modulus": 1e8},
     "line_friction": {"resistance_factor": 2.0},
     "entrained_air": {"air_fraction": 0.02},
+    "chamber_air": {"air_fraction": 0.02},
     "end_cushion": {"damping": 1e5},
     "sensor_lag": {"time_constant": 0.01},
     "coulomb_friction": {"coulomb_force": 600.0, "static_force": 900.0},

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import tempfile
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -35,6 +35,24 @@ class TruthGenerator:
         self.config = config
         self.dt = dt
         self.last: Any = None  # the last Dataset made
+
+    #: the generator's hidden air sits in the cylinder chambers only, in both forms; the
+    #: lumped form converts a hose's flow into a chamber at the upstream specific volume (a
+    #: steady slow-down, as the library's dispersed ``entrained_air`` gives), the MOC form at
+    #: the chamber's (compliance only, the library's ``chamber_air``): either names it
+    FOUND_AS: ClassVar[dict[str, tuple[str, ...]]] = {
+        "entrained_air": ("entrained_air", "chamber_air")}
+
+    @property
+    def structural(self) -> tuple[str, ...]:
+        """Library effects for what this form always has (not hidden): the MOC's hose wall
+        friction is ``line_friction``; a model without it may select it, and the bench
+        reports the hidden effect's rank beside it as well."""
+        return ("line_friction",) if self.truth == "moc" else ()
+
+    def found_as(self, effect: str) -> tuple[str, ...]:
+        """The library effects that name the hidden ``effect`` (``identify.Generator``)."""
+        return self.FOUND_AS.get(effect, (effect,))
 
     def draw(self, effect: str, rng: np.random.Generator) -> dict[str, Any]:
         return draw(effect, rng)

@@ -51,6 +51,7 @@ PLAUSIBLE: dict[str, dict[str, tuple[float, float]]] = {
     "valve_dead_time": {"dead_time": (0.02, 0.15)},
     "valve_overlap": {"overlap": (1.0, 4.0)},
     "entrained_air": {"air_fraction": (0.005, 0.05)},
+    "chamber_air": {"air_fraction": (0.005, 0.05)},
     "hose_compliance": {"wall_modulus": (5e7, 5e8)},
     "telescopic_coupling": {"contact_position": (0.0, 0.05),
                             "return_conductance": (4e-8, 8e-8)},
@@ -91,6 +92,14 @@ class Generator(Protocol):
                 ) -> MeasuredRun: ...
 
 
+def _found_as(gen: Any, name: str) -> tuple[str, ...]:
+    """The library effects that name the hidden ``name`` (``Generator.found_as``, optional:
+    a generator whose effect of that name has the physics of more than one library effect
+    says so; default: the effect of that name)."""
+    fn = getattr(gen, "found_as", None)
+    return tuple(fn(name)) if fn is not None else (name,)
+
+
 #: a diagnosis that claims to have found something
 CLAIMS = ("explained", "partly explained")
 
@@ -117,6 +126,12 @@ class Case:
     named_all: bool = False  # every hidden effect among the first len(hidden) (or selected)
     summary: str = ""
     selected: list[str] = field(default_factory=list)  # the effects the diagnosis selected
+    #: hidden name -> the library effect that ranked best of those that name it
+    found_as: dict[str, str | None] = field(default_factory=dict)
+    #: ``rank`` among the candidates other than the generator's structural effects the
+    #: model lacks and the diagnosis selected (``Generator.structural``; None: as ``rank``)
+    rank_beside_structural: int | None = None
+    beside: list[str] = field(default_factory=list)  # the structural effects left out
 
     @property
     def claims(self) -> bool:
@@ -156,8 +171,17 @@ def run_case(cfg: RigConfig, hidden: str | tuple[str, ...] | list[str] | None, s
         truth_name = "own"
     diag = diagnose(measured, cfg, options or DiagnoseOptions())
     ranked = [r["effect"] for r in diag.ranking]
-    ranks = {n: (ranked.index(n) + 1 if n in ranked else None) for n in names}
+    accept = {n: _found_as(gen, n) for n in names}
+    found_as = {n: min((a for a in accept[n] if a in ranked), key=ranked.index, default=None)
+                for n in names}
+    ranks = {n: (ranked.index(found_as[n]) + 1 if found_as[n] else None) for n in names}
     best = min((r for r in ranks.values() if r), default=None)
+    selected = [s["effect"] for s in diag.selected]
+    named = {a for n in names for a in accept[n]}
+    beside = [s for s in getattr(gen, "structural", ()) if s in selected and s not in named]
+    rest = [r for r in ranked if r not in beside]
+    beside_best = min((rest.index(found_as[n]) + 1 for n in names if found_as[n]),
+                      default=None)
     rank_entry = diag.ranking[best - 1] if best else None
     after = rank_entry["error_after"] if rank_entry else None
     applied = diag.ranking[0].get("error_after_applied") if best == 1 else None
@@ -168,14 +192,14 @@ def run_case(cfg: RigConfig, hidden: str | tuple[str, ...] | list[str] | None, s
             values = entry.get("params_applied", entry["params"])
             fitted[n] = {p: (drawn[n][p], values[p]) for p in values if p in drawn[n]}
     registered = set(registry.available())
-    selected = [s["effect"] for s in diag.selected]
-    named_all = bool(names) and set(names) <= set(selected)
+    named_all = bool(names) and all(set(accept[n]) & set(selected) for n in names)
     label = "+".join(names) if names else None
     return Case(label, drawn[names[0]] if len(names) == 1 else drawn, best, diag.verdict,
                 ranked[0] if ranked else None, diag.baseline.metrics["error"], after, applied,
                 time.perf_counter() - t0, diag.ranking[:5], truth_name, names, ranks,
                 ranked[:3], fitted, dict(diag.noise_floor),
-                all(n in registered for n in names), named_all, diag.summary, selected)
+                all(n in registered for n in names), named_all, diag.summary, selected,
+                found_as, beside_best, beside)
 
 
 def summary(cases: list[Case]) -> dict[str, Any]:
@@ -192,6 +216,10 @@ def summary(cases: list[Case]) -> dict[str, Any]:
     return {
         "single": len(single),
         "hidden_first_percent": pct(sum(c.rank == 1 for c in single), len(single)),
+        # the same, not counting a structural effect of the generator the model lacks (the
+        # MOC's hose wall friction: line_friction) when the diagnosis selected it
+        "hidden_first_beside_structural_percent": pct(
+            sum(c.rank_beside_structural == 1 for c in single), len(single)),
         "top3_percent": pct(sum(c.rank is not None and c.rank <= 3 for c in single),
                             len(single)),
         "explained_of_correct_leaders_percent": pct(
@@ -199,7 +227,7 @@ def summary(cases: list[Case]) -> dict[str, Any]:
         "hidden_selected_percent": pct(sum(c.named_all for c in single), len(single)),
         "selected_only_hidden_percent": pct(
             sum(c.named_all and set(c.selected) <= set(c.hidden_names) | {"line_friction"}
-                for c in single), len(single)),
+                | {f for f in c.found_as.values() if f} for c in single), len(single)),
         "no_effect_runs": len(none),
         "no_effect_claims": sum(c.claims for c in none),
         "no_effect_error_noise_floors": [round(c.error_before, 1) for c in none],

@@ -57,7 +57,9 @@ T_AIR_VHB = 31  # the same at port B [m^3]
 T_TC_V0 = 32  # telescopic chamber's dead volume (all stages in) [m^3]
 T_TC_COMP = 33  # telescopic chamber compressible (1.0): its pressure is a state (S_PT)
 T_TC_DPT = 34  # laminar/turbulent transition of its return restriction [Pa]
-N_TERMS = 35
+T_CAIR_X0 = 35  # air trapped in the chambers (chamber_air): fraction at its p0
+T_CAIR_P0 = 36  # its p0 [Pa]
+N_TERMS = 37
 
 # -- cylinder state vector ----------------------------------------------------------------
 (S_X, S_V, S_PA, S_PB, S_Z, S_DZ, S_PUSHED, S_VOIDA, S_VINA, S_VINB, S_EHYD, S_EFRIC,
@@ -178,6 +180,17 @@ def air_compressibility(tm: np.ndarray, p: float) -> float:
     return x0 * tm[T_AIR_P0] / p / free_air_volume(x0, tm[T_AIR_P0], p) / p
 
 
+def trapped_air_compressibility(tm: np.ndarray, p: float) -> float:
+    """The share ``x_c(p)/p`` of ``1/Be_eff`` [1/Pa] of the air trapped in a chamber
+    (``chamber_air``: a fraction ``x_c0`` of the chamber's volume at ``p_c0``; the same
+    isothermal law as :func:`air_compressibility`, Merritt eq. 2-27)."""
+    x0 = tm[T_CAIR_X0]
+    if x0 <= 0.0:
+        return 0.0
+    p = max(p, 1.0e3)
+    return x0 * tm[T_CAIR_P0] / p / free_air_volume(x0, tm[T_CAIR_P0], p) / p
+
+
 def bulk_modulus(tm: np.ndarray, p: float, be: float) -> float:
     """Effective bulk modulus with entrained air (Merritt eq. 2-27, isothermal air)."""
     if tm[T_AIR_X0] <= 0.0:
@@ -200,10 +213,17 @@ def chamber_modulus(tm: np.ndarray, p: float, be: float, vol: float, hose_vol: f
     restriction at the hose's far end, the line's transit time short beside the
     pressure build-up), and air compliance, where it matters (low pressure), dominates the
     oil's by orders of magnitude. ``hose_vol = 0``: :func:`bulk_modulus`.
+
+    Air trapped in the chamber itself (``chamber_air``, :func:`trapped_air_compressibility`)
+    adds its own ``V x_c(p)/p``; it is not carried by the flow, so it makes the chamber
+    compliant without changing the volume the oil flowing in occupies::
+
+        C = V / Be + (V + V_h) x(p)/p + V x_c(p)/p
     """
-    if hose_vol <= 0.0:
+    c_trap = trapped_air_compressibility(tm, p)
+    if hose_vol <= 0.0 and c_trap <= 0.0:
         return bulk_modulus(tm, p, be)
-    return 1.0 / (1.0 / be + air_compressibility(tm, p) * (1.0 + hose_vol / vol))
+    return 1.0 / (1.0 / be + air_compressibility(tm, p) * (1.0 + hose_vol / vol) + c_trap)
 
 
 def lugre_z(tm: np.ndarray, z: float, v: float, dt: float) -> float:
@@ -296,7 +316,7 @@ def cylinder_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, tc_area: np
     probe = (tm[T_B] != 0.0 or tm[T_STR_VS] > 0.0 or tm[T_CUSH_B] > 0.0 or lugre
              or coupled)
     k_i, k_a, k_b, p_amb = tm[T_LEAK_I], tm[T_LEAK_A], tm[T_LEAK_B], tm[T_P_AMB]
-    air = tm[T_AIR_X0] > 0.0
+    air = tm[T_AIR_X0] > 0.0 or tm[T_CAIR_X0] > 0.0
     void_a, void_b = st[S_VOIDA], st[S_VOIDB]
     chamber_t = coupled and tm[T_TC_COMP] > 0.0  # the telescopic chamber's pressure state
     p_t = st[S_PT]
@@ -418,6 +438,7 @@ if JIT:
     static_limit = jit(static_limit)
     free_air_volume = jit(free_air_volume)
     air_compressibility = jit(air_compressibility)
+    trapped_air_compressibility = jit(trapped_air_compressibility)
     bulk_modulus = jit(bulk_modulus)
     chamber_modulus = jit(chamber_modulus)
     lugre_z = jit(lugre_z)

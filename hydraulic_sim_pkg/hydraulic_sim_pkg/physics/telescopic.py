@@ -167,7 +167,8 @@ class TelescopicParams(ParamSet):
 _TERMS_READ = frozenset((
     K.T_FC, K.T_FS, K.T_STR_DF, K.T_STR_VS, K.T_B, K.T_SEAL_F0, K.T_SEAL_KP, K.T_LEAK_I,
     K.T_LEAK_A, K.T_AIR_X0, K.T_AIR_P0, K.T_CUSH_L, K.T_CUSH_B, K.T_LG_ON, K.T_LG_FC, K.T_LG_FS,
-    K.T_LG_VS, K.T_LG_S0, K.T_LG_S1, K.T_LG_S2, K.T_P_AMB, K.T_STROKE, K.T_AIR_VHA))
+    K.T_LG_VS, K.T_LG_S0, K.T_LG_S1, K.T_LG_S2, K.T_P_AMB, K.T_STROKE, K.T_AIR_VHA,
+    K.T_CAIR_X0, K.T_CAIR_P0))
 _TERM_NAMES = {v: k for k, v in vars(K).items() if k.startswith("T_") and isinstance(v, int)}
 
 
@@ -197,7 +198,7 @@ def telescopic_step(pt: np.ndarray, ia: int, ir: int, prm: np.ndarray, st: np.nd
     bz, bdz = st[TELE_STATE.z], st[TELE_STATE.dz]  # LuGre bristles
     be, p_vap = prm[TELE.bulk_modulus], prm[TELE.vapour_pressure]
     lugre = tm[K.T_LG_ON] > 0.0
-    air = tm[K.T_AIR_X0] > 0.0
+    air = tm[K.T_AIR_X0] > 0.0 or tm[K.T_CAIR_X0] > 0.0
     q = 0.0
     area = _active_area(xs, areas, strokes, v)
     for i in range(n):

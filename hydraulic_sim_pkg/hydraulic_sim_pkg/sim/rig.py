@@ -176,6 +176,8 @@ def build_rig(cfg: RigConfig) -> Rig:
             continue
         hosts = eff.hosts or TARGET_TYPES.get(eff.target, (eff.target,))
         names = [target] if target else [n for n in comps if ctypes[n] in hosts]
+        if not names:  # a component of the target's kind the effect cannot host: name it
+            names = [n for n in comps if ctypes[n] in TARGET_TYPES.get(eff.target, ())][:1]
         if not names or names[0] not in comps:
             raise ConfigError(f"effect {eff.name} acts on a {eff.target}, and the rig has "
                               f"none{f' named {target!r}' if target else ''}", source=src,

@@ -49,6 +49,7 @@ _BUILTIN = {
     "valve_dead_time": "valve_dead_time",
     "valve_overlap": "valve_overlap",
     "entrained_air": "entrained_air",
+    "chamber_air": "chamber_air",
     "hose_compliance": "hose_compliance",
     "line_friction": "line_friction",
     "telescopic_coupling": "telescopic_coupling",
