@@ -23,6 +23,9 @@ pressure with oil and air, so it delivers ``s(p)/s(p_in)`` of it at the outlet p
 ``s(p) = 1 - x0 + x0 p0/p`` (``physics.pump``): with x0 = 0.036 the cylinder extends 2-4 %
 slower than the displacement says, a steady-state sign of air that the chambers' compliance
 alone cannot give.
+
+Air trapped in the chambers only (not carried by the flow) is the sibling ``chamber_air``:
+compliance without the aerated delivery. Both may be on (their compliances add).
 """
 
 from __future__ import annotations
