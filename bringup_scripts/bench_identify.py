@@ -18,7 +18,8 @@ Ranks: "rank" is the hidden effect's place in the diagnosis' ranking of every ca
 raw rank). On --truth moc the data always carry the hoses' wall friction; a model without
 `line_friction` may rank and select it above the hidden effect, so a second figure, after
 "|", is the rank among the other candidates when the diagnosis selected line_friction (a
-structural effect the model lacks, not a false finding); the summary gives both. A hidden
+structural effect the model lacks, not a false finding); the summary gives both, and
+counts the no-effect runs that claim something other than a structural effect. A hidden
 effect of the generator that more than one library effect names is found by either
 (entrained_air: the generator's air sits in the chambers only, so the library's
 entrained_air or chamber_air); the case line says which ("as chamber_air").
@@ -153,7 +154,8 @@ def main() -> int:
           f"model lacks (line_friction on moc): {s['hidden_first_beside_structural_percent']} %")
     print(f"hidden effect selected: {s['hidden_selected_percent']} %, and nothing else (but "
           f"line_friction): {s['selected_only_hidden_percent']} %")
-    print(f"no-effect runs: {s['no_effect_runs']}, claiming an effect: {s['no_effect_claims']}, "
+    print(f"no-effect runs: {s['no_effect_runs']}, claiming an effect: {s['no_effect_claims']} "
+          f"(other than a structural one: {s['no_effect_claims_beside_structural']}), "
           f"their mismatch: {s['no_effect_error_noise_floors']} noise floors")
     if s["not_in_library_runs"]:
         print(f"not in library: {s['not_in_library_said']} of {s['not_in_library_runs']} said so")

@@ -230,6 +230,10 @@ def summary(cases: list[Case]) -> dict[str, Any]:
                 | {f for f in c.found_as.values() if f} for c in single), len(single)),
         "no_effect_runs": len(none),
         "no_effect_claims": sum(c.claims for c in none),
+        # the same, not counting a claim that selected only structural effects of the
+        # generator (Generator.structural: the MOC's hose friction) the model lacks
+        "no_effect_claims_beside_structural": sum(
+            c.claims and bool(set(c.selected) - set(c.beside)) for c in none),
         "no_effect_error_noise_floors": [round(c.error_before, 1) for c in none],
         "not_in_library_runs": len(outside),
         "not_in_library_said": sum(c.verdict == "not in library" for c in outside),
