@@ -51,7 +51,7 @@ def test_hidden_effects_rank_first_and_their_fit_brings_the_error_to_the_noise(c
         assert c.error_applied is not None, table
         assert c.verdict == "explained", table
     # once applied, the error is within 1.5 noise floors for at least 90 % of the leaders
-    # (measured: 18 of 18, the 19th case, LuGre, ranks 3rd behind seal_pressure and
+    # (measured: 19 of 19 with chamber_air, the 20th case, LuGre, ranks 3rd behind seal_pressure and
     # Stribeck; it was 85 % before two fixes):
     # valve_dead_time, a delay the valve counts in whole exchange steps, left a stepped error
     # that the polish stopped one step off (34.7 noise floors, 0.4 ms off); the diagnosis now
