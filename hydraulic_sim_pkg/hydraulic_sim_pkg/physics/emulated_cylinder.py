@@ -11,9 +11,10 @@ the rod side into workport B; both m^3/s):
 x from the retracted end, inelastic end stops. F_friction is the seal friction of the
 effects attached to this component (``lugre_friction`` with ``component: NAME``, as seed
 004 fits it; any built-in cylinder friction law), evaluated by the compiled law of the
-effect library (``physics.kernels.effect_force``, ``static_limit``, ``lugre_z``), with the
-same semi-implicit sub-steps as the cylinder kernel. The chamber compliance is not modelled
-here: in the HIL loop the real hoses and the test valve's volumes carry it.
+effect library (``physics.kernels.effect_force``, ``static_limit``, ``lugre_velocity``,
+``lugre_z``), with the same semi-implicit sub-steps as the cylinder kernel. The chamber
+compliance is not modelled here: in the HIL loop the real hoses and the test valve's volumes
+carry it.
 """
 
 from __future__ import annotations
@@ -93,20 +94,26 @@ class EmulatedCylinder(Component):
         x, v, z, dz = self.x, self.v, self._z, self._dz
         e = self._empty
         f_eff = 0.0
+        lugre = tm[K.T_LG_ON] > 0.0
         for _ in range(n):
-            f_eff = K.effect_force(tm, e, e, x, v, pa, pb, z, dz, 0.0)
+            f_eff = K.effect_force(tm, e, e, x, v, pa, pb, 0.0)
             v_old = v
-            if abs(v) < p.stick_velocity and abs(f_drive) <= K.static_limit(tm, pa, pb) and \
+            f_hold = f_drive - tm[K.T_LG_S0] * z if lugre else f_drive  # against the bristles
+            if abs(v) < p.stick_velocity and abs(f_hold) <= K.static_limit(tm, pa, pb) and \
                     K.static_limit(tm, pa, pb) > 0.0:
                 v = 0.0
             else:
                 b_eff = 0.0
                 if v != 0.0:
                     dv = 1e-3 * v
-                    f_probe = K.effect_force(tm, e, e, x, v + dv, pa, pb, z, dz, 0.0)
+                    f_probe = K.effect_force(tm, e, e, x, v + dv, pa, pb, 0.0)
                     b_eff = max(-(f_probe - f_eff) / dv, 0.0)
-                v = (v + dt / p.mass * (f_drive + f_eff + b_eff * v)) / (
-                    1.0 + dt * b_eff / p.mass)
+                if lugre:  # the LuGre force implicit (kernels.lugre_velocity)
+                    v = K.lugre_velocity(tm, z, p.mass * v / dt + f_drive + f_eff + b_eff * v,
+                                         p.mass / dt + b_eff, v, dt)
+                else:
+                    v = (v + dt / p.mass * (f_drive + f_eff + b_eff * v)) / (
+                        1.0 + dt * b_eff / p.mass)
                 if v * v_old < 0.0 and K.static_limit(tm, pa, pb) > 0.0:
                     v = 0.0
             x += v * dt
@@ -114,9 +121,10 @@ class EmulatedCylinder(Component):
                 x, v = 0.0, max(v, 0.0)
             elif x >= p.stroke:
                 x, v = p.stroke, min(v, 0.0)
-            if tm[K.T_LG_ON] > 0.0:
+            if lugre:
                 z_new = K.lugre_z(tm, z, v, dt)
                 dz = (z_new - z) / dt
+                f_eff -= tm[K.T_LG_S0] * z_new + tm[K.T_LG_S1] * dz + tm[K.T_LG_S2] * v
                 z = z_new
         self.x, self.v, self._z, self._dz = x, v, z, dz
         self._publish(f_eff)

@@ -90,8 +90,9 @@ def coupling_area(tc_area: np.ndarray, tc_end: np.ndarray, pushed: float) -> flo
 
 
 def effect_force(tm: np.ndarray, tc_area: np.ndarray, tc_end: np.ndarray, x: float, v: float,
-                 pa: float, pb: float, z: float, dz: float, pushed: float) -> float:
-    """Sum of the built-in effects' forces on the piston [N], +x = extending."""
+                 pa: float, pb: float, pushed: float) -> float:
+    """Sum of the built-in effects' forces on the piston [N], +x = extending; LuGre's, which
+    depends on the step's bristle state, is :func:`lugre_force`."""
     f = 0.0
     p_amb = tm[T_P_AMB]
     if v != 0.0:
@@ -108,8 +109,6 @@ def effect_force(tm: np.ndarray, tc_area: np.ndarray, tc_end: np.ndarray, x: flo
             if depth > 0.0:
                 f -= tm[T_CUSH_B] * min(depth / length, 1.0) * v
     f -= tm[T_B] * v
-    if tm[T_LG_ON] > 0.0:
-        f -= tm[T_LG_S0] * z + tm[T_LG_S1] * dz + tm[T_LG_S2] * v
     if tm[T_TC_ON] > 0.0 and v > 0.0:
         travel = x - tm[T_TC_X0]
         if travel >= pushed - 1e-9:
@@ -206,11 +205,90 @@ def chamber_modulus(tm: np.ndarray, p: float, be: float, vol: float, hose_vol: f
     return 1.0 / (1.0 / be + air_compressibility(tm, p) * (1.0 + hose_vol / vol))
 
 
-def lugre_z(tm: np.ndarray, z: float, v: float, dt: float) -> float:
-    """Implicit update of the LuGre bristle deflection."""
+def lugre_g(tm: np.ndarray, v: float) -> float:
+    """The LuGre Stribeck curve ``g(v) = F_c + (F_s - F_c) exp(-(v/v_s)^2)`` [N]."""
     r = v / tm[T_LG_VS]
-    g = max(tm[T_LG_FC] + (tm[T_LG_FS] - tm[T_LG_FC]) * math.exp(-r * r), 1e-9)
-    return (z + dt * v) / (1.0 + dt * tm[T_LG_S0] * abs(v) / g)
+    return max(tm[T_LG_FC] + (tm[T_LG_FS] - tm[T_LG_FC]) * math.exp(-r * r), 1e-9)
+
+
+def lugre_z(tm: np.ndarray, z: float, v: float, dt: float) -> float:
+    """The LuGre bristle deflection after ``dt`` at a velocity ``v`` held over the step: the
+    exact solution of the linear ``dz/dt = v - a z``, ``a = sigma0 |v| / g(v)``,
+
+        z' = z exp(-a dt) + v dt phi(a dt),     phi(u) = (1 - exp(-u)) / u
+
+    (``u -> 0``: ``z + v dt``, the presliding spring; ``u >> 1``: ``z -> g(v) sign(v)/sigma0``,
+    steady sliding); stable and exact in z for any step (:func:`lugre_force`)."""
+    u = dt * tm[T_LG_S0] * abs(v) / lugre_g(tm, v)
+    if u < 1e-4:
+        return z * (1.0 - u + 0.5 * u * u) + v * dt * (1.0 - 0.5 * u + u * u / 6.0)
+    return z * math.exp(-u) - v * dt * math.expm1(-u) / u
+
+
+def lugre_force(tm: np.ndarray, z: float, v: float, dt: float) -> tuple[float, float]:
+    """The LuGre friction force on a rod moving at ``v`` over a step ``dt`` from the bristle
+    deflection ``z``, and its slope ``dF/dv`` [N, N s/m] (Canudas de Wit, Olsson, Astrom and
+    Lischinsky, "A new model for control of systems with friction", IEEE TAC 40(3), 1995,
+    eq. 2-6), +x = extending:
+
+        g(v)  = F_c + (F_s - F_c) exp(-(v/v_s)^2)
+        dz/dt = v - sigma0 |v| z / g(v)
+        F     = -(sigma0 z' + sigma1 (z' - z)/dt + sigma2 v)
+
+    with ``z'`` the bristles at the step's end (:func:`lugre_z`, exact for ``v`` held over the
+    step) and ``(z' - z)/dt`` their mean rate. At rest the bristles are a spring (presliding
+    displacement ``F/sigma0``, damped by sigma1); they carry up to ``g(0) = F_s`` before the
+    rod breaks away, and in steady sliding ``F = -(g(v) sign(v) + sigma2 v)``. The slope makes
+    the rod's velocity step implicit in the whole law (:func:`lugre_velocity`): the stuck rod
+    on its bristle spring is a stiff spring-mass mode (``sigma0 / m``) that an explicit
+    bristle force would integrate unstably at ``dt > 2 sqrt(m / sigma0)``.
+    """
+    s0, s1 = tm[T_LG_S0], tm[T_LG_S1]
+    vs, dfs = tm[T_LG_VS], tm[T_LG_FS] - tm[T_LG_FC]
+    r = v / vs
+    ex = math.exp(-r * r)
+    g = tm[T_LG_FC] + dfs * ex
+    if g < 1e-9:
+        g = 1e-9
+    av = abs(v)
+    sgn = 1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0)
+    u = dt * s0 * av / g
+    # du/dv, with dg/dv = -2 (F_s - F_c) v / v_s^2 exp(-(v/v_s)^2)
+    du = dt * s0 * (sgn / g + av * 2.0 * dfs * r / vs * ex / (g * g))
+    if u < 1e-4:
+        e, de = 1.0 - u + 0.5 * u * u, -1.0 + u
+        phi, dphi = 1.0 - 0.5 * u + u * u / 6.0, -0.5 + u / 3.0
+    else:
+        e = math.exp(-u)
+        de = -e
+        phi = -math.expm1(-u) / u
+        dphi = (e - phi) / u
+    z1 = z * e + v * dt * phi
+    dz1 = (z * de + v * dt * dphi) * du + dt * phi  # dz'/dv
+    k = s0 + s1 / dt
+    f = -(k * z1 - s1 / dt * z + tm[T_LG_S2] * v)
+    return f, -(k * dz1 + tm[T_LG_S2])
+
+
+def lugre_velocity(tm: np.ndarray, z: float, c0: float, c1: float, v: float,
+                   dt: float) -> float:
+    """The rod's velocity ``w`` after a step with the LuGre force implicit:
+    ``c1 w = c0 + F(w)`` (:func:`lugre_force`), where ``c1 w = c0`` is the kernel's
+    semi-implicit velocity step without it (``c1 = m/dt + ...``, ``c0 = m v/dt + ...``).
+    Newton from the velocity ``v`` at the step's start; ``F`` is smooth but at ``w = 0``
+    (``|w|``), and ``c1 = m/dt`` dominates its slope at any usable step, so two or three
+    iterations reach round-off."""
+    w = v
+    for _ in range(8):
+        f, s = lugre_force(tm, z, w, dt)
+        d = c1 - s
+        if d < 0.5 * c1:  # a falling Stribeck branch steeper than m/dt: damped iteration
+            d = 0.5 * c1
+        dw = (c0 + f - c1 * w) / d
+        w += dw
+        if abs(dw) <= 1e-13 + 1e-10 * abs(w):
+            break
+    return w
 
 
 def cavitate(p_new: float, void: float, p_vap: float, compliance: float) -> tuple[float, float]:
@@ -231,12 +309,11 @@ def cavitate(p_new: float, void: float, p_vap: float, compliance: float) -> tupl
 
 
 def speed_damping(tm: np.ndarray, tc_area: np.ndarray, tc_end: np.ndarray, x: float,
-                  v: float, pa: float, pb: float, z: float, dz: float, pushed: float,
-                  f_eff: float) -> float:
+                  v: float, pa: float, pb: float, pushed: float, f_eff: float) -> float:
     """b = -dF/dv >= 0 of the built-in effects' force ``f_eff`` at ``v != 0``, by a probe at
     ``v (1 + 1e-3)``: the linearisation that makes the velocity step implicit in them."""
     dv = 1e-3 * abs(v) if v > 0.0 else -1e-3 * abs(v)
-    f_probe = effect_force(tm, tc_area, tc_end, x, v + dv, pa, pb, z, dz, pushed)
+    f_probe = effect_force(tm, tc_area, tc_end, x, v + dv, pa, pb, pushed)
     b = -(f_probe - f_eff) / dv
     return 0.0 if b < 0.0 else b
 
@@ -272,7 +349,9 @@ def cylinder_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, tc_area: np
 
     Equations: see ``physics.cylinder``. Semi-implicit Euler: velocity (rod impedance and the
     effects' velocity-dependent forces implicit, linearised with ``b = -dF/dv`` from a probe;
-    Karnopp stiction), position with end stops, then the chamber pressures with the line
+    the LuGre force implicit in full, :func:`lugre_velocity`; Karnopp stiction of the other
+    laws against the drive and the bristles' spring), position with end stops, the LuGre
+    bristles (:func:`lugre_z`), then the chamber pressures with the line
     terms implicit; ``out_pa``/``out_pb`` get the pressures at each sample and
     ``flows_out`` the port flows (into A, into B) of the last sub-step. Plug-in laws
     (``effects.compiled_law``) ``q0 .. q0 + nq - 1`` of ``law_*`` (parameter rows ``lp``,
@@ -293,8 +372,7 @@ def cylinder_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, tc_area: np
     coupled = tm[T_TC_ON] > 0.0
     # the probe finds b = 0 exactly when no term depends on the speed's magnitude (Coulomb
     # and seal friction depend on its sign only): then it is skipped
-    probe = (tm[T_B] != 0.0 or tm[T_STR_VS] > 0.0 or tm[T_CUSH_B] > 0.0 or lugre
-             or coupled)
+    probe = tm[T_B] != 0.0 or tm[T_STR_VS] > 0.0 or tm[T_CUSH_B] > 0.0 or coupled
     k_i, k_a, k_b, p_amb = tm[T_LEAK_I], tm[T_LEAK_A], tm[T_LEAK_B], tm[T_P_AMB]
     air = tm[T_AIR_X0] > 0.0
     void_a, void_b = st[S_VOIDA], st[S_VOIDB]
@@ -318,19 +396,24 @@ def cylinder_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, tc_area: np
                     xlb += law_lb[q](lp[q], ls[q], x, v, pa, pb)
                 has_static = has_static_terms or xstatic > 0.0
             f_drive = pa * aa - pb * ab + fconst - rod_c + xf
-            f_eff = effect_force(tm, tc_area, tc_end, x, v, pa, pb, z, dz, pushed)
+            f_eff = effect_force(tm, tc_area, tc_end, x, v, pa, pb, pushed)
             v_old = v
+            # the other laws' stiction holds the rod against the drive and the bristles
+            f_hold = f_drive - tm[T_LG_S0] * z if lugre else f_drive
             if has_static and abs(v) < v_stick and \
-                    abs(f_drive) <= static_limit(tm, pa, pb) + xstatic:
+                    abs(f_hold) <= static_limit(tm, pa, pb) + xstatic:
                 v = 0.0
             else:
                 # velocity-dependent forces linearised (implicit): b = -dF/dv >= 0
                 b_eff = 0.0
                 if probe and v != 0.0:
-                    b_eff = speed_damping(tm, tc_area, tc_end, x, v, pa, pb, z, dz, pushed,
-                                          f_eff)
-                v_free = (v + dt / m * (f_drive + f_eff + b_eff * v)) / \
-                    (1.0 + dt * (rod_z + b_eff) / m)
+                    b_eff = speed_damping(tm, tc_area, tc_end, x, v, pa, pb, pushed, f_eff)
+                if lugre:  # c1 v' = c0 + F_lugre(v')
+                    v_free = lugre_velocity(tm, z, m * v / dt + f_drive + f_eff + b_eff * v,
+                                            m / dt + rod_z + b_eff, v, dt)
+                else:
+                    v_free = (v + dt / m * (f_drive + f_eff + b_eff * v)) / \
+                        (1.0 + dt * (rod_z + b_eff) / m)
                 if chamber_t and v >= 0.0 and x - tm[T_TC_X0] >= pushed - 1e-9:
                     # in contact: the chamber's force -A_k p_t', p_t' implicit (the orifice
                     # linearised, G = dQ_r/dp), so the piston sees the impedance z_t
@@ -345,8 +428,13 @@ def cylinder_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, tc_area: np
                         w = dt / (c_t + dt * gain)
                         z_t = area_t * area_t * w
                         f_t0 = -area_t * (p_t - w * q_r)
-                        v = (v + dt / m * (f_drive + f_eff + f_t0 + b_eff * v)) / \
-                            (1.0 + dt * (rod_z + b_eff + z_t) / m)
+                        if lugre:
+                            v = lugre_velocity(tm, z, m * v / dt + f_drive + f_eff + f_t0
+                                               + b_eff * v, m / dt + rod_z + b_eff + z_t, v,
+                                               dt)
+                        else:
+                            v = (v + dt / m * (f_drive + f_eff + f_t0 + b_eff * v)) / \
+                                (1.0 + dt * (rod_z + b_eff + z_t) / m)
                         if v < 0.0:  # the rod only pushes: it leaves (v_free < 0) or
                             v = min(v_free, 0.0)  # is held by the chamber this sub-step
                         else:
@@ -370,6 +458,7 @@ def cylinder_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, tc_area: np
             if lugre:
                 z_new = lugre_z(tm, z, v, dt)
                 dz = (z_new - z) / dt
+                e_fric += (tm[T_LG_S0] * z_new + tm[T_LG_S1] * dz + tm[T_LG_S2] * v) * v * dt
                 z = z_new
             if coupled:
                 travel = x - tm[T_TC_X0]
@@ -420,7 +509,10 @@ if JIT:
     air_compressibility = jit(air_compressibility)
     bulk_modulus = jit(bulk_modulus)
     chamber_modulus = jit(chamber_modulus)
+    lugre_g = jit(lugre_g)
     lugre_z = jit(lugre_z)
+    lugre_force = jit(lugre_force)
+    lugre_velocity = jit(lugre_velocity)
     coupling_volume = jit(coupling_volume)
     coupling_pressure = jit(coupling_pressure)
     cavitate = jit(cavitate)

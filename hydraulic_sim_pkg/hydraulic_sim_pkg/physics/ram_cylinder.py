@@ -38,7 +38,8 @@ attached to this cylinder (``coulomb_friction``, ``viscous_friction``, ``stribec
 ``lugre_friction``, ``seal_pressure_friction``, ``external_leakage``, ``entrained_air``,
 with ``component: NAME`` in the rig's effects; ``air_fraction`` fills the terms of
 ``entrained_air``), and :func:`physics.kernels.effect_force`,
-``static_limit``, ``bulk_modulus``, ``lugre_z`` and ``cavitate`` evaluate them.
+``static_limit``, ``bulk_modulus``, ``lugre_velocity``, ``lugre_z`` and ``cavitate``
+evaluate them.
 
 End stops: a stiff damped bumper on the penetration depth d beyond either end,
 ``F_stop = k_stop d + c_stop d'`` (the carriage and the frame are not rigid; it also lets the
@@ -49,10 +50,10 @@ TLM coupling cannot conserve energy); ``stop_stiffness = 0`` clamps inelasticall
 A latch holds the rod until ``release_time`` (the experimenter lets the master mass go, as
 in the seed's runs, which start at rest): until then the chamber takes no flow.
 
-Sub-steps: semi-implicit Euler (velocity implicit in the rod's viscous terms and the
-bumper's damping, Karnopp stiction; then position; then the chamber pressure with the TLM
-line implicit), at least ``substeps`` per exchange step and enough that the oil column's
-natural frequency sqrt(Be A^2 / (V m)) is resolved with 20 steps per radian.
+Sub-steps: semi-implicit Euler (velocity implicit in the rod's viscous terms, the bumper's
+damping and the LuGre force, Karnopp stiction; then position; then the chamber pressure
+with the TLM line implicit), at least ``substeps`` per exchange step and enough that the
+oil column's natural frequency sqrt(Be A^2 / (V m)) is resolved with 20 steps per radian.
 
 Energies booked per run [J]: ``energy_port`` (absolute-pressure work of the fluid
 entering through A), ``energy_friction`` (seal and shear), ``energy_stop`` (dissipated in
@@ -171,17 +172,23 @@ def ram_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, empty: np.ndarra
         soft = k_stop > 0.0 and depth > 0.0
         if soft:  # bumper: spring on the penetration, damper implicit below
             f_drive += k_stop * depth if x < 0.0 else -k_stop * depth
-        f_eff = K.effect_force(tm, empty, empty, x, v, p, p_back, z, dz, 0.0)
+        f_eff = K.effect_force(tm, empty, empty, x, v, p, p_back, 0.0)
         v_old = v
+        f_hold = f_drive - tm[K.T_LG_S0] * z if lugre else f_drive  # against the bristles
         if has_static and not soft and abs(v) < v_stick and \
-                abs(f_drive) <= K.static_limit(tm, p, p_back):
+                abs(f_hold) <= K.static_limit(tm, p, p_back):
             v = 0.0
         else:
             b_eff = 0.0
             if v != 0.0:
-                b_eff = K.speed_damping(tm, empty, empty, x, v, p, p_back, z, dz, 0.0, f_eff)
+                b_eff = K.speed_damping(tm, empty, empty, x, v, p, p_back, 0.0, f_eff)
             c_b = c_stop if soft else 0.0
-            v = (v + dt / m * (f_drive + f_eff + b_eff * v)) / (1.0 + dt * (b_eff + c_b) / m)
+            if lugre:  # the LuGre force implicit (kernels.lugre_velocity)
+                v = K.lugre_velocity(tm, z, m * v / dt + f_drive + f_eff + b_eff * v,
+                                     m / dt + b_eff + c_b, v, dt)
+            else:
+                v = (v + dt / m * (f_drive + f_eff + b_eff * v)) / \
+                    (1.0 + dt * (b_eff + c_b) / m)
             if has_static and not soft and v * v_old < 0.0:
                 v = 0.0
             if soft:
@@ -205,6 +212,7 @@ def ram_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, empty: np.ndarra
         if lugre:
             z_new = K.lugre_z(tm, z, v, dt)
             dz = (z_new - z) / dt
+            e_fric += (tm[K.T_LG_S0] * z_new + tm[K.T_LG_S1] * dz + tm[K.T_LG_S2] * v) * moved
             z = z_new
         leak = k_gap * (p - p_side) + k_ext * max(p - p_amb, 0.0)
         vol = v0 + area * x

@@ -18,8 +18,9 @@ and, at a steady flow, the speed by ``q/A_k+1 - q/A_k``: the signature in a meas
 The moving mass is lumped (stage masses are small beside the load; say so if yours are not).
 :class:`StagePack` holds the ordering logic. Friction, leakage, entrained air and end
 cushions act through the same terms as on the double-acting cylinder (``physics.kernels``:
-LuGre with its bristle state z, the bulk modulus ``Be(p)`` of ``entrained_air``, with the
-air of the hose at port A lumped into the chamber); leakage here
+LuGre with its bristle state z, implicit in the velocity step (``lugre_velocity``), the
+bulk modulus ``Be(p)`` of ``entrained_air``, with the air of the hose at port A lumped into
+the chamber); leakage here
 leaves the single chamber. An effect that sets a term this cylinder has no use for (a
 ``telescopic_coupling``, leakage from a chamber B) is refused with an error naming both.
 """
@@ -162,7 +163,7 @@ class TelescopicParams(ParamSet):
     stick_velocity: float = positive(1e-4, "m/s", "Karnopp stick window")
 
 
-# the kernel terms this cylinder reads (physics.kernels.effect_force, static_limit, lugre_z,
+# the kernel terms this cylinder reads (physics.kernels.effect_force, static_limit, lugre_*,
 # chamber_modulus and its own leakage); an effect that sets any other term is refused
 _TERMS_READ = frozenset((
     K.T_FC, K.T_FS, K.T_STR_DF, K.T_STR_VS, K.T_B, K.T_SEAL_F0, K.T_SEAL_KP, K.T_LEAK_I,
@@ -212,10 +213,13 @@ def telescopic_step(pt: np.ndarray, ia: int, ir: int, prm: np.ndarray, st: np.nd
             a_ret = _active_area(xs, areas, strokes, -1.0)
             area = a_ext if (pa - p_amb) * a_ext + f_g - rod_c > 0.0 else a_ret
         f_drive = (pa - p_amb) * area + f_g - rod_c
-        f_eff = K.effect_force(tm, tc_area, tc_end, x, v, pa, p_amb, bz, bdz, 0.0)
+        f_eff = K.effect_force(tm, tc_area, tc_end, x, v, pa, p_amb, 0.0)
         limit = K.static_limit(tm, pa, p_amb)
-        if limit > 0.0 and abs(v) < prm[TELE.stick_velocity] and abs(f_drive) <= limit:
+        f_hold = f_drive - tm[K.T_LG_S0] * bz if lugre else f_drive  # against the bristles
+        if limit > 0.0 and abs(v) < prm[TELE.stick_velocity] and abs(f_hold) <= limit:
             v = 0.0
+        elif lugre:  # the LuGre force implicit (kernels.lugre_velocity)
+            v = K.lugre_velocity(tm, bz, m * v / dt + f_drive + f_eff, m / dt + rod_z, v, dt)
         else:
             v = (v + dt / m * (f_drive + f_eff)) / (1.0 + dt * rod_z / m)
         moved = _extend_by(xs, strokes, v * dt)

@@ -4,7 +4,14 @@
     dz/dt  = v - sigma0 |v| z / g(v)
     F      = -(sigma0 z + sigma1 dz/dt + sigma2 v)
 
-z is integrated implicitly (``z <- (z + dt v) / (1 + dt sigma0 |v| / g)``), stable at any step.
+The bristles carry the rod at rest: a small force deflects them by ``F/sigma0`` (presliding),
+the rod breaks away when they carry ``g(0) = F_s``, and in steady sliding the force is
+``g(v) + sigma2 v``. Each sub-step takes z's exact solution for the step's velocity held
+(``physics.kernels.lugre_z``) and the rod's velocity implicit in the whole law
+(``kernels.lugre_force``, ``lugre_velocity``: the stuck rod on its bristles is a stiff
+spring-mass mode); the stiction of other friction laws on the same cylinder holds the rod
+against the drive and the bristles' spring together. Every cylinder kind that takes it
+(``cylinder``, ``telescopic``, ``ram_cylinder``, ``emulated_cylinder``) calls these.
 """
 
 from __future__ import annotations
