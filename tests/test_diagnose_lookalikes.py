@@ -6,10 +6,15 @@ model, against the one friction law it is known to be confused with: a pressure-
 Coulomb seal force. The identification run moves at one speed per direction, and in it the
 two laws differ only in the line transients (the retraction's start, the arrival at the
 bottom): the static force moves the generator's pressures by at most 0.06 bar for 30 ms
-(F_s 600 against 1500 N), and the model's not at all (its base Coulomb stiction holds the rod
-until it breaks away past the Stribeck velocity within a millisecond). Whichever leads, the
-answer must be honest: LuGre leads, or it is named as a look-alike with what the run says
-where the two fitted models differ.
+(F_s 600 against 1500 N), and the model's by 0.005 bar (600 against 6000 N): the kernel's
+LuGre breaks away at F_s (``tests/test_physics_lugre.py``), but here the pressure rises far
+faster than sigma0 v_s and the rod is past v_s before its bristles deflect. Whichever leads,
+the answer must be honest: LuGre leads, or it is named as a look-alike with what the run
+says where the two fitted models differ. Measured 2026-12-22 with the bristle kernel: LuGre
+leads (held-out part score 0.143 against 0.149; before it, the seal force led, 0.141 against
+0.145), within the look-alike margin, with the seal force named and the samples where they
+differ favouring the seal force (13.7e6 against 15.3e6 squared noise floors): a coin toss
+either way, so the test keeps asserting either honest answer, not a winner.
 """
 
 from __future__ import annotations
