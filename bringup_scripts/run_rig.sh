@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Start the rig's ROS 2 node graph, each node in its own process; Ctrl-C or SIGTERM stops it
+# Start the rig's ROS 2 node graph (a process per node or per group of hose-coupled components,
+# --layout); Ctrl-C or SIGTERM stops it
 # cleanly (no orphan processes, the bag closed and readable).
 #   bringup_scripts/run_rig.sh CONFIG [--record BAG] [--realtime] [--duration S] [--monitor]
 #                              [--namespace NS] [--absent sensor] [--set KEY=VALUE] ...

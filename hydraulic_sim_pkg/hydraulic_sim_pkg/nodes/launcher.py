@@ -1,4 +1,4 @@
-"""Start the rig's node graph, each node in its own process, and stop it cleanly.
+"""Start the rig's node graph and stop it cleanly (a process per node or hose-coupled group).
 
     rig_launch CONFIG [--record BAG] [--realtime] [--duration S] [--namespace NS]
                [--absent sensor] [--monitor] [--set KEY=VALUE] [--log-dir DIR]
