@@ -80,7 +80,7 @@ import os
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from multiprocessing import get_context
 from typing import Any
 
@@ -133,20 +133,35 @@ class DiagnoseOptions:
 
 @dataclass
 class Knob:
-    """One fitted parameter: name, bounds, whether fitted in log space."""
+    """One fitted parameter: name, bounds, whether fitted in log space; with ``top``, in the
+    log of its distance below ``top`` (``u = -ln(top - value)``: an efficiency searched as
+    its slip ``1 - eta``, which the physics scales with, across decades)."""
 
     name: str
     lo: float
     hi: float
     default: float
     log: bool
+    top: float | None = None
 
     def to_u(self, value: float) -> float:
+        if self.top is not None:
+            return -math.log(max(self.top - value, 1e-300))
         return math.log(value) if self.log else value
 
     def from_u(self, u: float) -> float:
-        value = math.exp(u) if self.log else u
+        if self.top is not None:
+            value = self.top - math.exp(-u)
+        else:
+            value = math.exp(u) if self.log else u
         return min(max(value, self.lo), self.hi)
+
+    def relative_scale(self, value: float) -> float:
+        """What one unit of ``u`` is worth in the parameter's unit at ``value`` (log space:
+        ``value``; below ``top``: ``top - value``; linear: 1)."""
+        if self.top is not None:
+            return self.top - value
+        return value if self.log else 1.0
 
 
 @dataclass
@@ -190,13 +205,19 @@ def parts(effect: str, values: dict[str, float], config: RigConfig | None = None
     return out
 
 
-def _knob(name: str, spec, default: float) -> Knob:
+def _knob(name: str, spec, default: float, below_top: bool = False) -> Knob:
     """The search range of one parameter: its declared bounds, narrowed to a decade either
     side of the default for a positive parameter (searched in log space); one that may be
     zero from a hundredth to ten times its default (log space); one that may be negative,
-    linearly within its bounds."""
+    linearly within its bounds. ``below_top`` (an effect's ``complement_params``): its
+    distance below the upper bound in log space, from a hundredth to ten times the
+    default's (an efficiency of 0.9: slips of 0.001 to 0.7, so 0.95 lies between scan
+    points 0.94 and 0.97 instead of between 0.86 and 1)."""
     lo = -math.inf if spec.lo is None else float(spec.lo)
     hi = math.inf if spec.hi is None else float(spec.hi)
+    if below_top and math.isfinite(hi) and default < hi:
+        gap = hi - default
+        return Knob(name, max(lo, hi - 10.0 * gap), hi - gap / 100.0, default, True, hi)
     if default > 0.0 and (lo > 0.0 or spec.lo_open):
         lo, hi = max(lo, default / 10.0), min(hi, default * 10.0)
         return Knob(name, lo, hi, default, True)
@@ -237,7 +258,7 @@ def candidates(cfg: RigConfig, options: DiagnoseOptions | None = None) -> list[C
                                             key=f"effects.{name}.{n}"))
                  for n in names if n in entry}
         knobs = [_knob(n, specs[n][0], scale[n] if scale.get(n, 0.0) > 0.0
-                       else float(specs[n][1])) for n in names]
+                       else float(specs[n][1]), n in cls.complement_params) for n in names]
         # parameters the user marks unknown in the config are fitted too (a tuple, such as
         # the telescopic stage areas, element by element)
         for n in entry.get("unknown") or ():
@@ -265,7 +286,7 @@ def combine(current: Candidate, best: dict[str, float], new: Candidate) -> Candi
         for k in c.knobs:
             name = k.name if ":" in k.name else f"{c.effect}:{k.name}"
             default = k.default if fitted is None else fitted[k.name]
-            out.append(Knob(name, k.lo, k.hi, min(max(default, k.lo), k.hi), k.log))
+            out.append(replace(k, name=name, default=min(max(default, k.lo), k.hi)))
         return out
     knobs = prefixed(new, None) + prefixed(current, best)
     return Candidate(f"{current.effect}+{new.effect}", knobs,
@@ -553,7 +574,7 @@ class _Fit:
             for k, x, var in zip(knobs, sol.x, np.diag(cov), strict=True):
                 sd_u = math.sqrt(max(var, 0.0))
                 # in the parameter's own unit (log-space: relative x value)
-                self.uncertainty[k.name] = k.from_u(float(x)) * sd_u if k.log else sd_u
+                self.uncertainty[k.name] = k.relative_scale(k.from_u(float(x))) * sd_u
         except (ValueError, np.linalg.LinAlgError) as exc:
             self.best["fit_note"] = f"refinement stopped: {exc}"
         if polish:

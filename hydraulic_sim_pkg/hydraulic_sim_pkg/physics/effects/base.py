@@ -66,6 +66,9 @@ class Effect:
     #: parameters the model counts in whole exchange steps (a delay): their error is stepped,
     #: and the diagnosis tries the whole steps around its best point as well
     stepped_params: ClassVar[tuple[str, ...]] = ()
+    #: fractions bounded above (an efficiency) that the diagnosis searches as their distance
+    #: below the bound in log space: the physics scales with ``1 - eta``, across decades
+    complement_params: ClassVar[tuple[str, ...]] = ()
     #: the component types (as a rig YAML names them) the effect acts on, where that is
     #: narrower than every type of its target (a leak needs a chamber: not the emulated
     #: cylinder); empty: all of them

@@ -27,6 +27,7 @@ class PumpVolumetricEfficiency(Effect):
     explanation = "internal slip in the pump: delivered flow falls as the pressure rises"
     signature = "speed falls when the pressure rises; timing drift under load"
     fit_params = ("efficiency_at_rated",)
+    complement_params = ("efficiency_at_rated",)  # searched as the slip 1 - eta (log)
     Params = PumpEfficiencyParams
 
     def configure_pump(self, pump) -> None:
