@@ -1,0 +1,45 @@
+"""The diagnosis' search space: an efficiency is searched as its slip below 1 (log space), so a
+scan resolves the few per cent of slip a worn pump has (a log scan of eta from 0.3 to 1 put
+0.95 between its points 0.86 and 1.0, and the hidden slip was missed)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from hydraulic_sim_pkg.analysis.diagnose import DiagnoseOptions, _Fit, candidates, combine
+from hydraulic_sim_pkg.sim.config import load_config
+
+CONFIG = Path(__file__).resolve().parents[1] / "hydraulic_sim_pkg" / "config" / "thesis_ident.yaml"
+
+
+def _pump_candidate():
+    cfg = load_config(CONFIG)
+    return next(c for c in candidates(cfg) if c.effect == "pump_volumetric_efficiency")
+
+
+def test_efficiency_knob_round_trips_below_its_bound():
+    k = _pump_candidate().knobs[0]
+    assert k.top == 1.0 and k.lo == 0.3 and np.isclose(k.hi, 0.999)
+    for v in (0.3, 0.8, 0.95, 0.99, 0.999):
+        assert np.isclose(k.from_u(k.to_u(v)), v, rtol=0, atol=1e-12)
+    assert k.to_u(0.95) < k.to_u(0.99)  # increasing: the optimiser's bounds stay ordered
+    assert np.isclose(k.relative_scale(0.95), 0.05)
+
+
+def test_scan_resolves_a_few_per_cent_of_slip():
+    cand = _pump_candidate()
+    etas = sorted(p["efficiency_at_rated"] for p in _Fit(cand, DiagnoseOptions()).scan_points())
+    slips = np.array([1.0 - e for e in etas])
+    # neighbouring scan points at most a factor 2.5 apart in slip, and one within 25 % of a
+    # 5 % slip (an eta of 0.95)
+    ratios = slips[:-1] / slips[1:]
+    assert ratios.max() < 2.5
+    assert np.min(np.abs(slips / 0.05 - 1.0)) < 0.25
+
+
+def test_combined_candidate_keeps_the_search_space():
+    cand = _pump_candidate()
+    both = combine(cand, {"efficiency_at_rated": 0.95}, cand)
+    assert all(k.top == 1.0 for k in both.knobs)
+    assert np.isclose(both.knobs[-1].default, 0.95)
