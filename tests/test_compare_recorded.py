@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import calendar
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -14,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import CONFIG_DIR
+from conftest import CONFIG_DIR, ros_env
 from hydraulic_sim_pkg.cli import main
 from hydraulic_sim_pkg.errors import BagError, ConfigError
 from hydraulic_sim_pkg.io.bagfile import BagWriter, float64_cdr, fluid_pressure_cdr
@@ -47,13 +46,6 @@ def write_logger_file(path: Path, res, first_sample: float, drift_ppm: float = 0
     return first_sample
 
 
-def graph_env() -> dict[str, str]:
-    env = dict(os.environ)
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    env.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
-    return env
-
-
 @pytest.fixture(scope="module")
 def graph_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
     tmp = tmp_path_factory.mktemp("recorded")
@@ -61,7 +53,7 @@ def graph_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
     proc = subprocess.Popen(
         [sys.executable, "-m", "hydraulic_sim_pkg.nodes.launcher", str(CONFIG), "--log-dir",
          str(tmp / "logs"), "--duration", str(GRAPH_DURATION), "--record", str(bag)],
-        env=graph_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        env=ros_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         out, _ = proc.communicate(timeout=120)
     finally:

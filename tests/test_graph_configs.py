@@ -12,7 +12,6 @@ does in the impact graph (its config's step is 0.1 ms too).
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -20,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import ros_env
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIGS = REPO / "hydraulic_sim_pkg" / "config"
@@ -38,16 +38,11 @@ GRAPHS = {
 }
 
 
-def graph_env() -> dict[str, str]:
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    env.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))  # the shell's, if set
-    return env
-
-
 @pytest.fixture(scope="module")
 def graphs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Path, Path]]:
     tmp = tmp_path_factory.mktemp("graphs")
     procs, out = {}, {}
+    env = ros_env()  # both graphs on one domain, each in a namespace of its own
     for i, (name, (config, duration, overrides, groups)) in enumerate(GRAPHS.items()):
         args = [sys.executable, "-m", "hydraulic_sim_pkg.nodes.launcher", str(CONFIGS / config),
                 "--namespace", name, "--duration", str(duration), "--record", str(tmp / name),
@@ -55,7 +50,7 @@ def graphs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Path, Pa
         args += [a for g in groups for a in ("--group", g)]
         args += [a for o in overrides for a in ("--set", o)]
         args += ["--no-clock"] if i else []  # one /clock on the domain
-        procs[name] = subprocess.Popen(args, env=graph_env(), stdout=subprocess.PIPE,
+        procs[name] = subprocess.Popen(args, env=env, stdout=subprocess.PIPE,
                                        stderr=subprocess.STDOUT, text=True)
     try:
         for name, proc in procs.items():

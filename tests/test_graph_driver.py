@@ -9,7 +9,6 @@ QoS the recorder cannot match is reported by topic name.
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -18,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import ros_env
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / "hydraulic_sim_pkg" / "config" / "thesis_rig.yaml"
@@ -26,11 +26,6 @@ DURATION = 2.0
 OFFSET_BAR = 3.0
 
 pytestmark = pytest.mark.ros
-
-
-def env() -> dict[str, str]:
-    return dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-                ROS_DOMAIN_ID=str(202 + os.getpid() % 12))
 
 
 def summary(log: Path) -> dict:
@@ -65,14 +60,15 @@ def test_a_wall_clock_driver_is_compared_and_recorded(tmp_path: Path) -> None:
     np.savetxt(csv, np.column_stack([ref.sample_time("sensor.out"), ref["sensor.out"]]),
                delimiter=",")
     bag, logs = tmp_path / "bag", tmp_path / "logs"
+    env = ros_env()  # the graph's and the driver's
     graph = subprocess.Popen(
         [sys.executable, "-m", "hydraulic_sim_pkg.nodes.launcher", str(CONFIG), "--realtime",
          "--absent", "sensor", "--monitor", "--record", str(bag), "--duration", str(DURATION),
-         "--log-dir", str(logs)], env=env(), stdout=subprocess.PIPE,
+         "--log-dir", str(logs)], env=env, stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT, text=True)
     driver = subprocess.Popen(
         [sys.executable, str(DRIVER), "--follow", str(csv), "--sync", "--offset-bar",
-         str(OFFSET_BAR), "--noise-bar", "0.02", "--duration", str(DURATION)], env=env(),
+         str(OFFSET_BAR), "--noise-bar", "0.02", "--duration", str(DURATION)], env=env,
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     out = finish(graph, 240)
     dout = finish(driver, 60)
@@ -101,19 +97,20 @@ def test_a_driver_with_mismatched_qos_is_reported_by_topic(tmp_path: Path) -> No
 
     bag = tmp_path / "bag"
     rec_log = tmp_path / "rec.log"
+    env = ros_env()  # the recorder's and the driver's
     with rec_log.open("w") as fh:
         rec = subprocess.Popen(
             [sys.executable, "-c", "from hydraulic_sim_pkg.nodes.entry import bag_recorder; "
              "bag_recorder()", "--ros-args", "-p", f"bag:={bag}", "-p",
              "topics:=sensor/pressure:sensor_msgs/msg/FluidPressure:sensor_publish"],
-            env=env(), stdout=fh, stderr=subprocess.STDOUT, text=True)
+            env=env, stdout=fh, stderr=subprocess.STDOUT, text=True)
         try:
             deadline = time.monotonic() + 60
             while "HYDRIG_READY" not in rec_log.read_text() and time.monotonic() < deadline:
                 time.sleep(0.1)
             driver = subprocess.Popen(
                 [sys.executable, str(DRIVER), "--qos", "best_effort", "--constant-bar", "5",
-                 "--duration", "4"], env=env(), stdout=subprocess.PIPE,
+                 "--duration", "4"], env=env, stdout=subprocess.PIPE,
                 stderr=subprocess.STDOUT, text=True)
             dout = finish(driver, 90)
             assert driver.returncode == 0, dout

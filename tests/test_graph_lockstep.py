@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import ros_env
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / "hydraulic_sim_pkg" / "config" / "thesis_rig.yaml"
@@ -20,18 +21,11 @@ DURATION = 1.5
 pytestmark = pytest.mark.ros
 
 
-def graph_env() -> dict[str, str]:
-    env = dict(os.environ)
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    env.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))  # the shell's, if set
-    return env
-
-
 def launch(tmp: Path, *args: str) -> subprocess.Popen:
     return subprocess.Popen(
         [sys.executable, "-m", "hydraulic_sim_pkg.nodes.launcher", str(CONFIG),
          "--log-dir", str(tmp / "logs"), *args],
-        env=graph_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        env=ros_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
 def launch_to_end(tmp: Path, *args: str) -> str:

@@ -9,7 +9,6 @@ beside two busy-loop processes;
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -18,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from conftest import ros_env
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / "hydraulic_sim_pkg" / "config" / "thesis_rig.yaml"
@@ -32,13 +32,11 @@ def loaded_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
     tmp = tmp_path_factory.mktemp("record")
     bag, logs = tmp / "bag", tmp / "logs"
     busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               ROS_DOMAIN_ID=str(215 + os.getpid() % 12))
     try:
         proc = subprocess.Popen(
             [sys.executable, "-m", "hydraulic_sim_pkg.nodes.launcher", str(CONFIG),
              "--duration", str(DURATION), "--record", str(bag), "--log-dir", str(logs)],
-            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+            env=ros_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         try:
             out, _ = proc.communicate(timeout=300)
         finally:

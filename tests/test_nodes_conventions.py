@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
+from conftest import ros_env
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / "hydraulic_sim_pkg" / "config" / "thesis_rig.yaml"
@@ -27,13 +28,8 @@ def exe(name: str) -> str:
     return executable(name)
 
 
-def env() -> dict[str, str]:
-    return dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-                ROS_DOMAIN_ID=str(190 + os.getpid() % 10))
-
-
 def run(*argv: str, timeout: float = 60) -> subprocess.CompletedProcess:
-    return subprocess.run(list(argv), env=env(), capture_output=True, text=True,
+    return subprocess.run(list(argv), env=ros_env(), capture_output=True, text=True,
                           timeout=timeout)
 
 
@@ -48,7 +44,7 @@ def test_every_node_answers_help(name: str) -> None:
 def test_a_node_says_it_is_starting_within_a_second() -> None:
     start = time.monotonic()
     proc = subprocess.Popen([exe("pump_node"), "--ros-args", "-p", f"config:={CONFIG}",
-                             "-p", "start_timeout:=1"], env=env(),
+                             "-p", "start_timeout:=1"], env=ros_env(),
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
         first = proc.stderr.readline()
@@ -106,3 +102,15 @@ def test_env_sh_has_a_fixed_domain_and_the_venv_on_the_ament_path() -> None:
     venv = str(REPO / ".venv")
     assert venv in prefix.split(":")
     assert (Path(venv) / "share" / "sensor_msgs" / "msg" / "FluidPressure.msg").exists()
+
+
+def test_each_ros_test_gets_a_domain_of_its_own_away_from_the_environments() -> None:
+    from conftest import BASE_DOMAIN, domain_for
+
+    ids = [domain_for(BASE_DOMAIN, k) for k in range(1, 233)]
+    assert len(set(ids)) == 232 and BASE_DOMAIN not in ids
+    assert all(0 <= i <= 232 for i in ids)  # the ids a DDS participant can take
+    for d in range(1, 11):  # a run beside it on a nearby domain (another worktree, CI)
+        for k in range(1, 41):
+            near = {domain_for(BASE_DOMAIN + d, j) for j in range(max(1, k - 20), k + 21)}
+            assert domain_for(BASE_DOMAIN, k) not in near, (d, k)

@@ -4,7 +4,6 @@ in-process run, with its overruns reported (the count, whatever it is on a loade
 from __future__ import annotations
 
 import json
-import os
 import re
 import subprocess
 import sys
@@ -13,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from conftest import ros_env
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / "hydraulic_sim_pkg" / "config" / "hil_testbed.yaml"
@@ -37,14 +37,12 @@ def test_two_node_hil_graph_in_real_time_equals_in_process(tmp_path: Path) -> No
     from hydraulic_sim_pkg.sim.config import load_config
     from hydraulic_sim_pkg.sim.runner import run
 
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    env.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
     bag = tmp_path / "hil"
     proc = subprocess.run(
         [sys.executable, str(REPO / "bringup_scripts" / "run_hil_graph.py"), str(CONFIG),
          "--realtime", "--duration", str(DURATION), "--record", str(bag),
          "--log-dir", str(tmp_path / "logs")],
-        env=env, capture_output=True, text=True, timeout=120)
+        env=ros_env(), capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     # the overruns are reported: by each node's summary, in one line at exit, in the bag's
     # custom_data and on diagnostics (how many there are depends on the machine's load)
