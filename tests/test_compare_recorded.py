@@ -5,15 +5,13 @@ from __future__ import annotations
 
 import calendar
 import json
-import signal
-import subprocess
-import sys
 from datetime import datetime, timedelta
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import CONFIG_DIR, ros_env
+from conftest import CONFIG_DIR
+from graph_helpers import launch_to_end
 from hydraulic_sim_pkg.cli import main
 from hydraulic_sim_pkg.errors import BagError, ConfigError
 from hydraulic_sim_pkg.io.bagfile import BagWriter, float64_cdr, fluid_pressure_cdr
@@ -50,17 +48,8 @@ def write_logger_file(path: Path, res, first_sample: float, drift_ppm: float = 0
 def graph_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
     tmp = tmp_path_factory.mktemp("recorded")
     bag = tmp / "run"
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "hydraulic_sim_pkg.nodes.launcher", str(CONFIG), "--log-dir",
-         str(tmp / "logs"), "--duration", str(GRAPH_DURATION), "--record", str(bag)],
-        env=ros_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    try:
-        out, _ = proc.communicate(timeout=120)
-    finally:
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
-            proc.wait(timeout=30)
-    assert proc.returncode == 0, out
+    launch_to_end(CONFIG, tmp / "logs", "--duration", str(GRAPH_DURATION), "--record", str(bag),
+                  timeout=120)
     return bag
 
 

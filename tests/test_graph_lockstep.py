@@ -5,14 +5,12 @@ from __future__ import annotations
 import json
 import os
 import signal
-import subprocess
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import ros_env
+from graph_helpers import launch, launch_to_end
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / "hydraulic_sim_pkg" / "config" / "thesis_rig.yaml"
@@ -21,32 +19,11 @@ DURATION = 1.5
 pytestmark = pytest.mark.ros
 
 
-def launch(tmp: Path, *args: str) -> subprocess.Popen:
-    return subprocess.Popen(
-        [sys.executable, "-m", "hydraulic_sim_pkg.nodes.launcher", str(CONFIG),
-         "--log-dir", str(tmp / "logs"), *args],
-        env=ros_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-
-
-def launch_to_end(tmp: Path, *args: str) -> str:
-    """``launch``, wait for the graph to end by itself (SIGINT if it does not within 90 s),
-    and require a clean exit; returns its output."""
-    proc = launch(tmp, *args)
-    try:
-        out, _ = proc.communicate(timeout=90)
-    finally:
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
-            proc.wait(timeout=30)
-    assert proc.returncode == 0, out
-    return out
-
-
 @pytest.fixture(scope="module")
 def graph_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path, str]:
     tmp = tmp_path_factory.mktemp("graph")
     bag = tmp / "run"
-    out = launch_to_end(tmp, "--duration", str(DURATION), "--record", str(bag),
+    out = launch_to_end(CONFIG, tmp / "logs", "--duration", str(DURATION), "--record", str(bag),
                         "--layout", "separate")  # one process per component
     return bag, tmp / "logs", out
 
@@ -144,8 +121,8 @@ def test_a_group_hosting_the_cylinder_feeds_the_transducer_node(tmp_path: Path) 
 
     duration = 0.3
     bag = tmp_path / "grouped"
-    out = launch_to_end(tmp_path, "--duration", str(duration), "--record", str(bag),
-                        "--group", "command,pump,valve,tank,cylinder")
+    out = launch_to_end(CONFIG, tmp_path / "logs", "--duration", str(duration), "--record",
+                        str(bag), "--group", "command,pump,valve,tank,cylinder")
     assert "cylinder/step" not in out
     t, p = read_fluid_pressure(bag, ["/sensor/pressure"])["/sensor/pressure"]
     ref = run(load_config(CONFIG), duration, stream=True)
@@ -164,7 +141,7 @@ def test_the_default_coupled_layout_equals_in_process(tmp_path: Path) -> None:
 
     duration = 0.3
     bag = tmp_path / "coupled"
-    launch_to_end(tmp_path, "--duration", str(duration), "--record", str(bag))
+    launch_to_end(CONFIG, tmp_path / "logs", "--duration", str(duration), "--record", str(bag))
     logs = {p.stem for p in (tmp_path / "logs").glob("*.log")}
     assert {"command", "pump", "sensor"} <= logs and not {"valve", "cylinder"} & logs
     ref = run(load_config(CONFIG), duration, stream=True)
@@ -185,8 +162,8 @@ def test_killed_node_stops_its_neighbours(tmp_path: Path) -> None:
     from hydraulic_sim_pkg.io.bagfile import read_bag
 
     bag = tmp_path / "killed"
-    proc = launch(tmp_path, "--duration", "60", "--record", str(bag), "--grace", "20",
-                  "--layout", "separate")
+    proc = launch(CONFIG, tmp_path / "logs", "--duration", "60", "--record", str(bag),
+                  "--grace", "20", "--layout", "separate")
     logs = tmp_path / "logs"
     try:
         deadline = time.monotonic() + 60

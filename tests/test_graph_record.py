@@ -9,7 +9,6 @@ beside two busy-loop processes;
 from __future__ import annotations
 
 import json
-import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -17,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from conftest import ros_env
+from graph_helpers import launch_to_end
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / "hydraulic_sim_pkg" / "config" / "thesis_rig.yaml"
@@ -33,21 +32,12 @@ def loaded_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
     bag, logs = tmp / "bag", tmp / "logs"
     busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
     try:
-        proc = subprocess.Popen(
-            [sys.executable, "-m", "hydraulic_sim_pkg.nodes.launcher", str(CONFIG),
-             "--duration", str(DURATION), "--record", str(bag), "--log-dir", str(logs)],
-            env=ros_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        try:
-            out, _ = proc.communicate(timeout=300)
-        finally:
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGINT)
-                proc.wait(timeout=30)
+        launch_to_end(CONFIG, logs, "--duration", str(DURATION), "--record", str(bag),
+                      timeout=300)
     finally:
         for p in busy:
             p.kill()
             p.wait()
-    assert proc.returncode == 0, out
     summary = {}
     for line in (logs / "bag_recorder.log").read_text().splitlines():
         if line.startswith("HYDRIG_SUMMARY "):

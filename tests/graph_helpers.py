@@ -1,0 +1,34 @@
+"""Shared helpers for the tests that run a node graph: the launcher started on a domain of its
+own, and a run that must end by itself with a clean exit."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+from conftest import ros_env
+
+
+def launch(config: Path, log_dir: Path, *args: str) -> subprocess.Popen:
+    """The launcher on ``config`` (node logs in ``log_dir``) on a domain of its own
+    (``ros_env``), its output and errors in one text stream."""
+    return subprocess.Popen(
+        [sys.executable, "-m", "hydraulic_sim_pkg.nodes.launcher", str(config),
+         "--log-dir", str(log_dir), *args],
+        env=ros_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def launch_to_end(config: Path, log_dir: Path, *args: str, timeout: float = 90) -> str:
+    """``launch``, wait for the graph to end by itself (SIGINT if it does not within
+    ``timeout`` s), and require a clean exit; returns its output."""
+    proc = launch(config, log_dir, *args)
+    try:
+        out, _ = proc.communicate(timeout=timeout)
+    finally:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+            proc.wait(timeout=30)
+    assert proc.returncode == 0, out
+    return out
