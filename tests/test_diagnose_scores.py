@@ -48,3 +48,23 @@ def test_consistency_flags_a_value_the_rest_of_the_run_rejects():
     # one value serves both
     same = [(v, np.array([b[0], b[0]] * 4)) for v, b in hist]
     assert consistency(same, 0.25)["consistent"]
+
+
+def test_ranking_and_applied_leader_share_one_unrounded_key(monkeypatch):
+    from types import SimpleNamespace
+
+    from hydraulic_sim_pkg.analysis import diagnose
+
+    base = np.full(8, 1e4)
+    monkeypatch.setattr(diagnose, "_PARTS", (base, COUNTS, BLOCKS[::2], BLOCKS[1::2]))
+    # two candidates whose held-out part scores differ only after the 4th decimal (the
+    # ranking rows' rounding): the later one is better, and it must lead both the ranking
+    # and the choice of the values applied (before, the rounded sort kept the earlier one)
+    bins = [np.full(8, 1e4) * 0.01235, np.full(8, 1e4) * 0.01231]
+    scores = [diagnose._held_score(b) for b in bins]
+    assert round(scores[0], 4) == round(scores[1], 4) and scores[1] < scores[0]
+    fits = [SimpleNamespace(best={"bins": b, "error_after": 1.0}) for b in bins]
+    assert min(fits, key=diagnose._rank_key) is fits[1]
+    # a forward-selection step judges against what the selection leaves, not the baseline
+    left = np.full(8, 1e4) * 0.02
+    assert diagnose._held_score(bins[1], left) > scores[1]

@@ -282,13 +282,24 @@ _BINS: np.ndarray | None = None  # per grid point: 2 * block + (1 in a line tran
 _PARTS: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
 
 
-def _rank_key(f: _Fit) -> float:
-    """What the ranking sorts by: the held-out part score (the held-out error without
-    part sums)."""
-    if _PARTS is None or f.best.get("bins") is None:
-        return f.best["error_after"]
+def _held_score(bins: np.ndarray | None, ref_bins: np.ndarray | None = None) -> float:
+    """What the ranking sorts by: the held-out part score of a fit's per-bin error ``bins``
+    against ``ref_bins`` (default: the baseline's; inf without bins). The ranking, the forward
+    selection's order and :func:`_search`'s choice of the leader whose values it applies all
+    sort by this one unrounded figure, so that they agree (the ranking's rows round it: sorted
+    by those, near ties fell back to the candidates' order and the row on top could be another
+    than the one applied, and show no applied error)."""
+    if bins is None or _PARTS is None:
+        return math.inf
     base_bins, counts, _, held = _PARTS
-    return part_score(base_bins, f.best["bins"], counts, held)[0]
+    return part_score(base_bins if ref_bins is None else ref_bins, bins, counts, held)[0]
+
+
+def _rank_key(f: _Fit, ref_bins: np.ndarray | None = None) -> float:
+    """:func:`_held_score` of a fit (its error after, outside a diagnosis)."""
+    if _PARTS is None:
+        return f.best["error_after"]
+    return _held_score(f.best.get("bins"), ref_bins)
 
 
 def _init(target: Target, masks: tuple[np.ndarray, np.ndarray],
@@ -816,7 +827,7 @@ def _search(cands: list[Candidate], opt: DiagnoseOptions, sims: _Sims, log,
     # arrival, still deserves the values that match it)
     ranked = [f for f in fits if "params" in f.best]
     if ranked:
-        lead = min(ranked, key=_rank_key)  # the ranking's leader (diagnose sorts alike)
+        lead = min(ranked, key=lambda f: _rank_key(f, ref_bins))  # the ranking's leader
         if lead.refined:
             final = _Fit(lead.cand, opt, objective="all")
             final.run(sims, [dict(lead.best["params"])])
@@ -1225,9 +1236,9 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
         scans = _search(cands, opt, sims, log)
         found = [r for r in scans if "params" in r]
         for r in found:  # ranked by what they leave of every part of the run
-            r["part_score"] = part_score(base_bins, r["bins"], counts, held_blocks)[0]
-        ranking = sorted((_entry(r, e_before_held) for r in found),
-                         key=lambda r: r["part_score"])
+            r["part_score"] = _held_score(r["bins"])
+        found.sort(key=lambda r: r["part_score"])  # unrounded, as _search chose its leader
+        ranking = [_entry(r, e_before_held) for r in found]
         by_name = {r["effect"]: r for r in found}
         cand_by_name = {c.effect: c for c in cands}
         # -- forward selection: add an effect while it removes a significant share of the
@@ -1258,8 +1269,7 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
             if not trial:
                 break
             best, step = None, None
-            ordered = sorted(trial, key=lambda r: part_score(
-                current_bins, r["bins"], counts, held_blocks)[0])[:2]
+            ordered = sorted(trial, key=lambda r: _held_score(r["bins"], current_bins))[:2]
             for res in ordered:
                 step = _step(res, current_bins, current_err, all_blocks, counts, rng, opt,
                              first=current is None)
