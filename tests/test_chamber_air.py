@@ -76,5 +76,6 @@ def test_a_telescopic_cylinder_takes_it_and_a_ram_cylinder_refuses_it_by_name():
     terms = build_rig(cfg).components["tele"].terms
     assert terms[K.T_CAIR_X0] == AIR and terms[K.T_AIR_X0] == 0.0
     ram = load_config(CONFIG_DIR / "master_slave.yaml").with_effect("chamber_air", True)
-    with pytest.raises(ConfigError, match=r"chamber_air.*ram_cylinder"):
+    with pytest.raises(ConfigError, match=r"chamber_air.*ram_cylinder") as refused:
         build_rig(ram)
+    assert "set master.air_fraction" in str(refused.value)  # where a ram's air goes

@@ -183,8 +183,10 @@ def build_rig(cfg: RigConfig) -> Rig:
                               f"none{f' named {target!r}' if target else ''}", source=src,
                               key=f"effects.{eff.name}")
         if ctypes[names[0]] not in hosts:
+            hint = eff.instead.get(ctypes[names[0]])
             raise ConfigError(f"effect {eff.name} does not act on {names[0]!r}, a "
-                              f"{ctypes[names[0]]} (it acts on: {', '.join(hosts)})",
+                              f"{ctypes[names[0]]} (it acts on: {', '.join(hosts)})"
+                              f"{'; ' + hint.format(component=names[0]) if hint else ''}",
                               source=src, key=f"effects.{eff.name}.component")
         comps[names[0]].attach_effect(eff)
         attached.append((eff, names[0]))

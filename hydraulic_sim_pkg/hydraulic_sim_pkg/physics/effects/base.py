@@ -70,6 +70,9 @@ class Effect:
     #: narrower than every type of its target (a leak needs a chamber: not the emulated
     #: cylinder); empty: all of them
     hosts: ClassVar[tuple[str, ...]] = ()
+    #: for a component type of the target the effect refuses: what the user should set
+    #: instead, ``{component}`` standing for the component's name (in the refusal's text)
+    instead: ClassVar[dict[str, str]] = {}
 
     @classmethod
     def fit_params_given(cls, unknown: tuple[str, ...]) -> tuple[str, ...]:

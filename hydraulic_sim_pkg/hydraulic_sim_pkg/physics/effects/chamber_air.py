@@ -27,6 +27,7 @@ coupling's chamber is not counted). The ram cylinder has this air as its own
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 from ...units import P_ATM
 from .. import kernels as K
@@ -45,6 +46,10 @@ class ChamberAir(Effect):
     name = "chamber_air"
     target = "cylinder"
     hosts = ("cylinder", "telescopic_cylinder")
+    instead: ClassVar[dict[str, str]] = {
+        "ram_cylinder": "a ram cylinder's chamber air is its own parameter: set "
+                        "{component}.air_fraction (volume fraction at ambient pressure) "
+                        "instead"}
     explanation = ("air trapped in the cylinder chambers: soft chambers at low pressure, "
                    "the oil delivered is not aerated")
     signature = ("slow, rounded pressure build-up and softer ringing after a switching; "
