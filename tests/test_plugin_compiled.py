@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import importlib
 import sys
+import warnings
 
 import numpy as np
 import pytest
@@ -217,3 +218,17 @@ def test_laws_beside_python_hooks_run_the_python_loop_with_both(plugins):
     assert a.rig.components["cylinder"]._hook_laws.count == 1
     _close(a, b)
 
+
+
+def test_numbas_first_class_function_warning_is_not_shown(plugins):
+    # the laws are first-class functions by design: numba's "experimental" warning about
+    # them is filtered where they are compiled, also after a catch_warnings() (as pytest
+    # wraps each test) dropped the filters; other warnings still show
+    base = load_config(IDENT, ["duration=0.05"])
+    with warnings.catch_warnings(record=True) as got:
+        warnings.simplefilter("always")
+        res = run(base.with_effect("test_seep", True))
+        warnings.warn("another warning", UserWarning, stacklevel=1)
+    assert res.info["engine"] == "compiled"
+    shown = [str(w.message) for w in got]
+    assert "another warning" in shown and not any("First-class" in m for m in shown), shown

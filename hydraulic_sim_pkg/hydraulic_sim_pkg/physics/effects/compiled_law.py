@@ -47,7 +47,19 @@ if JIT:
                               types.float64)
     #: ``(p, s, dt, x, v) -> None``: advance_law
     ADVANCE_SIG = types.none(_ROW, _ROW, types.float64, types.float64, types.float64)
-    warnings.filterwarnings("ignore", category=NumbaExperimentalFeatureWarning)
+
+
+def _quiet_first_class() -> None:
+    """Ignore numba's "First-class function type feature is experimental" (its
+    NumbaExperimentalFeatureWarning, that message only): the law tuples are first-class
+    functions by design (see above), and numba warns each time it types them, at every call
+    that passes them (``typeof`` of the tuple), once per process on the console. Set where
+    the laws are compiled, each time: a filter set once at import is lost when the import ran
+    inside ``warnings.catch_warnings()`` (as in a pytest test), and the warning came back for
+    every later run in that process. Other warnings are left alone."""
+    if JIT:
+        warnings.filterwarnings("ignore", "First-class function type feature is experimental",
+                                NumbaExperimentalFeatureWarning)
 
 
 def no_force(p: np.ndarray, s: np.ndarray, x: float, v: float, pa: float, pb: float) -> float:
@@ -91,6 +103,7 @@ class CylinderLaws:
 
     def __init__(self, effects: list) -> None:
         self.effects = list(effects)
+        _quiet_first_class()
         n = max(len(self.effects), 1)  # the kernel always gets one row (laws unused at 0)
         forces, statics, leaks_a, leaks_b, advances, prows, srows = [], [], [], [], [], [], []
         sig = FORCE_SIG if JIT else None
