@@ -28,6 +28,7 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -251,7 +252,19 @@ def launch(a: argparse.Namespace) -> int:
     rig = build_rig(load_config(a.config, a.overrides))
     from ..sim.node_loop import warm
 
-    took = warm()  # once here, not in every node at once (a cold numba cache)
+    done = threading.Event()
+
+    def _say_compiling() -> None:  # a cold cache is a minute of silence otherwise
+        if not done.wait(2.0):
+            print("run_rig: compiling the nodes' block loop (numba's cache is cold after an "
+                  "install or an edit of a kernel: about a minute) ...", file=sys.stderr,
+                  flush=True)
+
+    threading.Thread(target=_say_compiling, daemon=True).start()
+    try:
+        took = warm()  # once here, not in every node at once (a cold numba cache)
+    finally:
+        done.set()
     if took > 2.0:
         print(f"run_rig: compiled the nodes' block loop in {took:.0f} s (numba cache was "
               "cold)", file=sys.stderr, flush=True)
