@@ -434,7 +434,10 @@ class LockstepNode(ReportingNode):
             if j - self.k_now >= self.ring_margin:
                 raise GraphError(f"node {self.me}: {self.remote[ri]} sent step {j}, "
                                  f"{j - self.k_now} steps ahead of step {self.k_now + 1}: "
-                                 f"more than the {self.ring}-row ring holds")
+                                 f"more than the {self.ring}-row ring holds (is another "
+                                 f"graph running on ROS_DOMAIN_ID "
+                                 f"{os.environ.get('ROS_DOMAIN_ID', '0')}? within one graph a "
+                                 "neighbour stays within its lookahead)")
             s0 = j0 % self.ring
             if s0 + steps <= self.ring:
                 self.rbuf[ri, s0:s0 + steps, :rows.shape[1]] = rows
