@@ -36,10 +36,12 @@ share the compiled friction law of the effect library: they add to the same term
 (``physics.kernels``: ``T_FC``, ``T_FS``, ``T_SEAL_KP``, ``T_B``) as the built-in effects
 attached to this cylinder (``coulomb_friction``, ``viscous_friction``, ``stribeck_friction``,
 ``lugre_friction``, ``seal_pressure_friction``, ``external_leakage``, ``entrained_air``,
-with ``component: NAME`` in the rig's effects; ``air_fraction`` fills the terms of
-``entrained_air``), and :func:`physics.kernels.effect_force`,
+with ``component: NAME`` in the rig's effects), and :func:`physics.kernels.effect_force`,
 ``static_limit``, ``bulk_modulus``, ``lugre_velocity``, ``lugre_z`` and ``cavitate``
-evaluate them.
+evaluate them. ``air_fraction`` is air trapped in the ram's chamber: compliance only
+(Merritt eq. 2-27 in ``bulk_modulus``), the air that ``chamber_air`` adds to a double-acting
+cylinder; it is held in the terms' air slots (``T_AIR_X0``, ``T_AIR_P0``) because the ram
+lumps no hose, and it does not aerate the pump's delivery as ``entrained_air`` does.
 
 End stops: a stiff damped bumper on the penetration depth d beyond either end,
 ``F_stop = k_stop d + c_stop d'`` (the carriage and the frame are not rigid; it also lets the
