@@ -28,6 +28,7 @@ The steps (DESIGN.md, "the main job"):
 
 from __future__ import annotations
 
+import functools
 import itertools
 from dataclasses import dataclass, field
 from typing import Any
@@ -54,21 +55,32 @@ class CompareOptions:
     check_step: bool = True  # estimate the model's numerical error (one run at half the step)
 
 
+@functools.lru_cache(maxsize=16)
+def _smooth_counts(size: int, n: int) -> np.ndarray:
+    """How many samples :func:`smooth`'s window holds at each point (read-only; the
+    diagnosis resamples thousands of model runs of one length)."""
+    den = np.convolve(np.ones(size), np.ones(n), mode="same")
+    den.flags.writeable = False
+    return den
+
+
 def smooth(y: np.ndarray, n: int) -> np.ndarray:
     """Centred moving mean over ``n`` samples (edges use what is there)."""
     if n <= 1:
         return y
-    kernel = np.ones(n)
-    num = np.convolve(y, kernel, mode="same")
-    den = np.convolve(np.ones_like(y), kernel, mode="same")
-    return num / den
+    num = np.convolve(y, np.ones(n), mode="same")
+    return num / _smooth_counts(y.size, n)
 
 
-def resample(t: np.ndarray, y: np.ndarray, grid: np.ndarray, rate: float) -> np.ndarray:
-    """Anti-alias (moving mean over one grid interval) and interpolate onto ``grid``."""
+def resample(t: np.ndarray, y: np.ndarray, grid: np.ndarray, rate: float,
+             rate_in: float | None = None) -> np.ndarray:
+    """Anti-alias (moving mean over one grid interval) and interpolate onto ``grid``.
+    ``rate_in``: the samples' rate when it is known (a model run's; default: the median of
+    ``t``'s spacing)."""
     if t.size < 2:
         return np.full(grid.shape, np.nan)
-    rate_in = 1.0 / float(np.median(np.diff(t)))
+    if rate_in is None:
+        rate_in = 1.0 / float(np.median(np.diff(t)))
     n = round(rate_in / rate)
     ys = smooth(y, n) if n > 1 else y
     return np.interp(grid, t, ys, left=np.nan, right=np.nan)
@@ -280,18 +292,27 @@ class Target:
         out: dict[str, np.ndarray] = {}
         for name in self.names:
             key = self.options.model_signals[name]
-            meas = self.measured.signals[name]
             if key.startswith("sensor:"):
                 comp = res.rig.components[key.split(":", 1)[1]]
-                raw = meas.rate > 0.5 * comp.p.sample_rate
+                raw = self._rate(name) > 0.5 * comp.p.sample_rate
                 k = f"{comp.name}.{'raw' if raw else 'out'}"
-                t, y = res.sample_time(k), res.samples[k]
+                t, y, rate_in = res.sample_time(k), res.samples[k], res.sample_rate[k]
             elif key in res.samples:  # a high-rate stream (the chamber at 10 kHz)
-                t, y = res.sample_time(key), res.samples[key]
+                t, y, rate_in = res.sample_time(key), res.samples[key], res.sample_rate[key]
             else:
                 t, y = res.t, res.signals[key]
-            out[name] = resample(t + offset, y, self.grid, self.options.rate)
+                rate_in = 1.0 / float(res.info["exchange_step"]) if "exchange_step" in \
+                    res.info else None
+            out[name] = resample(t + offset if offset else t, y, self.grid, self.options.rate,
+                                 rate_in)
         return out
+
+    def _rate(self, name: str) -> float:
+        """The measured signal's sample rate (``Series.rate``, a median: once per target)."""
+        rates = self.__dict__.setdefault("_rates", {})
+        if name not in rates:
+            rates[name] = self.measured.signals[name].rate
+        return rates[name]
 
     def align(self, model: dict[str, np.ndarray], res: Result) -> float:
         """Offset [s] to add to model time, by cross-correlating the primary gradients."""
@@ -448,14 +469,16 @@ class Evaluation:
             m &= np.isfinite(r)
         return m if extra is None else m & extra
 
-    def rmse(self, name: str, sel: np.ndarray | None = None) -> float:
-        m = self.mask(sel)
+    def rmse(self, name: str, sel: np.ndarray | None = None, *,
+             mask: np.ndarray | None = None) -> float:
+        m = self.mask(sel) if mask is None else mask
         r = self.residual[name][m]
         return float(np.sqrt(np.mean(r * r))) if r.size else float("nan")
 
     def error(self, sel: np.ndarray | None = None) -> float:
         """Combined normalised error: RMS over signals of RMSE / noise floor."""
-        vals = [self.rmse(n, sel) / self.target.noise[n] for n in self.target.names]
+        m = self.mask(sel)
+        vals = [self.rmse(n, mask=m) / self.target.noise[n] for n in self.target.names]
         return float(np.sqrt(np.mean(np.square(vals))))
 
     def stacked_residual(self, sel: np.ndarray | None = None) -> np.ndarray:

@@ -78,6 +78,7 @@ from __future__ import annotations
 import math
 import os
 import sys
+import threading
 import time
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
@@ -379,9 +380,16 @@ class _Sims:
     """Runs simulations: on the process pool when there is one (every stage submits all the
     simulations it can run at once, so both cores stay busy), else in this process."""
 
+    #: the last this many simulations' results are kept: a stage that asks again for a point
+    #: already simulated (the leader's best point on the whole run, a polish grid through the
+    #: best point, the command timing at a value tried) gets it without a simulation
+    MEMO = 512
+
     def __init__(self, pool: ProcessPoolExecutor | None) -> None:
         self.pool = pool
         self.count = 0  # simulations run, every stage
+        self.memo: dict[tuple, Any] = {}
+        self.lock = threading.Lock()  # the refined candidates' threads share it
 
     def map(self, effect: str, points: list[dict[str, float]]) -> list:
         return self._run([(effect, p) for p in points])
@@ -393,10 +401,21 @@ class _Sims:
             f.record([p], [out])
 
     def _run(self, tasks: list) -> list:
-        self.count += len(tasks)
+        keys = [(e, tuple(sorted(p.items()))) for e, p in tasks]
+        with self.lock:  # each point once (a simulation is deterministic)
+            got = {k: self.memo[k] for k in keys if k in self.memo}
+            todo = {k: t for k, t in zip(keys, tasks, strict=True) if k not in got}
+            self.count += len(todo)
         if self.pool is None:
-            return [_sim_task(t) for t in tasks]
-        return list(self.pool.map(_sim_task, tasks))
+            outs = [_sim_task(t) for t in todo.values()]
+        else:
+            outs = list(self.pool.map(_sim_task, todo.values()))
+        got.update(zip(todo, outs, strict=True))
+        with self.lock:
+            self.memo.update(zip(todo, outs, strict=True))
+            for k in list(self.memo)[: max(len(self.memo) - self.MEMO, 0)]:
+                del self.memo[k]
+        return [got[k] for k in keys]
 
 
 class _Fit:
@@ -850,18 +869,25 @@ def _search(cands: list[Candidate], opt: DiagnoseOptions, sims: _Sims, log,
     if ranked:
         lead = min(ranked, key=lambda f: _rank_key(f, ref_bins))  # the ranking's leader
         if lead.refined:
-            final = _Fit(lead.cand, opt, objective="all")
-            final.run(sims, [dict(lead.best["params"])])
-            if "params" in final.best:
-                final.polish(sims, 2.0 * final._spacing() / max(opt.local_scan - 1, 1) / 4.0)
-                final.whole_steps(sims)
-                final.shift(sims)
-                res = results[fits.index(lead)]
-                res["applied"] = dict(final.best)
-                res["sims"] += final.sims
-                res["seconds"] = round(res["seconds"] + final.seconds, 2)
-                log(f"applied {lead.cand.effect:28s} error {final.best['error_all']:10.4g} "
-                    "(whole run)")
+            res = results[fits.index(lead)]
+
+            def applied() -> None:
+                final = _Fit(lead.cand, opt, objective="all")
+                final.run(sims, [dict(lead.best["params"])])
+                if "params" in final.best:
+                    final.polish(sims, 2.0 * final._spacing() / max(opt.local_scan - 1, 1) / 4.0)
+                    final.whole_steps(sims)
+                    final.shift(sims)
+                    res["applied"] = dict(final.best)
+                    res["sims"] += final.sims
+                    res["seconds"] = round(res["seconds"] + final.seconds, 2)
+                    log(f"applied {lead.cand.effect:28s} error {final.best['error_all']:10.4g} "
+                        "(whole run)")
+            # the ranking's leader now; a selection step's once it is selected (only then
+            # are its values applied: the last step's leader is mostly not significant)
+            res["apply"] = applied
+            if ref_bins is None:
+                res.pop("apply")()
     return results
 
 
@@ -1301,6 +1327,8 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
                     f"{'kept' if step['significant'] else 'not kept'}")
                 if step["significant"]:
                     best = res
+                    if "apply" in best:  # its values on the whole run (_search)
+                        best.pop("apply")()
                     break
                 # (the next one is judged too: its point score is higher, but its bound can
                 # be lower; on MOC data a leak's was, behind a line_friction of wide bound)
