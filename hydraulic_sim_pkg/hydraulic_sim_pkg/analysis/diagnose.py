@@ -129,6 +129,9 @@ class DiagnoseOptions:
     #                  with 4 a viscous force under a valve lag was screened 5th and never
     #                  refined: lumped-generator pairs named both in 3 of 5, with 6 in 7 of 8)
     bootstrap: int = 2000  # resamplings of the held-out blocks
+    hopeless: float = 0.8  # a selection step whose best candidate leaves more than this part
+    #                        score after the least squares (and the whole steps of a delay)
+    #                        is not polished: it needs <= max_part_score_next with confidence
     lookalike_margin: float = 0.05  # runners-up within this of the leader's part score ...
 
 
@@ -852,6 +855,14 @@ def _search(cands: list[Candidate], opt: DiagnoseOptions, sims: _Sims, log,
         order = sorted(top, key=lambda f: score[id(f)])
         lead = score[id(order[0])]
         close = [f for i, f in enumerate(order) if i == 0 or score[id(f)] <= 1.5 * lead]
+        if ref_bins is not None and lead > opt.hopeless:  # a selection step that cannot pass
+            each(lambda f: f.whole_steps(sims), close)  # (unless a delay is a step off)
+            lead = min(part_score(ref, f.best["bins"], _PARTS[1], _PARTS[2])[0]
+                       for f in close)
+            if lead > opt.hopeless:
+                log(f"not polished: the best on top of the selection leaves {lead:.3g} of the "
+                    f"typical part's error (a step must leave <= {opt.max_part_score_next:g})")
+                close = []
         for f in top:
             if f not in close:
                 log(f"not polished {f.cand.effect:23s} part score {score[id(f)]:.3g} "
