@@ -114,6 +114,9 @@ class DiagnoseOptions:
     candidates: tuple[str, ...] | None = None  # restrict to these effects
     lhs: int = 9  # global stage of a multi-parameter candidate: this many points per parameter
     event_window: float = 0.4  # s after a valve switching or an end stop: line transients
+    settle: float = 0.2  # s: a line transient's low-frequency part has died out by then
+    #                      (a deviation that persists longer is judged as the rest of the
+    #                      run is, attribute())
     form_tolerance: float = 0.02  # a window left within this share of the signal's level is
     #                               model form, not a missing effect (attribute())
     max_part_score: float = 0.75  # an effect must leave at most this share of the typical
@@ -1156,9 +1159,28 @@ def form_ratio(target: Target, labels: np.ndarray, r: np.ndarray, sel: np.ndarra
     return num / den if den > 0.0 else math.inf
 
 
+def persisting(ev, signal: str, late: np.ndarray, threshold: float,
+               smooth: float = 0.05) -> bool:
+    """True when the residual of ``signal`` keeps a slow deviation over the samples ``late``
+    (a line transient's part after it should have settled): its mean over ``smooth``
+    seconds (several periods of the hoses' ringing, 4-20 ms on the rig, so the ringing
+    averages out) stays above ``threshold`` noise floors, RMS over ``late``, and ``late``
+    spans at least ``smooth``. A hose's water hammer and a valve's switching transient
+    decay within the settling time; a leak, a force or a gain that the model lacks does not."""
+    target = ev.target
+    g = target.grid
+    if late.sum() * (g[1] - g[0]) < smooth:
+        return False
+    n = max(round(smooth / (g[1] - g[0])), 1)
+    r = np.nan_to_num(ev.residual[signal]) / target.noise[signal]
+    slow = np.convolve(r, np.ones(n) / n, mode="same")
+    return float(np.sqrt(np.mean(slow[late] ** 2))) > threshold
+
+
 def attribute(base: Comparison, ev, labels: np.ndarray, events: np.ndarray,
               numerical: float | None, explained_by: str | None,
-              form_tolerance: float = 0.02) -> list[dict[str, Any]]:
+              form_tolerance: float = 0.02, early: np.ndarray | None = None
+              ) -> list[dict[str, Any]]:
     """Each baseline failure window: what the final model ``ev`` leaves of it (RMS over its
     span, in noise floors); explained when that is below the failure threshold, else
     remaining, and then of what kind: line dynamics after a valve switching or at an end
@@ -1166,7 +1188,13 @@ def attribute(base: Comparison, ev, labels: np.ndarray, events: np.ndarray,
     error is as large), model form (what is left is within ``form_tolerance`` of the
     signal's level, :func:`form_ratio`: two careful, independent models of one rig with the
     same parameters differ by that much, in hose losses, integrator and friction
-    regularisation, and no missing effect is claimed on it), or unknown."""
+    regularisation, and no missing effect is claimed on it), or unknown.
+
+    ``early`` (the first ``settle`` seconds of each line transient): where a window's slow
+    deviation persists in the transient beyond them (:func:`persisting`), only ``early``
+    counts as the transient, and the rest of the window is judged as any other part of the
+    run (a threshold leak that lowers the held pressure after the valve closes is not the
+    hose's water hammer, though it starts at the switching)."""
     target = base.evaluation.target
     g = target.grid
     threshold = target.options.threshold
@@ -1183,9 +1211,13 @@ def attribute(base: Comparison, ev, labels: np.ndarray, events: np.ndarray,
             # what lies in the line transients is judged by its share of the window's
             # squared residual (a long window can end in an end stop's spike); the rest of
             # the window by what it leaves outside them
-            ev_in = events[sel]
+            transient = events
+            if early is not None and persisting(ev, w["signal"], sel & events & ~early,
+                                                threshold):
+                transient = early
+            ev_in = transient[sel]
             share = float(np.sum(r[ev_in] ** 2) / np.sum(r * r)) if np.any(r) else 0.0
-            rest = sel & ~events
+            rest = sel & ~transient
             r_rest = ev.residual[w["signal"]][rest]
             left_rest = (float(np.sqrt(np.mean(r_rest ** 2)) / target.noise[w["signal"]])
                          if r_rest.size else 0.0)
@@ -1444,7 +1476,9 @@ def _verdict(base: Comparison, opt: DiagnoseOptions, ranking: list[dict[str, Any
     ev0 = base.evaluation
     labels = base.labels
     if chosen is None or final_ev is None:
-        attr = attribute(base, ev0, labels, events, numerical, None, opt.form_tolerance)
+        early = event_mask(ev0, labels, opt.settle)
+        attr = attribute(base, ev0, labels, events, numerical, None, opt.form_tolerance,
+                         early)
         unknown = [w for w in attr if w.get("kind") == "unknown"]
         mismatch = {"error": base.metrics["error"],
                     "error_in_line_transients": round(ev0.error(events), 3),
@@ -1471,8 +1505,10 @@ def _verdict(base: Comparison, opt: DiagnoseOptions, ranking: list[dict[str, Any
     # the final model's own mid-stroke stops (a telescopic stage engaging) ring the lines
     # as the end stops do: line transients too, for the attribution
     events = events | stop_mask(final_ev, opt.event_window)
+    early = event_mask(base.evaluation, base.labels, opt.settle) | stop_mask(final_ev,
+                                                                             opt.settle)
     attr = attribute(base, final_ev, phases(final_ev), events, numerical, " + ".join(names),
-                     opt.form_tolerance)
+                     opt.form_tolerance, early)
     err_all = round(final_ev.error(), 3)
     mismatch = {"error": err_all, "error_in_line_transients": round(final_ev.error(events), 3),
                 "error_elsewhere": round(final_ev.error(~events), 3), "windows": attr}
