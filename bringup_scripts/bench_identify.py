@@ -158,7 +158,8 @@ def main() -> int:
           f"(other than a structural one: {s['no_effect_claims_beside_structural']}), "
           f"their mismatch: {s['no_effect_error_noise_floors']} noise floors")
     if s["not_in_library_runs"]:
-        print(f"not in library: {s['not_in_library_said']} of {s['not_in_library_runs']} said so")
+        print(f"not in library: {s['not_in_library_said']} of {s['not_in_library_runs']} said so "
+              "(or partly explained by line_friction alone, on moc)")
     if s["pairs"]:
         print(f"pairs with both named: {s['pairs_named_both_percent']} % of {s['pairs']}")
     print(f"{time.perf_counter() - t0:.0f} s in all, median {s['median_seconds']:.1f} s per case")

@@ -202,6 +202,17 @@ def run_case(cfg: RigConfig, hidden: str | tuple[str, ...] | list[str] | None, s
                 found_as, beside_best, beside)
 
 
+def _says_not_in_library(c: Case) -> bool:
+    """The diagnosis of a run with an effect the library lacks says so: "not in library",
+    or, where it selected only the structural effect the model lacks (``line_friction`` on
+    moc data, :attr:`Case.beside`), "partly explained" (that effect explains a share, and
+    failure windows of unknown kind remain: something else is missing as well)."""
+    if c.verdict == "not in library":
+        return True
+    return (c.verdict == "partly explained" and bool(c.selected)
+            and set(c.selected) <= set(c.beside))
+
+
 def summary(cases: list[Case]) -> dict[str, Any]:
     """The identification figures (issue 9, "Done when") over ``cases``."""
     single = [c for c in cases if len(c.hidden_names) == 1 and c.in_library]
@@ -236,7 +247,7 @@ def summary(cases: list[Case]) -> dict[str, Any]:
             c.claims and bool(set(c.selected) - set(c.beside)) for c in none),
         "no_effect_error_noise_floors": [round(c.error_before, 1) for c in none],
         "not_in_library_runs": len(outside),
-        "not_in_library_said": sum(c.verdict == "not in library" for c in outside),
+        "not_in_library_said": sum(_says_not_in_library(c) for c in outside),
         "pairs": len(pairs),
         "pairs_named_both_percent": pct(sum(c.named_all for c in pairs), len(pairs)),
         "median_seconds": float(np.median([c.seconds for c in cases])) if cases else None,
