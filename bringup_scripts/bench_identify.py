@@ -18,7 +18,9 @@ Ranks: "rank" is the hidden effect's place in the diagnosis' ranking of every ca
 raw rank). On --truth moc the data always carry the hoses' wall friction; a model without
 `line_friction` may rank and select it above the hidden effect, so a second figure, after
 "|", is the rank among the other candidates when the diagnosis selected line_friction (a
-structural effect the model lacks, not a false finding); the summary gives both, and
+structural effect the model lacks, not a false finding): when it selected line_friction
+first, the hidden effect's place in the next selection round (every other candidate
+screened again on top of line_friction); the summary gives both, and
 counts the no-effect runs that claim something other than a structural effect. A hidden
 effect of the generator that more than one library effect names is found by either
 (entrained_air: the generator's air sits in the chambers only, so the library's

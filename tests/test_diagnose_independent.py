@@ -61,11 +61,12 @@ def test_an_effect_the_library_lacks_is_not_taken_for_model_form(cfg):
 def test_a_lowered_hold_pressure_is_not_excused_as_line_dynamics(cfg):
     # a leak that opens above a threshold pressure (not in the library) lowers the pressure
     # held after the valve closes at the end of the extension: the deviation starts at the
-    # switching but persists past any line transient (moc data, seed 1: 4,700 noise floors
-    # over the 0.44 s hold), so it is not the hoses' water hammer; before, the whole hold lay
-    # in the 0.4 s transient window and the verdict was "no effect found"
+    # switching but persists past any line transient (moc data, the bench's seed 1: 4,700
+    # noise floors over the 0.44 s hold, threshold 90.6 bar), so it is not the hoses' water
+    # hammer; before, the whole hold lay in the 0.4 s transient window and the verdict was
+    # "no effect found" (as it still is with DiagnoseOptions(settle=0.4))
     opt = DiagnoseOptions(candidates=("oil_temperature", "chamber_air", "internal_leakage"))
-    case = run_case(cfg, "threshold_leak", seed=1, options=opt, truth=TruthGenerator("moc"))
+    case = run_case(cfg, "threshold_leak", seed=108, options=opt, truth=TruthGenerator("moc"))
     assert case.selected == [] and case.verdict == "not in library", (case.verdict,
                                                                       case.summary)
 

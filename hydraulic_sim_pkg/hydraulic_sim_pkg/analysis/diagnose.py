@@ -886,6 +886,9 @@ class Diagnosis:
     chosen: dict[str, Any] | None = None
     #: runners-up this run cannot tell from the leader (:func:`lookalikes`)
     lookalikes: list[dict[str, Any]] = field(default_factory=list)
+    #: each forward-selection round's candidates, best first (the first round's is the
+    #: ranking; a later round's names are "chosen+other", screened on top of the selection)
+    rounds: list[list[str]] = field(default_factory=list)
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -899,6 +902,7 @@ class Diagnosis:
             "selection_steps": self.steps,
             "chosen": self.chosen,
             "lookalikes": self.lookalikes,
+            "selection_rounds": self.rounds,
             "ranking": self.ranking,
             "failure_windows": self.baseline.windows,
             "timing": self.timings,
@@ -1301,6 +1305,7 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
         current: Candidate | None = None
         current_res: dict[str, Any] | None = None
         steps: list[dict[str, Any]] = []
+        rounds: list[list[str]] = []
         pool_order = [r["effect"] for r in ranking]
         for _ in range(opt.max_effects):
             if current is None:
@@ -1322,7 +1327,9 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
             if not trial:
                 break
             best, step = None, None
-            ordered = sorted(trial, key=lambda r: _held_score(r["bins"], current_bins))[:2]
+            ordered = sorted(trial, key=lambda r: _held_score(r["bins"], current_bins))
+            rounds.append([r["effect"] for r in ordered])
+            ordered = ordered[:2]
             for res in ordered:
                 step = _step(res, current_bins, current_err, all_blocks, counts, rng, opt,
                              first=current is None)
@@ -1381,7 +1388,7 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
                "simulations": sims.count,
                "simulations_ranking": sum(r["sims"] for r in ranking)}
     return Diagnosis(base, ranking, verdict, summary, noise, timings, selected, mismatch,
-                     steps, selected_entry if selected else None, alike)
+                     steps, selected_entry if selected else None, alike, rounds)
 
 
 def lookalikes(ranking: list[dict[str, Any]], opt: DiagnoseOptions) -> list[dict[str, Any]]:

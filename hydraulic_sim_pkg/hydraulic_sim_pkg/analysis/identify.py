@@ -182,6 +182,13 @@ def run_case(cfg: RigConfig, hidden: str | tuple[str, ...] | list[str] | None, s
     rest = [r for r in ranked if r not in beside]
     beside_best = min((rest.index(found_as[n]) + 1 for n in names if found_as[n]),
                       default=None)
+    if selected and selected[0] in beside and len(diag.rounds) > 1:
+        # the structural effect was selected first: the hidden one's place is in the next
+        # round, screened on top of it (the first ranking was made against a baseline whose
+        # error the missing hose friction dominates)
+        later = [e.split("+")[-1].split(":")[0] for e in diag.rounds[1]]
+        places = [later.index(a) + 1 for n in names for a in accept[n] if a in later]
+        beside_best = min(places, default=beside_best)
     rank_entry = diag.ranking[best - 1] if best else None
     after = rank_entry["error_after"] if rank_entry else None
     applied = diag.ranking[0].get("error_after_applied") if best == 1 else None
