@@ -18,7 +18,9 @@ Ranks: "rank" is the hidden effect's place in the diagnosis' ranking of every ca
 raw rank). On --truth moc the data always carry the hoses' wall friction; a model without
 `line_friction` may rank and select it above the hidden effect, so a second figure, after
 "|", is the rank among the other candidates when the diagnosis selected line_friction (a
-structural effect the model lacks, not a false finding); the summary gives both, and
+structural effect the model lacks, not a false finding): when it selected line_friction
+first, the hidden effect's place in the next selection round (every other candidate
+screened again on top of line_friction); the summary gives both, and
 counts the no-effect runs that claim something other than a structural effect. A hidden
 effect of the generator that more than one library effect names is found by either
 (entrained_air: the generator's air sits in the chambers only, so the library's
@@ -158,7 +160,8 @@ def main() -> int:
           f"(other than a structural one: {s['no_effect_claims_beside_structural']}), "
           f"their mismatch: {s['no_effect_error_noise_floors']} noise floors")
     if s["not_in_library_runs"]:
-        print(f"not in library: {s['not_in_library_said']} of {s['not_in_library_runs']} said so")
+        print(f"not in library: {s['not_in_library_said']} of {s['not_in_library_runs']} said so "
+              "(or partly explained by line_friction alone, on moc)")
     if s["pairs"]:
         print(f"pairs with both named: {s['pairs_named_both_percent']} % of {s['pairs']}")
     print(f"{time.perf_counter() - t0:.0f} s in all, median {s['median_seconds']:.1f} s per case")

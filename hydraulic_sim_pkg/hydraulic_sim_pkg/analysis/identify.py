@@ -182,6 +182,13 @@ def run_case(cfg: RigConfig, hidden: str | tuple[str, ...] | list[str] | None, s
     rest = [r for r in ranked if r not in beside]
     beside_best = min((rest.index(found_as[n]) + 1 for n in names if found_as[n]),
                       default=None)
+    if selected and selected[0] in beside and len(diag.rounds) > 1:
+        # the structural effect was selected first: the hidden one's place is in the next
+        # round, screened on top of it (the first ranking was made against a baseline whose
+        # error the missing hose friction dominates)
+        later = [e.split("+")[-1].split(":")[0] for e in diag.rounds[1]]
+        places = [later.index(a) + 1 for n in names for a in accept[n] if a in later]
+        beside_best = min(places, default=beside_best)
     rank_entry = diag.ranking[best - 1] if best else None
     after = rank_entry["error_after"] if rank_entry else None
     applied = diag.ranking[0].get("error_after_applied") if best == 1 else None
@@ -200,6 +207,17 @@ def run_case(cfg: RigConfig, hidden: str | tuple[str, ...] | list[str] | None, s
                 ranked[:3], fitted, dict(diag.noise_floor),
                 all(n in registered for n in names), named_all, diag.summary, selected,
                 found_as, beside_best, beside)
+
+
+def _says_not_in_library(c: Case) -> bool:
+    """The diagnosis of a run with an effect the library lacks says so: "not in library",
+    or, where it selected only the structural effect the model lacks (``line_friction`` on
+    moc data, :attr:`Case.beside`), "partly explained" (that effect explains a share, and
+    failure windows of unknown kind remain: something else is missing as well)."""
+    if c.verdict == "not in library":
+        return True
+    return (c.verdict == "partly explained" and bool(c.selected)
+            and set(c.selected) <= set(c.beside))
 
 
 def summary(cases: list[Case]) -> dict[str, Any]:
@@ -236,7 +254,7 @@ def summary(cases: list[Case]) -> dict[str, Any]:
             c.claims and bool(set(c.selected) - set(c.beside)) for c in none),
         "no_effect_error_noise_floors": [round(c.error_before, 1) for c in none],
         "not_in_library_runs": len(outside),
-        "not_in_library_said": sum(c.verdict == "not in library" for c in outside),
+        "not_in_library_said": sum(_says_not_in_library(c) for c in outside),
         "pairs": len(pairs),
         "pairs_named_both_percent": pct(sum(c.named_all for c in pairs), len(pairs)),
         "median_seconds": float(np.median([c.seconds for c in cases])) if cases else None,
