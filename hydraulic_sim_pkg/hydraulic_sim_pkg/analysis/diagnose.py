@@ -129,6 +129,9 @@ class DiagnoseOptions:
     #                  refined: lumped-generator pairs named both in 3 of 5, with 6 in 7 of 8)
     bootstrap: int = 2000  # resamplings of the held-out blocks
     lookalike_margin: float = 0.05  # runners-up within this of the leader's part score ...
+    localized_predict: float = 0.5  # localized evidence (localized_evidence()): on the
+    #                                 held-out bins it acts in, the fit removes at least this
+    #                                 share of the squared change it makes to the model
 
 
 @dataclass
@@ -942,6 +945,8 @@ def _step(res: dict[str, Any], current_bins: np.ndarray, current_err: float,
     outside = up_out <= limit
     strong = g["all"][0] >= opt.strong_gain and g["all"][1] >= opt.strong_gain_lower
     step["significant"] = bool((found and outside) or strong)
+    # a strong gain whose bound fails: maybe evidence in a few windows (_localized_step)
+    step["strong_point"] = bool(g["all"][0] >= opt.strong_gain)
     if found and not step["significant"]:
         step["note"] = ("compensation: it improves the line transients only"
                         + ("" if cons["consistent"] else ", and they ask for another value "
@@ -1099,6 +1104,113 @@ def consistency(history: list[tuple[dict[str, float], np.ndarray]], tolerance: f
             "best_inside": {k: float(f"{v:.4g}") for k, v in history[i_in][0].items()},
             "outside_at_inside_best": round(w_out * (1.0 + tolerance), 3),
             "inside_at_outside_best": round(w_in * (1.0 + tolerance), 3)}
+
+
+def localized_evidence(current: np.ndarray, cand: np.ndarray, change: np.ndarray,
+                       counts: np.ndarray, fit_blocks: np.ndarray, held_blocks: np.ndarray,
+                       opt: DiagnoseOptions) -> dict[str, Any]:
+    """Significance for an effect that acts in a few windows only (an end cushion in the
+    last centimetres of each stroke): tested where it acts, not across every block.
+
+    The block bootstrap of :func:`gain` asks whether the typical block loses error; an
+    effect whose physics touches one or two blocks of the run fails it however well it fits
+    (a cushion's damping fitted to 1 %, 0.97 of the squared error removed, lower bound 0.06:
+    most resamplings leave its one held-out block out). Here the same fit is judged on its
+    *footprint*: the bins (block x in/out of the line transients) where the fitted effect
+    moves the model, ``change`` (its squared change of the model's outputs, noise floors,
+    summed per bin) above one noise floor per sample. With ``d`` the change and ``r`` what
+    the current model leaves, a bin's squared error falls by ``2 r.d - d.d``: by ``d.d``
+    when the change is what the data lack (``r = d + noise``), by ``-d.d`` when it is
+    unrelated to them (noise, or a mismatch of another shape), with a spread of ``2 |d|``
+    noise floors for white noise. Held:
+
+    - ``predicts``: on the footprint's *held-out* bins (the fit never saw them) the error
+      falls by at least ``localized_predict`` of ``d.d`` (the fitted change is, to that
+      share, the residual there), and this is significant against the noise floor
+      (``z = (dSSE + d.d) / (2 |d|)`` above the ``confidence`` quantile of N(0, 1));
+    - ``removes``: it takes at least ``strong_gain`` of the error above the noise floor
+      off those bins (what remains there is no more than elsewhere);
+    - ``repeats``: the footprint lies in fitted blocks too (the value was set on other
+      windows of the same signature than those it is judged on);
+    - ``nowhere_worse``: no bin of the footprint, fitted or held-out, in the transients or
+      outside them, gets worse by more than ``consistency_tolerance`` (plus one noise floor
+      squared per 100 samples): one physical value serves every window it acts in; a fit
+      that helps one window at the cost of another is compensation.
+
+    Outside the footprint the model is unchanged (within the noise) by construction."""
+    from statistics import NormalDist
+
+    foot = change > counts
+    fit_bins, held_bins = fit_blocks.ravel(), held_blocks.ravel()
+    h = held_bins[foot[held_bins]]
+    f = fit_bins[foot[fit_bins]]
+    d_sse = current - cand
+    dd = float(change[h].sum())
+    drop = float(d_sse[h].sum())
+    excess = float((current[h] - counts[h]).clip(min=0.0).sum())
+    z = (drop + dd) / (2.0 * math.sqrt(dd)) if dd > 0.0 else 0.0
+    rho = drop / dd if dd > 0.0 else 0.0
+    share = drop / excess if excess > 0.0 else 0.0
+    allowed = current * (1.0 + opt.consistency_tolerance) + 0.01 * counts
+    worse = np.flatnonzero(foot & (cand > allowed))
+    out = {"footprint_bins": int(foot.sum()), "held_out_bins": int(h.size),
+           "fitted_bins": int(f.size), "held_out_change": round(dd, 1),
+           "held_out_drop": round(drop, 1), "predicted_share": round(rho, 4),
+           "z": round(z, 2), "removed_share": round(share, 4),
+           "worse_bins": [int(b) for b in worse]}
+    out["predicts"] = bool(h.size and rho >= opt.localized_predict
+                           and z >= NormalDist().inv_cdf(opt.confidence))
+    out["removes"] = bool(h.size and share >= opt.strong_gain)
+    out["repeats"] = bool(f.size)
+    out["nowhere_worse"] = not worse.size
+    out["holds"] = bool(out["predicts"] and out["removes"] and out["repeats"]
+                        and out["nowhere_worse"])
+    return out
+
+
+def _reference_ev(base: Comparison, effect: str | None, res: dict[str, Any] | None):
+    """The current selection's model (the baseline's before the first step)."""
+    if effect is None or res is None:
+        return base.evaluation
+    out = _evaluate(effect, res["params"])
+    return out[3] if out is not None else None
+
+
+def _change_bins(ev_a, ev_b) -> np.ndarray | None:
+    """Squared difference of two models' outputs (noise floors), summed per bin."""
+    if _BINS is None:
+        return None
+    m = ev_a.mask() & ev_b.mask()
+    z = np.zeros(m.shape)
+    for n in ev_a.target.names:
+        z += np.nan_to_num((ev_a.model[n] - ev_b.model[n]) / ev_a.target.noise[n]) ** 2
+    n_bins = 2 * (int(_BINS.max()) // 2 + 1)
+    return np.bincount(_BINS[m], weights=z[m], minlength=n_bins)
+
+
+def _localized_step(step: dict[str, Any], res: dict[str, Any], current_bins: np.ndarray,
+                    ref_ev, counts: np.ndarray, opt: DiagnoseOptions) -> None:
+    """A forward-selection step that failed only the block bootstrap's bound on a strong
+    gain (``step["strong_point"]``) is judged by :func:`localized_evidence` on the windows
+    the fitted effect acts in; it is then significant when that holds and the fit's values
+    are consistent (:func:`consistency`). ``ref_ev``: the current selection's model."""
+    if step["significant"] or not step.get("strong_point") or ref_ev is None \
+            or _PARTS is None or not step["consistency"]["consistent"]:
+        return
+    out = _evaluate(res["effect"], res["params"])
+    change = _change_bins(out[3], ref_ev) if out is not None else None
+    if change is None:
+        return
+    _, _, fit_blocks, held_blocks = _PARTS
+    loc = localized_evidence(current_bins, res["bins"], change, counts, fit_blocks,
+                             held_blocks, opt)
+    step["localized"] = loc
+    if loc["holds"]:
+        step["significant"] = True
+        step.pop("note", None)
+        step["note"] = (f"localized: its evidence lies in {loc['footprint_bins']} bins where "
+                        f"it acts ({loc['held_out_bins']} held out, where it removes "
+                        f"{loc['removed_share']:.0%} of the error above the noise)")
 
 
 def _entry(res: dict[str, Any], e_before_held: float) -> dict[str, Any]:
@@ -1294,6 +1406,9 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
             for res in ordered:
                 step = _step(res, current_bins, current_err, all_blocks, counts, rng, opt,
                              first=current is None)
+                if step["strong_point"] and not step["significant"]:
+                    _localized_step(step, res, current_bins, _reference_ev(
+                        base, current.effect if current else None, current_res), counts, opt)
                 steps.append(step)
                 log(f"selection: {res['effect']} part score {step['part_score']:.3f} "
                     f"(upper {step['part_score_upper']:.3f}), gain {step['gain']:.3f}; "
