@@ -94,3 +94,38 @@ def test_two_hidden_effects_are_both_selected(cfg):
     assert set(case.selected) == {"internal_leakage", "sensor_offset"}, (case.verdict,
                                                                          case.summary)
     assert case.claims, case.summary
+
+
+LOCALIZED = ("end_cushion", "valve_dead_time", "sensor_lag", "external_leakage")
+
+
+def _diagnosed(cfg, hidden, seed, candidates):
+    """The generator's run with ``hidden`` (drawn as ``identify.run_case`` draws it) and
+    the whole diagnosis (its selection steps too)."""
+    import numpy as np
+    from hydraulic_sim_pkg.analysis.diagnose import diagnose
+
+    gen = TruthGenerator("lumped")
+    rng = np.random.default_rng(seed)
+    drawn = {n: gen.draw(n, rng) for n in hidden}
+    measured = gen.measure(drawn, seed, float(rng.uniform(0.05, 0.25)))
+    return drawn, diagnose(measured, cfg, DiagnoseOptions(candidates=candidates))
+
+
+def test_an_end_cushion_is_selected_on_the_windows_it_acts_in(cfg):
+    # the cushions act in the last centimetres of each stroke: one end's arrival falls in a
+    # fitted block, the other's in a held-out one, and the block bootstrap's bound on the
+    # gain (0.97 point, 0.06 bound) does not see it; the localized test does
+    drawn, diag = _diagnosed(cfg, ["end_cushion"], 310, LOCALIZED)
+    assert [s["effect"] for s in diag.selected] == ["end_cushion"], diag.summary
+    assert diag.verdict == "explained", diag.summary
+    step = diag.steps[0]
+    assert step["gain_lower"] < 0.5 and step["localized"]["holds"], step
+    fitted = diag.selected[0]["params"]["damping"]
+    assert fitted == pytest.approx(drawn["end_cushion"]["damping"], rel=0.1)
+
+
+def test_nothing_hidden_gives_no_localized_claim(cfg):
+    _, diag = _diagnosed(cfg, [], 310, LOCALIZED)
+    assert diag.selected == [] and diag.verdict == "no effect found", diag.summary
+    assert not any(s.get("localized", {}).get("holds") for s in diag.steps)

@@ -68,3 +68,49 @@ def test_ranking_and_applied_leader_share_one_unrounded_key(monkeypatch):
     # a forward-selection step judges against what the selection leaves, not the baseline
     left = np.full(8, 1e4) * 0.02
     assert diagnose._held_score(bins[1], left) > scores[1]
+
+
+def _localized(current, cand, change, counts=COUNTS):
+    from hydraulic_sim_pkg.analysis.diagnose import DiagnoseOptions, localized_evidence
+
+    return localized_evidence(np.asarray(current, float), np.asarray(cand, float),
+                              np.asarray(change, float), counts, BLOCKS[::2], BLOCKS[1::2],
+                              DiagnoseOptions())
+
+
+def test_localized_evidence_holds_for_a_fit_that_predicts_one_held_out_window():
+    # an end cushion: it acts in block 0 (fitted) and block 3 (held out) only, outside the
+    # transients, and removes there what the model lacked; every other bin is untouched.
+    # The block bootstrap over the four blocks cannot be sure of it; its footprint can.
+    current = np.array([1e6, 200.0, 500.0, 300.0, 500.0, 300.0, 1e6, 200.0])
+    cand = np.array([150.0, 200.0, 500.0, 300.0, 500.0, 300.0, 160.0, 200.0])
+    change = np.array([1e6, 0.0, 0.0, 0.0, 0.0, 0.0, 1e6, 0.0])
+    loc = _localized(current, cand, change)
+    assert loc["held_out_bins"] == 1 and loc["fitted_bins"] == 1
+    assert loc["predicted_share"] == pytest.approx(1.0, abs=1e-3)
+    assert loc["holds"], loc
+    g, g_lo = gain(current, cand, BLOCKS, np.random.default_rng(0), 2000, 0.95)
+    assert g > 0.99 and g_lo < 0.5  # what the bootstrap says of the same fit
+
+
+def test_localized_evidence_refuses_a_change_unrelated_to_what_is_left():
+    # the same footprint, but the change is of another shape than the residual there: the
+    # held-out window gains little of the squared change it was given (a compensation)
+    current = np.array([1e6, 200.0, 500.0, 300.0, 500.0, 300.0, 1e6, 200.0])
+    cand = np.array([150.0, 200.0, 500.0, 300.0, 500.0, 300.0, 8e5, 200.0])
+    change = np.array([1e6, 0.0, 0.0, 0.0, 0.0, 0.0, 1e6, 0.0])
+    loc = _localized(current, cand, change)
+    assert loc["predicted_share"] < 0.5 and not loc["predicts"] and not loc["holds"]
+
+
+def test_localized_evidence_refuses_a_fit_that_helps_one_window_and_hurts_another():
+    current = np.array([1e6, 200.0, 500.0, 300.0, 500.0, 300.0, 1e6, 2e3])
+    cand = np.array([150.0, 200.0, 500.0, 300.0, 500.0, 300.0, 160.0, 5e4])
+    change = np.array([1e6, 0.0, 0.0, 0.0, 0.0, 0.0, 1e6, 5e4])  # acts in the transient too
+    loc = _localized(current, cand, change)
+    assert loc["worse_bins"] == [7] and not loc["holds"]
+    # and one whose footprint is only in held-out blocks was not fitted where it is judged
+    change = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1e6, 0.0])
+    current[0], cand[0] = 500.0, 500.0
+    loc = _localized(current, cand, change)
+    assert not loc["repeats"] and not loc["holds"]

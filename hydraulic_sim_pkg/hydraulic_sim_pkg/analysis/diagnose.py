@@ -907,7 +907,8 @@ class Diagnosis:
 
 def _step(res: dict[str, Any], current_bins: np.ndarray, current_err: float,
           all_blocks: np.ndarray, counts: np.ndarray, rng: np.random.Generator,
-          opt: DiagnoseOptions, first: bool = True) -> dict[str, Any]:
+          opt: DiagnoseOptions, first: bool = True,
+          directions: tuple[np.ndarray, np.ndarray] | None = None) -> dict[str, Any]:
     """One forward-selection step's figures and decision for the fit ``res``.
 
     The confidence bounds resample all blocks (the fit has one to a few parameters against
@@ -929,6 +930,9 @@ def _step(res: dict[str, Any], current_bins: np.ndarray, current_err: float,
             "gain": round(g["all"][0], 4), "gain_lower": round(g["all"][1], 4),
             "gain_outside_transients": round(g["outside"][0], 4),
             "gain_in_transients": round(g["inside"][0], 4), "consistency": cons}
+    if directions is not None:
+        step["direction_consistency"] = direction_consistency(
+            res.get("history", []), *directions, opt.consistency_tolerance)
     # significant: the typical part of the run loses a share of its error, with confidence
     # (part_score), and so does the typical part outside the line transients, where the
     # model's form is good; or it removes most of the whole run's squared error, and half of
@@ -1104,6 +1108,50 @@ def consistency(history: list[tuple[dict[str, float], np.ndarray]], tolerance: f
             "best_inside": {k: float(f"{v:.4g}") for k, v in history[i_in][0].items()},
             "outside_at_inside_best": round(w_out * (1.0 + tolerance), 3),
             "inside_at_outside_best": round(w_in * (1.0 + tolerance), 3)}
+
+
+def direction_bins(labels: np.ndarray, blocks: np.ndarray, n_blocks: int
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """The bins (both of each block) of the blocks that are mostly extension (``motion``)
+    and of those mostly retraction, by the baseline's phase labels."""
+    ext, ret = [], []
+    for k in range(n_blocks):
+        lab = labels[blocks == k]
+        if not lab.size:
+            continue
+        share_e, share_r = np.mean(lab == "motion"), np.mean(lab == "retraction")
+        if share_e > 0.5:
+            ext += [2 * k, 2 * k + 1]
+        elif share_r > 0.5:
+            ret += [2 * k, 2 * k + 1]
+    return np.array(ext, int), np.array(ret, int)
+
+
+def direction_consistency(history: list[tuple[dict[str, float], np.ndarray]],
+                          ext: np.ndarray, ret: np.ndarray, tolerance: float
+                          ) -> dict[str, Any]:
+    """Do the extension and the retraction ask for the same parameter values?
+
+    As :func:`consistency`, with the run's extension blocks and its retraction blocks for
+    the two parts. A physical effect of the valve, the pump or the cylinder has one value
+    for both strokes; one that stands in for a loss of another law (a spool overlap, a
+    pressure drop growing with the square of the flow, for the hoses' laminar wall
+    friction, which grows with the flow and is several times larger in retraction) is pulled
+    to one value by each stroke, and each stroke is made worse by the other's choice.
+    ``consistent`` is None when a part has no bins or too few points were simulated."""
+    if len(history) < 3 or not ext.size or not ret.size:
+        return {"consistent": None}
+    sse = np.array([b for _, b in history])
+    a, b = sse[:, ext].sum(axis=1), sse[:, ret].sum(axis=1)
+    i_a, i_b = int(np.argmin(a)), int(np.argmin(b))
+    slack = 0.01 * sse.shape[1]  # as consistency()
+    w_a = float(a[i_b] / max(a[i_a] * (1.0 + tolerance) + slack, 1e-300))
+    w_b = float(b[i_a] / max(b[i_b] * (1.0 + tolerance) + slack, 1e-300))
+    return {"consistent": bool(w_a <= 1.0 and w_b <= 1.0),
+            "best_extension": {k: float(f"{v:.4g}") for k, v in history[i_a][0].items()},
+            "best_retraction": {k: float(f"{v:.4g}") for k, v in history[i_b][0].items()},
+            "extension_at_retraction_best": round(w_a * (1.0 + tolerance), 3),
+            "retraction_at_extension_best": round(w_b * (1.0 + tolerance), 3)}
 
 
 def localized_evidence(current: np.ndarray, cand: np.ndarray, change: np.ndarray,
@@ -1361,6 +1409,7 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
         target.names)
     base_bins = _bin_sse(base.evaluation)
     _PARTS = (base_bins, counts, fit_blocks, held_blocks)
+    directions = direction_bins(base.labels, blocks, n_blocks)
     pool = (ProcessPoolExecutor(max_workers=workers, mp_context=get_context("fork"),
                                 initializer=_init, initargs=(target, masks, bins))
             if workers > 1 else None)
@@ -1405,7 +1454,7 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
             ordered = sorted(trial, key=lambda r: _held_score(r["bins"], current_bins))[:2]
             for res in ordered:
                 step = _step(res, current_bins, current_err, all_blocks, counts, rng, opt,
-                             first=current is None)
+                             first=current is None, directions=directions)
                 if step["strong_point"] and not step["significant"]:
                     _localized_step(step, res, current_bins, _reference_ev(
                         base, current.effect if current else None, current_res), counts, opt)
