@@ -567,6 +567,8 @@ class _Fit:
             # would leave the bounds goes the other way), all columns simulated at once
             f0 = fun(u)
             steps = 1e-3 * np.where(u >= 0, 1.0, -1.0) * np.maximum(1.0, np.abs(u))
+            steps = np.copysign(np.maximum(np.abs(steps), _whole_step_u(knobs, u,
+                                                                         self.cand)), steps)
             steps = np.where(u + steps > hi, -steps, steps)
             steps = (u + steps) - u  # exactly representable
             pts = [u + np.eye(u.size)[i] * steps[i] for i in range(u.size)]
@@ -797,6 +799,23 @@ def _leaders(fits: list[_Fit], opt: DiagnoseOptions,
     return order
 
 
+def _whole_step_u(knobs: list[Knob], u: np.ndarray, cand: Candidate) -> np.ndarray:
+    """Per knob, the least finite-difference step in search space that moves a parameter
+    counted in whole exchange steps (``Effect.stepped_params``) by one step and a half (0
+    for the others): with the usual relative step (1e-3 of a 34 ms dead time: 34 us, a
+    thirtieth of a 1 ms step) its Jacobian column is zero, and the least squares cannot
+    trade it against a parameter it is coupled with (a pump slip that slows the rod as a
+    late valve does)."""
+    h = float(_TARGET.config.get("exchange_step", 1e-3)) if _TARGET is not None else 0.0
+    out = np.zeros(len(knobs))
+    for i, k in enumerate(knobs):
+        name, _, param = k.name.rpartition(":")
+        if h > 0.0 and param in registry.get(name or cand.effect).stepped_params:
+            value = k.from_u(float(u[i]))
+            out[i] = 1.5 * h / max(k.relative_scale(value), 1e-12)
+    return out
+
+
 def _search(cands: list[Candidate], opt: DiagnoseOptions, sims: _Sims, log,
             ref_bins: np.ndarray | None = None) -> list[dict]:
     """Scan every candidate (all scan simulations at once), then refine the leaders, each
@@ -907,8 +926,7 @@ class Diagnosis:
 
 def _step(res: dict[str, Any], current_bins: np.ndarray, current_err: float,
           all_blocks: np.ndarray, counts: np.ndarray, rng: np.random.Generator,
-          opt: DiagnoseOptions, first: bool = True,
-          directions: tuple[np.ndarray, np.ndarray] | None = None) -> dict[str, Any]:
+          opt: DiagnoseOptions, first: bool = True) -> dict[str, Any]:
     """One forward-selection step's figures and decision for the fit ``res``.
 
     The confidence bounds resample all blocks (the fit has one to a few parameters against
@@ -930,9 +948,6 @@ def _step(res: dict[str, Any], current_bins: np.ndarray, current_err: float,
             "gain": round(g["all"][0], 4), "gain_lower": round(g["all"][1], 4),
             "gain_outside_transients": round(g["outside"][0], 4),
             "gain_in_transients": round(g["inside"][0], 4), "consistency": cons}
-    if directions is not None:
-        step["direction_consistency"] = direction_consistency(
-            res.get("history", []), *directions, opt.consistency_tolerance)
     # significant: the typical part of the run loses a share of its error, with confidence
     # (part_score), and so does the typical part outside the line transients, where the
     # model's form is good; or it removes most of the whole run's squared error, and half of
@@ -1108,50 +1123,6 @@ def consistency(history: list[tuple[dict[str, float], np.ndarray]], tolerance: f
             "best_inside": {k: float(f"{v:.4g}") for k, v in history[i_in][0].items()},
             "outside_at_inside_best": round(w_out * (1.0 + tolerance), 3),
             "inside_at_outside_best": round(w_in * (1.0 + tolerance), 3)}
-
-
-def direction_bins(labels: np.ndarray, blocks: np.ndarray, n_blocks: int
-                   ) -> tuple[np.ndarray, np.ndarray]:
-    """The bins (both of each block) of the blocks that are mostly extension (``motion``)
-    and of those mostly retraction, by the baseline's phase labels."""
-    ext, ret = [], []
-    for k in range(n_blocks):
-        lab = labels[blocks == k]
-        if not lab.size:
-            continue
-        share_e, share_r = np.mean(lab == "motion"), np.mean(lab == "retraction")
-        if share_e > 0.5:
-            ext += [2 * k, 2 * k + 1]
-        elif share_r > 0.5:
-            ret += [2 * k, 2 * k + 1]
-    return np.array(ext, int), np.array(ret, int)
-
-
-def direction_consistency(history: list[tuple[dict[str, float], np.ndarray]],
-                          ext: np.ndarray, ret: np.ndarray, tolerance: float
-                          ) -> dict[str, Any]:
-    """Do the extension and the retraction ask for the same parameter values?
-
-    As :func:`consistency`, with the run's extension blocks and its retraction blocks for
-    the two parts. A physical effect of the valve, the pump or the cylinder has one value
-    for both strokes; one that stands in for a loss of another law (a spool overlap, a
-    pressure drop growing with the square of the flow, for the hoses' laminar wall
-    friction, which grows with the flow and is several times larger in retraction) is pulled
-    to one value by each stroke, and each stroke is made worse by the other's choice.
-    ``consistent`` is None when a part has no bins or too few points were simulated."""
-    if len(history) < 3 or not ext.size or not ret.size:
-        return {"consistent": None}
-    sse = np.array([b for _, b in history])
-    a, b = sse[:, ext].sum(axis=1), sse[:, ret].sum(axis=1)
-    i_a, i_b = int(np.argmin(a)), int(np.argmin(b))
-    slack = 0.01 * sse.shape[1]  # as consistency()
-    w_a = float(a[i_b] / max(a[i_a] * (1.0 + tolerance) + slack, 1e-300))
-    w_b = float(b[i_a] / max(b[i_b] * (1.0 + tolerance) + slack, 1e-300))
-    return {"consistent": bool(w_a <= 1.0 and w_b <= 1.0),
-            "best_extension": {k: float(f"{v:.4g}") for k, v in history[i_a][0].items()},
-            "best_retraction": {k: float(f"{v:.4g}") for k, v in history[i_b][0].items()},
-            "extension_at_retraction_best": round(w_a * (1.0 + tolerance), 3),
-            "retraction_at_extension_best": round(w_b * (1.0 + tolerance), 3)}
 
 
 def localized_evidence(current: np.ndarray, cand: np.ndarray, change: np.ndarray,
@@ -1409,7 +1380,6 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
         target.names)
     base_bins = _bin_sse(base.evaluation)
     _PARTS = (base_bins, counts, fit_blocks, held_blocks)
-    directions = direction_bins(base.labels, blocks, n_blocks)
     pool = (ProcessPoolExecutor(max_workers=workers, mp_context=get_context("fork"),
                                 initializer=_init, initargs=(target, masks, bins))
             if workers > 1 else None)
@@ -1454,7 +1424,7 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
             ordered = sorted(trial, key=lambda r: _held_score(r["bins"], current_bins))[:2]
             for res in ordered:
                 step = _step(res, current_bins, current_err, all_blocks, counts, rng, opt,
-                             first=current is None, directions=directions)
+                             first=current is None)
                 if step["strong_point"] and not step["significant"]:
                     _localized_step(step, res, current_bins, _reference_ev(
                         base, current.effect if current else None, current_res), counts, opt)
