@@ -129,3 +129,16 @@ def test_nothing_hidden_gives_no_localized_claim(cfg):
     _, diag = _diagnosed(cfg, [], 310, LOCALIZED)
     assert diag.selected == [] and diag.verdict == "no effect found", diag.summary
     assert not any(s.get("localized", {}).get("holds") for s in diag.steps)
+
+
+def test_a_dead_time_under_a_pump_slip_is_not_read_as_a_spool_lag(cfg):
+    # under a pump slip the dead time trades against the slip (both put the rod behind);
+    # the least squares saw no Jacobian column for a delay counted in whole exchange steps
+    # and left it at its scan point, and the spool's time constant was selected instead
+    opt = DiagnoseOptions(candidates=("pump_volumetric_efficiency", "valve_dead_time",
+                                      "valve_time_constant"))
+    case = run_case(cfg, "pump_volumetric_efficiency+valve_dead_time", seed=108, options=opt,
+                    truth=TruthGenerator("lumped"))
+    assert sorted(case.selected) == ["pump_volumetric_efficiency", "valve_dead_time"], \
+        case.summary
+    assert case.verdict == "explained", case.summary

@@ -15,7 +15,8 @@ enable and that have something to act on in the rig. For each:
    ``clear`` noise floors, none ``refine_factor`` times worse than it): a finer scan of the first
    parameter over one coarse spacing either side of the best point (``local_scan``
    points), then bounded least squares
-   (``scipy.optimize.least_squares``, trust-region reflective, forward differences) over
+   (``scipy.optimize.least_squares``, trust-region reflective, forward differences, by at
+   least 1.5 exchange steps for a delay the model counts in whole steps) over
    their ``fit_params``, started from the best scan point; then a grid polish that closes
    in on the best point, first along the Jacobian's principal directions, then parameter by
    parameter; Nelder-Mead when a multi-parameter fit is still above the noise (narrow
@@ -44,7 +45,9 @@ enable and that have something to act on in the rig. For each:
    error falls, and either the typical part *outside* the line transients passes the same
    test (there the model's form is good: an effect that only helps in the transients may be
    absorbing the form's error), or it removes ``strong_gain`` of all the squared error (and
-   ``strong_gain_lower`` with confidence). A fit that passes the first test but not the
+   ``strong_gain_lower`` with confidence; or, for an effect that acts in a few windows
+   only, such as an end cushion, when that bound fails: :func:`localized_evidence` on the
+   bins it acts in). A fit that passes the first test but not the
    second is reported as *compensation*; a selected one whose value the transients and the
    rest of the run set differently (:func:`consistency`) carries a note saying so. Then
    every other candidate is screened again on top of the selection (against what it
