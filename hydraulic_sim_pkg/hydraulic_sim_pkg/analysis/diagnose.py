@@ -847,8 +847,15 @@ def _search(cands: list[Candidate], opt: DiagnoseOptions, sims: _Sims, log,
     # stays on held-out data; an event seen only in held-out blocks, such as the end-stop
     # arrival, still deserves the values that match it)
     ranked = [f for f in fits if "params" in f.best]
+    order = prefer_nested([(f.cand.effect, f.best.get("bins"), _rank_key(f, ref_bins))
+                           for f in ranked], ref_bins, opt, log)
+    for pos, (name, note) in enumerate(order):
+        res = results[[f.cand.effect for f in fits].index(name)]
+        res["order"] = pos
+        if note:
+            res["nested"] = note
     if ranked:
-        lead = min(ranked, key=lambda f: _rank_key(f, ref_bins))  # the ranking's leader
+        lead = next(f for f in ranked if f.cand.effect == order[0][0])  # the ranking's leader
         if lead.refined:
             final = _Fit(lead.cand, opt, objective="all")
             final.run(sims, [dict(lead.best["params"])])
@@ -1122,6 +1129,7 @@ def _entry(res: dict[str, Any], e_before_held: float) -> dict[str, Any]:
                 f"{res['applied']['params'].get(SHIFT, 0.0):.6g}"),
             "error_after_applied": round(res["applied"]["error_all"], 4)}
            if "applied" in res else {}),
+        **({"nested": res["nested"]} if res.get("nested") else {}),
         "seconds": res["seconds"],
         "explanation": res["explanation"],
         "signature": res["signature"],
@@ -1258,7 +1266,8 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
         found = [r for r in scans if "params" in r]
         for r in found:  # ranked by what they leave of every part of the run
             r["part_score"] = _held_score(r["bins"])
-        found.sort(key=lambda r: r["part_score"])  # unrounded, as _search chose its leader
+        # unrounded, as _search chose its leader (and a nested law first: prefer_nested)
+        found.sort(key=lambda r: (r.get("order", math.inf), r["part_score"]))
         ranking = [_entry(r, e_before_held) for r in found]
         by_name = {r["effect"]: r for r in found}
         cand_by_name = {c.effect: c for c in cands}
@@ -1290,7 +1299,8 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
             if not trial:
                 break
             best, step = None, None
-            ordered = sorted(trial, key=lambda r: _held_score(r["bins"], current_bins))[:2]
+            ordered = sorted(trial, key=lambda r: (r.get("order", math.inf),
+                                                   _held_score(r["bins"], current_bins)))[:2]
             for res in ordered:
                 step = _step(res, current_bins, current_err, all_blocks, counts, rng, opt,
                              first=current is None)
@@ -1344,12 +1354,106 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
             f"two fitted models {a['distance']:.3g} noise floors apart{_differ_note(a)})"
             for a in alike) + \
             ": `hydrig diagnose --advise` proposes a test run that separates them"
+    if selected:
+        summary += _nested_summary(ranking, opt)
     timings = {"total_s": round(time.perf_counter() - t_start, 2), "workers": workers,
                "candidates": len(cands),
                "simulations": sims.count,
                "simulations_ranking": sum(r["sims"] for r in ranking)}
     return Diagnosis(base, ranking, verdict, summary, noise, timings, selected, mismatch,
                      steps, selected_entry if selected else None, alike)
+
+
+def _nests(rich: str, simple: str) -> bool:
+    """Does the (combined) candidate ``rich`` nest ``simple``: the same effects but one,
+    and that one of ``rich`` nests (``Effect.nests``, transitively) that one of ``simple``
+    (``a+lugre_friction`` nests ``a+stribeck_friction``)."""
+    from ..physics.effects.base import nested_effects
+
+    a, b = rich.split("+"), simple.split("+")
+    if len(a) != len(b):
+        return False
+    extra_a, extra_b = [n for n in a if n not in b], [n for n in b if n not in a]
+    return len(extra_a) == len(extra_b) == 1 and extra_b[0] in nested_effects(extra_a[0])
+
+
+def prefer_nested(fits: list[tuple[str, np.ndarray | None, float]],
+                  ref_bins: np.ndarray | None, opt: DiagnoseOptions, log=None
+                  ) -> list[tuple[str, dict[str, Any] | None]]:
+    """The ranking's order, with a law ahead of every richer law that nests it
+    (``Effect.nests``) unless the richer one is significantly better on held-out data.
+
+    ``fits``: (candidate, per-bin error, held-out part score). Sorted by part score first;
+    then for each richer law ranked above a law it nests, the held-out part score of the
+    richer against the simpler (:func:`part_score` with the simpler's bins as the base:
+    the typical held-out part's share of the simpler law's squared error that the richer
+    one leaves) and its upper confidence bound (block bootstrap over the held-out blocks,
+    ``opt.confidence``). A richer law that fits more parameters always gains on the blocks
+    it was fitted on; only when it leaves less on the held-out ones with confidence (upper
+    bound below 1) does the run carry evidence for what it adds (a breakaway, bristles);
+    otherwise the simpler is the diagnosis' answer (parsimony: the nested law is the null
+    hypothesis) and the richer a look-alike the run cannot separate from it. Returns
+    (candidate, note or None) in order; the note is on the simpler law moved ahead."""
+    order = sorted(fits, key=lambda f: f[2])
+    notes: dict[str, dict[str, Any]] = {}
+    if _PARTS is None or len(order) < 2:
+        return [(f[0], None) for f in order]
+    _, counts, _, held = _PARTS
+    rng = np.random.default_rng(4242)
+    for _ in range(len(order) ** 2):  # nesting is a strict order: this ends
+        moved = False
+        for i, (rich, rich_bins, _) in enumerate(order):
+            for j in range(i + 1, len(order)):
+                simple, simple_bins, _ = order[j]
+                if simple_bins is None or rich_bins is None or not _nests(rich, simple):
+                    continue
+                score, upper = part_score(simple_bins, rich_bins, counts, held, rng,
+                                          opt.bootstrap, opt.confidence)
+                if upper < 1.0:
+                    continue  # the richer law earns its parameters
+                notes[simple] = {"nested_in": rich, "part_score": round(score, 4),
+                                 "part_score_upper": round(upper, 4),
+                                 "limit": _nest_limit(rich, simple)}
+                if log is not None:
+                    log(f"nested: {simple} ahead of {rich} (which nests it; held-out part "
+                        f"score {score:.3f}, upper {upper:.3f}: not significantly better)")
+                order.insert(i, order.pop(j))
+                moved = True
+                break
+            if moved:
+                break
+        if not moved:
+            break
+    return [(f[0], notes.get(f[0])) for f in order]
+
+
+def _nest_limit(rich: str, simple: str) -> str:
+    """The parameter limit in which ``rich`` becomes ``simple`` (the chain's ``nests``)."""
+    from ..physics.effects.base import nested_effects
+
+    a = next(n for n in rich.split("+") if n not in simple.split("+"))
+    b = next(n for n in simple.split("+") if n not in rich.split("+"))
+    chain, here = [], a
+    while here != b:  # along the declared links towards b
+        links = registry.get(here).nests
+        here = next(n for n in links if n == b or b in nested_effects(n))
+        chain.append(f"{links[here]} ({here})")
+    return "; then ".join(chain)
+
+
+def _nested_summary(ranking: list[dict[str, Any]], opt: DiagnoseOptions) -> str:
+    """The summary's sentence on a leader that a richer law nests and the run cannot
+    separate from it (:func:`prefer_nested`)."""
+    if not ranking or not ranking[0].get("nested"):
+        return ""
+    lead, note = ranking[0], ranking[0]["nested"]
+    return (f"; {lead['effect']} is nested in {note['nested_in']} ({note['limit']}), which "
+            f"is not significantly better on held-out data (it leaves "
+            f"{100 * note['part_score']:.0f} % of {lead['effect']}'s typical held-out error, "
+            f"<= {100 * note['part_score_upper']:.0f} % at {100 * opt.confidence:.0f} %): the "
+            "simpler "
+            "law is named, the richer is a look-alike this run cannot separate from it "
+            "(`hydrig diagnose --advise` proposes a test run that separates them)")
 
 
 def lookalikes(ranking: list[dict[str, Any]], opt: DiagnoseOptions) -> list[dict[str, Any]]:

@@ -76,6 +76,11 @@ class Effect:
     #: for a component type of the target the effect refuses: what the user should set
     #: instead, ``{component}`` standing for the component's name (in the refusal's text)
     instead: ClassVar[dict[str, str]] = {}
+    #: simpler effects this one contains as a limit of its own parameters (``{name: the
+    #: limit}``: Stribeck with ``static_force = coulomb_force`` is Coulomb). The diagnosis
+    #: ranks the simpler one first when this one is not significantly better on held-out
+    #: data (``analysis.diagnose.prefer_nested``); transitive (:func:`nested_effects`)
+    nests: ClassVar[dict[str, str]] = {}
 
     @classmethod
     def fit_params_given(cls, unknown: tuple[str, ...]) -> tuple[str, ...]:
@@ -142,3 +147,19 @@ class Effect:
 def overrides(effect: Effect, hook: str) -> bool:
     """True when ``effect``'s class overrides ``hook`` of :class:`Effect`."""
     return getattr(type(effect), hook) is not getattr(Effect, hook)
+
+
+def nested_effects(name: str) -> set[str]:
+    """Every effect that ``name`` nests (:attr:`Effect.nests`, followed transitively: LuGre
+    nests Stribeck, which nests Coulomb); empty for an unknown name."""
+    from .registry import available
+
+    known = available()
+    out: set[str] = set()
+    todo = list(getattr(known.get(name), "nests", {}))
+    while todo:
+        n = todo.pop()
+        if n not in out:
+            out.add(n)
+            todo += list(getattr(known.get(n), "nests", {}))
+    return out

@@ -17,6 +17,7 @@ against the drive and the bristles' spring together. Every cylinder kind that ta
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 from .. import kernels as K
 from ..params import ParamSet, nonneg, positive
@@ -40,6 +41,11 @@ class LuGreFriction(Effect):
     signature = "Stribeck-like offset with a lag at reversals and a spring-like start"
     Params = LuGreParams
     fit_params = ("coulomb_force", "static_force", "viscous_coefficient")
+    #: rigid bristles (sigma0 -> inf, sigma1 = 0): z follows g(v)/sigma0 at once and the
+    #: force is the steady curve g(v) + sigma2 v, Stribeck's law (Canudas de Wit 1995)
+    nests: ClassVar[dict[str, str]] = {
+        "stribeck_friction": "rigid bristles: bristle_stiffness -> inf, bristle_damping = 0 "
+                             "(the steady curve g(v) + sigma2 v)"}
 
     def kernel_terms(self, t, component) -> bool:
         p = self.params

@@ -9,6 +9,7 @@ Packing/lip seals press on the rod and bore harder as the pressure rises (Durfee
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 from .. import kernels as K
 from ..params import ParamSet, nonneg
@@ -27,6 +28,8 @@ class SealPressureFriction(Effect):
     explanation = "seal friction rising with the pressure behind the seal (packing drag)"
     signature = "friction offset that grows with the chamber pressures; slows loaded motion"
     Params = SealParams
+    nests: ClassVar[dict[str, str]] = {
+        "coulomb_friction": "pressure_coefficient = 0 (base_force is F_c)"}
 
     def kernel_terms(self, t, component) -> bool:
         t[K.T_SEAL_F0] += self.params.base_force

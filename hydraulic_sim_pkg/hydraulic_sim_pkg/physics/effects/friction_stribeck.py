@@ -6,6 +6,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 from .. import kernels as K
 from ..params import ParamSet, nonneg, positive
@@ -27,6 +28,9 @@ class StribeckFriction(Effect):
     signature = "large pressure offset at low speed falling as the speed rises; stick-slip"
     Params = StribeckParams
     fit_params = ("coulomb_force", "static_force", "stribeck_velocity")
+    nests: ClassVar[dict[str, str]] = {
+        "coulomb_friction": "static_force = coulomb_force (no breakaway hump) and "
+                            "viscous_coefficient = 0"}
 
     def kernel_terms(self, t, component) -> bool:
         p = self.params

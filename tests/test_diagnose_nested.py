@@ -1,0 +1,100 @@
+"""Nested friction laws: a richer law is named only when held-out data show what it adds.
+
+Coulomb is Stribeck with ``static_force = coulomb_force``; Stribeck is LuGre with rigid
+bristles; Coulomb is the seal force without its pressure term (``Effect.nests``). A richer
+law fits more parameters and so always gains on the blocks it is fitted on; the diagnosis
+(``diagnose.prefer_nested``) ranks the simpler one first unless the richer one leaves less
+of the typical held-out part's error with confidence (block bootstrap), and names the
+richer one as a look-alike the run cannot separate from it.
+
+On the identification run (one speed per direction) a Stribeck breakaway shows only at the
+start of the extension, as the energy of the oil column's ringing (lumped truth, F_s 1200
+N: 1.3 bar RMS over 50 ms, the model at the true F_s 1.6 bar, at F_s = F_c 0.23 bar); the
+ringing's phase is the line model's, so point by point the true F_s fits no better than
+none, and neither do LuGre's bristles: the nested law must come first.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import pytest
+from conftest import CONFIG_DIR, REPO
+from hydraulic_sim_pkg.analysis import diagnose as D
+from hydraulic_sim_pkg.analysis.diagnose import DiagnoseOptions, diagnose
+from hydraulic_sim_pkg.physics.effects.base import nested_effects
+from hydraulic_sim_pkg.sim.config import load_config
+
+if str(REPO) not in sys.path:  # the generator is imported as tests.truthgen
+    sys.path.insert(0, str(REPO))
+
+from tests.truthgen.source import TruthGenerator
+
+SEED = 108  # bench_identify's first draw (seed * 101 + 7)
+
+
+def test_the_friction_laws_declare_what_they_nest():
+    assert nested_effects("lugre_friction") == {"stribeck_friction", "coulomb_friction"}
+    assert nested_effects("stribeck_friction") == {"coulomb_friction"}
+    assert nested_effects("seal_pressure_friction") == {"coulomb_friction"}
+    assert nested_effects("coulomb_friction") == set()
+    assert D._nests("lugre_friction", "stribeck_friction")
+    assert D._nests("lugre_friction", "coulomb_friction")  # transitively
+    assert D._nests("a+lugre_friction", "a+stribeck_friction")  # a forward-selection step
+    assert not D._nests("stribeck_friction", "lugre_friction")
+    assert not D._nests("seal_pressure_friction", "stribeck_friction")
+    assert "rigid bristles" in D._nest_limit("lugre_friction", "coulomb_friction")
+
+
+def _with_parts(n_blocks: int, base: np.ndarray):
+    counts = np.full(2 * n_blocks, 100.0)
+    blocks = np.array([[2 * k, 2 * k + 1] for k in range(n_blocks)])
+    return (base, counts, blocks[0::2], blocks[1::2])
+
+
+def test_a_richer_law_must_be_significantly_better_on_held_out_blocks(monkeypatch):
+    rng = np.random.default_rng(1)
+    n = 16
+    simple = 1000.0 * (1.0 + rng.random(2 * n))
+    # a little better on average, much worse in one held-out block: not significant
+    noisy = simple * 0.97
+    noisy[2 * 3] = simple[2 * 3] * 1.6
+    # better in every held-out block: significant
+    better = simple * 0.6
+    monkeypatch.setattr(D, "_PARTS", _with_parts(n, simple * 2.0))
+    opt = DiagnoseOptions(bootstrap=500)
+    fits = [("lugre_friction", noisy, 0.50), ("stribeck_friction", simple, 0.51)]
+    order = D.prefer_nested(fits, None, opt)
+    assert [o[0] for o in order] == ["stribeck_friction", "lugre_friction"]
+    note = order[0][1]
+    assert note["nested_in"] == "lugre_friction" and note["part_score_upper"] >= 1.0
+    fits = [("lugre_friction", better, 0.3), ("stribeck_friction", simple, 0.51)]
+    order = D.prefer_nested(fits, None, opt)
+    assert [o[0] for o in order] == ["lugre_friction", "stribeck_friction"]
+    assert all(o[1] is None for o in order)
+    # laws that do not nest each other keep the part-score order
+    fits = [("seal_pressure_friction", noisy, 0.50), ("stribeck_friction", simple, 0.51)]
+    assert [o[0] for o in D.prefer_nested(fits, None, opt)] == [
+        "seal_pressure_friction", "stribeck_friction"]
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(900)
+def test_stribeck_in_independent_data_is_not_taken_for_lugre():
+    cfg = load_config(CONFIG_DIR / "thesis_ident.yaml")
+    gen = TruthGenerator("lumped")
+    rng = np.random.default_rng(SEED)  # the draw of identify.run_case
+    hidden = {"stribeck_friction": gen.draw("stribeck_friction", rng)}
+    measured = gen.measure(hidden, SEED, float(rng.uniform(0.05, 0.25)))
+    opt = DiagnoseOptions(candidates=("stribeck_friction", "lugre_friction"),
+                          simplex=0, polish_rounds=2, passes=1, bootstrap=1000)
+    d = diagnose(measured, cfg, opt)
+    print(d.summary, [(r["effect"], r["part_score"], r.get("nested")) for r in d.ranking])
+    first, second = d.ranking[0], d.ranking[1]
+    assert first["effect"] == "stribeck_friction", d.summary
+    if second["part_score"] < first["part_score"]:  # LuGre scored better, yet not enough
+        assert first["nested"]["nested_in"] == "lugre_friction"
+        assert first["nested"]["part_score_upper"] >= 1.0
+        assert "nested in lugre_friction" in d.summary and "--advise" in d.summary
+    assert d.selected and d.selected[0]["effect"] == "stribeck_friction"
