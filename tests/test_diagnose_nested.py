@@ -73,6 +73,11 @@ def test_a_richer_law_must_be_significantly_better_on_held_out_blocks(monkeypatc
     order = D.prefer_nested(fits, None, opt)
     assert [o[0] for o in order] == ["lugre_friction", "stribeck_friction"]
     assert all(o[1] is None for o in order)
+    # the richer law goes behind the simpler one; a third law between them keeps its place
+    fits = [("lugre_friction", noisy, 0.50), ("seal_pressure_friction", better, 0.505),
+            ("stribeck_friction", simple, 0.51)]
+    assert [o[0] for o in D.prefer_nested(fits, None, opt)] == [
+        "seal_pressure_friction", "stribeck_friction", "lugre_friction"]
     # laws that do not nest each other keep the part-score order
     fits = [("seal_pressure_friction", noisy, 0.50), ("stribeck_friction", simple, 0.51)]
     assert [o[0] for o in D.prefer_nested(fits, None, opt)] == [

@@ -1381,7 +1381,9 @@ def prefer_nested(fits: list[tuple[str, np.ndarray | None, float]],
                   ref_bins: np.ndarray | None, opt: DiagnoseOptions, log=None
                   ) -> list[tuple[str, dict[str, Any] | None]]:
     """The ranking's order, with a law ahead of every richer law that nests it
-    (``Effect.nests``) unless the richer one is significantly better on held-out data.
+    (``Effect.nests``) unless the richer one is significantly better on held-out data: the
+    richer law goes just behind the simpler (the laws between keep their places: a third
+    law that scores better than the simpler one is not pushed down by the move).
 
     ``fits``: (candidate, per-bin error, held-out part score). Sorted by part score first;
     then for each richer law ranked above a law it nests, the held-out part score of the
@@ -1393,7 +1395,7 @@ def prefer_nested(fits: list[tuple[str, np.ndarray | None, float]],
     bound below 1) does the run carry evidence for what it adds (a breakaway, bristles);
     otherwise the simpler is the diagnosis' answer (parsimony: the nested law is the null
     hypothesis) and the richer a look-alike the run cannot separate from it. Returns
-    (candidate, note or None) in order; the note is on the simpler law moved ahead."""
+    (candidate, note or None) in order; the note is on the simpler law now ahead."""
     order = sorted(fits, key=lambda f: f[2])
     notes: dict[str, dict[str, Any]] = {}
     if _PARTS is None or len(order) < 2:
@@ -1417,7 +1419,7 @@ def prefer_nested(fits: list[tuple[str, np.ndarray | None, float]],
                 if log is not None:
                     log(f"nested: {simple} ahead of {rich} (which nests it; held-out part "
                         f"score {score:.3f}, upper {upper:.3f}: not significantly better)")
-                order.insert(i, order.pop(j))
+                order.insert(j, order.pop(i))  # the richer law just behind the simpler
                 moved = True
                 break
             if moved:
