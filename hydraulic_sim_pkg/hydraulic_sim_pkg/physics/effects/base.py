@@ -81,6 +81,11 @@ class Effect:
     #: ranks the simpler one first when this one is not significantly better on held-out
     #: data (``analysis.diagnose.prefer_nested``); transitive (:func:`nested_effects`)
     nests: ClassVar[dict[str, str]] = {}
+    #: parameters a run shows only through the ringing that a breakaway excites when the
+    #: rod starts to move (the static friction level): the diagnosis takes them from the
+    #: ringing's energy, where the pointwise fit leaves them free
+    #: (``analysis.diagnose.fit_breakaway``)
+    breakaway_params: ClassVar[tuple[str, ...]] = ()
 
     @classmethod
     def fit_params_given(cls, unknown: tuple[str, ...]) -> tuple[str, ...]:

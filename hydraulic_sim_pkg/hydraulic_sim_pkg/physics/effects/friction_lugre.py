@@ -43,6 +43,7 @@ class LuGreFriction(Effect):
     fit_params = ("coulomb_force", "static_force", "viscous_coefficient")
     #: rigid bristles (sigma0 -> inf, sigma1 = 0): z follows g(v)/sigma0 at once and the
     #: force is the steady curve g(v) + sigma2 v, Stribeck's law (Canudas de Wit 1995)
+    breakaway_params = ("static_force",)
     nests: ClassVar[dict[str, str]] = {
         "stribeck_friction": "rigid bristles: bristle_stiffness -> inf, bristle_damping = 0 "
                              "(the steady curve g(v) + sigma2 v)"}

@@ -28,6 +28,7 @@ class StribeckFriction(Effect):
     signature = "large pressure offset at low speed falling as the speed rises; stick-slip"
     Params = StribeckParams
     fit_params = ("coulomb_force", "static_force", "stribeck_velocity")
+    breakaway_params = ("static_force",)
     nests: ClassVar[dict[str, str]] = {
         "coulomb_friction": "static_force = coulomb_force (no breakaway hump) and "
                             "viscous_coefficient = 0"}
