@@ -11,7 +11,8 @@ On the identification run (one speed per direction) a Stribeck breakaway shows o
 start of the extension, as the energy of the oil column's ringing (lumped truth, F_s 1200
 N: 1.3 bar RMS over 50 ms, the model at the true F_s 1.6 bar, at F_s = F_c 0.23 bar); the
 ringing's phase is the line model's, so point by point the true F_s fits no better than
-none, and neither do LuGre's bristles: the nested law must come first.
+none, and neither do LuGre's bristles: the nested law must come first. The static level is
+taken from the ringing's energy (``diagnose.fit_breakaway``).
 """
 
 from __future__ import annotations
@@ -103,3 +104,9 @@ def test_stribeck_in_independent_data_is_not_taken_for_lugre():
         assert first["nested"]["part_score_upper"] >= 1.0
         assert "nested in lugre_friction" in d.summary and "--advise" in d.summary
     assert d.selected and d.selected[0]["effect"] == "stribeck_friction"
+    # the breakaway found from the ringing at the extension's start (pointwise the fit
+    # landed on 151 N for the hidden 1169 N)
+    fit = first["params"]
+    assert first["breakaway"]["param"] == "static_force", first
+    assert 1.5 * fit["coulomb_force"] < fit["static_force"] < 3.0 * hidden[
+        "stribeck_friction"]["static_force"], fit

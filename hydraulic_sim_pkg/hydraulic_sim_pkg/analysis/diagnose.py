@@ -23,6 +23,10 @@ enable and that have something to act on in the rig. For each:
    replayed, its timing within one logger sample (the baseline parameter a 10 kHz logger
    leaves uncertain: the change happened somewhere in the sample interval before it was
    seen) is tried at a quarter, half and three quarters of a sample earlier.
+   A static friction level (``Effect.breakaway_params``) is then taken from the energy of
+   the ringing its breakaway excites at the motion onsets, among the values the pointwise
+   fit does not reject (:func:`fit_breakaway`: the ringing's phase is the line model's, so
+   point by point the true level fits no better than none).
 3. **Score on held-out data.** The run is cut into blocks of ``block`` seconds; the fit sees
    the even blocks, the ranking the odd ones, so a candidate is credited only with error it
    removes on samples it was not fitted on. Each block is split into its line transients
@@ -31,6 +35,10 @@ enable and that have something to act on in the rig. For each:
    error a candidate leaves, so that a few transients where the model's form is wrong
    (water hammer no effect removes) cannot outvote an effect that removes the error from
    every other part of the run, as they would in the plain sum of squares.
+   A law that a richer one nests (``Effect.nests``: Coulomb in Stribeck, Stribeck in
+   LuGre) is ranked ahead of it unless the richer one is significantly better on the
+   held-out blocks (:func:`prefer_nested`); the summary names the richer one as a
+   look-alike the run cannot separate.
 4. **Uncertainty** of each fitted parameter from the Jacobian at the optimum,
    ``cov = s^2 (J^T J)^-1`` (in noise-floor units, so ``s^2`` is the residual variance).
 5. **Values to apply.** The leader's parameters are polished once more on the whole run (the
@@ -942,10 +950,13 @@ def _breakaway_points(ctx: tuple, points_u: list[float]) -> list[tuple]:
     for u, o in zip(points_u, outs, strict=True):
         if o is None or o[0][5] is None:
             continue
-        if ref_bins is not None:  # rejected when the best is significantly better
+        if ref_bins is not None:  # rejected when the best is clearly better: it leaves
+            # less than 1 - lookalike_margin of this point's error, with confidence (a
+            # breakaway's other phase costs a little in every later bin too: significant
+            # on thousands of samples, yet far below what tells two fits apart)
             _, upper = part_score(o[0][5], ref_bins, counts, blocks, rng, f.opt.bootstrap,
                                   f.opt.confidence)
-            if upper < 1.0:
+            if upper < 1.0 - f.opt.lookalike_margin:
                 continue
         rows.append((float(u), float(np.sum((o[1] - measured) ** 2)), o[0], o[1]))
     return rows
@@ -962,12 +973,17 @@ def fit_breakaway(f: _Fit, sims: _Sims, log=None) -> None:
     drop at all: the pointwise fit leaves ``F_s`` anywhere from ``F_c`` to a threshold
     (on independent data with F_s = 1170 N the fit error moves by 0.06 % over 357-1100 N
     and lands on a bound). Among the values of a scan from the sliding level to the
-    knob's top that the pointwise fit does not reject (their per-bin error on the fitted
-    blocks not significantly worse than the best's: :func:`part_score` upper bound below
-    one, block bootstrap), this takes the one whose ringing energy after the model's motion
+    knob's top that the pointwise fit does not reject (the best point does not leave less
+    than ``1 - lookalike_margin`` of their per-bin error on the fitted blocks with
+    confidence: :func:`part_score`, block bootstrap; values the fit cannot tell from its
+    best), this takes the one whose ringing energy after the model's motion
     onsets matches the measured one best (least squares over onsets and pressure signals),
     with a parabola's vertex through it and its neighbours. Nothing changes when the model
-    never starts from rest, or when no point other than the best is admissible."""
+    never starts from rest, when fewer than two points are admissible, or when the level
+    moves no ringing by a noise floor (the run does not carry it). The onsets of all blocks
+    are used (a run has one or two): one scalar per onset, which the held-out ranking,
+    point by point, does not reward. The Stribeck velocity trades against the level (the
+    drop's speed sets the ringing too) and stays as the pointwise fit leaves it."""
     if _PARTS is None or "params" not in f.best:
         return
     knobs = []
