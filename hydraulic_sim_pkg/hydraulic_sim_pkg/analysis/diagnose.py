@@ -24,6 +24,10 @@ enable and that have something to act on in the rig. For each:
    replayed, its timing within one logger sample (the baseline parameter a 10 kHz logger
    leaves uncertain: the change happened somewhere in the sample interval before it was
    seen) is tried at a quarter, half and three quarters of a sample earlier.
+   A static friction level (``Effect.breakaway_params``) is then taken from the energy of
+   the ringing its breakaway excites at the motion onsets, among the values the pointwise
+   fit does not reject (:func:`fit_breakaway`: the ringing's phase is the line model's, so
+   point by point the true level fits no better than none).
 3. **Score on held-out data.** The run is cut into blocks of ``block`` seconds; the fit sees
    the even blocks, the ranking the odd ones, so a candidate is credited only with error it
    removes on samples it was not fitted on. Each block is split into its line transients
@@ -32,6 +36,10 @@ enable and that have something to act on in the rig. For each:
    error a candidate leaves, so that a few transients where the model's form is wrong
    (water hammer no effect removes) cannot outvote an effect that removes the error from
    every other part of the run, as they would in the plain sum of squares.
+   A law that a richer one nests (``Effect.nests``: Coulomb in Stribeck, Stribeck in
+   LuGre) is ranked ahead of it unless the richer one is significantly better on the
+   held-out blocks (:func:`prefer_nested`); the summary names the richer one as a
+   look-alike the run cannot separate.
 4. **Uncertainty** of each fitted parameter from the Jacobian at the optimum,
    ``cov = s^2 (J^T J)^-1`` (in noise-floor units, so ``s^2`` is the residual variance).
 5. **Values to apply.** The leader's parameters are polished once more on the whole run (the
@@ -898,6 +906,7 @@ def _search(cands: list[Candidate], opt: DiagnoseOptions, sims: _Sims, log,
     else:
         close = top
     each(lambda f: f.finish(sims), close)
+    each(lambda f: fit_breakaway(f, sims, log), close)
     for f in top:
         log(f"refined {f.cand.effect:28s} error {f.best.get('error_after', math.inf):10.4g}")
     results = [f.result() for f in fits]
@@ -905,8 +914,15 @@ def _search(cands: list[Candidate], opt: DiagnoseOptions, sims: _Sims, log,
     # stays on held-out data; an event seen only in held-out blocks, such as the end-stop
     # arrival, still deserves the values that match it)
     ranked = [f for f in fits if "params" in f.best]
+    order = prefer_nested([(f.cand.effect, f.best.get("bins"), _rank_key(f, ref_bins))
+                           for f in ranked], ref_bins, opt, log)
+    for pos, (name, note) in enumerate(order):
+        res = results[[f.cand.effect for f in fits].index(name)]
+        res["order"] = pos
+        if note:
+            res["nested"] = note
     if ranked:
-        lead = min(ranked, key=lambda f: _rank_key(f, ref_bins))  # the ranking's leader
+        lead = next(f for f in ranked if f.cand.effect == order[0][0])  # the ranking's leader
         if lead.refined:
             res = results[fits.index(lead)]
 
@@ -917,6 +933,7 @@ def _search(cands: list[Candidate], opt: DiagnoseOptions, sims: _Sims, log,
                     final.polish(sims, 2.0 * final._spacing() / max(opt.local_scan - 1, 1) / 4.0)
                     final.whole_steps(sims)
                     final.shift(sims)
+                    fit_breakaway(final, sims, log)
                     res["applied"] = dict(final.best)
                     res["sims"] += final.sims
                     res["seconds"] = round(res["seconds"] + final.seconds, 2)
@@ -928,6 +945,171 @@ def _search(cands: list[Candidate], opt: DiagnoseOptions, sims: _Sims, log,
             if ref_bins is None:
                 res.pop("apply")()
     return results
+
+
+ONSET_WINDOW = 0.05  # s after a motion onset: the ringing a breakaway excites
+
+
+def _onsets(ev, rest: float = 0.05, still: float = 1e-4) -> list[float]:
+    """Times (on the grid's axis) at which the model's rod starts to move after resting for
+    at least ``rest`` seconds (``|v| < still``): where a static friction shows."""
+    res = ev.result
+    cyl = next((n for n, c in res.rig.components.items() if c.kind == "cylinder"), None)
+    if cyl is None or f"{cyl}.v" not in res.signals:
+        return []
+    t = res.t + ev.offset
+    moving = np.abs(np.asarray(res.signals[f"{cyl}.v"])) >= still
+    out, since = [], t[0] if t.size else 0.0
+    for i in range(1, t.size):
+        if moving[i] and not moving[i - 1]:
+            if t[i] - since >= rest:
+                out.append(float(t[i]))
+        elif not moving[i] and moving[i - 1]:
+            since = t[i]
+    return out
+
+
+def _ringing(ev, onsets: list[float], observed: bool = False) -> np.ndarray:
+    """Energy of the ringing after each motion onset: RMS over ``ONSET_WINDOW`` of each
+    pressure signal less its 10 ms moving mean (the oil column's mode, ~140 Hz on the
+    identification rig), of the model (or of the measurement), onsets x signals [Pa]."""
+    target = ev.target
+    g = target.grid
+    n = max(2, round(0.01 * target.options.rate))
+    names = [k for k in target.names if target.measured.signals[k].unit == "Pa"]
+    out = np.zeros((len(onsets), len(names)))
+    for j, name in enumerate(names):
+        y = np.asarray(target.observed[name] if observed else ev.model[name], dtype=float)
+        fill = float(np.nanmedian(y)) if np.isfinite(y).any() else 0.0
+        y = np.where(np.isfinite(y), y, fill)
+        high = y - np.convolve(y, np.ones(n) / n, mode="same")
+        for i, t0 in enumerate(onsets):
+            sel = (g >= t0 - 0.1 * ONSET_WINDOW) & (g < t0 + ONSET_WINDOW)
+            out[i, j] = float(np.sqrt(np.mean(high[sel] ** 2))) if sel.any() else 0.0
+    return out
+
+
+def _onset_task(args: tuple[str | None, dict[str, float], list[float]]):
+    """:func:`_sim_task`, and the model's ringing after the given onsets."""
+    t0 = time.process_time()
+    out = _evaluate(args[0], args[1])
+    if out is None:
+        return None
+    r, e_fit, e_held, ev = out
+    return ((r, e_fit, e_held, ev.error(), time.process_time() - t0, _bin_sse(ev)),
+            _ringing(ev, args[2]))
+
+
+def _breakaway_points(ctx: tuple, points_u: list[float]) -> list[tuple]:
+    """:func:`fit_breakaway`'s simulations at ``points_u`` of its knob: (u, ringing misfit,
+    simulation output, ringing) of those the pointwise fit does not reject."""
+    f, sims, best, k, onsets, measured, ref_bins, blocks, rng = ctx
+    counts = _PARTS[1]
+    pts = [{**best, k.name: k.from_u(float(u))} for u in points_u]
+    tasks = [(f.cand.effect, p, onsets) for p in pts]
+    sims.count += len(tasks)
+    outs = (list(sims.pool.map(_onset_task, tasks)) if sims.pool is not None
+            else [_onset_task(t) for t in tasks])
+    f.record(pts, [o[0] if o is not None else None for o in outs])
+    rows = []
+    for u, o in zip(points_u, outs, strict=True):
+        if o is None or o[0][5] is None:
+            continue
+        if ref_bins is not None:  # rejected when the best is clearly better: it leaves
+            # less than 1 - lookalike_margin of this point's error, with confidence (a
+            # breakaway's other phase costs a little in every later bin too: significant
+            # on thousands of samples, yet far below what tells two fits apart)
+            _, upper = part_score(o[0][5], ref_bins, counts, blocks, rng, f.opt.bootstrap,
+                                  f.opt.confidence)
+            if upper < 1.0 - f.opt.lookalike_margin:
+                continue
+        rows.append((float(u), float(np.sum((o[1] - measured) ** 2)), o[0], o[1]))
+    return rows
+
+
+def fit_breakaway(f: _Fit, sims: _Sims, log=None) -> None:
+    """A static friction level from the ringing it excites (``Effect.breakaway_params``).
+
+    When the rod breaks away, the friction force drops from its static to its sliding
+    level within a fraction of the oil column's period, and the column rings; the energy
+    of that ringing grows with the drop (``F_s - F_c``). Its waveform's phase and
+    frequency are the line model's (lumped hoses, distributed lines, TLM), so point by
+    point a model with the true drop but another phase fits no better than one with no
+    drop at all: the pointwise fit leaves ``F_s`` anywhere from ``F_c`` to a threshold
+    (on independent data with F_s = 1170 N the fit error moves by 0.06 % over 357-1100 N
+    and lands on a bound). Among the values of a scan from the sliding level to the
+    knob's top that the pointwise fit does not reject (the best point does not leave less
+    than ``1 - lookalike_margin`` of their per-bin error on the fitted blocks with
+    confidence: :func:`part_score`, block bootstrap; values the fit cannot tell from its
+    best), this takes the one whose ringing energy after the model's motion
+    onsets matches the measured one best (least squares over onsets and pressure signals),
+    with a parabola's vertex through it and its neighbours. Nothing changes when the model
+    never starts from rest, when fewer than two points are admissible, or when the level
+    moves no ringing by a noise floor (the run does not carry it). The onsets of all blocks
+    are used (a run has one or two): one scalar per onset, which the held-out ranking,
+    point by point, does not reward. The Stribeck velocity trades against the level (the
+    drop's speed sets the ringing too) and stays as the pointwise fit leaves it."""
+    if _PARTS is None or "params" not in f.best:
+        return
+    knobs = []
+    for k in f.cand.knobs:
+        name, _, param = k.name.rpartition(":")
+        if param in registry.get(name or f.cand.effect).breakaway_params:
+            knobs.append((k, (name + ":" if name else "") + "coulomb_force"))
+    if not knobs:
+        return
+    best = dict(f.best["params"])
+    out = _evaluate(f.cand.effect, best)
+    if out is None:
+        return
+    onsets = _onsets(out[3])
+    if not onsets:
+        return
+    measured = _ringing(out[3], onsets, observed=True)
+    _, _, fit_blocks, held = _PARTS
+    blocks = fit_blocks if f.objective == "fit" else np.sort(np.r_[fit_blocks, held], axis=0)
+    ref_bins = f.best.get("bins")
+    rng = np.random.default_rng(777)
+    for k, coulomb in knobs:
+        lo = min(max(k.lo, float(best.get(coulomb, k.lo))), k.hi)
+        us = list(np.linspace(k.to_u(lo), k.to_u(k.hi), f.opt.scan))
+        ctx = (f, sims, best, k, onsets, measured, ref_bins, blocks, rng)
+        rows = _breakaway_points(ctx, us)
+        if len(rows) < 2:
+            continue
+        rows.sort(key=lambda row: row[0])
+        energies = np.array([row[3] for row in rows])
+        floor = np.array([_TARGET.noise[n] for n in _TARGET.names
+                          if _TARGET.measured.signals[n].unit == "Pa"])
+        if not np.any(np.ptp(energies, axis=0) > floor):  # F_s moves no ringing by a noise
+            if log is not None:  # floor: the run does not carry it (LuGre's bristles take
+                log(f"breakaway {f.cand.effect:26s} {k.name}: the ringing does not tell it")
+            continue  # up the drop on the identification rig)
+        i = min(range(len(rows)), key=lambda j: rows[j][1])
+        if 0 < i < len(rows) - 1:  # the vertex of J's parabola through its best three
+            (u1, j1, *_), (u2, j2, *_), (u3, j3, *_) = rows[i - 1: i + 2]
+            den = (u1 - u2) * (u1 - u3) * (u2 - u3)
+            a = (u3 * (j2 - j1) + u2 * (j1 - j3) + u1 * (j3 - j2)) / den if den else 0.0
+            b = (u3 * u3 * (j1 - j2) + u2 * u2 * (j3 - j1) + u1 * u1 * (j2 - j3)) / den \
+                if den else 0.0
+            if a > 0.0 and u1 < -b / (2.0 * a) < u3:
+                rows = sorted(rows + _breakaway_points(ctx, [-b / (2.0 * a)]),
+                              key=lambda row: row[0])
+        u, J, o, _ = min(rows, key=lambda row: row[1])
+        _, e_fit, e_held, e_all, _, bins = o
+        value = k.from_u(u)
+        best = {**best, k.name: value}
+        f.best = {"params": dict(best), "error_fit": e_all if f.objective == "all" else e_fit,
+                  "error_after": e_held, "error_all": e_all, "bins": bins,
+                  "breakaway": {"param": k.name, "from": "ringing energy after "
+                                f"{len(onsets)} motion onset(s)",
+                                "ringing_rms_measured_bar": np.round(measured / 1e5, 3).tolist(),
+                                "misfit_bar2": round(J / 1e10, 4),
+                                "admissible_range": [round(k.from_u(rows[0][0]), 4),
+                                                     round(k.from_u(rows[-1][0]), 4)]}}
+        if log is not None:
+            log(f"breakaway {f.cand.effect:26s} {k.name} {value:.4g} from the ringing after "
+                f"{len(onsets)} onset(s) ({len(rows)} admissible values)")
 
 
 @dataclass
@@ -1300,6 +1482,9 @@ def _entry(res: dict[str, Any], e_before_held: float) -> dict[str, Any]:
                 f"{res['applied']['params'].get(SHIFT, 0.0):.6g}"),
             "error_after_applied": round(res["applied"]["error_all"], 4)}
            if "applied" in res else {}),
+        **({"nested": res["nested"]} if res.get("nested") else {}),
+        **({"breakaway": res.get("applied", res).get("breakaway", res.get("breakaway"))}
+           if res.get("breakaway") or res.get("applied", {}).get("breakaway") else {}),
         "seconds": res["seconds"],
         "explanation": res["explanation"],
         "signature": res["signature"],
@@ -1465,7 +1650,8 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
         found = [r for r in scans if "params" in r]
         for r in found:  # ranked by what they leave of every part of the run
             r["part_score"] = _held_score(r["bins"])
-        found.sort(key=lambda r: r["part_score"])  # unrounded, as _search chose its leader
+        # unrounded, as _search chose its leader (and a nested law first: prefer_nested)
+        found.sort(key=lambda r: (r.get("order", math.inf), r["part_score"]))
         ranking = [_entry(r, e_before_held) for r in found]
         by_name = {r["effect"]: r for r in found}
         cand_by_name = {c.effect: c for c in cands}
@@ -1498,7 +1684,8 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
             if not trial:
                 break
             best, step = None, None
-            ordered = sorted(trial, key=lambda r: _held_score(r["bins"], current_bins))
+            ordered = sorted(trial, key=lambda r: (r.get("order", math.inf),
+                                                   _held_score(r["bins"], current_bins)))
             rounds.append([r["effect"] for r in ordered])
             ordered = ordered[:2]
             for res in ordered:
@@ -1559,12 +1746,108 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
             f"two fitted models {a['distance']:.3g} noise floors apart{_differ_note(a)})"
             for a in alike) + \
             ": `hydrig diagnose --advise` proposes a test run that separates them"
+    if selected:
+        summary += _nested_summary(ranking, opt)
     timings = {"total_s": round(time.perf_counter() - t_start, 2), "workers": workers,
                "candidates": len(cands),
                "simulations": sims.count,
                "simulations_ranking": sum(r["sims"] for r in ranking)}
     return Diagnosis(base, ranking, verdict, summary, noise, timings, selected, mismatch,
                      steps, selected_entry if selected else None, alike, rounds)
+
+
+def _nests(rich: str, simple: str) -> bool:
+    """Does the (combined) candidate ``rich`` nest ``simple``: the same effects but one,
+    and that one of ``rich`` nests (``Effect.nests``, transitively) that one of ``simple``
+    (``a+lugre_friction`` nests ``a+stribeck_friction``)."""
+    from ..physics.effects.base import nested_effects
+
+    a, b = rich.split("+"), simple.split("+")
+    if len(a) != len(b):
+        return False
+    extra_a, extra_b = [n for n in a if n not in b], [n for n in b if n not in a]
+    return len(extra_a) == len(extra_b) == 1 and extra_b[0] in nested_effects(extra_a[0])
+
+
+def prefer_nested(fits: list[tuple[str, np.ndarray | None, float]],
+                  ref_bins: np.ndarray | None, opt: DiagnoseOptions, log=None
+                  ) -> list[tuple[str, dict[str, Any] | None]]:
+    """The ranking's order, with a law ahead of every richer law that nests it
+    (``Effect.nests``) unless the richer one is significantly better on held-out data: the
+    richer law goes just behind the simpler (the laws between keep their places: a third
+    law that scores better than the simpler one is not pushed down by the move).
+
+    ``fits``: (candidate, per-bin error, held-out part score). Sorted by part score first;
+    then for each richer law ranked above a law it nests, the held-out part score of the
+    richer against the simpler (:func:`part_score` with the simpler's bins as the base:
+    the typical held-out part's share of the simpler law's squared error that the richer
+    one leaves) and its upper confidence bound (block bootstrap over the held-out blocks,
+    ``opt.confidence``). A richer law that fits more parameters always gains on the blocks
+    it was fitted on; only when it leaves less on the held-out ones with confidence (upper
+    bound below 1) does the run carry evidence for what it adds (a breakaway, bristles);
+    otherwise the simpler is the diagnosis' answer (parsimony: the nested law is the null
+    hypothesis) and the richer a look-alike the run cannot separate from it. Returns
+    (candidate, note or None) in order; the note is on the simpler law now ahead."""
+    order = sorted(fits, key=lambda f: f[2])
+    notes: dict[str, dict[str, Any]] = {}
+    if _PARTS is None or len(order) < 2:
+        return [(f[0], None) for f in order]
+    _, counts, _, held = _PARTS
+    rng = np.random.default_rng(4242)
+    for _ in range(len(order) ** 2):  # nesting is a strict order: this ends
+        moved = False
+        for i, (rich, rich_bins, _) in enumerate(order):
+            for j in range(i + 1, len(order)):
+                simple, simple_bins, _ = order[j]
+                if simple_bins is None or rich_bins is None or not _nests(rich, simple):
+                    continue
+                score, upper = part_score(simple_bins, rich_bins, counts, held, rng,
+                                          opt.bootstrap, opt.confidence)
+                if upper < 1.0:
+                    continue  # the richer law earns its parameters
+                notes[simple] = {"nested_in": rich, "part_score": round(score, 4),
+                                 "part_score_upper": round(upper, 4),
+                                 "limit": _nest_limit(rich, simple)}
+                if log is not None:
+                    log(f"nested: {simple} ahead of {rich} (which nests it; held-out part "
+                        f"score {score:.3f}, upper {upper:.3f}: not significantly better)")
+                order.insert(j, order.pop(i))  # the richer law just behind the simpler
+                moved = True
+                break
+            if moved:
+                break
+        if not moved:
+            break
+    return [(f[0], notes.get(f[0])) for f in order]
+
+
+def _nest_limit(rich: str, simple: str) -> str:
+    """The parameter limit in which ``rich`` becomes ``simple`` (the chain's ``nests``)."""
+    from ..physics.effects.base import nested_effects
+
+    a = next(n for n in rich.split("+") if n not in simple.split("+"))
+    b = next(n for n in simple.split("+") if n not in rich.split("+"))
+    chain, here = [], a
+    while here != b:  # along the declared links towards b
+        links = registry.get(here).nests
+        here = next(n for n in links if n == b or b in nested_effects(n))
+        chain.append(f"{links[here]} ({here})")
+    return "; then ".join(chain)
+
+
+def _nested_summary(ranking: list[dict[str, Any]], opt: DiagnoseOptions) -> str:
+    """The summary's sentence on a leader that a richer law nests and the run cannot
+    separate from it (:func:`prefer_nested`)."""
+    if not ranking or not ranking[0].get("nested"):
+        return ""
+    lead, note = ranking[0], ranking[0]["nested"]
+    return (f"; {lead['effect']} is nested in {note['nested_in']} ({note['limit']}), which "
+            f"is not significantly better on held-out data (it leaves "
+            f"{100 * note['part_score']:.0f} % of {lead['effect']}'s typical held-out error, "
+            f"<= {100 * note['part_score_upper']:.0f} % at {100 * opt.confidence:.0f} %): the "
+            "simpler "
+            "law is named, the richer is a look-alike this run cannot separate from it "
+            "(`hydrig diagnose --advise` proposes a test run that separates them)")
 
 
 def lookalikes(ranking: list[dict[str, Any]], opt: DiagnoseOptions) -> list[dict[str, Any]]:
