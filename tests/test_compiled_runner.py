@@ -32,8 +32,8 @@ STRONGER = {
     "sensor_lag": {"time_constant": 0.01},
     "coulomb_friction": {"coulomb_force": 600.0, "static_force": 900.0},
 }
-#: every effect with a host in the thesis rig (the seed 004 variable pump's effects act on a
-#: component the compiled loop does not cover: tests/test_seed_diagnose.py)
+#: every effect with a host in the thesis rig (the seed 004 variable pump's effects: on the
+#: HIL testbed, below)
 EFFECTS = sorted(n for n, c in registry.available().items() if c.target != "variable_pump")
 
 
@@ -201,3 +201,52 @@ def test_every_cylinder_effect_on_the_ram_cylinder_compiled_equals_python(effect
     b = run(cfg)
     assert b.info["engine"] == "compiled", b.info.get("python_because")
     _same(a, b)
+
+
+HIL = CONFIG_DIR / "hil_testbed.yaml"
+
+
+def _same_end_state(a, b) -> None:
+    for name, comp in a.rig.components.items():
+        other = b.rig.components[name]
+        assert other.outputs == pytest.approx(comp.outputs, rel=1e-12, abs=1e-12), name
+        assert other.inputs == pytest.approx(comp.inputs, rel=1e-12, abs=1e-12), name
+        if hasattr(comp, "state_row"):
+            np.testing.assert_allclose(other.state_row, comp.state_row, rtol=1e-12,
+                                       atol=1e-15, err_msg=name)
+
+
+def test_the_hil_testbed_runs_compiled_with_the_python_numbers_and_end_state():
+    # seed 004: variable pumps with dead time, sampled sensors, the supply PID and the flow
+    # controller, the emulated cylinder with LuGre, 13 scalar signals between them
+    cfg = load_config(HIL)
+    a, b = run(cfg, engine="python"), run(cfg)
+    assert b.info["engine"] == "compiled", b.info.get("python_because")
+    _same(a, b)
+    _same_end_state(a, b)
+    np.testing.assert_array_equal(b.rig.components["supply_pump"].ring,
+                                  a.rig.components["supply_pump"].ring)
+    assert b["supply_pump.p"][-1] > 100e5 and np.ptp(b["emulated.x"]) > 1e-3  # it ran
+    assert np.ptp(b["emulated.friction"]) > 100.0  # LuGre acts
+
+
+@pytest.mark.parametrize("effect", sorted(n for n, c in registry.available().items()
+                                          if c.target in ("variable_pump", "cylinder")))
+def test_every_effect_on_the_hil_testbed_compiled_equals_python(effect):
+    # the pump's G_P effects (a dead time of a fraction of a step: interpolated) and every
+    # cylinder effect on the emulated cylinder (built-in friction laws only, else refused)
+    kw = dict(STRONGER.get(effect, {}))
+    if effect == "pump_dead_time":
+        kw["dead_time"] = 0.0735
+    if registry.available()[effect].target == "cylinder":
+        kw["component"] = "emulated"
+    try:
+        cfg = load_config(HIL, ["duration=1.5"]).with_effect(effect, True, **kw)
+        a = run(cfg, engine="python")
+    except ConfigError as exc:  # refused: by both engines alike
+        assert effect in str(exc) or "emulated" in str(exc)
+        return
+    b = run(cfg)
+    assert b.info["engine"] == "compiled", b.info.get("python_because")
+    _same(a, b)
+    _same_end_state(a, b)

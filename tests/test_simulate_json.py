@@ -11,8 +11,9 @@ from hydraulic_sim_pkg.cli import main
 from hydraulic_sim_pkg.sim.config import load_config
 
 CONFIGS = sorted(c for c in CONFIG_DIR.glob("*.yaml") if not c.stem.endswith("_map"))
-# networks with a component that has no compiled kernel yet: the Python loop, and why
-PYTHON_NETWORKS = {"hil_testbed": "variable_pump"}
+# networks with a component that has no compiled kernel yet: the Python loop, and why (none:
+# the seed 004 testbed's variable pumps, sensors, controllers and emulated cylinder have theirs)
+PYTHON_NETWORKS: dict[str, str] = {}
 
 
 def _simulate(capsys, *args: str) -> dict:
@@ -44,7 +45,7 @@ def test_every_config_reports_its_engine(capsys, config):
     if config.stem in PYTHON_NETWORKS:  # a component the compiled loop does not cover
         assert m["engine"] == "python"
         assert PYTHON_NETWORKS[config.stem] in m["python_because"]
-    elif load_config(config).model == "network":  # impact, telescopic, seed 000 and 003
+    elif load_config(config).model == "network":  # impact, telescopic, seed 000, 003, 004
         assert m["engine"] == "compiled", m.get("python_because")
     else:  # the servo lever: a linear ODE, solved with scipy
         assert m["engine"] == "python"

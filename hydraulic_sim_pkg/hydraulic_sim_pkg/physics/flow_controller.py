@@ -12,6 +12,9 @@ error on the measured flow (input ``q_meas``; Ki = 8.5 1/s, seed 004):
 flow leaves the valve into the emulated chamber, so the pump motors), +1 for one that
 delivers it. ``measured: false`` (the seed's port B, whose flow is not measured) leaves
 the integral out. Output ``displacement_command`` [m^3/rev], clipped to +-max_displacement.
+
+The equations are :func:`flow_controller_step`, compiled, called by
+:meth:`FlowController.step` and by the in-process compiled loop alike.
 """
 
 from __future__ import annotations
@@ -19,8 +22,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..units import P_ATM
 from .component import Component
+from .jit import JIT, kernel
+from .layout import layout, pack, param_layout
 from .params import ParamSet, nonneg, param, positive
 
 
@@ -39,6 +46,31 @@ class FlowControllerParams(ParamSet):
     max_displacement: float = positive(28e-6, "m^3", "command limit per rev")
 
 
+#: the kernel's rows: parameters, state, outputs, inputs
+FCTRL = param_layout("FlowControllerRow", FlowControllerParams)
+FCTRL_STATE = layout("FlowControllerState", ("integral",))
+FCTRL_OUT = layout("FlowControllerOut", ("displacement_command",))
+FCTRL_IN = layout("FlowControllerIn", ("q_ref", "q_meas", "pressure"))
+
+
+def flow_controller_step(prm: np.ndarray, st: np.ndarray, out: np.ndarray, q_ref: float,
+                         q_meas: float, pressure: float, h: float) -> None:
+    """One exchange step (the module docstring's law); ``st`` in ``FCTRL_STATE`` (the
+    integral, m^3/s of flow), ``out`` gets ``FCTRL_OUT``."""
+    sgn = 1.0 if prm[FCTRL.sign] >= 0.0 else -1.0
+    if prm[FCTRL.measured] > 0.0:  # q_meas is the pump's delivered flow, sign included
+        st[FCTRL_STATE.integral] += h * prm[FCTRL.integral_gain] * (sgn * q_ref - q_meas)
+    q = sgn * q_ref + prm[FCTRL.leak_conductance] * max(pressure - prm[FCTRL.tank_pressure],
+                                                        0.0) + st[FCTRL_STATE.integral]
+    d = q / (prm[FCTRL.speed] / (2.0 * math.pi))
+    d_max = prm[FCTRL.max_displacement]
+    out[FCTRL_OUT.displacement_command] = min(max(d, -d_max), d_max)
+
+
+if JIT:
+    flow_controller_step = kernel(flow_controller_step)
+
+
 class FlowController(Component):
     kind = "flow_controller"
     Params = FlowControllerParams
@@ -47,20 +79,20 @@ class FlowController(Component):
         super().__init__(name)
         self.p = params
         self.inputs.update(q_ref=0.0, q_meas=0.0, pressure=params.tank_pressure)
-        self.integral = 0.0  # m^3 of flow error
+        self.param_row = pack(FCTRL, params)
+        self.state_row = np.zeros(len(FCTRL_STATE))
+        self._out = np.zeros(len(FCTRL_OUT))
+
+    #: the integral term [m^3/s], in the state row
+    integral = property(lambda self: float(self.state_row[FCTRL_STATE.integral]),
+                        lambda self, x: self.state_row.__setitem__(FCTRL_STATE.integral, x))
 
     def initialize(self, t0: float) -> None:
         self.integral = 0.0
         self.outputs.update(displacement_command=0.0)
 
     def step(self, t: float, h: float) -> None:
-        p, i = self.p, self.inputs
-        sgn = 1.0 if p.sign >= 0.0 else -1.0
-        q_ref = i["q_ref"]
-        if p.measured:  # q_meas is the pump's delivered flow, sign included
-            self.integral += h * p.integral_gain * (sgn * q_ref - i["q_meas"])
-        q = sgn * q_ref + p.leak_conductance * max(i["pressure"] - p.tank_pressure, 0.0) \
-            + self.integral
-        d = q / (p.speed / (2.0 * math.pi))
-        self.outputs["displacement_command"] = min(max(d, -p.max_displacement),
-                                                   p.max_displacement)
+        i = self.inputs
+        flow_controller_step(self.param_row, self.state_row, self._out, i["q_ref"],
+                             i["q_meas"], i["pressure"], h)
+        self.outputs["displacement_command"] = float(self._out[FCTRL_OUT.displacement_command])

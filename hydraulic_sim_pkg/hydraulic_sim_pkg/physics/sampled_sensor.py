@@ -9,6 +9,9 @@ sample by the exact discrete form of ``1/(s/(2 pi f_c) + 1)`` at the sampling in
 
 and held between samples (output ``value``). ``prefilter_hz = 0`` passes the samples
 through. The signal reaches the sensor one exchange step late, as every scalar signal does.
+
+The equations are :func:`sampled_sensor_step`, compiled, called by :meth:`SampledSensor.step`
+and by the in-process compiled loop alike.
 """
 
 from __future__ import annotations
@@ -16,8 +19,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..errors import ConfigError
 from .component import Component
+from .jit import JIT, kernel
+from .layout import layout, pack, param_layout
 from .params import ParamSet, nonneg, param, positive
 
 
@@ -30,6 +37,29 @@ class SampledSensorParams(ParamSet):
                                  "unit (SI)")
 
 
+#: the kernel's rows: parameters (then the sampling interval in exchange steps and the
+#: filter's pole ``a``), state, outputs, inputs
+SENSOR = param_layout("SampledSensorRow", SampledSensorParams, ("every", "a"))
+SENSOR_STATE = layout("SampledSensorState", ("count", "y"))
+SENSOR_OUT = layout("SampledSensorOut", ("value",))
+SENSOR_IN = layout("SampledSensorIn", ("value",))
+
+
+def sampled_sensor_step(prm: np.ndarray, st: np.ndarray, out: np.ndarray, u: float) -> None:
+    """One exchange step: a sample of ``u`` through the prefilter every ``every`` steps,
+    held between (``st`` in ``SENSOR_STATE``, ``out`` gets ``SENSOR_OUT``)."""
+    count = int(st[SENSOR_STATE.count])
+    if count % int(prm[SENSOR.every]) == 0:
+        a = prm[SENSOR.a]
+        st[SENSOR_STATE.y] = a * st[SENSOR_STATE.y] + (1.0 - a) * u
+    st[SENSOR_STATE.count] = count + 1
+    out[SENSOR_OUT.value] = st[SENSOR_STATE.y]
+
+
+if JIT:
+    sampled_sensor_step = kernel(sampled_sensor_step)
+
+
 class SampledSensor(Component):
     kind = "sampled_sensor"
     Params = SampledSensorParams
@@ -38,29 +68,33 @@ class SampledSensor(Component):
         super().__init__(name)
         self.p = params
         self.inputs["value"] = params.initial_value
-        self._every = 0
-        self._count = 0
-        self._y = params.initial_value
-        self._a = 0.0
+        self.state_row = pack(SENSOR_STATE, count=0.0, y=params.initial_value)
+        self.param_row = np.empty(0)  # set by prepare(h)
+        self._h = 0.0
+        self._out = np.zeros(len(SENSOR_OUT))
 
     def initialize(self, t0: float) -> None:
-        self._count = 0
-        self._every = 0
-        self._y = self.p.initial_value
+        self._h = 0.0
+        self.state_row[:] = pack(SENSOR_STATE, count=0.0, y=self.p.initial_value)
         self.inputs["value"] = self.p.initial_value
-        self.outputs["value"] = self._y
+        self.outputs["value"] = self.p.initial_value
+
+    def prepare(self, h: float) -> None:
+        """The parameter row for the exchange step ``h`` (a whole number of steps per
+        sample, else a :class:`ConfigError`)."""
+        if self._h == h:
+            return
+        n = 1.0 / (self.p.sample_rate * h)
+        if abs(n - round(n)) > 1e-6 or round(n) < 1:
+            raise ConfigError(f"{self.name}: sample_rate {self.p.sample_rate:g} Hz is not a "
+                              f"whole number of exchange steps of {h:g} s",
+                              key=f"components.{self.name}.sample_rate")
+        fc = self.p.prefilter_hz
+        a = math.exp(-2.0 * math.pi * fc / self.p.sample_rate) if fc > 0 else 0.0
+        self.param_row = pack(SENSOR, self.p, every=round(n), a=a)
+        self._h = h
 
     def step(self, t: float, h: float) -> None:
-        if not self._every:
-            n = 1.0 / (self.p.sample_rate * h)
-            if abs(n - round(n)) > 1e-6 or round(n) < 1:
-                raise ConfigError(f"{self.name}: sample_rate {self.p.sample_rate:g} Hz is not a "
-                                  f"whole number of exchange steps of {h:g} s",
-                                  key=f"components.{self.name}.sample_rate")
-            self._every = round(n)
-            fc = self.p.prefilter_hz
-            self._a = math.exp(-2.0 * math.pi * fc / self.p.sample_rate) if fc > 0 else 0.0
-        if self._count % self._every == 0:
-            self._y = self._a * self._y + (1.0 - self._a) * self.inputs["value"]
-        self._count += 1
-        self.outputs["value"] = self._y
+        self.prepare(h)
+        sampled_sensor_step(self.param_row, self.state_row, self._out, self.inputs["value"])
+        self.outputs["value"] = float(self._out[SENSOR_OUT.value])

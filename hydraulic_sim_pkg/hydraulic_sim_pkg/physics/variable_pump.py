@@ -32,12 +32,15 @@ the seed's supply and flow controllers command it, and motors.
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..units import P_ATM
-from .component import Component
-from .lti import ZohFilter
+from .component import PORT, Component, port_floor
+from .jit import JIT, kernel
+from .layout import layout, pack, param_layout
+from .lti import ZOH, ZohFilter, zoh_advance
 from .params import ParamSet, nonneg, param, positive
 
 
@@ -54,6 +57,61 @@ class VariablePumpParams(ParamSet):
     initial_displacement: float = param(0.0, "m^3", "D at t = 0 (steady)", lo=-1.0, hi=1.0)
 
 
+#: the kernel's rows: parameters (VariablePumpParams, then the dead time's ring length and
+#: fraction of a step, the vapour pressure and G_P's lag in ``lti.ZOH``), state, outputs,
+#: inputs; ``ring`` holds the last ``n_ring`` commands
+VPUMP = param_layout("VariablePumpRow", VariablePumpParams,
+                     ("n_ring", "frac", "vapour_pressure", *(f"lag_{f}" for f in ZOH._fields)))
+VPUMP_STATE = layout("VariablePumpState", ("displacement", "energy_out", "slot", "lag_x0",
+                                           "lag_x1"))
+VPUMP_OUT = layout("VariablePumpOut", ("displacement", "q", "p"))
+VPUMP_IN = layout("VariablePumpIn", ("displacement_command",))
+#: port signals :func:`variable_pump_step` sets to an output, to the bit (recorded once)
+VPUMP_PORT_OUT = {"P.e": "p"}
+_LAG = VPUMP.lag_a00
+_LAG_X = VPUMP_STATE.lag_x0
+
+
+def variable_pump_step(pt: np.ndarray, i: int, prm: np.ndarray, st: np.ndarray,
+                       ring: np.ndarray, out: np.ndarray, cmd: float, h: float) -> None:
+    """One exchange step of the pump at port row ``i`` of ``pt`` (the module docstring): the
+    command through the dead time (ring ``ring``, interpolated by ``frac``) and G_P's lag,
+    the clip, the exact boundary solve with the leakage, a cavity at the port."""
+    n_ring = int(prm[VPUMP.n_ring])
+    if n_ring > 0:  # Td = (n + frac) h: the command n + 1 steps ago (older) and n steps ago
+        slot = int(st[VPUMP_STATE.slot])
+        older = ring[slot]
+        ring[slot] = cmd
+        slot = (slot + 1) % n_ring
+        st[VPUMP_STATE.slot] = slot
+        frac = prm[VPUMP.frac]
+        cmd = older if frac == 0.0 else (1.0 - frac) * ring[slot] + frac * older
+    d = zoh_advance(prm[_LAG:_LAG + len(ZOH)], st[_LAG_X:_LAG_X + 2], cmd)
+    d_max = prm[VPUMP.max_displacement]
+    disp = min(max(d, -d_max), d_max)
+    st[VPUMP_STATE.displacement] = disp
+    q_geo = prm[VPUMP.speed] / (2.0 * math.pi) * disp
+    k = prm[VPUMP.leak_conductance]
+    p_tank = prm[VPUMP.tank_pressure]
+    if pt[i, PORT.connected] > 0.0:
+        zc = pt[i, PORT.zc]
+        p = (pt[i, PORT.c] + zc * (q_geo + k * p_tank)) / (1.0 + zc * k)
+    else:
+        p = p_tank
+    q_out = q_geo - k * (p - p_tank)
+    pt[i, PORT.e] = p
+    pt[i, PORT.f] = -q_out
+    port_floor(pt, i, prm[VPUMP.vapour_pressure], h)
+    st[VPUMP_STATE.energy_out] += (pt[i, PORT.e] - p_tank) * q_out * h
+    out[VPUMP_OUT.displacement] = disp
+    out[VPUMP_OUT.q] = -pt[i, PORT.f]
+    out[VPUMP_OUT.p] = pt[i, PORT.e]
+
+
+if JIT:
+    variable_pump_step = kernel(variable_pump_step)
+
+
 class VariablePump(Component):
     kind = "variable_pump"
     Params = VariablePumpParams
@@ -63,35 +121,53 @@ class VariablePump(Component):
         self.p = params
         self.port = self.add_port("P", "hydraulic", "outlet (inlet when motoring)")
         self.inputs["displacement_command"] = params.initial_displacement
-        self.displacement = params.initial_displacement
-        self._lag: ZohFilter | None = None
-        self._delay: deque[float] = deque()
-        self._frac = 0.0  # the fraction of a step in Td / h
+        self.state_row = pack(VPUMP_STATE, displacement=params.initial_displacement,
+                              energy_out=0.0, slot=0.0, lag_x0=0.0, lag_x1=0.0)
+        self.param_row = np.empty(0)  # set by prepare(h)
+        self.ring = np.zeros(1)  # the last n_ring commands (variable_pump_step)
         self._h = 0.0
+        self._out = np.zeros(len(VPUMP_OUT))
         # G_P as the effects leave it (initialize)
         self.dead_time = params.dead_time
         self.natural_frequency = params.natural_frequency
         self.damping_ratio = params.damping_ratio
-        self.energy_out = 0.0  # hydraulic energy delivered, J
+
+    #: displacement D [m^3/rev] and the hydraulic energy delivered [J], in the state row
+    displacement = property(
+        lambda self: float(self.state_row[VPUMP_STATE.displacement]),
+        lambda self, x: self.state_row.__setitem__(VPUMP_STATE.displacement, x))
+    energy_out = property(lambda self: float(self.state_row[VPUMP_STATE.energy_out]),
+                          lambda self, x: self.state_row.__setitem__(VPUMP_STATE.energy_out, x))
 
     def transfer_function(self) -> tuple[list[float], list[float]]:
         """num, den of G_P without the dead time."""
         wn, z = self.natural_frequency, self.damping_ratio
         return [1.0], [1.0 / wn ** 2, 2.0 * z / wn, 1.0]
 
-    def _setup(self, h: float) -> None:
+    def prepare(self, h: float) -> None:
+        """The parameter row for the exchange step ``h``; a new ``h`` starts the lag and the
+        dead time's ring at the steady state of the present displacement."""
+        if self._h == h:
+            return
         num, den = self.transfer_function()
-        self._lag = ZohFilter(num, den, h)
-        self._lag.reset(self.displacement)
+        lag = ZohFilter(num, den, h)
         steps = self.dead_time / h
         n = math.floor(steps + 1e-9)
-        self._frac = steps - n if steps - n > 1e-9 else 0.0
-        # the commands of the last n (+1 for the interpolated fraction) steps
-        self._delay = deque([self.displacement] * (n + (1 if self._frac else 0)))
+        frac = steps - n if steps - n > 1e-9 else 0.0
+        n_ring = n + (1 if frac else 0)  # the commands of the last n (+1 for the fraction)
+        self.param_row = pack(VPUMP, self.p, n_ring=n_ring, frac=frac,
+                              vapour_pressure=self.vapour_pressure,
+                              **{f"lag_{f}": v for f, v in zip(ZOH._fields, lag.row,
+                                                                strict=True)})
+        st = self.state_row
+        st[_LAG_X:_LAG_X + 2] = lag.steady(self.displacement)
+        st[VPUMP_STATE.slot] = 0.0
+        self.ring = np.full(max(n_ring, 1), self.displacement)
         self._h = h
 
     def initialize(self, t0: float) -> None:
         self.displacement = self.p.initial_displacement
+        self.energy_out = 0.0
         self.dead_time = self.p.dead_time
         self.natural_frequency = self.p.natural_frequency
         self.damping_ratio = self.p.damping_ratio
@@ -102,28 +178,9 @@ class VariablePump(Component):
         self.outputs.update(displacement=self.displacement, q=0.0, p=self.port.e)
 
     def step(self, t: float, h: float) -> None:
-        if self._h != h:
-            self._setup(h)
-        prm, port = self.p, self.port
-        cmd = self.inputs["displacement_command"]
-        if self._delay:
-            self._delay.append(cmd)
-            older = self._delay.popleft()
-            # Td = (n + f) h: the command n + 1 steps ago (older) and n steps ago
-            cmd = older if not self._frac else \
-                (1.0 - self._frac) * self._delay[0] + self._frac * older
-        d = self._lag.advance(cmd)
-        d_max = prm.max_displacement
-        self.displacement = min(max(d, -d_max), d_max)
-        q_geo = prm.speed / (2.0 * math.pi) * self.displacement
-        k = prm.leak_conductance
-        if port.connected:
-            p = (port.c + port.zc * (q_geo + k * prm.tank_pressure)) / (1.0 + port.zc * k)
-        else:
-            p = prm.tank_pressure
-        q_out = q_geo - k * (p - prm.tank_pressure)
-        port.e, port.f = p, -q_out
-        port.floor(self.vapour_pressure, h)
-        self.energy_out += (port.e - prm.tank_pressure) * q_out * h
-        o = self.outputs
-        o["displacement"], o["q"], o["p"] = self.displacement, -port.f, port.e
+        self.prepare(h)
+        pt = self.ports_in()
+        variable_pump_step(pt, 0, self.param_row, self.state_row, self.ring, self._out,
+                           self.inputs["displacement_command"], h)
+        self.ports_out()
+        self.outputs.update(zip(VPUMP_OUT._fields, self._out.tolist(), strict=True))

@@ -10,7 +10,13 @@ too; scalar signals one step late) in one compiled function that calls, for ever
 the compiled kernel its own ``step`` calls: ``physics.pump.pump_step``,
 ``physics.valve.valve_step``, ``physics.tank.tank_step``, ``physics.cylinder.cylinder_step``,
 ``physics.ram_cylinder.ram_step``, ``physics.tube.tube_step`` (with
-``physics.component.port_floor`` inside them). No component or line equation is
+``physics.component.port_floor`` inside them), and for the seed 004 testbed
+``physics.variable_pump.variable_pump_step``, ``sampled_sensor_step``,
+``pressure_controller_step``, ``flow_controller_step`` and
+``emulated_cylinder.emulated_step``. Scalar signals are routed as the Python loop routes
+them (one exchange step late, in the rig's order): every component input is a slot of one
+input board, and each signal copies its source's recorded output of the step before onto
+its slot at the start of a step. No component or line equation is
 written here: this module lays the network's ports out in one port table
 (``physics.component.PORT``), stacks the components' parameter and state rows
 (``param_row``, ``state_row``) and the lines' half-line rows (``Line.state``: ``lst``,
@@ -45,13 +51,18 @@ from ..physics import line as L
 from ..physics.component import PORT
 from ..physics.cylinder import CYLINDER_OUT, CYLINDER_PORT_OUT, cylinder_step
 from ..physics.effects.compiled_law import NO_LAWS, CylinderLaws
+from ..physics.emulated_cylinder import EMU_IN, EMU_OUT, emulated_step
+from ..physics.flow_controller import FCTRL_IN, FCTRL_OUT, flow_controller_step
 from ..physics.impact import IMPACT_OUT, IMPACT_PORT_OUT, impact_step
+from ..physics.pressure_controller import PCTRL_IN, PCTRL_OUT, pressure_controller_step
 from ..physics.pump import PUMP_OUT, pump_step
 from ..physics.ram_cylinder import N_RGEOM, N_RSTATE, R_P, R_V, RAM_OUT, RAM_PORT_OUT, ram_step
+from ..physics.sampled_sensor import SENSOR_IN, SENSOR_OUT, sampled_sensor_step
 from ..physics.tank import TANK_OUT, TANK_PORT_OUT, tank_step
 from ..physics.telescopic import TELE_OUT, TELE_PORT_OUT, telescopic_step
 from ..physics.tube import TUBE_OUT, TUBE_PORT_OUT, tube_step
 from ..physics.valve import VALVE_OUT, valve_step
+from ..physics.variable_pump import VPUMP_IN, VPUMP_OUT, VPUMP_PORT_OUT, variable_pump_step
 
 # port table columns (the components' layout, ``physics.component.PORT``)
 P_C, P_ZC, P_E, P_F, P_VOID, P_CONN = PORT
@@ -60,9 +71,26 @@ P_C, P_ZC, P_E, P_F, P_VOID, P_CONN = PORT
 # opaque indirect calls numba cannot inline)
 _NO_F, _NO_S, _NO_LA, _NO_LB, _NO_A = NO_LAWS
 
+#: the kinds of component the loop steps, in the order of ``recs`` (their output records)
+KINDS = ("command", "pump", "valve", "tank", "cylinder", "telescopic", "impact",
+         "ram_cylinder", "tube", "variable_pump", "sampled_sensor", "pressure_controller",
+         "flow_controller", "emulated_cylinder")
+#: each kind's outputs (the columns of its record) and its inputs (slots on the input board)
+OUTS = {"command": ("u",), "pump": PUMP_OUT._fields, "valve": VALVE_OUT._fields,
+        "tank": TANK_OUT._fields, "cylinder": CYLINDER_OUT._fields,
+        "telescopic": TELE_OUT._fields, "impact": IMPACT_OUT._fields,
+        "ram_cylinder": RAM_OUT._fields, "tube": TUBE_OUT._fields,
+        "variable_pump": VPUMP_OUT._fields, "sampled_sensor": SENSOR_OUT._fields,
+        "pressure_controller": PCTRL_OUT._fields, "flow_controller": FCTRL_OUT._fields,
+        "emulated_cylinder": EMU_OUT._fields}
+INS = {"valve": ("command",), "variable_pump": VPUMP_IN._fields,
+       "sampled_sensor": SENSOR_IN._fields, "pressure_controller": PCTRL_IN._fields,
+       "flow_controller": FCTRL_IN._fields, "emulated_cylinder": EMU_IN._fields}
+
 
 def _loop(k0, k1, h, pt, conn, lst, lpar, lzs, pumps, valves, tanks, cyls, n_cyl, teles,
-          gnone, impacts, rams, tubes, rec_ports, port_rec, laws, claw, lp, ls):
+          gnone, impacts, rams, tubes, rec_ports, port_rec, laws, claw, lp, ls, inp, routes,
+          recs, vpumps, sensors, pctrls, fctrls, emus):
     """Steps ``k0 .. k1-1``: each component's own kernel on the network's port table.
     Returns -1, or (j << 40) + k for cylinder j (ram cylinder j - ``n_cyl``) whose state left
     the finite range at step k. Column q of ``port_rec`` records column ``rec_ports[q, 1]``
@@ -71,23 +99,30 @@ def _loop(k0, k1, h, pt, conn, lst, lpar, lzs, pumps, valves, tanks, cyls, n_cyl
     (a None argument's branch is pruned before the kernels are inlined). A loop that
     inlined every kernel, whichever the rig had, took minutes to compile for the seed 003
     rig (numba's IR passes on the inlined function: the inlining itself, SSA, lowering),
-    and the unused kernels, inlined though never called, made the others' loop slower."""
+    and the unused kernels, inlined though never called, made the others' loop slower.
+
+    Scalar signals, as the Python loop routes them: every input of a component is a slot of
+    the board ``inp``; signal q (row ``routes[q]``: kind, component, output column, slot),
+    in the rig's order, writes its source's output of the step before (row ``k`` of the
+    kind's record ``recs[kind]``) to its slot at the start of step k."""
     n_conn = conn.shape[0]
     for k in range(k0, k1):
         t = k * h
         for m in range(n_conn):  # line m: rows 2m (towards end a), 2m + 1 (towards b)
             pt[conn[m, 0], P_C] = L.half_arrive(lst, lpar, 2 * m, k)
             pt[conn[m, 1], P_C] = L.half_arrive(lst, lpar, 2 * m + 1, k)
+        for q in range(routes.shape[0]):
+            inp[routes[q, 3]] = recs[routes[q, 0]][routes[q, 1], k, routes[q, 2]]
         if pumps is not None:
             pports, pp, pst, prec = pumps
             for j in range(pp.shape[0]):
                 pump_step(pt, pports[j], pp[j], pst[j], prec[j, k + 1], t, h)
         if valves is not None:
-            vports, vp, vst, dead, vrec, u_in = valves
+            vports, vp, vst, dead, vrec, vin = valves
             for j in range(vp.shape[0]):
                 ip, it, ia, ib = vports[j, 0], vports[j, 1], vports[j, 2], vports[j, 3]
                 valve_step(pt, ip, it, ia, ib, vp[j], vst[j], dead[j], vrec[j, k + 1],
-                           u_in[j, k], h)
+                           inp[vin[j]], h)
         if tanks is not None:
             tports, tp, tst, trec = tanks
             for j in range(tp.shape[0]):
@@ -134,6 +169,31 @@ def _loop(k0, k1, h, pt, conn, lst, lpar, lzs, pumps, valves, tanks, cyls, n_cyl
             xports, xp, xst, xrec = impacts
             for j in range(xp.shape[0]):
                 impact_step(pt, xports[j], xp[j], xst[j], xrec[j, k + 1], t, h)
+        if vpumps is not None:
+            wports, wp, wst, wring, wrec, win = vpumps
+            for j in range(wp.shape[0]):
+                variable_pump_step(pt, wports[j], wp[j], wst[j], wring[j], wrec[j, k + 1],
+                                   inp[win[j]], h)
+        if sensors is not None:
+            sp, sst, srec, sslot = sensors
+            for j in range(sp.shape[0]):
+                sampled_sensor_step(sp[j], sst[j], srec[j, k + 1], inp[sslot[j]])
+        if pctrls is not None:
+            cp, cs, crc, cin = pctrls
+            for j in range(cp.shape[0]):
+                i = cin[j]
+                pressure_controller_step(cp[j], cs[j], crc[j, k + 1], inp[i], inp[i + 1], t, h)
+        if fctrls is not None:
+            fp, fs, frc, fin = fctrls
+            for j in range(fp.shape[0]):
+                i = fin[j]
+                flow_controller_step(fp[j], fs[j], frc[j, k + 1], inp[i], inp[i + 1],
+                                     inp[i + 2], h)
+        if emus is not None:
+            ep, es, etm, erc, ein = emus
+            for j in range(ep.shape[0]):
+                i = ein[j]
+                emulated_step(ep[j], es[j], etm[j], gnone, erc[j, k + 1], inp[i], inp[i + 1], h)
         for m in range(n_conn):
             ia, ib = conn[m, 0], conn[m, 1]
             L.half_push(lst, lpar, 2 * m, k, pt[ib, P_E] - lzs[m] * pt[ib, P_F])
@@ -172,8 +232,7 @@ def plan(rig, comps: list, deferred: list) -> str | None:
     if not K.JIT:
         return "numba is off (HYDRIG_JIT=0)"
     for c in comps:
-        if c.kind not in ("command", "pump", "valve", "tank", "cylinder", "telescopic",
-                          "impact", "ram_cylinder", "tube"):
+        if c.kind not in KINDS:
             return f"{c.name} is a {c.kind} component, which the compiled loop does not cover"
         if c.kind == "pump" and c.p.variable_displacement:
             return f"{c.name} has variable displacement"
@@ -184,16 +243,15 @@ def plan(rig, comps: list, deferred: list) -> str | None:
                     "advance_law: physics/effects/compiled_law.py) to run compiled")
         if c.kind == "command" and c.inputs:
             return f"{c.name} has inputs"
+        if list(c.outputs) != list(OUTS[c.kind]) or list(c.inputs) != list(INS.get(c.kind, ())):
+            return f"{c.name}'s outputs or inputs are not its kernel's"
     for s in rig.signals:
         src, dst = rig.components[s.src[0]], rig.components[s.dst[0]]
         if s.samples:
             if dst not in deferred:
                 return f"samples to {dst.name}, which is stepped in the loop"
-        elif not (src.kind == "command" and dst.kind == "valve" and s.dst[1] == "command"):
+        elif src not in comps or dst not in comps or s.dst[1] not in INS.get(dst.kind, ()):
             return f"scalar signal {s.src[0]}.{s.src[1]} -> {s.dst[0]}.{s.dst[1]}"
-    valves_fed = [s.dst[0] for s in rig.signals if not s.samples]
-    if len(set(valves_fed)) != len(valves_fed):
-        return "a valve with two command signals"
     return None
 
 
@@ -219,28 +277,33 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
         st, par = c.line.state(pb.e - c.line.zs * pb.f, pa.e - c.line.zs * pa.f)
         lst[2 * m:2 * m + 2, :st.shape[1]] = st
         lpar[2 * m:2 * m + 2] = par
-    by = {kind: [c for c in comps if c.kind == kind] for kind in
-          ("command", "pump", "valve", "tank", "cylinder", "telescopic", "impact",
-           "ram_cylinder", "tube")}
+    by = {kind: [c for c in comps if c.kind == kind] for kind in KINDS}
 
     # command: no inputs, so its outputs for every step come first, from the Python object
-    cmd_out: dict[str, np.ndarray] = {}
-    for c in by["command"]:
-        rows = np.empty((n_steps + 1, 1))
-        rows[0, 0] = c.outputs["u"]
-        rows[1:, 0] = c.steps(n_steps, h)
-        cmd_out[c.name] = rows
+    cmdrec = np.zeros((len(by["command"]), n_steps + 1, 1))
+    for j, c in enumerate(by["command"]):
+        cmdrec[j, 0, 0] = c.outputs["u"]
+        cmdrec[j, 1:, 0] = c.steps(n_steps, h)
     valves = by["valve"]
-    u_in = np.zeros((len(valves), n_steps))
-    for s in rig.signals:
-        if not s.samples:
-            j = valves.index(rig.components[s.dst[0]])
-            src = rig.components[s.src[0]]
-            col = list(src.outputs).index(s.src[1])
-            u_in[j] = cmd_out[src.name][:n_steps, col]  # one exchange step late
-    for j, v in enumerate(valves):
-        if not any(s.dst[0] == v.name and not s.samples for s in rig.signals):
-            u_in[j] = v.inputs["command"]
+    # the input board: every input of every component in the loop, a slot each, as the
+    # components hold them now; and the rig's scalar signals onto it, in the rig's order
+    slot: dict[tuple[str, str], int] = {}
+    board: list[float] = []
+    for c in comps:
+        for name in INS.get(c.kind, ()):
+            slot[(c.name, name)] = len(board)
+            board.append(float(c.inputs[name]))
+    inp = np.array([*board, 0.0], dtype=float)  # one spare slot: never empty
+    routes = np.array([[KINDS.index(rig.components[s.src[0]].kind),
+                        by[rig.components[s.src[0]].kind].index(rig.components[s.src[0]]),
+                        OUTS[rig.components[s.src[0]].kind].index(s.src[1]), slot[s.dst]]
+                       for s in rig.signals if not s.samples], dtype=np.int64).reshape(-1, 4)
+
+    def slots(group: list) -> np.ndarray:
+        """The first input slot of each component of ``group``."""
+        return np.array([slot[(c.name, INS[c.kind][0])] for c in group], dtype=np.int64)
+
+    vin = slots(valves)
 
     pumps, tanks = by["pump"], by["tank"]
     pports = np.array([index[id(p.port)] for p in pumps], dtype=np.int64)
@@ -336,6 +399,43 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
     ust = _rows([c.state_row for c in tubes], len(tubes))
     urec = _record(tubes, TUBE_OUT, n_steps)
 
+    # the seed 004 parts: variable pumps, sampled sensors, pressure and flow controllers,
+    # emulated cylinders
+    vpumps = by["variable_pump"]
+    for c in vpumps:
+        c.prepare(h)
+    wports = np.array([index[id(c.port)] for c in vpumps], dtype=np.int64)
+    wp = _rows([c.param_row for c in vpumps], len(vpumps))
+    wst = _rows([c.state_row for c in vpumps], len(vpumps))
+    wring = np.zeros((len(vpumps), max([c.ring.size for c in vpumps], default=1)))
+    for j, c in enumerate(vpumps):
+        wring[j, :c.ring.size] = c.ring
+    wrec = _record(vpumps, VPUMP_OUT, n_steps)
+    sensors = by["sampled_sensor"]
+    for c in sensors:
+        c.prepare(h)
+    sp = _rows([c.param_row for c in sensors], len(sensors))
+    sst = _rows([c.state_row for c in sensors], len(sensors))
+    srec = _record(sensors, SENSOR_OUT, n_steps)
+    pctrls = by["pressure_controller"]
+    for c in pctrls:
+        c.prepare(h)
+    cp = _rows([c.param_row for c in pctrls], len(pctrls))
+    cs = _rows([c.state_row for c in pctrls], len(pctrls))
+    crc = _record(pctrls, PCTRL_OUT, n_steps)
+    fctrls = by["flow_controller"]
+    fp = _rows([c.param_row for c in fctrls], len(fctrls))
+    fs = _rows([c.state_row for c in fctrls], len(fctrls))
+    frc = _record(fctrls, FCTRL_OUT, n_steps)
+    emus = by["emulated_cylinder"]
+    ep = _rows([c.param_row for c in emus], len(emus))
+    es = _rows([c.state_row for c in emus], len(emus))
+    etm = np.array([c.terms for c in emus]).reshape(len(emus), K.N_TERMS)
+    erc = _record(emus, EMU_OUT, n_steps)
+    # every kind's output record, in ``KINDS``' order (the signals' sources)
+    kind_recs = (cmdrec, prec, vrec, trec, crec, grec, xrec, rrec, urec, wrec, srec, crc, frc,
+                 erc)
+
     # every connected port's effort and flow, as the Python runner records them: where the
     # component's kernel sets one to an output, to the bit (``*_PORT_OUT``), that output's
     # record; else a column of ``port_rec``, which the loop writes
@@ -345,7 +445,8 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
                                            (teles, grec, TELE_OUT, TELE_PORT_OUT),
                                            (impacts, xrec, IMPACT_OUT, IMPACT_PORT_OUT),
                                            (rams, rrec, RAM_OUT, RAM_PORT_OUT),
-                                           (tubes, urec, TUBE_OUT, TUBE_PORT_OUT))
+                                           (tubes, urec, TUBE_OUT, TUBE_PORT_OUT),
+                                           (vpumps, wrec, VPUMP_OUT, VPUMP_PORT_OUT))
             for j, c in enumerate(group)}
     port_keys: list[str] = []  # every port signal, in the Python runner's order
     port_alias: dict[str, np.ndarray] = {}
@@ -370,7 +471,7 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
     # simulation's own
     args = (h, pt, conn, lst, lpar, lzs,
             (pports, pp, pst, prec) if pumps else None,
-            (vports, vp, vst, dead, vrec, u_in) if valves else None,
+            (vports, vp, vst, dead, vrec, vin) if valves else None,
             (tports, tp, tst, trec) if tanks else None,
             (cports, cst, cgeo, cterms, carea, cend, cbound, cflows, n_samples, n_sub, dt,
              crec, csa, csb) if cyls else None, nc,
@@ -380,7 +481,12 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
             (rports, rst, rg, rtm, rrec, rnsub, rrel) if rams else None,
             (uports, up, ust, urec) if tubes else None, rec_ports, port_rec,
             (laws.force, laws.static, laws.leak_a, laws.leak_b, laws.advance)
-            if laws.count else None, claw, laws.params, laws.state)
+            if laws.count else None, claw, laws.params, laws.state, inp, routes, kind_recs,
+            (wports, wp, wst, wring, wrec, slots(vpumps)) if vpumps else None,
+            (sp, sst, srec, slots(sensors)) if sensors else None,
+            (cp, cs, crc, slots(pctrls)) if pctrls else None,
+            (fp, fs, frc, slots(fctrls)) if fctrls else None,
+            (ep, es, etm, erc, slots(emus)) if emus else None)
     _loop(0, 0, *args)
     t0, c0 = time.perf_counter(), time.thread_time()
     chunk = max(1, n_steps // 20) if progress is not None else n_steps
@@ -410,11 +516,19 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
     for j, v in enumerate(valves):
         v.state_row[:] = vst[j]
         v.dead_ring[:] = dead[j, :v.dead_ring.size]
-        v.inputs["command"] = float(u_in[j, -1]) if n_steps else v.inputs["command"]
         v.outputs.update(zip(VALVE_OUTPUTS, vrec[j, -1].tolist(), strict=True))
     for j, t in enumerate(tanks):
         t.state_row[:] = tst[j]
         t.outputs.update(zip(TANK_OUT._fields, trec[j, -1].tolist(), strict=True))
+    for j, c in enumerate(vpumps):
+        c.state_row[:] = wst[j]
+        c.ring[:] = wring[j, :c.ring.size]
+    for group, st in ((sensors, sst), (pctrls, cs), (fctrls, fs), (emus, es)):
+        for j, c in enumerate(group):
+            c.state_row[:] = st[j]
+    for c in comps:  # the inputs as the signals left them
+        for name in INS.get(c.kind, ()):
+            c.inputs[name] = float(inp[slot[(c.name, name)]])
     samples: dict[str, np.ndarray] = {}
     for j, c in enumerate(cyls):
         q, n = claw[j]
@@ -449,17 +563,13 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
         c.outputs.update(zip(TUBE_OUT._fields, urec[j, -1].tolist(), strict=True))
 
     signals: dict[str, np.ndarray] = {}
-    for c in by["command"]:
-        for col, key in enumerate(c.outputs):
-            signals[f"{c.name}.{key}"] = cmd_out[c.name][:, col]
-    for group, rec, keys in ((pumps, prec, PUMP_OUTPUTS), (valves, vrec, VALVE_OUTPUTS),
-                             (tanks, trec, TANK_OUT._fields), (cyls, crec, CYLINDER_OUTPUTS),
-                             (teles, grec, TELE_OUT._fields),
-                             (impacts, xrec, IMPACT_OUT._fields),
-                             (rams, rrec, RAM_OUT._fields), (tubes, urec, TUBE_OUT._fields)):
-        for j, c in enumerate(group):
-            for col, key in enumerate(keys):
+    for kind, rec in zip(KINDS, kind_recs, strict=True):
+        for j, c in enumerate(by[kind]):
+            for col, key in enumerate(OUTS[kind]):
                 signals[f"{c.name}.{key}"] = rec[j, :, col]
+    for kind, rec in zip(KINDS[9:], kind_recs[9:], strict=True):  # the seed 004 parts' outputs
+        for j, c in enumerate(by[kind]):
+            c.outputs.update(zip(OUTS[kind], rec[j, -1].tolist(), strict=True))
     columns = iter(range(len(rec_ports_list)))
     for key in port_keys:
         signals[key] = port_alias[key] if key in port_alias else port_rec[:, next(columns)]
