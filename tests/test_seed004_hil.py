@@ -92,7 +92,7 @@ def test_zn_supply_pressure_loop_is_stable_and_reported(testbed) -> None:
         assert dist["recovery_time_s"] is not None and dist["recovery_time_s"] < 4.0
     closing, opening = out["hil"]["supply_controller"]["disturbances"]
     assert closing["peak_deviation_MPa"] > 0.0 > opening["peak_deviation_MPa"]
-    assert "python_because" in res.info
+    assert res.info["engine"] == "compiled", res.info.get("python_because")
 
 
 def test_flow_loop_bandwidth_near_the_seeds_3_hz(testbed) -> None:
