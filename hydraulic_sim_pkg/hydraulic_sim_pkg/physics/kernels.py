@@ -349,14 +349,16 @@ def chamber_step(p: float, q_disp: float, leak: float, vol: float, be: float, dt
     then the vapour cavity (:func:`cavitate`).
     """
     k = dt * be / vol
-    if connected:
-        p_new = (p + k * (c / zc + q_disp - leak)) / (1.0 + k / zc)
-        q = (c - p_new) / zc
+    if connected:  # p' = (p + k (c/zc + q_disp - leak)) / (1 + k/zc), q = (c - p')/zc
+        r = 1.0 / (zc + k)
+        p_new = (p * zc + k * (c + zc * (q_disp - leak))) * r
+        q = (c - p - k * (q_disp - leak)) * r
     else:
         p_new = p + k * (q_disp - leak)
         q = 0.0
-    p, void = cavitate(p_new, void, p_vap, vol / be)
-    return p, q, void
+    if p_new < p_vap or void > 0.0:  # the cavity (its compliance only where it is needed)
+        p_new, void = cavitate(p_new, void, p_vap, vol / be)
+    return p_new, q, void
 
 
 def cylinder_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, tc_area: np.ndarray,
