@@ -7,7 +7,8 @@ time; then the figures of issue 9's "Done when".
     python bringup_scripts/bench_identify.py [--truth own|lumped|moc|moc-nofriction]
         [--seeds 1] [--effects E ...] [--pairs A+B ...] [--random-pairs N]
         [--not-in-library [E ...]] [--no-none] [--analog-command] [--json FILE]
-        [--truth-step 1e-4 --model-step 1e-4]
+        [--truth-step 1e-4 --model-step 1e-4] [--geometry known|unknown|default]
+        [--hidden EFFECT.PARAM=VALUE ...]
 
 --truth own (default) hides the effects in the project's own model; lumped, moc and
 moc-nofriction use the independent truth generator of the tests (tests/truthgen: other
@@ -23,6 +24,14 @@ counts the no-effect runs that claim something other than a structural effect. A
 effect of the generator that more than one library effect names is found by either
 (entrained_air: the generator's air sits in the chambers only, so the library's
 entrained_air or chamber_air); the case line says which ("as chamber_air").
+
+The telescopic coupling's stage geometry (areas and strokes; the generator draws it with the
+other values): ``--geometry known`` (default) gives the diagnosis' config the hidden
+geometry, as a user who reads it off the cylinder's drawing would; ``unknown`` marks it
+unknown (fitted from the library's default geometry); ``default`` leaves the library's
+default geometry in the config (a drawing that does not match the cylinder: the contact
+position and K_r then absorb the difference). ``--hidden`` fixes a hidden value instead
+of drawing it, e.g. ``--hidden 'telescopic_coupling.stage_areas=[8e-3, 3e-3, 1.5e-3]'``.
 """
 
 from __future__ import annotations
@@ -34,6 +43,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "hydraulic_sim_pkg"))
@@ -95,7 +105,26 @@ def main() -> int:
                     help="override a value of the diagnosis' config (repeatable), e.g. "
                     "'effects.telescopic_coupling.unknown=[stage_areas, stage_strokes]' to "
                     "fit the stage geometry too")
+    ap.add_argument("--geometry", choices=("known", "unknown", "default"), default="known",
+                    help="the telescopic stage geometry in the diagnosis' config: the hidden "
+                    "one (default), marked unknown, or the library's default")
+    ap.add_argument("--hidden", action="append", default=[], metavar="EFFECT.PARAM=VALUE",
+                    help="a hidden value instead of the draw (YAML value; repeatable)")
     args = ap.parse_args()
+    fixed: dict[str, dict] = {}
+    for item in args.hidden:
+        key, sep, value = item.partition("=")
+        effect, _, param = key.partition(".")
+        if not sep or not param:
+            ap.error(f"--hidden {item!r}: give EFFECT.PARAM=VALUE")
+        v = yaml.safe_load(value)
+        fixed.setdefault(effect, {})[param] = tuple(v) if isinstance(v, list) else v
+    geometry = ("stage_areas", "stage_strokes")
+    if any(item.startswith("effects.telescopic_coupling.unknown") for item in args.set):
+        args.geometry = "unknown"  # (as --geometry unknown, with the given list)
+    elif args.geometry == "unknown":
+        args.set.append(f"effects.telescopic_coupling.unknown=[{', '.join(geometry)}]")
+    known = {"telescopic_coupling": geometry} if args.geometry == "known" else None
     cfg = load_config(args.config, [*([f"exchange_step={args.model_step}"]
                                       if args.model_step else []), *args.set] or None)
     if args.truth == "own":
@@ -122,7 +151,8 @@ def main() -> int:
     cases = []
     t0 = time.perf_counter()
     print(f"truth: {args.truth}{' (analogue command)' if args.analog_command else ''}; "
-          f"model: {Path(args.config).name}, step {cfg.get('exchange_step')} s", flush=True)
+          f"model: {Path(args.config).name}, step {cfg.get('exchange_step')} s; telescopic "
+          f"geometry {args.geometry}", flush=True)
     print(f"{'hidden':34s} {'seed':>4s} {'rank':>5s} {'verdict':16s} {'before':>8s} "
           f"{'held-out':>8s} {'applied':>8s} {'s':>6s}  top three | fitted/hidden | noise")
     for seed in range(args.first_seed, args.first_seed + args.seeds):
@@ -134,7 +164,8 @@ def main() -> int:
         for hidden in [*effects, *pairs, *outside, None]:
             if hidden is None and args.no_none:
                 continue
-            c = run_case(cfg, hidden, seed * 101 + 7, DiagnoseOptions(), truth=truth)
+            c = run_case(cfg, hidden, seed * 101 + 7, DiagnoseOptions(), truth=truth,
+                         known=known, fixed=fixed)
             cases.append(c)
             rank = "/".join(str(r or "-") for r in c.ranks.values()) or "-"
             if c.beside:
@@ -164,6 +195,7 @@ def main() -> int:
     print(f"{time.perf_counter() - t0:.0f} s in all, median {s['median_seconds']:.1f} s per case")
     if args.json:
         Path(args.json).write_text(json.dumps({"summary": s, "truth": args.truth,
+                                               "geometry": args.geometry,
                                                "cases": [c.__dict__ for c in cases]},
                                               indent=1, default=_jsonable))
     return 0

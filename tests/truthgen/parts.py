@@ -298,7 +298,13 @@ def common_rates(t: float, y: np.ndarray, k: np.ndarray, ct: np.ndarray, cu: np.
         if tele_contact(x, v, xt, k):
             dxt = v
             q_in = tele_area(xt, k) * v
-        q_out = orifice(k[K_TC_KR], pt - (P_ATM + k[K_TC_PB]), k[K_DPT])
+        # the restriction passes a volume flow at the upstream side's specific volume: as
+        # reference volume (mass / rho0) like every other orifice of the generator (taken as
+        # it was, the chamber lost 2 % too much oil at 180 bar: p/Be, 4 % in the pressure)
+        p_back = P_ATM + k[K_TC_PB]
+        q_out = mass_flow(orifice(k[K_TC_KR], pt - p_back, k[K_DPT]),
+                          spec_volume(pt, k[K_XAIR_BASE], k[K_PAIR0], k[K_BE]),
+                          spec_volume(p_back, k[K_XAIR_BASE], k[K_PAIR0], k[K_BE]))
         vol = tele_volume(xt, k)
         # the volume shrinks by the displaced oil (dV/dt = -q_in); the oil leaves by q_out
         dy[Y_PT] = node_rate(pt, -q_out, vol, -q_in, k[K_XAIR_BASE], 0.0, 0.0, 0.0, k) \

@@ -148,9 +148,17 @@ def _hidden_names(hidden: str | tuple[str, ...] | list[str] | None) -> list[str]
 
 def run_case(cfg: RigConfig, hidden: str | tuple[str, ...] | list[str] | None, seed: int,
              options: DiagnoseOptions | None = None,
-             truth: RigConfig | Generator | None = None) -> Case:
+             truth: RigConfig | Generator | None = None,
+             known: dict[str, tuple[str, ...]] | None = None,
+             fixed: dict[str, dict[str, Any]] | None = None) -> Case:
     """Hide ``hidden`` (a name, "a+b" or a tuple for two, None for nothing) in ``truth``
     (default: ``cfg`` itself), measure, diagnose with ``cfg``.
+
+    ``known``: effect -> parameters the user knows (a telescopic cylinder's stage geometry,
+    read off its drawing): the diagnosis' config entry of that effect (disabled) carries
+    their hidden values, so the search is centred on them and they are not drawn from the
+    library's defaults. ``fixed``: effect -> parameter -> value that replaces the draw (the
+    draw is made all the same, so the rest of the case, its noise and logger start, stays).
 
     A ``truth`` config with a finer exchange step than ``cfg`` makes data the model's own
     discretisation does not reproduce, as a real rig's would not (the logger's start is then
@@ -161,6 +169,14 @@ def run_case(cfg: RigConfig, hidden: str | tuple[str, ...] | list[str] | None, s
     gen = truth if truth is not None and not isinstance(truth, RigConfig) else None
     drawn = {n: (gen.draw(n, rng) if gen else draw(n, rng)) for n in names}
     offset = float(rng.uniform(0.05, 0.25))
+    for n, values in (fixed or {}).items():
+        if n in drawn:
+            drawn[n] = {**drawn[n], **values}
+    for n, params in (known or {}).items():
+        if n in drawn:
+            given = {p: list(drawn[n][p]) if isinstance(drawn[n][p], tuple | list)
+                     else drawn[n][p] for p in params if p in drawn[n]}
+            cfg = cfg.with_effect(n, n in cfg.enabled_effects(), **given)
     t0 = time.perf_counter()
     if gen is not None:
         measured = gen.measure(drawn, seed, offset)
@@ -191,6 +207,10 @@ def run_case(cfg: RigConfig, hidden: str | tuple[str, ...] | list[str] | None, s
             entry = diag.ranking[ranks[n] - 1]
             values = entry.get("params_applied", entry["params"])
             fitted[n] = {p: (drawn[n][p], values[p]) for p in values if p in drawn[n]}
+            for p in values:  # an element of a tuple parameter: "stage_areas[2]"
+                name, _, index = p.rstrip("]").partition("[")
+                if index and isinstance(drawn[n].get(name), tuple | list):
+                    fitted[n][p] = (drawn[n][name][int(index)], values[p])
     registered = set(registry.available())
     named_all = bool(names) and all(set(accept[n]) & set(selected) for n in names)
     label = "+".join(names) if names else None
