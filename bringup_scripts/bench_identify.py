@@ -124,7 +124,7 @@ def main() -> int:
         args.geometry = "unknown"  # (as --geometry unknown, with the given list)
     elif args.geometry == "unknown":
         args.set.append(f"effects.telescopic_coupling.unknown=[{', '.join(geometry)}]")
-    known = {"telescopic_coupling": geometry} if args.geometry == "known" else None
+    known_params = {"telescopic_coupling": geometry} if args.geometry == "known" else None
     cfg = load_config(args.config, [*([f"exchange_step={args.model_step}"]
                                       if args.model_step else []), *args.set] or None)
     if args.truth == "own":
@@ -165,7 +165,7 @@ def main() -> int:
             if hidden is None and args.no_none:
                 continue
             c = run_case(cfg, hidden, seed * 101 + 7, DiagnoseOptions(), truth=truth,
-                         known=known, fixed=fixed)
+                         known=known_params, fixed=fixed)
             cases.append(c)
             rank = "/".join(str(r or "-") for r in c.ranks.values()) or "-"
             if c.beside:

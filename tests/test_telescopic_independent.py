@@ -18,7 +18,9 @@ import sys
 import numpy as np
 import pytest
 from conftest import CONFIG_DIR, REPO
+from hydraulic_sim_pkg.analysis.compare import compare
 from hydraulic_sim_pkg.analysis.diagnose import DiagnoseOptions, candidates
+from hydraulic_sim_pkg.analysis.hints import pressure_steps, scan_hints
 from hydraulic_sim_pkg.analysis.identify import run_case
 from hydraulic_sim_pkg.sim.config import load_config
 
@@ -29,6 +31,39 @@ from tests.truthgen.hidden import DEFAULTS
 from tests.truthgen.source import TruthGenerator
 
 SEED = 5  # stages 91, 26, 12 cm^2 x 111, 113, 84 mm; K_r 7.2e-8 m^3/(s Pa^0.5); contact 40 mm
+#: bench_identify.py's draws (seed * 101 + 7) for seeds 1-3: stages 75/27/14, 97/22/13 and
+#: 97/31/14 cm^2, contacts 42.8, 14.3 and 25.9 mm
+BENCH_SEEDS = (108, 209, 310)
+
+
+def _measured(seed: int, truth: str = "lumped"):
+    gen = TruthGenerator(truth)
+    rng = np.random.default_rng(seed)
+    hidden = gen.draw("telescopic_coupling", rng)
+    offset = float(rng.uniform(0.05, 0.25))  # as identify.run_case draws it
+    return hidden, gen.measure({"telescopic_coupling": hidden}, seed, offset)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", BENCH_SEEDS)
+def test_the_contact_is_read_off_the_baseline_where_the_pressure_steps_up(seed):
+    """The hint for the global stage (analysis.hints): on the model without the coupling,
+    the first sustained rise of the port-A residual during the extension lies at the
+    hidden contact position, at three drawn geometries (a V-shaped error a few mm wide
+    that a Latin hypercube over three decades of contact position can miss: seed 3 was
+    fitted at 141 mm for 25.9 mm)."""
+    hidden, measured = _measured(seed)
+    base = compare(measured, load_config(CONFIG_DIR / "thesis_ident.yaml"))
+    steps = pressure_steps(base.evaluation)
+    assert steps, "no pressure step found"
+    (hint,) = scan_hints("telescopic_coupling", base.evaluation)
+    assert hint["contact_position"] == pytest.approx(hidden["contact_position"], abs=1.5e-3)
+    assert hint["contact_position"] == steps[0][1]
+    # nothing hidden: no step to read
+    gen = TruthGenerator("lumped")
+    none = gen.measure({}, seed, 0.1)
+    assert scan_hints("telescopic_coupling", compare(
+        none, load_config(CONFIG_DIR / "thesis_ident.yaml")).evaluation) == []
 
 
 def test_with_the_areas_unknown_the_conductance_is_not_fitted_beside_them():
@@ -66,5 +101,27 @@ def test_the_coupling_at_a_drawn_geometry_is_found_first_and_explained():
     fit = case.fitted["telescopic_coupling"]
     true_x0, x0 = fit["contact_position"]
     assert x0 == pytest.approx(true_x0, abs=3e-3)
+    true_k, k = fit["return_conductance"]
+    assert k == pytest.approx(true_k, rel=0.05)
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(600)
+def test_the_coupling_whose_contact_a_hypercube_missed_is_fitted_from_the_hint():
+    """bench_identify's seed 3 (contact 25.9 mm, K_r 7.8e-8, geometry known): without the
+    hint the search ended at 141 mm and 1.64e-8 ("partly explained", 437 noise floors
+    held out); two candidates keep it CI-sized."""
+    gen = TruthGenerator("lumped")
+    hidden = gen.draw("telescopic_coupling", np.random.default_rng(BENCH_SEEDS[2]))
+    cfg = load_config(CONFIG_DIR / "thesis_ident.yaml")
+    opt = DiagnoseOptions(candidates=("telescopic_coupling", "end_cushion"))
+    case = run_case(cfg, "telescopic_coupling", seed=BENCH_SEEDS[2], options=opt, truth=gen,
+                    known={"telescopic_coupling": ("stage_areas", "stage_strokes")})
+    assert case.params == hidden
+    assert case.ranks["telescopic_coupling"] == 1, case.top3
+    assert case.verdict == "explained", case.summary
+    fit = case.fitted["telescopic_coupling"]
+    true_x0, x0 = fit["contact_position"]
+    assert x0 == pytest.approx(true_x0, abs=2e-3)
     true_k, k = fit["return_conductance"]
     assert k == pytest.approx(true_k, rel=0.05)

@@ -10,7 +10,10 @@ enable and that have something to act on in the rig. For each:
    points per parameter, and the library's defaults), so that no parameter is judged with
    the others at their defaults. Parameters the user marks ``unknown`` in the config's
    effect entry are fitted too (a tuple such as the telescopic stage areas element by
-   element, from half to twice its value).
+   element, from half to twice its value). An effect whose signature places one of its
+   parameters in the run adds points there (:mod:`.hints`: the telescopic coupling's
+   contact position, where the pressure steps up during the extension), with each of its
+   other parameters scanned over its range.
 2. **Refine** the most promising candidates (``refine`` of them; once the best one is within
    ``clear`` noise floors, none ``refine_factor`` times worse than it): a finer scan of the first
    parameter over one coarse spacing either side of the best point (``local_scan``
@@ -175,6 +178,8 @@ class Candidate:
     explanation: str
     signature: str
     n_new: int = 0
+    #: partial points the global stage adds (``hints.scan_hints``: read off the baseline)
+    hints: list[dict[str, float]] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         if not self.n_new:
@@ -454,7 +459,8 @@ class _Fit:
         k0 = new[0]
         if len(new) == 1:
             return [{k0.name: k0.from_u(float(u)), **fixed}
-                    for u in np.linspace(k0.to_u(k0.lo), k0.to_u(k0.hi), self.opt.scan)]
+                    for u in np.linspace(k0.to_u(k0.lo), k0.to_u(k0.hi), self.opt.scan)
+                    ] + self.hint_points()
         from scipy.stats import qmc
 
         n = self.opt.lhs * min(len(new), 3)
@@ -464,6 +470,24 @@ class _Fit:
             pts.append({k.name: k.from_u(k.to_u(k.lo) + float(x) * (k.to_u(k.hi) -
                                                                       k.to_u(k.lo)))
                         for k, x in zip(new, row, strict=True)} | fixed)
+        return pts + self.hint_points()
+
+    def hint_points(self) -> list[dict[str, float]]:
+        """The candidate's hints (:mod:`.hints`), each with every other new parameter
+        scanned over its range in turn (``scan`` points, the rest at their defaults)."""
+        new = self.cand.knobs[: self.cand.n_new]
+        base = {k.name: k.default for k in self.cand.knobs}
+        pts = []
+        for hint in self.cand.hints:
+            given = {k.name: min(max(float(hint[k.name]), k.lo), k.hi)
+                     for k in new if k.name in hint}
+            if not given:
+                continue
+            pts.append(base | given)
+            for k in new:
+                if k.name not in given:
+                    pts += [base | given | {k.name: k.from_u(float(u))}
+                            for u in np.linspace(k.to_u(k.lo), k.to_u(k.hi), self.opt.scan)]
         return pts
 
     def vertex_points(self) -> list[dict[str, float]]:
@@ -1206,6 +1230,14 @@ def attribute(base: Comparison, ev, labels: np.ndarray, events: np.ndarray,
     return out
 
 
+def _add_hints(cands: list[Candidate], ev) -> None:
+    """Each candidate's starting points read off the baseline ``ev`` (:mod:`.hints`)."""
+    from .hints import scan_hints
+
+    for c in cands:
+        c.hints = scan_hints(c.effect, ev)
+
+
 def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
              compare_options: CompareOptions | None = None, progress: bool = False
              ) -> Diagnosis:
@@ -1222,6 +1254,7 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
     _init(target, masks, bins)
     e_before_held = base.evaluation.error(masks[1])
     cands = candidates(cfg, opt)
+    _add_hints(cands, base.evaluation)
     noise = {n: v for n, v in target.noise.items()}
     adequate = base.metrics["error"] <= opt.adequate and not base.windows
     workers = opt.workers or os.cpu_count() or 1
