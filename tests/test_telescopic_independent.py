@@ -51,7 +51,8 @@ def test_the_contact_is_read_off_the_baseline_where_the_pressure_steps_up(seed):
     the first sustained rise of the port-A residual during the extension lies at the
     hidden contact position, at three drawn geometries (a V-shaped error a few mm wide
     that a Latin hypercube over three decades of contact position can miss: seed 3 was
-    fitted at 141 mm for 25.9 mm)."""
+    fitted at 141 mm for 25.9 mm), and the strokes of the two stages pushed in first
+    between it and the next steps."""
     hidden, measured = _measured(seed)
     base = compare(measured, load_config(CONFIG_DIR / "thesis_ident.yaml"))
     steps = pressure_steps(base.evaluation)
@@ -59,6 +60,11 @@ def test_the_contact_is_read_off_the_baseline_where_the_pressure_steps_up(seed):
     (hint,) = scan_hints("telescopic_coupling", base.evaluation)
     assert hint["contact_position"] == pytest.approx(hidden["contact_position"], abs=1.5e-3)
     assert hint["contact_position"] == steps[0][1]
+    # the stages pushed in first (the smallest, then the middle one: the config entry's
+    # default areas are in the drawn ones' order) end at the next steps
+    for i in (2, 1):
+        assert hint[f"stage_strokes[{i}]"] == pytest.approx(hidden["stage_strokes"][i],
+                                                            abs=2e-3)
     # nothing hidden: no step to read
     gen = TruthGenerator("lumped")
     none = gen.measure({}, seed, 0.1)

@@ -22,6 +22,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from ..physics.effects import registry
 from .compare import Evaluation, smooth
 
 PRESSURE, POSITION = "cylinder/port_a", "cylinder/position"
@@ -34,13 +35,17 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
 
 
 def pressure_steps(ev: Evaluation, hold: float = 0.1, floors: float = 25.0,
-                   level: float = 0.5e5) -> list[tuple[float, float]]:
-    """Where, during the first extension, the measured pressure at port A rises above the
-    model's and stays there: ``(t, x)`` of each upward step of the residual (measured minus
-    model, smoothed over 20 ms) by more than ``floors`` noise floors and ``level`` Pa,
-    held for ``hold`` s, with the measured rod position ``x`` there. The residual's level
-    before the motion (at rest the coupling does not act) is the reference of the first
-    step; each later step is taken against the level the one before settled at."""
+                   level: float = 0.5e5, rise: float = 0.05) -> list[tuple[float, float]]:
+    """Where, during the extension, the measured pressure at port A steps up against the
+    model's and stays up: ``(t, x)`` of each step, with the measured rod position ``x``.
+
+    On the residual (measured minus model, smoothed over 20 ms): a step begins where it
+    rises by more than ``floors`` noise floors and ``level`` Pa within ``rise`` s and then
+    stays above the level it started from by that much for ``hold`` s. The first step is
+    taken against the residual's level before the motion (at rest the coupling does not
+    act); a later one must rise three times faster than the residual did just before it
+    (a stage's pressure goes on rising over the telescopic chamber's time constant after
+    its step)."""
     tg = ev.target
     if PRESSURE not in tg.names or POSITION not in tg.names:
         return []
@@ -49,7 +54,6 @@ def pressure_steps(ev: Evaluation, hold: float = 0.1, floors: float = 25.0,
     r = ev.residual[PRESSURE]
     if not (np.isfinite(x).any() and np.isfinite(r).any()):
         return []
-    x = np.where(np.isfinite(x), x, np.nan)
     xs = smooth(np.nan_to_num(x, nan=float(np.nanmedian(x))), max(1, int(0.05 * rate)))
     v = np.gradient(xs) * rate
     vmax = float(np.nanmax(v))
@@ -61,33 +65,50 @@ def pressure_steps(ev: Evaluation, hold: float = 0.1, floors: float = 25.0,
     i0, i1 = max(moving, key=lambda ab: ab[1] - ab[0])  # the extension
     rs = smooth(np.nan_to_num(r), max(1, int(0.02 * rate)))
     before = rs[max(0, i0 - int(0.1 * rate)): i0]
-    ref = float(np.median(before)) if before.size else 0.0
     thr = max(floors * tg.noise[PRESSURE], level)
-    n_hold = max(1, int(hold * rate))
+    n_hold, n_rise = max(1, int(hold * rate)), max(1, int(rise * rate))
     out: list[tuple[float, float]] = []
-    i = i0
-    while i < i1:
-        above = rs[i:i1] - ref > thr
-        runs = [(a, b) for a, b in _runs(above) if b - a >= n_hold]
-        if not runs:
-            break
-        a, b = runs[0]
-        j = i + a
-        out.append((float(tg.grid[j]), float(x[j]) if np.isfinite(x[j]) else float(xs[j])))
-        ref = float(np.median(rs[i + b - n_hold: i + b]))  # the level this step settled at
-        i = i + b
+    ref = float(np.median(before)) if before.size else float(rs[i0])
+    j = i0
+    while j < i1 - n_hold:
+        if not out:  # the first: against the level before the motion
+            up = rs[j] - ref > thr
+        else:  # later ones: a rise within `rise` s, three times the rise before it
+            d = rs[min(j + n_rise, i1 - 1)] - rs[j]
+            up = d > thr and d > 3.0 * max(rs[j] - rs[max(j - n_rise, 0)], 0.1 * thr)
+            ref = float(rs[j])
+        if up:
+            k = j if not out else j + int(np.argmax(rs[j: j + n_rise + 1] - ref > 0.1 * thr))
+            if k + n_hold <= i1 and np.all(rs[k: k + n_hold] - ref > (thr if not out
+                                                                        else 0.5 * thr)):
+                out.append((float(tg.grid[k]),
+                            float(x[k]) if np.isfinite(x[k]) else float(xs[k])))
+                j = k + 2 * n_rise  # past the step's own rise
+                continue
+        j += 1
     return out
 
 
 def telescopic_coupling(ev: Evaluation) -> list[dict[str, float]]:
     """The contact position: where the measured rod was when the first sustained pressure
     step of the extension began (the threshold crossing lags the contact by the rise of
-    the telescopic chamber's pressure, a few millimetres; the refinement closes that)."""
+    the telescopic chamber's pressure, a few millimetres; the refinement closes that); and
+    the strokes of the stages pushed in first (smallest area first): the travel between
+    that step and the next ones (used when the geometry is marked unknown; an element
+    index is that of the config entry's ``stage_areas``)."""
     steps = pressure_steps(ev)
     if not steps:
         return []
-    x = max(steps[0][1], 0.0)
-    return [{"contact_position": x}]
+    xs = [max(x, 0.0) for _, x in steps]
+    hint = {"contact_position": xs[0]}
+    entry = (ev.target.config.get("effects") or {}).get("telescopic_coupling") or {}
+    areas = entry.get("stage_areas") or registry.get("telescopic_coupling").Params.specs()[
+        "stage_areas"][1]
+    order = sorted(range(len(areas)), key=lambda i: float(areas[i]))  # pushed in first
+    for i, a, b in zip(order[:-1], xs, xs[1:], strict=False):
+        if b > a:
+            hint[f"stage_strokes[{i}]"] = b - a
+    return [hint]
 
 
 HINTS: dict[str, Callable[[Evaluation], list[dict[str, float]]]] = {
