@@ -35,17 +35,21 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
 
 
 def pressure_steps(ev: Evaluation, hold: float = 0.1, floors: float = 25.0,
-                   level: float = 0.5e5, rise: float = 0.05) -> list[tuple[float, float]]:
+                   level: float = 1.0e5, rise: float = 0.05) -> list[tuple[float, float]]:
     """Where, during the extension, the measured pressure at port A steps up against the
     model's and stays up: ``(t, x)`` of each step, with the measured rod position ``x``.
 
-    On the residual (measured minus model, smoothed over 20 ms): a step begins where it
-    rises by more than ``floors`` noise floors and ``level`` Pa within ``rise`` s and then
-    stays above the level it started from by that much for ``hold`` s. The first step is
-    taken against the residual's level before the motion (at rest the coupling does not
-    act); a later one must rise three times faster than the residual did just before it
-    (a stage's pressure goes on rising over the telescopic chamber's time constant after
-    its step)."""
+    On the residual (measured minus model, smoothed over 20 ms) a step is a rise to more
+    than ``thr`` (``floors`` noise floors, at least ``level`` Pa) above the highest the
+    residual was in the ``hold`` s before, within ``rise`` s, three
+    times what it rose in the ``rise`` s before (a stage's pressure goes on rising over the
+    telescopic chamber's time constant after its step), that has not fallen back: its
+    level from ``hold`` to twice ``hold`` after the step is still ``thr`` above the highest
+    the residual was in the ``hold`` s before (the lumped generator's valve opening dips it
+    by 1.3 bar for 50 ms, and the rise out of the dip is none). A steady pressure loss the
+    model lacks (a hose's wall friction: +0.6 bar from the start of the motion on the
+    distributed-line generator) rises at the motion's start but settles below that, and
+    is no step."""
     tg = ev.target
     if PRESSURE not in tg.names or POSITION not in tg.names:
         return []
@@ -63,28 +67,25 @@ def pressure_steps(ev: Evaluation, hold: float = 0.1, floors: float = 25.0,
     if not moving:
         return []
     i0, i1 = max(moving, key=lambda ab: ab[1] - ab[0])  # the extension
+    i0 = max(i0 - int(0.1 * rate), 0)  # (the push may start with the motion)
     rs = smooth(np.nan_to_num(r), max(1, int(0.02 * rate)))
-    before = rs[max(0, i0 - int(0.1 * rate)): i0]
     thr = max(floors * tg.noise[PRESSURE], level)
     n_hold, n_rise = max(1, int(hold * rate)), max(1, int(rise * rate))
     out: list[tuple[float, float]] = []
-    ref = float(np.median(before)) if before.size else float(rs[i0])
     j = i0
-    while j < i1 - n_hold:
-        if not out:  # the first: against the level before the motion
-            up = rs[j] - ref > thr
-        else:  # later ones: a rise within `rise` s, three times the rise before it
-            d = rs[min(j + n_rise, i1 - 1)] - rs[j]
-            up = d > thr and d > 3.0 * max(rs[j] - rs[max(j - n_rise, 0)], 0.1 * thr)
-            ref = float(rs[j])
-        if up:
-            k = j if not out else j + int(np.argmax(rs[j: j + n_rise + 1] - ref > 0.1 * thr))
-            if k + n_hold <= i1 and np.all(rs[k: k + n_hold] - ref > (thr if not out
-                                                                        else 0.5 * thr)):
-                out.append((float(tg.grid[k]),
-                            float(x[k]) if np.isfinite(x[k]) else float(xs[k])))
-                j = k + 2 * n_rise  # past the step's own rise
-                continue
+    while j < i1 - 2 * n_hold:
+        d = rs[j + n_rise] - rs[j]
+        before = rs[j] - rs[max(j - n_rise, 0)]
+        top = float(np.max(rs[max(j - n_hold, 0): j + 1]))  # (not from the bottom of a dip)
+        if rs[j + n_rise] - top > thr and d > 3.0 * max(before, 0.1 * thr) and \
+                float(np.median(rs[j + n_hold: j + 2 * n_hold])) - top > thr:
+            # where it leaves the rise it had before (a stage's pressure still rising)
+            trend = rs[j] + max(before, 0.0) / n_rise * np.arange(n_rise + 1)
+            k = j + int(np.argmax(rs[j: j + n_rise + 1] - np.maximum(trend, top) > 0.1 * thr))
+            out.append((float(tg.grid[k]),
+                        float(x[k]) if np.isfinite(x[k]) else float(xs[k])))
+            j = k + 2 * n_rise  # past the step's own rise
+            continue
         j += 1
     return out
 
