@@ -12,8 +12,8 @@ enable and that have something to act on in the rig. For each:
    effect entry are fitted too (a tuple such as the telescopic stage areas element by
    element, from half to twice its value). An effect whose signature places one of its
    parameters in the run adds points there (:mod:`.hints`: the telescopic coupling's
-   contact position, where the pressure steps up during the extension), with each of its
-   other parameters scanned over its range.
+   contact position, where the pressure steps up during the extension), from which each
+   of its other parameters is scanned over its range in turn, closing in on the best.
 2. **Refine** the most promising candidates (``refine`` of them; once the best one is within
    ``clear`` noise floors, none ``refine_factor`` times worse than it): a finer scan of the first
    parameter over one coarse spacing either side of the best point (``local_scan``
@@ -459,8 +459,7 @@ class _Fit:
         k0 = new[0]
         if len(new) == 1:
             return [{k0.name: k0.from_u(float(u)), **fixed}
-                    for u in np.linspace(k0.to_u(k0.lo), k0.to_u(k0.hi), self.opt.scan)
-                    ] + self.hint_points()
+                    for u in np.linspace(k0.to_u(k0.lo), k0.to_u(k0.hi), self.opt.scan)]
         from scipy.stats import qmc
 
         n = self.opt.lhs * min(len(new), 3)
@@ -470,25 +469,37 @@ class _Fit:
             pts.append({k.name: k.from_u(k.to_u(k.lo) + float(x) * (k.to_u(k.hi) -
                                                                       k.to_u(k.lo)))
                         for k, x in zip(new, row, strict=True)} | fixed)
-        return pts + self.hint_points()
-
-    def hint_points(self) -> list[dict[str, float]]:
-        """The candidate's hints (:mod:`.hints`), each with every other new parameter
-        scanned over its range in turn (``scan`` points, the rest at their defaults)."""
-        new = self.cand.knobs[: self.cand.n_new]
-        base = {k.name: k.default for k in self.cand.knobs}
-        pts = []
-        for hint in self.cand.hints:
-            given = {k.name: min(max(float(hint[k.name]), k.lo), k.hi)
-                     for k in new if k.name in hint}
-            if not given:
-                continue
-            pts.append(base | given)
-            for k in new:
-                if k.name not in given:
-                    pts += [base | given | {k.name: k.from_u(float(u))}
-                            for u in np.linspace(k.to_u(k.lo), k.to_u(k.hi), self.opt.scan)]
         return pts
+
+    def hint_search(self, sims: _Sims, resolution: float = 0.05) -> None:
+        """From each of the candidate's hints (:mod:`.hints`; the rest at their defaults),
+        every other new parameter in turn over its whole range (``scan`` points), then
+        again over one spacing either side of the best, until the spacing is below
+        ``resolution`` in search space (5 % in a log-space parameter; at most three
+        rounds), the others at the best so far: the basin a hint puts the search in can be
+        narrow in the other parameters (a return conductance 8 % off doubles the error of
+        the right contact), narrower than a coarse scan's spacing."""
+        new = self.cand.knobs[: self.cand.n_new]
+        for hint in self.cand.hints:
+            if not any(k.name in hint for k in new):
+                continue
+            point = {k.name: k.default for k in self.cand.knobs} | {
+                k.name: min(max(float(hint[k.name]), k.lo), k.hi) for k in new
+                if k.name in hint}
+            self.run(sims, [point])
+            for k in (k for k in new if k.name not in hint):
+                lo_u, hi_u = k.to_u(k.lo), k.to_u(k.hi)
+                for _ in range(3):
+                    us = np.linspace(lo_u, hi_u, self.opt.scan)
+                    outs = self.run(sims, [point | {k.name: k.from_u(float(u))} for u in us])
+                    errs = [o[1] if o is not None else math.inf for o in outs]
+                    best = int(np.argmin(errs))
+                    point = point | {k.name: k.from_u(float(us[best]))}
+                    span = (hi_u - lo_u) / max(self.opt.scan - 1, 1)
+                    if span <= resolution:
+                        break
+                    lo_u = max(k.to_u(k.lo), float(us[best]) - span)
+                    hi_u = min(k.to_u(k.hi), float(us[best]) + span)
 
     def vertex_points(self) -> list[dict[str, float]]:
         """The vertex of a parabola through the first parameter's best three points so far
@@ -826,6 +837,9 @@ def _search(cands: list[Candidate], opt: DiagnoseOptions, sims: _Sims, log,
     step passes what the current selection leaves)."""
     fits = [_Fit(c, opt) for c in cands]
     sims.batch([(f, p) for f in fits for p in f.scan_points()])
+    for f in fits:  # from the starting points read off the baseline (hints.py)
+        if f.cand.hints:
+            f.hint_search(sims)
     for _ in range(opt.steps):  # a parabola through the best three, every candidate at once
         sims.batch([(f, p) for f in fits for p in f.vertex_points()])
     for f in fits:
