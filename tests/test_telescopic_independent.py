@@ -65,6 +65,15 @@ def test_the_contact_is_read_off_the_baseline_where_the_pressure_steps_up(seed):
     for i in (2, 1):
         assert hint[f"stage_strokes[{i}]"] == pytest.approx(hidden["stage_strokes"][i],
                                                             abs=2e-3)
+    # the geometry marked unknown: the areas of the two stages pushed in first from their
+    # force and speed, at the entry's K_r (the areas carry it: A_k / K_r^(2/3) is seen)
+    unknown = load_config(CONFIG_DIR / "thesis_ident.yaml",
+                          ["effects.telescopic_coupling.unknown=[stage_areas, stage_strokes]"])
+    (hint,) = scan_hints("telescopic_coupling", compare(measured, unknown).evaluation)
+    seen = (5.3e-8 / hidden["return_conductance"]) ** (2.0 / 3.0)
+    for i in (2, 1):
+        assert hint[f"stage_areas[{i}]"] == pytest.approx(hidden["stage_areas"][i] * seen,
+                                                          rel=0.02)
     # nothing hidden: no step to read
     gen = TruthGenerator("lumped")
     none = gen.measure({}, seed, 0.1)

@@ -90,25 +90,80 @@ def pressure_steps(ev: Evaluation, hold: float = 0.1, floors: float = 25.0,
     return out
 
 
+def _stage_area(force: float, v: float, k_r: float, p_back: float) -> float | None:
+    """The area A of a stage pushed in at speed ``v`` against ``force`` through a return
+    restriction ``k_r``: the steady push ``F = A (p_back + (A v / K_r)^2)`` solved for A
+    (monotone in A; the seal force left out)."""
+    if not (force > 0.0 and v > 0.0):
+        return None
+    roots = np.roots([v * v / (k_r * k_r), 0.0, p_back, -force])
+    real = [float(z.real) for z in roots if abs(z.imag) < 1e-9 * abs(z) and z.real > 0.0]
+    return min(real) if real else None
+
+
+def _stage_areas(ev: Evaluation, steps: list[tuple[float, float]], k_r: float,
+                 p_back: float) -> list[float]:
+    """Each stage's area from the measured force and speed over the last fifth of its
+    stretch (from its step to the next, or to the end of the extension; the chamber's
+    pressure has about settled there): the force the coupling adds, ``p_A A_A - p_B A_B``
+    against its level before the first step (friction and the rest cancel), and the
+    steady push law (:func:`_stage_area`)."""
+    tg = ev.target
+    cyl = next((c for c in (tg.config.get("components") or {}).values()
+                if (c or {}).get("type") == "cylinder"), None)
+    if cyl is None or "cylinder/port_b" not in tg.names:
+        return []
+    a_a, a_b = float(cyl["area_a"]), float(cyl["area_b"])
+    rate = tg.options.rate
+    pa, pb, x = (tg.observed[n] for n in (PRESSURE, "cylinder/port_b", POSITION))
+    force = pa * a_a - pb * a_b
+    v = np.gradient(smooth(np.nan_to_num(x), max(1, int(0.05 * rate)))) * rate
+    idx = [int(np.searchsorted(tg.grid, t)) for t, _ in steps]
+    moving = np.flatnonzero(v > 0.1 * float(np.nanmax(v)))
+    end = int(moving[moving > idx[-1]].max()) if (moving > idx[-1]).any() else idx[-1]
+    i0 = idx[0]
+    f0 = float(np.nanmedian(force[max(0, i0 - int(0.15 * rate)): max(1, i0 - int(0.02 * rate))]))
+    out = []
+    for a, b in zip(idx, [*idx[1:], end], strict=True):
+        lo, hi = a + int(0.8 * (b - a)), b - int(0.02 * rate)
+        if hi - lo < 5:
+            break
+        area = _stage_area(float(np.nanmedian(force[lo:hi])) - f0,
+                           float(np.nanmedian(v[lo:hi])), k_r, p_back)
+        if area is None:
+            break
+        out.append(area)
+    return out
+
+
 def telescopic_coupling(ev: Evaluation) -> list[dict[str, float]]:
     """The contact position: where the measured rod was when the first sustained pressure
     step of the extension began (the threshold crossing lags the contact by the rise of
-    the telescopic chamber's pressure, a few millimetres; the refinement closes that); and
-    the strokes of the stages pushed in first (smallest area first): the travel between
-    that step and the next ones (used when the geometry is marked unknown; an element
-    index is that of the config entry's ``stage_areas``)."""
+    the telescopic chamber's pressure, a few millimetres; the refinement closes that); and,
+    used when the geometry is marked unknown, the strokes of the stages pushed in first
+    (smallest area first): the travel between that step and the next ones, and each
+    stage's area from the force and speed of its stretch at the entry's return conductance
+    (:func:`_stage_areas`; with the areas unknown, they carry K_r). An element index is
+    that of the config entry's ``stage_areas``, in the order they are pushed in."""
     steps = pressure_steps(ev)
     if not steps:
         return []
     xs = [max(x, 0.0) for _, x in steps]
     hint = {"contact_position": xs[0]}
     entry = (ev.target.config.get("effects") or {}).get("telescopic_coupling") or {}
-    areas = entry.get("stage_areas") or registry.get("telescopic_coupling").Params.specs()[
-        "stage_areas"][1]
+    specs = registry.get("telescopic_coupling").Params.specs()
+    areas = entry.get("stage_areas") or specs["stage_areas"][1]
     order = sorted(range(len(areas)), key=lambda i: float(areas[i]))  # pushed in first
     for i, a, b in zip(order[:-1], xs, xs[1:], strict=False):
         if b > a:
             hint[f"stage_strokes[{i}]"] = b - a
+    if "stage_areas" in (entry.get("unknown") or ()):
+        k_r = float(entry.get("return_conductance", specs["return_conductance"][1]))
+        p_back = float(entry.get("back_pressure", specs["back_pressure"][1]))
+        found = _stage_areas(ev, steps[: len(areas)], k_r, p_back)
+        if sorted(found) == found:  # (a stage pushed in later is the larger)
+            for i, a in zip(order, found, strict=False):
+                hint[f"stage_areas[{i}]"] = a
     return [hint]
 
 
