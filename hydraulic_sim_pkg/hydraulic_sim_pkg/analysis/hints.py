@@ -1,0 +1,183 @@
+"""Starting points for the diagnosis' global stage, read off the baseline's residual.
+
+Some effects leave a signature whose *place* in the run says one of their parameters
+directly, where the fit's objective is narrow and multimodal in it: the telescopic
+coupling's push starts at the rod position ``contact_position``, and there the pressure at
+port A steps up and stays up (``TelescopicCoupling.signature``: "pressure steps at fixed
+stroke positions"). Its error is V-shaped within a few millimetres of the true contact and
+stays high elsewhere, with other minima where a wrong return conductance and a wrong contact
+trade (a Latin hypercube of 18 points over three decades of contact and two of
+conductance found a contact of 141 mm and 1.6e-8 for 25.9 mm and 7.8e-8 on the lumped
+generator's seed 3). A hint is a partial parameter point; the global stage adds it, with
+each other parameter scanned across its range (``diagnose._Fit.scan_points``), beside its
+Latin hypercube: a hint can only add points, never remove any.
+
+Each hint function takes the baseline :class:`~.compare.Evaluation` and returns a list of
+``{param: value}`` (empty when the signature is not there).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from ..physics.effects import registry
+from .compare import Evaluation, smooth
+
+PRESSURE, POSITION = "cylinder/port_a", "cylinder/position"
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """Start and stop indices of the runs of True in ``mask``."""
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], mask.astype(np.int8), [0]))))
+    return list(zip(edges[0::2], edges[1::2], strict=True))
+
+
+def pressure_steps(ev: Evaluation, hold: float = 0.1, floors: float = 25.0,
+                   level: float = 1.0e5, rise: float = 0.05) -> list[tuple[float, float]]:
+    """Where, during the extension, the measured pressure at port A steps up against the
+    model's and stays up: ``(t, x)`` of each step, with the measured rod position ``x``.
+
+    On the residual (measured minus model, smoothed over 20 ms) a step is a rise to more
+    than ``thr`` (``floors`` noise floors, at least ``level`` Pa) above the highest the
+    residual was in the ``hold`` s before, within ``rise`` s, three
+    times what it rose in the ``rise`` s before (a stage's pressure goes on rising over the
+    telescopic chamber's time constant after its step), that has not fallen back: its
+    level from ``hold`` to twice ``hold`` after the step is still ``thr`` above the highest
+    the residual was in the ``hold`` s before (the lumped generator's valve opening dips it
+    by 1.3 bar for 50 ms, and the rise out of the dip is none). A steady pressure loss the
+    model lacks (a hose's wall friction: +0.6 bar from the start of the motion on the
+    distributed-line generator) rises at the motion's start but settles below that, and
+    is no step."""
+    tg = ev.target
+    if PRESSURE not in tg.names or POSITION not in tg.names:
+        return []
+    rate = tg.options.rate
+    x = tg.observed[POSITION]
+    r = ev.residual[PRESSURE]
+    if not (np.isfinite(x).any() and np.isfinite(r).any()):
+        return []
+    xs = smooth(np.nan_to_num(x, nan=float(np.nanmedian(x))), max(1, int(0.05 * rate)))
+    v = np.gradient(xs) * rate
+    vmax = float(np.nanmax(v))
+    if not vmax > 0.0:
+        return []
+    moving = _runs(v > 0.1 * vmax)
+    if not moving:
+        return []
+    i0, i1 = max(moving, key=lambda ab: ab[1] - ab[0])  # the extension
+    i0 = max(i0 - int(0.1 * rate), 0)  # (the push may start with the motion)
+    rs = smooth(np.nan_to_num(r), max(1, int(0.02 * rate)))
+    thr = max(floors * tg.noise[PRESSURE], level)
+    n_hold, n_rise = max(1, int(hold * rate)), max(1, int(rise * rate))
+    out: list[tuple[float, float]] = []
+    j = i0
+    while j < i1 - 2 * n_hold:
+        d = rs[j + n_rise] - rs[j]
+        before = rs[j] - rs[max(j - n_rise, 0)]
+        top = float(np.max(rs[max(j - n_hold, 0): j + 1]))  # (not from the bottom of a dip)
+        if rs[j + n_rise] - top > thr and d > 3.0 * max(before, 0.1 * thr) and \
+                float(np.median(rs[j + n_hold: j + 2 * n_hold])) - top > thr:
+            # where it leaves the rise it had before (a stage's pressure still rising)
+            trend = rs[j] + max(before, 0.0) / n_rise * np.arange(n_rise + 1)
+            k = j + int(np.argmax(rs[j: j + n_rise + 1] - np.maximum(trend, top) > 0.1 * thr))
+            out.append((float(tg.grid[k]),
+                        float(x[k]) if np.isfinite(x[k]) else float(xs[k])))
+            j = k + 2 * n_rise  # past the step's own rise
+            continue
+        j += 1
+    return out
+
+
+def _stage_area(force: float, v: float, k_r: float, p_back: float) -> float | None:
+    """The area A of a stage pushed in at speed ``v`` against ``force`` through a return
+    restriction ``k_r``: the steady push ``F = A (p_back + (A v / K_r)^2)`` solved for A
+    (monotone in A; the seal force left out)."""
+    if not (force > 0.0 and v > 0.0):
+        return None
+    roots = np.roots([v * v / (k_r * k_r), 0.0, p_back, -force])
+    real = [float(z.real) for z in roots if abs(z.imag) < 1e-9 * abs(z) and z.real > 0.0]
+    return min(real) if real else None
+
+
+def _stage_areas(ev: Evaluation, steps: list[tuple[float, float]], k_r: float,
+                 p_back: float) -> list[float]:
+    """Each stage's area from the measured force and speed over the last fifth of its
+    stretch (from its step to the next, or to the end of the extension; the chamber's
+    pressure has about settled there): the force the coupling adds, ``p_A A_A - p_B A_B``
+    against its level before the first step (friction and the rest cancel), and the
+    steady push law (:func:`_stage_area`)."""
+    tg = ev.target
+    cyl = next((c for c in (tg.config.get("components") or {}).values()
+                if (c or {}).get("type") == "cylinder"), None)
+    if cyl is None or "cylinder/port_b" not in tg.names:
+        return []
+    a_a, a_b = float(cyl["area_a"]), float(cyl["area_b"])
+    rate = tg.options.rate
+    pa, pb, x = (tg.observed[n] for n in (PRESSURE, "cylinder/port_b", POSITION))
+    force = pa * a_a - pb * a_b
+    v = np.gradient(smooth(np.nan_to_num(x), max(1, int(0.05 * rate)))) * rate
+    idx = [int(np.searchsorted(tg.grid, t)) for t, _ in steps]
+    moving = np.flatnonzero(v > 0.1 * float(np.nanmax(v)))
+    end = int(moving[moving > idx[-1]].max()) if (moving > idx[-1]).any() else idx[-1]
+    i0 = idx[0]
+    f0 = float(np.nanmedian(force[max(0, i0 - int(0.15 * rate)): max(1, i0 - int(0.02 * rate))]))
+    out = []
+    for a, b in zip(idx, [*idx[1:], end], strict=True):
+        lo, hi = a + int(0.8 * (b - a)), b - int(0.02 * rate)
+        if hi - lo < 5:
+            break
+        area = _stage_area(float(np.nanmedian(force[lo:hi])) - f0,
+                           float(np.nanmedian(v[lo:hi])), k_r, p_back)
+        if area is None:
+            break
+        out.append(area)
+    return out
+
+
+def telescopic_coupling(ev: Evaluation) -> list[dict[str, float]]:
+    """The contact position: where the measured rod was when the first sustained pressure
+    step of the extension began (the threshold crossing lags the contact by the rise of
+    the telescopic chamber's pressure, a few millimetres; the refinement closes that); and,
+    used when the geometry is marked unknown, the strokes of the stages pushed in first
+    (smallest area first): the travel between that step and the next ones, and each
+    stage's area from the force and speed of its stretch at the entry's return conductance
+    (:func:`_stage_areas`; with the areas unknown, they carry K_r). An element index is
+    that of the config entry's ``stage_areas``, in the order they are pushed in."""
+    steps = pressure_steps(ev)
+    if not steps:
+        return []
+    xs = [max(x, 0.0) for _, x in steps]
+    hint = {"contact_position": xs[0]}
+    entry = (ev.target.config.get("effects") or {}).get("telescopic_coupling") or {}
+    specs = registry.get("telescopic_coupling").Params.specs()
+    areas = entry.get("stage_areas") or specs["stage_areas"][1]
+    order = sorted(range(len(areas)), key=lambda i: float(areas[i]))  # pushed in first
+    for i, a, b in zip(order[:-1], xs, xs[1:], strict=False):
+        if b > a:
+            hint[f"stage_strokes[{i}]"] = b - a
+    if "stage_areas" in (entry.get("unknown") or ()):
+        k_r = float(entry.get("return_conductance", specs["return_conductance"][1]))
+        p_back = float(entry.get("back_pressure", specs["back_pressure"][1]))
+        found = _stage_areas(ev, steps[: len(areas)], k_r, p_back)
+        if sorted(found) == found:  # (a stage pushed in later is the larger)
+            for i, a in zip(order, found, strict=False):
+                hint[f"stage_areas[{i}]"] = a
+    return [hint]
+
+
+HINTS: dict[str, Callable[[Evaluation], list[dict[str, float]]]] = {
+    "telescopic_coupling": telescopic_coupling,
+}
+
+
+def scan_hints(effect: str, ev: Evaluation) -> list[dict[str, float]]:
+    """The hints for ``effect`` from the baseline evaluation ``ev`` (none for most)."""
+    fn = HINTS.get(effect)
+    if fn is None:
+        return []
+    try:
+        return fn(ev)
+    except (ValueError, IndexError, KeyError):  # a record too short or without the signals
+        return []
