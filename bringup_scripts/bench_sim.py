@@ -15,7 +15,13 @@ a machine shared with other work the CPU figure is the one to quote (the wall fi
 counts the time the thread waited for a core). For scale: Hopsan 2.24 (C++, TLM) ran the
 thesis rig for 20 s at 1e-4 s in 0.032 s on this machine (629x real time).
 
-    python bringup_scripts/bench_sim.py [--duration 20] [--loop-only [--repeat 3]]
+``--record-every N`` (with ``--loop-only``) runs every case a second time recording the
+signals at every N-th exchange step only (``run(..., record_every=N)``; ``0``: onto a 1 kHz
+grid, N = 1 ms / h), the two runs alternating, and prints it below the case with its time
+against the every-step run's. Hopsan logs 2048 samples per run by default, not every step.
+
+    python bringup_scripts/bench_sim.py [--duration 20] [--loop-only [--repeat 3]
+                                        [--record-every 0]]
 """
 
 from __future__ import annotations
@@ -42,10 +48,12 @@ CONFIG = ROOT / "hydraulic_sim_pkg" / "config" / "thesis_rig.yaml"
 CONFIGS = ROOT / "hydraulic_sim_pkg" / "config"
 
 
-def loop_only(duration: float, repeat: int) -> None:
+def loop_only(duration: float, repeat: int, record_every: int | None = None) -> None:
     """The compiled loop's own time per run and per exchange step, best of ``repeat``: CPU
     seconds of the simulating thread (``Result.info["cpu_time_s"]``, what a shared machine
-    does not blur) and wall seconds (``Result.wall_time``), side by side."""
+    does not blur) and wall seconds (``Result.wall_time``), side by side. With
+    ``record_every`` (0: onto a 1 kHz grid) each case also recorded at every N-th step, the
+    runs alternating."""
     cases = (("thesis rig, h = 1 ms", CONFIG, ["exchange_step=1e-3"]),
              ("thesis rig, h = 0.1 ms", CONFIG, ["exchange_step=1e-4"]),
              ("thesis impact, h = 0.1 ms", CONFIGS / "thesis_impact.yaml", []),
@@ -60,18 +68,30 @@ def loop_only(duration: float, repeat: int) -> None:
     for label, path, overrides in cases:
         cfg = load_config(path, overrides)
         run(cfg, 0.05)  # load the compiled loop outside the timing
-        cpu = wall = math.inf
+        h = build_rig(cfg).exchange_step
+        everies = [1]
+        if record_every is not None:
+            everies.append(record_every or max(1, round(1e-3 / h)))
+        cpu = dict.fromkeys(everies, math.inf)
+        wall = dict.fromkeys(everies, math.inf)
         for _ in range(repeat):  # one result alive at a time (its memory is reused)
-            res = None
-            res = run(cfg, duration)
-            cpu = min(cpu, res.info.get("cpu_time_s", res.wall_time))
-            wall = min(wall, res.wall_time)
-        h = res.info["exchange_step"]
-        ns = cpu / res.info["steps"] * 1e9
-        ratio = f"  {ns / per_step[h]:.2f}x" if h in per_step else ""
-        per_step.setdefault(h, ns)
-        print(f"{label:28s} {res.info['engine']:>8s} {cpu:7.4f} {duration / cpu:7.0f} "
-              f"{wall:7.4f} {duration / wall:7.0f} {ns:8.0f}{ratio}")
+            for every in everies:  # alternating, so both see the same machine
+                res = None
+                res = run(cfg, duration, record_every=every)
+                cpu[every] = min(cpu[every], res.info.get("cpu_time_s", res.wall_time))
+                wall[every] = min(wall[every], res.wall_time)
+        for every in everies:
+            ns = cpu[every] / res.info["steps"] * 1e9
+            if every == 1:
+                ratio = f"  {ns / per_step[h]:.2f}x" if h in per_step else ""
+                per_step.setdefault(h, ns)
+                name = label
+            else:
+                ratio = f"  {cpu[every] / cpu[1]:.2f}x the every-step run's CPU time"
+                name = f"  recorded every {every} steps"
+            print(f"{name:28s} {res.info['engine']:>8s} {cpu[every]:7.4f} "
+                  f"{duration / cpu[every]:7.0f} {wall[every]:7.4f} "
+                  f"{duration / wall[every]:7.0f} {ns:8.0f}{ratio}")
 
 
 def reference(cfg, duration: float, rtol: float):
@@ -151,9 +171,12 @@ def main() -> int:
     ap.add_argument("--loop-only", action="store_true",
                     help="only the compiled loop's own time, for each config")
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--record-every", type=int, metavar="N",
+                    help="with --loop-only: also each case recorded at every N-th step "
+                    "(0: onto a 1 kHz grid)")
     args = ap.parse_args()
     if args.loop_only:
-        loop_only(args.duration, args.repeat)
+        loop_only(args.duration, args.repeat, args.record_every)
         return 0
     cfg = load_config(CONFIG)
     stroke, t_cmd = 0.4, cfg.raw["components"]["command"]["start"]

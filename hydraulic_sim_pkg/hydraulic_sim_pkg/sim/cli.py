@@ -38,6 +38,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--plot", metavar="FILE.png", help="write a plot of the run")
     p.add_argument("--save", metavar="FILE.npz", help="save every signal and sample stream")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    p.add_argument("--record-every", type=int, default=1, metavar="N",
+                   help="record the signals at every N-th exchange step only (default 1: "
+                   "every step; the high-rate samples stay whole)")
     p.set_defaults(func=cmd_simulate)
 
     e = sub.add_parser("effects", help="list the registered physical effects",
@@ -91,7 +94,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
     cfg = load_config(args.config, args.overrides)
     progress = None if (args.quiet or args.json) else print_progress
-    res, metrics = simulate_config(cfg, args.duration, progress=progress)
+    res, metrics = simulate_config(cfg, args.duration, progress=progress,
+                                   record_every=args.record_every)
     if args.plot and cfg.model == "network":
         from .plot import plot_run
 

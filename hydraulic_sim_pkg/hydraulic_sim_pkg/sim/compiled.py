@@ -90,7 +90,7 @@ INS = {"valve": ("command",), "variable_pump": VPUMP_IN._fields,
 
 def _loop(k0, k1, h, pt, conn, lst, lpar, lzs, pumps, valves, tanks, cyls, n_cyl, teles,
           gnone, impacts, rams, tubes, rec_ports, port_rec, laws, claw, lp, ls, inp, routes,
-          recs, vpumps, sensors, pctrls, fctrls, emus):
+          recs, vpumps, sensors, pctrls, fctrls, emus, every, spare):
     """Steps ``k0 .. k1-1``: each component's own kernel on the network's port table.
     Returns -1, or (j << 40) + k for cylinder j (ram cylinder j - ``n_cyl``) whose state left
     the finite range at step k. Column q of ``port_rec`` records column ``rec_ports[q, 1]``
@@ -104,29 +104,38 @@ def _loop(k0, k1, h, pt, conn, lst, lpar, lzs, pumps, valves, tanks, cyls, n_cyl
     Scalar signals, as the Python loop routes them: every input of a component is a slot of
     the board ``inp``; signal q (row ``routes[q]``: kind, component, output column, slot),
     in the rig's order, writes its source's output of the step before (row ``k`` of the
-    kind's record ``recs[kind]``) to its slot at the start of step k."""
+    kind's record ``recs[kind]``) to its slot at the start of step k.
+
+    Decimated records (``every`` = N > 1): the outputs and ports the step k ends with are
+    written to record row (k + 1) / N when N divides k + 1, else to the spare row ``spare``
+    (the records' last row), so the signals still read the outputs of the step before: row
+    k / N, or the spare row (the command's record, computed before the loop, is whole: row
+    k). N = 1 writes row k + 1 and reads row k, as without decimation."""
     n_conn = conn.shape[0]
     for k in range(k0, k1):
         t = k * h
+        r = k // every if k % every == 0 else spare  # the row the step before wrote
+        w = (k + 1) // every if (k + 1) % every == 0 else spare  # the row this step writes
         for m in range(n_conn):  # line m: rows 2m (towards end a), 2m + 1 (towards b)
             pt[conn[m, 0], P_C] = L.half_arrive(lst, lpar, 2 * m, k)
             pt[conn[m, 1], P_C] = L.half_arrive(lst, lpar, 2 * m + 1, k)
         for q in range(routes.shape[0]):
-            inp[routes[q, 3]] = recs[routes[q, 0]][routes[q, 1], k, routes[q, 2]]
+            row = k if routes[q, 0] == 0 else r  # the command's record is whole
+            inp[routes[q, 3]] = recs[routes[q, 0]][routes[q, 1], row, routes[q, 2]]
         if pumps is not None:
             pports, pp, pst, prec = pumps
             for j in range(pp.shape[0]):
-                pump_step(pt, pports[j], pp[j], pst[j], prec[j, k + 1], t, h)
+                pump_step(pt, pports[j], pp[j], pst[j], prec[j, w], t, h)
         if valves is not None:
             vports, vp, vst, dead, vrec, vin = valves
             for j in range(vp.shape[0]):
                 ip, it, ia, ib = vports[j, 0], vports[j, 1], vports[j, 2], vports[j, 3]
-                valve_step(pt, ip, it, ia, ib, vp[j], vst[j], dead[j], vrec[j, k + 1],
+                valve_step(pt, ip, it, ia, ib, vp[j], vst[j], dead[j], vrec[j, w],
                            inp[vin[j]], h)
         if tanks is not None:
             tports, tp, tst, trec = tanks
             for j in range(tp.shape[0]):
-                tank_step(pt, tports[j], tp[j], tst[j], trec[j, k + 1], h)
+                tank_step(pt, tports[j], tp[j], tst[j], trec[j, w], h)
         if cyls is not None:
             (cports, cst, cgeo, cterms, carea, cend, cbound, cflows, n_samples, n_sub, dt,
              crec, csa, csb) = cyls
@@ -136,14 +145,14 @@ def _loop(k0, k1, h, pt, conn, lst, lpar, lzs, pumps, valves, tanks, cyls, n_cyl
                     ok = cylinder_step(pt, cports[j, 0], cports[j, 1], cports[j, 2], cst[j],
                                        cgeo[j], cterms[j], carea[j], cend[j], cbound[j], ns,
                                        n_sub[j], dt[j], csa[j, k * ns:(k + 1) * ns],
-                                       csb[j, k * ns:(k + 1) * ns], cflows[j], crec[j, k + 1],
+                                       csb[j, k * ns:(k + 1) * ns], cflows[j], crec[j, w],
                                        _NO_F, _NO_S, _NO_LA, _NO_LB, _NO_A, 0, 0, lp, ls)
                 else:
                     law_f, law_s, law_la, law_lb, law_a = laws
                     ok = cylinder_step(pt, cports[j, 0], cports[j, 1], cports[j, 2], cst[j],
                                        cgeo[j], cterms[j], carea[j], cend[j], cbound[j], ns,
                                        n_sub[j], dt[j], csa[j, k * ns:(k + 1) * ns],
-                                       csb[j, k * ns:(k + 1) * ns], cflows[j], crec[j, k + 1],
+                                       csb[j, k * ns:(k + 1) * ns], cflows[j], crec[j, w],
                                        law_f, law_s, law_la, law_lb, law_a, claw[j, 0],
                                        claw[j, 1], lp, ls)
                 if not ok:
@@ -151,55 +160,55 @@ def _loop(k0, k1, h, pt, conn, lst, lpar, lzs, pumps, valves, tanks, cyls, n_cyl
         if rams is not None:
             rports, rst, rg, rtm, rrec, rnsub, rrel = rams
             for j in range(rst.shape[0]):
-                if not ram_step(pt, rports[j], rst[j], rg[j], rtm[j], gnone, rrec[j, k + 1], t,
+                if not ram_step(pt, rports[j], rst[j], rg[j], rtm[j], gnone, rrec[j, w], t,
                                 h, rnsub[j], rrel[j]):
                     return (n_cyl + j) * (1 << 40) + k
         if tubes is not None:
             uports, up, ust, urec = tubes
             for j in range(up.shape[0]):
-                tube_step(pt, uports[j, 0], uports[j, 1], up[j], ust[j], urec[j, k + 1], h)
+                tube_step(pt, uports[j, 0], uports[j, 1], up[j], ust[j], urec[j, w], h)
         if teles is not None:
             gports, gp, gst, gxs, gareas, gstrokes, gstages, gterms, g_samples, grec, gsa = teles
             for j in range(gp.shape[0]):
                 ns, n_st = g_samples[j], gstages[j]
                 telescopic_step(pt, gports[j, 0], gports[j, 1], gp[j], gst[j], gxs[j, :n_st],
                                 gareas[j, :n_st], gstrokes[j, :n_st], gterms[j], gnone, gnone,
-                                ns, gsa[j, k * ns:(k + 1) * ns], grec[j, k + 1], h)
+                                ns, gsa[j, k * ns:(k + 1) * ns], grec[j, w], h)
         if impacts is not None:
             xports, xp, xst, xrec = impacts
             for j in range(xp.shape[0]):
-                impact_step(pt, xports[j], xp[j], xst[j], xrec[j, k + 1], t, h)
+                impact_step(pt, xports[j], xp[j], xst[j], xrec[j, w], t, h)
         if vpumps is not None:
             wports, wp, wst, wring, wrec, win = vpumps
             for j in range(wp.shape[0]):
-                variable_pump_step(pt, wports[j], wp[j], wst[j], wring[j], wrec[j, k + 1],
+                variable_pump_step(pt, wports[j], wp[j], wst[j], wring[j], wrec[j, w],
                                    inp[win[j]], h)
         if sensors is not None:
             sp, sst, srec, sslot = sensors
             for j in range(sp.shape[0]):
-                sampled_sensor_step(sp[j], sst[j], srec[j, k + 1], inp[sslot[j]])
+                sampled_sensor_step(sp[j], sst[j], srec[j, w], inp[sslot[j]])
         if pctrls is not None:
             cp, cs, crc, cin = pctrls
             for j in range(cp.shape[0]):
                 i = cin[j]
-                pressure_controller_step(cp[j], cs[j], crc[j, k + 1], inp[i], inp[i + 1], t, h)
+                pressure_controller_step(cp[j], cs[j], crc[j, w], inp[i], inp[i + 1], t, h)
         if fctrls is not None:
             fp, fs, frc, fin = fctrls
             for j in range(fp.shape[0]):
                 i = fin[j]
-                flow_controller_step(fp[j], fs[j], frc[j, k + 1], inp[i], inp[i + 1],
+                flow_controller_step(fp[j], fs[j], frc[j, w], inp[i], inp[i + 1],
                                      inp[i + 2], h)
         if emus is not None:
             ep, es, etm, erc, ein = emus
             for j in range(ep.shape[0]):
                 i = ein[j]
-                emulated_step(ep[j], es[j], etm[j], gnone, erc[j, k + 1], inp[i], inp[i + 1], h)
+                emulated_step(ep[j], es[j], etm[j], gnone, erc[j, w], inp[i], inp[i + 1], h)
         for m in range(n_conn):
             ia, ib = conn[m, 0], conn[m, 1]
             L.half_push(lst, lpar, 2 * m, k, pt[ib, P_E] - lzs[m] * pt[ib, P_F])
             L.half_push(lst, lpar, 2 * m + 1, k, pt[ia, P_E] - lzs[m] * pt[ia, P_F])
         for q in range(rec_ports.shape[0]):
-            port_rec[k + 1, q] = pt[rec_ports[q, 0], rec_ports[q, 1]]
+            port_rec[w, q] = pt[rec_ports[q, 0], rec_ports[q, 1]]
     return -1
 
 
@@ -218,10 +227,10 @@ def _rows(rows: list[np.ndarray], n: int) -> np.ndarray:
     return np.array(rows, dtype=float).reshape(n, -1) if n else np.zeros((0, 1))
 
 
-def _record(group: list, lay, n_steps: int) -> np.ndarray:
-    """The outputs (layout ``lay``) of each component of ``group`` at every step: zeros, and
-    the initial outputs in row 0."""
-    rec = np.zeros((len(group), n_steps + 1, len(lay)))
+def _record(group: list, lay, n_rows: int) -> np.ndarray:
+    """The outputs (layout ``lay``) of each component of ``group``, ``n_rows`` recorded steps
+    and the spare row (``_loop``): zeros, and the initial outputs in row 0."""
+    rec = np.zeros((len(group), n_rows + 1, len(lay)))
     for j, c in enumerate(group):
         rec[j, 0] = [c.outputs[k] for k in lay._fields]
     return rec
@@ -256,11 +265,18 @@ def plan(rig, comps: list, deferred: list) -> str | None:
 
 
 def run_compiled(rig, comps: list, n_steps: int, h: float,
-                 progress: Callable[[float, float], None] | None, duration: float):
-    """Run ``comps`` (all covered by :func:`plan`) for ``n_steps``; returns (signals at the
-    exchange rate with the initial row, samples {key: array}, wall seconds, CPU seconds of
-    this thread). Leaves every
-    component and port in the state the Python loop would have left it in."""
+                 progress: Callable[[float, float], None] | None, duration: float,
+                 record_every: int = 1):
+    """Run ``comps`` (all covered by :func:`plan`) for ``n_steps``; returns (signals at
+    every ``record_every``-th exchange step with the initial row: steps 0, N, 2N, ..., up to
+    ``n_steps``; samples {key: array}, whole; wall seconds; CPU seconds of this thread).
+    Leaves every component and port in the state the Python loop would have left it in."""
+    every = int(record_every)
+    if every < 1:
+        raise ValueError(f"record_every must be at least 1, not {record_every!r}")
+    n_rec = n_steps // every  # recorded rows after row 0; then the spare row
+    spare = n_rec + 1
+    last = n_steps // every if n_steps % every == 0 else spare  # the end outputs' row
     ports = [p for c in comps for p in c.ports.values()]
     index = {id(p): i for i, p in enumerate(ports)}
     pt = np.array([[p.c, p.zc, p.e, p.f, p.void, 1.0 if p.connected else 0.0]
@@ -309,7 +325,7 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
     pports = np.array([index[id(p.port)] for p in pumps], dtype=np.int64)
     pp = _rows([p.param_row for p in pumps], len(pumps))
     pst = _rows([p.state_row for p in pumps], len(pumps))
-    prec = _record(pumps, PUMP_OUT, n_steps)
+    prec = _record(pumps, PUMP_OUT, spare)
     for v in valves:
         v.prepare(h)
     vports = np.array([[index[id(v.P)], index[id(v.T)], index[id(v.A)], index[id(v.B)]]
@@ -319,11 +335,11 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
     dead = np.zeros((len(valves), max([v.dead_ring.size for v in valves], default=1)))
     for j, v in enumerate(valves):
         dead[j, :v.dead_ring.size] = v.dead_ring
-    vrec = _record(valves, VALVE_OUT, n_steps)
+    vrec = _record(valves, VALVE_OUT, spare)
     tports = np.array([index[id(t.port)] for t in tanks], dtype=np.int64)
     tp = _rows([t.param_row for t in tanks], len(tanks))
     tst = _rows([t.state_row for t in tanks], len(tanks))
-    trec = _record(tanks, TANK_OUT, n_steps)
+    trec = _record(tanks, TANK_OUT, spare)
 
     cyls = by["cylinder"]
     nc = len(cyls)
@@ -343,7 +359,7 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
     n_samples = np.array([max(1, round(h * c.p.sample_rate)) for c in cyls], dtype=np.int64)
     n_sub = np.array([int(c.p.substeps) for c in cyls], dtype=np.int64)
     dt = np.array([h / (n_samples[j] * n_sub[j]) for j in range(nc)], dtype=float)
-    crec = _record(cyls, CYLINDER_OUT, n_steps)
+    crec = _record(cyls, CYLINDER_OUT, spare)
     # the plug-ins' compiled laws of every cylinder, stacked (cylinder j: rows claw[j])
     law_effects = [e for c in cyls for e in c.laws.effects]
     laws = CylinderLaws(law_effects)
@@ -375,14 +391,14 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
                                                        c.stages.stroke_row)
     gterms = np.array([c.terms for c in teles]).reshape(ng, K.N_TERMS)
     g_samples = np.array([c.samples_per_step(h) for c in teles], dtype=np.int64)
-    grec = _record(teles, TELE_OUT, n_steps)
+    grec = _record(teles, TELE_OUT, spare)
     gsa = np.zeros((ng, n_steps * int(max(g_samples, default=1))))
 
     impacts = by["impact"]
     xports = np.array([index[id(c.rod)] for c in impacts], dtype=np.int64)
     xp = _rows([c.param_row for c in impacts], len(impacts))
     xst = _rows([c.state_row for c in impacts], len(impacts))
-    xrec = _record(impacts, IMPACT_OUT, n_steps)
+    xrec = _record(impacts, IMPACT_OUT, spare)
 
     rams, tubes = by["ram_cylinder"], by["tube"]
     nr = len(rams)
@@ -392,12 +408,12 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
     rtm = np.array([c.terms for c in rams]).reshape(nr, K.N_TERMS)
     rnsub = np.array([c.substeps_for(h) for c in rams], dtype=np.int64)
     rrel = np.array([c.p.release_time for c in rams], dtype=float)
-    rrec = _record(rams, RAM_OUT, n_steps)
+    rrec = _record(rams, RAM_OUT, spare)
     uports = np.array([[index[id(c.A)], index[id(c.B)]] for c in tubes],
                       dtype=np.int64).reshape(-1, 2)
     up = _rows([c.param_row for c in tubes], len(tubes))
     ust = _rows([c.state_row for c in tubes], len(tubes))
-    urec = _record(tubes, TUBE_OUT, n_steps)
+    urec = _record(tubes, TUBE_OUT, spare)
 
     # the seed 004 parts: variable pumps, sampled sensors, pressure and flow controllers,
     # emulated cylinders
@@ -410,28 +426,28 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
     wring = np.zeros((len(vpumps), max([c.ring.size for c in vpumps], default=1)))
     for j, c in enumerate(vpumps):
         wring[j, :c.ring.size] = c.ring
-    wrec = _record(vpumps, VPUMP_OUT, n_steps)
+    wrec = _record(vpumps, VPUMP_OUT, spare)
     sensors = by["sampled_sensor"]
     for c in sensors:
         c.prepare(h)
     sp = _rows([c.param_row for c in sensors], len(sensors))
     sst = _rows([c.state_row for c in sensors], len(sensors))
-    srec = _record(sensors, SENSOR_OUT, n_steps)
+    srec = _record(sensors, SENSOR_OUT, spare)
     pctrls = by["pressure_controller"]
     for c in pctrls:
         c.prepare(h)
     cp = _rows([c.param_row for c in pctrls], len(pctrls))
     cs = _rows([c.state_row for c in pctrls], len(pctrls))
-    crc = _record(pctrls, PCTRL_OUT, n_steps)
+    crc = _record(pctrls, PCTRL_OUT, spare)
     fctrls = by["flow_controller"]
     fp = _rows([c.param_row for c in fctrls], len(fctrls))
     fs = _rows([c.state_row for c in fctrls], len(fctrls))
-    frc = _record(fctrls, FCTRL_OUT, n_steps)
+    frc = _record(fctrls, FCTRL_OUT, spare)
     emus = by["emulated_cylinder"]
     ep = _rows([c.param_row for c in emus], len(emus))
     es = _rows([c.state_row for c in emus], len(emus))
     etm = np.array([c.terms for c in emus]).reshape(len(emus), K.N_TERMS)
-    erc = _record(emus, EMU_OUT, n_steps)
+    erc = _record(emus, EMU_OUT, spare)
     # every kind's output record, in ``KINDS``' order (the signals' sources)
     kind_recs = (cmdrec, prec, vrec, trec, crec, grec, xrec, rrec, urec, wrec, srec, crc, frc,
                  erc)
@@ -459,11 +475,12 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
                     key = f"{c.name}.{name}.{tag}"
                     port_keys.append(key)
                     if f"{name}.{tag}" in alias:
-                        port_alias[key] = rec[j, :, getattr(lay, alias[f"{name}.{tag}"])]
+                        port_alias[key] = rec[j, :n_rec + 1,
+                                             getattr(lay, alias[f"{name}.{tag}"])]
                     else:
                         rec_ports_list.append((index[id(p)], col))
     rec_ports = np.array(rec_ports_list, dtype=np.int64).reshape(-1, 2)
-    port_rec = np.zeros((n_steps + 1, len(rec_ports_list)))
+    port_rec = np.zeros((spare + 1, len(rec_ports_list)))
     for q, (i, col) in enumerate(rec_ports_list):
         port_rec[0, q] = pt[i, col]
 
@@ -486,7 +503,7 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
             (sp, sst, srec, slots(sensors)) if sensors else None,
             (cp, cs, crc, slots(pctrls)) if pctrls else None,
             (fp, fs, frc, slots(fctrls)) if fctrls else None,
-            (ep, es, etm, erc, slots(emus)) if emus else None)
+            (ep, es, etm, erc, slots(emus)) if emus else None, every, spare)
     _loop(0, 0, *args)
     t0, c0 = time.perf_counter(), time.thread_time()
     chunk = max(1, n_steps // 20) if progress is not None else n_steps
@@ -512,14 +529,14 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
         p.c, p.zc, p.e, p.f, p.void = (float(x) for x in row[:5])
     for j, p in enumerate(pumps):
         p.state_row[:] = pst[j]
-        p.outputs.update(zip(PUMP_OUTPUTS, prec[j, -1].tolist(), strict=True))
+        p.outputs.update(zip(PUMP_OUTPUTS, prec[j, last].tolist(), strict=True))
     for j, v in enumerate(valves):
         v.state_row[:] = vst[j]
         v.dead_ring[:] = dead[j, :v.dead_ring.size]
-        v.outputs.update(zip(VALVE_OUTPUTS, vrec[j, -1].tolist(), strict=True))
+        v.outputs.update(zip(VALVE_OUTPUTS, vrec[j, last].tolist(), strict=True))
     for j, t in enumerate(tanks):
         t.state_row[:] = tst[j]
-        t.outputs.update(zip(TANK_OUT._fields, trec[j, -1].tolist(), strict=True))
+        t.outputs.update(zip(TANK_OUT._fields, trec[j, last].tolist(), strict=True))
     for j, c in enumerate(vpumps):
         c.state_row[:] = wst[j]
         c.ring[:] = wring[j, :c.ring.size]
@@ -536,7 +553,7 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
         c._state[:] = cst[j]
         c._bound[:] = cbound[j]
         c._flows[:] = cflows[j]
-        c.outputs.update(zip(CYLINDER_OUTPUTS, crec[j, -1].tolist(), strict=True))
+        c.outputs.update(zip(CYLINDER_OUTPUTS, crec[j, last].tolist(), strict=True))
         n = int(n_samples[j])
         samples[f"{c.name}.p_a"] = csa[j, :n_steps * n].copy()
         samples[f"{c.name}.p_b"] = csb[j, :n_steps * n].copy()
@@ -546,31 +563,33 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
     for j, c in enumerate(teles):
         c.state_row[:] = gst[j]
         c.stages.x[:] = gxs[j, :c.stages.x.size]
-        c.outputs.update(zip(TELE_OUT._fields, grec[j, -1].tolist(), strict=True))
+        c.outputs.update(zip(TELE_OUT._fields, grec[j, last].tolist(), strict=True))
         n = int(g_samples[j])
         samples[f"{c.name}.p_a"] = gsa[j, :n_steps * n].copy()
         c.samples["p_a"] = samples[f"{c.name}.p_a"][-n:] if n_steps else np.empty(0)
 
     for j, c in enumerate(impacts):
         c.state_row[:] = xst[j]
-        c.outputs.update(zip(IMPACT_OUT._fields, xrec[j, -1].tolist(), strict=True))
+        c.outputs.update(zip(IMPACT_OUT._fields, xrec[j, last].tolist(), strict=True))
     for j, c in enumerate(rams):
         c._state[:] = rst[j]
         c._n_sub = (h, int(rnsub[j]))
-        c.outputs.update(zip(RAM_OUT._fields, rrec[j, -1].tolist(), strict=True))
+        c.outputs.update(zip(RAM_OUT._fields, rrec[j, last].tolist(), strict=True))
     for j, c in enumerate(tubes):
         c.state_row[:] = ust[j]
-        c.outputs.update(zip(TUBE_OUT._fields, urec[j, -1].tolist(), strict=True))
+        c.outputs.update(zip(TUBE_OUT._fields, urec[j, last].tolist(), strict=True))
 
     signals: dict[str, np.ndarray] = {}
     for kind, rec in zip(KINDS, kind_recs, strict=True):
         for j, c in enumerate(by[kind]):
-            for col, key in enumerate(OUTS[kind]):
-                signals[f"{c.name}.{key}"] = rec[j, :, col]
+            for col, key in enumerate(OUTS[kind]):  # (the command's record is whole)
+                signals[f"{c.name}.{key}"] = (rec[j, ::every, col] if kind == "command"
+                                              else rec[j, :n_rec + 1, col])
     for kind, rec in zip(KINDS[9:], kind_recs[9:], strict=True):  # the seed 004 parts' outputs
         for j, c in enumerate(by[kind]):
-            c.outputs.update(zip(OUTS[kind], rec[j, -1].tolist(), strict=True))
+            c.outputs.update(zip(OUTS[kind], rec[j, last].tolist(), strict=True))
     columns = iter(range(len(rec_ports_list)))
     for key in port_keys:
-        signals[key] = port_alias[key] if key in port_alias else port_rec[:, next(columns)]
+        signals[key] = (port_alias[key] if key in port_alias
+                        else port_rec[:n_rec + 1, next(columns)])
     return signals, samples, wall, cpu

@@ -91,6 +91,7 @@ def run(
     progress: Callable[[float, float], None] | None = None,
     stream: bool = False,
     engine: str = "auto",
+    record_every: int = 1,
 ) -> Result:
     """Simulate ``rig`` for ``duration`` seconds (default: the config's).
 
@@ -100,7 +101,14 @@ def run(
     same numbers, several times faster; an error if the rig has a part it does not cover);
     ``"auto"`` (default) takes the compiled loop when it covers the rig. ``HYDRIG_ENGINE``
     in the environment overrides ``"auto"``.
+    ``record_every`` = N records the outputs and ports at every N-th exchange step only
+    (steps 0, N, 2N, ... up to the last; ``Result.t`` on that grid), the same values as every
+    N-th row of a whole record; the high-rate samples stay whole. The compiled loop spends
+    about an eighth of its time at 0.1 ms zeroing the pages of a whole record.
     """
+    if int(record_every) != record_every or record_every < 1:
+        raise ValueError(f"record_every must be a whole number >= 1, not {record_every!r}")
+    every = int(record_every)
     if engine not in ("auto", "python", "compiled"):
         raise ValueError(f"engine must be auto, python or compiled, not {engine!r}")
     if engine == "auto":
@@ -156,7 +164,7 @@ def run(
         raise ConfigError(f"the compiled loop does not cover this rig: {why}", key="engine")
     if why is None:
         signals, streams_out, wall, cpu = compiled.run_compiled(rig, comps, n_steps, h,
-                                                                progress, duration)
+                                                                progress, duration, every)
         t0, c0 = time.perf_counter(), time.thread_time()
         for s in rig.signals:  # the deferred sinks' whole input, from the loop's streams
             if s.samples and rig.components[s.dst[0]] in deferred:
@@ -167,9 +175,10 @@ def run(
             for key in comp.sample_rate:
                 streams_out[f"{comp.name}.{key}"] = comp.samples[key]
         samples = {k: streams_out.get(k, np.empty(0)) for k in sample_chunks}
-        return Result(rig, np.arange(n_steps + 1) * h, signals, samples, sample_rate,
-                      wall + time.perf_counter() - t0,
+        return Result(rig, np.arange(0, n_steps + 1, every) * h, signals, samples,
+                      sample_rate, wall + time.perf_counter() - t0,
                       {"steps": n_steps, "exchange_step": h, "engine": "compiled",
+                       "record_every": every,
                        "cpu_time_s": cpu + time.thread_time() - c0})
 
     streams = [(sample_chunks[f"{c.name}.{k}"], c.samples, k) for c in comps
@@ -191,7 +200,8 @@ def run(
             chunks.append(src[skey])
         for pa, pb, st, par, zs in feeds:
             line_push(st, par, k, pa.e, pa.f, pb.e, pb.f, zs)
-        snapshot()
+        if (k + 1) % every == 0:
+            snapshot()
         for chunks, comp_samples, key in streams:
             chunks.append(comp_samples[key])
         if progress is not None and (k + 1) % report_every == 0:
@@ -217,9 +227,9 @@ def run(
             signals[prefix + "e"] = table[:, 2 * j]
             signals[prefix + "f"] = table[:, 2 * j + 1]
     samples = {k: (np.concatenate(v) if v else np.empty(0)) for k, v in sample_chunks.items()}
-    return Result(rig, np.arange(n_steps + 1) * h, signals, samples, sample_rate, wall,
-                  {"steps": n_steps, "exchange_step": h, "engine": "python",
-                   "python_because": why, "cpu_time_s": cpu})
+    return Result(rig, np.arange(0, n_steps + 1, every) * h, signals, samples, sample_rate,
+                  wall, {"steps": n_steps, "exchange_step": h, "engine": "python",
+                         "record_every": every, "python_because": why, "cpu_time_s": cpu})
 
 
 def print_progress(t: float, total: float) -> None:

@@ -8,18 +8,20 @@ from ..errors import ConfigError
 from .config import RigConfig
 
 
-def simulate_config(cfg: RigConfig, duration: float | None = None, *, progress=None
-                    ) -> tuple[Any, dict[str, Any]]:
+def simulate_config(cfg: RigConfig, duration: float | None = None, *, progress=None,
+                    record_every: int = 1) -> tuple[Any, dict[str, Any]]:
     """Run ``cfg``; returns (result object, metrics dict).
 
     The metrics say which engine ran it: ``engine`` is ``"compiled"`` (the network in one
     compiled loop, ``sim.compiled``) or ``"python"``, and then ``python_because`` says why.
+    ``record_every`` = N records a network's signals at every N-th exchange step only
+    (``sim.runner.run``); the metrics are then those of the coarser record.
     """
     if cfg.model == "network":
         from .metrics import summarize
         from .runner import run
 
-        res = run(cfg, duration, progress=progress)
+        res = run(cfg, duration, progress=progress, record_every=record_every)
         metrics = summarize(res)
         metrics["engine"] = res.info["engine"]
         if res.info["engine"] == "python":
