@@ -70,7 +70,7 @@ def loop_only(duration: float, repeat: int, record_every: int | None = None) -> 
         run(cfg, 0.05)  # load the compiled loop outside the timing
         h = build_rig(cfg).exchange_step
         everies = [1]
-        if record_every is not None:
+        if record_every is not None and (record_every or max(1, round(1e-3 / h))) > 1:
             everies.append(record_every or max(1, round(1e-3 / h)))
         cpu = dict.fromkeys(everies, math.inf)
         wall = dict.fromkeys(everies, math.inf)
