@@ -50,11 +50,13 @@ def _same_end_state(a: dict, b: dict) -> None:
         assert pa == pb, name
 
 
-@pytest.mark.parametrize("engine", ["compiled", "python"])
-@pytest.mark.parametrize("case", sorted(CASES))
+# the compiled loop on every rig; the Python loop's recording is one code for every rig, so
+# two rigs (one with scalar signals) hold it
+RUNS = [(c, "compiled") for c in sorted(CASES)] + [("hil", "python"), ("thesis", "python")]
+
+
+@pytest.mark.parametrize(("case", "engine"), RUNS)
 def test_a_decimated_record_is_every_nth_row_of_the_whole_one(case, engine):
-    if engine == "python" and case not in ("thesis", "hil"):
-        pytest.skip("the Python loop's recording is the same code for every rig")
     path, overrides, every = CASES[case]
     cfg = load_config(path, overrides)
     whole = run(cfg, engine=engine)
