@@ -2,8 +2,9 @@
 run's numbers (every row a node publishes, every transducer sample), in-process, no DDS.
 
 One node hosting the whole rig, in blocks of an odd length (the block boundaries fall
-anywhere), against ``sim.runner`` on the Python loop, for the thesis rig, the impact config
-and the telescopic config; the split across nodes (remote line ends, rows through the ring)
+anywhere), against ``sim.runner`` on the Python loop, for the thesis rig, the impact config,
+the telescopic config and the seed 004 testbed (its scalar signals between the components
+on the node's input board); the split across nodes (remote line ends, rows through the ring)
 is held by the graph tests (``test_graph_lockstep``, ``test_graph_configs``).
 """
 
@@ -25,6 +26,8 @@ CASES = {
                                            "impact.drop_height=0.2"]),
     "tele": ("telescopic_rig.yaml", 0.1, ["exchange_step=1e-4", "pump.start_time=0.02",
                                           "command.times=[0.0, 0.02, 10.5, 11.5]"]),
+    # seed 004: the valve opens at 0.2 s, the supply set point steps at 0.5 s
+    "hil": ("hil_testbed.yaml", 0.8, []),
 }
 
 
@@ -70,6 +73,7 @@ def test_one_node_in_blocks_equals_the_python_loop(name: str) -> None:
         np.testing.assert_allclose(np.concatenate(out[c.name]), want, rtol=1e-9, atol=1e-3)
         compared += 1
     assert compared > 20
-    moved = ref.signals.get("cylinder.x", ref.signals.get("tele.x"))
+    moved = next((ref.signals[k] for k in ("cylinder.x", "tele.x", "emulated.x")
+                  if k in ref.signals), None)
     if moved is not None:  # the run is not at rest: the rod or the stage has moved
         assert float(np.ptp(moved)) > 1e-4

@@ -12,16 +12,19 @@ the same:
 - each remote line end: ``physics.line.half_push`` of the far port's wave ``e - Zs f`` from
   the far component's step ``j = k - n + 1`` (rows of the neighbour's block messages, kept
   in the ring ``rbuf``), then ``half_arrive``; each line inside the node: both halves;
-- each valve's command: a remote or local command source's output of step ``j = k`` (the
-  initial output at ``k = 0``), or the valve's constant input;
+- each scalar input (a slot of one input board, ``_block``): a remote source's output of
+  step ``j = k`` (the initial output at ``k = 0``), a local source's output of the step
+  before (its present output at ``k = 0``), or the component's constant input;
 - each component's own compiled kernel (``physics.pump.pump_step``, ``valve_step``,
-  ``tank_step``, ``cylinder_step``, ``telescopic_step``, ``impact_step``), the same the
-  components' ``step`` and ``sim.compiled`` call; a command source's outputs come from its
-  Python object (``Command.steps``), computed for the whole run at the start.
+  ``tank_step``, ``cylinder_step``, ``telescopic_step``, ``impact_step``, and for the seed
+  004 testbed ``variable_pump_step``, ``sampled_sensor_step``, ``pressure_controller_step``,
+  ``flow_controller_step``, ``emulated_step``), the same the components' ``step`` and
+  ``sim.compiled`` call; a command source's outputs come from its Python object
+  (``Command.steps``), computed for the whole run at the start.
 
 The block's outgoing rows (each connected port's ``e``, ``f``, then the outputs, the
 layout of ``nodes.blocks``) and 10 kHz samples come back in arrays. Components and signals
-this does not cover make :meth:`NodeLoop.build` say why, and the node steps the Python
+this does not cover make :func:`why_not` say why, and the node steps the Python
 components as before.
 """
 
@@ -37,17 +40,33 @@ from ..physics import line as L
 from ..physics.component import PORT, Component
 from ..physics.cylinder import CYLINDER_OUT, cylinder_step
 from ..physics.effects.compiled_law import CylinderLaws
+from ..physics.emulated_cylinder import EMU_IN, EMU_OUT, emulated_step
+from ..physics.flow_controller import FCTRL_IN, FCTRL_OUT, flow_controller_step
 from ..physics.impact import IMPACT_OUT, impact_step
+from ..physics.pressure_controller import PCTRL_IN, PCTRL_OUT, pressure_controller_step
 from ..physics.pump import PUMP_OUT, pump_step
+from ..physics.sampled_sensor import SENSOR_IN, SENSOR_OUT, sampled_sensor_step
 from ..physics.tank import TANK_OUT, tank_step
 from ..physics.telescopic import TELE_OUT, telescopic_step
 from ..physics.valve import VALVE_OUT, valve_step
+from ..physics.variable_pump import VPUMP_IN, VPUMP_OUT, variable_pump_step
 
 P_C, P_ZC, P_E, P_F, P_VOID, P_CONN = PORT
-KINDS = ("command", "pump", "valve", "tank", "cylinder", "telescopic", "impact")
-OUT_FIELDS = {"pump": PUMP_OUT._fields, "valve": VALVE_OUT._fields, "tank": TANK_OUT._fields,
-              "cylinder": CYLINDER_OUT._fields, "telescopic": TELE_OUT._fields,
-              "impact": IMPACT_OUT._fields, "command": ("u",)}
+#: the kinds the block steps; after the command source, in the order of ``_block``'s
+#: ``recs`` (their output records)
+KINDS = ("command", "pump", "valve", "tank", "cylinder", "telescopic", "impact",
+         "variable_pump", "sampled_sensor", "pressure_controller", "flow_controller",
+         "emulated_cylinder")
+#: each kind's outputs (its record's columns) and inputs (its slots on the input board)
+OUT_FIELDS = {"command": ("u",), "pump": PUMP_OUT._fields, "valve": VALVE_OUT._fields,
+              "tank": TANK_OUT._fields, "cylinder": CYLINDER_OUT._fields,
+              "telescopic": TELE_OUT._fields, "impact": IMPACT_OUT._fields,
+              "variable_pump": VPUMP_OUT._fields, "sampled_sensor": SENSOR_OUT._fields,
+              "pressure_controller": PCTRL_OUT._fields, "flow_controller": FCTRL_OUT._fields,
+              "emulated_cylinder": EMU_OUT._fields}
+IN_FIELDS = {"valve": ("command",), "variable_pump": VPUMP_IN._fields,
+             "sampled_sensor": SENSOR_IN._fields, "pressure_controller": PCTRL_IN._fields,
+             "flow_controller": FCTRL_IN._fields, "emulated_cylinder": EMU_IN._fields}
 
 # the cylinders' plug-in laws when they have none: module constants, so that the compiled
 # block takes no function-typed argument (numba unboxes those on every call from Python)
@@ -56,23 +75,32 @@ _LAW_F, _LAW_S, _LAW_A = _NO_LAWS.force, _NO_LAWS.static, _NO_LAWS.advance
 _LAW_LA, _LAW_LB = _NO_LAWS.leak_a, _NO_LAWS.leak_b
 
 
-def _block(k0, k1, h, pt, lst, lpar, rp, rzs, rbuf, il, ilzs, umode, uri, uval, ucmd,
-           pports, pp, pst, prec, vports, vp, vst, dead, vrec, tports, tp, tst, trec,
+def _block(k0, k1, h, pt, lst, lpar, rp, rzs, rbuf, il, ilzs, inp, rsc, rinit, csc, lsc,
+           pports, pp, pst, prec, vports, vp, vst, dead, vrec, vin, tports, tp, tst, trec,
            cports, cst, cgeo, cterms, carea, cend, cbound, cflows, n_samples, n_sub, dt, crec,
            csa, csb, gports, gp, gst, gxs, gareas, gstrokes, gstages, gterms, gnone, g_samples,
-           grec, gsa, xports, xp, xst, xrec, cmdout, ocol, ow, orow, lp, ls):
+           grec, gsa, xports, xp, xst, xrec, wports, wp, wst, wring, wrec, win, sp, sst, srec,
+           sin, qp, qst, qrec, qin, fp, fst, frec, fin, ep, est, etm, erec, ein, recs, cmdout,
+           ocol, ow, orow, lp, ls):
     """Steps ``k0 .. k1-1`` of one node (module docstring); records at ``k - k0``. Returns
     -1, or ``j * 2**40 + k`` for cylinder ``j`` whose state left the finite range at ``k``.
 
     ``rp`` rows: (half-line row in ``lst``, port row, remote index, column of e, column of
     f, whole delay n); ``il`` rows: (half-line row towards a, port a, port b) of the lines
-    inside the node (the row towards b follows); ``umode`` per valve: 0 constant ``uval``,
-    1 remote (``uri``: remote index, column; ``uval`` its initial output), 2 local command
-    ``ucmd[j]`` (row 0: the initial output). The rows the node sends, ``orow[o, k - k0]``
-    for component ``o``, are gathered per column ``c < ow[o]`` from ``ocol[o, c]`` =
-    (source, row, column): source 0 / 1 the effort / flow of port-table row ``row``, 2-7 the
-    output records of the pumps, valves, tanks, cylinders, telescopic cylinders, impacts
-    (``*rec[row, k - k0, column]``), 8 the command sources' outputs ``cmdout[row, k + 1]``."""
+    inside the node (the row towards b follows). Scalar inputs, as the node's Python loop
+    sets them (one exchange step late): every input of a component is a slot of the board
+    ``inp`` (``vin``, ``win``, ... the first slot of each component's inputs, in the order
+    of its ``*_IN`` layout); at the start of step ``k`` a remote source's output of step
+    ``j = k`` (``rsc`` rows: slot, remote index, column; ``rinit`` its initial output at
+    ``k = 0``) and a local command source's (``csc`` rows: slot, row of ``cmdout``); at the
+    end of step ``k`` the outputs it ends with of a local source (``lsc`` rows: slot, its
+    record in ``recs``, its row there, column), read at step ``k + 1``. The rows the node
+    sends, ``orow[o, k - k0]`` for component ``o``, are gathered per column ``c < ow[o]``
+    from ``ocol[o, c]`` = (source, row, column): source 0 / 1 the effort / flow of
+    port-table row ``row``, 2 the command sources' outputs ``cmdout[row, k + 1]``, ``3 + i``
+    the output record ``recs[i]`` (``recs[i][row, k - k0, column]``: the pumps, valves,
+    tanks, cylinders, telescopic cylinders, impacts, variable pumps, sampled sensors,
+    pressure controllers, flow controllers, emulated cylinders)."""
     ring = rbuf.shape[1]
     for k in range(k0, k1):
         b = k - k0
@@ -89,17 +117,15 @@ def _block(k0, k1, h, pt, lst, lpar, rp, rzs, rbuf, il, ilzs, umode, uri, uval, 
             row = il[m, 0]
             pt[il[m, 1], P_C] = L.half_arrive(lst, lpar, row, k)
             pt[il[m, 2], P_C] = L.half_arrive(lst, lpar, row + 1, k)
+        for q in range(rsc.shape[0]):
+            inp[rsc[q, 0]] = rbuf[rsc[q, 1], k % ring, rsc[q, 2]] if k >= 1 else rinit[q]
+        for q in range(csc.shape[0]):
+            inp[csc[q, 0]] = cmdout[csc[q, 1], k]
         for j in range(pp.shape[0]):
             pump_step(pt, pports[j], pp[j], pst[j], prec[j, b], t, h)
         for j in range(vp.shape[0]):
-            mode = umode[j]
-            u = uval[j]
-            if mode == 1 and k >= 1:
-                u = rbuf[uri[j, 0], k % ring, uri[j, 1]]
-            elif mode == 2:
-                u = ucmd[j, k]
             valve_step(pt, vports[j, 0], vports[j, 1], vports[j, 2], vports[j, 3], vp[j],
-                       vst[j], dead[j], vrec[j, b], u, h)
+                       vst[j], dead[j], vrec[j, b], inp[vin[j]], h)
         for j in range(tp.shape[0]):
             tank_step(pt, tports[j], tp[j], tst[j], trec[j, b], h)
         for j in range(cports.shape[0]):
@@ -117,10 +143,26 @@ def _block(k0, k1, h, pt, lst, lpar, rp, rzs, rbuf, il, ilzs, umode, uri, uval, 
                             gsa[j, b * ns:(b + 1) * ns], grec[j, b], h)
         for j in range(xp.shape[0]):
             impact_step(pt, xports[j], xp[j], xst[j], xrec[j, b], t, h)
+        for j in range(wp.shape[0]):
+            variable_pump_step(pt, wports[j], wp[j], wst[j], wring[j], wrec[j, b],
+                               inp[win[j]], h)
+        for j in range(sp.shape[0]):
+            sampled_sensor_step(sp[j], sst[j], srec[j, b], inp[sin[j]])
+        for j in range(qp.shape[0]):
+            i = qin[j]
+            pressure_controller_step(qp[j], qst[j], qrec[j, b], inp[i], inp[i + 1], t, h)
+        for j in range(fp.shape[0]):
+            i = fin[j]
+            flow_controller_step(fp[j], fst[j], frec[j, b], inp[i], inp[i + 1], inp[i + 2], h)
+        for j in range(ep.shape[0]):
+            i = ein[j]
+            emulated_step(ep[j], est[j], etm[j], gnone, erec[j, b], inp[i], inp[i + 1], h)
         for m in range(il.shape[0]):
             row, ia, ib = il[m, 0], il[m, 1], il[m, 2]
             L.half_push(lst, lpar, row, k, pt[ib, P_E] - ilzs[m] * pt[ib, P_F])
             L.half_push(lst, lpar, row + 1, k, pt[ia, P_E] - ilzs[m] * pt[ia, P_F])
+        for q in range(lsc.shape[0]):
+            inp[lsc[q, 0]] = recs[lsc[q, 1]][lsc[q, 2], b, lsc[q, 3]]
         for o in range(ow.shape[0]):
             for c in range(ow[o]):
                 src, r, col = ocol[o, c, 0], ocol[o, c, 1], ocol[o, c, 2]
@@ -129,19 +171,9 @@ def _block(k0, k1, h, pt, lst, lpar, rp, rzs, rbuf, il, ilzs, umode, uri, uval, 
                 elif src == 1:
                     val = pt[r, P_F]
                 elif src == 2:
-                    val = prec[r, b, col]
-                elif src == 3:
-                    val = vrec[r, b, col]
-                elif src == 4:
-                    val = trec[r, b, col]
-                elif src == 5:
-                    val = crec[r, b, col]
-                elif src == 6:
-                    val = grec[r, b, col]
-                elif src == 7:
-                    val = xrec[r, b, col]
-                else:
                     val = cmdout[r, k + 1]
+                else:
+                    val = recs[src - 3][r, b, col]
                 orow[o, b, c] = val
     return -1
 
@@ -169,38 +201,49 @@ def why_not(plan: Any) -> str | None:
             continue
         if c.kind not in KINDS:
             return f"{c.name} is a {c.kind} component"
-        if list(c.outputs) != list(OUT_FIELDS[c.kind]):
-            return f"{c.name}'s outputs {list(c.outputs)} are not its kernel's"
+        if (list(c.outputs) != list(OUT_FIELDS[c.kind])
+                or list(c.inputs) != list(IN_FIELDS.get(c.kind, ()))):
+            return f"{c.name}'s outputs or inputs are not its kernel's"
         if c.kind == "pump" and c.p.variable_displacement:
             return f"{c.name} has variable displacement"
         if c.kind == "cylinder" and (c._plugins or c.laws.count):
             return f"{c.name} has plug-in effects"
-        if c.kind == "command" and c.inputs:
-            return f"{c.name} has inputs"
         if c.kind == "telescopic" and (c.coupling_area.size or c.coupling_end.size):
             return f"{c.name} has coupling stages"
         if c.input_samples:
             return f"{c.name} takes samples"
     for rs in plan.remote_scalars:
-        if not _is_valve_command(plan, rs.dst, rs.dst_key):
+        if _input_of(plan, sinks, rs.dst, rs.dst_key) is None:
             return f"scalar input {rs.dst_key} from {rs.src_component}"
     for s in plan.internal_signals:
         if s.samples and any(s.dst is c.input_samples for c in sinks):
             continue
-        if s.samples or not _is_valve_command(plan, s.dst, s.dst_key):
+        if s.samples or _input_of(plan, sinks, s.dst, s.dst_key) is None:
             return f"internal signal {s.src_key} -> {s.dst_key}"
-        if not any(c.kind == "command" and c.outputs is s.src for c in plan.local):
-            return f"internal signal {s.src_key} not from a command source"
+        if _output_of(plan, sinks, s.src, s.src_key) is None:
+            return f"internal signal {s.src_key} from a component the block does not step"
     if plan.remote_samples or plan.sample_sources:
         return "it takes sample streams"
     for cname, sig in plan.sample_outputs:
         kind = plan.rig.components[cname].kind
         if (kind, sig) not in (("cylinder", "p_a"), ("cylinder", "p_b"), ("telescopic", "p_a")):
             return f"sample stream {cname}.{sig}"
-    fed = [id(rs.dst) for rs in plan.remote_scalars] + [id(s.dst) for s in plan.internal_signals]
+    fed = [(id(s.dst), s.dst_key) for s in (*plan.remote_scalars, *plan.internal_signals)]
     if len(set(fed)) != len(fed):
-        return "a valve with two command signals"
+        return "an input with two signals"
     return None
+
+
+def _input_of(plan: Any, sinks: list, dst: dict, key: str) -> Component | None:
+    """The component the block steps whose input ``key`` is ``dst[key]``, else None."""
+    return next((c for c in plan.local if c not in sinks and c.inputs is dst
+                 and key in IN_FIELDS.get(c.kind, ())), None)
+
+
+def _output_of(plan: Any, sinks: list, src: dict, key: str) -> Component | None:
+    """The component the block steps whose output ``key`` is ``src[key]``, else None."""
+    return next((c for c in plan.local if c not in sinks and c.outputs is src
+                 and c.kind in OUT_FIELDS and key in OUT_FIELDS[c.kind]), None)
 
 
 def local_sinks(plan: Any) -> list[Component]:
@@ -223,10 +266,6 @@ def local_sinks(plan: Any) -> list[Component]:
                          for d, s in zip(srcs, feeds, strict=True)):
             out.append(c)
     return out
-
-
-def _is_valve_command(plan: Any, dst: dict, key: str) -> bool:
-    return key == "command" and any(c.kind == "valve" and c.inputs is dst for c in plan.local)
 
 
 class NodeLoop:
@@ -274,40 +313,38 @@ class NodeLoop:
                          for m, (pa, pb, _, _, _) in enumerate(lines)], 3)
         self.ilzs = np.array([ln[4] for ln in lines], dtype=float)
 
-        # valve commands
-        valves = by["valve"]
-        self.umode = np.zeros(len(valves), dtype=np.int64)
-        self.uri = np.zeros((len(valves), 2), dtype=np.int64)
-        self.uval = np.array([v.inputs["command"] for v in valves], dtype=float)
-        self.ucmd = np.zeros((len(valves), 1))
+        # the command sources' outputs of the whole run, first (they have no inputs)
         self.cmd_rows: dict[str, np.ndarray] = {}
-        for c in by["command"]:  # every output of the run, first (no inputs)
+        for c in by["command"]:
             rows = np.empty(n_steps + 1)
             rows[0] = c.outputs["u"]
             rows[1:] = c.steps(n_steps, h)
             self.cmd_rows[c.name] = rows
-        if plan.internal_signals:
-            self.ucmd = np.zeros((len(valves), n_steps + 1))
-        self._remote_scalar_src: list[tuple[int, Any]] = []
-        for j, v in enumerate(valves):
-            for rs in plan.remote_scalars:
-                if rs.dst is v.inputs:
-                    self.umode[j] = 1
-                    self.uval[j] = rs.initial
-                    self._remote_scalar_src.append((j, rs))
-            for s in plan.internal_signals:
-                if s.dst is v.inputs:
-                    src = next(c for c in by["command"] if c.outputs is s.src)
-                    self.umode[j] = 2
-                    self.ucmd[j] = self.cmd_rows[src.name]
+        cmds = by["command"]
+        self.cmdout = np.array([self.cmd_rows[c.name] for c in cmds]).reshape(
+            len(cmds), n_steps + 1) if cmds else np.zeros((0, 1))
 
-        pumps, tanks = by["pump"], by["tank"]
+        # the input board: every input of every component, a slot each, as they hold them
+        slot: dict[tuple[str, str], int] = {}
+        board: list[float] = []
+        for c in comps:
+            for name in IN_FIELDS.get(c.kind, ()):
+                slot[(c.name, name)] = len(board)
+                board.append(float(c.inputs[name]))
+        self.inp = np.array([*board, 0.0], dtype=float)  # one spare slot: never empty
+
+        def slots(group: list) -> np.ndarray:
+            """The first input slot of each component of ``group``."""
+            return np.array([slot[(c.name, IN_FIELDS[c.kind][0])] for c in group],
+                            dtype=np.int64)
+
+        for kind in ("variable_pump", "sampled_sensor", "pressure_controller", "valve"):
+            for c in by[kind]:
+                c.prepare(h)
+        pumps, valves, tanks = by["pump"], by["valve"], by["tank"]
         self.pports = np.array([index[id(p.port)] for p in pumps], dtype=np.int64)
         self.pp = _rows([p.param_row for p in pumps], len(pumps))
         self.pst = _rows([p.state_row for p in pumps], len(pumps))
-        self.prec = np.zeros((len(pumps), B, len(PUMP_OUT)))
-        for v in valves:
-            v.prepare(h)
         self.vports = _ints([[index[id(v.P)], index[id(v.T)], index[id(v.A)], index[id(v.B)]]
                              for v in valves], 4)
         self.vp = _rows([v.param_row for v in valves], len(valves))
@@ -315,11 +352,9 @@ class NodeLoop:
         self.dead = np.zeros((len(valves), max([v.dead_ring.size for v in valves], default=1)))
         for j, v in enumerate(valves):
             self.dead[j, :v.dead_ring.size] = v.dead_ring
-        self.vrec = np.zeros((len(valves), B, len(VALVE_OUT)))
         self.tports = np.array([index[id(t.port)] for t in tanks], dtype=np.int64)
         self.tp = _rows([t.param_row for t in tanks], len(tanks))
         self.tst = _rows([t.state_row for t in tanks], len(tanks))
-        self.trec = np.zeros((len(tanks), B, len(TANK_OUT)))
 
         cyls = by["cylinder"]
         nc = len(cyls)
@@ -341,7 +376,6 @@ class NodeLoop:
         self.n_sub = np.array([int(c.p.substeps) for c in cyls], dtype=np.int64)
         self.dt = np.array([h / (self.n_samples[j] * self.n_sub[j]) for j in range(nc)],
                            dtype=float)
-        self.crec = np.zeros((nc, B, len(CYLINDER_OUT)))
         n_smax = int(max(self.n_samples, default=1))
         self.csa = np.zeros((nc, B * n_smax))
         self.csb = np.zeros((nc, B * n_smax))
@@ -360,21 +394,59 @@ class NodeLoop:
                 c.stages.x, c.stages.area_row, c.stages.stroke_row)
         self.gterms = np.array([c.terms for c in teles]).reshape(ng, K.N_TERMS)
         self.g_samples = np.array([c.samples_per_step(h) for c in teles], dtype=np.int64)
-        self.grec = np.zeros((ng, B, len(TELE_OUT)))
         self.gsa = np.zeros((ng, B * int(max(self.g_samples, default=1))))
 
         impacts = by["impact"]
         self.xports = np.array([index[id(c.rod)] for c in impacts], dtype=np.int64)
         self.xp = _rows([c.param_row for c in impacts], len(impacts))
         self.xst = _rows([c.state_row for c in impacts], len(impacts))
-        self.xrec = np.zeros((len(impacts), B, len(IMPACT_OUT)))
+
+        # the seed 004 parts
+        vpumps = by["variable_pump"]
+        self.wports = np.array([index[id(c.port)] for c in vpumps], dtype=np.int64)
+        self.wp = _rows([c.param_row for c in vpumps], len(vpumps))
+        self.wst = _rows([c.state_row for c in vpumps], len(vpumps))
+        self.wring = np.zeros((len(vpumps), max([c.ring.size for c in vpumps], default=1)))
+        for j, c in enumerate(vpumps):
+            self.wring[j, :c.ring.size] = c.ring
+        rows = {kind: (_rows([c.param_row for c in by[kind]], len(by[kind])),
+                       _rows([c.state_row for c in by[kind]], len(by[kind])))
+                for kind in ("sampled_sensor", "pressure_controller", "flow_controller",
+                             "emulated_cylinder")}
+        (self.sp, self.sst), (self.qp, self.qst) = rows["sampled_sensor"], rows[
+            "pressure_controller"]
+        (self.fp, self.fst), (self.ep, self.est) = rows["flow_controller"], rows[
+            "emulated_cylinder"]
+        emus = by["emulated_cylinder"]
+        self.etm = np.array([c.terms for c in emus]).reshape(len(emus), K.N_TERMS)
+
+        # every kind's output record of the block (``_block``'s ``recs``)
+        self.recs = tuple(np.zeros((len(by[kind]), B, len(OUT_FIELDS[kind])))
+                          for kind in KINDS[1:])
+        (self.prec, self.vrec, self.trec, self.crec, self.grec, self.xrec, self.wrec,
+         self.srec, self.qrec, self.frec, self.erec) = self.recs
+
+        # the scalar signals onto the board: remote sources (step k's row at step k), the
+        # local command sources (their outputs of the run), the other local sources (the
+        # outputs a step ends with, at its end; their present outputs before the first)
+        self.rsc = _ints([(slot[(_input_of(plan, self.sinks, rs.dst, rs.dst_key).name,
+                                 rs.dst_key)], 0, 0) for rs in plan.remote_scalars], 3)
+        self.rinit = np.array([rs.initial for rs in plan.remote_scalars], dtype=float)
+        csc, lsc = [], []
+        for s in plan.internal_signals:
+            if s.samples:
+                continue
+            dst = slot[(_input_of(plan, self.sinks, s.dst, s.dst_key).name, s.dst_key)]
+            src = _output_of(plan, self.sinks, s.src, s.src_key)
+            if src.kind == "command":
+                csc.append((dst, cmds.index(src)))
+            else:
+                lsc.append((dst, KINDS.index(src.kind) - 1, by[src.kind].index(src),
+                            OUT_FIELDS[src.kind].index(s.src_key)))
+                self.inp[dst] = float(s.src[s.src_key])
+        self.csc, self.lsc = _ints(csc, 2), _ints(lsc, 4)
 
         # the rows of every component, gathered in the loop (see _block)
-        cmds = by["command"]
-        self.cmdout = np.array([self.cmd_rows[c.name] for c in cmds]).reshape(
-            len(cmds), n_steps + 1) if cmds else np.zeros((0, 1))
-        source = {"pump": 2, "valve": 3, "tank": 4, "cylinder": 5, "telescopic": 6,
-                  "impact": 7, "command": 8}
         self.row_index = {c.name: o for o, c in enumerate(comps)}
         widths_out = [2 * sum(p.connected for p in c.ports.values()) + len(c.outputs)
                       for c in comps]
@@ -384,28 +456,30 @@ class NodeLoop:
             cols = [(side, index[id(p)], 0) for p in c.ports.values() if p.connected
                     for side in (0, 1)]
             j = by[c.kind].index(c)
-            cols += [(source[c.kind], j, i) for i in range(len(c.outputs))]
+            cols += [(2 + KINDS.index(c.kind), j, i) for i in range(len(c.outputs))]
             self.ocol[o, :len(cols)] = cols
         self.orow = np.zeros((len(comps), B, max([*widths_out, 1])))
         self.args = (h, self.pt, self.lst, self.lpar, self.rp, self.rzs, self.rbuf, self.il,
-                     self.ilzs, self.umode, self.uri, self.uval, self.ucmd, self.pports,
-                     self.pp, self.pst, self.prec, self.vports, self.vp, self.vst, self.dead,
-                     self.vrec, self.tports, self.tp, self.tst, self.trec, self.cports,
-                     self.cst, self.cgeo, self.cterms, self.carea, self.cend, self.cbound,
-                     self.cflows, self.n_samples, self.n_sub, self.dt, self.crec, self.csa,
-                     self.csb, self.gports, self.gp, self.gst, self.gxs, self.gareas,
-                     self.gstrokes, self.gstages, self.gterms, np.zeros(0), self.g_samples,
-                     self.grec, self.gsa, self.xports, self.xp, self.xst, self.xrec,
-                     self.cmdout, self.ocol, self.ow, self.orow, _NO_LAWS.params,
-                     _NO_LAWS.state)
+                     self.ilzs, self.inp, self.rsc, self.rinit, self.csc, self.lsc,
+                     self.pports, self.pp, self.pst, self.prec, self.vports, self.vp, self.vst,
+                     self.dead, self.vrec, slots(valves), self.tports, self.tp, self.tst,
+                     self.trec, self.cports, self.cst, self.cgeo, self.cterms, self.carea,
+                     self.cend, self.cbound, self.cflows, self.n_samples, self.n_sub, self.dt,
+                     self.crec, self.csa, self.csb, self.gports, self.gp, self.gst, self.gxs,
+                     self.gareas, self.gstrokes, self.gstages, self.gterms, np.zeros(0),
+                     self.g_samples, self.grec, self.gsa, self.xports, self.xp, self.xst,
+                     self.xrec, self.wports, self.wp, self.wst, self.wring, self.wrec,
+                     slots(vpumps), self.sp, self.sst, self.srec, slots(by["sampled_sensor"]),
+                     self.qp, self.qst, self.qrec, slots(by["pressure_controller"]), self.fp,
+                     self.fst, self.frec, slots(by["flow_controller"]), self.ep, self.est,
+                     self.etm, self.erec, slots(emus), self.recs, self.cmdout, self.ocol,
+                     self.ow, self.orow, _NO_LAWS.params, _NO_LAWS.state)
 
     def set_remote_scalar_columns(self, columns: Sequence[tuple[int, int]]) -> None:
-        """(remote index, column) of each remote valve command, in ``plan.remote_scalars``
+        """(remote index, column) of each remote scalar input, in ``plan.remote_scalars``
         order (the node knows the remote components' columns)."""
-        by_rs = {id(rs): col for rs, col in zip(self.plan.remote_scalars, columns,
-                                                strict=True)}
-        for j, rs in self._remote_scalar_src:
-            self.uri[j] = by_rs[id(rs)]
+        for q, (ri, col) in enumerate(columns):
+            self.rsc[q, 1:] = (ri, col)
 
     def step(self, k0: int, k1: int) -> None:
         """Steps ``k0 .. k1-1`` (at most ``max_block``); the records then hold them."""
