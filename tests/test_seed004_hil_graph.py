@@ -1,5 +1,7 @@
 """Seed 004 as a two-node graph (emulated cylinder | hardware) in real time, against the
-in-process run, with its overruns reported (the count, whatever it is on a loaded machine)."""
+in-process run to 1e-9 (every entry of every recorded JointState), both nodes stepping
+their components in compiled blocks (``sim.node_loop``), with its overruns reported (the
+count, whatever it is on a loaded machine)."""
 
 from __future__ import annotations
 
@@ -33,7 +35,7 @@ def joint_series(bag: Path, topic: str) -> dict[str, np.ndarray]:
 
 
 def test_two_node_hil_graph_in_real_time_equals_in_process(tmp_path: Path) -> None:
-    from hydraulic_sim_pkg.io.bagfile import read_bag
+    from hydraulic_sim_pkg.io.bagfile import bag_topics, read_bag
     from hydraulic_sim_pkg.sim.config import load_config
     from hydraulic_sim_pkg.sim.runner import run
 
@@ -70,10 +72,31 @@ def test_two_node_hil_graph_in_real_time_equals_in_process(tmp_path: Path) -> No
     n = round(DURATION / 1e-3)
     emu = joint_series(bag, "/emulated/ports")
     assert len(emu["stamp"]) == n
+    # every entry of every recorded JointState (the components a node across reads: the
+    # emulated cylinder, the command, the sensors, the flow controller) equals the
+    # in-process run to 1e-9
+    compared = 0
+    for topic in sorted(t for t in bag_topics(bag) if t.endswith("/ports")):
+        comp = topic.split("/")[-2]
+        msgs = [m for _, m in read_bag(bag, [topic])[topic]]
+        assert len(msgs) == n, topic
+        for i, entry in enumerate(msgs[0].name):
+            if np.isnan(msgs[0].effort[i]):  # a scalar output: position = value
+                keys = [(f"{comp}.{entry}", [m.position[i] for m in msgs])]
+            else:  # a port: effort, velocity = flow
+                keys = [(f"{comp}.{entry}.e", [m.effort[i] for m in msgs]),
+                        (f"{comp}.{entry}.f", [m.velocity[i] for m in msgs])]
+            for key, series in keys:
+                want = ref[key][1:]
+                np.testing.assert_allclose(
+                    series, want, rtol=1e-9, atol=1e-9 * max(float(np.max(np.abs(want))),
+                                                             1e-12), err_msg=f"{topic} {key}")
+                compared += 1
+    assert compared >= 9
     sensed = joint_series(bag, "/supply_sensor/ports")
-    for key, series in (("emulated.x", emu["x"]), ("emulated.q_b", emu["q_b"]),
-                        ("supply_sensor.value", sensed["value"])):
-        want = ref[key][1:]
-        np.testing.assert_allclose(series, want, rtol=1e-6,
-                                   atol=1e-6 * max(float(np.max(np.abs(want))), 1e-12))
     assert np.ptp(sensed["value"]) > 1e6 and np.ptp(emu["x"]) > 1e-4  # it ran
+    # both nodes stepped their components in compiled blocks (sim.node_loop)
+    logs = {log.stem: log.read_text() for log in (tmp_path / "logs").glob("*.log")}
+    for name in ("hil_software", "hil_hardware"):
+        text = next(t for stem, t in logs.items() if name in stem)
+        assert "in compiled blocks (sim.node_loop)" in text, text[-2000:]
