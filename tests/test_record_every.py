@@ -82,3 +82,19 @@ def test_record_every_must_be_a_whole_number_from_one():
     for bad in (0, -2, 2.5):
         with pytest.raises(ValueError, match="record_every"):
             run(cfg, record_every=bad)
+
+
+def test_duration_and_real_time_factor_count_every_step_when_n_does_not_divide_them():
+    """``hydrig simulate --record-every N`` reports the simulated time, not the last
+    recorded row's: with N = 7 and 1500 steps the record ends at step 1498, the run at
+    1500."""
+    from hydraulic_sim_pkg.sim.simulate import simulate_config
+
+    cfg = load_config(CONFIG_DIR / "thesis_impact.yaml", ["duration=0.15"])
+    res, metrics = simulate_config(cfg, record_every=7)
+    h = res.rig.exchange_step
+    assert res.info["steps"] == 1500 and res.t[-1] == pytest.approx(1498 * h)
+    assert res.duration == metrics["duration_s"] == pytest.approx(0.15, rel=1e-12)
+    assert metrics["real_time_factor"] == round(0.15 / res.wall_time, 2)
+    whole, m1 = simulate_config(cfg)  # every step recorded: the same as t[-1]
+    assert m1["duration_s"] == float(whole.t[-1]) == metrics["duration_s"]

@@ -70,10 +70,10 @@ def summarize(res: Result) -> dict[str, Any]:
         "config": rig.config.source,
         "config_hash": rig.config.digest(),
         "enabled_effects": rig.config.enabled_effects(),
-        "duration_s": float(res.t[-1]),
+        "duration_s": res.duration,  # not t[-1]: a decimated record may end before
         "exchange_step_s": rig.exchange_step,
         "wall_time_s": float(f"{res.wall_time:.4g}"),  # a millisecond run keeps 4 digits
-        "real_time_factor": round(float(res.t[-1]) / res.wall_time, 2) if res.wall_time else None,
+        "real_time_factor": round(res.duration / res.wall_time, 2) if res.wall_time else None,
         "pressure_extremes_bar": {},
     }
     for key, arr in sorted(res.signals.items()):

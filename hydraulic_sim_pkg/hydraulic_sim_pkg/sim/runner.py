@@ -56,6 +56,14 @@ class Result:
         raise KeyError(f"no signal {key!r}; signals: {', '.join(sorted(self.signals))}; "
                        f"samples: {', '.join(sorted(self.samples))}")
 
+    @property
+    def duration(self) -> float:
+        """The simulated time [s]: every exchange step, also when a decimated record
+        (``record_every`` not dividing the steps) ends before the last, at ``t[-1]``."""
+        if "steps" in self.info and "exchange_step" in self.info:
+            return float(self.info["steps"] * self.info["exchange_step"])
+        return float(self.t[-1])
+
     def sample_time(self, key: str) -> np.ndarray:
         """Time [s] of each high-rate sample of ``key`` (end of each sample interval)."""
         n = len(self.samples[key])
