@@ -115,13 +115,9 @@ LOCALIZED = ("end_cushion", "valve_dead_time", "sensor_lag", "external_leakage")
 def _diagnosed(cfg, hidden, seed, candidates):
     """The generator's run with ``hidden`` (drawn as ``identify.run_case`` draws it) and
     the whole diagnosis (its selection steps too)."""
-    import numpy as np
     from hydraulic_sim_pkg.analysis.diagnose import diagnose
 
-    gen = TruthGenerator("lumped")
-    rng = np.random.default_rng(seed)
-    drawn = {n: gen.draw(n, rng) for n in hidden}
-    measured = gen.measure(drawn, seed, float(rng.uniform(0.05, 0.25)))
+    drawn, measured = TruthGenerator("lumped").draw_and_measure(hidden, seed)
     return drawn, diagnose(measured, cfg, DiagnoseOptions(candidates=candidates))
 
 

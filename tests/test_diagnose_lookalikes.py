@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import sys
 
-import numpy as np
 import pytest
 from conftest import CONFIG_DIR, REPO
 from hydraulic_sim_pkg.analysis.diagnose import DiagnoseOptions, diagnose
@@ -39,10 +38,7 @@ SEED = 108  # bench_identify's first draw (seed * 101 + 7)
 @pytest.mark.timeout(900)
 def test_lugre_leads_or_is_named_as_a_lookalike_of_the_seal_force():
     cfg = load_config(CONFIG_DIR / "thesis_ident.yaml")
-    gen = TruthGenerator("lumped")
-    rng = np.random.default_rng(SEED)  # the draw of identify.run_case
-    hidden = {"lugre_friction": gen.draw("lugre_friction", rng)}
-    measured = gen.measure(hidden, SEED, float(rng.uniform(0.05, 0.25)))
+    _, measured = TruthGenerator("lumped").draw_and_measure(["lugre_friction"], SEED)
     # a lighter fit than the default (no Nelder-Mead, shorter polish): the two laws' part
     # scores stay within a few per cent of each other either way
     opt = DiagnoseOptions(candidates=("lugre_friction", "seal_pressure_friction"),

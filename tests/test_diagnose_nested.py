@@ -89,10 +89,7 @@ def test_a_richer_law_must_be_significantly_better_on_held_out_blocks(monkeypatc
 @pytest.mark.timeout(900)
 def test_stribeck_in_independent_data_is_not_taken_for_lugre():
     cfg = load_config(CONFIG_DIR / "thesis_ident.yaml")
-    gen = TruthGenerator("lumped")
-    rng = np.random.default_rng(SEED)  # the draw of identify.run_case
-    hidden = {"stribeck_friction": gen.draw("stribeck_friction", rng)}
-    measured = gen.measure(hidden, SEED, float(rng.uniform(0.05, 0.25)))
+    hidden, measured = TruthGenerator("lumped").draw_and_measure(["stribeck_friction"], SEED)
     opt = DiagnoseOptions(candidates=("stribeck_friction", "lugre_friction"),
                           simplex=0, polish_rounds=2, passes=1, bootstrap=1000)
     d = diagnose(measured, cfg, opt)

@@ -8,6 +8,7 @@ user's files are, through the project's logger reader and a channel map
 from __future__ import annotations
 
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -56,6 +57,14 @@ class TruthGenerator:
 
     def draw(self, effect: str, rng: np.random.Generator) -> dict[str, Any]:
         return draw(effect, rng)
+
+    def draw_and_measure(self, effects: Sequence[str], seed: int):
+        """(drawn, measured): ``effects`` hidden with values drawn as
+        ``analysis.identify.run_case`` draws them (one generator of ``seed``: each effect's
+        draw, then the logger's start offset) and the run measured with them."""
+        rng = np.random.default_rng(seed)
+        drawn = {n: self.draw(n, rng) for n in effects}
+        return drawn, self.measure(drawn, seed, float(rng.uniform(0.05, 0.25)))
 
     def measure(self, hidden: dict[str, dict[str, Any]], seed: int, offset: float):
         from hydraulic_sim_pkg.analysis.measurement import from_hydac
