@@ -236,6 +236,17 @@ def _record(group: list, lay, n_rows: int) -> np.ndarray:
     return rec
 
 
+def _group(group: list, lay, n_rows: int, h: float | None = None):
+    """One kind's set-up: ``prepare(h)`` of each component (when ``h`` is given: the kinds
+    whose parameter row depends on the exchange step), then their parameter rows, state
+    rows (``_rows``) and output record (``_record``)."""
+    if h is not None:
+        for c in group:
+            c.prepare(h)
+    return (_rows([c.param_row for c in group], len(group)),
+            _rows([c.state_row for c in group], len(group)), _record(group, lay, n_rows))
+
+
 def plan(rig, comps: list, deferred: list) -> str | None:
     """None when the compiled loop covers this rig, else the reason it does not."""
     if not K.JIT:
@@ -323,23 +334,15 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
 
     pumps, tanks = by["pump"], by["tank"]
     pports = np.array([index[id(p.port)] for p in pumps], dtype=np.int64)
-    pp = _rows([p.param_row for p in pumps], len(pumps))
-    pst = _rows([p.state_row for p in pumps], len(pumps))
-    prec = _record(pumps, PUMP_OUT, spare)
-    for v in valves:
-        v.prepare(h)
+    pp, pst, prec = _group(pumps, PUMP_OUT, spare)
+    vp, vst, vrec = _group(valves, VALVE_OUT, spare, h)
     vports = np.array([[index[id(v.P)], index[id(v.T)], index[id(v.A)], index[id(v.B)]]
                        for v in valves], dtype=np.int64).reshape(-1, 4)
-    vp = _rows([v.param_row for v in valves], len(valves))
-    vst = _rows([v.state_row for v in valves], len(valves))
     dead = np.zeros((len(valves), max([v.dead_ring.size for v in valves], default=1)))
     for j, v in enumerate(valves):
         dead[j, :v.dead_ring.size] = v.dead_ring
-    vrec = _record(valves, VALVE_OUT, spare)
     tports = np.array([index[id(t.port)] for t in tanks], dtype=np.int64)
-    tp = _rows([t.param_row for t in tanks], len(tanks))
-    tst = _rows([t.state_row for t in tanks], len(tanks))
-    trec = _record(tanks, TANK_OUT, spare)
+    tp, tst, trec = _group(tanks, TANK_OUT, spare)
 
     cyls = by["cylinder"]
     nc = len(cyls)
@@ -380,8 +383,7 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
     ng = len(teles)
     gports = np.array([[index[id(c.A)], index[id(c.rod)]] for c in teles],
                       dtype=np.int64).reshape(-1, 2)
-    gp = _rows([c.param_row for c in teles], ng)
-    gst = _rows([c.state_row for c in teles], ng)
+    gp, gst, grec = _group(teles, TELE_OUT, spare)
     gstages = np.array([c.stages.x.size for c in teles], dtype=np.int64)
     n_gst = int(max(gstages, default=1))
     gxs, gareas, gstrokes = (np.zeros((ng, n_gst)) for _ in range(3))
@@ -391,14 +393,11 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
                                                        c.stages.stroke_row)
     gterms = np.array([c.terms for c in teles]).reshape(ng, K.N_TERMS)
     g_samples = np.array([c.samples_per_step(h) for c in teles], dtype=np.int64)
-    grec = _record(teles, TELE_OUT, spare)
     gsa = np.zeros((ng, n_steps * int(max(g_samples, default=1))))
 
     impacts = by["impact"]
     xports = np.array([index[id(c.rod)] for c in impacts], dtype=np.int64)
-    xp = _rows([c.param_row for c in impacts], len(impacts))
-    xst = _rows([c.state_row for c in impacts], len(impacts))
-    xrec = _record(impacts, IMPACT_OUT, spare)
+    xp, xst, xrec = _group(impacts, IMPACT_OUT, spare)
 
     rams, tubes = by["ram_cylinder"], by["tube"]
     nr = len(rams)
@@ -411,43 +410,23 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
     rrec = _record(rams, RAM_OUT, spare)
     uports = np.array([[index[id(c.A)], index[id(c.B)]] for c in tubes],
                       dtype=np.int64).reshape(-1, 2)
-    up = _rows([c.param_row for c in tubes], len(tubes))
-    ust = _rows([c.state_row for c in tubes], len(tubes))
-    urec = _record(tubes, TUBE_OUT, spare)
+    up, ust, urec = _group(tubes, TUBE_OUT, spare)
 
     # the seed 004 parts: variable pumps, sampled sensors, pressure and flow controllers,
     # emulated cylinders
     vpumps = by["variable_pump"]
-    for c in vpumps:
-        c.prepare(h)
+    wp, wst, wrec = _group(vpumps, VPUMP_OUT, spare, h)
     wports = np.array([index[id(c.port)] for c in vpumps], dtype=np.int64)
-    wp = _rows([c.param_row for c in vpumps], len(vpumps))
-    wst = _rows([c.state_row for c in vpumps], len(vpumps))
     wring = np.zeros((len(vpumps), max([c.ring.size for c in vpumps], default=1)))
     for j, c in enumerate(vpumps):
         wring[j, :c.ring.size] = c.ring
-    wrec = _record(vpumps, VPUMP_OUT, spare)
-    sensors = by["sampled_sensor"]
-    for c in sensors:
-        c.prepare(h)
-    sp = _rows([c.param_row for c in sensors], len(sensors))
-    sst = _rows([c.state_row for c in sensors], len(sensors))
-    srec = _record(sensors, SENSOR_OUT, spare)
-    pctrls = by["pressure_controller"]
-    for c in pctrls:
-        c.prepare(h)
-    cp = _rows([c.param_row for c in pctrls], len(pctrls))
-    cs = _rows([c.state_row for c in pctrls], len(pctrls))
-    crc = _record(pctrls, PCTRL_OUT, spare)
-    fctrls = by["flow_controller"]
-    fp = _rows([c.param_row for c in fctrls], len(fctrls))
-    fs = _rows([c.state_row for c in fctrls], len(fctrls))
-    frc = _record(fctrls, FCTRL_OUT, spare)
-    emus = by["emulated_cylinder"]
-    ep = _rows([c.param_row for c in emus], len(emus))
-    es = _rows([c.state_row for c in emus], len(emus))
+    sensors, pctrls = by["sampled_sensor"], by["pressure_controller"]
+    fctrls, emus = by["flow_controller"], by["emulated_cylinder"]
+    sp, sst, srec = _group(sensors, SENSOR_OUT, spare, h)
+    cp, cs, crc = _group(pctrls, PCTRL_OUT, spare, h)
+    fp, fs, frc = _group(fctrls, FCTRL_OUT, spare)
+    ep, es, erc = _group(emus, EMU_OUT, spare)
     etm = np.array([c.terms for c in emus]).reshape(len(emus), K.N_TERMS)
-    erc = _record(emus, EMU_OUT, spare)
     # every kind's output record, in ``KINDS``' order (the signals' sources)
     kind_recs = (cmdrec, prec, vrec, trec, crec, grec, xrec, rrec, urec, wrec, srec, crc, frc,
                  erc)
