@@ -159,3 +159,16 @@ def test_custom_data_read_from_the_bag_metadata(tmp_path: Path) -> None:
     (bad / "metadata.yaml").write_text("rosbag2_bagfile_information:\n  custom_data: [1, 2]\n")
     with pytest.raises(BagError, match="custom_data is a list"):
         bag_custom_data(bad)
+
+
+def test_a_bag_without_the_topics_asked_for_reads_none(tmp_path: Path) -> None:
+    """rosbags reads every connection when given none: a graph's bag of JointState and
+    Float64 topics only (the HIL testbed's) gave ``unreadable messages`` in
+    ``hydrig compare --measured BAG`` instead of no FluidPressure."""
+    path = tmp_path / "b"
+    with BagWriter(path) as bag:
+        bag.add_connection("/x", FLOAT64)
+        bag.write_raw("/x", 1, float64_cdr([1.0])[0])
+    assert read_fluid_pressure(path) == {}
+    assert read_bag(path, []) == {}
+    assert [m.data for _, m in read_bag(path)["/x"]] == [1.0]

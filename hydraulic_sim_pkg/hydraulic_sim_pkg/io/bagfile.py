@@ -277,7 +277,8 @@ def read_bag(
         out: dict[str, list[tuple[int, Any]]] = {c.topic: [] for c in conns}
         topic = ""
         try:
-            for conn, stamp, raw in reader.messages(connections=conns):
+            # (rosbags reads every connection for an empty list: none asked, none read)
+            for conn, stamp, raw in reader.messages(connections=conns) if conns else ():
                 topic = conn.topic
                 out[topic].append((stamp, store.deserialize_cdr(raw, conn.msgtype)))
         except BagError:
@@ -313,7 +314,8 @@ def read_fluid_pressure(
     try:
         conns = _select(path, reader, names)
         raws: dict[str, list[bytes]] = {c.topic: [] for c in conns}
-        for conn, _, raw in reader.messages(connections=conns):
+        # (rosbags reads every connection for an empty list: a bag without FluidPressure)
+        for conn, _, raw in reader.messages(connections=conns) if conns else ():
             raws[conn.topic].append(bytes(raw))
     except BagError:
         raise
