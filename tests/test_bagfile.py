@@ -172,3 +172,36 @@ def test_a_bag_without_the_topics_asked_for_reads_none(tmp_path: Path) -> None:
     assert read_fluid_pressure(path) == {}
     assert read_bag(path, []) == {}
     assert [m.data for _, m in read_bag(path)["/x"]] == [1.0]
+
+
+def test_a_graph_bag_read_as_a_measurement_through_the_configs_signals(tmp_path: Path) -> None:
+    """``hydrig compare --measured BAG --config hil_testbed.yaml``: the HIL graph's bag has
+    no sensor topics, only its components' JointStates and Float64 scalar inputs; with the
+    config's ``measured_signals`` a rig signal comes from its component's JointState entry
+    and the scalar-input topics that are no rig signal are left out, with notes."""
+    from hydraulic_sim_pkg.analysis.measurement import from_bag
+
+    store = typestore()
+    js, hdr, tm = (store.types[f"{m}"] for m in ("sensor_msgs/msg/JointState",
+                                                   "std_msgs/msg/Header",
+                                                   "builtin_interfaces/msg/Time"))
+    path = tmp_path / "graph"
+    with BagWriter(path) as bag:
+        bag.add_connection("/supply_pump/ports", "sensor_msgs/msg/JointState")
+        bag.add_connection("/flow_b/q_ref", FLOAT64)
+        for j in range(1, 4):
+            msg = js(header=hdr(stamp=tm(sec=0, nanosec=j * 1_000_000), frame_id=""),
+                     name=["P", "p"], position=np.array([np.nan, 1e5 * j]),
+                     velocity=np.array([0.0, np.nan]), effort=np.array([2e5, np.nan]))
+            bag.write("/supply_pump/ports", j * 1_000_000, msg)
+            bag.write_raw("/flow_b/q_ref", j * 1_000_000, float64_cdr([1e-4])[0])
+    plain = from_bag(path)
+    assert set(plain.signals) == {"flow_b/q_ref"}
+    run = from_bag(path, {"supply/pressure": "supply_pump.p", "valve/command": "command.u"})
+    assert set(run.signals) == {"supply/pressure"}
+    s = run.signals["supply/pressure"]
+    assert s.unit == "Pa"
+    np.testing.assert_allclose(s.values, [1e5, 2e5, 3e5])
+    np.testing.assert_allclose(s.t, [1e-3, 2e-3, 3e-3], atol=1e-12)  # sim time, from 0
+    assert any("/flow_b/q_ref" in n for n in run.notes)
+    assert any("entry p of /supply_pump/ports" in n for n in run.notes)

@@ -121,15 +121,14 @@ def _load(args):
     from .measurement import load_measured
 
     cfg = load_config(args.config, args.overrides)
-    measured = load_measured(args.measured, args.map)
+    measured = load_measured(args.measured, args.map, _model_signals(cfg))
     return cfg, measured
 
 
-def _options(args, cfg=None):
-    """Compare options; a config's ``measured_signals`` (rig signal -> model output, as
-    ``master/position: master.x``) add to the reference rig's (``DEFAULT_MODEL_SIGNALS``)."""
+def _model_signals(cfg=None) -> dict[str, str]:
+    """Rig signal -> model output: a config's ``measured_signals`` (as ``master/position:
+    master.x``) added to the reference rig's (``DEFAULT_MODEL_SIGNALS``)."""
     from ..errors import ConfigError
-    from .compare import CompareOptions
     from .measurement import DEFAULT_MODEL_SIGNALS
 
     extra = (cfg.get("measured_signals") if cfg is not None else None) or {}
@@ -138,8 +137,15 @@ def _options(args, cfg=None):
         raise ConfigError("measured_signals must map rig signals to model outputs "
                           "(master/position: master.x)", source=cfg.source,
                           key="measured_signals")
+    return {**DEFAULT_MODEL_SIGNALS, **extra}
+
+
+def _options(args, cfg=None):
+    """Compare options, with the model signals of :func:`_model_signals`."""
+    from .compare import CompareOptions
+
     return CompareOptions(rate=args.rate, command_shift=args.command_shift,
-                          model_signals={**DEFAULT_MODEL_SIGNALS, **extra})
+                          model_signals=_model_signals(cfg))
 
 
 def run_compare(measured, cfg, out: Path, label: str, options=None) -> dict[str, Any]:

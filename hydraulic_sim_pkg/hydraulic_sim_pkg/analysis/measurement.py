@@ -87,12 +87,19 @@ def hydac_run(path: str | Path, meas, map_path: str | Path | None = None) -> Mea
     return MeasuredRun(str(path), signals, meta, list(meas.repairs) + list(meas.notes))
 
 
-def from_bag(path: str | Path) -> MeasuredRun:
+def from_bag(path: str | Path, model_signals: dict[str, str] | None = None) -> MeasuredRun:
     """Read a rosbag2: FluidPressure topics ``/<signal>/pressure`` and Float64 topics
     ``/<signal>`` become signals; time from the messages' stamps (the bag's log time for
     Float64, less the run's wall-clock origin ``hydrig.sim_time_origin_ns`` when the
     project's recorder wrote it: its log times are origin + sim time), relative to the
-    earliest stamp in the bag."""
+    earliest stamp in the bag.
+
+    ``model_signals`` (rig signal -> model output ``component.output``, a config's
+    ``measured_signals``) reads a bag the node graph recorded of a rig without the topic
+    contract's sensor topics (the seed 004 testbed): a rig signal the bag lacks is taken
+    from entry ``output`` of the component's ``/<component>/ports`` JointState (stamped in
+    sim time), and the Float64 topics that are no rig signal of it (the graph's scalar
+    inputs, ``/<component>/<input>``) are left out, with a note."""
     from ..io.bagfile import bag_custom_data, bag_topics, read_bag, read_fluid_pressure
 
     path = Path(path)
@@ -100,9 +107,34 @@ def from_bag(path: str | Path) -> MeasuredRun:
     origin_ns = int(bag_custom_data(path).get("hydrig.sim_time_origin_ns", 0) or 0)
     fp = read_fluid_pressure(path)
     floats = [t for t, mt in types.items() if mt == "std_msgs/msg/Float64"]
+    notes: list[str] = []
+    if model_signals is not None:
+        left = [t for t in floats if t.strip("/") not in model_signals]
+        floats = [t for t in floats if t not in left]
+        if left:
+            notes.append(f"left out {len(left)} Float64 topic(s) that are no rig signal of "
+                         f"the config: {', '.join(sorted(left))}")
     raw = read_bag(path, floats) if floats else {}
+    have = {t.strip("/").removesuffix("/pressure") for t in fp} | {
+        t.strip("/") for t in raw}
+    joints: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    for name, out in (model_signals or {}).items():
+        comp, _, entry = out.partition(".")
+        topic = f"/{comp}/ports"
+        if name in have or not entry or types.get(topic) != "sensor_msgs/msg/JointState":
+            continue
+        msgs = [m for _, m in read_bag(path, [topic])[topic]]
+        if not msgs or entry not in list(msgs[0].name):
+            continue
+        i = list(msgs[0].name).index(entry)
+        t = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in msgs])
+        joints[name] = (t, np.array([m.position[i] for m in msgs], dtype=float))
+        notes.append(f"{name}: entry {entry} of {topic} (the graph's own output)")
     starts = [float(t[0]) for t, _ in fp.values() if t.size]
     starts += [(m[0][0] - origin_ns) * 1e-9 for m in raw.values() if m]
+    # a JointState's first stamp is the end of the first step: the run began a step before
+    starts += [float(t[0]) - (float(t[1] - t[0]) if t.size > 1 else 0.0)
+               for t, _ in joints.values() if t.size]
     if not starts:
         raise BagError(f"{path}: no FluidPressure or Float64 messages (topics: "
                        f"{', '.join(f'{k} [{v}]' for k, v in types.items()) or 'none'})")
@@ -117,14 +149,20 @@ def from_bag(path: str | Path) -> MeasuredRun:
         name = topic.strip("/")
         unit = {"valve/command": "V", "cylinder/position": "m"}.get(name, "1")
         signals[name] = Series(t, v, unit)
-    return MeasuredRun(str(path), signals)
+    for name, (t, v) in joints.items():
+        unit = ("V" if name == "valve/command" else "m" if name.endswith("position") else
+                "Pa" if name.endswith("pressure") or "/port_" in name else "1")
+        signals[name] = Series(t - t0, v, unit)
+    return MeasuredRun(str(path), signals, notes=notes)
 
 
-def load_measured(path: str | Path, map_path: str | Path | None = None) -> MeasuredRun:
-    """A HYDAC export (a file) or a rosbag2 (a directory with metadata.yaml, or .mcap)."""
+def load_measured(path: str | Path, map_path: str | Path | None = None,
+                  model_signals: dict[str, str] | None = None) -> MeasuredRun:
+    """A HYDAC export (a file) or a rosbag2 (a directory with metadata.yaml, or .mcap;
+    ``model_signals``: :func:`from_bag`)."""
     path = Path(path)
     if not path.exists():
         raise ConfigError("no such measurement file or bag", source=str(path))
     if path.is_dir() or path.suffix in (".mcap", ".db3"):
-        return from_bag(path)
+        return from_bag(path, model_signals)
     return from_hydac(path, map_path)
