@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 from conftest import ros_env
 
 
@@ -31,4 +32,18 @@ def launch_to_end(config: Path, log_dir: Path, *args: str, timeout: float = 90) 
             proc.send_signal(signal.SIGINT)
             proc.wait(timeout=30)
     assert proc.returncode == 0, out
+    return out
+
+
+def joint_signals(comp: str, msgs: list) -> list[tuple[str, np.ndarray]]:
+    """The in-process signal keys and series of component ``comp``'s JointState messages
+    (``<comp>/ports``): a scalar output (effort NaN) as ``comp.entry`` from ``position``, a
+    port as ``comp.entry.e`` / ``.f`` from ``effort`` / ``velocity``."""
+    out = []
+    for i, entry in enumerate(msgs[0].name):
+        if np.isnan(msgs[0].effort[i]):
+            out.append((f"{comp}.{entry}", np.array([m.position[i] for m in msgs])))
+        else:
+            out += [(f"{comp}.{entry}.e", np.array([m.effort[i] for m in msgs])),
+                    (f"{comp}.{entry}.f", np.array([m.velocity[i] for m in msgs]))]
     return out

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import ros_env
+from graph_helpers import joint_signals
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIGS = REPO / "hydraulic_sim_pkg" / "config"
@@ -95,15 +96,9 @@ def test_graph_equals_in_process_to_1e_9(graphs, name: str) -> None:
         assert len(msgs) == n, topic
         stamps = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in msgs])
         np.testing.assert_allclose(stamps, np.arange(1, n + 1) * h, atol=1e-9)
-        for i, entry in enumerate(msgs[0].name):
-            if np.isnan(msgs[0].effort[i]):  # a scalar output: position = value
-                keys = [(f"{comp}.{entry}", [m.position[i] for m in msgs])]
-            else:  # a port: effort, velocity = flow
-                keys = [(f"{comp}.{entry}.e", [m.effort[i] for m in msgs]),
-                        (f"{comp}.{entry}.f", [m.velocity[i] for m in msgs])]
-            for key, series in keys:
-                close(np.array(series), ref[key][1:], f"{topic} {key}")
-                compared += 1
+        for key, series in joint_signals(comp, msgs):
+            close(series, ref[key][1:], f"{topic} {key}")
+            compared += 1
     assert compared >= 10
     if name == "impact":  # the strike is in the run, and in the graph's numbers
         force = [m.position[list(m.name).index("contact_force")]

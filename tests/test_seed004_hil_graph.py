@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 import yaml
 from conftest import ros_env
+from graph_helpers import joint_signals
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / "hydraulic_sim_pkg" / "config" / "hil_testbed.yaml"
@@ -80,18 +81,12 @@ def test_two_node_hil_graph_in_real_time_equals_in_process(tmp_path: Path) -> No
         comp = topic.split("/")[-2]
         msgs = [m for _, m in read_bag(bag, [topic])[topic]]
         assert len(msgs) == n, topic
-        for i, entry in enumerate(msgs[0].name):
-            if np.isnan(msgs[0].effort[i]):  # a scalar output: position = value
-                keys = [(f"{comp}.{entry}", [m.position[i] for m in msgs])]
-            else:  # a port: effort, velocity = flow
-                keys = [(f"{comp}.{entry}.e", [m.effort[i] for m in msgs]),
-                        (f"{comp}.{entry}.f", [m.velocity[i] for m in msgs])]
-            for key, series in keys:
-                want = ref[key][1:]
-                np.testing.assert_allclose(
-                    series, want, rtol=1e-9, atol=1e-9 * max(float(np.max(np.abs(want))),
-                                                             1e-12), err_msg=f"{topic} {key}")
-                compared += 1
+        for key, series in joint_signals(comp, msgs):
+            want = ref[key][1:]
+            np.testing.assert_allclose(
+                series, want, rtol=1e-9, atol=1e-9 * max(float(np.max(np.abs(want))), 1e-12),
+                err_msg=f"{topic} {key}")
+            compared += 1
     assert compared >= 9
     sensed = joint_series(bag, "/supply_sensor/ports")
     assert np.ptp(sensed["value"]) > 1e6 and np.ptp(emu["x"]) > 1e-4  # it ran
