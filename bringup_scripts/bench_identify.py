@@ -100,7 +100,10 @@ def main() -> int:
     ap.add_argument("--json", help="write the cases and the summary to this file")
     ap.add_argument("--truth-step", type=float, metavar="S",
                     help="own truth: make the data with this exchange step (a finer one than "
-                    "the model's puts the model's discretisation into the data)")
+                    "the model's puts the model's discretisation into the data); generator "
+                    "truths: their integration step (default 2e-5 s; 5e-6 s resolves a rod "
+                    "that nearly stalls against a large telescopic stage, see tests/truthgen"
+                    "/README.md)")
     ap.add_argument("--model-step", type=float, metavar="S",
                     help="diagnose with this exchange step (default: the config's)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
@@ -141,7 +144,8 @@ def main() -> int:
         from tests.truthgen.source import TruthGenerator
 
         truth = TruthGenerator(args.truth, analog_command=args.analog_command, keep=args.keep,
-                               config=args.config)
+                               config=args.config, **({"dt": args.truth_step}
+                                                      if args.truth_step else {}))
         known = set(effect_names())
         effects = [e for e in hideable(cfg) if e in known] if args.effects is None \
             else args.effects

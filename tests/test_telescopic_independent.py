@@ -140,3 +140,54 @@ def test_the_coupling_whose_contact_a_hypercube_missed_is_fitted_from_the_hint()
     assert x0 == pytest.approx(true_x0, abs=2e-3)
     true_k, k = fit["return_conductance"]
     assert k == pytest.approx(true_k, rel=0.05)
+
+
+def _fit_on(measured, cfg, hints=()):
+    """A telescopic candidate's fit on the whole run of ``measured`` (the values applied),
+    with the diagnosis' blocks and bins set up as ``diagnose`` does."""
+    from hydraulic_sim_pkg.analysis import diagnose as D
+
+    base = compare(measured, cfg)
+    target, opt = base.evaluation.target, D.DiagnoseOptions()
+    blocks = np.floor(target.grid / opt.block).astype(int)
+    events = D.event_mask(base.evaluation, base.labels, opt.event_window)
+    D._init(target, (blocks % 2 == 0, blocks % 2 == 1), 2 * blocks + events.astype(int))
+    (cand,) = [c for c in candidates(cfg) if c.effect == "telescopic_coupling"]
+    cand.hints = list(hints)
+    return D._Fit(cand, opt, objective="all"), D._Sims(None)
+
+
+@pytest.mark.timeout(300)
+def test_a_contact_near_the_stroke_start_is_moved_off_the_valley_with_the_stage_ends():
+    """bench_identify's seed 4 geometry (stages 110/32/19 cm^2) with the contact at 3 mm,
+    the geometry unknown: the rod reaches it 30 ms after the motion starts, in the first
+    held-out block, so the fit on the even blocks sees only the later steps at contact +
+    strokes, and ended at 10.8 mm with the smallest stroke 8 mm short (held-out 69.8 noise
+    floors; the true point leaves less). The values applied scan the contact on the whole
+    run with the stage ends held (``_Fit.place_scan``). Data of the converged generator
+    (5e-6 s: at 2e-5 s its rod, nearly stalled against the largest stage, goes into a
+    numerical limit cycle, 26 instead of 20.5 mm/s, that the contact then absorbs)."""
+    gen = TruthGenerator("lumped", dt=5.0e-6)
+    rng = np.random.default_rng(4 * 101 + 7)
+    hidden = {**gen.draw("telescopic_coupling", rng), "contact_position": 0.003}
+    measured = gen.measure({"telescopic_coupling": hidden}, 411, float(rng.uniform(0.05, 0.25)))
+    cfg = load_config(CONFIG_DIR / "thesis_ident.yaml",
+                      ["effects.telescopic_coupling.unknown=[stage_areas, stage_strokes]"])
+    fit, sims = _fit_on(measured, cfg)
+    # where the fit left it: on the valley contact + smallest stroke = its end (the areas
+    # carry K_r: A_k (K_entry / K_r)^(2/3))
+    seen = (5.3e-8 / hidden["return_conductance"]) ** (2.0 / 3.0)
+    first = int(np.argmin(hidden["stage_areas"]))
+    start = {**{f"stage_areas[{i}]": a * seen for i, a in enumerate(hidden["stage_areas"])},
+             **{f"stage_strokes[{i}]": s for i, s in enumerate(hidden["stage_strokes"])},
+             "contact_position": 0.003 + 0.008}
+    start[f"stage_strokes[{first}]"] -= 0.008
+    fit.run(sims, [start])
+    before = fit.best["error_fit"]
+    fit.place_scan(sims)
+    x0 = fit.best["params"]["contact_position"]
+    assert x0 == pytest.approx(0.003, abs=1.5e-3)
+    # the stage end kept: the first stroke took up the move
+    end = x0 + fit.best["params"][f"stage_strokes[{first}]"]
+    assert end == pytest.approx(0.003 + hidden["stage_strokes"][first], abs=1.5e-3)
+    assert fit.best["error_fit"] < before

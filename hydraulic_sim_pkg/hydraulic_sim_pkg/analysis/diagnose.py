@@ -815,6 +815,59 @@ class _Fit:
                 self.run(sims, pts)
                 span = 2.0 * 2.0 * span / (opt.polish - 1)
 
+    def place_scan(self, sims: _Sims, fine: int = 9) -> None:
+        """Each parameter that places the effect's signature in the run
+        (``Effect.placed_params``: a telescopic contact) by a linear scan from its lower
+        bound to its declared span above the larger of its best and its hinted value, at
+        the declared spacing (moved with what the effect keeps relative to it,
+        ``Effect.placed``: the stage ends), then ``fine`` points over one spacing either
+        side of the best. Run by the values applied (on the whole run): the fit sees the
+        even blocks only, and a place in a held-out block (a contact reached before the
+        first block boundary, 0.5 s after the logger's start) leaves it on the valley the
+        later places allow; the hint, read off the baseline residual, can be thrown by the
+        motion-start transient (hose friction on the distributed-line generator: 0.4 mm
+        read for 5.9 mm)."""
+        if "params" not in self.best or _TARGET is None:
+            return
+        names = self.cand.effect.split("+")
+        knobs = {k.name: k for k in self.cand.knobs}
+        for name in names:
+            cls = registry.get(name)
+            pre = f"{name}:" if len(names) > 1 else ""
+            free = frozenset(n[len(pre):] for n in knobs if n.startswith(pre))
+            for param, (span, step) in cls.placed_params.items():
+                k = knobs.get(pre + param)
+                if k is None or not step > 0.0:
+                    continue
+                hinted = [float(h[param]) for h in self.cand.hints if param in h]
+                top = min(k.hi, max([float(self.best["params"][k.name]), *hinted]) + span)
+                n = int(min(max((top - k.lo) / step, 1.0), 80.0)) + 1
+                grid = np.linspace(k.lo, top, n)
+                self.run(sims, self._placed(name, param, free, [float(v) for v in grid]))
+                at = float(self.best["params"][k.name])
+                gap = float(grid[1] - grid[0]) if n > 1 else step
+                self.run(sims, self._placed(name, param, free, [float(v) for v in np.linspace(
+                    max(k.lo, at - gap), min(k.hi, at + gap), fine)]))
+
+    def _placed(self, name: str, param: str, free: frozenset[str], values: list[float]
+                ) -> list[dict[str, float]]:
+        """The best point so far with effect ``name``'s placed ``param`` moved to each of
+        ``values`` (``Effect.placed``; each knob clipped to its bounds)."""
+        knobs = {k.name: k for k in self.cand.knobs}
+        pre = f"{name}:" if "+" in self.cand.effect else ""
+        base = dict(self.best["params"])
+        given = _resolved(name, parts(self.cand.effect, {
+            n: v for n, v in base.items() if n != SHIFT}, _TARGET.config)[name], _TARGET.config)
+        out = []
+        for v in values:
+            pt = dict(base)
+            for q, x in registry.get(name).placed(given, param, v, free).items():
+                kq = knobs.get(pre + q)
+                if kq is not None:
+                    pt[pre + q] = min(max(float(x), kq.lo), kq.hi)
+            out.append(pt)
+        return out
+
     def shift(self, sims: _Sims) -> None:
         """The command's timing within one logger sample (when it was replayed)."""
         if _TARGET.replayed:
@@ -840,6 +893,18 @@ class _Fit:
                 "at_bound": self.at_bounds() if self.refined else [],
                 "refined": self.refined, "explanation": self.cand.explanation,
                 "signature": self.cand.signature, "history": self.history}
+
+
+def _resolved(name: str, given: dict[str, Any], cfg: RigConfig) -> dict[str, Any]:
+    """Every parameter of effect ``name``: ``given`` (knob values, tuples whole, as
+    :func:`parts` makes them), else the config entry's value, else the default."""
+    specs = registry.get(name).Params.specs()
+    entry = (cfg.get("effects") or {}).get(name) or {}
+    out: dict[str, Any] = {}
+    for p, (spec, default) in specs.items():
+        out[p] = spec.check(p, entry[p], source=cfg.source, key=f"effects.{name}.{p}") \
+            if p in entry else default
+    return {**out, **given}
 
 
 def _leaders(fits: list[_Fit], opt: DiagnoseOptions,
@@ -968,6 +1033,7 @@ def _search(cands: list[Candidate], opt: DiagnoseOptions, sims: _Sims, log,
                 final = _Fit(lead.cand, opt, objective="all")
                 final.run(sims, [dict(lead.best["params"])])
                 if "params" in final.best:
+                    final.place_scan(sims)
                     final.polish(sims, 2.0 * final._spacing() / max(opt.local_scan - 1, 1) / 4.0)
                     final.whole_steps(sims)
                     final.shift(sims)

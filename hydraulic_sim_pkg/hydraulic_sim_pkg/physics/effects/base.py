@@ -33,7 +33,7 @@ fixed pumps draw).
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
@@ -86,6 +86,23 @@ class Effect:
     #: ringing's energy, where the pointwise fit leaves them free
     #: (``analysis.diagnose.fit_breakaway``)
     breakaway_params: ClassVar[tuple[str, ...]] = ()
+    #: parameters that *place* the effect's signature in the run (where on the stroke it
+    #: starts), with the span above the larger of the fitted and the hinted value and the
+    #: spacing at which the values applied scan them on the whole run: the fit sees the
+    #: even blocks only, and a place that falls in a held-out block (a telescopic contact
+    #: near the stroke's start, reached before the first block boundary) is invisible to it
+    #: (``analysis.diagnose._Fit.place_scan``)
+    placed_params: ClassVar[dict[str, tuple[float, float]]] = {}
+
+    @classmethod
+    def placed(cls, params: dict[str, Any], name: str, value: float,
+               free: frozenset[str]) -> dict[str, float]:
+        """The knob values (``param`` or ``param[i]``) that move the placed parameter
+        ``name`` to ``value`` from the effect's resolved ``params`` (tuples whole), where
+        ``free`` are the knobs being fitted: default ``{name: value}``; an effect whose
+        other places are set relative to it keeps those where they were when they are free
+        (:meth:`TelescopicCoupling.placed`: the stage ends)."""
+        return {name: value}
 
     @classmethod
     def fit_params_given(cls, unknown: tuple[str, ...]) -> tuple[str, ...]:

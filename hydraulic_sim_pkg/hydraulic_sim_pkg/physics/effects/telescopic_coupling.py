@@ -34,6 +34,7 @@ the former algebraic law:
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
@@ -85,6 +86,31 @@ class TelescopicCoupling(Effect):
         if "stage_areas" in unknown:
             return tuple(n for n in cls.fit_params if n != "return_conductance")
         return cls.fit_params
+
+    #: the contact: where the push, and the first pressure step, begins (scanned 30 mm above
+    #: the fit and the hint, at 1 mm, on the whole run: the V of its error is a few mm wide)
+    placed_params: ClassVar[dict[str, tuple[float, float]]] = {
+        "contact_position": (0.03, 1.0e-3)}
+
+    @classmethod
+    def placed(cls, params: dict, name: str, value: float,
+               free: frozenset[str]) -> dict[str, float]:
+        """The contact moved to ``value``. A stage's push ends at the rod position
+        ``contact + sum of the strokes pushed in until then`` (smallest area first), and
+        the later pressure steps sit there: with the strokes fitted (``free``), the stroke
+        of the stage pushed in first takes up the move (``s_1' = s_1 + x_0 - x_0'``), so
+        that the stage ends stay where the fit put them (the contact alone moves the first
+        step; a fit that sees only the later steps leaves it on that valley)."""
+        out = {name: value}
+        if name != "contact_position":
+            return out
+        areas = [float(a) for a in params["stage_areas"]]
+        first = min(range(len(areas)), key=lambda i: areas[i])
+        key = f"stage_strokes[{first}]"
+        if key in free:
+            out[key] = float(params["stage_strokes"][first]) + \
+                float(params["contact_position"]) - value
+        return out
 
     def kernel_terms(self, t, component) -> bool:
         p = self.params
