@@ -174,14 +174,15 @@ def test_a_contact_near_the_stroke_start_is_moved_off_the_valley_with_the_stage_
     cfg = load_config(CONFIG_DIR / "thesis_ident.yaml",
                       ["effects.telescopic_coupling.unknown=[stage_areas, stage_strokes]"])
     fit, sims = _fit_on(measured, cfg)
-    # where the fit left it: on the valley contact + smallest stroke = its end (the areas
-    # carry K_r: A_k (K_entry / K_r)^(2/3))
-    seen = (5.3e-8 / hidden["return_conductance"]) ** (2.0 / 3.0)
+    # where the fit on the even blocks left it (before the place scan; the areas carry K_r:
+    # about A_k (K_entry / K_r)^(2/3), 8.6, 2.5, 1.5 cm^2 for 11.0, 3.2, 1.9)
+    start = {"contact_position": 0.01081,
+             "stage_areas[0]": 0.0087, "stage_areas[1]": 0.00251, "stage_areas[2]": 0.00153,
+             "stage_strokes[0]": 0.09236, "stage_strokes[1]": 0.14314,
+             "stage_strokes[2]": 0.15164}
     first = int(np.argmin(hidden["stage_areas"]))
-    start = {**{f"stage_areas[{i}]": a * seen for i, a in enumerate(hidden["stage_areas"])},
-             **{f"stage_strokes[{i}]": s for i, s in enumerate(hidden["stage_strokes"])},
-             "contact_position": 0.003 + 0.008}
-    start[f"stage_strokes[{first}]"] -= 0.008
+    assert start["contact_position"] + start[f"stage_strokes[{first}]"] == pytest.approx(
+        0.003 + hidden["stage_strokes"][first], abs=1e-3)  # on the valley
     fit.run(sims, [start])
     before = fit.best["error_fit"]
     fit.place_scan(sims)
