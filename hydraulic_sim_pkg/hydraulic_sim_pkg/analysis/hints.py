@@ -35,7 +35,8 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
 
 
 def pressure_steps(ev: Evaluation, hold: float = 0.1, floors: float = 25.0,
-                   level: float = 1.0e5, rise: float = 0.05) -> list[tuple[float, float]]:
+                   level: float = 1.0e5, rise: float = 0.05, share: float = 0.25
+                   ) -> list[tuple[float, float]]:
     """Where, during the extension, the measured pressure at port A steps up against the
     model's and stays up: ``(t, x)`` of each step, with the measured rod position ``x``.
 
@@ -49,7 +50,14 @@ def pressure_steps(ev: Evaluation, hold: float = 0.1, floors: float = 25.0,
     by 1.3 bar for 50 ms, and the rise out of the dip is none). A steady pressure loss the
     model lacks (a hose's wall friction: +0.6 bar from the start of the motion on the
     distributed-line generator) rises at the motion's start but settles below that, and
-    is no step."""
+    is no step. Nor is a rise that makes less than ``share`` of the level it is followed by
+    within ``rise``, or that falls back below 60 % of its peak within twice ``hold``: a
+    stage's step
+    makes most of its level within the chamber's time constant (tens of ms) and stays up
+    while the rod pushes, while the hose friction's rise at the motion's start (1-1.5 bar,
+    falling back to 0.6) is followed by a stage's step within ``hold`` when the contact lies
+    a few mm into the stroke (the distributed-line generator's seed 4, contact 5.9 mm: read
+    at 0.4 mm before these two tests)."""
     tg = ev.target
     if PRESSURE not in tg.names or POSITION not in tg.names:
         return []
@@ -77,8 +85,12 @@ def pressure_steps(ev: Evaluation, hold: float = 0.1, floors: float = 25.0,
         d = rs[j + n_rise] - rs[j]
         before = rs[j] - rs[max(j - n_rise, 0)]
         top = float(np.max(rs[max(j - n_hold, 0): j + 1]))  # (not from the bottom of a dip)
-        if rs[j + n_rise] - top > thr and d > 3.0 * max(before, 0.1 * thr) and \
-                float(np.median(rs[j + n_hold: j + 2 * n_hold])) - top > thr:
+        later = float(np.median(rs[j + n_hold: j + 2 * n_hold])) - top
+        up = rs[j + n_rise] - top
+        if up > thr and d > 3.0 * max(before, 0.1 * thr) and later > thr and \
+                up > share * later and \
+                float(np.min(rs[j + n_rise: j + 2 * n_hold])) - top > 0.6 * (
+                    float(np.max(rs[j: j + n_rise + 1])) - top):
             # where it leaves the rise it had before (a stage's pressure still rising)
             trend = rs[j] + max(before, 0.0) / n_rise * np.arange(n_rise + 1)
             k = j + int(np.argmax(rs[j: j + n_rise + 1] - np.maximum(trend, top) > 0.1 * thr))
