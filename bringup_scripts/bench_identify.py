@@ -101,9 +101,9 @@ def main() -> int:
     ap.add_argument("--truth-step", type=float, metavar="S",
                     help="own truth: make the data with this exchange step (a finer one than "
                     "the model's puts the model's discretisation into the data); generator "
-                    "truths: their integration step (default 2e-5 s; 5e-6 s resolves a rod "
-                    "that nearly stalls against a large telescopic stage, see tests/truthgen"
-                    "/README.md)")
+                    "truths: their integration step (default 2e-5 s, and 5e-6 s for runs with "
+                    "the telescopic coupling hidden: a rod that nearly stalls against a large "
+                    "stage is not converged at 2e-5 s, see tests/truthgen/README.md)")
     ap.add_argument("--model-step", type=float, metavar="S",
                     help="diagnose with this exchange step (default: the config's)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
@@ -145,7 +145,8 @@ def main() -> int:
 
         truth = TruthGenerator(args.truth, analog_command=args.analog_command, keep=args.keep,
                                config=args.config, **({"dt": args.truth_step}
-                                                      if args.truth_step else {}))
+                                                      if args.truth_step else
+                                                      {"contact_dt": 5.0e-6}))
         known = set(effect_names())
         effects = [e for e in hideable(cfg) if e in known] if args.effects is None \
             else args.effects

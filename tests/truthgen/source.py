@@ -22,11 +22,14 @@ class TruthGenerator:
     """``identify.Generator`` over a truth form (``lumped``, ``moc``, ``moc-nofriction``).
 
     ``analog_command``: the command channel through a noisy analogue input; ``keep``: a
-    directory to keep each case's files in (default: a temporary one, removed)."""
+    directory to keep each case's files in (default: a temporary one, removed);
+    ``contact_dt``: the step for runs with the telescopic coupling hidden (default: ``dt``;
+    the 2e-5 s step is not converged when a large stage nearly stalls the rod: README,
+    "Known limit of the 2e-5 s step")."""
 
     def __init__(self, truth: str = "lumped", *, analog_command: bool = False,
                  keep: str | Path | None = None, config: str | Path | None = None,
-                 dt: float = 2.0e-5) -> None:
+                 dt: float = 2.0e-5, contact_dt: float | None = None) -> None:
         if truth not in TRUTHS:
             raise ValueError(f"unknown truth {truth!r}; one of {', '.join(TRUTHS)}")
         self.truth = truth
@@ -35,6 +38,7 @@ class TruthGenerator:
         self.keep = Path(keep) if keep else None
         self.config = config
         self.dt = dt
+        self.contact_dt = contact_dt
         self.last: Any = None  # the last Dataset made
 
     #: the generator's hidden air sits in the cylinder chambers only, in both forms; the
@@ -70,7 +74,9 @@ class TruthGenerator:
         from hydraulic_sim_pkg.analysis.measurement import from_hydac
 
         ds = make(self.truth, hidden, seed=seed, offset=offset,
-                  analog_command=self.analog_command, config=self.config, dt=self.dt)
+                  analog_command=self.analog_command, config=self.config,
+                  dt=self.contact_dt if self.contact_dt and "telescopic_coupling" in hidden
+                  else self.dt)
         self.last = ds
         stem = f"{self.truth}_{'+'.join(hidden) or 'none'}_{seed}"
         if self.keep is not None:
