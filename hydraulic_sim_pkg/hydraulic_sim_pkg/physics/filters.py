@@ -36,15 +36,20 @@ def hamming_lowpass(n_taps: int, cutoff: float, fs: float) -> np.ndarray:
     return h / np.sum(h)
 
 
+def lag_sample(state: float, x: float, a: float, b0: float) -> tuple[float, float]:
+    """One sample of the first-order lag: ``(y, z')`` with ``y = b0 x + z``, ``z' = a y``
+    (``b0 = 1 - a``)."""
+    y = state + b0 * x
+    return y, a * y
+
+
 def first_order_lag(x: np.ndarray, a: float, z: np.ndarray) -> np.ndarray:
     """``y[n] = (1 - a) x[n] + z; z = a y[n]`` over ``x``; ``z`` (one element) carried."""
     b0 = 1.0 - a
     y = np.empty(x.size)
     state = z[0]
     for n in range(x.size):
-        yn = state + b0 * x[n]
-        y[n] = yn
-        state = a * yn
+        y[n], state = lag_sample(state, x[n], a, b0)
     z[0] = state
     return y
 
@@ -82,6 +87,7 @@ def fir_decimated(buf: np.ndarray, taps: np.ndarray, start: int, step: int) -> n
 
 
 if JIT:
+    lag_sample = kernel(lag_sample)
     first_order_lag = kernel(first_order_lag)
     fir_decimated = kernel(fir_decimated)
 

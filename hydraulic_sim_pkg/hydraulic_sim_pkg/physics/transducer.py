@@ -31,70 +31,83 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..units import P_ATM
+from . import buffers
 from .component import Component
-from .filters import fir_decimated, first_order_lag, hamming_lowpass
+from .filters import fir_decimated, first_order_lag, hamming_lowpass, lag_sample
 from .jit import JIT, kernel
 from .params import ParamSet, nonneg, param, positive
 
 
+def acquire_sample(v: float, gain: float, offset: float, noise: float, lo: float, hi: float,
+                   lsb: float) -> float:
+    """One sample of the datasheet errors, the noise, the saturation and the quantisation of
+    the module docstring (the numbers of the numpy expressions ``clip(gain * y + offset +
+    noise, lo, hi)``, then ``clip(lo + lsb * round((y - lo) / lsb), lo, hi)``)."""
+    v = gain * v + offset + noise
+    v = min(max(v, lo), hi)
+    v = lo + lsb * np.rint((v - lo) / lsb)
+    return min(max(v, lo), hi)
+
+
 def acquire(y: np.ndarray, gain: float, offset: float, noise: np.ndarray, lo: float,
             hi: float, lsb: float) -> np.ndarray:
-    """The datasheet errors, the noise (``noise[n]``, or none when empty), the saturation and
-    the quantisation of the module docstring, sample by sample in one pass (the numbers of
-    the numpy expressions ``clip(gain * y + offset + noise, lo, hi)``, then
-    ``clip(lo + lsb * round((y - lo) / lsb), lo, hi)``)."""
+    """:func:`acquire_sample` over ``y``, with the noise ``noise[n]`` (none when empty)."""
     out = np.empty(y.size)
     noisy = noise.size > 0
     for n in range(y.size):
-        v = gain * y[n] + offset
-        if noisy:
-            v = v + noise[n]
-        v = min(max(v, lo), hi)
-        v = lo + lsb * np.rint((v - lo) / lsb)
-        out[n] = min(max(v, lo), hi)
+        out[n] = acquire_sample(y[n], gain, offset, noise[n] if noisy else 0.0, lo, hi, lsb)
     return out
 
 
 if JIT:
+    acquire_sample = kernel(acquire_sample)
     acquire = kernel(acquire)
 
 
 def transducer_chunk(p: np.ndarray, ref: float, a: float, lag: np.ndarray, gain: float,
-                     offset: float, noise: np.ndarray, lo: float, hi: float, lsb: float,
-                     taps: np.ndarray, hist: np.ndarray, fresh: bool, phase: int,
-                     m: int) -> tuple[np.ndarray, np.ndarray]:
-    """:meth:`PressureTransducer.process` without effects in one compiled call, the same
-    kernels in the same order (the same numbers, to the bit): gauge, ``first_order_lag``
-    (state ``lag``), ``acquire``, then with ``m > 1`` the FIR over ``hist`` (the last
-    ``len(taps) - 1`` inputs, updated in place; filled with the first sample when ``fresh``)
-    at the output phase ``phase``, clipped. Returns (raw, out), absolute [Pa]."""
-    x = np.empty(p.size)
+                     offset: float, noise_std: float, z: np.ndarray, lo: float, hi: float,
+                     lsb: float, taps: np.ndarray, hist: np.ndarray, fresh: bool, phase: int,
+                     m: int, raw: np.ndarray, buf: np.ndarray) -> np.ndarray:
+    """:meth:`PressureTransducer.process` without effects in one compiled pass over the
+    samples, the same sample kernels in the same order (the same numbers, to the bit): gauge,
+    ``filters.lag_sample`` (state ``lag``), :func:`acquire_sample` with the noise
+    ``noise_std * z[n]`` (none when ``z`` is empty), then with ``m > 1`` the FIR over ``hist``
+    (the last ``len(taps) - 1`` inputs, updated in place; filled with the first sample when
+    ``fresh``) at the output phase ``phase``, clipped. ``buf`` (``hist.size + p.size``) is
+    the FIR's input, written here; ``raw`` (``p.size``, may be ``z`` itself: each noise
+    draw is read before its slot is written) gets the raw samples. Returns the output
+    samples; both absolute [Pa]. No temporary the size of the input is allocated: each
+    was a fresh mapping whose page faults cost more than the pass itself."""
+    nh = hist.size if m > 1 else 0
+    b0 = 1.0 - a
+    state = lag[0]
+    noisy = z.size > 0
     for n in range(p.size):
-        x[n] = p[n] - ref
-    y = acquire(first_order_lag(x, a, lag), gain, offset, noise, lo, hi, lsb)
+        y, state = lag_sample(state, p[n] - ref, a, b0)
+        buf[nh + n] = acquire_sample(y, gain, offset, noise_std * z[n] if noisy else 0.0, lo,
+                                     hi, lsb)
+    lag[0] = state
     if m <= 1:
-        out = y.copy()
+        out = np.empty(p.size)
+        for n in range(p.size):
+            out[n] = buf[n] + ref
     else:
-        nh = hist.size
         if fresh:
             for i in range(nh):
-                hist[i] = y[0]
-        buf = np.empty(nh + y.size)
+                hist[i] = buf[nh]
         buf[:nh] = hist
-        buf[nh:] = y
         out = fir_decimated(buf, taps, (m - 1 - phase) % m, m)
         hist[:] = buf[buf.size - nh:]
         for j in range(out.size):
             v = out[j]
             if v < lo:
-                out[j] = lo
+                v = lo
             elif v > hi:
-                out[j] = hi
-    for n in range(y.size):
-        y[n] += ref
-    for j in range(out.size):
-        out[j] += ref
-    return y, out
+                v = hi
+            out[j] = v + ref
+    for n in range(p.size):
+        raw[n] = buf[nh + n] + ref
+    return out
 
 
 if JIT:
@@ -159,16 +172,18 @@ class PressureTransducer(Component):
     def process(self, pressure: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Absolute pressures at the sampling rate -> (raw, decimated), absolute [Pa]."""
         prm = self.p
-        x = np.asarray(pressure, dtype=float) - prm.reference_pressure
-        if x.size == 0:
-            return x, x
+        pressure = np.asarray(pressure, dtype=float)
+        if pressure.size == 0:
+            return np.empty(0), np.empty(0)
         if self._lag_state is None:  # start settled at the first value
-            self._lag_state = np.array([x[0] * self._a])
+            self._lag_state = np.array([(float(pressure[0]) - prm.reference_pressure)
+                                        * self._a])
         if JIT and not self.effects:  # one compiled call (the same numbers)
-            p = np.ascontiguousarray(pressure, dtype=float)
+            p = np.ascontiguousarray(pressure)
             # one compiled signature: a read-only view (a message's buffer) would be another,
             # compiled at its first call, mid-run
             return self._process_compiled(p if p.flags.writeable else p.copy())
+        x = pressure - prm.reference_pressure
         y = first_order_lag(x, self._a, self._lag_state)
         for eff in self.effects:
             y = eff.transform(y, self.dt)
@@ -193,19 +208,27 @@ class PressureTransducer(Component):
 
     def _process_compiled(self, pressure: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         prm = self.p
-        noise = (prm.noise_std * self._rng.standard_normal(pressure.size)
-                 if prm.noise_std > 0.0 else np.empty(0))
+        n = pressure.size
         m = self.decimation
         fresh = m > 1 and self._fir_history is None
         if fresh:
             self._fir_history = np.empty(self.taps.size - 1)
         hist = self._fir_history if m > 1 else np.empty(0)
-        raw, out = transducer_chunk(pressure, prm.reference_pressure, self._a, self._lag_state,
-                                    1.0 + prm.gain_error, prm.offset_error, noise,
-                                    prm.range_min, prm.range_max, self.lsb, self.taps, hist,
-                                    fresh, self._phase, m)
+        # the draws of rng.normal(0, noise_std), to the bit (scaled in the kernel), into the
+        # array that then carries the raw samples; fresh arrays on huge pages (``buffers``)
+        if prm.noise_std > 0.0:
+            z = buffers.zeros(n)
+            self._rng.standard_normal(out=z)
+            raw = z
+        else:
+            z, raw = np.empty(0), buffers.zeros(n)
+        buf = buffers.zeros(hist.size + n)
+        out = transducer_chunk(pressure, prm.reference_pressure, self._a, self._lag_state,
+                               1.0 + prm.gain_error, prm.offset_error, prm.noise_std, z,
+                               prm.range_min, prm.range_max, self.lsb, self.taps, hist, fresh,
+                               self._phase, m, raw, buf)
         if m > 1:
-            self._phase = (self._phase + pressure.size) % m
+            self._phase = (self._phase + n) % m
         return raw, out
 
     def step(self, t: float, h: float) -> None:

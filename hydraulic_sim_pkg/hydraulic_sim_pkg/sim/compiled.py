@@ -46,6 +46,7 @@ from collections.abc import Callable
 import numpy as np
 
 from ..errors import SimulationError
+from ..physics import buffers
 from ..physics import kernels as K
 from ..physics import line as L
 from ..physics.component import PORT
@@ -230,7 +231,7 @@ def _rows(rows: list[np.ndarray], n: int) -> np.ndarray:
 def _record(group: list, lay, n_rows: int) -> np.ndarray:
     """The outputs (layout ``lay``) of each component of ``group``, ``n_rows`` recorded steps
     and the spare row (``_loop``): zeros, and the initial outputs in row 0."""
-    rec = np.zeros((len(group), n_rows + 1, len(lay)))
+    rec = buffers.zeros((len(group), n_rows + 1, len(lay)))
     for j, c in enumerate(group):
         rec[j, 0] = [c.outputs[k] for k in lay._fields]
     return rec
@@ -296,7 +297,7 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
     by = {kind: [c for c in comps if c.kind == kind] for kind in KINDS}
 
     # command: no inputs, so its outputs for every step come first, from the Python object
-    cmdrec = np.zeros((len(by["command"]), n_steps + 1, 1))
+    cmdrec = buffers.zeros((len(by["command"]), n_steps + 1, 1))
     for j, c in enumerate(by["command"]):
         cmdrec[j, 0, 0] = c.outputs["u"]
         cmdrec[j, 1:, 0] = c.steps(n_steps, h)
@@ -373,8 +374,8 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
     # the step ends with): writing them to one slot instead made the impact and telescopic
     # loops at 0.1 ms 15-40 % slower (bench_sim.py, side by side)
     n_smax = int(max(n_samples, default=1))
-    csa = np.zeros((nc, n_steps * n_smax))
-    csb = np.zeros((nc, n_steps * n_smax))
+    csa = buffers.zeros((nc, n_steps * n_smax))
+    csb = buffers.zeros((nc, n_steps * n_smax))
 
     teles = by["telescopic"]
     ng = len(teles)
@@ -392,7 +393,7 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
     gterms = np.array([c.terms for c in teles]).reshape(ng, K.N_TERMS)
     g_samples = np.array([c.samples_per_step(h) for c in teles], dtype=np.int64)
     grec = _record(teles, TELE_OUT, spare)
-    gsa = np.zeros((ng, n_steps * int(max(g_samples, default=1))))
+    gsa = buffers.zeros((ng, n_steps * int(max(g_samples, default=1))))
 
     impacts = by["impact"]
     xports = np.array([index[id(c.rod)] for c in impacts], dtype=np.int64)
@@ -480,7 +481,7 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
                     else:
                         rec_ports_list.append((index[id(p)], col))
     rec_ports = np.array(rec_ports_list, dtype=np.int64).reshape(-1, 2)
-    port_rec = np.zeros((spare + 1, len(rec_ports_list)))
+    port_rec = buffers.zeros((spare + 1, len(rec_ports_list)))
     for q, (i, col) in enumerate(rec_ports_list):
         port_rec[0, q] = pt[i, col]
 
