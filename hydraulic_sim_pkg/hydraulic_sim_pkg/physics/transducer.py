@@ -29,9 +29,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import buffers
 from ..errors import ConfigError
 from ..units import P_ATM
-from . import buffers
 from .component import Component
 from .filters import fir_decimated, first_order_lag, hamming_lowpass, lag_sample
 from .jit import JIT, kernel

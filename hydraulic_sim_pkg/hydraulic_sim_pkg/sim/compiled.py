@@ -45,8 +45,8 @@ from collections.abc import Callable
 
 import numpy as np
 
+from .. import buffers
 from ..errors import SimulationError
-from ..physics import buffers
 from ..physics import kernels as K
 from ..physics import line as L
 from ..physics.component import PORT
@@ -230,8 +230,11 @@ def _rows(rows: list[np.ndarray], n: int) -> np.ndarray:
 
 def _record(group: list, lay, n_rows: int) -> np.ndarray:
     """The outputs (layout ``lay``) of each component of ``group``, ``n_rows`` recorded steps
-    and the spare row (``_loop``): zeros, and the initial outputs in row 0."""
-    rec = buffers.zeros((len(group), n_rows + 1, len(lay)))
+    and the spare row (``_loop``): zeros, and the initial outputs in row 0. On huge pages and
+    faulted in here, before the loop's timing (``buffers.zeros``): a fresh mapping's page
+    faults inside the loop were 6.5 ms of the thesis rig's 0.1 ms run, in some processes
+    only (glibc reuses heap memory or maps fresh pages by its own history)."""
+    rec = buffers.zeros((len(group), n_rows + 1, len(lay)), touch=True)
     for j, c in enumerate(group):
         rec[j, 0] = [c.outputs[k] for k in lay._fields]
     return rec
@@ -374,8 +377,8 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
     # the step ends with): writing them to one slot instead made the impact and telescopic
     # loops at 0.1 ms 15-40 % slower (bench_sim.py, side by side)
     n_smax = int(max(n_samples, default=1))
-    csa = buffers.zeros((nc, n_steps * n_smax))
-    csb = buffers.zeros((nc, n_steps * n_smax))
+    csa = buffers.zeros((nc, n_steps * n_smax), touch=True)
+    csb = buffers.zeros((nc, n_steps * n_smax), touch=True)
 
     teles = by["telescopic"]
     ng = len(teles)
@@ -393,7 +396,7 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
     gterms = np.array([c.terms for c in teles]).reshape(ng, K.N_TERMS)
     g_samples = np.array([c.samples_per_step(h) for c in teles], dtype=np.int64)
     grec = _record(teles, TELE_OUT, spare)
-    gsa = buffers.zeros((ng, n_steps * int(max(g_samples, default=1))))
+    gsa = buffers.zeros((ng, n_steps * int(max(g_samples, default=1))), touch=True)
 
     impacts = by["impact"]
     xports = np.array([index[id(c.rod)] for c in impacts], dtype=np.int64)
@@ -481,7 +484,7 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
                     else:
                         rec_ports_list.append((index[id(p)], col))
     rec_ports = np.array(rec_ports_list, dtype=np.int64).reshape(-1, 2)
-    port_rec = buffers.zeros((spare + 1, len(rec_ports_list)))
+    port_rec = buffers.zeros((spare + 1, len(rec_ports_list)), touch=True)
     for q, (i, col) in enumerate(rec_ports_list):
         port_rec[0, q] = pt[i, col]
 

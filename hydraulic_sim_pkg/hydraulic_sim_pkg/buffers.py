@@ -15,6 +15,18 @@ Measured (thesis rig, 20 s at 0.1 ms, compiled loop with the transducer's block)
 the records and samples into fresh 4 KiB pages was 6.5 ms of the run's 48 ms (the same run
 with the records' pages touched beforehand), and the transducer's fresh temporaries about
 4 ms of its 6 ms.
+
+A record that is written inside a timed loop is zeroed and touched when it is allocated
+(``touch=True``: its pages faulted in then, before the loop), so the loop's own time no
+longer depends on how the process's allocator last behaved. Before, it did, run to run:
+glibc hands a large array either a fresh mapping (page faults inside the loop) or reused
+heap memory that ``calloc`` zeroes at allocation (none), by its dynamic mmap threshold and
+the history of the process's allocations; that made the thesis rig's 0.1 ms loop 0.043 s
+or 0.049 s with the same code (``MALLOC_MMAP_THRESHOLD_=131072``: always fresh, 0.060 s;
+``MALLOC_MMAP_THRESHOLD_`` and ``MALLOC_TRIM_THRESHOLD_`` at 1e9: always reused, 0.042 s,
+4 page faults a run instead of 8,300).
+
+Not a kernel module (``physics.jit``'s stamp): editing it recompiles nothing.
 """
 
 from __future__ import annotations
@@ -28,10 +40,10 @@ NUMPY_MADVISE = 4 << 20
 MIN_BYTES = 256 << 10
 
 
-def zeros(shape: int | tuple[int, ...]) -> np.ndarray:
+def zeros(shape: int | tuple[int, ...], touch: bool = False) -> np.ndarray:
     """``np.zeros(shape)`` (float64, C order), its data starting at a 2 MiB boundary when it
-    holds at least :data:`MIN_BYTES` (a view into a larger zeroed array, which it keeps
-    alive)."""
+    holds at least :data:`MIN_BYTES` (a view into a larger array, which it keeps alive);
+    ``touch``: its pages written (faulted in) now."""
     dims = (shape,) if isinstance(shape, int) else tuple(int(d) for d in shape)
     n = 1
     for d in dims:
@@ -39,7 +51,10 @@ def zeros(shape: int | tuple[int, ...]) -> np.ndarray:
     if n * 8 < MIN_BYTES:
         return np.zeros(dims)
     step = HUGE_PAGE // 8
-    raw = np.zeros(max(n + step, NUMPY_MADVISE // 8))
+    raw = np.empty(max(n + step, NUMPY_MADVISE // 8)) if touch else \
+        np.zeros(max(n + step, NUMPY_MADVISE // 8))
     off = (-raw.ctypes.data % HUGE_PAGE) // 8
-    return raw[off:off + n].reshape(dims)
-
+    out = raw[off:off + n]
+    if touch:
+        out.fill(0.0)
+    return out.reshape(dims)
