@@ -60,10 +60,11 @@ GEN_TRUTHS = ("lumped", "moc", "moc-nofriction")
 
 def _fmt_fit(case) -> str:
     parts = []
-    for values in case.fitted.values():
+    for name, values in case.fitted.items():  # (a selected effect's from the joint fit)
         for p, (hid, fit) in values.items():
             if isinstance(hid, int | float) and isinstance(fit, int | float):
-                parts.append(f"{p} {fit:.3g}/{hid:.3g}")
+                who = f"{name}." if len(case.fitted) > 1 else ""
+                parts.append(f"{who}{p} {fit:.3g}/{hid:.3g}")
     return ", ".join(parts) or "-"
 
 
@@ -134,7 +135,8 @@ def main() -> int:
             ap.error("--not-in-library and --analog-command need a generator truth")
         truth = load_config(args.config, [f"exchange_step={args.truth_step}"]) \
             if args.truth_step else None
-        effects = hideable(cfg) if args.effects is None else args.effects
+        pool = hideable(cfg)
+        effects = pool if args.effects is None else args.effects
         outside: list[str] = []
     else:
         from tests.truthgen.hidden import NOT_IN_LIBRARY, effect_names
@@ -143,8 +145,8 @@ def main() -> int:
         truth = TruthGenerator(args.truth, analog_command=args.analog_command, keep=args.keep,
                                config=args.config)
         known = set(effect_names())
-        effects = [e for e in hideable(cfg) if e in known] if args.effects is None \
-            else args.effects
+        pool = [e for e in hideable(cfg) if e in known]
+        effects = pool if args.effects is None else args.effects
         missing = [e for e in effects if e not in known]
         if missing:
             ap.error(f"the truth generator has no {', '.join(missing)}")
@@ -160,9 +162,10 @@ def main() -> int:
     for seed in range(args.first_seed, args.first_seed + args.seeds):
         rng = np.random.default_rng(seed)
         pairs = list(args.pairs)
-        for _ in range(args.random_pairs if len(effects) >= 2 else 0):
-            a, b = rng.choice(len(effects), 2, replace=False)
-            pairs.append(f"{effects[a]}+{effects[b]}")
+        drawn_from = effects or pool  # (``--effects`` with no names: from every hideable one)
+        for _ in range(args.random_pairs if len(drawn_from) >= 2 else 0):
+            a, b = rng.choice(len(drawn_from), 2, replace=False)
+            pairs.append(f"{drawn_from[a]}+{drawn_from[b]}")
         for hidden in [*effects, *pairs, *outside, None]:
             if hidden is None and args.no_none:
                 continue
@@ -195,7 +198,8 @@ def main() -> int:
               "(or partly explained by line_friction alone, on moc)")
     if s["pairs"]:
         print(f"pairs with both named: {s['pairs_named_both_percent']} % of {s['pairs']}")
-    print(f"{time.perf_counter() - t0:.0f} s in all, median {s['median_seconds']:.1f} s per case")
+    print(f"{time.perf_counter() - t0:.0f} s in all, median "
+          f"{s['median_seconds'] or float('nan'):.1f} s per case")
     if args.json:
         Path(args.json).write_text(json.dumps({"summary": s, "truth": args.truth,
                                                "geometry": args.geometry,

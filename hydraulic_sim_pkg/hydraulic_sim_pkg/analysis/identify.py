@@ -132,6 +132,8 @@ class Case:
     #: model lacks and the diagnosis selected (``Generator.structural``; None: as ``rank``)
     rank_beside_structural: int | None = None
     beside: list[str] = field(default_factory=list)  # the structural effects left out
+    #: the forward selection's steps (Diagnosis.steps: each tried fit's figures, decision)
+    steps: list[dict[str, Any]] = field(default_factory=list)
 
     @property
     def claims(self) -> bool:
@@ -208,11 +210,24 @@ def run_case(cfg: RigConfig, hidden: str | tuple[str, ...] | list[str] | None, s
     rank_entry = diag.ranking[best - 1] if best else None
     after = rank_entry["error_after"] if rank_entry else None
     applied = diag.ranking[0].get("error_after_applied") if best == 1 else None
+    # the values fitted: a selected effect's from the selection's joint fit (all chosen
+    # effects refitted together, Diagnosis.chosen: what ``apply`` writes), else its own fit
+    # in the first ranking
+    joint: dict[str, dict[str, Any]] = {}
+    if diag.chosen:
+        first = diag.chosen["effect"].split("+")[0]
+        for key, v in diag.chosen.get("params_applied", diag.chosen["params"]).items():
+            name, _, param = key.rpartition(":")
+            joint.setdefault(name or first, {})[param] = v
     fitted: dict[str, dict[str, tuple[Any, Any]]] = {}
     for n in names:
-        if ranks[n]:
-            entry = diag.ranking[ranks[n] - 1]
-            values = entry.get("params_applied", entry["params"])
+        own = next((a for a in accept[n] if a in joint), None)
+        if own is not None or ranks[n]:
+            if own is not None:
+                values = joint[own]
+            else:
+                entry = diag.ranking[ranks[n] - 1]
+                values = entry.get("params_applied", entry["params"])
             fitted[n] = {p: (drawn[n][p], values[p]) for p in values if p in drawn[n]}
             for p in values:  # an element of a tuple parameter: "stage_areas[2]"
                 name, _, index = p.rstrip("]").partition("[")
@@ -226,7 +241,7 @@ def run_case(cfg: RigConfig, hidden: str | tuple[str, ...] | list[str] | None, s
                 time.perf_counter() - t0, diag.ranking[:5], truth_name, names, ranks,
                 ranked[:3], fitted, dict(diag.noise_floor),
                 all(n in registered for n in names), named_all, diag.summary, selected,
-                found_as, beside_best, beside)
+                found_as, beside_best, beside, list(diag.steps))
 
 
 def _says_not_in_library(c: Case) -> bool:
