@@ -114,3 +114,55 @@ def test_localized_evidence_refuses_a_fit_that_helps_one_window_and_hurts_anothe
     current[0], cand[0] = 500.0, 500.0
     loc = _localized(current, cand, change)
     assert not loc["repeats"] and not loc["holds"]
+
+
+def test_localized_evidence_holds_where_the_end_stops_line_transients_remain():
+    # an end cushion fitted right on data of another line model: its windows hold the end
+    # stops' water hammer too, which no cushion removes, so it takes ~70 % of the error
+    # above the noise off them (lumped data, seed 4: 0.72), not the 0.75 of a strong gain
+    current = np.array([1e6, 200.0, 500.0, 300.0, 500.0, 300.0, 1e6, 200.0])
+    cand = np.array([3e5, 200.0, 500.0, 300.0, 500.0, 300.0, 3e5, 200.0])
+    change = np.array([7e5, 0.0, 0.0, 0.0, 0.0, 0.0, 7e5, 0.0])
+    loc = _localized(current, cand, change)
+    assert 0.5 < loc["removed_share"] < 0.75 and loc["removes"] and loc["holds"], loc
+    # a fit that takes a sixth off them (a cushion or a leak fitted to no-effect data:
+    # 0.13-0.18) does not
+    cand = np.array([8.3e5, 200.0, 500.0, 300.0, 500.0, 300.0, 8.3e5, 200.0])
+    change = np.array([1.7e5, 0.0, 0.0, 0.0, 0.0, 0.0, 1.7e5, 0.0])
+    loc = _localized(current, cand, change)
+    assert not loc["removes"] and not loc["holds"], loc
+
+
+def test_localized_evidence_is_for_effects_that_act_in_a_few_windows():
+    # a change in every bin with error: the block bootstrap judges it, not its footprint
+    current = np.full(8, 1e6)
+    cand = np.full(8, 2e5)
+    change = np.full(8, 8e5)
+    loc = _localized(current, cand, change)
+    assert loc["predicts"] and loc["removes"] and loc["footprint_share"] == 1.0
+    assert not loc["local"] and not loc["holds"]
+
+
+def _history(best_out: float, best_in: float):
+    """Points of a one-parameter fit: the bins outside the transients want ``best_out``,
+    those inside ``best_in`` (squared error growing away from each)."""
+    hist = []
+    for x in np.linspace(0.0, 4.0, 9):
+        out = 100.0 + 1e4 * (x - best_out) ** 2
+        ins = 100.0 + 3e4 * (x - best_in) ** 2
+        hist.append(({"x": float(x)}, np.array([out, ins] * 4)))
+    return hist
+
+
+def test_a_localized_fit_may_follow_the_run_outside_the_transients_only():
+    from hydraulic_sim_pkg.analysis.diagnose import outside_honoured
+
+    # the transients (where the line model's form is wrong) want x = 2, the rest x = 1:
+    # consistency() calls that inconsistent; the fit at x = 1 follows the rest of the run
+    hist = _history(1.0, 2.0)
+    assert not consistency(hist, 0.25)["consistent"]
+    at_one = {"history": hist, "bins": hist[2][1]}
+    assert hist[2][0]["x"] == 1.0 and outside_honoured(at_one, 0.25)
+    # a fit pulled to the transients' value: the rest of the run pays for it
+    at_two = {"history": hist, "bins": hist[4][1]}
+    assert hist[4][0]["x"] == 2.0 and not outside_honoured(at_two, 0.25)

@@ -57,8 +57,11 @@ enable and that have something to act on in the rig. For each:
    test (there the model's form is good: an effect that only helps in the transients may be
    absorbing the form's error), or it removes ``strong_gain`` of all the squared error (and
    ``strong_gain_lower`` with confidence; or, for an effect that acts in a few windows
-   only, such as an end cushion, when that bound fails: :func:`localized_evidence` on the
-   bins it acts in). A fit that passes the first test but not the
+   only, such as an end cushion, when that bound fails, whatever share of the whole run's
+   error it removes (the model's form sets that share elsewhere):
+   :func:`localized_evidence` on the bins it acts in, with a value that the run outside
+   the line transients asks for, :func:`outside_honoured`). A fit that passes the first
+   test but not the
    second is reported as *compensation*; a selected one whose value the transients and the
    rest of the run set differently (:func:`consistency`) carries a note saying so. Then
    every other candidate is screened again on top of the selection (against what it
@@ -152,7 +155,16 @@ class DiagnoseOptions:
     lookalike_margin: float = 0.05  # runners-up within this of the leader's part score ...
     localized_predict: float = 0.5  # localized evidence (localized_evidence()): on the
     #                                 held-out bins it acts in, the fit removes at least this
-    #                                 share of the squared change it makes to the model
+    #                                 share of the squared change it makes to the model ...
+    localized_removes: float = 0.5  # ... and this share of the error above the noise there
+    #                                 (most of what is wrong where it acts: an end cushion's
+    #                                 bins hold the end stops' line transients too, where a
+    #                                 correct fit leaves ~30 %; lumped data, seed 4: 0.72
+    #                                 removed, a cushion or leak fitted to no-effect data
+    #                                 0.13-0.18) ...
+    localized_footprint: float = 0.5  # ... on a footprint of at most this share of the bins
+    #                                   with error to explain (an effect that acts nearly
+    #                                   everywhere is judged by the block bootstrap)
 
 
 @dataclass
@@ -1231,8 +1243,12 @@ def _step(res: dict[str, Any], current_bins: np.ndarray, current_err: float,
     outside = up_out <= limit
     strong = g["all"][0] >= opt.strong_gain and g["all"][1] >= opt.strong_gain_lower
     step["significant"] = bool((found and outside) or strong)
-    # a strong gain whose bound fails: maybe evidence in a few windows (_localized_step)
+    # a gain whose bound fails: maybe evidence in a few windows (_localized_step). Not
+    # only a strong one: where an effect acts in a few windows, the error elsewhere (the
+    # model's form) sets the whole run's share, not the effect (a cushion fitted to 3 % on
+    # lumped data removed 36 % of it)
     step["strong_point"] = bool(g["all"][0] >= opt.strong_gain)
+    step["localized_point"] = bool(g["all"][0] > 0.0)
     if found and not step["significant"]:
         step["note"] = ("compensation: it improves the line transients only"
                         + ("" if cons["consistent"] else ", and they ask for another value "
@@ -1414,8 +1430,12 @@ def localized_evidence(current: np.ndarray, cand: np.ndarray, change: np.ndarray
       falls by at least ``localized_predict`` of ``d.d`` (the fitted change is, to that
       share, the residual there), and this is significant against the noise floor
       (``z = (dSSE + d.d) / (2 |d|)`` above the ``confidence`` quantile of N(0, 1));
-    - ``removes``: it takes at least ``strong_gain`` of the error above the noise floor
-      off those bins (what remains there is no more than elsewhere);
+    - ``removes``: it takes at least ``localized_removes`` of the error above the noise
+      floor off those bins (the fitted effect is most of what is wrong where it acts; the
+      rest there is the model's form, such as the line transients at an end stop);
+    - ``local``: the footprint is at most ``localized_footprint`` of the bins with error to
+      explain (an effect that acts nearly everywhere is judged by the block bootstrap, a
+      stronger test there);
     - ``repeats``: the footprint lies in fitted blocks too (the value was set on other
       windows of the same signature than those it is judged on);
     - ``nowhere_worse``: no bin of the footprint, fitted or held-out, in the transients or
@@ -1446,11 +1466,15 @@ def localized_evidence(current: np.ndarray, cand: np.ndarray, change: np.ndarray
            "worse_bins": [int(b) for b in worse]}
     out["predicts"] = bool(h.size and rho >= opt.localized_predict
                            and z >= NormalDist().inv_cdf(opt.confidence))
-    out["removes"] = bool(h.size and share >= opt.strong_gain)
+    out["removes"] = bool(h.size and share >= opt.localized_removes)
+    with_error = (counts >= 20) & (current > 2.0 * counts)  # as part_score's parts
+    out["footprint_share"] = round(float((foot & with_error).sum())
+                                   / max(int(with_error.sum()), 1), 3)
+    out["local"] = bool(out["footprint_share"] <= opt.localized_footprint)
     out["repeats"] = bool(f.size)
     out["nowhere_worse"] = not worse.size
-    out["holds"] = bool(out["predicts"] and out["removes"] and out["repeats"]
-                        and out["nowhere_worse"])
+    out["holds"] = bool(out["predicts"] and out["removes"] and out["local"]
+                        and out["repeats"] and out["nowhere_worse"])
     return out
 
 
@@ -1474,14 +1498,36 @@ def _change_bins(ev_a, ev_b) -> np.ndarray | None:
     return np.bincount(_BINS[m], weights=z[m], minlength=n_bins)
 
 
+def outside_honoured(res: dict[str, Any], tolerance: float) -> bool:
+    """Is the fit's value the one the samples outside the line transients ask for? Its
+    error there is within ``tolerance`` (relative, plus one noise floor squared per 100
+    samples) of the least error there of any point the fit simulated. A localized effect
+    whose windows hold line transients (an end cushion: the end stops) is pulled by them
+    to another value where the line model's form is wrong (the transients' best damping
+    52.5e3 against 65.8e3 outside, 65.5e3 hidden): :func:`consistency` then fails although
+    the fit follows the part of the run where the model's form is good. A compensation is
+    set by the transients, and the rest of the run pays for it."""
+    history = res.get("history") or []
+    if res.get("bins") is None or len(history) < 3:
+        return True
+    out_sse = np.array([b[0::2].sum() for _, b in history])
+    at_fit = float(np.asarray(res["bins"])[0::2].sum())
+    slack = 0.01 * np.asarray(res["bins"]).size
+    return bool(at_fit <= float(out_sse.min()) * (1.0 + tolerance) + slack)
+
+
 def _localized_step(step: dict[str, Any], res: dict[str, Any], current_bins: np.ndarray,
                     ref_ev, counts: np.ndarray, opt: DiagnoseOptions) -> None:
-    """A forward-selection step that failed only the block bootstrap's bound on a strong
-    gain (``step["strong_point"]``) is judged by :func:`localized_evidence` on the windows
-    the fitted effect acts in; it is then significant when that holds and the fit's values
-    are consistent (:func:`consistency`). ``ref_ev``: the current selection's model."""
-    if step["significant"] or not step.get("strong_point") or ref_ev is None \
-            or _PARTS is None or not step["consistency"]["consistent"]:
+    """A forward-selection step with a gain that failed the block bootstrap
+    (``step["localized_point"]``) is judged by :func:`localized_evidence` on the windows
+    the fitted effect acts in; it is then significant when that holds and the fit's value
+    is the one the run outside the line transients asks for (:func:`outside_honoured`).
+    ``ref_ev``: the current selection's model."""
+    if step["significant"] or not step.get("localized_point") or ref_ev is None \
+            or _PARTS is None:
+        return
+    step["outside_honoured"] = outside_honoured(res, opt.consistency_tolerance)
+    if not step["outside_honoured"]:
         return
     out = _evaluate(res["effect"], res["params"])
     change = _change_bins(out[3], ref_ev) if out is not None else None
@@ -1738,7 +1784,7 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
             for res in ordered:
                 step = _step(res, current_bins, current_err, all_blocks, counts, rng, opt,
                              first=current is None)
-                if step["strong_point"] and not step["significant"]:
+                if step["localized_point"] and not step["significant"]:
                     _localized_step(step, res, current_bins, _reference_ev(
                         base, current.effect if current else None, current_res), counts, opt)
                 steps.append(step)
