@@ -166,3 +166,16 @@ def test_a_localized_fit_may_follow_the_run_outside_the_transients_only():
     # a fit pulled to the transients' value: the rest of the run pays for it
     at_two = {"history": hist, "bins": hist[4][1]}
     assert hist[4][0]["x"] == 2.0 and not outside_honoured(at_two, 0.25)
+
+
+def test_a_later_round_tests_the_fits_that_lower_what_is_left():
+    from hydraulic_sim_pkg.analysis.diagnose import lowering
+
+    left = np.full(8, 1e3)
+    # best by part score first, but the first two raise the whole run's error
+    trial = [{"effect": "a+worse", "bins": np.r_[np.full(7, 5e2), 1e4]},
+             {"effect": "a+same", "bins": left.copy()},
+             {"effect": "a+lower", "bins": np.full(8, 9e2)},
+             {"effect": "a+none", "bins": None},
+             {"effect": "a+lowest", "bins": np.full(8, 2e2)}]
+    assert [r["effect"] for r in lowering(trial, left, BLOCKS)] == ["a+lower", "a+lowest"]

@@ -1545,6 +1545,20 @@ def _localized_step(step: dict[str, Any], res: dict[str, Any], current_bins: np.
                         f"{loc['removed_share']:.0%} of the error above the noise)")
 
 
+def lowering(trial: list[dict[str, Any]], current_bins: np.ndarray, all_blocks: np.ndarray
+             ) -> list[dict[str, Any]]:
+    """The fits of a later selection round (best first) that lower the whole run's squared
+    error below what the current selection leaves (``current_bins`` summed over
+    ``all_blocks``): only these can pass the step's test, whose gain must be positive. The
+    screening orders by held-out part score, which can put first a joint fit that raises
+    the error (lumped data, a sensor gain under a lag: "+oil_temperature", part score 0.72,
+    error 103 -> 138 noise floors, and "+external_leakage" were the two tested; the rest
+    never were)."""
+    total = float(current_bins[all_blocks].sum())
+    return [r for r in trial if r.get("bins") is not None
+            and float(np.asarray(r["bins"])[all_blocks].sum()) < total]
+
+
 def _entry(res: dict[str, Any], e_before_held: float) -> dict[str, Any]:
     """One row of the ranking, from a fit's result."""
     return {
@@ -1780,6 +1794,8 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
             ordered = sorted(trial, key=lambda r: (r.get("order", math.inf),
                                                    _held_score(r["bins"], current_bins)))
             rounds.append([r["effect"] for r in ordered])
+            if current is not None:  # the two best that lower what is left
+                ordered = lowering(ordered, current_bins, all_blocks)
             ordered = ordered[:2]
             for res in ordered:
                 step = _step(res, current_bins, current_err, all_blocks, counts, rng, opt,
