@@ -162,9 +162,10 @@ class DiagnoseOptions:
     #                                 correct fit leaves ~30 %; lumped data, seed 4: 0.72
     #                                 removed, a cushion or leak fitted to no-effect data
     #                                 0.13-0.18) ...
-    localized_footprint: float = 0.5  # ... on a footprint of at most this share of the bins
-    #                                   with error to explain (an effect that acts nearly
-    #                                   everywhere is judged by the block bootstrap)
+    localized_footprint: float = 0.5  # ... on a footprint of at most this share of the
+    #                                   run's bins (an effect that acts nearly everywhere
+    #                                   is judged by the block bootstrap; the end cushion,
+    #                                   lumped seed 4: 12 of 32 bins)
 
 
 @dataclass
@@ -1433,9 +1434,10 @@ def localized_evidence(current: np.ndarray, cand: np.ndarray, change: np.ndarray
     - ``removes``: it takes at least ``localized_removes`` of the error above the noise
       floor off those bins (the fitted effect is most of what is wrong where it acts; the
       rest there is the model's form, such as the line transients at an end stop);
-    - ``local``: the footprint is at most ``localized_footprint`` of the bins with error to
-      explain (an effect that acts nearly everywhere is judged by the block bootstrap, a
-      stronger test there);
+    - ``local``: the footprint is at most ``localized_footprint`` of the run's bins (an
+      effect that acts nearly everywhere is judged by the block bootstrap, a stronger test
+      there; a share of the bins with error would depend on how much mismatch the rest of
+      the run carries: the cushion's 12 bins are 57 % of those on lumped data, seed 4);
     - ``repeats``: the footprint lies in fitted blocks too (the value was set on other
       windows of the same signature than those it is judged on);
     - ``nowhere_worse``: no bin of the footprint, fitted or held-out, in the transients or
@@ -1467,9 +1469,9 @@ def localized_evidence(current: np.ndarray, cand: np.ndarray, change: np.ndarray
     out["predicts"] = bool(h.size and rho >= opt.localized_predict
                            and z >= NormalDist().inv_cdf(opt.confidence))
     out["removes"] = bool(h.size and share >= opt.localized_removes)
-    with_error = (counts >= 20) & (current > 2.0 * counts)  # as part_score's parts
-    out["footprint_share"] = round(float((foot & with_error).sum())
-                                   / max(int(with_error.sum()), 1), 3)
+    sampled = counts >= 20  # the run's bins (as part_score's parts)
+    out["footprint_share"] = round(float((foot & sampled).sum())
+                                   / max(int(sampled.sum()), 1), 3)
     out["local"] = bool(out["footprint_share"] <= opt.localized_footprint)
     out["repeats"] = bool(f.size)
     out["nowhere_worse"] = not worse.size
