@@ -138,6 +138,21 @@ def test_an_end_cushion_is_selected_on_the_windows_it_acts_in(cfg):
     assert fitted == pytest.approx(drawn["end_cushion"]["damping"], rel=0.1)
 
 
+def test_an_end_cushion_that_removes_a_part_of_the_error_is_explained(cfg):
+    # a cushion fitted right on data whose end stops ring otherwise: it removes 76 % of
+    # the run's squared error (bound 0.23) and 72 % of its windows' error above the noise;
+    # the rest there is the end stops' line transients, which also pull the damping to
+    # another value (52.5e3 against 65.8e3 outside them: consistency() fails). Before,
+    # "not in library", with the damping fitted to 3 %
+    drawn, diag = _diagnosed(cfg, ["end_cushion"], 411, LOCALIZED)
+    assert [s["effect"] for s in diag.selected] == ["end_cushion"], diag.summary
+    assert diag.verdict == "explained", diag.summary
+    step = diag.steps[0]
+    assert not step["consistency"]["consistent"] and step["localized"]["holds"], step
+    fitted = diag.selected[0]["params"]["damping"]
+    assert fitted == pytest.approx(drawn["end_cushion"]["damping"], rel=0.1)
+
+
 def test_nothing_hidden_gives_no_localized_claim(cfg):
     _, diag = _diagnosed(cfg, [], 310, LOCALIZED)
     assert diag.selected == [] and diag.verdict == "no effect found", diag.summary

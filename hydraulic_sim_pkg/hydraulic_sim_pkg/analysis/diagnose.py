@@ -163,9 +163,8 @@ class DiagnoseOptions:
     #                                 removed, a cushion or leak fitted to no-effect data
     #                                 0.13-0.18) ...
     localized_footprint: float = 0.5  # ... on a footprint of at most this share of the
-    #                                   run's bins (an effect that acts nearly everywhere
-    #                                   is judged by the block bootstrap; the end cushion,
-    #                                   lumped seed 4: 12 of 32 bins)
+    #                                   run's samples (an effect that acts nearly
+    #                                   everywhere is judged by the block bootstrap)
 
 
 @dataclass
@@ -1434,10 +1433,12 @@ def localized_evidence(current: np.ndarray, cand: np.ndarray, change: np.ndarray
     - ``removes``: it takes at least ``localized_removes`` of the error above the noise
       floor off those bins (the fitted effect is most of what is wrong where it acts; the
       rest there is the model's form, such as the line transients at an end stop);
-    - ``local``: the footprint is at most ``localized_footprint`` of the run's bins (an
-      effect that acts nearly everywhere is judged by the block bootstrap, a stronger test
-      there; a share of the bins with error would depend on how much mismatch the rest of
-      the run carries: the cushion's 12 bins are 57 % of those on lumped data, seed 4);
+    - ``local``: the footprint's bins hold at most ``localized_footprint`` of the run's
+      samples (an effect that acts nearly everywhere is judged by the block bootstrap, a
+      stronger test there; counted in samples, not bins: a transient's bin is a fraction
+      of a block, and a share of the bins with error would depend on how much mismatch the
+      rest of the run carries: the cushion's 12 bins on lumped data, seed 4, are 57 % of
+      those with error and 52 % of those with samples);
     - ``repeats``: the footprint lies in fitted blocks too (the value was set on other
       windows of the same signature than those it is judged on);
     - ``nowhere_worse``: no bin of the footprint, fitted or held-out, in the transients or
@@ -1469,9 +1470,10 @@ def localized_evidence(current: np.ndarray, cand: np.ndarray, change: np.ndarray
     out["predicts"] = bool(h.size and rho >= opt.localized_predict
                            and z >= NormalDist().inv_cdf(opt.confidence))
     out["removes"] = bool(h.size and share >= opt.localized_removes)
-    sampled = counts >= 20  # the run's bins (as part_score's parts)
-    out["footprint_share"] = round(float((foot & sampled).sum())
-                                   / max(int(sampled.sum()), 1), 3)
+    # the share of the run's samples in the footprint's bins (its time, not its bins: a
+    # transient bin holds a fraction of a block's samples)
+    out["footprint_share"] = round(float(counts[foot].sum()) / max(float(counts.sum()), 1.0),
+                                   3)
     out["local"] = bool(out["footprint_share"] <= opt.localized_footprint)
     out["repeats"] = bool(f.size)
     out["nowhere_worse"] = not worse.size
