@@ -9,6 +9,14 @@ compiles again. The stamp is checked by numba itself when it loads an entry (its
 the stamp it was written with), through a cache locator registered for this package's files
 only; other packages' numba functions are untouched.
 
+Start-up (a warm ``hydrig simulate`` loads one or two cache entries and compiles nothing):
+a kernel is a placeholder (:class:`LazyKernel`) until it is called from Python or anything
+of this package is about to be compiled, so a run of the compiled loop, whose cache entry
+holds the inlined kernels, makes no dispatcher for them; and a cache entry of this package
+loads without numba's registry refresh (:class:`_QuickLoadCache`, numba 0.68 only: another
+version loads entries as numba does). Both fall back to numba's own behaviour where the
+numba internals they rely on are not the ones known here.
+
 ``HYDRIG_JIT=0`` in the environment (or numba missing) makes ``kernel`` return the function
 unchanged, so the same code runs as plain Python.
 """
@@ -44,36 +52,25 @@ def sources_hash() -> str:
 
 
 def _import_numba():
-    """``import numba`` without the two imports a run of this package never uses, which were
-    a third of a warm ``hydrig simulate``'s start-up:
+    """``import numba`` without ``coverage`` (~0.1 s), when installed: numba imports it to
+    report compiled lines to a coverage measurement running in this process. One started
+    before numba is imported (``coverage run``, ``pytest --cov``, a subprocess started under
+    ``COVERAGE_PROCESS_START``) has imported ``coverage`` already and is untouched; otherwise
+    numba sees no ``coverage`` (numba's coverage support treats it as not installed).
 
-    - ``scipy.linalg`` (~0.35 s): numba's import probes for BLAS once
-      (``numba.np.arraymath._HAVE_BLAS``, used only to pick ``np.dot`` for the inner products
-      of ``np.cov``/``np.correlate``) by importing ``scipy.linalg.cython_blas``, and importing
-      that runs all of ``scipy.linalg``. During the probe that one module is a placeholder, so
-      the probe imports only ``scipy`` itself (and still finds no BLAS without scipy, and
-      still checks scipy's BLAS integer width); every real BLAS/LAPACK use in a compiled
-      function imports the real module when it is compiled (``numba.np.linalg.ensure_blas``).
-    - ``coverage`` (~0.1 s), when installed: numba imports it to report compiled lines to a
-      coverage measurement running in this process. One started before numba is imported
-      (``coverage run``, ``pytest --cov``) has imported ``coverage`` already and is untouched;
-      otherwise numba sees no ``coverage``.
+    (An earlier version also hid ``scipy.linalg.cython_blas`` during the import, against
+    numba's BLAS probe importing all of ``scipy.linalg``; numba 0.68 probes only when a
+    compile loads its NumPy lowerings, not at import, so that placeholder never took effect
+    and is gone: a compile imports the real module as numba expects.)
     """
     import sys
-    import types
 
-    stub = None
-    if "scipy.linalg.cython_blas" not in sys.modules:
-        stub = types.ModuleType("scipy.linalg.cython_blas")
-        sys.modules[stub.__name__] = stub
     hide_coverage = "coverage" not in sys.modules
     if hide_coverage:
         sys.modules["coverage"] = None  # ``import coverage`` raises ImportError
     try:
         import numba
     finally:
-        if stub is not None and sys.modules.get(stub.__name__) is stub:
-            del sys.modules[stub.__name__]
         if hide_coverage and "coverage" in sys.modules and sys.modules["coverage"] is None:
             del sys.modules["coverage"]
     return numba
@@ -137,14 +134,31 @@ if JIT:
         initialises as the refresh would. Whatever compiles (a cache miss, a new signature,
         a stale entry) refreshes them itself first (``numba.core.compiler.CompilerBase``)."""
 
+        #: called once before the first compile of this function in a process (a cache
+        #: miss), or None (``kernel(..., before_compile=...)``)
+        before_compile: Callable[[], None] | None = None
+
         def load_overload(self, sig, target_context):
             from numba.core.runtime import rtsys
 
             rtsys.initialize(target_context)
             with self._guard_against_spurious_io_errors():
-                return self._load_overload(sig, target_context)
+                cres = self._load_overload(sig, target_context)
+            if cres is None:  # numba compiles next (``Dispatcher.compile`` after a miss)
+                materialize_all()  # the compiler must see dispatchers, not placeholders
+                if self.before_compile is not None:
+                    hook, self.before_compile = self.before_compile, None
+                    hook()
+            return cres
 
-    _QUICK_LOAD = hasattr(caching.Cache, "_load_overload")
+    # the refresh-free load was checked against numba 0.68's ``Cache.load_overload`` and
+    # ``Dispatcher.compile`` (a miss calls the compiler, which refreshes the registries)
+    _QUICK_LOAD = (hasattr(caching.Cache, "_load_overload")
+                   and tuple(numba.version_info[:2]) == (0, 68))
+
+#: kernels are placeholders until needed (:class:`LazyKernel`) only where a compile is
+#: always preceded by a cache look-up that makes them (the quick-loading cache's miss hook)
+_LAZY_OK = JIT and _CACHE_GUARDED and _QUICK_LOAD
 
 
 def quick_load[D](dispatcher: D) -> D:
@@ -154,6 +168,79 @@ def quick_load[D](dispatcher: D) -> D:
     if JIT and _QUICK_LOAD and type(getattr(dispatcher, "_cache", None)) is caching.FunctionCache:
         dispatcher._cache.__class__ = _QuickLoadCache
     return dispatcher
+
+
+class LazyKernel:
+    """A kernel's placeholder until it is first needed: the numba dispatcher is made at the
+    first call or attribute read (a kernel called from Python: the Python loop, a ROS node,
+    the transducer), or before anything of this package is compiled (:func:`materialize_all`,
+    so the compiler, which resolves a callee's global, finds a dispatcher to inline). A warm
+    run of the compiled loop loads the loop's cache entry, which holds the inlined kernels'
+    code, and never makes the ~55 other dispatchers (~40 ms of a warm ``hydrig simulate``).
+    A dispatcher, once made, replaces its placeholder in the modules that bound it."""
+
+    def __init__(self, fn: Callable, opts: dict) -> None:
+        self._fn, self._opts, self._disp = fn, opts, None
+        self.__wrapped__ = fn
+        self.__name__ = getattr(fn, "__name__", "kernel")
+        self.__qualname__ = getattr(fn, "__qualname__", self.__name__)
+        self.__module__ = getattr(fn, "__module__", __name__)
+        self.__doc__ = getattr(fn, "__doc__", None)
+
+    def dispatcher(self):
+        """The numba dispatcher (made now if not yet), bound in place of this placeholder
+        in this package's modules."""
+        if self._disp is None:
+            self._disp = quick_load(numba.njit(**self._opts)(self._fn))
+            _rebind({id(self): self._disp}, _PACKAGE_PREFIX)
+        return self._disp
+
+    def __call__(self, *args, **kwargs):
+        return self.dispatcher()(*args, **kwargs)
+
+    def __getattr__(self, name: str):
+        if name.startswith("__") or name in ("_fn", "_opts", "_disp"):
+            raise AttributeError(name)
+        return getattr(self.dispatcher(), name)
+
+    def __repr__(self) -> str:
+        return f"<LazyKernel {self.__module__}.{self.__qualname__}>"
+
+
+_PACKAGE_PREFIX = __name__.split(".")[0]  # hydraulic_sim_pkg
+_LAZY: list[LazyKernel] = []
+_BOUND = 0  # how many of ``_LAZY`` :func:`materialize_all` has made and bound
+
+
+def _rebind(swap: dict[int, object], prefix: str | None) -> None:
+    """Replace, in every loaded module's globals (or only those named ``prefix...``), each
+    value whose id is a key of ``swap`` by its value."""
+    import sys
+
+    for name, mod in list(sys.modules.items()):
+        if mod is None or (prefix is not None and not name.startswith(prefix)):
+            continue
+        d = getattr(mod, "__dict__", None)
+        if not isinstance(d, dict):
+            continue
+        for key, value in list(d.items()):
+            new = swap.get(id(value))
+            if new is not None and isinstance(value, LazyKernel):
+                d[key] = new
+
+
+def materialize_all() -> None:
+    """Make every placeholder's dispatcher and bind it in place of the placeholder in every
+    loaded module (a plug-in's module that imported a kernel included): called before
+    anything is compiled, the compiler resolving globals by value."""
+    global _BOUND
+    if _BOUND == len(_LAZY):
+        return  # every placeholder made and bound everywhere already
+    for lk in _LAZY:
+        if lk._disp is None:
+            lk._disp = quick_load(numba.njit(**lk._opts)(lk._fn))
+    _rebind({id(lk): lk._disp for lk in _LAZY}, None)
+    _BOUND = len(_LAZY)
 
 
 def cache_guarded() -> bool:
@@ -167,7 +254,8 @@ def cache_guarded() -> bool:
     return _CACHE_GUARDED
 
 
-def kernel[F: Callable](fn: F, *, network: bool = False) -> F:
+def kernel[F: Callable](fn: F, *, network: bool = False,
+                        before_compile: Callable[[], None] | None = None) -> F:
     """Compile ``fn`` (nopython, cached on disk under the kernel-sources stamp).
 
     Every kernel is inlined into the compiled functions that call it (numba IR inlining,
@@ -178,7 +266,9 @@ def kernel[F: Callable](fn: F, *, network: bool = False) -> F:
     range, which the callers check). ``network=True`` is for a loop over a whole network
     (``sim.compiled``): it allocates nothing, so it runs without numba's reference counting
     (``_nrt=False``), which otherwise increments and decrements a counter for every row
-    view handed to a kernel (more than half of the step's time).
+    view handed to a kernel (more than half of the step's time). ``before_compile`` is
+    called before ``fn`` is first compiled in a process (never when its cache entry loads):
+    it binds globals that only the compiler reads (``sim.compiled``: the null laws).
     """
     global _STAMP, _KERNEL_FILES
     if not JIT:
@@ -193,5 +283,16 @@ def kernel[F: Callable](fn: F, *, network: bool = False) -> F:
     opts: dict = {"error_model": "numpy", "inline": "always"}
     if network:
         opts = {"error_model": "numpy", "_nrt": False}
+    opts.update(cache=_CACHE_GUARDED, fastmath=False, nogil=True)
+    if not network and before_compile is None and _LAZY_OK:
+        lk = LazyKernel(fn, opts)  # made when first needed
+        _LAZY.append(lk)
+        return lk  # type: ignore[return-value]
     # without the guard (a numba without the locator hook) compile every run, never stale
-    return quick_load(numba.njit(cache=_CACHE_GUARDED, fastmath=False, nogil=True, **opts)(fn))
+    disp = quick_load(numba.njit(**opts)(fn))
+    if before_compile is not None:
+        if isinstance(getattr(disp, "_cache", None), _QuickLoadCache):
+            disp._cache.before_compile = before_compile
+        else:  # no disk cache known here: every process compiles it
+            before_compile()
+    return disp

@@ -50,7 +50,7 @@ from ..physics import kernels as K
 from ..physics import line as L
 from ..physics.component import PORT
 from ..physics.cylinder import CYLINDER_OUT, CYLINDER_PORT_OUT, cylinder_step
-from ..physics.effects.compiled_law import NO_LAWS, CylinderLaws
+from ..physics.effects.compiled_law import CylinderLaws, no_laws
 from ..physics.emulated_cylinder import EMU_IN, EMU_OUT, emulated_step
 from ..physics.flow_controller import FCTRL_IN, FCTRL_OUT, flow_controller_step
 from ..physics.impact import IMPACT_OUT, IMPACT_PORT_OUT, impact_step
@@ -68,8 +68,15 @@ from ..physics.variable_pump import VPUMP_IN, VPUMP_OUT, VPUMP_PORT_OUT, variabl
 P_C, P_ZC, P_E, P_F, P_VOID, P_CONN = PORT
 # a rig without plug-in laws: the null laws as constants and no law rows (``nq = 0``), so
 # the law calls are compiled out of the cylinder's sub-step (function-typed arguments are
-# opaque indirect calls numba cannot inline)
-_NO_F, _NO_S, _NO_LA, _NO_LB, _NO_A = NO_LAWS
+# opaque indirect calls numba cannot inline). Only the compiler reads them: they are bound
+# before ``_loop`` is compiled (``_bind_null_laws``), not when its cache entry loads.
+_NO_F = _NO_S = _NO_LA = _NO_LB = _NO_A = None
+
+
+def _bind_null_laws() -> None:
+    """Bind the null laws (compiled or loaded now) to the globals ``_loop`` passes."""
+    global _NO_F, _NO_S, _NO_LA, _NO_LB, _NO_A
+    _NO_F, _NO_S, _NO_LA, _NO_LB, _NO_A = no_laws()
 
 #: the kinds of component the loop steps, in the order of ``recs`` (their output records)
 KINDS = ("command", "pump", "valve", "tank", "cylinder", "telescopic", "impact",
@@ -213,7 +220,7 @@ def _loop(k0, k1, h, pt, conn, lst, lpar, lzs, pumps, valves, tanks, cyls, n_cyl
 
 
 if K.JIT:
-    _loop = K.jit(_loop, network=True)
+    _loop = K.jit(_loop, network=True, before_compile=_bind_null_laws)
 
 
 # -- planning and running -------------------------------------------------------------------

@@ -50,10 +50,17 @@ OUT_FIELDS = {"pump": PUMP_OUT._fields, "valve": VALVE_OUT._fields, "tank": TANK
               "impact": IMPACT_OUT._fields, "command": ("u",)}
 
 # the cylinders' plug-in laws when they have none: module constants, so that the compiled
-# block takes no function-typed argument (numba unboxes those on every call from Python)
-_NO_LAWS = CylinderLaws([])
-_LAW_F, _LAW_S, _LAW_A = _NO_LAWS.force, _NO_LAWS.static, _NO_LAWS.advance
-_LAW_LA, _LAW_LB = _NO_LAWS.leak_a, _NO_LAWS.leak_b
+# block takes no function-typed argument (numba unboxes those on every call from Python);
+# only the compiler reads them: bound before ``_block`` is compiled, not when it loads
+_NO_LAWS = CylinderLaws([])  # its rows (the laws are compiled when first read)
+_LAW_F = _LAW_S = _LAW_A = _LAW_LA = _LAW_LB = None
+
+
+def _bind_null_laws() -> None:
+    """Bind the null laws (compiled or loaded now) to the globals ``_block`` passes."""
+    global _LAW_F, _LAW_S, _LAW_A, _LAW_LA, _LAW_LB
+    _LAW_F, _LAW_S, _LAW_A = _NO_LAWS.force, _NO_LAWS.static, _NO_LAWS.advance
+    _LAW_LA, _LAW_LB = _NO_LAWS.leak_a, _NO_LAWS.leak_b
 
 
 def _block(k0, k1, h, pt, lst, lpar, rp, rzs, rbuf, il, ilzs, umode, uri, uval, ucmd,
@@ -147,7 +154,7 @@ def _block(k0, k1, h, pt, lst, lpar, rp, rzs, rbuf, il, ilzs, umode, uri, uval, 
 
 
 if K.JIT:
-    _block = K.jit(_block, network=True)
+    _block = K.jit(_block, network=True, before_compile=_bind_null_laws)
 
 
 def _rows(rows: list[np.ndarray], n: int) -> np.ndarray:

@@ -86,6 +86,8 @@ def _compile(fn, sig):
         # as ``numba.njit(sig, ...)(fn)``, with the cache entry loaded quickly (``jit``)
         disp = jit.quick_load(numba.njit(error_model="numpy",
                                          cache=ours and jit.cache_guarded())(fn))
+        if not ours:  # a user's law may call this package's kernels: make them first
+            jit.materialize_all()
         disp.compile(sig)
         disp.disable_compile()
         _compiled[key] = disp
@@ -99,35 +101,45 @@ def has_laws(effect) -> bool:
 
 class CylinderLaws:
     """The compiled laws of a list of plug-in effects, with their parameter and state rows
-    stacked (row ``q`` for effect ``q``), as the cylinder kernel takes them."""
+    stacked (row ``q`` for effect ``q``), as the cylinder kernel takes them.
+
+    The laws (``force``, ``static``, ``leak_a``, ``leak_b``, ``advance``: a tuple of compiled
+    functions each) are compiled, or loaded from the disk cache, when first read: a rig
+    whose cylinders have no plug-in laws never reads them in the compiled loop (it passes
+    None), and loading the two null laws' cache entries was ~60 ms of a warm run."""
 
     def __init__(self, effects: list) -> None:
         self.effects = list(effects)
-        _quiet_first_class()
         n = max(len(self.effects), 1)  # the kernel always gets one row (laws unused at 0)
-        forces, statics, leaks_a, leaks_b, advances, prows, srows = [], [], [], [], [], [], []
-        sig = FORCE_SIG if JIT else None
+        prows, srows = [], []
         for e in self.effects:
             cls = type(e)
-            forces.append(_compile(getattr(cls, "force_law", None) or no_force, sig))
-            statics.append(_compile(getattr(cls, "static_law", None) or no_force, sig))
-            leaks_a.append(_compile(getattr(cls, "leak_a_law", None) or no_force, sig))
-            leaks_b.append(_compile(getattr(cls, "leak_b_law", None) or no_force, sig))
-            advances.append(_compile(getattr(cls, "advance_law", None) or no_advance,
-                                     ADVANCE_SIG if JIT else None))
             prows.append(pack(param_layout(f"{cls.__name__}Row", type(e.params)), e.params))
             srows.append(np.zeros(len(getattr(cls, "state_names", ()))))
-        if not self.effects:
-            forces = statics = leaks_a = leaks_b = [_compile(no_force, sig)]
-            advances = [_compile(no_advance, ADVANCE_SIG if JIT else None)]
         self.count = len(self.effects)
-        self.force = tuple(forces)
-        self.static = tuple(statics)
-        self.leak_a = tuple(leaks_a)
-        self.leak_b = tuple(leaks_b)
-        self.advance = tuple(advances)
         self.params = _table(prows, n)
         self.state = _table(srows, n)
+        self._laws: tuple | None = None
+
+    def _compiled(self) -> tuple:
+        """(force, static, leak_a, leak_b, advance), compiled once per instance."""
+        if self._laws is None:
+            _quiet_first_class()
+            sig = FORCE_SIG if JIT else None
+            asig = ADVANCE_SIG if JIT else None
+            hooks = [[getattr(type(e), hook, None) for hook in LAW_HOOKS]
+                     for e in self.effects] or [[None] * len(LAW_HOOKS)]
+            self._laws = tuple(
+                tuple(_compile(fns[i] or (no_advance if i == 4 else no_force),
+                               asig if i == 4 else sig) for fns in hooks)
+                for i in range(len(LAW_HOOKS)))
+        return self._laws
+
+    force = property(lambda self: self._compiled()[0])
+    static = property(lambda self: self._compiled()[1])
+    leak_a = property(lambda self: self._compiled()[2])
+    leak_b = property(lambda self: self._compiled()[3])
+    advance = property(lambda self: self._compiled()[4])
 
 
 def _table(rows: list[np.ndarray], n: int) -> np.ndarray:
@@ -139,8 +151,15 @@ def _table(rows: list[np.ndarray], n: int) -> np.ndarray:
     return out
 
 
-#: the laws of a cylinder without plug-ins, as the kernel takes them (force, static, leak A,
-#: leak B, advance): compiled loops pass these as constants with no law rows (``nq = 0``), so
-#: the calls are compiled out (``sim.compiled``, ``sim.node_loop``)
-_NULL = CylinderLaws([])
-NO_LAWS = (_NULL.force, _NULL.static, _NULL.leak_a, _NULL.leak_b, _NULL.advance)
+_NULL: CylinderLaws | None = None
+
+
+def no_laws() -> tuple:
+    """The laws of a cylinder without plug-ins, as the kernel takes them (force, static,
+    leak A, leak B, advance): compiled loops pass these as constants with no law rows
+    (``nq = 0``), so the calls are compiled out (``sim.compiled``, ``sim.node_loop``).
+    Compiled (or loaded) at the first call, not at import."""
+    global _NULL
+    if _NULL is None:
+        _NULL = CylinderLaws([])
+    return (_NULL.force, _NULL.static, _NULL.leak_a, _NULL.leak_b, _NULL.advance)
