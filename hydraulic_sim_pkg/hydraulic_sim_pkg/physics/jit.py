@@ -145,6 +145,7 @@ if JIT:
             with self._guard_against_spurious_io_errors():
                 cres = self._load_overload(sig, target_context)
             if cres is None:  # numba compiles next (``Dispatcher.compile`` after a miss)
+                _init_extensions()  # what the first call would have done (see quick_load)
                 materialize_all()  # the compiler must see dispatchers, not placeholders
                 if self.before_compile is not None:
                     hook, self.before_compile = self.before_compile, None
@@ -156,6 +157,10 @@ if JIT:
     _QUICK_LOAD = (hasattr(caching.Cache, "_load_overload")
                    and tuple(numba.version_info[:2]) == (0, 68))
 
+#: the dispatchers' entry-point hook deferred to a compile (numba 0.68: a method of
+#: ``Dispatcher`` that only calls ``entrypoints.init_all``)
+_DEFER_EXTENSIONS = JIT and _QUICK_LOAD and hasattr(
+    numba.core.dispatcher.Dispatcher, "_compilation_chain_init_hook")
 #: kernels are placeholders until needed (:class:`LazyKernel`) only where a compile is
 #: always preceded by a cache look-up that makes them (the quick-loading cache's miss hook)
 _LAZY_OK = JIT and _CACHE_GUARDED and _QUICK_LOAD
@@ -167,7 +172,25 @@ def quick_load[D](dispatcher: D) -> D:
     numba, without a disk cache or with a numba whose cache is not the one known here."""
     if JIT and _QUICK_LOAD and type(getattr(dispatcher, "_cache", None)) is caching.FunctionCache:
         dispatcher._cache.__class__ = _QuickLoadCache
+        if _DEFER_EXTENSIONS:
+            # the first call of a numba function with new argument types (a cache load too)
+            # runs every installed package's ``numba_extensions`` entry point first, which
+            # reads the metadata of every installed distribution (~50 ms of a warm run); a
+            # loaded entry of this package, on core types only, needs none of them: they
+            # are run before anything of this package compiles (the miss above)
+            dispatcher._compilation_chain_init_hook = _no_extensions_yet
     return dispatcher
+
+
+def _no_extensions_yet() -> None:
+    """In place of numba's ``Dispatcher._compilation_chain_init_hook`` (``quick_load``)."""
+
+
+def _init_extensions() -> None:
+    """numba's ``entrypoints.init_all`` (once per process: it keeps its own flag)."""
+    from numba.core import entrypoints
+
+    entrypoints.init_all()
 
 
 class LazyKernel:
