@@ -74,11 +74,15 @@ def test_zoh_filter_steps_the_exact_response():
     assert np.allclose(y, 1 - np.exp(-t / tau), rtol=1e-12, atol=1e-15)
 
 
-def test_importing_lti_does_not_import_scipy_signal():
+def test_the_testbeds_filters_and_metrics_import_no_scipy_signal():
+    """The seed 004 testbed's set-up (its ZOH filters) and metrics (``sim.hil``, which takes
+    ``settling_time`` from ``physics.servo``) import neither scipy.signal nor integrate."""
     import subprocess
     import sys
     code = ("import sys; from hydraulic_sim_pkg.physics import lti; "
-            "lti.ZohFilter([1.0], [0.01, 1.0], 1e-3); print('scipy.signal' in sys.modules)")
+            "import hydraulic_sim_pkg.sim.hil; "
+            "lti.ZohFilter([1.0], [0.01, 1.0], 1e-3); "
+            "print('scipy.signal' in sys.modules or 'scipy.integrate' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)
     assert out.stdout.strip() == "False"

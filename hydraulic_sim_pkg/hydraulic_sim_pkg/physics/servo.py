@@ -60,7 +60,6 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
-from scipy import integrate, signal
 
 from ..errors import ConfigError
 from .params import ParamSet, nonneg, param, positive
@@ -234,6 +233,10 @@ def simulate(p: ServoParams, friction: FrictionModel = "load") -> dict[str, np.n
     sample points). ``"coulomb"``: Ff tanh(v/coulomb_velocity) opposing motion, solve_ivp
     LSODA with rtol 1e-10. Returns t, y, v, pL, Q, x1 (SI).
     """
+    # scipy here only: the module is imported for ``settling_time`` by the seed 004
+    # testbed's metrics (``sim.hil``), and ``scipy.signal`` alone took ~1.2 s to import
+    from scipy import integrate, signal
+
     n = round(p.duration / p.time_step)
     t = np.linspace(0.0, n * p.time_step, n + 1)
     a_mat, b_mat, c_mat, d_mat = state_space(p)
