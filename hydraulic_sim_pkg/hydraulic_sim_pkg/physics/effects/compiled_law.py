@@ -110,6 +110,7 @@ class CylinderLaws:
 
     def __init__(self, effects: list) -> None:
         self.effects = list(effects)
+        _quiet_first_class()  # every run: a loop compiled later types the null laws too
         n = max(len(self.effects), 1)  # the kernel always gets one row (laws unused at 0)
         prows, srows = [], []
         for e in self.effects:
