@@ -228,6 +228,47 @@ def parts(effect: str, values: dict[str, float], config: RigConfig | None = None
             out[name][param][int(index)] = v
         else:
             out[name][param] = v
+    for name in names:  # a parameter fitted as an excess over another (Effect.excess_params)
+        for param, over in registry.get(name).excess_params.items():
+            if param + EXCESS in out[name]:
+                out[name][param] = _given(name, over, out[name], config) + \
+                    out[name].pop(param + EXCESS)
+    return out
+
+
+EXCESS = "_excess"  # the knob of ``param`` fitted as ``over + excess`` (Effect.excess_params)
+
+
+def _given(name: str, param: str, values: dict[str, Any], config: RigConfig | None = None
+           ) -> float:
+    """``param`` of effect ``name``: as fitted in ``values``, else as the config's entry of
+    the effect gives it, else the effect's default."""
+    if param in values:
+        return float(values[param])
+    given = ((config.raw.get("effects") or {}).get(name) or {}).get(param) \
+        if config is not None else None
+    return float(given if given is not None else registry.get(name).Params.specs()[param][1])
+
+
+def physical(effect: str, values: dict[str, float]) -> dict[str, float]:
+    """A fit's ``values`` (knob names) with every excess knob (``Effect.excess_params``)
+    replaced by the parameter it sets (``"static_force_excess"`` -> ``"static_force"`` =
+    ``coulomb_force`` + the excess): what the effect's parameters are, for the ranking's
+    rows and the report."""
+    first = effect.split("+")[0]
+    out: dict[str, float] = {}
+    for key, v in values.items():
+        name, sep, param = key.rpartition(":")
+        eff = name or first
+        if param.endswith(EXCESS) and eff in registry.available():
+            base = param[: -len(EXCESS)]
+            over = registry.get(eff).excess_params.get(base)
+            if over is not None:
+                own = {p.rpartition(":")[2]: x for p, x in values.items()
+                       if (p.rpartition(":")[0] or first) == eff}
+                key, v = f"{name}{sep}{base}", _given(eff, over, own, _TARGET.config
+                                                      if _TARGET is not None else None) + v
+        out[key] = v
     return out
 
 
@@ -283,8 +324,17 @@ def candidates(cfg: RigConfig, options: DiagnoseOptions | None = None) -> list[C
         scale = {n: float(specs[n][0].check(n, entry[n], source=cfg.source,
                                             key=f"effects.{name}.{n}"))
                  for n in names if n in entry}
-        knobs = [_knob(n, specs[n][0], scale[n] if scale.get(n, 0.0) > 0.0
-                       else float(specs[n][1]), n in cls.complement_params) for n in names]
+        knobs = []
+        for n in names:
+            d = scale[n] if scale.get(n, 0.0) > 0.0 else float(specs[n][1])
+            over = cls.excess_params.get(n)
+            if over is not None:  # fitted as the excess over ``over`` (>= 0, log space)
+                d_over = scale[over] if scale.get(over, 0.0) > 0.0 else float(
+                    entry.get(over, specs[over][1]))
+                gap = d - d_over if d > d_over else max(d, d_over, 1.0)
+                knobs.append(replace(_knob(n, specs[n][0], gap), name=n + EXCESS))
+                continue
+            knobs.append(_knob(n, specs[n][0], d, n in cls.complement_params))
         # parameters the user marks unknown in the config are fitted too (a tuple, such as
         # the telescopic stage areas, element by element)
         for n in entry.get("unknown") or ():
@@ -1092,8 +1142,11 @@ def fit_breakaway(f: _Fit, sims: _Sims, log=None) -> None:
     knobs = []
     for k in f.cand.knobs:
         name, _, param = k.name.rpartition(":")
+        excess = param.endswith(EXCESS)  # fitted as the excess over coulomb_force
+        param = param[: -len(EXCESS)] if excess else param
         if param in registry.get(name or f.cand.effect).breakaway_params:
-            knobs.append((k, (name + ":" if name else "") + "coulomb_force"))
+            knobs.append((k, None if excess else (name + ":" if name else "") +
+                          "coulomb_force", (name + ":" if name else "") + param))
     if not knobs:
         return
     best = dict(f.best["params"])
@@ -1108,8 +1161,8 @@ def fit_breakaway(f: _Fit, sims: _Sims, log=None) -> None:
     blocks = fit_blocks if f.objective == "fit" else np.sort(np.r_[fit_blocks, held], axis=0)
     ref_bins = f.best.get("bins")
     rng = np.random.default_rng(777)
-    for k, coulomb in knobs:
-        lo = min(max(k.lo, float(best.get(coulomb, k.lo))), k.hi)
+    for k, coulomb, param in knobs:
+        lo = k.lo if coulomb is None else min(max(k.lo, float(best.get(coulomb, k.lo))), k.hi)
         us = list(np.linspace(k.to_u(lo), k.to_u(k.hi), f.opt.scan))
         ctx = (f, sims, best, k, onsets, measured, ref_bins, blocks, rng)
         rows = _breakaway_points(ctx, us)
@@ -1139,11 +1192,11 @@ def fit_breakaway(f: _Fit, sims: _Sims, log=None) -> None:
         best = {**best, k.name: value}
         f.best = {"params": dict(best), "error_fit": e_all if f.objective == "all" else e_fit,
                   "error_after": e_held, "error_all": e_all, "bins": bins,
-                  "breakaway": {"param": k.name, "from": "ringing energy after "
+                  "breakaway": {"param": param, "from": "ringing energy after "
                                 f"{len(onsets)} motion onset(s)",
                                 "ringing_rms_measured_bar": np.round(measured / 1e5, 3).tolist(),
                                 "misfit_bar2": round(J / 1e10, 4),
-                                "admissible_range": [round(k.from_u(rows[0][0]), 4),
+                                "knob": k.name, "admissible_range": [round(k.from_u(rows[0][0]), 4),
                                                      round(k.from_u(rows[-1][0]), 4)]}}
         if log is not None:
             log(f"breakaway {f.cand.effect:26s} {k.name} {value:.4g} from the ringing after "
@@ -1508,14 +1561,15 @@ def _entry(res: dict[str, Any], e_before_held: float) -> dict[str, Any]:
         "error_removed_percent": round(100 * (1 - res["error_after"] / e_before_held), 2)
         if e_before_held > 0 else 0.0,
         **({"part_score": round(res["part_score"], 4)} if "part_score" in res else {}),
-        "params": {k: float(f"{v:.6g}") for k, v in res["params"].items() if k != SHIFT},
+        "params": {k: float(f"{v:.6g}") for k, v in physical(
+            res["effect"], res["params"]).items() if k != SHIFT},
         "command_shift_s": float(f"{res['params'].get(SHIFT, 0.0):.4g}"),
         "uncertainty": {k: float(f"{v:.3g}") for k, v in res.get("uncertainty", {}).items()},
         "at_bound": res.get("at_bound", []),
         "refined": res["refined"],
         "sims": res["sims"],
-        **({"params_applied": {k: float(f"{v:.10g}") for k, v in
-                               res["applied"]["params"].items() if k != SHIFT},
+        **({"params_applied": {k: float(f"{v:.10g}") for k, v in physical(
+            res["effect"], res["applied"]["params"]).items() if k != SHIFT},
             "command_shift_applied_s": float(
                 f"{res['applied']['params'].get(SHIFT, 0.0):.6g}"),
             "error_after_applied": round(res["applied"]["error_all"], 4)}
@@ -1851,6 +1905,9 @@ def prefer_nested(fits: list[tuple[str, np.ndarray | None, float]],
                 score, upper = part_score(simple_bins, rich_bins, counts, held, rng,
                                           opt.bootstrap, opt.confidence)
                 if upper < 1.0:
+                    if log is not None:
+                        log(f"nested: {rich} ahead of {simple} (which it nests; held-out part "
+                            f"score {score:.3f}, upper {upper:.3f}: significantly better)")
                     continue  # the richer law earns its parameters
                 notes[simple] = {"nested_in": rich, "part_score": round(score, 4),
                                  "part_score_upper": round(upper, 4),

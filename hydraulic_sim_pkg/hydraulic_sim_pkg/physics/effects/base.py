@@ -86,6 +86,12 @@ class Effect:
     #: ringing's energy, where the pointwise fit leaves them free
     #: (``analysis.diagnose.fit_breakaway``)
     breakaway_params: ClassVar[tuple[str, ...]] = ()
+    #: parameters the diagnosis fits as an excess over another one (``{param: over}``):
+    #: ``param = over + param_excess`` with the excess >= 0 searched in log space, so that
+    #: a fit cannot land where the law is unphysical (a Stribeck curve with ``static_force
+    #: < coulomb_force`` rises with speed; Armstrong-Helouvry 1994: F_s >= F_c), and the
+    #: nested limit (no breakaway hump) is the excess' lower end, not a whole half-space
+    excess_params: ClassVar[dict[str, str]] = {}
 
     @classmethod
     def fit_params_given(cls, unknown: tuple[str, ...]) -> tuple[str, ...]:

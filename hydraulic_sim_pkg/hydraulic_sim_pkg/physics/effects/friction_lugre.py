@@ -40,10 +40,14 @@ class LuGreFriction(Effect):
     explanation = "seal friction with bristle dynamics: presliding spring, Stribeck, hysteresis"
     signature = "Stribeck-like offset with a lag at reversals and a spring-like start"
     Params = LuGreParams
-    fit_params = ("coulomb_force", "static_force", "viscous_coefficient")
+    #: the steady curve's parameters as Stribeck's (F_c, F_s, v_s; so that the fitted
+    #: family contains the fitted Stribeck family but for the bristles) and sigma2
+    fit_params = ("coulomb_force", "static_force", "stribeck_velocity", "viscous_coefficient")
     #: rigid bristles (sigma0 -> inf, sigma1 = 0): z follows g(v)/sigma0 at once and the
     #: force is the steady curve g(v) + sigma2 v, Stribeck's law (Canudas de Wit 1995)
     breakaway_params = ("static_force",)
+    #: fitted as coulomb_force + an excess >= 0 (g(v) falls from F_s to F_c)
+    excess_params: ClassVar[dict[str, str]] = {"static_force": "coulomb_force"}
     nests: ClassVar[dict[str, str]] = {
         "stribeck_friction": "rigid bristles: bristle_stiffness -> inf, bristle_damping = 0 "
                              "(the steady curve g(v) + sigma2 v)"}

@@ -29,6 +29,8 @@ class StribeckFriction(Effect):
     Params = StribeckParams
     fit_params = ("coulomb_force", "static_force", "stribeck_velocity")
     breakaway_params = ("static_force",)
+    #: fitted as coulomb_force + an excess >= 0 (the curve falls from F_s to F_c)
+    excess_params: ClassVar[dict[str, str]] = {"static_force": "coulomb_force"}
     nests: ClassVar[dict[str, str]] = {
         "coulomb_friction": "static_force = coulomb_force (no breakaway hump) and "
                             "viscous_coefficient = 0"}
