@@ -43,3 +43,36 @@ def test_combined_candidate_keeps_the_search_space():
     both = combine(cand, {"efficiency_at_rated": 0.95}, cand)
     assert all(k.top == 1.0 for k in both.knobs)
     assert np.isclose(both.knobs[-1].default, 0.95)
+
+
+def test_a_static_friction_level_is_fitted_above_the_sliding_level():
+    """Stribeck's and LuGre's ``static_force`` is searched as ``coulomb_force`` plus an
+    excess >= 0 (``Effect.excess_params``): no point of the global stage is an inverted
+    Stribeck curve (F_s < F_c, friction rising with speed; a LuGre fit on independent data
+    landed there), and the nested limit (no breakaway hump) is the excess' lower end."""
+    from hydraulic_sim_pkg.analysis.diagnose import EXCESS, _Fit, parts, physical
+
+    cfg = load_config(CONFIG)
+    cands = {c.effect: c for c in candidates(cfg)}
+    for name in ("stribeck_friction", "lugre_friction"):
+        cand = cands[name]
+        knobs = {k.name: k for k in cand.knobs}
+        assert "static_force" not in knobs and "static_force" + EXCESS in knobs
+        k = knobs["static_force" + EXCESS]
+        assert k.log and 0.0 < k.lo < 10.0 and k.hi > 1000.0
+        for p in _Fit(cand, DiagnoseOptions()).scan_points():
+            values = parts(name, p)[name]
+            assert values["static_force"] >= values["coulomb_force"]
+            assert "static_force" + EXCESS not in values
+        # the ranking's rows give the physical parameter, in a combined candidate too
+        v = {"coulomb_force": 300.0, "static_force" + EXCESS: 900.0, "command_shift": 0.0}
+        assert physical(name, v) == {"coulomb_force": 300.0, "static_force": 1200.0,
+                                     "command_shift": 0.0}
+        both = combine(cands["sensor_offset"], {"offset": 1e5}, cand)
+        v = {f"{name}:coulomb_force": 200.0, f"{name}:static_force{EXCESS}": 50.0,
+             "sensor_offset:offset": 1e5}
+        assert physical(both.effect, v)[f"{name}:static_force"] == 250.0
+        assert parts(both.effect, v)[name] == {"coulomb_force": 200.0, "static_force": 250.0}
+    # LuGre's fitted family contains Stribeck's fitted one but for the bristles
+    lugre = {k.name for k in cands["lugre_friction"].knobs}
+    assert {k.name for k in cands["stribeck_friction"].knobs} <= lugre

@@ -14,6 +14,10 @@ enable and that have something to act on in the rig. For each:
    parameters in the run adds points there (:mod:`.hints`: the telescopic coupling's
    contact position, where the pressure steps up during the extension), from which each
    of its other parameters is scanned over its range in turn, closing in on the best.
+   A level that physics bounds by another (``Effect.excess_params``: a static friction
+   force is at least the sliding one) is searched as its excess over it (log space, >= 0),
+   so no point is an inverted Stribeck curve and the nested law (no breakaway) is the
+   excess' lower end; the ranking's rows give the parameter itself (:func:`physical`).
 2. **Refine** the most promising candidates (``refine`` of them; once the best one is within
    ``clear`` noise floors, none ``refine_factor`` times worse than it): a finer scan of the first
    parameter over one coarse spacing either side of the best point (``local_scan``
