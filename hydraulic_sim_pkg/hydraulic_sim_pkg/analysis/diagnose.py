@@ -335,7 +335,7 @@ def candidates(cfg: RigConfig, options: DiagnoseOptions | None = None) -> list[C
             if over is not None:  # fitted as the excess over ``over`` (>= 0, log space)
                 d_over = scale[over] if scale.get(over, 0.0) > 0.0 else float(
                     entry.get(over, specs[over][1]))
-                gap = d - d_over if d > d_over else max(d, d_over, 1.0)
+                gap = d - d_over if d > d_over else (max(d, d_over) or 1.0)
                 knobs.append(replace(_knob(n, specs[n][0], gap), name=n + EXCESS))
                 continue
             knobs.append(_knob(n, specs[n][0], d, n in cls.complement_params))
