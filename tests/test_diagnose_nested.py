@@ -71,9 +71,14 @@ def test_a_richer_law_must_be_significantly_better_on_held_out_blocks(monkeypatc
     note = order[0][1]
     assert note["nested_in"] == "lugre_friction" and note["part_score_upper"] >= 1.0
     fits = [("lugre_friction", better, 0.3), ("stribeck_friction", simple, 0.51)]
-    order = D.prefer_nested(fits, None, opt)
+    logged: list[str] = []
+    order = D.prefer_nested(fits, None, opt, logged.append)
     assert [o[0] for o in order] == ["lugre_friction", "stribeck_friction"]
     assert all(o[1] is None for o in order)
+    # the held-out score of the pair is logged when the richer law earns its place too
+    # (on independent data it did, against a Stribeck fit stuck at the wrong v_s)
+    assert len(logged) == 1 and "significantly better" in logged[0]
+    assert "part score 0.6" in logged[0]
     # the richer law goes behind the simpler one; a third law between them keeps its place
     fits = [("lugre_friction", noisy, 0.50), ("seal_pressure_friction", better, 0.505),
             ("stribeck_friction", simple, 0.51)]
