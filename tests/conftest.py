@@ -41,6 +41,22 @@ def ros_env() -> dict[str, str]:
                 ROS_DOMAIN_ID=str(domain_for(BASE_DOMAIN, next(_allocations))))
 
 
+_warmed: list[float] = []
+
+
+def warm_node_loop() -> float:
+    """Compile (or load) the nodes' block loop in this process, once, before a test starts
+    a graph: on a cold numba cache (a clean clone) the launcher's own warm-up took 150-250 s
+    on a busy 2-core machine, more than a graph test gives its subprocess to run; compiled
+    here, the launcher loads it from the disk cache. Returns the seconds the first call
+    took."""
+    if not _warmed:
+        from hydraulic_sim_pkg.sim.node_loop import warm
+
+        _warmed.append(warm())
+    return _warmed[0]
+
+
 @pytest.fixture
 def config_dir() -> Path:
     return CONFIG_DIR

@@ -9,12 +9,14 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from conftest import ros_env
+from conftest import ros_env, warm_node_loop
 
 
 def launch(config: Path, log_dir: Path, *args: str) -> subprocess.Popen:
     """The launcher on ``config`` (node logs in ``log_dir``) on a domain of its own
-    (``ros_env``), its output and errors in one text stream."""
+    (``ros_env``), its output and errors in one text stream; the nodes' block loop compiled
+    here first (``warm_node_loop``), outside the run's timeout."""
+    warm_node_loop()
     return subprocess.Popen(
         [sys.executable, "-m", "hydraulic_sim_pkg.nodes.launcher", str(config),
          "--log-dir", str(log_dir), *args],

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import ros_env
+from conftest import ros_env, warm_node_loop
 from graph_helpers import joint_signals
 
 REPO = Path(__file__).resolve().parents[1]
@@ -43,6 +43,7 @@ GRAPHS = {
 def graphs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Path, Path]]:
     tmp = tmp_path_factory.mktemp("graphs")
     procs, out = {}, {}
+    warm_node_loop()  # a cold cache's compile outside the graphs' timeout
     env = ros_env()  # both graphs on one domain, each in a namespace of its own
     for i, (name, (config, duration, overrides, groups)) in enumerate(GRAPHS.items()):
         args = [sys.executable, "-m", "hydraulic_sim_pkg.nodes.launcher", str(CONFIGS / config),
