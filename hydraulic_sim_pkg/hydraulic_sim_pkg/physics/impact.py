@@ -16,11 +16,14 @@ positive), taken implicitly. Contact with penetration ``d = z_p - (z_s - R) > 0`
 - ``linear`` (the thesis' option): ``F_c = K_lin d + C_lin dd/dt``, F_c >= 0,
   K_lin = 1.07e11 N/m, C_lin = 1.07e9 N s/m (seed 000, Table 1).
 
-Sub-stepping: ``free_step`` in flight; in contact, 1/20 of the contact's linearised period
-(``sqrt(k(d)/m)``, ``k = 1.5 K sqrt(d)`` for Hertz) and no less than ``contact_step``, so a
-millisecond-long impact gets thousands of steps and a sphere at rest on the plate a few per
-exchange; on approach, steps that land it within half the remaining gap; velocities first
-(damping and the rod impedance implicit), then positions. Energy ledger (J): sphere kinetic +
+Sub-stepping: ``free_step`` in flight; in an impact, ``0.05 / omega`` (``omega =
+sqrt(k(d)/m)``, the contact linearised, ``k = 1.5 K sqrt(d)`` for Hertz) and no less than
+``contact_step``, so a millisecond-long impact gets about a hundred steps; as the sphere settles
+on the plate (the oscillation about the contact's equilibrium small beside the penetration)
+longer steps, up to ``0.5 / omega``, for the same position error per step
+(:func:`_contact_dt`): at rest one per 0.1 ms exchange; on approach, steps that land it
+within half the remaining gap; velocities first (the rod impedance implicit), then
+positions. Energy ledger (J): sphere kinetic +
 potential, work done by the contact on the plate, energy dissipated in the contact and
 elastic energy stored in it; their sum stays equal to the sphere's initial energy
 (``energy_balance_error``).
@@ -100,19 +103,48 @@ def _contact_force(prm: np.ndarray, d: float, d15: float, dd: float, v_in: float
     return max(fe * (1.0 + lam * dd), 0.0), fe
 
 
-def _omega(prm: np.ndarray, d: float, d15: float, m_eff: float, v_in: float) -> float:
-    """Angular frequency of the contact linearised at penetration ``d`` (``d15 = d^1.5``)
-    [rad/s], with the damping's rate limit folded in (an explicit damper needs dt < 2 m/C)."""
+def _contact_dt(prm: np.ndarray, d: float, d15: float, dd: float, a_rel: float,
+                dt_max: float, m_eff: float, v_in: float) -> float:
+    """Sub-step in contact [s], at most ``dt_max``, for penetration ``d`` (``d15 = d^1.5``),
+    its rate ``dd`` and acceleration ``a_rel``, approach speed ``v_in``.
+
+    ``omega``: the contact linearised at ``d`` (``k = 1.5 K sqrt(d)`` for Hertz, ``d`` no
+    less than 0.1 um), with the damping's rate limit folded in: ``max(sqrt(k / m_eff),
+    0.1 C / m_eff)``, ``C`` the damping (Hunt-Crossley ``K d^1.5 3(1 - e^2)/(4 v_in)``).
+    With ``A = sqrt((dd / omega)^2 + (a_rel / omega^2)^2)`` the amplitude of the oscillation
+    about the contact's equilibrium and ``rho = A / d``, a step of the semi-implicit scheme
+    errs in position by about ``A (omega dt)^2 / 2``, a fraction ``rho (omega dt)^2 / 2`` of
+    the penetration. An impact (a Hertz contact from d = 0: rho >= 2/3 throughout, its least
+    at the deepest point, where ``A = F / k = d / 1.5``) steps at ``omega dt = 0.05``; below
+    ``rho = 0.5`` the step holds that error at its value for ``rho = 0.5``, ``omega dt =
+    0.05 sqrt(0.5 / rho)``, up to 0.5 (reached at ``rho = 0.005``: a sphere settled on the
+    plate takes one sub-step per 0.1 ms exchange instead of three), with ``C dt / m_eff <=
+    0.5`` for the explicit damping (stable below 2). The settled case is tested on squares
+    first (no root or division on the way)."""
     if prm[IMPACT.linear] > 0.0:
         k, c = prm[IMPACT.linear_stiffness], prm[IMPACT.linear_damping]
     else:
         if d < 1e-7:
-            d, d15 = 1e-7, 1e-7 ** 1.5
+            dk, dk15 = 1e-7, 1e-7 ** 1.5
+        else:
+            dk, dk15 = d, d15
         k_h = prm[IMPACT.k_hertz]
-        k = 1.5 * k_h * math.sqrt(d)
-        c = k_h * d15 * 3.0 * (1.0 - prm[IMPACT.restitution] ** 2) / (
+        k = 1.5 * k_h * math.sqrt(dk)
+        c = k_h * dk15 * 3.0 * (1.0 - prm[IMPACT.restitution] ** 2) / (
             4.0 * max(v_in, 1e-3))
-    return max(math.sqrt(k / m_eff), 0.1 * c / m_eff)
+    w2 = max(k / m_eff, (0.1 * c / m_eff) ** 2)  # omega^2
+    wd2 = w2 * d * d
+    amp2 = dd * dd * w2 + a_rel * a_rel  # (A omega^2)^2 = rho^2 omega^4 d^2
+    if (d > 0.0 and amp2 <= 2.5e-5 * w2 * wd2 and dt_max * dt_max * w2 <= 0.25
+            and c * dt_max <= 0.5 * m_eff):
+        return dt_max  # settled, rho <= 0.005
+    omega = math.sqrt(w2)
+    if d <= 0.0 or amp2 >= 0.25 * w2 * wd2:  # rho >= 0.5: an impact
+        return min(dt_max, max(prm[IMPACT.contact_step], 0.05 / omega))
+    rho2 = amp2 / (w2 * wd2)
+    fac = 0.5 if rho2 <= 2.5e-5 else 0.05 / math.sqrt(math.sqrt(4.0 * rho2))
+    dt = min(fac / omega, 0.5 * m_eff / c) if c > 0.0 else fac / omega
+    return min(dt_max, max(prm[IMPACT.contact_step], dt))
 
 
 def impact_step(pt: np.ndarray, ir: int, prm: np.ndarray, st: np.ndarray, out: np.ndarray,
@@ -149,12 +181,11 @@ def impact_step(pt: np.ndarray, ir: int, prm: np.ndarray, st: np.ndarray, out: n
         # bouncing on a free plate at 0.1 ms: 250 -> 150 ns an exchange step)
         d15 = d * math.sqrt(d) if (d > 0.0 and hertz) else 0.0
         dt = min(free_step, h - tau)
-        if released:
-            if gap <= 0.0:  # in contact: resolve the contact's own period
-                dt = min(dt, max(contact_step, 0.05 / _omega(prm, d, d15, m_eff, v_in)))
-            elif closing > 0.0 and gap < closing * free_step * 2.0 + 1e-6:
-                # about to touch: land within a small fraction of the step
-                dt = min(dt, max(contact_step, 0.5 * gap / closing))
+        touching = released and gap <= 0.0  # the step from the contact (below)
+        if released and not touching and closing > 0.0 and \
+                gap < closing * free_step * 2.0 + 1e-6:
+            # about to touch: land within a small fraction of the step
+            dt = min(dt, max(contact_step, 0.5 * gap / closing))
         if d > 0.0 and not in_contact:
             in_contact = True
             contacts += 1.0
@@ -162,6 +193,9 @@ def impact_step(pt: np.ndarray, ir: int, prm: np.ndarray, st: np.ndarray, out: n
         elif d <= 0.0:
             in_contact = False
         f_c, f_el = _contact_force(prm, d, d15, closing, v_in)
+        if touching:
+            a_rel = (c - mp * G - f_c - z * vp) / mp - (f_c / ms - G)  # d(closing)/dt
+            dt = _contact_dt(prm, d, d15, closing, a_rel, dt, m_eff, v_in)
         # velocities: rod impedance implicit; sphere held until release
         vp_new = (vp + dt / mp * (c - mp * G - f_c)) / (1.0 + dt * z / mp)
         if released:
@@ -208,7 +242,7 @@ if JIT:
     _sphere_energy = kernel(_sphere_energy)
     sphere_energy = kernel(sphere_energy)
     _contact_force = kernel(_contact_force)
-    _omega = kernel(_omega)
+    _contact_dt = kernel(_contact_dt)
     impact_step = kernel(impact_step)
 
 
