@@ -9,8 +9,8 @@ cost at the accuracy our lockstep run reaches. Figures are printed, not asserted
 
 ``--loop-only`` prints instead the compiled loop's own time (no import, rig build, cache
 load or compile; the transducer's block included), as CPU seconds of the simulating thread
-and as wall seconds, for the thesis rig at 1 ms and 0.1 ms and for the impact and
-telescopic configs, per exchange step beside the plain rig's, best of ``--repeat`` runs. On
+and as wall seconds, for the thesis rig, the impact and the telescopic configs at 1 ms and
+0.1 ms, per exchange step beside the plain rig's, best of ``--repeat`` runs. On
 a machine shared with other work the CPU figure is the one to quote (the wall figure then
 counts the time the thread waited for a core). For scale: Hopsan 2.24 (C++, TLM) ran the
 thesis rig for 20 s at 1e-4 s in 0.032 s on this machine (629x real time).
@@ -57,6 +57,8 @@ def loop_only(duration: float, repeat: int, record_every: int | None = None) -> 
     cases = (("thesis rig, h = 1 ms", CONFIG, ["exchange_step=1e-3"]),
              ("thesis rig, h = 0.1 ms", CONFIG, ["exchange_step=1e-4"]),
              ("thesis impact, h = 0.1 ms", CONFIGS / "thesis_impact.yaml", []),
+             ("thesis impact, h = 1 ms", CONFIGS / "thesis_impact.yaml",
+              ["exchange_step=1e-3"]),
              ("telescopic rig, h = 1 ms", CONFIGS / "telescopic_rig.yaml", []),
              ("telescopic rig, h = 0.1 ms", CONFIGS / "telescopic_rig.yaml",
               ["exchange_step=1e-4"]))
