@@ -14,6 +14,9 @@ the sphere ends at rest on the plate.
 
 from __future__ import annotations
 
+import itertools
+import math
+
 import numpy as np
 import pytest
 from conftest import CONFIG_DIR
@@ -114,3 +117,37 @@ def test_sphere_comes_to_rest_on_the_plate(impact_run):
     pump = res.rig.components["pump"].p
     q = pump.displacement * pump.speed / (2 * np.pi)
     assert np.median(vs) == pytest.approx(q / cyl.p.area_a, rel=0.02)
+
+
+def test_contact_sub_step_resolves_an_impact_and_lengthens_once_settled():
+    from hydraulic_sim_pkg.physics.impact import IMPACT, ImpactLoad, ImpactParams, _contact_dt
+    comp = ImpactLoad("impact", ImpactParams())
+    prm, k_h = comp.param_row, comp.k_hertz
+    ms, mp = prm[IMPACT.sphere_mass], prm[IMPACT.plate_mass]
+    m = ms * mp / (ms + mp)
+    v_in = 4.4  # m/s, the 1 m drop
+
+    def omega(d):
+        return math.sqrt(1.5 * k_h * math.sqrt(d) / m)
+
+    # an impact: at its deepest point (dd = 0, a_rel = -F/m) the step stays 0.05 / omega
+    d = 1.4e-3
+    a_rel = -k_h * d**1.5 / m
+    assert _contact_dt(prm, d, d**1.5, 0.0, a_rel, 1e-4, m, v_in) == pytest.approx(
+        0.05 / omega(d), rel=1e-12)
+    assert _contact_dt(prm, 1e-5, 1e-5**1.5, v_in, 0.0, 1e-4, m, v_in) == pytest.approx(
+        0.05 / omega(1e-5), rel=1e-12)  # the approach
+    # settled under its weight, no relative motion: the whole exchange step (0.1 ms) ...
+    d = (ms * G / k_h) ** (2.0 / 3.0)
+    assert _contact_dt(prm, d, d**1.5, 0.0, 0.0, 1e-4, m, 0.02) == 1e-4
+    # ... and at 1 ms at most omega dt = 0.5
+    assert _contact_dt(prm, d, d**1.5, 0.0, 0.0, 1e-3, m, 0.02) == pytest.approx(
+        0.5 / omega(d), rel=1e-12)
+    # in between, the step grows as the oscillation (rho = A / d) shrinks
+    steps = [_contact_dt(prm, d, d**1.5, rho * omega(d) * d, 0.0, 1e-3, m, 0.02)
+             for rho in (1.0, 0.5, 0.2, 0.05, 0.01, 0.005)]
+    assert steps[0] == pytest.approx(0.05 / omega(d), rel=1e-12)
+    assert steps[1] == pytest.approx(0.05 / omega(d), rel=1e-12)  # continuous at 0.5
+    assert all(b > a for a, b in itertools.pairwise(steps[1:]))
+    assert steps[2] == pytest.approx(0.05 * math.sqrt(0.5 / 0.2) / omega(d), rel=1e-9)
+    assert steps[-1] == pytest.approx(0.5 / omega(d), rel=1e-9)
