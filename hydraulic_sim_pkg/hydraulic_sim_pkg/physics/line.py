@@ -94,9 +94,11 @@ from .component import Port
 # ring's index mask (its length is the power of two >= n, so a slot is ``k & mask``, not a
 # division), fractional-delay section (b0, b1, a1), friction section (b0, b1, a1); each
 # section is y = b0 x + b1 x_prev - a1 y_prev, skipped when it is the identity (b0 = 1,
-# b1 = a1 = 0: the same number)
-H_N, H_MASK, H_B0D, H_B1D, H_A1D, H_B0F, H_B1F, H_A1F = range(8)
-N_HPAR = 8
+# b1 = a1 = 0: the same number); which sections are on: ``H_ON`` (``ON_DELAY + ON_FRICTION``,
+# set by :meth:`Line.half_params`), one test per step instead of three per section
+H_N, H_MASK, H_B0D, H_B1D, H_A1D, H_B0F, H_B1F, H_A1F, H_ON = range(9)
+N_HPAR = 9
+ON_DELAY, ON_FRICTION = 1.0, 2.0
 # half-line state row: delay-section (x_prev, y_prev), friction-section (x_prev, y_prev),
 # then the ring of the far end's outgoing waves (the wave of step j in slot j & mask, read
 # at step j + n)
@@ -115,16 +117,17 @@ def half_arrive(st: np.ndarray, par: np.ndarray, i: int, k: int) -> float:
     step ``k``: the far end's wave of step ``k - n``, interpolated with the one before it,
     through the wall-friction filter. Call once per step."""
     d = st[i, S_RING + ((k - int(par[i, H_N])) & int(par[i, H_MASK]))]
-    b0, b1, a1 = par[i, H_B0D], par[i, H_B1D], par[i, H_A1D]
+    on = par[i, H_ON]
+    if on == 0.0:  # whole steps, no friction: the ring's wave itself
+        return d
     y = d
-    if b1 != 0.0 or a1 != 0.0 or b0 != 1.0:
-        y = b0 * d + b1 * st[i, S_XD] - a1 * st[i, S_YD]
+    if on != ON_FRICTION:  # the fractional delay
+        y = par[i, H_B0D] * d + par[i, H_B1D] * st[i, S_XD] - par[i, H_A1D] * st[i, S_YD]
         st[i, S_XD] = d
         st[i, S_YD] = y
-    b0, b1, a1 = par[i, H_B0F], par[i, H_B1F], par[i, H_A1F]
     c = y
-    if b1 != 0.0 or a1 != 0.0 or b0 != 1.0:
-        c = b0 * y + b1 * st[i, S_XF] - a1 * st[i, S_YF]
+    if on != ON_DELAY:  # the wall friction
+        c = par[i, H_B0F] * y + par[i, H_B1F] * st[i, S_XF] - par[i, H_A1F] * st[i, S_YF]
         st[i, S_XF] = y
         st[i, S_YF] = c
     return c
@@ -207,8 +210,10 @@ class Line:
         """The parameters of one direction, as a one-row table (both directions alike)."""
         b0, b1, a1 = self.friction
         mask = ring_length(self.delay_steps) - 1
+        on = ((ON_DELAY if self.frac != 0.0 else 0.0)
+              + (ON_FRICTION if (b0, b1, a1) != (1.0, 0.0, 0.0) else 0.0))
         return np.array([[self.delay_steps, mask, 1.0 - self.frac, self.frac, 0.0, b0, b1,
-                          a1]])
+                          a1, on]])
 
     def half_state(self, wave: float) -> np.ndarray:
         """A quiescent one-row state table of one direction: every stored wave ``wave``."""

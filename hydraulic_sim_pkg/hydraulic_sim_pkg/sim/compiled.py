@@ -96,13 +96,15 @@ INS = {"valve": ("command",), "variable_pump": VPUMP_IN._fields,
        "flow_controller": FCTRL_IN._fields, "emulated_cylinder": EMU_IN._fields}
 
 
-def _loop(k0, k1, h, pt, conn, lst, lpar, lzs, pumps, valves, tanks, cyls, n_cyl, teles,
+def _loop(k0, k1, h, pt, ptf, conn, lst, lpar, lzs, pumps, valves, tanks, cyls, n_cyl, teles,
           gnone, impacts, rams, tubes, rec_ports, port_rec, laws, claw, lp, ls, inp, routes,
           recs, vpumps, sensors, pctrls, fctrls, emus, every, spare):
     """Steps ``k0 .. k1-1``: each component's own kernel on the network's port table.
     Returns -1, or (j << 40) + k for cylinder j (ram cylinder j - ``n_cyl``) whose state left
-    the finite range at step k. Column q of ``port_rec`` records column ``rec_ports[q, 1]``
-    of port row ``rec_ports[q, 0]``. Each kind of component comes as the tuple of its rows,
+    the finite range at step k. Column q of ``port_rec`` records element ``rec_ports[q]`` of
+    ``ptf``, the port table ``pt`` flattened (a view of it); ``conn``'s port rows and
+    ``rec_ports`` are unsigned, so indexing with them tests for no negative index (numba
+    wraps signed ones around). Each kind of component comes as the tuple of its rows,
     or None for a rig with none of that kind: numba then compiles a loop without its kernel
     (a None argument's branch is pruned before the kernels are inlined). A loop that
     inlined every kernel, whichever the rig had, took minutes to compile for the seed 003
@@ -122,8 +124,11 @@ def _loop(k0, k1, h, pt, conn, lst, lpar, lzs, pumps, valves, tanks, cyls, n_cyl
     n_conn = conn.shape[0]
     for k in range(k0, k1):
         t = k * h
-        r = k // every if k % every == 0 else spare  # the row the step before wrote
-        w = (k + 1) // every if (k + 1) % every == 0 else spare  # the row this step writes
+        if every == 1:  # (no integer division per step)
+            r, w = k, k + 1
+        else:
+            r = k // every if k % every == 0 else spare  # the row the step before wrote
+            w = (k + 1) // every if (k + 1) % every == 0 else spare  # the row this step writes
         for m in range(n_conn):  # line m: rows 2m (towards end a), 2m + 1 (towards b)
             pt[conn[m, 0], P_C] = L.half_arrive(lst, lpar, 2 * m, k)
             pt[conn[m, 1], P_C] = L.half_arrive(lst, lpar, 2 * m + 1, k)
@@ -216,7 +221,7 @@ def _loop(k0, k1, h, pt, conn, lst, lpar, lzs, pumps, valves, tanks, cyls, n_cyl
             L.half_push(lst, lpar, 2 * m, k, pt[ib, P_E] - lzs[m] * pt[ib, P_F])
             L.half_push(lst, lpar, 2 * m + 1, k, pt[ia, P_E] - lzs[m] * pt[ia, P_F])
         for q in range(rec_ports.shape[0]):
-            port_rec[w, q] = pt[rec_ports[q, 0], rec_ports[q, 1]]
+            port_rec[w, q] = ptf[rec_ports[q]]
     return -1
 
 
@@ -304,7 +309,7 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
     pt = np.array([[p.c, p.zc, p.e, p.f, p.void, 1.0 if p.connected else 0.0]
                    for p in ports], dtype=float).reshape(len(ports), len(PORT))
     conn = np.array([[index[id(rig.port(c.a))], index[id(rig.port(c.b))], c.line.delay_steps]
-                     for c in rig.connections], dtype=np.int64).reshape(-1, 3)
+                     for c in rig.connections], dtype=np.uint64).reshape(-1, 3)
     n_max = max([c.line.delay_steps for c in rig.connections], default=1)
     # physics.line half lines: state (ring of the longest line) and parameters
     lst = np.zeros((2 * len(rig.connections), L.S_RING + L.ring_length(n_max)))
@@ -469,14 +474,14 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
                                              getattr(lay, alias[f"{name}.{tag}"])]
                     else:
                         rec_ports_list.append((index[id(p)], col))
-    rec_ports = np.array(rec_ports_list, dtype=np.int64).reshape(-1, 2)
+    rec_ports = np.array([i * pt.shape[1] + col for i, col in rec_ports_list], dtype=np.uint64)
     port_rec = buffers.zeros((spare + 1, len(rec_ports_list)), touch=True)
     for q, (i, col) in enumerate(rec_ports_list):
         port_rec[0, q] = pt[i, col]
 
     # zero steps first: loads (or compiles) the loop outside the timing, so ``wall`` is the
     # simulation's own
-    args = (h, pt, conn, lst, lpar, lzs,
+    args = (h, pt, pt.reshape(-1), conn, lst, lpar, lzs,
             (pports, pp, pst, prec) if pumps else None,
             (vports, vp, vst, dead, vrec, vin) if valves else None,
             (tports, tp, tst, trec) if tanks else None,
