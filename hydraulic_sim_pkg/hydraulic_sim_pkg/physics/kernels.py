@@ -347,14 +347,18 @@ def chamber_step(p: float, q_disp: float, leak: float, vol: float, be: float, dt
     ``leak`` the leakage out of it, ``vol``/``be`` its volume and bulk modulus; a connected
     port's TLM boundary ``q = (c - p) / zc`` is taken implicitly in p (a closed one: q = 0);
     then the vapour cavity (:func:`cavitate`).
+
+    With ``k = dt be / vol`` the connected step is written over ``zc vol + dt be`` (numerator
+    and denominator times ``vol``): one division, where ``k`` and ``1 / (zc + k)`` were two
+    in a row on the sub-step's critical path (the volume follows the piston).
     """
-    k = dt * be / vol
     if connected:  # p' = (p + k (c/zc + q_disp - leak)) / (1 + k/zc), q = (c - p')/zc
-        r = 1.0 / (zc + k)
-        p_new = (p * zc + k * (c + zc * (q_disp - leak))) * r
-        q = (c - p - k * (q_disp - leak)) * r
+        kv = dt * be
+        r = 1.0 / (zc * vol + kv)
+        p_new = (p * zc * vol + kv * (c + zc * (q_disp - leak))) * r
+        q = ((c - p) * vol - kv * (q_disp - leak)) * r
     else:
-        p_new = p + k * (q_disp - leak)
+        p_new = p + dt * be / vol * (q_disp - leak)
         q = 0.0
     if p_new < p_vap or void > 0.0:  # the cavity (its compliance only where it is needed)
         p_new, void = cavitate(p_new, void, p_vap, vol / be)
@@ -434,8 +438,10 @@ def cylinder_substeps(st: np.ndarray, g: np.ndarray, tm: np.ndarray, tc_area: np
                     v_free = lugre_velocity(tm, z, m * v / dt + f_drive + f_eff + b_eff * v,
                                             m / dt + rod_z + b_eff, v, dt)
                 else:
-                    v_free = (v + dt / m * (f_drive + f_eff + b_eff * v)) / \
-                        (1.0 + dt * (rod_z + b_eff) / m)
+                    # times the reciprocal: its division does not wait for this sub-step's
+                    # forces (a division by the sum would, on the sub-step's critical path)
+                    v_free = (v + dt / m * (f_drive + f_eff + b_eff * v)) * \
+                        (1.0 / (1.0 + dt * (rod_z + b_eff) / m))
                 if chamber_t and v >= 0.0 and x - tm[T_TC_X0] >= pushed - 1e-9:
                     # in contact: the chamber's force -A_k p_t', p_t' implicit (the orifice
                     # linearised, G = dQ_r/dp), so the piston sees the impedance z_t
