@@ -30,18 +30,29 @@ def orifice_flow(k: float, dc: float, zs: float, dp_t: float) -> float:
     """
     if k <= 0.0:
         return 0.0
-    kl = k / math.sqrt(dp_t)
-    q = kl * dc / (1.0 + kl * zs)
-    if abs(dc - zs * q) < dp_t:
-        return q
+    return orifice_flow_kl(k, k / math.sqrt(dp_t), dc, zs, dp_t)
+
+
+def orifice_flow_kl(k: float, kl: float, dc: float, zs: float, dp_t: float) -> float:
+    """:func:`orifice_flow` with its laminar conductance ``kl = k / sqrt(dp_t)`` given (the
+    same number): the open paths of a valve share one ``k`` and so one ``kl``."""
+    if k <= 0.0:
+        return 0.0
+    den = 1.0 + kl * zs
+    # laminar where its drop |dc - zs q| = |dc| / den is below dp_t: tested without the
+    # division, which only the laminar flow needs (the two tests differ only within a
+    # rounding of dp_t, where the two laws agree)
     adc = abs(dc)
+    if adc < dp_t * den:
+        return kl * dc / den
     k2 = k * k
     if k2 * adc == 0.0:  # an opening so small that k^2 underflows: the laminar value
-        return q
+        return kl * dc / den
     q = 2.0 * k2 * adc / (k2 * zs + math.sqrt(k2 * k2 * zs * zs + 4.0 * k2 * adc))
     return q if dc > 0.0 else -q
 
 
 if JIT:  # compiled: the valve's Python step and the compiled network loop call the same
+    orifice_flow_kl = kernel(orifice_flow_kl)
     orifice_flow = kernel(orifice_flow)
 

@@ -113,6 +113,9 @@ PUMP = param_layout("PumpRow", PumpParams, ("leak_conductance", "vapour_pressure
                                             "inlet_air", "air_reference_pressure"))
 PUMP_STATE = layout("PumpState", ("fraction", "energy_out"))
 PUMP_OUT = layout("PumpOut", ("p", "q", "q_relief", "fraction"))
+#: revolutions per radian, 1 / (2 pi): the geometric flow times it, not divided by 2 pi (a
+#: division every step, on the pump's path to its outlet pressure)
+_PER_RAD = 1.0 / (2.0 * math.pi)
 
 
 def pump_step(pt: np.ndarray, i: int, prm: np.ndarray, st: np.ndarray, out: np.ndarray,
@@ -121,8 +124,8 @@ def pump_step(pt: np.ndarray, i: int, prm: np.ndarray, st: np.ndarray, out: np.n
     equations: motor ramp, exact relief solve at the TLM boundary, a cavity at the outlet if
     the line pulls harder); ``st`` in ``PUMP_STATE``, ``out`` gets ``PUMP_OUT``."""
     ramp = _ramp_mean(t - prm[PUMP.start_time], h, prm[PUMP.ramp_time])
-    q_geo = prm[PUMP.displacement] * st[PUMP_STATE.fraction] * prm[PUMP.speed] / (
-        2.0 * math.pi) * ramp * prm[PUMP.volumetric_efficiency]
+    q_geo = prm[PUMP.displacement] * st[PUMP_STATE.fraction] * prm[PUMP.speed] * \
+        _PER_RAD * ramp * prm[PUMP.volumetric_efficiency]
     x0 = prm[PUMP.inlet_air]
     zc, c = pt[i, PORT.zc], pt[i, PORT.c]
     k_leak = prm[PUMP.leak_conductance]

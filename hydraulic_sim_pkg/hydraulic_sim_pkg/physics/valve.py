@@ -28,7 +28,7 @@ import numpy as np
 from .component import PORT, Component, port_floor
 from .jit import JIT, kernel
 from .layout import layout, pack, param_layout
-from .orifice import orifice_flow
+from .orifice import orifice_flow_kl
 from .params import ParamSet, nonneg, positive
 
 
@@ -50,12 +50,13 @@ VALVE_STATE = layout("ValveState", ("spool", "dead_slot"))
 VALVE_OUT = layout("ValveOut", ("spool", "q_pa", "q_bt", "q_pb", "q_at"))
 
 
-def _path(pt: np.ndarray, src: int, dst: int, k: float, dp_t: float) -> float:
-    """Flow through one open path ``src -> dst`` (closed when either end has no line)."""
+def _path(pt: np.ndarray, src: int, dst: int, k: float, kl: float, dp_t: float) -> float:
+    """Flow through one open path ``src -> dst`` (closed when either end has no line);
+    ``kl = k / sqrt(dp_t)`` (``orifice.orifice_flow_kl``)."""
     if pt[src, PORT.connected] <= 0.0 or pt[dst, PORT.connected] <= 0.0:
         return 0.0
-    q = orifice_flow(k, pt[src, PORT.c] - pt[dst, PORT.c], pt[src, PORT.zc] + pt[dst, PORT.zc],
-                     dp_t)
+    q = orifice_flow_kl(k, kl, pt[src, PORT.c] - pt[dst, PORT.c],
+                        pt[src, PORT.zc] + pt[dst, PORT.zc], dp_t)
     pt[src, PORT.f] += q
     pt[dst, PORT.f] -= q
     return q
@@ -85,12 +86,13 @@ def valve_step(pt: np.ndarray, ip: int, it: int, ia: int, ib: int, prm: np.ndarr
     for i in (ip, it, ia, ib):
         pt[i, PORT.f] = 0.0
     q_pa = q_bt = q_pb = q_at = 0.0
+    kl = k / math.sqrt(dp_t) if u_eff != 0.0 else 0.0  # once for both open paths
     if u_eff > 0.0:
-        q_pa = _path(pt, ip, ia, k, dp_t)
-        q_bt = _path(pt, ib, it, k, dp_t)
+        q_pa = _path(pt, ip, ia, k, kl, dp_t)
+        q_bt = _path(pt, ib, it, k, kl, dp_t)
     elif u_eff < 0.0:
-        q_pb = _path(pt, ip, ib, k, dp_t)
-        q_at = _path(pt, ia, it, k, dp_t)
+        q_pb = _path(pt, ip, ib, k, kl, dp_t)
+        q_at = _path(pt, ia, it, k, kl, dp_t)
     g = prm[VALVE.leakage_conductance]
     if g > 0.0:  # laminar centre leakage, P->A, P->B, A->T, B->T (linear, explicit)
         for src, dst in ((ip, ia), (ip, ib), (ia, it), (ib, it)):
