@@ -114,20 +114,6 @@ if JIT:
     transducer_chunk = kernel(transducer_chunk)
 
 
-def standard_normals(rng: np.random.Generator, out: np.ndarray) -> None:
-    """``rng.standard_normal(out=out)``, compiled: numba's ``Generator`` runs NumPy's own
-    ziggurat on the same bit generator, so the draws and the generator's state after them are
-    NumPy's to the bit (``tests/test_physics_transducer.py`` holds the compiled chain against
-    the Python one, which draws with NumPy), in 0.62 ms instead of NumPy's 2.1 ms for the
-    200,000 draws of the thesis rig's 20 s (this machine, loaded)."""
-    for n in range(out.size):
-        out[n] = rng.standard_normal()
-
-
-if JIT:
-    standard_normals = kernel(standard_normals)
-
-
 @dataclass(frozen=True)
 class TransducerParams(ParamSet):
     section = "transducer"
@@ -232,7 +218,7 @@ class PressureTransducer(Component):
         # array that then carries the raw samples; fresh arrays on huge pages (``buffers``)
         if prm.noise_std > 0.0:
             z = buffers.zeros(n)
-            standard_normals(self._rng, z)
+            self._rng.standard_normal(out=z)
             raw = z
         else:
             z, raw = np.empty(0), buffers.zeros(n)
