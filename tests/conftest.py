@@ -60,3 +60,26 @@ def warm_node_loop() -> float:
 @pytest.fixture
 def config_dir() -> Path:
     return CONFIG_DIR
+
+
+def generator_diagnosis(hidden: list[str], seed: int, candidates: tuple[str, ...],
+                        **options):
+    """The lumped truth generator's run (``tests/truthgen``) with ``hidden`` drawn for
+    ``seed`` (bench_identify's first draw is 108: seed * 101 + 7), diagnosed with
+    ``thesis_ident.yaml`` against ``candidates`` by a lighter fit than the default (no
+    Nelder-Mead, a shorter polish, one pass; ``options`` override): (the hidden values,
+    the options, the diagnosis)."""
+    import sys
+
+    from hydraulic_sim_pkg.analysis.diagnose import DiagnoseOptions, diagnose
+    from hydraulic_sim_pkg.sim.config import load_config
+
+    if str(REPO) not in sys.path:  # the generator is imported as tests.truthgen
+        sys.path.insert(0, str(REPO))
+    from tests.truthgen.source import TruthGenerator
+
+    cfg = load_config(CONFIG_DIR / "thesis_ident.yaml")
+    drawn, measured = TruthGenerator("lumped").draw_and_measure(hidden, seed)
+    opt = DiagnoseOptions(**{"candidates": candidates, "simplex": 0, "polish_rounds": 2,
+                             "passes": 1, **options})
+    return drawn, opt, diagnose(measured, cfg, opt)

@@ -19,17 +19,8 @@ either way, so the test keeps asserting either honest answer, not a winner.
 
 from __future__ import annotations
 
-import sys
-
 import pytest
-from conftest import CONFIG_DIR, REPO
-from hydraulic_sim_pkg.analysis.diagnose import DiagnoseOptions, diagnose
-from hydraulic_sim_pkg.sim.config import load_config
-
-if str(REPO) not in sys.path:  # the generator is imported as tests.truthgen
-    sys.path.insert(0, str(REPO))
-
-from tests.truthgen.source import TruthGenerator
+from conftest import generator_diagnosis
 
 SEED = 108  # bench_identify's first draw (seed * 101 + 7)
 
@@ -37,13 +28,10 @@ SEED = 108  # bench_identify's first draw (seed * 101 + 7)
 @pytest.mark.slow
 @pytest.mark.timeout(900)
 def test_lugre_leads_or_is_named_as_a_lookalike_of_the_seal_force():
-    cfg = load_config(CONFIG_DIR / "thesis_ident.yaml")
-    _, measured = TruthGenerator("lumped").draw_and_measure(["lugre_friction"], SEED)
     # a lighter fit than the default (no Nelder-Mead, shorter polish): the two laws' part
     # scores stay within a few per cent of each other either way
-    opt = DiagnoseOptions(candidates=("lugre_friction", "seal_pressure_friction"),
-                          simplex=0, polish_rounds=2, passes=1)
-    d = diagnose(measured, cfg, opt)
+    _, opt, d = generator_diagnosis(["lugre_friction"], SEED,
+                                    ("lugre_friction", "seal_pressure_friction"))
     leader = d.ranking[0]["effect"]
     print(d.summary, d.lookalikes, [(r["effect"], r["part_score"]) for r in d.ranking])
     assert d.selected and d.selected[0]["effect"] == leader, d.summary

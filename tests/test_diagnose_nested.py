@@ -17,26 +17,22 @@ taken from the ringing's energy (``diagnose.fit_breakaway``).
 
 from __future__ import annotations
 
-import sys
-
 import numpy as np
 import pytest
-from conftest import CONFIG_DIR, REPO
+from conftest import CONFIG_DIR, generator_diagnosis
 from hydraulic_sim_pkg.analysis import diagnose as D
-from hydraulic_sim_pkg.analysis.diagnose import DiagnoseOptions, diagnose
+from hydraulic_sim_pkg.analysis.diagnose import DiagnoseOptions
 from hydraulic_sim_pkg.physics.effects.base import nested_effects
 from hydraulic_sim_pkg.sim.config import load_config
-
-if str(REPO) not in sys.path:  # the generator is imported as tests.truthgen
-    sys.path.insert(0, str(REPO))
-
-from tests.truthgen.source import TruthGenerator
 
 SEED = 108  # bench_identify's first draw (seed * 101 + 7)
 
 
 def test_the_friction_laws_declare_what_they_nest():
-    assert nested_effects("lugre_friction") == {"stribeck_friction", "coulomb_friction"}
+    # LuGre's fitted knobs (F_c, F_s, v_s, sigma2) hold Stribeck's curve (whose b is not
+    # fitted: it holds no viscous law) and, at F_c = F_s = 0, a viscous force
+    assert nested_effects("lugre_friction") == {"stribeck_friction", "coulomb_friction",
+                                                "viscous_friction"}
     assert nested_effects("stribeck_friction") == {"coulomb_friction"}
     assert nested_effects("seal_pressure_friction") == {"coulomb_friction"}
     assert nested_effects("coulomb_friction") == set()
@@ -46,6 +42,38 @@ def test_the_friction_laws_declare_what_they_nest():
     assert not D._nests("stribeck_friction", "lugre_friction")
     assert not D._nests("seal_pressure_friction", "stribeck_friction")
     assert "rigid bristles" in D._nest_limit("lugre_friction", "coulomb_friction")
+    assert "F = sigma2 v" in D._nest_limit("lugre_friction", "viscous_friction")
+
+
+def test_each_of_two_nested_laws_starts_at_the_others_fitted_point():
+    cfg = load_config(CONFIG_DIR / "thesis_ident.yaml")
+    names = ("viscous_friction", "stribeck_friction", "lugre_friction",
+             "seal_pressure_friction")
+    cands = {c.effect: c for c in D.candidates(cfg, DiagnoseOptions(candidates=names))}
+    lugre, stribeck = cands["lugre_friction"], cands["stribeck_friction"]
+    # the richer law at the nested one's limit: a viscous force is LuGre without a Coulomb
+    # level (at the knobs' lower ends) and sigma2 = b; the command timing goes along
+    viscous_fit = {"coefficient": 3826.0, D.SHIFT: 1e-4}
+    point = D.nest_point(viscous_fit, "viscous_friction", lugre, cfg)
+    low = {k.name: k.lo for k in lugre.knobs}
+    assert point["viscous_coefficient"] == 3826.0 and point[D.SHIFT] == 1e-4
+    assert point["coulomb_force"] == low["coulomb_force"]
+    assert point["static_force_excess"] == low["static_force_excess"]
+    # a Stribeck fit in LuGre: the same curve, sigma2 = the Stribeck law's own b (1000)
+    stribeck_fit = {"coulomb_force": 216.0, "static_force_excess": 889.0,
+                    "stribeck_velocity": 0.0015}
+    assert D.nest_point(stribeck_fit, "stribeck_friction", lugre, cfg) == {
+        **stribeck_fit, "viscous_coefficient": 1000.0}
+    # and back: the nested law at the richer one's curve (its own limit values dropped)
+    lugre_fit = {"coulomb_force": 375.0, "static_force_excess": 1213.0,
+                 "stribeck_velocity": 0.054, "viscous_coefficient": 69.0}
+    assert D.nest_point(lugre_fit, "lugre_friction", stribeck, cfg) == {
+        "coulomb_force": 375.0, "static_force_excess": 1213.0, "stribeck_velocity": 0.054}
+    assert D.nest_point(lugre_fit, "lugre_friction", cands["viscous_friction"], cfg) == {
+        "coefficient": 69.0}
+    # laws that do not nest each other have no such point
+    assert D.nest_point(stribeck_fit, "stribeck_friction",
+                        cands["seal_pressure_friction"], cfg) is None
 
 
 def _with_parts(n_blocks: int, base: np.ndarray):
@@ -93,11 +121,9 @@ def test_a_richer_law_must_be_significantly_better_on_held_out_blocks(monkeypatc
 @pytest.mark.slow
 @pytest.mark.timeout(900)
 def test_stribeck_in_independent_data_is_not_taken_for_lugre():
-    cfg = load_config(CONFIG_DIR / "thesis_ident.yaml")
-    hidden, measured = TruthGenerator("lumped").draw_and_measure(["stribeck_friction"], SEED)
-    opt = DiagnoseOptions(candidates=("stribeck_friction", "lugre_friction"),
-                          simplex=0, polish_rounds=2, passes=1, bootstrap=1000)
-    d = diagnose(measured, cfg, opt)
+    hidden, _, d = generator_diagnosis(["stribeck_friction"], SEED,
+                                       ("stribeck_friction", "lugre_friction"),
+                                       bootstrap=1000)
     print(d.summary, [(r["effect"], r["part_score"], r.get("nested")) for r in d.ranking])
     first, second = d.ranking[0], d.ranking[1]
     assert first["effect"] == "stribeck_friction", d.summary

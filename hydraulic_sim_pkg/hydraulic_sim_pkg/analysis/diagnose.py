@@ -1075,6 +1075,7 @@ def _search(cands: list[Candidate], opt: DiagnoseOptions, sims: _Sims, log,
     else:
         close = top
     each(lambda f: f.finish(sims), close)
+    each(lambda f: f.finish(sims), _nested_starts(close, fits, sims, log))
     each(lambda f: fit_breakaway(f, sims, log), close)
     for f in top:
         log(f"refined {f.cand.effect:28s} error {f.best.get('error_after', math.inf):10.4g}")
@@ -2004,6 +2005,81 @@ def _nests(rich: str, simple: str) -> bool:
         return False
     extra_a, extra_b = [n for n in a if n not in b], [n for n in b if n not in a]
     return len(extra_a) == len(extra_b) == 1 and extra_b[0] in nested_effects(extra_a[0])
+
+
+def nest_point(values: dict[str, float], effect: str, to: Candidate,
+               config: RigConfig) -> dict[str, float] | None:
+    """The knobs of candidate ``to`` at the fitted ``values`` of ``effect``, where one of
+    the two nests the other (:func:`_nests`): the richer law at the nested one's point (its
+    limit, ``Effect.nest_values``: LuGre at a viscous fit is sigma2 = b with no Coulomb
+    level), or the nested law at the richer one's point projected onto it (a Stribeck curve
+    at LuGre's steady curve); clipped to the knobs' ranges. None when they do not nest."""
+    if _nests(effect, to.effect):
+        rich, simple, up = effect, to.effect, False
+    elif _nests(to.effect, effect):
+        rich, simple, up = to.effect, effect, True
+    else:
+        return None
+    r = next(n for n in rich.split("+") if n not in simple.split("+"))
+    s = next(n for n in simple.split("+") if n not in rich.split("+"))
+    src = {n: _resolved(n, given, config) for n, given in
+           parts(effect, {k: v for k, v in values.items() if k != SHIFT}, config).items()}
+    own = src.pop(r if not up else s)
+    link = registry.get(r).nest_values.get(s, {})
+    if up:  # the richer law's parameters from the nested one's
+        mapped = {n: (own[v] if isinstance(v, str) else v) for n, v in link.items()}
+        names = registry.get(r).Params.specs()
+    else:  # the nested law's from the richer one's (its limit values dropped)
+        mapped = {v: own[n] for n, v in link.items() if isinstance(v, str)}
+        names = registry.get(s).Params.specs()
+    to_name = r if up else s  # (what the source leaves open: as the config gives it)
+    src[to_name] = _resolved(to_name, {**{n: v for n, v in own.items() if n in names},
+                                       **mapped}, config)
+    first = to.effect.split("+")[0]
+    point: dict[str, float] = {}
+    for k in to.knobs:
+        eff, _, param = k.name.rpartition(":")
+        got = src.get(eff or first, {})
+        if param.endswith(EXCESS):
+            base = param[: -len(EXCESS)]
+            over = registry.get(eff or first).excess_params[base]
+            if base not in got or over not in got:
+                return None
+            x = float(got[base]) - float(got[over])
+        elif param in got and isinstance(got[param], (int, float)):
+            x = float(got[param])
+        else:
+            return None
+        point[k.name] = min(max(x, k.lo), k.hi)
+    if SHIFT in values:
+        point[SHIFT] = values[SHIFT]
+    return point
+
+
+def _nested_starts(targets: list[_Fit], fits: list[_Fit], sims: _Sims, log) -> list[_Fit]:
+    """Each of the ``targets`` tried at the fitted point of every other fit it nests or is
+    nested in (:func:`nest_point`): a richer law fits the fitted blocks at least as well as
+    the law it nests, at that law's point; a search that ended worse missed it (LuGre
+    fitted with sigma2 = 31 N s/m for the hidden 784 N s/m, behind the Stribeck curve it
+    contains), and the nested rule (:func:`prefer_nested`) would compare a miss, not the
+    laws. And a nested law is tried at the richer one's steady curve. All such points are
+    simulated at once; returns the targets whose fit they improved (to be polished again)."""
+    work, before = [], {id(f): f.best["error_fit"] for f in targets}
+    for a in targets:
+        for b in fits:
+            if a is b or "params" not in a.best or "params" not in b.best:
+                continue
+            point = nest_point(b.best["params"], b.cand.effect, a.cand, _TARGET.config)
+            if point is not None:
+                work.append((a, point))
+    if not work:
+        return []
+    sims.batch(work)
+    moved = [a for a in targets if a.best["error_fit"] < before[id(a)]]
+    for a in moved:
+        log(f"nested start {a.cand.effect:24s} error {before[id(a)]:.4g} -> "
+            f"{a.best['error_fit']:.4g} (fit) at a nested law's fitted point")
+    return moved
 
 
 def prefer_nested(fits: list[tuple[str, np.ndarray | None, float]],

@@ -81,6 +81,11 @@ class Effect:
     #: ranks the simpler one first when this one is not significantly better on held-out
     #: data (``analysis.diagnose.prefer_nested``); transitive (:func:`nested_effects`)
     nests: ClassVar[dict[str, str]] = {}
+    #: the nested law's parameters in this one's, where the names differ (``{nested: {own
+    #: parameter: the nested law's parameter it takes, or the value at the limit}}``; the
+    #: parameters of the same name are the same): the diagnosis starts either fit at the
+    #: other's fitted point (``analysis.diagnose.nest_point``)
+    nest_values: ClassVar[dict[str, dict[str, str | float]]] = {}
     #: parameters a run shows only through the ringing that a breakaway excites when the
     #: rod starts to move (the static friction level): the diagnosis takes them from the
     #: ringing's energy, where the pointwise fit leaves them free

@@ -50,7 +50,12 @@ class LuGreFriction(Effect):
     excess_params: ClassVar[dict[str, str]] = {"static_force": "coulomb_force"}
     nests: ClassVar[dict[str, str]] = {
         "stribeck_friction": "rigid bristles: bristle_stiffness -> inf, bristle_damping = 0 "
-                             "(the steady curve g(v) + sigma2 v)"}
+                             "(the steady curve g(v) + sigma2 v)",
+        "viscous_friction": "coulomb_force = static_force = 0 (g = 0: the bristles carry "
+                            "nothing, F = sigma2 v)"}
+    nest_values: ClassVar[dict[str, dict[str, str | float]]] = {
+        "viscous_friction": {"viscous_coefficient": "coefficient", "coulomb_force": 0.0,
+                             "static_force": 0.0}}
 
     def kernel_terms(self, t, component) -> bool:
         p = self.params

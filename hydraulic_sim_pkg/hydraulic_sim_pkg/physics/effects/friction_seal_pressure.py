@@ -30,6 +30,8 @@ class SealPressureFriction(Effect):
     Params = SealParams
     nests: ClassVar[dict[str, str]] = {
         "coulomb_friction": "pressure_coefficient = 0 (base_force is F_c)"}
+    nest_values: ClassVar[dict[str, dict[str, str | float]]] = {
+        "coulomb_friction": {"base_force": "coulomb_force", "pressure_coefficient": 0.0}}
 
     def kernel_terms(self, t, component) -> bool:
         t[K.T_SEAL_F0] += self.params.base_force
