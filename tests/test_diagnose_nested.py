@@ -71,6 +71,14 @@ def test_each_of_two_nested_laws_starts_at_the_others_fitted_point():
         "coulomb_force": 375.0, "static_force_excess": 1213.0, "stribeck_velocity": 0.054}
     assert D.nest_point(lugre_fit, "lugre_friction", cands["viscous_friction"], cfg) == {
         "coefficient": 69.0}
+    # the richer law's own limit: only what it adds switched off, its other values kept
+    # (a Stribeck law with b = sigma2, also where the Stribeck candidate holds b fixed)
+    assert D.boundary_point({**lugre_fit, D.SHIFT: 1e-4}, "lugre_friction",
+                            "stribeck_friction", cfg) == {
+        "coulomb_force": 375.0, "static_force": 1588.0, "stribeck_velocity": 0.054,
+        "viscous_coefficient": 69.0, D.SHIFT: 1e-4}
+    assert D.boundary_point(lugre_fit, "lugre_friction", "viscous_friction", cfg) == {
+        "coefficient": 69.0}
     # laws that do not nest each other have no such point
     assert D.nest_point(stribeck_fit, "stribeck_friction",
                         cands["seal_pressure_friction"], cfg) is None
@@ -106,7 +114,19 @@ def test_a_richer_law_must_be_significantly_better_on_held_out_blocks(monkeypatc
     # the held-out score of the pair is logged when the richer law earns its place too
     # (on independent data it did, against a Stribeck fit stuck at the wrong v_s)
     assert len(logged) == 1 and "significantly better" in logged[0]
-    assert "part score 0.6" in logged[0]
+    assert "part score against stribeck_friction 0.6" in logged[0]
+    # ... but not when what it adds does not: at its own limit (rigid bristles, its steady
+    # curve kept) it leaves as little, so the run shows no bristles
+    bounds = {("lugre_friction", "stribeck_friction"): better * rng.uniform(0.9, 1.1, 2 * n)}
+    logged.clear()
+    order = D.prefer_nested(fits, None, opt, logged.append, bounds)
+    assert [o[0] for o in order] == ["stribeck_friction", "lugre_friction"]
+    note = order[0][1]
+    assert note["against"] == "limit" and note["part_score_upper"] >= 1.0
+    assert "against its own limit" in logged[0]
+    bounds = {("lugre_friction", "stribeck_friction"): simple * 0.9}  # the bristles help
+    assert [o[0] for o in D.prefer_nested(fits, None, opt, None, bounds)] == [
+        "lugre_friction", "stribeck_friction"]
     # the richer law goes behind the simpler one; a third law between them keeps its place
     fits = [("lugre_friction", noisy, 0.50), ("seal_pressure_friction", better, 0.505),
             ("stribeck_friction", simple, 0.51)]
@@ -138,3 +158,20 @@ def test_stribeck_in_independent_data_is_not_taken_for_lugre():
     assert first["breakaway"]["param"] == "static_force", first
     assert 1.5 * fit["coulomb_force"] < fit["static_force"] < 3.0 * hidden[
         "stribeck_friction"]["static_force"], fit
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(900)
+def test_a_viscous_force_is_not_taken_for_lugre():
+    # bench_identify's lumped draw of seed 5 (b = 4199 N s/m): LuGre at F_c ~ 0 is a viscous
+    # force, and fitted with its Coulomb and breakaway levels free it scored 0.0767 against
+    # the viscous law's 0.0768 (held-out part score of the pair 0.998, upper bound 1.075):
+    # before LuGre declared that it nests the viscous law, it was named
+    hidden, _, d = generator_diagnosis(["viscous_friction"], 5 * 101 + 7,
+                                       ("viscous_friction", "lugre_friction"))
+    print(d.summary, [(r["effect"], r["part_score"], r.get("nested")) for r in d.ranking])
+    first = d.ranking[0]
+    assert first["effect"] == "viscous_friction", d.summary
+    assert d.selected and d.selected[0]["effect"] == "viscous_friction"
+    b = hidden["viscous_friction"]["coefficient"]
+    assert 0.7 * b < first["params"]["coefficient"] < 1.3 * b, first["params"]
