@@ -43,10 +43,12 @@ enable and that have something to act on in the rig. For each:
    error a candidate leaves, so that a few transients where the model's form is wrong
    (water hammer no effect removes) cannot outvote an effect that removes the error from
    every other part of the run, as they would in the plain sum of squares.
-   A law that a richer one nests (``Effect.nests``: Coulomb in Stribeck, Stribeck in
-   LuGre) is ranked ahead of it unless the richer one is significantly better on the
-   held-out blocks (:func:`prefer_nested`); the summary names the richer one as a
-   look-alike the run cannot separate.
+   A law that a richer one nests (``Effect.nests``: Coulomb in Stribeck, Stribeck and a
+   viscous force in LuGre) is ranked ahead of it unless the richer one is significantly
+   better on the held-out blocks, than the simpler law's fit and than its own limit (what
+   it adds switched off: :func:`prefer_nested`, :func:`boundary_point`); the summary names
+   the richer one as a look-alike the run cannot separate. Before that, each of the two
+   is tried at the other's fitted point (:func:`_nested_starts`).
 4. **Uncertainty** of each fitted parameter from the Jacobian at the optimum,
    ``cov = s^2 (J^T J)^-1`` (in noise-floor units, so ``s^2`` is the residual variance).
 5. **Values to apply.** The leader's parameters are polished once more on the whole run (the
