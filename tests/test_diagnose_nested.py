@@ -71,14 +71,6 @@ def test_each_of_two_nested_laws_starts_at_the_others_fitted_point():
         "coulomb_force": 375.0, "static_force_excess": 1213.0, "stribeck_velocity": 0.054}
     assert D.nest_point(lugre_fit, "lugre_friction", cands["viscous_friction"], cfg) == {
         "coefficient": 69.0}
-    # the richer law's own limit: only what it adds switched off, its other values kept
-    # (a Stribeck law with b = sigma2, also where the Stribeck candidate holds b fixed)
-    assert D.boundary_point({**lugre_fit, D.SHIFT: 1e-4}, "lugre_friction",
-                            "stribeck_friction", cfg) == {
-        "coulomb_force": 375.0, "static_force": 1588.0, "stribeck_velocity": 0.054,
-        "viscous_coefficient": 69.0, D.SHIFT: 1e-4}
-    assert D.boundary_point(lugre_fit, "lugre_friction", "viscous_friction", cfg) == {
-        "coefficient": 69.0}
     # laws that do not nest each other have no such point
     assert D.nest_point(stribeck_fit, "stribeck_friction",
                         cands["seal_pressure_friction"], cfg) is None
@@ -114,19 +106,7 @@ def test_a_richer_law_must_be_significantly_better_on_held_out_blocks(monkeypatc
     # the held-out score of the pair is logged when the richer law earns its place too
     # (on independent data it did, against a Stribeck fit stuck at the wrong v_s)
     assert len(logged) == 1 and "significantly better" in logged[0]
-    assert "part score against stribeck_friction 0.6" in logged[0]
-    # ... but not when what it adds does not: at its own limit (rigid bristles, its steady
-    # curve kept) it leaves as little, so the run shows no bristles
-    bounds = {("lugre_friction", "stribeck_friction"): better * rng.uniform(0.9, 1.1, 2 * n)}
-    logged.clear()
-    order = D.prefer_nested(fits, None, opt, logged.append, bounds)
-    assert [o[0] for o in order] == ["stribeck_friction", "lugre_friction"]
-    note = order[0][1]
-    assert note["against"] == "limit" and note["part_score_upper"] >= 1.0
-    assert "against its own limit" in logged[0]
-    bounds = {("lugre_friction", "stribeck_friction"): simple * 0.9}  # the bristles help
-    assert [o[0] for o in D.prefer_nested(fits, None, opt, None, bounds)] == [
-        "lugre_friction", "stribeck_friction"]
+    assert "part score 0.6" in logged[0]
     # the richer law goes behind the simpler one; a third law between them keeps its place
     fits = [("lugre_friction", noisy, 0.50), ("seal_pressure_friction", better, 0.505),
             ("stribeck_friction", simple, 0.51)]

@@ -45,10 +45,9 @@ enable and that have something to act on in the rig. For each:
    every other part of the run, as they would in the plain sum of squares.
    A law that a richer one nests (``Effect.nests``: Coulomb in Stribeck, Stribeck and a
    viscous force in LuGre) is ranked ahead of it unless the richer one is significantly
-   better on the held-out blocks, than the simpler law's fit and than its own limit (what
-   it adds switched off: :func:`prefer_nested`, :func:`boundary_point`); the summary names
-   the richer one as a look-alike the run cannot separate. Before that, each of the two
-   is tried at the other's fitted point (:func:`_nested_starts`).
+   better on the held-out blocks (:func:`prefer_nested`); the summary names the richer one
+   as a look-alike the run cannot separate. Before that, each of the two is tried at the
+   other's fitted point (:func:`_nested_starts`).
 4. **Uncertainty** of each fitted parameter from the Jacobian at the optimum,
    ``cov = s^2 (J^T J)^-1`` (in noise-floor units, so ``s^2`` is the residual variance).
 5. **Values to apply.** The leader's parameters are polished once more on the whole run (the
@@ -1087,7 +1086,7 @@ def _search(cands: list[Candidate], opt: DiagnoseOptions, sims: _Sims, log,
     # arrival, still deserves the values that match it)
     ranked = [f for f in fits if "params" in f.best]
     order = prefer_nested([(f.cand.effect, f.best.get("bins"), _rank_key(f, ref_bins))
-                           for f in ranked], ref_bins, opt, log, boundary_bins(ranked, sims))
+                           for f in ranked], ref_bins, opt, log)
     for pos, (name, note) in enumerate(order):
         res = results[[f.cand.effect for f in fits].index(name)]
         res["order"] = pos
@@ -2084,49 +2083,8 @@ def _nested_starts(targets: list[_Fit], fits: list[_Fit], sims: _Sims, log) -> l
     return moved
 
 
-def boundary_point(values: dict[str, float], rich: str, simple: str,
-                   config: RigConfig) -> dict[str, float]:
-    """The nested law ``simple`` at the richer law's fitted ``values`` with only what the
-    richer one adds switched off (its limit, ``Effect.nests``): LuGre's own steady curve
-    with rigid bristles (a Stribeck law with b = sigma2, also where the Stribeck candidate
-    does not fit b), LuGre without its Coulomb level (a viscous law, b = sigma2). Parameter
-    values (not knobs), for :func:`_evaluate`; the command timing goes along."""
-    r = next(n for n in rich.split("+") if n not in simple.split("+"))
-    s = next(n for n in simple.split("+") if n not in rich.split("+"))
-    src = {n: _resolved(n, given, config) for n, given in
-           parts(rich, {k: v for k, v in values.items() if k != SHIFT}, config).items()}
-    own = src.pop(r)
-    names = registry.get(s).Params.specs()
-    link = registry.get(r).nest_values.get(s, {})
-    src[s] = {**{n: v for n, v in own.items() if n in names},
-              **{v: own[n] for n, v in link.items() if isinstance(v, str)}}
-    combined = "+" in simple
-    point = {(f"{e}:{p}" if combined else p): v for e, ps in src.items()
-             for p, v in ps.items() if isinstance(v, (int, float))}
-    if SHIFT in values:
-        point[SHIFT] = values[SHIFT]
-    return point
-
-
-def boundary_bins(fits: list[_Fit], sims: _Sims) -> dict[tuple[str, str], np.ndarray]:
-    """Per-bin error of every fitted law at the limit where it becomes a law it nests
-    (:func:`boundary_point`; one simulation per pair, all at once), for
-    :func:`prefer_nested`: ``{(rich, simple): bins}``."""
-    pairs = [(a, b) for a in fits for b in fits if a is not b and "params" in a.best
-             and _nests(a.cand.effect, b.cand.effect)]
-    if not pairs:
-        return {}
-    outs = sims._run([(b.cand.effect, boundary_point(a.best["params"], a.cand.effect,
-                                                     b.cand.effect, _TARGET.config))
-                      for a, b in pairs])
-    return {(a.cand.effect, b.cand.effect): out[5] for (a, b), out in zip(pairs, outs,
-                                                                         strict=True)
-            if out is not None and out[5] is not None}
-
-
 def prefer_nested(fits: list[tuple[str, np.ndarray | None, float]],
-                  ref_bins: np.ndarray | None, opt: DiagnoseOptions, log=None,
-                  bounds: dict[tuple[str, str], np.ndarray] | None = None
+                  ref_bins: np.ndarray | None, opt: DiagnoseOptions, log=None
                   ) -> list[tuple[str, dict[str, Any] | None]]:
     """The ranking's order, with a law ahead of every richer law that nests it
     (``Effect.nests``) unless the richer one is significantly better on held-out data: the
@@ -2142,16 +2100,8 @@ def prefer_nested(fits: list[tuple[str, np.ndarray | None, float]],
     it was fitted on; only when it leaves less on the held-out ones with confidence (upper
     bound below 1) does the run carry evidence for what it adds (a breakaway, bristles);
     otherwise the simpler is the diagnosis' answer (parsimony: the nested law is the null
-    hypothesis) and the richer a look-alike the run cannot separate from it.
-
-    ``bounds`` (:func:`boundary_bins`): the richer law's per-bin error at its own limit
-    where it becomes the simpler law (what it adds switched off, the rest as it fitted
-    them). The richer law must be significantly better than that too: what it adds must
-    itself lower the held-out error where it acts (LuGre's bristles at the motion onsets,
-    its Coulomb level over a viscous force). A LuGre fit that beat the Stribeck fit by a
-    steady curve the Stribeck law also has (sigma2 = 69 N s/m where its b is held at
-    1000) shows no bristles. Returns (candidate, note or None) in order; the note is on
-    the simpler law now ahead."""
+    hypothesis) and the richer a look-alike the run cannot separate from it. Returns
+    (candidate, note or None) in order; the note is on the simpler law now ahead."""
     order = sorted(fits, key=lambda f: f[2])
     notes: dict[str, dict[str, Any]] = {}
     if _PARTS is None or len(order) < 2:
@@ -2167,27 +2117,17 @@ def prefer_nested(fits: list[tuple[str, np.ndarray | None, float]],
                     continue
                 score, upper = part_score(simple_bins, rich_bins, counts, held, rng,
                                           opt.bootstrap, opt.confidence)
-                against = "fit"  # of the simpler law; or the richer one's own limit
-                limit = (bounds or {}).get((rich, simple))
-                if upper < 1.0 and limit is not None:  # and what it adds, at its limit
-                    b_score, b_upper = part_score(limit, rich_bins, counts, held, rng,
-                                                  opt.bootstrap, opt.confidence)
-                    if b_upper >= upper:
-                        score, upper, against = b_score, b_upper, "limit"
-                what = f"against {simple}" if against == "fit" else "against its own limit"
                 if upper < 1.0:
                     if log is not None:
                         log(f"nested: {rich} ahead of {simple} (which it nests; held-out part "
-                            f"score {what} {score:.3f}, upper {upper:.3f}: significantly "
-                            "better)")
+                            f"score {score:.3f}, upper {upper:.3f}: significantly better)")
                     continue  # the richer law earns its parameters
                 notes[simple] = {"nested_in": rich, "part_score": round(score, 4),
-                                 "part_score_upper": round(upper, 4), "against": against,
+                                 "part_score_upper": round(upper, 4),
                                  "limit": _nest_limit(rich, simple)}
                 if log is not None:
                     log(f"nested: {simple} ahead of {rich} (which nests it; held-out part "
-                        f"score {what} {score:.3f}, upper {upper:.3f}: not significantly "
-                        "better)")
+                        f"score {score:.3f}, upper {upper:.3f}: not significantly better)")
                 order.insert(j, order.pop(i))  # the richer law just behind the simpler
                 moved = True
                 break
@@ -2218,11 +2158,9 @@ def _nested_summary(ranking: list[dict[str, Any]], opt: DiagnoseOptions) -> str:
     if not ranking or not ranking[0].get("nested"):
         return ""
     lead, note = ranking[0], ranking[0]["nested"]
-    base = (f"{lead['effect']}'s" if note.get("against", "fit") == "fit" else
-            "its own limit's (what it adds switched off)")
     return (f"; {lead['effect']} is nested in {note['nested_in']} ({note['limit']}), which "
             f"is not significantly better on held-out data (it leaves "
-            f"{100 * note['part_score']:.0f} % of {base} typical held-out error, "
+            f"{100 * note['part_score']:.0f} % of {lead['effect']}'s typical held-out error, "
             f"<= {100 * note['part_score_upper']:.0f} % at {100 * opt.confidence:.0f} %): the "
             "simpler "
             "law is named, the richer is a look-alike this run cannot separate from it "
