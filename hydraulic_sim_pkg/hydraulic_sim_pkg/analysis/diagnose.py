@@ -588,8 +588,9 @@ class _Fit:
         for hint in self.cand.hints:
             if not any(k.name in hint for k in new):
                 continue
+            # (a hint may restart a knob already fitted, too: _add_force_hints)
             point = {k.name: k.default for k in self.cand.knobs} | {
-                k.name: min(max(float(hint[k.name]), k.lo), k.hi) for k in new
+                k.name: min(max(float(hint[k.name]), k.lo), k.hi) for k in self.cand.knobs
                 if k.name in hint}
             self.run(sims, [point])
             for k in (k for k in new if k.name not in hint):
@@ -1832,6 +1833,55 @@ def _add_hints(cands: list[Candidate], ev) -> None:
         c.hints = scan_hints(c.effect, ev)
 
 
+def _add_force_hints(joint: list[Candidate], current: Candidate,
+                     current_res: dict[str, Any], base: Comparison, events: np.ndarray,
+                     log=None) -> None:
+    """Starting points for the friction laws screened on top of a selection that holds a
+    structural effect (``Effect.structural``: the hoses' wall friction), from the force
+    the current model lacks against the rod's motion (:func:`.remainder.force_remainder`,
+    :func:`.hints.force_hints`), with the structural effect's knobs back at the config's
+    values (its defaults: the configured hoses' laminar resistance).
+
+    A missing friction costs speed in the meter-out retraction, and the hose resistance
+    fitted alone takes that speed (moc data with a hidden Stribeck law of F_c 153 N: a
+    resistance factor of 1.18, where the no-effect runs fit about 1); from there, adding
+    the right friction makes the fit worse (32.6 against 24.3 noise floors on the fitted
+    blocks) and no point of the friction's global stage is better, so the law ranked 10th
+    and was never refined. The force balance does not see the hoses (a line loss moves
+    both port pressures so that it holds), so it gives the friction's level whatever the
+    fitted resistance, and from the hoses' own resistance the joint fit starts where both
+    are right (21.6). The hint only adds points (``_Fit.hint_search``)."""
+    from .hints import force_hints
+    from .remainder import force_remainder
+
+    structural = [n for n in current.effect.split("+") if registry.get(n).structural]
+    if not structural:
+        return
+    ev = _reference_ev(base, current.effect, current_res)
+    rem = force_remainder(ev, events) if ev is not None else None
+    if not rem:
+        return
+    cfg = base.evaluation.target.config
+    reset: dict[str, float] = {}
+    for k in joint[0].knobs if joint else []:
+        name, _, param = k.name.rpartition(":")
+        if name in structural and not param.endswith("]"):
+            reset[k.name] = float(_resolved(name, {}, cfg)[param])
+    for c in joint:
+        new = c.effect.split("+")[-1]
+        entry = (cfg.get("effects") or {}).get(new) or {}
+        names = {k.name for k in c.knobs}
+        for hint in force_hints(new, rem, entry):
+            point = {f"{new}:{p}": v for p, v in hint.items() if f"{new}:{p}" in names}
+            if point:
+                c.hints = [*c.hints, {**point, **{k: v for k, v in reset.items()
+                                                   if k in names}}]
+                if log is not None:
+                    log(f"force hint {c.effect:30s} {point} (lacking "
+                        + ", ".join(f"{d} {rem[d]['force_n']:.0f} N" for d in
+                                    ("extension", "retraction") if d in rem) + ")")
+
+
 def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
              compare_options: CompareOptions | None = None, progress: bool = False
              ) -> Diagnosis:
@@ -1912,6 +1962,7 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
                 if not joint:
                     break
                 cand_by_name.update({c.effect: c for c in joint})
+                _add_force_hints(joint, current, current_res, base, events, log)
                 log(f"on top of {current.effect}: {len(joint)} candidates screened again")
                 sub = DiagnoseOptions(**{**opt.__dict__, "refine": opt.second})
                 trial = [r for r in _search(joint, sub, sims, log, current_bins)
@@ -1975,6 +2026,8 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
         entry["error_after_full_run"] = round(ev.error(), 4)
     verdict, summary, selected, mismatch = _verdict(
         base, opt, ranking, selected_entry, final_ev, events, e_before_held)
+    verdict, summary = structural_remainder(verdict, summary, selected, final_ev, events,
+                                            mismatch, opt)
     alike = lookalikes(ranking, opt) if selected and ranking and \
         ranking[0]["effect"] == selected[0]["effect"] else []
     if alike:
@@ -2237,6 +2290,65 @@ def _verdict(base: Comparison, opt: DiagnoseOptions, ranking: list[dict[str, Any
             f"error (held-out {e_before_held:.3g} -> {chosen['error_after']:.3g} noise "
             f"floors), but {len(unknown)} failure window(s) of unknown kind remain outside "
             "the line transients: something else is missing as well", selected, mismatch)
+
+
+def structural_remainder(verdict: str, summary: str, selected: list[dict[str, Any]],
+                         final_ev, events: np.ndarray, mismatch: dict[str, Any],
+                         opt: DiagnoseOptions) -> tuple[str, str]:
+    """The verdict once more where only structural effects were selected
+    (``Effect.structural``: the hoses' wall friction, model form that every rig has).
+
+    Such an effect explains a share of any run: that it was selected says nothing about
+    whether something else is missing as well. What a line loss cannot explain is a force
+    on the piston: in steady motion it moves both port pressures so that the piston's
+    force balance holds (:mod:`.remainder`). So the force the final model lacks against
+    the rod's motion (``mismatch["force_remainder"]``, recorded for every diagnosis) is
+    judged (:func:`.remainder.judge`: above 3 noise floors of the force and 2 % of the
+    force the chambers carry): where it is significant, an "explained" that rests on
+    structural effects alone becomes *partly explained* (a level over the whole stroke: a
+    friction or load that the library has, which the search did not fit), or *not in
+    library* (a force over a part of the stroke only: no library effect gives one). On moc
+    data with nothing hidden the force left is 1-3 N (0.3 noise floors, seeds 1-5), with a
+    hidden Stribeck or LuGre law 240-330 N, with a friction band 650-950 N over 9 cm of
+    the stroke; line transients (``events``, and the final model's own stops) are left
+    out."""
+    from .remainder import force_remainder, judge
+
+    if final_ev is None:
+        return verdict, summary
+    rem = force_remainder(final_ev, events | stop_mask(final_ev, opt.event_window))
+    if rem is None:
+        return verdict, summary
+    found = judge(rem, opt.form_tolerance)
+    mismatch["force_remainder"] = {**rem, **found}
+    names = [s["effect"] for s in selected]
+    if verdict != "explained" or not names or not found["significant"] or not all(
+            registry.get(n).structural for n in names):
+        return verdict, summary
+    what = " + ".join(names)
+    parts_ = []
+    for d in found["directions"]:
+        r = rem[d]
+        where = (f" over x = {r['stretch_m'][0]:.3g}-{r['stretch_m'][1]:.3g} m"
+                 if "stretch_m" in r else "")
+        peak = max((b[2] for b in r["bands"]), key=abs)
+        parts_.append(f"{d} {r['force_n']:.0f} N on average ({r['noise_floors']:.3g} noise "
+                      f"floors of the force; up to {peak:.0f} N{where}) at "
+                      f"{1e3 * r['speed_m_s']:.0f} mm/s")
+    lacking = "; ".join(parts_)
+    left = mismatch.get("error_elsewhere")
+    head = (f"{what} explains the hoses' share of the error, but a force on the piston that "
+            f"no line loss gives remains ({left} noise floors outside the line transients): "
+            f"in steady motion the measured pressures push against the rod's motion "
+            f"harder than the model's: {lacking}")
+    if found["localized"]:
+        return ("not in library", head + "; it acts over a part of the stroke only, which "
+                "no effect in the library gives (a friction band, a scored tube, a load from "
+                "a position on): the missing effect is not in the library yet")
+    kind = ("a friction against the motion (Coulomb, Stribeck, LuGre, viscous, seal) that "
+            "the search did not fit" if found["against"] else
+            "a load the model lacks (it helps the motion one way)")
+    return ("partly explained", head + f"; over the whole stroke: {kind}")
 
 
 def apply(cfg: RigConfig, entry: dict[str, Any], path) -> RigConfig:

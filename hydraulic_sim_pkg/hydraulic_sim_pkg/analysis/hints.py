@@ -193,3 +193,90 @@ def scan_hints(effect: str, ev: Evaluation) -> list[dict[str, float]]:
         return fn(ev)
     except (ValueError, IndexError, KeyError):  # a record too short or without the signals
         return []
+
+
+# -- force hints: a friction law's levels from the piston's force balance ------------------
+
+def _speed_law(remainder: dict, viscous: float | None) -> tuple[float, float] | None:
+    """(level, viscous coefficient) of a steady friction ``F(v) = F_c + b v`` through the
+    force a model lacks against the motion in each direction of steady motion
+    (:func:`.remainder.force_remainder`): with ``viscous`` given, ``F_c`` is the mean of
+    ``F - b v``; else both from the two directions' speeds (least squares), when they
+    differ by a fifth and both come out non-negative (else ``b`` = 0 and ``F_c`` the mean).
+    None when the model lacks no force against the motion (the mean is not positive)."""
+    rows = [(d["speed_m_s"], d["force_n"]) for k, d in remainder.items()
+            if k in ("extension", "retraction")]
+    if not rows or np.mean([f for _, f in rows]) <= 0.0:
+        return None
+    v, f = (np.array(c, dtype=float) for c in zip(*rows, strict=True))
+    if viscous is not None:
+        return float(np.mean(f - viscous * v)), viscous
+    if len(rows) == 2 and abs(v[0] - v[1]) > 0.2 * max(v):
+        b = float((f[1] - f[0]) / (v[1] - v[0]))
+        level = float(f[0] - b * v[0])
+        if b >= 0.0 and level >= 0.0:
+            return level, b
+    return float(np.mean(f)), 0.0
+
+
+def _spec_default(effect: str, param: str, entry: dict) -> float:
+    """A parameter's value from the config's entry of the effect, else its default."""
+    return float(entry.get(param, registry.get(effect).Params.specs()[param][1]))
+
+
+def _seal_law(remainder: dict) -> dict[str, float]:
+    """``F = F_0 + k_p (p_A + p_B)`` (gauge) through both directions' forces and pressures
+    (``friction_seal_pressure``); with one direction, or a non-physical solution (a
+    negative level or coefficient), ``k_p`` = 0 and ``F_0`` the mean force."""
+    from ..units import P_ATM
+
+    rows = [(max(d["pressure_a_pa"] - P_ATM, 0.0) + max(d["pressure_b_pa"] - P_ATM, 0.0),
+             d["force_n"]) for k, d in remainder.items() if k in ("extension", "retraction")]
+    p, f = (np.array(c, dtype=float) for c in zip(*rows, strict=True))
+    if len(rows) == 2 and abs(p[0] - p[1]) > 0.2 * max(p):
+        k_p = float((f[1] - f[0]) / (p[1] - p[0]))
+        base = float(f[0] - k_p * p[0])
+        if k_p >= 0.0 and base >= 0.0:
+            return {"base_force": base, "pressure_coefficient": k_p}
+    return {"base_force": float(np.mean(f)), "pressure_coefficient": 0.0}
+
+
+def force_hints(effect: str, remainder: dict | None, entry: dict | None = None
+                ) -> list[dict[str, float]]:
+    """Starting points of a friction law from the force a model lacks against the rod's
+    motion in steady motion (:func:`.remainder.force_remainder` of the current model):
+    a hose loss leaves the piston's force balance as it is, so this force is the missing
+    friction's steady level at each direction's speed, whatever the hoses' resistance
+    (the fitted one may have taken the speed the friction costs). ``viscous_friction``:
+    ``b`` through the origin; ``coulomb_friction``: ``F_c``; ``stribeck_friction``: ``F_c``
+    with its viscous term ``b`` as the config's entry gives it (not fitted; well above the
+    Stribeck velocity the hump is gone); ``lugre_friction``: ``F_c`` and ``sigma2`` from
+    the two directions' speeds; ``seal_pressure_friction``: ``F_0`` and ``k_p`` from their
+    chamber pressures. The breakaway level and the Stribeck velocity are left to the scan
+    (``_Fit.hint_search``) and to ``diagnose.fit_breakaway``. Empty for other effects and
+    when no force is missing against the motion."""
+    entry = entry or {}
+    if not remainder or not any(k in remainder for k in ("extension", "retraction")):
+        return []
+    if effect == "viscous_friction":
+        rows = [(d["speed_m_s"], d["force_n"]) for k, d in remainder.items()
+                if k in ("extension", "retraction")]
+        num, den = sum(v * f for v, f in rows), sum(v * v for v, _ in rows)
+        return [{"coefficient": num / den}] if num > 0.0 and den > 0.0 else []
+    if effect == "seal_pressure_friction":
+        return [] if _speed_law(remainder, 0.0) is None else [_seal_law(remainder)]
+    if effect == "coulomb_friction":
+        law = _speed_law(remainder, 0.0)
+    elif effect == "stribeck_friction":
+        law = _speed_law(remainder, _spec_default(effect, "viscous_coefficient", entry))
+    elif effect == "lugre_friction":
+        law = _speed_law(remainder, None)
+    else:
+        return []
+    if law is None:
+        return []
+    level, b = law
+    hint = {"coulomb_force": max(level, 0.0)}
+    if effect == "lugre_friction":
+        hint["viscous_coefficient"] = b
+    return [hint]

@@ -99,6 +99,11 @@ class Effect:
     #: near the stroke's start, reached before the first block boundary) is invisible to it
     #: (``analysis.diagnose._Fit.place_scan``)
     placed_params: ClassVar[dict[str, tuple[float, float]]] = {}
+    #: model form rather than a fault: physics that every rig of the kind has and a model
+    #: may leave out (the hoses' wall friction), so that a diagnosis selects it beside a
+    #: missing effect, never in its place: what remains once only such effects are in is
+    #: judged against what they cannot explain (``analysis.diagnose.structural_remainder``)
+    structural: ClassVar[bool] = False
 
     @classmethod
     def placed(cls, params: dict[str, Any], name: str, value: float,

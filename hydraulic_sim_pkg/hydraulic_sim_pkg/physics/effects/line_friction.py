@@ -36,6 +36,8 @@ class LineFriction(Effect):
                  "ringing after valve switches and end stops decaying within a few periods")
     Params = LineFrictionParams
     fit_params = ("resistance_factor", "frequency_factor")
+    #: every hose has it; a lossless line model lacks it on any rig (Effect.structural)
+    structural = True
 
     def hose_friction(self) -> tuple[float, float]:
         """(resistance_factor, frequency_factor) for ``physics.line.hose``."""
