@@ -1,0 +1,76 @@
+"""What remains once only a structural effect is selected: the piston's force balance.
+
+On the distributed-line generator (``tests/truthgen``, ``moc``: hoses with laminar and
+frequency-dependent wall friction) the model without ``line_friction`` selects it on every
+run, and it removes ~90 % of the error whatever else is missing. A line loss moves both port
+pressures so that the piston's force balance in steady motion holds
+(``analysis.remainder``); a friction or a load the model lacks does not. So a run with a
+force left beside ``line_friction`` alone is not "explained" (``diagnose.
+structural_remainder``), and a friction law screened on top of it starts from that force
+(``hints.force_hints``). The generator's draws of the bench's seed 5 (``seed * 101 + 7``);
+one or two candidates each keep CI short.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import pytest
+from conftest import CONFIG_DIR, REPO
+from hydraulic_sim_pkg.analysis.diagnose import DiagnoseOptions
+from hydraulic_sim_pkg.analysis.hints import force_hints
+from hydraulic_sim_pkg.analysis.identify import run_case
+from hydraulic_sim_pkg.sim.config import load_config
+
+if str(REPO) not in sys.path:  # the generator is imported as tests.truthgen
+    sys.path.insert(0, str(REPO))
+
+from tests.truthgen.source import TruthGenerator
+
+SEED = 5 * 101 + 7
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    return load_config(CONFIG_DIR / "thesis_ident.yaml")
+
+
+def test_friction_laws_start_from_the_force_balance():
+    # the force the model lacks against the motion at two speeds (moc seed 5 with a hidden
+    # Stribeck law, F_c 153 N, its viscous term 1000 N s/m): 262 N at 0.109 m/s extending,
+    # 326 N at 0.172 m/s retracting
+    rem = {"extension": {"force_n": 262.4, "speed_m_s": 0.1086, "pressure_a_pa": 4.3e5,
+                         "pressure_b_pa": 4.3e5},
+           "retraction": {"force_n": 326.0, "speed_m_s": 0.1717, "pressure_a_pa": 9.9e6,
+                          "pressure_b_pa": 1.64e7}}
+    (stribeck,) = force_hints("stribeck_friction", rem)
+    assert stribeck["coulomb_force"] == pytest.approx(153.2, abs=2.0)
+    (lugre,) = force_hints("lugre_friction", rem)  # a level and a slope through both
+    assert lugre["coulomb_force"] == pytest.approx(153.2, abs=2.0)
+    assert lugre["viscous_coefficient"] == pytest.approx(1000.0, rel=0.02)
+    (viscous,) = force_hints("viscous_friction", rem)
+    assert 1500.0 < viscous["coefficient"] < 2500.0
+    # nothing missing against the motion: no hint
+    none = {d: {**v, "force_n": -2.0} for d, v in rem.items()}
+    assert force_hints("stribeck_friction", none) == []
+    assert force_hints("internal_leakage", rem) == []
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(600)
+def test_nothing_hidden_beside_line_friction_stays_explained(cfg):
+    case = run_case(cfg, None, SEED, DiagnoseOptions(candidates=("line_friction",)),
+                    truth=TruthGenerator("moc"))
+    assert case.selected == ["line_friction"] and case.verdict == "explained", case.summary
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(600)
+def test_a_friction_band_beside_line_friction_is_not_in_library(cfg):
+    # a friction band (not in the library) of 1-2 kN over a part of the stroke: before,
+    # line_friction alone was selected and the verdict was "explained"
+    case = run_case(cfg, "friction_band", SEED, DiagnoseOptions(candidates=("line_friction",)),
+                    truth=TruthGenerator("moc"))
+    assert case.selected == ["line_friction"], case.summary
+    assert case.verdict == "not in library", case.summary
+    assert "part of the stroke" in case.summary
