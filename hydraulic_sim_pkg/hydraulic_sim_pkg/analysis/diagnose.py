@@ -2367,7 +2367,7 @@ def structural_remainder(verdict: str, summary: str, selected: list[dict[str, An
     whether something else is missing as well. What a line loss cannot explain is a force
     on the piston: in steady motion it moves both port pressures so that the piston's
     force balance holds (:mod:`.remainder`). So the force the final model lacks against
-    the rod's motion (``mismatch["force_remainder"]``, recorded for every diagnosis) is
+    the rod's motion (``mismatch["force_remainder"]``, recorded whenever something is selected) is
     judged (:func:`.remainder.judge`: above 3 noise floors of the force and 2 % of the
     force the chambers carry): where it is significant, an "explained" that rests on
     structural effects alone becomes *partly explained* (a level over the whole stroke: a
@@ -2412,7 +2412,8 @@ def structural_remainder(verdict: str, summary: str, selected: list[dict[str, An
                 "a position on): the missing effect is not in the library yet")
     kind = ("a friction against the motion (Coulomb, Stribeck, LuGre, viscous, seal) that "
             "the search did not fit" if found["against"] else
-            "a load the model lacks (it helps the motion one way)")
+            "a force of one sign whichever way the rod moves: a load the model lacks, or "
+            "an offset of a pressure transducer")
     return ("partly explained", head + f"; over the whole stroke: {kind}")
 
 
