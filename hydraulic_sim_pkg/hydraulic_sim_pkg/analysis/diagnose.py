@@ -86,7 +86,11 @@ failure windows of unknown kind elsewhere are *partly explained*. With nothing s
 effect found* when what remains is of those structural kinds (model form, not a missing
 effect), else *not in library* (see the failure windows for its signature). ``mismatch``
 attributes every baseline failure window: explained by the selected effects, or remaining,
-and of what kind.
+and of what kind. Where only structural effects (``Effect.structural``: the hoses' wall
+friction) are selected, a force that the piston's balance in steady motion still lacks
+(:mod:`.remainder`: no line loss gives one) makes it *partly explained* or *not in library*
+(:func:`structural_remainder`); the same force starts the friction laws screened on top of
+such an effect (:func:`_add_force_hints`) and orders them (:func:`prefer_force_balance`).
 
 Parallel work: every stage hands all the simulations it can run at once to a process pool
 (all candidates' scan points together; a local scan's points; a Jacobian's columns), and the
