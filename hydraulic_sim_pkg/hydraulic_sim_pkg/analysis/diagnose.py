@@ -1910,7 +1910,7 @@ def prefer_force_balance(ordered: list[dict[str, Any]], current: Candidate,
     N extending and -25 N retracting; the Stribeck law at the hidden values scores 0.288
     and leaves 0.5 and 1.1 N; the no-effect runs leave 1-3.6 N). The force balance is
     independent of the hoses, so it is the friction law's own signature. Measured limit
-    (moc seed 5, all candidates): it did not fire there; the least squares pulls every
+    (moc seed 5, all candidates): it did not put the hidden law first; the least squares pulls every
     refined law off the balance by the same retraction speed (the seal force fitted
     from its balanced start left 32 and 44 N), so the refined laws differ in it by less
     than a factor 3, and the viscous force (Stribeck hidden) or the seal force (LuGre
