@@ -52,18 +52,19 @@ from ..physics import line as L
 from ..physics.component import PORT
 from ..physics.cylinder import CYLINDER_OUT, CYLINDER_PORT_OUT, cylinder_step
 from ..physics.effects.compiled_law import CylinderLaws, no_laws
-from ..physics.emulated_cylinder import EMU_IN, EMU_OUT, emulated_step
-from ..physics.flow_controller import FCTRL_IN, FCTRL_OUT, flow_controller_step
+from ..physics.emulated_cylinder import EMU_OUT, emulated_step
+from ..physics.flow_controller import FCTRL_OUT, flow_controller_step
 from ..physics.impact import IMPACT_OUT, IMPACT_PORT_OUT, impact_step
-from ..physics.pressure_controller import PCTRL_IN, PCTRL_OUT, pressure_controller_step
+from ..physics.pressure_controller import PCTRL_OUT, pressure_controller_step
 from ..physics.pump import PUMP_OUT, pump_step
 from ..physics.ram_cylinder import N_RGEOM, N_RSTATE, R_P, R_V, RAM_OUT, RAM_PORT_OUT, ram_step
-from ..physics.sampled_sensor import SENSOR_IN, SENSOR_OUT, sampled_sensor_step
+from ..physics.sampled_sensor import SENSOR_OUT, sampled_sensor_step
 from ..physics.tank import TANK_OUT, TANK_PORT_OUT, tank_step
 from ..physics.telescopic import TELE_OUT, TELE_PORT_OUT, telescopic_step
 from ..physics.tube import TUBE_OUT, TUBE_PORT_OUT, tube_step
 from ..physics.valve import VALVE_OUT, valve_step
-from ..physics.variable_pump import VPUMP_IN, VPUMP_OUT, VPUMP_PORT_OUT, variable_pump_step
+from ..physics.variable_pump import VPUMP_OUT, VPUMP_PORT_OUT, variable_pump_step
+from . import kinds as _kinds
 
 # port table columns (the components' layout, ``physics.component.PORT``)
 P_C, P_ZC, P_E, P_F, P_VOID, P_CONN = PORT
@@ -79,21 +80,9 @@ def _bind_null_laws() -> None:
     global _NO_F, _NO_S, _NO_LA, _NO_LB, _NO_A
     _NO_F, _NO_S, _NO_LA, _NO_LB, _NO_A = no_laws()
 
-#: the kinds of component the loop steps, in the order of ``recs`` (their output records)
-KINDS = ("command", "pump", "valve", "tank", "cylinder", "telescopic", "impact",
-         "ram_cylinder", "tube", "variable_pump", "sampled_sensor", "pressure_controller",
-         "flow_controller", "emulated_cylinder")
-#: each kind's outputs (the columns of its record) and its inputs (slots on the input board)
-OUTS = {"command": ("u",), "pump": PUMP_OUT._fields, "valve": VALVE_OUT._fields,
-        "tank": TANK_OUT._fields, "cylinder": CYLINDER_OUT._fields,
-        "telescopic": TELE_OUT._fields, "impact": IMPACT_OUT._fields,
-        "ram_cylinder": RAM_OUT._fields, "tube": TUBE_OUT._fields,
-        "variable_pump": VPUMP_OUT._fields, "sampled_sensor": SENSOR_OUT._fields,
-        "pressure_controller": PCTRL_OUT._fields, "flow_controller": FCTRL_OUT._fields,
-        "emulated_cylinder": EMU_OUT._fields}
-INS = {"valve": ("command",), "variable_pump": VPUMP_IN._fields,
-       "sampled_sensor": SENSOR_IN._fields, "pressure_controller": PCTRL_IN._fields,
-       "flow_controller": FCTRL_IN._fields, "emulated_cylinder": EMU_IN._fields}
+#: the kinds of component the loop steps, in the order of ``recs`` (their output records),
+#: each kind's outputs (the columns of its record) and inputs (slots on the input board)
+KINDS, OUTS, INS = _kinds.KINDS, _kinds.OUTS, _kinds.INS
 
 
 def _loop(k0, k1, h, pt, conn, lst, lpar, lzs, pumps, valves, tanks, cyls, n_cyl, teles,

@@ -38,35 +38,27 @@ import numpy as np
 from ..physics import kernels as K
 from ..physics import line as L
 from ..physics.component import PORT, Component
-from ..physics.cylinder import CYLINDER_OUT, cylinder_step
+from ..physics.cylinder import cylinder_step
 from ..physics.effects.compiled_law import CylinderLaws
-from ..physics.emulated_cylinder import EMU_IN, EMU_OUT, emulated_step
-from ..physics.flow_controller import FCTRL_IN, FCTRL_OUT, flow_controller_step
-from ..physics.impact import IMPACT_OUT, impact_step
-from ..physics.pressure_controller import PCTRL_IN, PCTRL_OUT, pressure_controller_step
-from ..physics.pump import PUMP_OUT, pump_step
-from ..physics.sampled_sensor import SENSOR_IN, SENSOR_OUT, sampled_sensor_step
-from ..physics.tank import TANK_OUT, tank_step
-from ..physics.telescopic import TELE_OUT, telescopic_step
-from ..physics.valve import VALVE_OUT, valve_step
-from ..physics.variable_pump import VPUMP_IN, VPUMP_OUT, variable_pump_step
+from ..physics.emulated_cylinder import emulated_step
+from ..physics.flow_controller import flow_controller_step
+from ..physics.impact import impact_step
+from ..physics.pressure_controller import pressure_controller_step
+from ..physics.pump import pump_step
+from ..physics.sampled_sensor import sampled_sensor_step
+from ..physics.tank import tank_step
+from ..physics.telescopic import telescopic_step
+from ..physics.valve import valve_step
+from ..physics.variable_pump import variable_pump_step
+from . import kinds as _kinds
 
 P_C, P_ZC, P_E, P_F, P_VOID, P_CONN = PORT
-#: the kinds the block steps; after the command source, in the order of ``_block``'s
-#: ``recs`` (their output records)
-KINDS = ("command", "pump", "valve", "tank", "cylinder", "telescopic", "impact",
-         "variable_pump", "sampled_sensor", "pressure_controller", "flow_controller",
-         "emulated_cylinder")
+#: the kinds the block steps (``sim.kinds`` without the ram cylinder and the tube); after
+#: the command source, in the order of ``_block``'s ``recs`` (their output records)
+KINDS = tuple(k for k in _kinds.KINDS if k not in ("ram_cylinder", "tube"))
 #: each kind's outputs (its record's columns) and inputs (its slots on the input board)
-OUT_FIELDS = {"command": ("u",), "pump": PUMP_OUT._fields, "valve": VALVE_OUT._fields,
-              "tank": TANK_OUT._fields, "cylinder": CYLINDER_OUT._fields,
-              "telescopic": TELE_OUT._fields, "impact": IMPACT_OUT._fields,
-              "variable_pump": VPUMP_OUT._fields, "sampled_sensor": SENSOR_OUT._fields,
-              "pressure_controller": PCTRL_OUT._fields, "flow_controller": FCTRL_OUT._fields,
-              "emulated_cylinder": EMU_OUT._fields}
-IN_FIELDS = {"valve": ("command",), "variable_pump": VPUMP_IN._fields,
-             "sampled_sensor": SENSOR_IN._fields, "pressure_controller": PCTRL_IN._fields,
-             "flow_controller": FCTRL_IN._fields, "emulated_cylinder": EMU_IN._fields}
+OUT_FIELDS = {k: _kinds.OUTS[k] for k in KINDS}
+IN_FIELDS = _kinds.INS
 
 # the cylinders' plug-in laws when they have none: module constants, so that the compiled
 # block takes no function-typed argument (numba unboxes those on every call from Python);
