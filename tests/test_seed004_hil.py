@@ -95,6 +95,22 @@ def test_zn_supply_pressure_loop_is_stable_and_reported(testbed) -> None:
     assert res.info["engine"] == "compiled", res.info.get("python_because")
 
 
+def test_a_decimated_record_windows_up_to_the_runs_end(testbed) -> None:
+    # record_every = 3 does not divide the 14,000 steps: the record ends at 13.998 s; the
+    # last disturbance's window still ends at the run's end, and the figures are those of
+    # the whole record (its every third row)
+    res, out = testbed
+    dec = run(load_config(CONFIGS / "hil_testbed.yaml"), record_every=3)
+    assert dec.t[-1] < dec.duration == res.duration == pytest.approx(14.0)
+    whole = out["hil"]["supply_controller"]["disturbances"]
+    part = hil.summarize(dec)["supply_controller"]["disturbances"]
+    assert whole[-1]["until_s"] == part[-1]["until_s"] == 14.0  # not 13.998
+    assert part[0]["until_s"] == pytest.approx(whole[0]["until_s"], abs=3e-3)  # ~10 s
+    for a, b in zip(whole, part, strict=True):
+        assert b["peak_deviation_MPa"] == pytest.approx(a["peak_deviation_MPa"], rel=0.05)
+        assert b["recovery_time_s"] == pytest.approx(a["recovery_time_s"], abs=3e-3)
+
+
 def test_flow_loop_bandwidth_near_the_seeds_3_hz(testbed) -> None:
     _, out = testbed
     bw = out["bandwidth_hz"]

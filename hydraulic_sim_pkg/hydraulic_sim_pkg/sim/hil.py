@@ -131,7 +131,9 @@ def flow_loop_response(rig, controller: str, pump: str, pressure: float = 10e6 +
 
 
 def summarize(res: Result) -> dict[str, Any]:
-    """The ``hil`` block of ``hydrig simulate --json``."""
+    """The ``hil`` block of ``hydrig simulate --json``: per pressure controller the set-point
+    step's response and, per disturbance (a command change after the step), its window from
+    the change (``time_s``) to the next change or the run's end (``until_s``)."""
     rig = res.rig
     out: dict[str, Any] = {}
     t = res.t
@@ -151,13 +153,16 @@ def summarize(res: Result) -> dict[str, Any]:
                 u = res.signals[key]
                 idx = np.flatnonzero(np.abs(np.diff(u)) > 1e-9)
                 cmd_changes += [float(t[i]) for i in idx if t[i] > t_step + 1.0]
-        t_end = min(cmd_changes) if cmd_changes else float(t[-1])
+        # the run's end, not the record's: a decimated record (``--record-every``) can
+        # end up to N - 1 exchange steps before it
+        t_run = res.duration
+        t_end = min(cmd_changes) if cmd_changes else t_run
         step = step_response(t, p, t_step, c.p.setpoint_before, c.p.setpoint, t_end)
         dist = []
         span = c.p.setpoint - c.p.setpoint_before
         times = sorted({round(x, 6) for x in cmd_changes})
         for i, t0 in enumerate(times):
-            t1 = times[i + 1] if i + 1 < len(times) else float(t[-1])
+            t1 = times[i + 1] if i + 1 < len(times) else t_run
             sel = (t >= t0) & (t <= t1)
             dev = p[sel] - c.p.setpoint
             j = int(np.argmax(np.abs(dev)))
@@ -165,7 +170,7 @@ def summarize(res: Result) -> dict[str, Any]:
             back = None
             if out_of_band.size and out_of_band[-1] + 1 < dev.size:
                 back = float(t[sel][out_of_band[-1] + 1] - t0)
-            dist.append({"time_s": t0, "peak_deviation_MPa": float(dev[j] / 1e6),
+            dist.append({"time_s": t0, "until_s": t1, "peak_deviation_MPa": float(dev[j] / 1e6),
                          "peak_deviation_pct": float(100 * dev[j] / span),
                          "recovery_time_s": back})
         kp, ki, kd = c.gains(c.p.critical_gain_high)
