@@ -175,23 +175,35 @@ def test_compare_with_a_noisy_command_channel_and_no_quiet_phase(ident_cfg):
 
 
 def test_a_pressure_input_clipped_at_its_range_end_is_reported_and_left_out(ident_cfg):
-    # a transducer whose offset pushes tank pressure below the input's lower range end: the
-    # logger holds that one value, noiseless, through the quiet phase and every low-pressure
-    # phase; its flat quiet phase must not become a zero noise floor (1e18 noise floors of
-    # error were seen), and the held samples are facts of the file, not model error
-    from hydraulic_sim_pkg.analysis.compare import clipped_spans, prepare
+    # a transducer whose offset pushes tank pressure below its lower range end: the logger
+    # holds that one value, noiseless, through the quiet phase and every low-pressure phase;
+    # its flat quiet phase must not become a zero noise floor (1e18 noise floors of error
+    # were seen), and the held samples are facts of the file, not model error. The range
+    # end is the config's transducer's (here raised to the record's 20th percentile)
+    import copy
+
+    from hydraulic_sim_pkg.analysis.compare import clipped_spans, input_range, prepare
+    from hydraulic_sim_pkg.sim.config import RigConfig
+    from hydraulic_sim_pkg.units import P_ATM
 
     syn = measure(ident_cfg, {}, offset=0.131, seed=5, channels=CHANNELS)
     clean = prepare(syn.measured, ident_cfg)
     s = syn.measured.signals["cylinder/port_a"]
     low = float(np.percentile(s.values, 20))
+    raw = copy.deepcopy(ident_cfg.raw)
+    raw["components"]["sensor"]["range_min"] = low - P_ATM  # gauge, as the config says it
+    cfg = RigConfig(raw, ident_cfg.source)
+    limits = input_range(cfg, "cylinder/port_a", "Pa", {"cylinder/port_a": "sensor:sensor"})
+    assert limits[0] == pytest.approx(low) and limits[1] == pytest.approx(P_ATM + 600e5)
     clipped = np.maximum(s.values, low)
-    spans = clipped_spans(clipped)
+    spans = clipped_spans(clipped, limits)
     assert any(s.t[a] < 0.2 < s.t[b - 1] for a, b, _ in spans), "the quiet phase is held"
+    assert not clipped_spans(clipped, input_range(ident_cfg, "cylinder/port_a", "Pa", {
+        "cylinder/port_a": "sensor:sensor"})), "held inside the -1..600 bar range: not clipped"
     noisy = np.random.default_rng(1).normal(0.0, 1.0, 10_000)
-    assert not clipped_spans(noisy), "a noisy signal has no held runs"
+    assert not clipped_spans(noisy, (-1.0, 1.0, 1e-3)), "a noisy signal has no held runs"
     syn.measured.signals["cylinder/port_a"] = Series(s.t, clipped, s.unit)
-    target = prepare(syn.measured, ident_cfg)
+    target = prepare(syn.measured, cfg)
     notes = " ".join(target.notes)
     assert "channel cylinder/port_a" in notes and "clipped at its range end" in notes
     nf = target.noise["cylinder/port_a"]
@@ -201,3 +213,41 @@ def test_a_pressure_input_clipped_at_its_range_end_is_reported_and_left_out(iden
     # samples are left out of the clean record too)
     assert np.isnan(obs).sum() > np.isnan(clean.observed["cylinder/port_a"]).sum() + 500
     assert np.mean(obs[np.isfinite(obs)] <= low * 1.001) < 0.02  # what is left is above it
+
+
+def test_a_graph_bag_held_at_ambient_before_the_pump_builds_up_is_not_clipped(tmp_path,
+                                                                             capsys):
+    # the HIL graph's bag holds the model's own port pressures: exactly 101325 Pa until the
+    # pump builds up (0.57 s on the supply, 0.65 s at workport B). That is inside the
+    # pressure inputs' -1..600 bar range: not clipped, nothing left out, and the build-up
+    # delay is measured (was: ~600 samples left out per channel, the delay None)
+    from hydraulic_sim_pkg.io.bagfile import BagWriter, typestore
+    from hydraulic_sim_pkg.sim.runner import run
+
+    cfg_path = CONFIG_DIR / "hil_testbed.yaml"
+    res = run(load_config(cfg_path), 1.5)
+    store = typestore()
+    js, hdr, tm = (store.types[m] for m in ("sensor_msgs/msg/JointState",
+                                             "std_msgs/msg/Header", "builtin_interfaces/msg/Time"))
+    bag = tmp_path / "hil"
+    series = {"supply_pump": ("p", res["supply_pump.p"]), "pump_b": ("p", res["pump_b.p"]),
+              "valve_command": ("u", res["valve_command.u"])}
+    assert res["supply_pump.p"][1] == res["pump_b.p"][1] == 101325.0
+    with BagWriter(bag) as w:
+        for comp in series:
+            w.add_connection(f"/{comp}/ports", "sensor_msgs/msg/JointState")
+        for k in range(1, res.t.size):  # the graph stamps step k's outputs at k h
+            ns = round(res.t[k] * 1e9)
+            for comp, (entry, y) in series.items():
+                msg = js(header=hdr(stamp=tm(sec=ns // 10**9, nanosec=ns % 10**9), frame_id=""),
+                         name=[entry], position=np.array([y[k]]), velocity=np.array([np.nan]),
+                         effort=np.array([np.nan]))
+                w.write(f"/{comp}/ports", ns, msg)
+    out = tmp_path / "cmp"
+    assert main(["compare", "--measured", str(bag), "--config", str(cfg_path), "--out",
+                 str(out), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert not [n for n in summary["notes"] if "clipped at its range end" in n]
+    delay = summary["timing"]["buildup_delay_s_measured"]
+    assert delay is not None and delay == pytest.approx(
+        summary["timing"]["buildup_delay_s_model"], abs=2e-3)

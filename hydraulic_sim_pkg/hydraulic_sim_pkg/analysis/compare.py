@@ -104,20 +104,47 @@ def robust_sigma(y: np.ndarray) -> float:
     return float(np.sqrt(np.mean(a * a) / 6.0) / np.sqrt(0.873))
 
 
-def clipped_spans(y: np.ndarray, min_run: int = 20) -> list[tuple[int, int, float]]:
-    """Runs of samples held at the record's own extreme value: ``(start, stop, value)``.
+def input_range(cfg: Any, name: str, unit: str, model_signals: dict[str, str]
+                ) -> tuple[float, float, float] | None:
+    """``(lowest, highest, resolution)`` [Pa, absolute] that the input of pressure channel
+    ``name`` can read: the range of the config's transducer that models it (a model signal
+    ``sensor:NAME``), else of the default transducer (``physics.transducer``: -1 to 600 bar
+    gauge), the resolution its LSB (full scale / 2^bits). None for other channels: their
+    range is not known, so nothing on them is taken as clipped."""
+    if unit != "Pa":
+        return None
+    from ..physics.transducer import TransducerParams
+
+    key = model_signals.get(name, "")
+    entry = None
+    if key.startswith("sensor:") and isinstance(getattr(cfg, "raw", None), dict):
+        entry = (cfg.raw.get("components") or {}).get(key.split(":", 1)[1])
+    prm = TransducerParams.from_mapping(
+        {k: v for k, v in entry.items() if k != "type"} if isinstance(entry, dict) else None,
+        source=getattr(cfg, "source", None))
+    return (P_ATM + prm.range_min, P_ATM + prm.range_max, prm.range_max / 2 ** int(prm.bits))
+
+
+def clipped_spans(y: np.ndarray, limits: tuple[float, float, float],
+                  min_run: int = 20) -> list[tuple[int, int, float]]:
+    """Runs of samples held at the input's range end: ``(start, stop, value)``.
 
     An analogue input saturates at its range end (a transducer's offset pushing tank
-    pressure below the input's 0 or -1 bar, an over-pressure spike beyond full scale); the
-    logger then writes that one value over and over, without the noise every other sample
-    has. ``min_run`` equal samples at the minimum or maximum, on a channel that has noise
-    elsewhere, are taken as clipped."""
+    pressure below its 0 or -1 bar, an over-pressure spike beyond full scale); the logger
+    then writes that one value over and over, without the noise every other sample has.
+    ``min_run`` equal samples at the lowest or highest value of the record that lies within
+    one resolution step of (or beyond) an end of ``limits`` (:func:`input_range`) are taken
+    as clipped. A signal held at a value inside the range (a port exactly at ambient pressure
+    before the pump builds up, in a record of the model) is not."""
     y = np.asarray(y, dtype=float)
     fin = np.isfinite(y)
     if y.size < 2 * min_run or not fin.any():
         return []
+    lo, hi, res = limits
     out = []
     for value in (float(np.min(y[fin])), float(np.max(y[fin]))):
+        if lo + res < value < hi - res:
+            continue
         at = np.concatenate(([False], y == value, [False]))
         edges = np.flatnonzero(np.diff(at.astype(np.int8)))
         for a, b in zip(edges[0::2], edges[1::2], strict=True):
@@ -406,8 +433,9 @@ def prepare(measured: MeasuredRun, cfg: RigConfig, options: CompareOptions | Non
         t_cmd = float(grid[moving[0]]) if moving.size else float(grid[-1])
     for n in names:  # an input at its range end reads nothing of the rig: left out
         ser = measured.signals[n]
-        spans = clipped_spans(ser.values) if robust_sigma(np.asarray(ser.values, float)) \
-            > 0.0 else []
+        limits = input_range(cfg, n, ser.unit, opt.model_signals)
+        spans = clipped_spans(ser.values, limits) if limits is not None and robust_sigma(
+            np.asarray(ser.values, float)) > 0.0 else []
         if not spans:
             continue
         t_ser = np.asarray(ser.t, dtype=float)
@@ -418,9 +446,9 @@ def prepare(measured: MeasuredRun, cfg: RigConfig, options: CompareOptions | Non
             observed[n][(grid >= t0 - dt) & (grid <= t1 + dt)] = np.nan
             count += b - a
         a, b, value = max(spans, key=lambda s_: s_[1] - s_[0])
-        end = "lowest" if value <= np.nanmin(ser.values) else "highest"
+        end = "lower" if value <= np.nanmin(ser.values) else "upper"
         notes.append(f"{measured.source}, channel {n}: {count} samples in {len(spans)} run(s) "
-                     f"held at the record's {end} value {value:.6g} {ser.unit} (the longest "
+                     f"held at the input's {end} range end {value:.6g} {ser.unit} (the longest "
                      f"from t = {float(ser.t[a]):.4f} to {float(ser.t[b - 1]):.4f} s): the "
                      "input is clipped at its range end there; those samples are left out "
                      "of the comparison")
