@@ -114,7 +114,8 @@ def main() -> int:
                          "repeatable), e.g. --group command,pump,valve,tank")
     ap.add_argument("--layout", choices=("separate", "coupled"), default="",
                     help="run_rig --layout: coupled hosts the components joined by lines "
-                         "shorter than two exchange steps in one process")
+                         "shorter than two exchange steps or by scalar signals in one "
+                         "process")
     ap.add_argument("--rt-priority", type=int, default=0, metavar="P",
                     help="real time: the nodes under SCHED_FIFO priority P (run_rig "
                          "--rt-priority)")

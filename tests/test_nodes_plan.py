@@ -103,6 +103,24 @@ def test_coupled_layout_joins_the_components_of_one_step_lines(rig, tmp_path: Pa
     assert doc["/pump"]["ros__parameters"]["wait_for_nodes"] == "pump,command,sensor"
 
 
+def test_coupled_layout_joins_the_components_of_scalar_signals() -> None:
+    """The seed 004 testbed's components trade 12 scalar signals (one step late: every
+    consumer waits for its source every step): with the valve and pump B (one-step hoses)
+    they make one process; the valve command (sent ahead) stays apart. 9 processes, with
+    lines alone (0.41-0.46x real time as fast as possible, against 37-49x)."""
+    hil = build_rig(load_config(CONFIG.parent / "hil_testbed.yaml"))
+    rest = [n for n, c in hil.components.items() if c.kind not in ("command", "tank")]
+    assert coupled_groups(hil) == [rest]
+    procs = plan_processes(hil, groups=coupled_groups(hil))
+    assert sorted((p.name, p.executable, len(p.components)) for p in procs) == [
+        ("valve", "lockstep_node", len(hil.components) - 1),
+        ("valve_command", "command_node", 1)]
+    # the same rig at 0.1 ms: the lines no longer couple (the valve, fed only by the
+    # command, runs apart), the signals still do
+    fine = build_rig(load_config(CONFIG.parent / "hil_testbed.yaml", ["exchange_step=1e-4"]))
+    assert coupled_groups(fine) == [[n for n in rest if n != "valve"]]
+
+
 def test_lookahead_is_the_whole_delay_of_the_lines() -> None:
     from hydraulic_sim_pkg.nodes.plan import lookahead
 

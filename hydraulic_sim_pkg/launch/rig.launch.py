@@ -6,8 +6,8 @@ The rig's node graph as a ROS 2 launch description, for a full ROS install (``ro
 the same processes and parameters as ``rig_launch`` / ``run_rig.sh`` (``nodes.params``):
 one node per component, named after it (a tank hosted by its one neighbour; with
 ``layout:=coupled``, the default, the components joined by lines shorter than two exchange
-steps in one ``lockstep_node``), every node reading the same rig config; optionally the bag
-recorder and the residual monitor.
+steps or by scalar signals in one ``lockstep_node``), every node reading the same rig
+config; optionally the bag recorder and the residual monitor.
 ``rig_launch`` stays the tool for tests and CI: it also collects the nodes' summaries and
 stops the recorder after the lockstep nodes.
 """
@@ -104,7 +104,8 @@ def generate_launch_description() -> LaunchDescription:
                               description="config overrides KEY=VALUE, ';' separated"),
         DeclareLaunchArgument("layout", default_value="coupled",
                               description="coupled: components joined by lines shorter than "
-                                          "two exchange steps in one process; separate: one "
+                                          "two exchange steps or by scalar signals in one "
+                                          "process; separate: one "
                                           "process per component"),
     ]
     return LaunchDescription([*args, OpaqueFunction(function=_nodes)])

@@ -5,8 +5,9 @@
                [--group A,B,...] [--layout coupled|separate] [--lookahead N]
 
 Layout (``nodes.params``): by default the components joined by lines shorter than two
-exchange steps share a process (at 1 ms the thesis rig's pump, valve, cylinder and tank:
-they would exchange a DDS message per line and step); ``--layout separate`` runs every
+exchange steps or by scalar signals share a process (at 1 ms the thesis rig's pump, valve,
+cylinder and tank; the seed 004 testbed's all but its command: they would exchange a DDS
+message per line or signal and step); ``--layout separate`` runs every
 component in its own process, as ``rig_params`` writes it for ``ros2 run``.
 
 Executables are resolved the way ``ros2 run`` does (``get_package_prefix`` then
@@ -220,8 +221,9 @@ def build_parser() -> argparse.ArgumentParser:
                          "first (repeatable)")
     ap.add_argument("--layout", choices=LAYOUTS, default="coupled",
                     help="coupled (the default): the components joined by lines shorter "
-                         "than two exchange steps (which would exchange every step) in one "
-                         "lockstep_node process each, unless --group is given; separate: "
+                         "than two exchange steps or by scalar signals (which would exchange "
+                         "every step) in one lockstep_node process each, unless --group is "
+                         "given; separate: "
                          "one process per component (a tank hosted by its neighbour)")
     ap.add_argument("--lookahead", type=int, default=0, metavar="N",
                     help="steps a node steps between two waits for its neighbours (0, the "

@@ -6,7 +6,7 @@ One process per component, named after it, with the executable of its kind; a ta
 boundary condition with one line) is hosted in the node of the component it connects to,
 which saves a process and a DDS hop per step on a 2-core machine (``--separate-tanks`` gives it
 its own). ``--layout coupled``: components joined by lines shorter than two exchange steps
-(their nodes would exchange every step) share one ``lockstep_node`` process
+or by scalar signals (their nodes would exchange every step) share one ``lockstep_node`` process
 (:func:`coupled_groups`). ROS-free: the launcher and this command share it.
 """
 
@@ -52,14 +52,18 @@ LAYOUTS = ("separate", "coupled")
 
 def coupled_groups(rig: Rig, absent: Sequence[str] = ()) -> list[list[str]]:
     """The components joined, directly or through others, by lines of fewer than two whole
-    delay steps (``line.delay_steps`` < 2: a lookahead of one step, ``plan.lookahead``), as
-    groups of two or more in the rig's order; tanks are left to their host.
+    delay steps (``line.delay_steps`` < 2: a lookahead of one step, ``plan.lookahead``) or
+    by scalar signals (a source and its consumer), as groups of two or more in the rig's
+    order; tanks are left to their host.
 
     Such nodes exchange every step (two DDS messages per line, each ~50-100 us of CPU with
-    rclpy and Fast DDS on this machine), so on a small machine they run faster in one
-    process, where the lines are stepped inside the node as in-process. Lines of two or
-    more steps let the nodes run blocks between waits and stay apart; so do the command
-    source (a scalar signal, sent ahead) and the transducer (a sample batch)."""
+    rclpy and Fast DDS on this machine; a scalar signal is one step late, so its consumer
+    waits for its source's output of every step whatever the step), so on a small machine
+    they run faster in one process, where the lines and signals are stepped inside the
+    node as in-process. Lines of two or more steps let the nodes run blocks between waits
+    and stay apart; so do the command source (its scalar outputs are sent ahead) and the
+    transducer (fed by a sample batch). The seed 004 testbed (hil_testbed.yaml) at 1 ms:
+    its command and one process of the rest, where lines alone made 9 processes."""
     names = [n for n, c in rig.components.items() if n not in absent and c.kind != "tank"]
     parent = {n: n for n in names}
 
@@ -71,6 +75,11 @@ def coupled_groups(rig: Rig, absent: Sequence[str] = ()) -> list[list[str]]:
     for con in rig.connections:
         a, b = con.a[0], con.b[0]
         if a in parent and b in parent and con.line.delay_steps < 2:
+            parent[root(b)] = root(a)
+    for sig in rig.signals:
+        a, b = sig.src[0], sig.dst[0]
+        if (a in parent and b in parent and not sig.samples
+                and rig.components[a].kind != "command" and root(a) != root(b)):
             parent[root(b)] = root(a)
     groups: dict[str, list[str]] = {}
     for n in names:
@@ -163,8 +172,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--separate-tanks", action="store_true")
     ap.add_argument("--layout", choices=LAYOUTS, default="separate",
                     help="separate: one process per component (default); coupled: "
-                         "components joined by lines shorter than two exchange steps in "
-                         "one process")
+                         "components joined by lines shorter than two exchange steps or "
+                         "by scalar signals in one process")
     ap.add_argument("--set", dest="overrides", action="append", default=[],
                     metavar="KEY=VALUE")
     a = ap.parse_args(argv)
