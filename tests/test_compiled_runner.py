@@ -17,7 +17,7 @@ from hydraulic_sim_pkg.sim.runner import run
 
 IDENT = CONFIG_DIR / "thesis_ident.yaml"
 # every registered effect (built-in and from entry points); where a default would be too weak
-# to show in a 6 s identification run, a stronger value
+# to show in the short identification run (IDENT_SHORT), a stronger value
 STRONGER = {
     "internal_leakage": {"coefficient": 2e-12},
     "external_leakage": {"coefficient_a": 2e-12, "coefficient_b": 1e-12},
@@ -35,11 +35,29 @@ STRONGER = {
 #: every effect with a host in the thesis rig (the seed 004 variable pump's effects: on the
 #: HIL testbed, below)
 EFFECTS = sorted(n for n, c in registry.available().items() if c.target != "variable_pump")
+#: the identification run's phases in 2.8 s instead of 6 (the Python loop's time): from
+#: 0.25 m, the pump and the command at 0.1 s; the build-up, the extension, the end of
+#: stroke at 1.5 s, the hold at the relief, the valve closed at 2.1 s, the retraction
+#: from 2.5 s (``test_the_short_identification_run_has_every_phase``)
+IDENT_SHORT = ["duration=2.8", "components.cylinder.initial_position=0.25",
+               "components.pump.start_time=0.1", "components.command.times=[0.0, 0.1, 2.1, 2.5]"]
 
 
 @pytest.fixture(scope="module")
 def baseline():
-    return run(load_config(IDENT, ["duration=6.0"]), engine="compiled")
+    return run(load_config(IDENT, IDENT_SHORT), engine="compiled")
+
+
+def test_the_short_identification_run_has_every_phase(baseline):
+    t, x, v = baseline.t, baseline["cylinder.x"], baseline["cylinder.v"]
+    p_relief = baseline.rig.components["pump"].p.relief_pressure
+    assert x[0] == 0.25 and x.max() > 0.4 - 1e-3  # extended to the end of stroke
+    at_end = t[np.argmax(x > 0.4 - 1e-3)]
+    assert 1.0 < at_end < 2.0
+    hold = (t > at_end + 0.2) & (t < 2.1)  # (as in the 6 s run: 0.13 s to the relief)
+    assert np.all(baseline["pump.p"][hold] > 0.95 * p_relief)  # held at the relief
+    assert baseline["pump.q_relief"][hold].min() > 0.0
+    assert v[t > 2.6].max() < -1e-3  # retracting
 
 
 def _same(a, b) -> None:
@@ -62,8 +80,8 @@ def test_the_registry_is_what_the_tests_cover():
 
 @pytest.mark.parametrize("effect", EFFECTS)
 def test_compiled_loop_equals_the_python_components(effect, baseline):
-    cfg = load_config(IDENT, ["duration=6.0"]).with_effect(effect, True,
-                                                          **STRONGER.get(effect, {}))
+    cfg = load_config(IDENT, IDENT_SHORT).with_effect(effect, True,
+                                                      **STRONGER.get(effect, {}))
     auto = run(cfg)
     if effect not in registry.BUILTIN:  # a user's plug-in may still force the Python loop
         if auto.info["engine"] == "python":
@@ -77,13 +95,19 @@ def test_compiled_loop_equals_the_python_components(effect, baseline):
 
 
 def test_thesis_rig_with_cavitation_and_relief_and_the_end_state():
-    # retraction at full command after the relief hold: the meter-out side cavitates
+    # retraction at full command after the relief hold: the meter-out side cavitates. From
+    # 0.37 m (the last 30 mm of the extension, as from 0 in 11 s): the end of stroke at
+    # 1.3 s, the relief from 1.7 s, 3.5 s of retraction from 2.3 s (the Python loop's time)
     cfg = load_config(CONFIG_DIR / "thesis_rig.yaml", [
-        "duration=16.0", "components.command.profile=sequence",
-        "components.command.times=[0.0, 0.5, 12.5]",
+        "duration=5.8", "components.command.profile=sequence",
+        "components.command.times=[0.0, 0.5, 2.3]", "components.cylinder.initial_position=0.37",
         "components.command.values=[0.0, 10.0, -10.0]", "effects.coulomb_friction.enabled=false"])
     a, b = run(cfg, engine="python"), run(cfg, engine="compiled")
     _same(a, b)
+    t = a.t
+    assert a["pump.q_relief"][(t > 1.8) & (t < 2.3)].min() > 0.0  # held at the relief
+    vapour = a.rig.components["cylinder"].vapour_pressure
+    assert a["cylinder.p_a"][t > 2.3].min() == pytest.approx(vapour)  # cavitates
     for name, comp in a.rig.components.items():
         other = b.rig.components[name]
         assert other.outputs == pytest.approx(comp.outputs, rel=1e-12, abs=1e-12), name
@@ -108,7 +132,9 @@ def test_a_rig_it_does_not_cover_runs_in_python_and_says_why():
 
 
 def test_the_impact_rig_runs_compiled_with_the_python_numbers_and_end_state():
-    cfg = load_config(CONFIG_DIR / "thesis_impact.yaml", ["duration=1.6"])  # the drop at 1 s
+    cfg = load_config(CONFIG_DIR / "thesis_impact.yaml", [  # the drop at 0.05 s, 0.4 s
+        "duration=0.4", "components.impact.release_time=0.05",  # (the Python loop's time)
+        "components.impact.drop_height=0.2"])
     a, b = run(cfg, engine="python"), run(cfg)
     _same(a, b)
     imp_a, imp_b = a.rig.components["impact"], b.rig.components["impact"]
