@@ -119,6 +119,8 @@ def input_range(cfg: Any, name: str, unit: str, model_signals: dict[str, str]
     entry = None
     if key.startswith("sensor:") and isinstance(getattr(cfg, "raw", None), dict):
         entry = (cfg.raw.get("components") or {}).get(key.split(":", 1)[1])
+        if not isinstance(entry, dict) or entry.get("type") != "pressure_transducer":
+            entry = None
     prm = TransducerParams.from_mapping(
         {k: v for k, v in entry.items() if k != "type"} if isinstance(entry, dict) else None,
         source=getattr(cfg, "source", None))
