@@ -5,8 +5,6 @@ from __future__ import annotations
 
 import itertools
 import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -44,50 +42,18 @@ def ros_env() -> dict[str, str]:
 
 
 _warmed: list[float] = []
-#: the process compiling the nodes' block loop beside the tests (``pytest_collection_finish``)
-_warming: list[subprocess.Popen] = []
-#: the test modules that step the nodes' block loop (a graph, or ``sim.node_loop`` itself)
-BLOCK_USERS = {"test_node_loop.py"}
-
-
-def pytest_collection_finish(session: pytest.Session) -> None:
-    """When the run holds a graph test (marked ``ros``) or ``test_node_loop``, compile the
-    nodes' block loop into numba's disk cache in a process of its own, beside the tests
-    that come first: on a cold cache (a clean clone) the compile takes 150-250 s of one
-    core, which the single pytest process leaves idle on a 2-core machine. A warm cache
-    loads in ~1 s. ``warm_node_loop`` waits for it."""
-    if os.environ.get("HYDRIG_JIT", "1") == "0" or _warming:
-        return
-    if any(item.get_closest_marker("ros") is not None or item.path.name in BLOCK_USERS
-           for item in session.items):
-        _warming.append(subprocess.Popen(
-            [sys.executable, "-c", "from hydraulic_sim_pkg.sim.node_loop import warm; warm()"],
-            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
-
-
-def pytest_sessionfinish(session: pytest.Session) -> None:
-    for proc in _warming:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
 
 
 def warm_node_loop() -> float:
     """Compile (or load) the nodes' block loop in this process, once, before a test starts
     a graph: on a cold numba cache (a clean clone) the launcher's own warm-up took 150-250 s
     on a busy 2-core machine, more than a graph test gives its subprocess to run; compiled
-    here, the launcher loads it from the disk cache. The compile started at collection
-    (``pytest_collection_finish``) is waited for first, so that this loads what it wrote.
-    Returns the seconds the first call took (the wait included)."""
+    here, the launcher loads it from the disk cache. Returns the seconds the first call
+    took."""
     if not _warmed:
-        import time
-
         from hydraulic_sim_pkg.sim.node_loop import warm
 
-        t0 = time.perf_counter()
-        for proc in _warming:
-            proc.wait()
-        _warmed.append(warm() + time.perf_counter() - t0)
+        _warmed.append(warm())
     return _warmed[0]
 
 

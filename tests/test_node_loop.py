@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import CONFIG_DIR, warm_node_loop
+from conftest import CONFIG_DIR
 from hydraulic_sim_pkg.nodes.blocks import block_columns
 from hydraulic_sim_pkg.nodes.plan import make_plan
 from hydraulic_sim_pkg.sim.config import load_config
@@ -33,7 +33,6 @@ CASES = {
 
 @pytest.mark.parametrize("name", list(CASES))
 def test_one_node_in_blocks_equals_the_python_loop(name: str) -> None:
-    warm_node_loop()  # (the block compiled beside the tests on a cold cache: loaded here)
     config, duration, overrides = CASES[name]
     cfg = load_config(CONFIG_DIR / config, overrides)
     ref = run(load_config(CONFIG_DIR / config, overrides), duration, stream=True,
