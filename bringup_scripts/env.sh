@@ -12,6 +12,19 @@ if [ -f "$_root/ros_ws/install/setup.bash" ]; then
   [ $_had_u = 1 ] && set -u
 fi
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+# the ROS wheels' bootstrapper (a .pth file in the venv) starts every Python process twice:
+# it puts the venv's lib/ and its ros_*.libs directories on LD_LIBRARY_PATH and re-executes
+# the interpreter, unless _ROS_WHEELS_BOOTSTRAP_COMPLETE is set (~20 ms of each `hydrig`):
+# the same directories, set here once
+if [ -z "${_ROS_WHEELS_BOOTSTRAP_COMPLETE:-}" ]; then
+  _ld="$_root/.venv/lib"
+  for _d in "$_root"/.venv/lib/python3*/site-packages/ros_*.libs; do
+    [ -d "$_d" ] && _ld="$_ld:$_d"
+  done
+  export LD_LIBRARY_PATH="$_ld${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
+  export _ROS_WHEELS_BOOTSTRAP_COMPLETE=1
+  unset _ld _d
+fi
 export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-42}"
 # the ROS wheels install their ament index (share/<pkg>/msg/*.msg) into the venv itself:
 # on AMENT_PREFIX_PATH, ros2 interface show and ros2 pkg list see every installed package

@@ -54,13 +54,27 @@ def first_order_lag(x: np.ndarray, a: float, z: np.ndarray) -> np.ndarray:
     return y
 
 
+def fir_outputs(n_in: int, start: int, step: int) -> int:
+    """How many outputs :func:`fir_decimated` gives for ``n_in`` inputs (called from
+    Python: the kernels take the count from their output's size)."""
+    return 0 if start >= n_in else (n_in - 1 - start) // step + 1
+
+
 def fir_decimated(buf: np.ndarray, taps: np.ndarray, start: int, step: int) -> np.ndarray:
     """FIR outputs at input samples ``start, start + step, ...`` of ``buf[len(taps)-1:]``;
-    ``buf`` = the ``len(taps) - 1`` samples before the input, then the input."""
+    ``buf`` = the ``len(taps) - 1`` samples before the input, then the input (called from
+    Python; a kernel calls :func:`fir_decimated_into`)."""
+    out = np.empty(fir_outputs(buf.size - (taps.size - 1), start, step))
+    fir_decimated_into(buf, taps, start, step, out)
+    return out
+
+
+def fir_decimated_into(buf: np.ndarray, taps: np.ndarray, start: int, step: int,
+                       out: np.ndarray) -> None:
+    """:func:`fir_decimated` into ``out`` (its size: :func:`fir_outputs`), allocating
+    nothing (for a kernel run without numba's runtime)."""
     nt = taps.size
-    n_in = buf.size - (nt - 1)
-    n_out = 0 if start >= n_in else (n_in - 1 - start) // step + 1
-    out = np.empty(n_out)
+    n_out = out.size
     # four outputs side by side: each sum still runs k = 0, 1, ... from 0.0 (the number of
     # one output at a time), but the four are independent, so their additions overlap
     # instead of each waiting on the one before it (0.77 -> 0.55 ms for 20 s at 10 kHz)
@@ -83,11 +97,10 @@ def fir_decimated(buf: np.ndarray, taps: np.ndarray, start: int, step: int) -> n
             acc += taps[k] * buf[i - k]
         out[j] = acc
         j += 1
-    return out
 
 
 if JIT:
     lag_sample = kernel(lag_sample)
     first_order_lag = kernel(first_order_lag)
-    fir_decimated = kernel(fir_decimated)
+    fir_decimated_into = kernel(fir_decimated_into)
 

@@ -13,9 +13,11 @@ Start-up (a warm ``hydrig simulate`` loads one or two cache entries and compiles
 a kernel is a placeholder (:class:`LazyKernel`) until it is called from Python or anything
 of this package is about to be compiled, so a run of the compiled loop, whose cache entry
 holds the inlined kernels, makes no dispatcher for them; and a cache entry of this package
-loads without numba's registry refresh (:class:`_QuickLoadCache`, numba 0.68 only: another
+loads without numba's registry refresh (``QuickLoadCache``, numba 0.68 only: another
 version loads entries as numba does). Both fall back to numba's own behaviour where the
-numba internals they rely on are not the ones known here.
+numba internals they rely on are not the ones known here. numba itself is imported only
+when a dispatcher is first needed (:func:`setup`): an entry function with a native library
+(``kernel(network=True, native=True)``, ``hydraulic_sim_pkg.native``) runs without it.
 
 ``HYDRIG_JIT=0`` in the environment (or numba missing) makes ``kernel`` return the function
 unchanged, so the same code runs as plain Python.
@@ -24,6 +26,7 @@ unchanged, so the same code runs as plain Python.
 from __future__ import annotations
 
 import hashlib
+import importlib.util
 import inspect
 import os
 from collections.abc import Callable
@@ -76,18 +79,36 @@ def _import_numba():
     return numba
 
 
-JIT = os.environ.get("HYDRIG_JIT", "1") != "0"
-if JIT:
-    try:
-        numba = _import_numba()
-        from numba.core import caching
-    except ImportError:  # pragma: no cover - numba is in the requirements
-        JIT = False
+JIT = (os.environ.get("HYDRIG_JIT", "1") != "0"
+       and importlib.util.find_spec("numba") is not None)
 
+#: numba, once :func:`setup` has imported it (None before: importing this package does not)
+numba = None
 _STAMP: str | None = None
 _KERNEL_FILES: frozenset[str] = frozenset()
+#: set by :func:`setup` (numba's internals as known here): the cache keyed on the sources,
+#: the refresh-free load, the deferred extension scan, kernels as placeholders
+_CACHE_GUARDED = _QUICK_LOAD = _DEFER_EXTENSIONS = _LAZY_OK = False
+_QuickLoadCache: type | None = None
+_SET_UP = False
 
-if JIT:
+
+def setup():
+    """Import numba and hook this package's cache into it, once per process; returns numba.
+
+    Nothing imports numba before something needs a dispatcher: a kernel is a placeholder
+    (:class:`LazyKernel`) and an entry function (:class:`EntryKernel`) runs its native
+    library (``hydraulic_sim_pkg.native``) when one is built, so a warm ``hydrig simulate``
+    never imports numba (~0.3 s). Where numba's internals are not the ones known here
+    (``_LAZY_OK`` false), every placeholder is made into its dispatcher here, before
+    anything can compile."""
+    global numba, _SET_UP, _CACHE_GUARDED, _QUICK_LOAD, _DEFER_EXTENSIONS, _LAZY_OK
+    global _QuickLoadCache
+    if _SET_UP:
+        return numba
+    numba = _import_numba()
+    from numba.core import caching
+
     class _SourcesLocator(caching._CacheLocator):
         """numba's own locator for the file (user dir, ``__pycache__`` or user-wide), with
         the source stamp widened to every kernel module of this package."""
@@ -119,10 +140,11 @@ if JIT:
 
     _CACHE_GUARDED = hasattr(caching, "CacheImpl") and isinstance(
         getattr(caching.CacheImpl, "_locator_classes", None), list)
-    if _CACHE_GUARDED and _SourcesLocator not in caching.CacheImpl._locator_classes:
+    if _CACHE_GUARDED and not any(c.__name__ == "_SourcesLocator"
+                                  for c in caching.CacheImpl._locator_classes):
         caching.CacheImpl._locator_classes.insert(0, _SourcesLocator)
 
-    class _QuickLoadCache(caching.FunctionCache):
+    class QuickLoadCache(caching.FunctionCache):
         """numba's disk cache of one of this package's functions, loading an entry without
         first refreshing the compiler's registries.
 
@@ -152,25 +174,42 @@ if JIT:
                     hook()
             return cres
 
+    _QuickLoadCache = QuickLoadCache
     # the refresh-free load was checked against numba 0.68's ``Cache.load_overload`` and
     # ``Dispatcher.compile`` (a miss calls the compiler, which refreshes the registries)
     _QUICK_LOAD = (hasattr(caching.Cache, "_load_overload")
                    and tuple(numba.version_info[:2]) == (0, 68))
+    #: the dispatchers' entry-point hook deferred to a compile (numba 0.68: a method of
+    #: ``Dispatcher`` that only calls ``entrypoints.init_all``)
+    _DEFER_EXTENSIONS = _QUICK_LOAD and hasattr(
+        numba.core.dispatcher.Dispatcher, "_compilation_chain_init_hook")
+    #: kernels stay placeholders until needed only where a compile is always preceded by a
+    #: cache look-up that makes them (the quick-loading cache's miss hook)
+    _LAZY_OK = _CACHE_GUARDED and _QUICK_LOAD
+    _SET_UP = True
+    if not _LAZY_OK:
+        materialize_all()
+    return numba
 
-#: the dispatchers' entry-point hook deferred to a compile (numba 0.68: a method of
-#: ``Dispatcher`` that only calls ``entrypoints.init_all``)
-_DEFER_EXTENSIONS = JIT and _QUICK_LOAD and hasattr(
-    numba.core.dispatcher.Dispatcher, "_compilation_chain_init_hook")
-#: kernels are placeholders until needed (:class:`LazyKernel`) only where a compile is
-#: always preceded by a cache look-up that makes them (the quick-loading cache's miss hook)
-_LAZY_OK = JIT and _CACHE_GUARDED and _QUICK_LOAD
+
+def lazy_ok() -> bool:
+    """True when kernels stay placeholders until needed once numba is set up (numba's
+    internals as known here)."""
+    if JIT:
+        setup()
+    return _LAZY_OK
 
 
 def quick_load[D](dispatcher: D) -> D:
     """``dispatcher`` (a cached numba function of this package) with its cache entries
     loaded without numba's registry refresh (:class:`_QuickLoadCache`); unchanged without
     numba, without a disk cache or with a numba whose cache is not the one known here."""
-    if JIT and _QUICK_LOAD and type(getattr(dispatcher, "_cache", None)) is caching.FunctionCache:
+    if not JIT:
+        return dispatcher
+    setup()
+    from numba.core import caching
+
+    if _QUICK_LOAD and type(getattr(dispatcher, "_cache", None)) is caching.FunctionCache:
         dispatcher._cache.__class__ = _QuickLoadCache
         if _DEFER_EXTENSIONS:
             # the first call of a numba function with new argument types (a cache load too)
@@ -180,6 +219,14 @@ def quick_load[D](dispatcher: D) -> D:
             # are run before anything of this package compiles (the miss above)
             dispatcher._compilation_chain_init_hook = _no_extensions_yet
     return dispatcher
+
+
+def _njit(fn: Callable, opts: dict):
+    """``numba.njit(**opts)(fn)``, cached on disk only where the cache is keyed on the
+    kernel sources (``setup``), and quick-loading (:func:`quick_load`)."""
+    nb = setup()
+    cache = opts.get("cache", False) and _CACHE_GUARDED
+    return quick_load(nb.njit(**{**opts, "cache": cache})(fn))
 
 
 def _no_extensions_yet() -> None:
@@ -214,7 +261,9 @@ class LazyKernel:
         """The numba dispatcher (made now if not yet), bound in place of this placeholder
         in this package's modules."""
         if self._disp is None:
-            self._disp = quick_load(numba.njit(**self._opts)(self._fn))
+            setup()
+            if self._disp is None:  # (setup may have made every placeholder)
+                self._disp = _njit(self._fn, self._opts)
             _rebind({id(self): self._disp}, _PACKAGE_PREFIX)
         return self._disp
 
@@ -259,26 +308,84 @@ def materialize_all() -> None:
     global _BOUND
     if _BOUND == len(_LAZY):
         return  # every placeholder made and bound everywhere already
+    setup()
     for lk in _LAZY:
         if lk._disp is None:
-            lk._disp = quick_load(numba.njit(**lk._opts)(lk._fn))
+            lk._disp = _njit(lk._fn, lk._opts)
     _rebind({id(lk): lk._disp for lk in _LAZY}, None)
     _BOUND = len(_LAZY)
 
 
 def cache_guarded() -> bool:
     """True when numba's disk cache is keyed on the kernel sources (the locator is in)."""
-    global _STAMP, _KERNEL_FILES
     if not JIT:
         return False
-    if _STAMP is None:
-        _KERNEL_FILES = frozenset(os.path.realpath(f) for f in kernel_sources())
-        _STAMP = sources_hash()
+    _stamp()
+    setup()
     return _CACHE_GUARDED
 
 
+def _stamp() -> str:
+    """The kernel sources' stamp (computed once per process)."""
+    global _STAMP, _KERNEL_FILES
+    if _STAMP is None:
+        _KERNEL_FILES = frozenset(os.path.realpath(f) for f in kernel_sources())
+        _STAMP = sources_hash()
+    return _STAMP
+
+
+class EntryKernel:
+    """An entry function (``kernel(network=True)``: called from Python, never inlined): its
+    dispatcher is made when first needed; with ``native=True`` a call runs its native
+    library when one is built for the argument types (``hydraulic_sim_pkg.native``: numba's
+    cached machine code, loaded without importing numba), else the dispatcher, recording
+    what the library's build at exit needs."""
+
+    def __init__(self, fn: Callable, opts: dict, before_compile: Callable[[], None] | None,
+                 native: bool) -> None:
+        self._fn, self._opts, self._before, self._native = fn, opts, before_compile, native
+        self._disp = None
+        self.__wrapped__ = fn
+        self.__name__ = getattr(fn, "__name__", "kernel")
+        self.__qualname__ = getattr(fn, "__qualname__", self.__name__)
+        self.__module__ = getattr(fn, "__module__", __name__)
+        self.__doc__ = getattr(fn, "__doc__", None)
+        mod = self.__module__.removeprefix(_PACKAGE_PREFIX + ".")
+        self.native_name = f"{mod}.{self.__qualname__}"
+
+    def dispatcher(self):
+        """The numba dispatcher (made now if not yet)."""
+        if self._disp is None:
+            disp = _njit(self._fn, self._opts)
+            if self._before is not None:
+                if _QuickLoadCache is not None and isinstance(getattr(disp, "_cache", None),
+                                                              _QuickLoadCache):
+                    disp._cache.before_compile = self._before
+                else:  # no disk cache known here: every process compiles it
+                    self._before()
+            self._disp = disp
+        return self._disp
+
+    def __call__(self, *args):
+        if self._native:
+            from .. import native
+
+            if native.ENABLED:
+                return native.entry_call(self.dispatcher, self.native_name, args, _stamp())
+        return self.dispatcher()(*args)
+
+    def __getattr__(self, name: str):
+        if name.startswith("__") or name in ("_fn", "_opts", "_disp", "_before", "_native"):
+            raise AttributeError(name)
+        return getattr(self.dispatcher(), name)
+
+    def __repr__(self) -> str:
+        return f"<EntryKernel {self.__module__}.{self.__qualname__}>"
+
+
 def kernel[F: Callable](fn: F, *, network: bool = False,
-                        before_compile: Callable[[], None] | None = None) -> F:
+                        before_compile: Callable[[], None] | None = None,
+                        native: bool = False) -> F:
     """Compile ``fn`` (nopython, cached on disk under the kernel-sources stamp).
 
     Every kernel is inlined into the compiled functions that call it (numba IR inlining,
@@ -286,36 +393,30 @@ def kernel[F: Callable](fn: F, *, network: bool = False,
     into another object file, which LLVM cannot inline and which passes every array as a
     reference-counted struct. ``error_model="numpy"``: a float division by zero gives inf or
     nan instead of a test and a raise on every division (the state then leaves the finite
-    range, which the callers check). ``network=True`` is for a loop over a whole network
-    (``sim.compiled``): it allocates nothing, so it runs without numba's reference counting
-    (``_nrt=False``), which otherwise increments and decrements a counter for every row
-    view handed to a kernel (more than half of the step's time). ``before_compile`` is
+    range, which the callers check). ``network=True`` is for an entry function called from
+    Python (a loop over a whole network, ``sim.compiled``, or a block of samples): it
+    allocates nothing, so it runs without numba's reference counting (``_nrt=False``),
+    which otherwise increments and decrements a counter for every row view handed to a
+    kernel (more than half of the step's time); ``native=True`` lets it run as a native
+    library without numba once one is built (:class:`EntryKernel`). ``before_compile`` is
     called before ``fn`` is first compiled in a process (never when its cache entry loads):
     it binds globals that only the compiler reads (``sim.compiled``: the null laws).
     """
-    global _STAMP, _KERNEL_FILES
     if not JIT:
         return fn
     src = os.path.realpath(inspect.getfile(fn))
-    if _STAMP is None:
-        _KERNEL_FILES = frozenset(os.path.realpath(f) for f in kernel_sources())
-        _STAMP = sources_hash()
+    _stamp()
     if src not in _KERNEL_FILES:
         raise RuntimeError(f"{src}: compiled functions live in physics/, sim/compiled.py or "
                            "sim/node_loop.py (the files the compile cache is keyed on)")
     opts: dict = {"error_model": "numpy", "inline": "always"}
     if network:
         opts = {"error_model": "numpy", "_nrt": False}
-    opts.update(cache=_CACHE_GUARDED, fastmath=False, nogil=True)
-    if not network and before_compile is None and _LAZY_OK:
-        lk = LazyKernel(fn, opts)  # made when first needed
-        _LAZY.append(lk)
-        return lk  # type: ignore[return-value]
-    # without the guard (a numba without the locator hook) compile every run, never stale
-    disp = quick_load(numba.njit(**opts)(fn))
-    if before_compile is not None:
-        if isinstance(getattr(disp, "_cache", None), _QuickLoadCache):
-            disp._cache.before_compile = before_compile
-        else:  # no disk cache known here: every process compiles it
-            before_compile()
-    return disp
+    # the disk cache is on wherever numba is set up with the guard (``setup``); without it
+    # (a numba without the locator hook) ``cache`` is dropped there and every run compiles
+    opts.update(cache=True, fastmath=False, nogil=True)
+    if network or before_compile is not None:
+        return EntryKernel(fn, opts, before_compile, native)  # type: ignore[return-value]
+    lk = LazyKernel(fn, opts)  # made when first needed
+    _LAZY.append(lk)
+    return lk  # type: ignore[return-value]

@@ -33,7 +33,14 @@ from .. import buffers
 from ..errors import ConfigError
 from ..units import P_ATM
 from .component import Component
-from .filters import fir_decimated, first_order_lag, hamming_lowpass, lag_sample
+from .filters import (
+    fir_decimated,
+    fir_decimated_into,
+    fir_outputs,
+    first_order_lag,
+    hamming_lowpass,
+    lag_sample,
+)
 from .jit import JIT, kernel
 from .params import ParamSet, nonneg, param, positive
 
@@ -67,7 +74,7 @@ if JIT:
 def transducer_chunk(p: np.ndarray, ref: float, a: float, lag: np.ndarray, gain: float,
                      offset: float, noise_std: float, z: np.ndarray, lo: float, hi: float,
                      lsb: float, taps: np.ndarray, hist: np.ndarray, fresh: bool, phase: int,
-                     m: int, raw: np.ndarray, buf: np.ndarray) -> np.ndarray:
+                     m: int, raw: np.ndarray, buf: np.ndarray, out: np.ndarray) -> None:
     """:meth:`PressureTransducer.process` without effects in one compiled pass over the
     samples, the same sample kernels in the same order (the same numbers, to the bit): gauge,
     ``filters.lag_sample`` (state ``lag``), :func:`acquire_sample` with the noise
@@ -75,9 +82,11 @@ def transducer_chunk(p: np.ndarray, ref: float, a: float, lag: np.ndarray, gain:
     (the last ``len(taps) - 1`` inputs, updated in place; filled with the first sample when
     ``fresh``) at the output phase ``phase``, clipped. ``buf`` (``hist.size + p.size``) is
     the FIR's input, written here; ``raw`` (``p.size``, may be ``z`` itself: each noise
-    draw is read before its slot is written) gets the raw samples. Returns the output
-    samples; both absolute [Pa]. No temporary the size of the input is allocated: each
-    was a fresh mapping whose page faults cost more than the pass itself."""
+    draw is read before its slot is written) gets the raw samples, ``out`` the output
+    samples (``p.size``, or ``filters.fir_outputs`` of them with ``m > 1``); both absolute
+    [Pa]. Nothing is allocated (it runs without numba's runtime, and as a native library:
+    ``physics.jit.kernel(network=True, native=True)``); each temporary the size of the
+    input was a fresh mapping whose page faults cost more than the pass itself."""
     nh = hist.size if m > 1 else 0
     b0 = 1.0 - a
     state = lag[0]
@@ -88,16 +97,17 @@ def transducer_chunk(p: np.ndarray, ref: float, a: float, lag: np.ndarray, gain:
                                      hi, lsb)
     lag[0] = state
     if m <= 1:
-        out = np.empty(p.size)
         for n in range(p.size):
             out[n] = buf[n] + ref
     else:
         if fresh:
             for i in range(nh):
                 hist[i] = buf[nh]
-        buf[:nh] = hist
-        out = fir_decimated(buf, taps, (m - 1 - phase) % m, m)
-        hist[:] = buf[buf.size - nh:]
+        for i in range(nh):
+            buf[i] = hist[i]
+        fir_decimated_into(buf, taps, (m - 1 - phase) % m, m, out)
+        for i in range(nh):
+            hist[i] = buf[buf.size - nh + i]
         for j in range(out.size):
             v = out[j]
             if v < lo:
@@ -107,11 +117,10 @@ def transducer_chunk(p: np.ndarray, ref: float, a: float, lag: np.ndarray, gain:
             out[j] = v + ref
     for n in range(p.size):
         raw[n] = buf[nh + n] + ref
-    return out
 
 
 if JIT:
-    transducer_chunk = kernel(transducer_chunk)
+    transducer_chunk = kernel(transducer_chunk, network=True, native=True)
 
 
 @dataclass(frozen=True)
@@ -223,10 +232,11 @@ class PressureTransducer(Component):
         else:
             z, raw = np.empty(0), buffers.zeros(n)
         buf = buffers.zeros(hist.size + n)
-        out = transducer_chunk(pressure, prm.reference_pressure, self._a, self._lag_state,
-                               1.0 + prm.gain_error, prm.offset_error, prm.noise_std, z,
-                               prm.range_min, prm.range_max, self.lsb, self.taps, hist, fresh,
-                               self._phase, m, raw, buf)
+        out = np.empty(fir_outputs(n, (m - 1 - self._phase) % m, m) if m > 1 else n)
+        transducer_chunk(pressure, prm.reference_pressure, self._a, self._lag_state,
+                         1.0 + prm.gain_error, prm.offset_error, prm.noise_std, z,
+                         prm.range_min, prm.range_max, self.lsb, self.taps, hist, fresh,
+                         self._phase, m, raw, buf, out)
         if m > 1:
             self._phase = (self._phase + n) % m
         return raw, out

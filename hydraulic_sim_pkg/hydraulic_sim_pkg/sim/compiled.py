@@ -221,7 +221,7 @@ def _loop(k0, k1, h, pt, conn, lst, lpar, lzs, pumps, valves, tanks, cyls, n_cyl
 
 
 if K.JIT:
-    _loop = K.jit(_loop, network=True, before_compile=_bind_null_laws)
+    _loop = K.jit(_loop, network=True, before_compile=_bind_null_laws, native=True)
 
 
 # -- planning and running -------------------------------------------------------------------

@@ -36,17 +36,17 @@ from ..layout import pack, param_layout
 
 LAW_HOOKS = ("force_law", "static_law", "leak_a_law", "leak_b_law", "advance_law")
 
-if JIT:
-    import numba
-    from numba import types
-    from numba.core.errors import NumbaExperimentalFeatureWarning
 
-    _ROW = types.float64[::1]
-    #: ``(p, s, x, v, pa, pb) -> float``: force_law, static_law, leak_a_law, leak_b_law
-    FORCE_SIG = types.float64(_ROW, _ROW, types.float64, types.float64, types.float64,
-                              types.float64)
-    #: ``(p, s, dt, x, v) -> None``: advance_law
-    ADVANCE_SIG = types.none(_ROW, _ROW, types.float64, types.float64, types.float64)
+
+def _signatures() -> tuple:
+    """(``(p, s, x, v, pa, pb) -> float``: force_law, static_law, leak_a_law, leak_b_law;
+    ``(p, s, dt, x, v) -> None``: advance_law), as numba types (numba imported here, when
+    laws are first compiled, not at import)."""
+    from numba import types
+
+    row = types.float64[::1]
+    f8 = types.float64
+    return f8(row, row, f8, f8, f8, f8), types.none(row, row, f8, f8, f8)
 
 
 def _quiet_first_class() -> None:
@@ -57,9 +57,8 @@ def _quiet_first_class() -> None:
     the laws are compiled, each time: a filter set once at import is lost when the import ran
     inside ``warnings.catch_warnings()`` (as in a pytest test), and the warning came back for
     every later run in that process. Other warnings are left alone."""
-    if JIT:
-        warnings.filterwarnings("ignore", "First-class function type feature is experimental",
-                                NumbaExperimentalFeatureWarning)
+    if JIT:  # (by its message: the category is numba's, which is not imported yet)
+        warnings.filterwarnings("ignore", "First-class function type feature is experimental")
 
 
 def no_force(p: np.ndarray, s: np.ndarray, x: float, v: float, pa: float, pb: float) -> float:
@@ -84,8 +83,8 @@ def _compile(fn, sig):
     if key not in _compiled:
         ours = fn in (no_force, no_advance)
         # as ``numba.njit(sig, ...)(fn)``, with the cache entry loaded quickly (``jit``)
-        disp = jit.quick_load(numba.njit(error_model="numpy",
-                                         cache=ours and jit.cache_guarded())(fn))
+        cache = ours and jit.cache_guarded()  # (numba set up here)
+        disp = jit.quick_load(jit.numba.njit(error_model="numpy", cache=cache)(fn))
         if not ours:  # a user's law may call this package's kernels: make them first
             jit.materialize_all()
         disp.compile(sig)
@@ -126,8 +125,7 @@ class CylinderLaws:
         """(force, static, leak_a, leak_b, advance), compiled once per instance."""
         if self._laws is None:
             _quiet_first_class()
-            sig = FORCE_SIG if JIT else None
-            asig = ADVANCE_SIG if JIT else None
+            sig, asig = _signatures() if JIT else (None, None)
             hooks = [[getattr(type(e), hook, None) for hook in LAW_HOOKS]
                      for e in self.effects] or [[None] * len(LAW_HOOKS)]
             self._laws = tuple(
