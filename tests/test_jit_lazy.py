@@ -28,7 +28,7 @@ print(len(left), type(K.cylinder_substeps).__name__, K.cylinder_substeps is jit.
 """
 
 
-@pytest.mark.skipif(not jit._LAZY_OK, reason="no quick-loading disk cache: kernels are eager")
+@pytest.mark.skipif(not jit.lazy_ok(), reason="no quick-loading disk cache: kernels are eager")
 def test_import_makes_no_dispatcher_and_materialize_binds_them_all():
     out = subprocess.run([sys.executable, "-c", SCRIPT], capture_output=True, text=True,
                          check=True, timeout=120).stdout.split()

@@ -12,8 +12,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hydraulic_sim_pkg import native
 from hydraulic_sim_pkg.physics import jit
+
+from hydraulic_sim_pkg import native
 
 pytestmark = pytest.mark.skipif(not (jit.JIT and native.ENABLED and shutil.which("gcc")),
                                 reason="numba off, or no native libraries on this platform")
@@ -108,3 +109,32 @@ def test_the_type_key_is_numbas_reading_of_the_arguments():
     assert native.type_key(("text",)) is None
     # the flattened slots: an array is 5 + 2 * ndim slots, None one, an empty tuple none
     assert native.slot_kinds((np.zeros((2, 3)), None, (), 1, 2.0, True)) == "ppiipiiii" + "pidb"
+
+
+SIMULATE = """
+import json, sys
+from hydraulic_sim_pkg.sim.config import load_config
+from hydraulic_sim_pkg.sim.simulate import simulate_config
+res, m = simulate_config(load_config(sys.argv[1]), 0.5)
+keep = {k: v for k, v in m.items()
+        if k not in ("wall_time_s", "real_time_factor", "process_time_s")}
+print("numba" in sys.modules, json.dumps(keep, sort_keys=True))
+"""
+
+
+@pytest.mark.parametrize("config", ["thesis_rig.yaml", "hil_testbed.yaml"])
+def test_a_warm_simulate_imports_no_numba_and_gives_the_jits_numbers(tmp_path, config):
+    from conftest import CONFIG_DIR
+
+    def run(**env) -> tuple[str, str]:
+        full = {**os.environ, "HYDRIG_AOT_DIR": str(tmp_path), "HYDRIG_JIT": "1", **env}
+        out = subprocess.run([sys.executable, "-c", SIMULATE, str(CONFIG_DIR / config)],
+                             env=full, text=True, capture_output=True, timeout=900)
+        assert out.returncode == 0, out.stderr
+        flag, metrics = out.stdout.split(" ", 1)
+        return flag, metrics
+
+    jit_flag, jit_metrics = run(HYDRIG_AOT="0")
+    assert jit_flag == "True"
+    assert run() == ("True", jit_metrics)  # the JIT; the libraries linked at exit
+    assert run() == ("False", jit_metrics)  # the libraries: numba never imported

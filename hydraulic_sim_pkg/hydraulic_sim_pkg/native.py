@@ -36,9 +36,7 @@ from __future__ import annotations
 import hashlib
 import os
 import struct
-import subprocess
 import sys
-import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
@@ -288,10 +286,14 @@ def _copy(v, memo: dict | None = None):
     return v
 
 
+def _unique_arrays(args: tuple) -> list[np.ndarray]:
+    return list({id(a): a for a in _arrays(args, [])}.values())
+
+
 def _overlapping(args: tuple) -> bool:
     """True when two distinct arrays of ``args`` may share memory (views of one buffer:
     a copy could not keep them together)."""
-    arrays = list({id(a): a for a in _arrays(args, [])}.values())
+    arrays = _unique_arrays(args)
     return any(np.may_share_memory(a, b) for i, a in enumerate(arrays) for b in arrays[i + 1:])
 
 
@@ -311,13 +313,19 @@ def _same(a, b) -> bool:
         x.shape == y.shape and x.tobytes() == y.tobytes() for x, y in zip(xa, xb, strict=True))
 
 
+#: the largest call whose arguments are copied for the check (twice: before and after)
+_MAX_RECORD = 128 << 20
+
+
 def call_and_record(disp, name: str, args: tuple, stamp: str):
     """``disp(*args)`` (the JIT); when the call changed an array, keeps what the library's
-    check at exit needs (once per function and argument types in a process)."""
-    tk = type_key(args) if ENABLED and _can_build() else None
+    check at exit needs (once per function and argument types in a process). Not in a ROS
+    node (``rclpy`` imported: its exit is bounded by the launcher), nor for a call whose
+    arrays are views of one another or larger than ``_MAX_RECORD`` bytes together."""
+    tk = type_key(args) if ENABLED and "rclpy" not in sys.modules and _can_build() else None
     if tk is None or any(p[1] == name and p[2] == tk for p in _PENDING):
         return disp(*args)
-    if _overlapping(args):
+    if _overlapping(args) or sum(a.nbytes for a in _unique_arrays(args)) > _MAX_RECORD:
         return disp(*args)
     before = _copy(args)
     result = disp(*args)
@@ -385,6 +393,9 @@ def build(disp, name: str, tk: str, stamp: str, before: tuple, after: tuple,
     kinds = slot_kinds(before)
     if llvm_kinds != kinds:
         return None  # the flattening here is not numba's
+    import subprocess
+    import tempfile
+
     k = key(name, tk, stamp)
     out_dir = directory()
     out_dir.mkdir(parents=True, exist_ok=True)

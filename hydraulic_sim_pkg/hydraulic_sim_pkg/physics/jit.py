@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import hashlib
 import importlib.util
-import inspect
 import os
 from collections.abc import Callable
 from pathlib import Path
@@ -37,7 +36,8 @@ _PKG = Path(__file__).resolve().parent.parent  # hydraulic_sim_pkg/hydraulic_sim
 
 def kernel_sources() -> list[Path]:
     """The files whose source stamps every compiled function's cache entry."""
-    files = sorted((_PKG / "physics").rglob("*.py"))
+    files = sorted(Path(d, f) for d, _, names in os.walk(_PKG / "physics") for f in names
+                   if f.endswith(".py"))  # (as ``rglob("*.py")``, a few ms sooner)
     files.append(_PKG / "sim" / "compiled.py")
     files.append(_PKG / "sim" / "node_loop.py")  # a graph node's block of steps
     return [f for f in files if f.is_file()]
@@ -325,11 +325,24 @@ def cache_guarded() -> bool:
     return _CACHE_GUARDED
 
 
+_REAL_DIRS: dict[str, str] = {}
+
+
+def _realpath(path: str) -> str:
+    """``os.path.realpath(path)``, resolving each directory once (the ~55 kernels' files
+    sit in a few directories; a symlinked file is resolved as itself)."""
+    head, tail = os.path.split(path)
+    if head not in _REAL_DIRS:
+        _REAL_DIRS[head] = os.path.realpath(head)
+    full = os.path.join(_REAL_DIRS[head], tail)
+    return full if not os.path.islink(full) else os.path.realpath(full)
+
+
 def _stamp() -> str:
     """The kernel sources' stamp (computed once per process)."""
     global _STAMP, _KERNEL_FILES
     if _STAMP is None:
-        _KERNEL_FILES = frozenset(os.path.realpath(f) for f in kernel_sources())
+        _KERNEL_FILES = frozenset(_realpath(str(f)) for f in kernel_sources())
         _STAMP = sources_hash()
     return _STAMP
 
@@ -404,7 +417,7 @@ def kernel[F: Callable](fn: F, *, network: bool = False,
     """
     if not JIT:
         return fn
-    src = os.path.realpath(inspect.getfile(fn))
+    src = _realpath(fn.__code__.co_filename)
     _stamp()
     if src not in _KERNEL_FILES:
         raise RuntimeError(f"{src}: compiled functions live in physics/, sim/compiled.py or "

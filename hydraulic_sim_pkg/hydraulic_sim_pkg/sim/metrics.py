@@ -62,6 +62,17 @@ def buildup_delay(res: Result, key: str, rise: float = 0.5e5) -> float | None:
     return None if i is None else float(res.t[i] - t0)
 
 
+def median(x: np.ndarray) -> float:
+    """``np.median`` of a 1-D array, to the bit (the middle value, or the mean of the two
+    middle values as ``np.mean`` computes it: their sum halved; nan if any is nan), without
+    its import of ``numpy.ma`` (~10 ms of a ``hydrig simulate``)."""
+    s = np.sort(x)
+    n = s.size
+    if n == 0 or np.isnan(s[-1]):
+        return float("nan")
+    return float(s[n // 2]) if n % 2 else float((s[n // 2 - 1] + s[n // 2]) / 2.0)
+
+
 def summarize(res: Result) -> dict[str, Any]:
     """Every metric that applies to this rig's components."""
     rig = res.rig
@@ -96,7 +107,7 @@ def summarize(res: Result) -> dict[str, Any]:
             x = res.signals[f"{name}.x"]
             # steady speed: median velocity while x is between 25 % and 75 % of the stroke
             mid = (x > 0.25 * stroke) & (x < 0.75 * stroke)
-            out["steady_speed_m_s"] = round(float(np.median(v[mid])), 6) if mid.any() else 0.0
+            out["steady_speed_m_s"] = round(median(v[mid]), 6) if mid.any() else 0.0
             out["final_position_m"] = round(float(x[-1]), 6)
             out["pressure_buildup_delay_s"] = buildup_delay(res, f"{name}.p_a")
             pa = res.signals[f"{name}.p_a"]

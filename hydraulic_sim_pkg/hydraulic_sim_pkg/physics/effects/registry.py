@@ -25,7 +25,6 @@ import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
 from functools import cache
-from importlib.metadata import entry_points
 from pathlib import Path
 
 from ...errors import ConfigError
@@ -76,6 +75,8 @@ def available() -> dict[str, type[Effect]]:
         if cls.name != name:
             raise RuntimeError(f"{modname}: EFFECT.name is {cls.name!r}, expected {name!r}")
         out[name] = cls
+    from importlib.metadata import entry_points  # (~20 ms: only when scanning)
+
     for ep in entry_points(group=ENTRY_POINT_GROUP):
         cls = ep.load()
         if not (isinstance(cls, type) and issubclass(cls, Effect)):
