@@ -79,7 +79,7 @@ def test_a_stale_or_foreign_library_is_refused(tmp_path):
         assert native.load(name, args, "0" * 64) is None
         # the library copied to the name of another stamp: its own key is checked at load
         k = native.key(name, native.type_key(args), "1" * 64)
-        fake = tmp_path / f"{name}-{k[:32]}.so"
+        fake = native.library_path(name, k, "1" * 64)
         shutil.copy(lib, fake)
         shutil.copy(f"{lib}.meta", f"{fake}.meta")
         native._LOADED.clear()

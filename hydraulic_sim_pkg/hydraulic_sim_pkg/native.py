@@ -249,6 +249,12 @@ class NativeFunction:
         return None
 
 
+def library_path(name: str, k: str, stamp: str) -> Path:
+    """The file of ``name``'s library of key ``k``: the kernel sources' stamp in its name,
+    so a publish removes the libraries built from other sources."""
+    return directory() / f"{name}-{stamp[:16]}-{k[:32]}.so"
+
+
 def load(name: str, args: tuple, stamp: str) -> NativeFunction | None:
     """``name``'s library for the types of ``args`` under the kernel-sources ``stamp``, or
     None (none built, or refused)."""
@@ -260,7 +266,7 @@ def load(name: str, args: tuple, stamp: str) -> NativeFunction | None:
     k = key(name, tk, stamp)
     if k in _LOADED:
         return _LOADED[k]
-    path = directory() / f"{name}-{k[:32]}.so"
+    path = library_path(name, k, stamp)
     found = None
     if path.is_file():
         try:
@@ -399,7 +405,7 @@ def build(disp, name: str, tk: str, stamp: str, before: tuple, after: tuple,
     k = key(name, tk, stamp)
     out_dir = directory()
     out_dir.mkdir(parents=True, exist_ok=True)
-    final = out_dir / f"{name}-{k[:32]}.so"
+    final = library_path(name, k, stamp)
     with tempfile.TemporaryDirectory(dir=out_dir) as tmp:
         tmpd = Path(tmp)
         (tmpd / "fn.o").write_bytes(obj)
@@ -429,6 +435,10 @@ def build(disp, name: str, tk: str, stamp: str, before: tuple, after: tuple,
             raise RuntimeError("the library's numbers differ from the JIT's")
         (out_dir / f"{final.name}.meta").write_text(f"{kinds} {restype}\n")
         os.replace(staged, final)
+        for old in out_dir.glob(f"{name}-*.so"):  # built from other sources: stale
+            if not old.name.startswith(f"{name}-{stamp[:16]}-"):
+                for f in (old, out_dir / f"{old.name}.meta"):
+                    f.unlink(missing_ok=True)
     finally:
         if staged.exists():
             staged.unlink()
