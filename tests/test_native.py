@@ -122,7 +122,8 @@ print("numba" in sys.modules, json.dumps(keep, sort_keys=True))
 """
 
 
-@pytest.mark.parametrize("config", ["thesis_rig.yaml", "hil_testbed.yaml"])
+@pytest.mark.parametrize("config", ["thesis_rig.yaml", "thesis_impact.yaml", "telescopic_rig.yaml",
+                                    "hil_testbed.yaml"])
 def test_a_warm_simulate_imports_no_numba_and_gives_the_jits_numbers(tmp_path, config):
     from conftest import CONFIG_DIR
 

@@ -50,7 +50,8 @@ ENABLED = (os.environ.get("HYDRIG_AOT", "1") != "0" and sys.platform == "linux"
 _STATUS_OK = (0, -2)
 #: libraries loaded in this process, by key (``None``: looked for, not there)
 _LOADED: dict[str, NativeFunction | None] = {}
-_PENDING: list[tuple] = []  # (dispatcher, name, key, args before, args after, result)
+#: (dispatcher, name, types, stamp, args before, args after, result, an array changed)
+_PENDING: list[tuple] = []
 
 
 def directory() -> Path:
@@ -250,9 +251,12 @@ class NativeFunction:
 
 
 def library_path(name: str, k: str, stamp: str) -> Path:
-    """The file of ``name``'s library of key ``k``: the kernel sources' stamp in its name,
-    so a publish removes the libraries built from other sources."""
-    return directory() / f"{name}-{stamp[:16]}-{k[:32]}.so"
+    """The file of ``name``'s library of key ``k``: a hash of the kernel sources' stamp and
+    of what else the key holds but the function and its types in its name, so a publish
+    removes the libraries of ``name`` built from other sources."""
+    key(name, "", stamp)  # (sets ``_BASE``)
+    prefix = hashlib.sha256(f"{_BASE}\0{stamp}".encode()).hexdigest()[:16]
+    return directory() / f"{name}-{prefix}-{k[:32]}.so"
 
 
 def load(name: str, args: tuple, stamp: str) -> NativeFunction | None:
@@ -285,7 +289,7 @@ def _copy(v, memo: dict | None = None):
     memo = {} if memo is None else memo
     if type(v) is np.ndarray:
         if id(v) not in memo:
-            memo[id(v)] = v.copy()
+            memo[id(v)] = v.copy(order="K")  # (an F-ordered array stays F-ordered)
         return memo[id(v)]
     if type(v) is tuple:
         return tuple(_copy(x, memo) for x in v)
@@ -324,23 +328,32 @@ _MAX_RECORD = 128 << 20
 
 
 def call_and_record(disp, name: str, args: tuple, stamp: str):
-    """``disp(*args)`` (the JIT); when the call changed an array, keeps what the library's
-    check at exit needs (once per function and argument types in a process). Not in a ROS
-    node (``rclpy`` imported: its exit is bounded by the launcher), nor for a call whose
-    arrays are views of one another or larger than ``_MAX_RECORD`` bytes together."""
+    """``disp(*args)`` (the JIT), keeping what the library's check at exit needs: a copy of
+    the arguments before and after, and the result. Once per function and argument types
+    in a process, for the first call that changed an array (a fair check: the loop's first
+    call runs zero steps), else the first call (a function that only returns a value). Not
+    in a ROS node (``rclpy`` imported: its exit is bounded by the launcher), nor for a call
+    whose arrays are views of one another or larger than ``_MAX_RECORD`` bytes together."""
     tk = type_key(args) if ENABLED and "rclpy" not in sys.modules and _can_build() else None
-    if tk is None or any(p[1] == name and p[2] == tk for p in _PENDING):
+    if tk is None:
+        return disp(*args)
+    at = next((i for i, p in enumerate(_PENDING) if p[1] == name and p[2] == tk), None)
+    if at is not None and _PENDING[at][7]:  # a call that changed an array: kept already
         return disp(*args)
     if _overlapping(args) or sum(a.nbytes for a in _unique_arrays(args)) > _MAX_RECORD:
         return disp(*args)
     before = _copy(args)
     result = disp(*args)
-    if not _same(before, args):  # a call that did something: a fair check
+    changed = not _same(before, args)
+    entry = (disp, name, tk, stamp, before, _copy(args), result, changed)
+    if at is None:
         if not _PENDING:
             import atexit
 
             atexit.register(build_pending)
-        _PENDING.append((disp, name, tk, stamp, before, _copy(args), result))
+        _PENDING.append(entry)
+    elif changed:
+        _PENDING[at] = entry
     return result
 
 
@@ -361,7 +374,7 @@ def build_pending() -> list[Path]:
     returns the published paths. A failure leaves the JIT to the next process."""
     done = []
     while _PENDING:
-        disp, name, tk, stamp, before, after, result = _PENDING.pop(0)
+        disp, name, tk, stamp, before, after, result, _ = _PENDING.pop(0)
         try:
             path = build(disp, name, tk, stamp, before, after, result)
         except Exception as exc:  # never fail the run for a cache
@@ -383,11 +396,14 @@ def build(disp, name: str, tk: str, stamp: str, before: tuple, after: tuple,
     if ",".join(filter(None, (numba_type_key(t) for t in sig))) != tk:
         return None  # this module's reading of the types is not numba's
     cres = disp.overloads.get(sig)
-    if cres is None or cres.objectmode or getattr(disp, "targetoptions", {}).get("_nrt", True):
-        return None
-    restype = {"int64": "i", "float64": "d", "none": "n"}.get(str(cres.signature.return_type))
-    if restype is None:
-        return None
+    if cres is None or cres.objectmode:
+        return None  # (numba's runtime: its calls are needed symbols, which the link refuses)
+    from numba.core import types
+
+    rt = cres.signature.return_type  # (a loop that can only return -1 gives Literal[int])
+    restype = ("i" if isinstance(rt, types.Integer) and rt.bitwidth == 64 and rt.signed
+               else "d" if rt == types.float64 else "n" if isinstance(rt, types.NoneType)
+               else None)
     ctx = cres.target_context
     cache = disp._cache
     data = cache._cache_file.load(cache._index_key(sig, ctx.codegen()))
@@ -395,6 +411,9 @@ def build(disp, name: str, tk: str, stamp: str, before: tuple, after: tuple,
         return None
     obj = data[0][2][0]
     fnty = ctx.call_conv.get_function_type(cres.fndesc.restype, cres.fndesc.argtypes)
+    if restype is None or (restype in "id"
+                           and str(fnty.args[0]) != {"i": "i64*", "d": "double*"}[restype]):
+        return None  # a return value this module does not read
     llvm_kinds = "".join(_llvm_kind(str(a)) for a in fnty.args[2:])
     kinds = slot_kinds(before)
     if llvm_kinds != kinds:
@@ -435,8 +454,9 @@ def build(disp, name: str, tk: str, stamp: str, before: tuple, after: tuple,
             raise RuntimeError("the library's numbers differ from the JIT's")
         (out_dir / f"{final.name}.meta").write_text(f"{kinds} {restype}\n")
         os.replace(staged, final)
+        prefix = final.name[:len(name) + 18]  # ``name-<sources and build>-``
         for old in out_dir.glob(f"{name}-*.so"):  # built from other sources: stale
-            if not old.name.startswith(f"{name}-{stamp[:16]}-"):
+            if not old.name.startswith(prefix):
                 for f in (old, out_dir / f"{old.name}.meta"):
                     f.unlink(missing_ok=True)
     finally:

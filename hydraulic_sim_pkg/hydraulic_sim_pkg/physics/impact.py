@@ -206,7 +206,7 @@ def impact_step(pt: np.ndarray, ir: int, prm: np.ndarray, st: np.ndarray, out: n
 
 if JIT:
     _sphere_energy = kernel(_sphere_energy)
-    sphere_energy = kernel(sphere_energy)
+    sphere_energy = kernel(sphere_energy, native=True)  # (called at set-up)
     _contact_force = kernel(_contact_force)
     _omega = kernel(_omega)
     impact_step = kernel(impact_step)

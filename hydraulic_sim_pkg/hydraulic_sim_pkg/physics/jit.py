@@ -249,8 +249,8 @@ class LazyKernel:
     code, and never makes the ~55 other dispatchers (~40 ms of a warm ``hydrig simulate``).
     A dispatcher, once made, replaces its placeholder in the modules that bound it."""
 
-    def __init__(self, fn: Callable, opts: dict) -> None:
-        self._fn, self._opts, self._disp = fn, opts, None
+    def __init__(self, fn: Callable, opts: dict, native: bool = False) -> None:
+        self._fn, self._opts, self._disp, self._native = fn, opts, None, native
         self.__wrapped__ = fn
         self.__name__ = getattr(fn, "__name__", "kernel")
         self.__qualname__ = getattr(fn, "__qualname__", self.__name__)
@@ -268,10 +268,25 @@ class LazyKernel:
         return self._disp
 
     def __call__(self, *args, **kwargs):
+        if self._native and not kwargs:
+            # a set-up call from Python (``kernel(native=True)``) before anything needed
+            # numba: its native library when one is built (``EntryKernel``); once numba is
+            # set up, the dispatcher (a Python loop's steps pay no native call overhead),
+            # recording this first call for the library's build at exit if there is none
+            from .. import native
+
+            if native.ENABLED:
+                mod = self.__module__.removeprefix(_PACKAGE_PREFIX + ".")
+                name = f"{mod}.{self.__qualname__}"
+                if not _SET_UP:
+                    return native.entry_call(self.dispatcher, name, args, _stamp())
+                self._native = False  # (the dispatcher replaces this placeholder below)
+                if native.load(name, args, _stamp()) is None:
+                    return native.call_and_record(self.dispatcher(), name, args, _stamp())
         return self.dispatcher()(*args, **kwargs)
 
     def __getattr__(self, name: str):
-        if name.startswith("__") or name in ("_fn", "_opts", "_disp"):
+        if name.startswith("__") or name in ("_fn", "_opts", "_disp", "_native"):
             raise AttributeError(name)
         return getattr(self.dispatcher(), name)
 
@@ -411,7 +426,10 @@ def kernel[F: Callable](fn: F, *, network: bool = False,
     allocates nothing, so it runs without numba's reference counting (``_nrt=False``),
     which otherwise increments and decrements a counter for every row view handed to a
     kernel (more than half of the step's time); ``native=True`` lets it run as a native
-    library without numba once one is built (:class:`EntryKernel`). ``before_compile`` is
+    library without numba once one is built (:class:`EntryKernel`). On a kernel that a
+    component calls from Python while it is set up (``network=False``), ``native=True``
+    does the same for calls made before numba is set up in the process (a library that
+    would need numba's runtime is refused at its link). ``before_compile`` is
     called before ``fn`` is first compiled in a process (never when its cache entry loads):
     it binds globals that only the compiler reads (``sim.compiled``: the null laws).
     """
@@ -430,6 +448,6 @@ def kernel[F: Callable](fn: F, *, network: bool = False,
     opts.update(cache=True, fastmath=False, nogil=True)
     if network or before_compile is not None:
         return EntryKernel(fn, opts, before_compile, native)  # type: ignore[return-value]
-    lk = LazyKernel(fn, opts)  # made when first needed
+    lk = LazyKernel(fn, opts, native)  # made when first needed
     _LAZY.append(lk)
     return lk  # type: ignore[return-value]

@@ -132,7 +132,7 @@ def pressure_controller_step(prm: np.ndarray, st: np.ndarray, out: np.ndarray,
 
 if JIT:
     zn_gains = kernel(zn_gains)
-    setpoint_at = kernel(setpoint_at)
+    setpoint_at = kernel(setpoint_at, native=True)  # (called at set-up)
     pressure_controller_step = kernel(pressure_controller_step)
 
 

@@ -100,7 +100,7 @@ def _volume(x: np.ndarray, areas: np.ndarray) -> float:
 if JIT:
     _extending_stage = kernel(_extending_stage)
     _retracting_stage = kernel(_retracting_stage)
-    _extend_by = kernel(_extend_by)
+    _extend_by = kernel(_extend_by, native=True)  # (called at set-up)
     _active_area = kernel(_active_area)
     _total = kernel(_total)
     _volume = kernel(_volume)
