@@ -223,7 +223,7 @@ class NativeFunction:
         self._fn.restype = ctypes.c_int32
         self._fn.argtypes = (ctypes.c_void_p, ctypes.c_void_p)
         self.kinds, self.restype, self.path = kinds, restype, path
-        self._ret = np.zeros(1, dtype=np.int64)
+        self._ret = np.zeros(8, dtype=np.int64)  # a number, or a tuple of up to 8
 
     def __call__(self, args: tuple):
         kinds: list[str] = []
@@ -243,11 +243,7 @@ class NativeFunction:
         if status not in _STATUS_OK:
             raise RuntimeError(f"{self.path.name}: the native function failed (status "
                                f"{status}); run with HYDRIG_AOT=0 for numba's message")
-        if self.restype == "i":
-            return int(self._ret[0])
-        if self.restype == "d":
-            return float(self._ret.view(np.float64)[0])
-        return None
+        return _result(self._ret, self.restype)
 
 
 def library_path(name: str, k: str, stamp: str) -> Path:
@@ -257,6 +253,16 @@ def library_path(name: str, k: str, stamp: str) -> Path:
     key(name, "", stamp)  # (sets ``_BASE``)
     prefix = hashlib.sha256(f"{_BASE}\0{stamp}".encode()).hexdigest()[:16]
     return directory() / f"{name}-{prefix}-{k[:32]}.so"
+
+
+def _result(ret: np.ndarray, restype: str):
+    """The return value in the slots ``ret`` (``restype``: ``n`` None, ``i`` int64, ``d``
+    float64, ``(`` and those for a tuple of numbers, 8 bytes each)."""
+    if restype == "n":
+        return None
+    vals = [int(ret[j]) if c == "i" else float(ret[j:j + 1].view(np.float64)[0])
+            for j, c in enumerate(restype.lstrip("("))]
+    return tuple(vals) if restype.startswith("(") else vals[0]
 
 
 def load(name: str, args: tuple, stamp: str) -> NativeFunction | None:
@@ -321,6 +327,16 @@ def _same(a, b) -> bool:
     xa, xb = _arrays(a, []), _arrays(b, [])
     return len(xa) == len(xb) and all(
         x.shape == y.shape and x.tobytes() == y.tobytes() for x, y in zip(xa, xb, strict=True))
+
+
+def _same_value(a, b) -> bool:
+    """Two return values equal to the bit (floats by their bytes: -0.0 is not 0.0)."""
+    if isinstance(a, tuple) or isinstance(b, tuple):
+        return (isinstance(a, tuple) and isinstance(b, tuple) and len(a) == len(b)
+                and all(_same_value(x, y) for x, y in zip(a, b, strict=True)))
+    if isinstance(a, float) or isinstance(b, float):
+        return struct.pack("<d", a) == struct.pack("<d", b)
+    return type(a) is type(b) and a == b
 
 
 #: the largest call whose arguments are copied for the check (twice: before and after)
@@ -400,10 +416,19 @@ def build(disp, name: str, tk: str, stamp: str, before: tuple, after: tuple,
         return None  # (numba's runtime: its calls are needed symbols, which the link refuses)
     from numba.core import types
 
-    rt = cres.signature.return_type  # (a loop that can only return -1 gives Literal[int])
-    restype = ("i" if isinstance(rt, types.Integer) and rt.bitwidth == 64 and rt.signed
-               else "d" if rt == types.float64 else "n" if isinstance(rt, types.NoneType)
-               else None)
+    def scalar(t) -> str | None:  # (a loop that can only return -1 gives Literal[int])
+        if isinstance(t, types.Integer) and t.bitwidth == 64 and t.signed:
+            return "i"
+        return "d" if t == types.float64 else None
+
+    rt = cres.signature.return_type
+    if isinstance(rt, types.NoneType):
+        restype = "n"
+    elif isinstance(rt, types.BaseTuple) and 0 < len(rt) <= 8:  # a tuple of numbers
+        parts = [scalar(t) for t in rt.types]
+        restype = None if None in parts else "(" + "".join(parts)  # type: ignore[arg-type]
+    else:
+        restype = scalar(rt)
     ctx = cres.target_context
     cache = disp._cache
     data = cache._cache_file.load(cache._index_key(sig, ctx.codegen()))
@@ -444,7 +469,7 @@ def build(disp, name: str, tk: str, stamp: str, before: tuple, after: tuple,
         fn = NativeFunction(staged, k, kinds, restype)
         trial = _copy(before)
         got = fn(trial)
-        if not (_same(trial, after) and (got == result or (got is None and result is None))):
+        if not (_same(trial, after) and _same_value(got, result)):
             if os.environ.get("HYDRIG_AOT_DEBUG"):
                 xa, xb = _arrays(trial, []), _arrays(after, [])
                 bad = [i for i, (x, y) in enumerate(zip(xa, xb, strict=True))

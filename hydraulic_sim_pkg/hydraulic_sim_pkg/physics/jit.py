@@ -448,6 +448,8 @@ def kernel[F: Callable](fn: F, *, network: bool = False,
     opts.update(cache=True, fastmath=False, nogil=True)
     if network or before_compile is not None:
         return EntryKernel(fn, opts, before_compile, native)  # type: ignore[return-value]
+    if native:  # its dispatcher without numba's runtime (nothing it does allocates), so
+        opts = {**opts, "_nrt": False}  # its library needs none (the loop inlines its IR)
     lk = LazyKernel(fn, opts, native)  # made when first needed
     _LAZY.append(lk)
     return lk  # type: ignore[return-value]

@@ -131,7 +131,7 @@ def pressure_controller_step(prm: np.ndarray, st: np.ndarray, out: np.ndarray,
 
 
 if JIT:
-    zn_gains = kernel(zn_gains)
+    zn_gains = kernel(zn_gains, native=True)  # (called at set-up)
     setpoint_at = kernel(setpoint_at, native=True)  # (called at set-up)
     pressure_controller_step = kernel(pressure_controller_step)
 

@@ -102,7 +102,7 @@ if JIT:
     _retracting_stage = kernel(_retracting_stage)
     _extend_by = kernel(_extend_by, native=True)  # (called at set-up)
     _active_area = kernel(_active_area)
-    _total = kernel(_total)
+    _total = kernel(_total, native=True)  # (called at set-up)
     _volume = kernel(_volume)
 
 
