@@ -98,12 +98,13 @@ def _volume(x: np.ndarray, areas: np.ndarray) -> float:
 
 
 if JIT:
-    _extending_stage = kernel(_extending_stage)
-    _retracting_stage = kernel(_retracting_stage)
-    _extend_by = kernel(_extend_by, native=True)  # (called at set-up)
-    _active_area = kernel(_active_area)
-    _total = kernel(_total, native=True)  # (called at set-up)
-    _volume = kernel(_volume)
+    # (native=True: also called from Python while the cylinder is set up)
+    _extending_stage = kernel(_extending_stage, native=True)
+    _retracting_stage = kernel(_retracting_stage, native=True)
+    _extend_by = kernel(_extend_by, native=True)
+    _active_area = kernel(_active_area, native=True)
+    _total = kernel(_total, native=True)
+    _volume = kernel(_volume, native=True)
 
 
 class StagePack:
