@@ -373,6 +373,7 @@ class EntryKernel:
                  native: bool) -> None:
         self._fn, self._opts, self._before, self._native = fn, opts, before_compile, native
         self._disp = None
+        self._checks = 4  # calls looking for a library once numba is set up
         self.__wrapped__ = fn
         self.__name__ = getattr(fn, "__name__", "kernel")
         self.__qualname__ = getattr(fn, "__qualname__", self.__name__)
@@ -399,11 +400,22 @@ class EntryKernel:
             from .. import native
 
             if native.ENABLED:
-                return native.entry_call(self.dispatcher, self.native_name, args, _stamp())
+                if not _SET_UP:  # numba not needed yet: the library, or the JIT recorded
+                    return native.entry_call(self.dispatcher, self.native_name, args,
+                                             _stamp())
+                # numba is set up (a graph node, the Python loop): the dispatcher, whose
+                # call costs ~3 us against the library's ~30 us from Python; the first
+                # calls without a library still record one for the build at exit
+                if self._checks > 0:
+                    self._checks -= 1
+                    if native.load(self.native_name, args, _stamp()) is None:
+                        return native.call_and_record(self.dispatcher(), self.native_name,
+                                                      args, _stamp())
         return self.dispatcher()(*args)
 
     def __getattr__(self, name: str):
-        if name.startswith("__") or name in ("_fn", "_opts", "_disp", "_before", "_native"):
+        if name.startswith("__") or name in ("_fn", "_opts", "_disp", "_before", "_native",
+                                             "_checks"):
             raise AttributeError(name)
         return getattr(self.dispatcher(), name)
 
