@@ -131,8 +131,8 @@ def pressure_controller_step(prm: np.ndarray, st: np.ndarray, out: np.ndarray,
 
 
 if JIT:
-    zn_gains = kernel(zn_gains)
-    setpoint_at = kernel(setpoint_at)
+    zn_gains = kernel(zn_gains, native=True)  # (called at set-up)
+    setpoint_at = kernel(setpoint_at, native=True)  # (called at set-up)
     pressure_controller_step = kernel(pressure_controller_step)
 
 
