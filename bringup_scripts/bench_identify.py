@@ -8,7 +8,7 @@ time; then the figures of issue 9's "Done when".
         [--seeds 1] [--effects E ...] [--pairs A+B ...] [--random-pairs N]
         [--not-in-library [E ...]] [--no-none] [--analog-command] [--json FILE]
         [--truth-step 1e-4 --model-step 1e-4] [--geometry known|unknown|default]
-        [--hidden EFFECT.PARAM=VALUE ...]
+        [--hidden EFFECT.PARAM=VALUE ...] [--option NAME=VALUE ...]
 
 --truth own (default) hides the effects in the project's own model; lumped, moc and
 moc-nofriction use the independent truth generator of the tests (tests/truthgen: other
@@ -116,6 +116,9 @@ def main() -> int:
                     "one (default), marked unknown, or the library's default")
     ap.add_argument("--hidden", action="append", default=[], metavar="EFFECT.PARAM=VALUE",
                     help="a hidden value instead of the draw (YAML value; repeatable)")
+    ap.add_argument("--option", action="append", default=[], metavar="NAME=VALUE",
+                    help="a DiagnoseOptions field (YAML value; repeatable), e.g. swap=0 to "
+                    "run without the forward selection's exchange step")
     args = ap.parse_args()
     fixed: dict[str, dict] = {}
     for item in args.hidden:
@@ -125,6 +128,12 @@ def main() -> int:
             ap.error(f"--hidden {item!r}: give EFFECT.PARAM=VALUE")
         v = yaml.safe_load(value)
         fixed.setdefault(effect, {})[param] = tuple(v) if isinstance(v, list) else v
+    options: dict = {}
+    for item in args.option:
+        name, sep, value = item.partition("=")
+        if not sep or name not in DiagnoseOptions.__dataclass_fields__:
+            ap.error(f"--option {item!r}: give NAME=VALUE of a DiagnoseOptions field")
+        options[name] = yaml.safe_load(value)
     geometry = ("stage_areas", "stage_strokes")
     if any(item.startswith("effects.telescopic_coupling.unknown") for item in args.set):
         args.geometry = "unknown"  # (as --geometry unknown, with the given list)
@@ -174,7 +183,7 @@ def main() -> int:
         for hidden in [*effects, *pairs, *outside, None]:
             if hidden is None and args.no_none:
                 continue
-            c = run_case(cfg, hidden, seed * 101 + 7, DiagnoseOptions(), truth=truth,
+            c = run_case(cfg, hidden, seed * 101 + 7, DiagnoseOptions(**options), truth=truth,
                          known=known_params, fixed=fixed)
             cases.append(c)
             rank = "/".join(str(r or "-") for r in c.ranks.values()) or "-"

@@ -152,6 +152,8 @@ class DiagnoseOptions:
     second: int = 6  # candidates refined on top of the current selection (all are screened;
     #                  with 4 a viscous force under a valve lag was screened 5th and never
     #                  refined: lumped-generator pairs named both in 3 of 5, with 6 in 7 of 8)
+    swap: int = 2  # exchange step (swap_step): each earlier choice is tried replaced by this
+    #                many of the first ranking's best candidates not chosen (0: none)
     bootstrap: int = 2000  # resamplings of the held-out blocks
     hopeless: float = 0.8  # a selection step whose best candidate leaves more than this part
     #                        score after the least squares (and the whole steps of a delay)
@@ -1306,6 +1308,8 @@ class Diagnosis:
     #: each forward-selection round's candidates, best first (the first round's is the
     #: ranking; a later round's names are "chosen+other", screened on top of the selection)
     rounds: list[list[str]] = field(default_factory=list)
+    #: the exchange steps' tests (:func:`swap_step`): earlier choices replaced in turn
+    swaps: list[dict[str, Any]] = field(default_factory=list)
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -1320,6 +1324,7 @@ class Diagnosis:
             "chosen": self.chosen,
             "lookalikes": self.lookalikes,
             "selection_rounds": self.rounds,
+            "selection_swaps": self.swaps,
             "ranking": self.ranking,
             "failure_windows": self.baseline.windows,
             "timing": self.timings,
@@ -1686,6 +1691,111 @@ def lowering(trial: list[dict[str, Any]], current_bins: np.ndarray, all_blocks: 
             and float(np.asarray(r["bins"])[all_blocks].sum()) < total]
 
 
+def without(current: Candidate, best: dict[str, float], drop: str,
+            singles: dict[str, Candidate]) -> Candidate:
+    """The selection ``current`` (a combined candidate, knobs ``"a:param"``) without the
+    effect ``drop``: the other effects' knobs at their fitted ``best`` values, all of them
+    refitted with whatever is combined onto it (:func:`combine`)."""
+    keep = [n for n in current.effect.split("+") if n != drop]
+    knobs = [replace(k, default=min(max(best.get(k.name, k.default), k.lo), k.hi))
+             for k in current.knobs if k.name.rpartition(":")[0] in keep]
+    return Candidate("+".join(keep), knobs,
+                     "; and ".join(singles[n].explanation for n in keep),
+                     "; ".join(singles[n].signature for n in keep), n_new=len(knobs))
+
+
+def swap_test(res: dict[str, Any], current_res: dict[str, Any], kept_bins: np.ndarray | None,
+              all_blocks: np.ndarray, counts: np.ndarray, rng: np.random.Generator,
+              opt: DiagnoseOptions) -> dict[str, Any]:
+    """Does the joint fit ``res`` (the selection with one earlier choice replaced) explain
+    the run better than the selection ``current_res``? Held (``better``):
+
+    - ``lower``: its squared error over all blocks is lower, with confidence (block
+      bootstrap of :func:`gain` against what the selection leaves: lower bound > 0), and so
+      is the held-out error;
+    - ``outside``: outside the line transients it is not worse (point gain there >= 0: the
+      part of the run where the model's form is good must not pay for a better fit of the
+      transients, as it does for a compensation);
+    - ``pays``: the replacing effect passes the forward selection's test on top of the
+      choices kept (:func:`_step` against their own fit ``kept_bins``, the stricter bound of
+      a later step): it is a finding there, not only a better joint fit.
+
+    Why the squared error and not the part score (:func:`part_score`) that ranks: two
+    look-alikes (a valve dead time and a spool time constant both put the rod behind the
+    command) differ where they act, at the valve switchings; a lag that smooths every
+    transient a little lowers the geometric mean over parts more than a delay that fixes
+    the few parts it acts in (lumped data, seed 5: a 28.6 ms dead time under Stribeck
+    friction left 142 noise floors held out against the time constant's 243, part scores
+    0.37 against 0.24). Between two sets that both passed the selection, the one that
+    leaves significantly less error where the effects act, without paying for it elsewhere,
+    is the better explanation."""
+    g_all = gain(current_res["bins"], res["bins"], all_blocks, rng, opt.bootstrap,
+                 opt.confidence)
+    g_out = gain(current_res["bins"], res["bins"], all_blocks[:, :1], rng, opt.bootstrap,
+                 opt.confidence)
+    out = {"effects": res["effect"], "replaces": current_res["effect"],
+           "error_after": round(res["error_after"], 4),
+           "error_after_selection": round(current_res["error_after"], 4),
+           "gain": round(g_all[0], 4), "gain_lower": round(g_all[1], 4),
+           "gain_outside_transients": round(g_out[0], 4),
+           "gain_outside_lower": round(g_out[1], 4)}
+    out["lower"] = bool(g_all[1] > 0.0 and res["error_after"] < current_res["error_after"])
+    out["outside"] = bool(g_out[0] >= 0.0)
+    if kept_bins is not None:
+        step = _step(res, kept_bins, math.nan, all_blocks, counts, rng, opt, first=False)
+        out["pays"] = step["significant"]
+        out["part_score_on_kept"] = step["part_score"]
+        out["part_score_on_kept_upper"] = step["part_score_upper"]
+    else:
+        out["pays"] = False
+    out["better"] = bool(out["lower"] and out["outside"] and out["pays"])
+    return out
+
+
+def swap_step(current: Candidate, current_res: dict[str, Any], singles: dict[str, Candidate],
+              fitted: dict[frozenset, dict[str, Any]], pool_order: list[str], sims: _Sims,
+              opt: DiagnoseOptions, log, rng: np.random.Generator, all_blocks: np.ndarray,
+              counts: np.ndarray) -> tuple[Candidate, dict[str, Any], list[dict[str, Any]]]:
+    """Stepwise selection's exchange step, after a later round has added an effect: each
+    earlier choice is replaced in turn by the ``swap`` best candidates of the first ranking
+    that are not chosen (its look-alikes are among them: what the first round preferred
+    against the baseline alone may be the wrong one once a second effect is in), the set
+    refitted jointly, and the better set kept (:func:`swap_test`). ``fitted``: fits of sets
+    of effects by their names (the first round's, the later rounds' joint ones), for the
+    test that a replacing effect pays on top of the choices kept. Returns the (possibly
+    new) selection, its fit and the tests made."""
+    chosen = current.effect.split("+")
+    tests: list[dict[str, Any]] = []
+    if len(chosen) < 2 or opt.swap <= 0:
+        return current, current_res, tests
+    for drop in chosen[:-1]:  # (the last one was chosen on top of all the others)
+        alternatives = [n for n in pool_order if n not in chosen][: opt.swap]
+        if not alternatives:
+            break
+        reduced = without(current, current_res["params"], drop, singles)
+        joint = [combine(reduced, current_res["params"], singles[n]) for n in alternatives]
+        log(f"swap: {drop} in {current.effect} replaced by {', '.join(alternatives)} in turn")
+        sub = DiagnoseOptions(**{**opt.__dict__, "refine": len(joint),
+                                 "hopeless": math.inf})
+        trial = [r for r in _search(joint, sub, sims, log, current_res["bins"])
+                 if "params" in r]
+        kept = fitted.get(frozenset(reduced.effect.split("+")))
+        kept_bins = kept["bins"] if kept is not None and kept.get("refined") else None
+        for res in sorted(trial, key=lambda r: r["error_after"]):
+            test = swap_test(res, current_res, kept_bins, all_blocks, counts, rng, opt)
+            tests.append(test)
+            log(f"swap: {res['effect']} held-out {test['error_after']:.4g} against "
+                f"{test['error_after_selection']:.4g}, gain {test['gain']:.3f} (lower "
+                f"{test['gain_lower']:.3f}, outside {test['gain_outside_transients']:.3f}), "
+                f"pays {test['pays']} -> {'swapped' if test['better'] else 'kept'}")
+            if test["better"]:
+                if "apply" in res:  # its values on the whole run (_search)
+                    res.pop("apply")()
+                cand = next(c for c in joint if c.effect == res["effect"])
+                return cand, res, tests
+    return current, current_res, tests
+
+
 def _entry(res: dict[str, Any], e_before_held: float) -> dict[str, Any]:
     """One row of the ranking, from a fit's result."""
     return {
@@ -1898,7 +2008,11 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
         current_res: dict[str, Any] | None = None
         steps: list[dict[str, Any]] = []
         rounds: list[list[str]] = []
+        swaps: list[dict[str, Any]] = []
         pool_order = [r["effect"] for r in ranking]
+        # fits of sets of effects by their names, for the exchange step (swap_step)
+        fitted: dict[frozenset, dict[str, Any]] = {frozenset([r["effect"]]): r
+                                                   for r in found}
         for _ in range(opt.max_effects):
             if current is None:
                 trial = [by_name[n] for n in pool_order[:2]]
@@ -1916,6 +2030,7 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
                 sub = DiagnoseOptions(**{**opt.__dict__, "refine": opt.second})
                 trial = [r for r in _search(joint, sub, sims, log, current_bins)
                          if "params" in r]
+                fitted.update({frozenset(r["effect"].split("+")): r for r in trial})
             if not trial:
                 break
             best, step = None, None
@@ -1946,6 +2061,13 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
             if best is None:
                 break
             current, current_res = cand_by_name[best["effect"]], best
+            if "+" in best["effect"]:  # exchange step: does an earlier choice still belong?
+                current, current_res, tests = swap_step(
+                    current, current_res, cand_by_name, fitted, pool_order, sims, opt, log,
+                    rng, all_blocks, counts)
+                swaps += tests
+                cand_by_name[current.effect] = current
+                best = current_res
             current_bins, current_err = best["bins"], best["error_after"]
             if current_err <= 2.0 * opt.explained:  # what is left is about the noise: an
                 break  # effect of plausible size leaves far more than that
@@ -1990,7 +2112,7 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
                "simulations": sims.count,
                "simulations_ranking": sum(r["sims"] for r in ranking)}
     return Diagnosis(base, ranking, verdict, summary, noise, timings, selected, mismatch,
-                     steps, selected_entry if selected else None, alike, rounds)
+                     steps, selected_entry if selected else None, alike, rounds, swaps)
 
 
 def _nests(rich: str, simple: str) -> bool:

@@ -1,0 +1,90 @@
+"""The forward selection's exchange step: an earlier choice replaced once a later one is in.
+
+The first round chooses against the baseline alone; with a second effect in, a look-alike of
+the first choice can explain the run better (a valve dead time and a spool time constant
+both put the rod behind the command: on lumped data, seed 5, the time constant led the
+first round and was selected under Stribeck friction although the hidden dead time's joint
+fit left 142 noise floors held out against 243). ``diagnose.swap_step`` refits the set with
+each earlier choice replaced and keeps the better set (``diagnose.swap_test``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from hydraulic_sim_pkg.analysis.diagnose import (
+    Candidate,
+    DiagnoseOptions,
+    Knob,
+    combine,
+    swap_test,
+    without,
+)
+
+N_BLOCKS = 16
+BLOCKS = np.array([[2 * k, 2 * k + 1] for k in range(N_BLOCKS)])  # (outside, inside) bins
+COUNTS = np.full(2 * N_BLOCKS, 100.0)  # samples per bin
+OPT = DiagnoseOptions(bootstrap=500)
+
+
+def _bins(outside: float, inside: float, rng: np.random.Generator) -> np.ndarray:
+    out = np.empty(2 * N_BLOCKS)
+    out[0::2] = outside * rng.uniform(0.8, 1.2, N_BLOCKS)
+    out[1::2] = inside * rng.uniform(0.8, 1.2, N_BLOCKS)
+    return out
+
+
+def _res(effect: str, bins: np.ndarray) -> dict:
+    held = float(bins[BLOCKS[1::2]].sum()) / float(COUNTS[BLOCKS[1::2]].sum())
+    return {"effect": effect, "bins": bins, "error_after": held, "history": []}
+
+
+def test_a_set_that_leaves_less_error_where_its_effects_act_replaces_the_selection():
+    rng = np.random.default_rng(3)
+    kept = _bins(2000.0, 20000.0, rng)  # the friction alone: the delay's error is left
+    selection = _res("valve_time_constant+stribeck_friction", kept * np.r_[[0.5, 0.5] * N_BLOCKS])
+    # the dead time removes the transients' error the time constant leaves, and outside
+    # them it does as well
+    swapped = selection["bins"].copy()
+    swapped[1::2] *= 0.3
+    swapped[0::2] *= 0.95
+    t = swap_test(_res("stribeck_friction+valve_dead_time", swapped), selection, kept,
+                  BLOCKS, COUNTS, np.random.default_rng(0), OPT)
+    assert t["lower"] and t["outside"] and t["pays"] and t["better"], t
+    # the same set when it pays for the transients outside them: a compensation, kept out
+    worse_outside = swapped.copy()
+    worse_outside[0::2] = selection["bins"][0::2] * 1.3
+    t = swap_test(_res("stribeck_friction+valve_dead_time", worse_outside), selection, kept,
+                  BLOCKS, COUNTS, np.random.default_rng(0), OPT)
+    assert not t["outside"] and not t["better"], t
+    # a set that is better in a few blocks only is no significant improvement
+    few = selection["bins"].copy()
+    few[[1, 5]] *= 0.2
+    few[[9, 13, 17]] *= 1.15
+    t = swap_test(_res("stribeck_friction+valve_dead_time", few), selection, kept, BLOCKS,
+                  COUNTS, np.random.default_rng(0), OPT)
+    assert not t["lower"] and not t["better"], t
+    # without a fit of the choices kept, the replacing effect cannot show that it pays
+    t = swap_test(_res("stribeck_friction+valve_dead_time", swapped), selection, None,
+                  BLOCKS, COUNTS, np.random.default_rng(0), OPT)
+    assert t["lower"] and not t["pays"] and not t["better"], t
+
+
+def test_an_earlier_choice_is_removed_from_a_selection_keeping_the_others_fitted_values():
+    a = Candidate("valve_time_constant", [Knob("time_constant", 1e-3, 0.1, 0.01, True)],
+                  "lag", "a lag")
+    b = Candidate("stribeck_friction", [Knob("coulomb_force", 10.0, 1e4, 300.0, True)],
+                  "friction", "a force")
+    c = Candidate("valve_dead_time", [Knob("dead_time", 1e-3, 0.1, 0.01, True)],
+                  "delay", "a delay")
+    pair = combine(a, {"time_constant": 0.02}, b)
+    best = {"stribeck_friction:coulomb_force": 420.0, "valve_time_constant:time_constant": 0.03}
+    singles = {x.effect: x for x in (a, b, c)}
+    rest = without(pair, best, "valve_time_constant", singles)
+    assert rest.effect == "stribeck_friction"
+    assert [(k.name, k.default) for k in rest.knobs] == [
+        ("stribeck_friction:coulomb_force", 420.0)]
+    swapped = combine(rest, best, c)
+    assert swapped.effect == "stribeck_friction+valve_dead_time"
+    # the replacing effect is searched over its range, the kept one starts where it was
+    assert swapped.n_new == 1 and swapped.knobs[0].name == "valve_dead_time:dead_time"
+    assert swapped.knobs[1].default == 420.0
