@@ -42,11 +42,11 @@ def test_a_set_that_leaves_less_error_where_its_effects_act_replaces_the_selecti
     rng = np.random.default_rng(3)
     kept = _bins(2000.0, 20000.0, rng)  # the friction alone: the delay's error is left
     selection = _res("valve_time_constant+stribeck_friction", kept * np.r_[[0.5, 0.5] * N_BLOCKS])
-    # the dead time removes the transients' error the time constant leaves, and outside
-    # them it does as well
+    # the dead time and the friction remove the transients' error the time constant leaves,
+    # and a share of what it leaves outside them
     swapped = selection["bins"].copy()
     swapped[1::2] *= 0.3
-    swapped[0::2] *= 0.95
+    swapped[0::2] *= 0.7
     t = swap_test(_res("stribeck_friction+valve_dead_time", swapped), selection, kept,
                   BLOCKS, COUNTS, np.random.default_rng(0), OPT)
     assert t["lower"] and t["outside"] and t["pays"] and t["better"], t
@@ -56,13 +56,13 @@ def test_a_set_that_leaves_less_error_where_its_effects_act_replaces_the_selecti
     t = swap_test(_res("stribeck_friction+valve_dead_time", worse_outside), selection, kept,
                   BLOCKS, COUNTS, np.random.default_rng(0), OPT)
     assert not t["outside"] and not t["better"], t
-    # a set that is better in a few blocks only is no significant improvement
+    # a set that is better in a few transients only is no better explanation (there the
+    # line model's form decides), however much it lowers the whole run's error
     few = selection["bins"].copy()
-    few[[1, 5]] *= 0.2
-    few[[9, 13, 17]] *= 1.15
+    few[[3, 7, 11]] *= 0.05  # (held-out blocks 1, 3, 5)
     t = swap_test(_res("stribeck_friction+valve_dead_time", few), selection, kept, BLOCKS,
                   COUNTS, np.random.default_rng(0), OPT)
-    assert not t["lower"] and not t["better"], t
+    assert t["lower"] and not t["outside"] and not t["better"], t
     # without a fit of the choices kept, the replacing effect cannot show that it pays
     t = swap_test(_res("stribeck_friction+valve_dead_time", swapped), selection, None,
                   BLOCKS, COUNTS, np.random.default_rng(0), OPT)

@@ -1003,6 +1003,20 @@ def _leaders(fits: list[_Fit], opt: DiagnoseOptions,
     return order
 
 
+def held_out_best(fits: list[_Fit], top: list[_Fit]) -> list[_Fit]:
+    """``top`` (the candidates to refine) and, when it is not among them, the scanned
+    candidate with the least held-out error: what is refined is chosen on the fitted
+    blocks, and an effect whose signature falls mostly in held-out blocks looks no better
+    there than the rest (lumped data, seed 5, a 28.6 ms valve dead time under a sensor
+    gain: fitted-block error 205.5 against 200.6-203.4 for the four refined, held-out 234
+    against 323-512; never refined, it could not be selected)."""
+    scanned = [f for f in fits if "params" in f.best]
+    if not scanned:
+        return top
+    best = min(scanned, key=lambda f: f.best["error_after"])
+    return top if best in top else [*top, best]
+
+
 def _whole_step_u(knobs: list[Knob], u: np.ndarray, cand: Candidate) -> np.ndarray:
     """Per knob, the least finite-difference step in search space that moves a parameter
     counted in whole exchange steps (``Effect.stepped_params``) by one step and a half (0
@@ -1036,7 +1050,7 @@ def _search(cands: list[Candidate], opt: DiagnoseOptions, sims: _Sims, log,
     for f in fits:
         log(f"scanned {f.cand.effect:28s} error {f.best.get('error_after', math.inf):10.4g}"
             f" (fit {f.best.get('error_fit', math.inf):.4g})")
-    top = _leaders(fits, opt, ref_bins)[: opt.refine]
+    top = held_out_best(fits, _leaders(fits, opt, ref_bins)[: opt.refine])
     sims.batch([(f, p) for f in top for p in f.local_points()])
     for f in top:
         log(f"local scan {f.cand.effect:25s} error {f.best.get('error_after', math.inf):10.4g}"
@@ -1706,16 +1720,20 @@ def without(current: Candidate, best: dict[str, float], drop: str,
 
 def swap_test(res: dict[str, Any], current_res: dict[str, Any], kept_bins: np.ndarray | None,
               all_blocks: np.ndarray, counts: np.ndarray, rng: np.random.Generator,
-              opt: DiagnoseOptions) -> dict[str, Any]:
+              opt: DiagnoseOptions, first: bool = False) -> dict[str, Any]:
     """Does the joint fit ``res`` (the selection with one earlier choice replaced) explain
-    the run better than the selection ``current_res``? Held (``better``):
+    the run better than the selection ``current_res``? (With ``first``: a first round's
+    runner-up against its leader, ``kept_bins`` the baseline's.) Held (``better``):
 
-    - ``lower``: its squared error over all blocks is lower, with confidence (block
-      bootstrap of :func:`gain` against what the selection leaves: lower bound > 0), and so
-      is the held-out error;
-    - ``outside``: outside the line transients it is not worse (point gain there >= 0: the
-      part of the run where the model's form is good must not pay for a better fit of the
-      transients, as it does for a compensation);
+    - ``lower``: its squared error over all blocks is lower (:func:`gain` against what the
+      selection leaves), and so is the held-out error;
+    - ``outside``: outside the line transients, where the model's form is good, it is lower
+      with confidence (block bootstrap: lower bound > 0). Not over all blocks: in a few
+      transients (water hammer after a valve switching) a lag that smooths them can leave
+      much less than the true delay, and those decide the bootstrap of the whole run
+      (seed 5 below: dead time and friction against the time constant, gain 0.85 with
+      lower bound -0.43 over all blocks, 0.70 and 0.48 outside the transients); a
+      compensation improves the transients only and fails here;
     - ``pays``: the replacing effect passes the forward selection's test on top of the
       choices kept (:func:`_step` against their own fit ``kept_bins``, the stricter bound of
       a later step): it is a finding there, not only a better joint fit.
@@ -1739,10 +1757,10 @@ def swap_test(res: dict[str, Any], current_res: dict[str, Any], kept_bins: np.nd
            "gain": round(g_all[0], 4), "gain_lower": round(g_all[1], 4),
            "gain_outside_transients": round(g_out[0], 4),
            "gain_outside_lower": round(g_out[1], 4)}
-    out["lower"] = bool(g_all[1] > 0.0 and res["error_after"] < current_res["error_after"])
-    out["outside"] = bool(g_out[0] >= 0.0)
+    out["lower"] = bool(g_all[0] > 0.0 and res["error_after"] < current_res["error_after"])
+    out["outside"] = bool(g_out[1] > 0.0)
     if kept_bins is not None:
-        step = _step(res, kept_bins, math.nan, all_blocks, counts, rng, opt, first=False)
+        step = _step(res, kept_bins, math.nan, all_blocks, counts, rng, opt, first=first)
         out["pays"] = step["significant"]
         out["part_score_on_kept"] = step["part_score"]
         out["part_score_on_kept_upper"] = step["part_score_upper"]
@@ -1750,6 +1768,102 @@ def swap_test(res: dict[str, Any], current_res: dict[str, Any], kept_bins: np.nd
         out["pays"] = False
     out["better"] = bool(out["lower"] and out["outside"] and out["pays"])
     return out
+
+
+def exchange(trial: list[dict[str, Any]], best: dict[str, Any] | None,
+             current_bins: np.ndarray, all_blocks: np.ndarray, counts: np.ndarray,
+             rng: np.random.Generator, opt: DiagnoseOptions, first: bool, log
+             ) -> tuple[dict[str, Any] | None, list[dict[str, Any]]]:
+    """A selection round's choice tested against its refined runners-up that leave less
+    held-out error (at most ``swap`` of them, least error first): one replaces the choice
+    ``best`` when it passes the round's test itself and :func:`swap_test` against it (its
+    squared error lower, and significantly so outside the line transients). With no
+    choice (the round's two best by part score failed), the refined fit with the least
+    held-out error is tested once, by the round's test alone.
+
+    The rounds order by part score; where it and the held-out error disagree strongly the
+    look-alike that removes the error where it acts may be the one the part score puts
+    behind (lumped data, seed 5: a 28.6 ms valve dead time left 142 noise floors held out
+    against the spool time constant's 243, part scores 0.37 and 0.24; the time constant was
+    selected, and nothing passed on top of it). Returns the choice (``best`` or the
+    replacement) and the tests made."""
+    tests: list[dict[str, Any]] = []
+    ref_err = best["error_after"] if best is not None else math.inf
+    runners = sorted((r for r in trial if r is not best and r.get("refined")
+                      and r.get("bins") is not None and r["error_after"] < ref_err),
+                     key=lambda r: r["error_after"])[: opt.swap if best is not None else 1]
+    for res in runners:
+        if best is not None:
+            test = swap_test(res, best, current_bins, all_blocks, counts, rng, opt, first)
+        else:
+            step = _step(res, current_bins, math.nan, all_blocks, counts, rng, opt, first)
+            test = {"effects": res["effect"], "replaces": None,
+                    "error_after": round(res["error_after"], 4), "pays": step["significant"],
+                    "part_score": step["part_score"],
+                    "part_score_upper": step["part_score_upper"],
+                    "better": step["significant"]}
+        tests.append(test)
+        log(f"exchange: {res['effect']} held-out {test['error_after']:.4g} against "
+            f"{ref_err:.4g}, pays {test['pays']} -> "
+            f"{'chosen' if test['better'] else 'not chosen'}")
+        if test["better"]:
+            return res, tests
+    return best, tests
+
+
+def exchange_path(current_res: dict[str, Any], found: list[dict[str, Any]],
+                  singles: dict[str, Candidate], pool_order: list[str], base_bins: np.ndarray,
+                  sims: _Sims, opt: DiagnoseOptions, log, rng: np.random.Generator,
+                  all_blocks: np.ndarray, counts: np.ndarray
+                  ) -> tuple[Candidate | None, dict[str, Any] | None, list[dict[str, Any]]]:
+    """When nothing passes on top of a single first choice: the path through a first-round
+    runner-up that leaves less held-out error and passes the first round's test itself (at
+    most ``swap`` of them, least error first). Every other candidate is screened on top of
+    it as a selection round does; the best that passes the round's test there makes a pair,
+    and the pair replaces the single choice when it explains the run better
+    (:func:`swap_test`: its squared error lower, and significantly so outside the line
+    transients).
+
+    Two look-alikes that each explain a part of the run alone are told apart by what a
+    second effect adds to them: lumped data, seed 5, a 28.6 ms valve dead time with Stribeck
+    friction: the spool time constant (held-out 243 noise floors) led the dead time (142) by
+    part score and nothing passed on top of it; alone against each other neither is
+    significantly better (the time constant absorbs the friction's part on the fitted
+    blocks); on top of the dead time a friction force passes and the pair leaves 85."""
+    tests: list[dict[str, Any]] = []
+    lead = current_res["effect"]
+    runners = sorted((r for r in found if r["effect"] != lead and r.get("refined")
+                      and r.get("bins") is not None
+                      and r["error_after"] < current_res["error_after"]),
+                     key=lambda r: r["error_after"])
+    tried = 0
+    for alt in runners:
+        if tried >= opt.swap:
+            break
+        if not _step(alt, base_bins, math.nan, all_blocks, counts, rng, opt)["significant"]:
+            continue
+        tried += 1
+        others = [n for n in pool_order if n != alt["effect"]]
+        joint = [combine(singles[alt["effect"]], alt["params"], singles[n]) for n in others]
+        log(f"exchange path: {len(joint)} candidates screened on top of {alt['effect']} "
+            f"(held-out {alt['error_after']:.4g} against {lead}'s "
+            f"{current_res['error_after']:.4g})")
+        sub = DiagnoseOptions(**{**opt.__dict__, "refine": opt.second})
+        trial = [r for r in _search(joint, sub, sims, log, alt["bins"]) if "params" in r]
+        ordered = lowering(sorted(trial, key=lambda r: (r.get("order", math.inf),
+                                                        _held_score(r["bins"], alt["bins"]))),
+                           alt["bins"], all_blocks)[:2]
+        for res in ordered:
+            test = swap_test(res, current_res, alt["bins"], all_blocks, counts, rng, opt)
+            tests.append(test)
+            log(f"exchange path: {res['effect']} held-out {test['error_after']:.4g} against "
+                f"{test['error_after_selection']:.4g}, pays {test['pays']} -> "
+                f"{'chosen' if test['better'] else 'not chosen'}")
+            if test["better"]:
+                if "apply" in res:
+                    res.pop("apply")()
+                return next(c for c in joint if c.effect == res["effect"]), res, tests
+    return None, None, tests
 
 
 def swap_step(current: Candidate, current_res: dict[str, Any], singles: dict[str, Candidate],
@@ -2009,6 +2123,7 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
         steps: list[dict[str, Any]] = []
         rounds: list[list[str]] = []
         swaps: list[dict[str, Any]] = []
+        pathed = False  # (exchange_path: once)
         pool_order = [r["effect"] for r in ranking]
         # fits of sets of effects by their names, for the exchange step (swap_step)
         fitted: dict[frozenset, dict[str, Any]] = {frozenset([r["effect"]]): r
@@ -2058,8 +2173,24 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
                     break
                 # (the next one is judged too: its point score is higher, but its bound can
                 # be lower; on MOC data a leak's was, behind a line_friction of wide bound)
+            # exchange: a runner-up of this round that leaves significantly less error
+            refined = [r for r in found if r.get("refined")] if current is None else trial
+            best, tests = exchange(refined, best, current_bins, all_blocks, counts, rng, opt,
+                                   current is None, log)
+            swaps += tests
+            if best is None and current is not None and "+" not in current.effect \
+                    and not pathed:  # nothing on top of the first choice: another path
+                pathed = True
+                alt, best, tests = exchange_path(current_res, found, cand_by_name, pool_order,
+                                                 base_bins, sims, opt, log, rng, all_blocks,
+                                                 counts)
+                swaps += tests
+                if alt is not None:
+                    cand_by_name[alt.effect] = alt
             if best is None:
                 break
+            if "apply" in best:  # (a replacement's values on the whole run)
+                best.pop("apply")()
             current, current_res = cand_by_name[best["effect"]], best
             if "+" in best["effect"]:  # exchange step: does an earlier choice still belong?
                 current, current_res, tests = swap_step(
