@@ -2178,9 +2178,10 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
             best, tests = exchange(refined, best, current_bins, all_blocks, counts, rng, opt,
                                    current is None, log)
             swaps += tests
+            pathed_now = False
             if best is None and current is not None and "+" not in current.effect \
                     and not pathed:  # nothing on top of the first choice: another path
-                pathed = True
+                pathed = pathed_now = True
                 alt, best, tests = exchange_path(current_res, found, cand_by_name, pool_order,
                                                  base_bins, sims, opt, log, rng, all_blocks,
                                                  counts)
@@ -2192,7 +2193,8 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
             if "apply" in best:  # (a replacement's values on the whole run)
                 best.pop("apply")()
             current, current_res = cand_by_name[best["effect"]], best
-            if "+" in best["effect"]:  # exchange step: does an earlier choice still belong?
+            if "+" in best["effect"] and not pathed_now:  # exchange step: does an earlier
+                # choice still belong? (a pair from exchange_path was compared already)
                 current, current_res, tests = swap_step(
                     current, current_res, cand_by_name, fitted, pool_order, sims, opt, log,
                     rng, all_blocks, counts)
