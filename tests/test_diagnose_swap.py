@@ -10,15 +10,26 @@ each earlier choice replaced and keeps the better set (``diagnose.swap_test``).
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
+import pytest
+from conftest import CONFIG_DIR, REPO
 from hydraulic_sim_pkg.analysis.diagnose import (
     Candidate,
     DiagnoseOptions,
     Knob,
     combine,
+    diagnose,
     swap_test,
     without,
 )
+from hydraulic_sim_pkg.sim.config import load_config
+
+if str(REPO) not in sys.path:  # the generator is imported as tests.truthgen
+    sys.path.insert(0, str(REPO))
+
+from tests.truthgen.source import TruthGenerator
 
 N_BLOCKS = 16
 BLOCKS = np.array([[2 * k, 2 * k + 1] for k in range(N_BLOCKS)])  # (outside, inside) bins
@@ -88,3 +99,33 @@ def test_an_earlier_choice_is_removed_from_a_selection_keeping_the_others_fitted
     # the replacing effect is searched over its range, the kept one starts where it was
     assert swapped.n_new == 1 and swapped.knobs[0].name == "valve_dead_time:dead_time"
     assert swapped.knobs[1].default == 420.0
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(900)
+def test_a_dead_time_under_friction_is_not_left_behind_a_spool_lag():
+    # bench_identify --truth lumped --first-seed 5 --random-pairs 2: a 28.6 ms dead time
+    # with Stribeck friction. The spool's time constant leads the first round by part score
+    # (0.24 against 0.37) though the dead time leaves less held-out error (142 against 243
+    # noise floors); nothing passes on top of the time constant, and alone neither is
+    # significantly better than the other outside the line transients. On top of the dead
+    # time a friction force passes (at one speed per direction the friction laws look
+    # alike: here the viscous one), and the pair leaves 95: the path through the dead time
+    # (exchange_path) replaces the time constant. Before: valve_time_constant alone.
+    cfg = load_config(CONFIG_DIR / "thesis_ident.yaml")
+    hidden, measured = TruthGenerator("lumped").draw_and_measure(
+        ["valve_dead_time", "stribeck_friction"], 5 * 101 + 7)
+    assert hidden["valve_dead_time"]["dead_time"] == pytest.approx(0.0286, abs=1e-4)
+    opt = DiagnoseOptions(candidates=("valve_time_constant", "valve_dead_time",
+                                      "viscous_friction"),
+                          simplex=0, polish_rounds=2, passes=1, bootstrap=1000)
+    d = diagnose(measured, cfg, opt)
+    print(d.summary, d.swaps)
+    assert d.ranking[0]["effect"] == "valve_time_constant"  # (the part score's leader)
+    assert d.steps[0]["effects"] == "valve_time_constant" and d.steps[0]["significant"]
+    path = [t for t in d.swaps if t["replaces"] == "valve_time_constant" and t["better"]]
+    assert path and path[0]["effects"] == "valve_dead_time+viscous_friction", d.swaps
+    assert [s["effect"] for s in d.selected] == ["valve_dead_time", "viscous_friction"], \
+        d.summary
+    fitted = d.selected[0]["params"]["dead_time"]
+    assert fitted == pytest.approx(hidden["valve_dead_time"]["dead_time"], rel=0.2)

@@ -73,6 +73,14 @@ enable and that have something to act on in the rig. For each:
    together, and the best is selected by the same test against what is left, with the
    stricter bound ``max_part_score_next`` (what is left is mostly the model's form, and
    compensating fits remove up to ~40 % of it); up to ``max_effects`` effects.
+   Stepwise, not only forward (``swap`` alternatives each): a round's choice gives way to
+   a refined runner-up that leaves less held-out error, passes the round's test and leaves
+   significantly less error outside the line transients (:func:`exchange`); when nothing
+   passes on top of a single first choice, the path through such a first-round runner-up
+   is screened (:func:`exchange_path`: two look-alikes that each explain a part of the run
+   are told apart by what a second effect adds to them); after a later round adds an
+   effect, each earlier choice is tried replaced by the first ranking's best others, the
+   set refitted jointly (:func:`swap_step`). The tests are in ``Diagnosis.swaps``.
 
 Verdicts: the model is *adequate* when its error is within ``adequate`` noise floors and no
 failure window is open. Otherwise the selected effects *explain* the run when their error is
@@ -1744,8 +1752,8 @@ def swap_test(res: dict[str, Any], current_res: dict[str, Any], kept_bins: np.nd
     transient a little lowers the geometric mean over parts more than a delay that fixes
     the few parts it acts in (lumped data, seed 5: a 28.6 ms dead time under Stribeck
     friction left 142 noise floors held out against the time constant's 243, part scores
-    0.37 against 0.24). Between two sets that both passed the selection, the one that
-    leaves significantly less error where the effects act, without paying for it elsewhere,
+    0.37 against 0.24). Between two sets whose members each passed the selection's test,
+    the one that leaves less error, and significantly less where the model's form is good,
     is the better explanation."""
     g_all = gain(current_res["bins"], res["bins"], all_blocks, rng, opt.bootstrap,
                  opt.confidence)
