@@ -1796,6 +1796,8 @@ def exchange(trial: list[dict[str, Any]], best: dict[str, Any] | None,
     selected, and nothing passed on top of it). Returns the choice (``best`` or the
     replacement) and the tests made."""
     tests: list[dict[str, Any]] = []
+    if opt.swap <= 0:
+        return best, tests
     ref_err = best["error_after"] if best is not None else math.inf
     runners = sorted((r for r in trial if r is not best and r.get("refined")
                       and r.get("bins") is not None and r["error_after"] < ref_err),
