@@ -74,6 +74,14 @@ enable and that have something to act on in the rig. For each:
    together, and the best is selected by the same test against what is left, with the
    stricter bound ``max_part_score_next`` (what is left is mostly the model's form, and
    compensating fits remove up to ~40 % of it); up to ``max_effects`` effects.
+   Stepwise, not only forward (``swap`` alternatives each): a round's choice gives way to
+   a refined runner-up that leaves less held-out error, passes the round's test and leaves
+   significantly less error outside the line transients (:func:`exchange`); when nothing
+   passes on top of a single first choice, the path through such a first-round runner-up
+   is screened (:func:`exchange_path`: two look-alikes that each explain a part of the run
+   are told apart by what a second effect adds to them); after a later round adds an
+   effect, each earlier choice is tried replaced by the first ranking's best others, the
+   set refitted jointly (:func:`swap_step`). The tests are in ``Diagnosis.swaps``.
 
 Verdicts: the model is *adequate* when its error is within ``adequate`` noise floors and no
 failure window is open. Otherwise the selected effects *explain* the run when their error is
@@ -157,6 +165,8 @@ class DiagnoseOptions:
     second: int = 6  # candidates refined on top of the current selection (all are screened;
     #                  with 4 a viscous force under a valve lag was screened 5th and never
     #                  refined: lumped-generator pairs named both in 3 of 5, with 6 in 7 of 8)
+    swap: int = 2  # exchange step (swap_step): each earlier choice is tried replaced by this
+    #                many of the first ranking's best candidates not chosen (0: none)
     bootstrap: int = 2000  # resamplings of the held-out blocks
     hopeless: float = 0.8  # a selection step whose best candidate leaves more than this part
     #                        score after the least squares (and the whole steps of a delay)
@@ -1007,6 +1017,20 @@ def _leaders(fits: list[_Fit], opt: DiagnoseOptions,
     return order
 
 
+def held_out_best(fits: list[_Fit], top: list[_Fit]) -> list[_Fit]:
+    """``top`` (the candidates to refine) and, when it is not among them, the scanned
+    candidate with the least held-out error: what is refined is chosen on the fitted
+    blocks, and an effect whose signature falls mostly in held-out blocks looks no better
+    there than the rest (lumped data, seed 5, a 28.6 ms valve dead time under a sensor
+    gain: fitted-block error 205.5 against 200.6-203.4 for the four refined, held-out 234
+    against 323-512; never refined, it could not be selected)."""
+    scanned = [f for f in fits if "params" in f.best]
+    if not scanned:
+        return top
+    best = min(scanned, key=lambda f: f.best["error_after"])
+    return top if best in top else [*top, best]
+
+
 def _whole_step_u(knobs: list[Knob], u: np.ndarray, cand: Candidate) -> np.ndarray:
     """Per knob, the least finite-difference step in search space that moves a parameter
     counted in whole exchange steps (``Effect.stepped_params``) by one step and a half (0
@@ -1040,7 +1064,7 @@ def _search(cands: list[Candidate], opt: DiagnoseOptions, sims: _Sims, log,
     for f in fits:
         log(f"scanned {f.cand.effect:28s} error {f.best.get('error_after', math.inf):10.4g}"
             f" (fit {f.best.get('error_fit', math.inf):.4g})")
-    top = _leaders(fits, opt, ref_bins)[: opt.refine]
+    top = held_out_best(fits, _leaders(fits, opt, ref_bins)[: opt.refine])
     sims.batch([(f, p) for f in top for p in f.local_points()])
     for f in top:
         log(f"local scan {f.cand.effect:25s} error {f.best.get('error_after', math.inf):10.4g}"
@@ -1313,6 +1337,8 @@ class Diagnosis:
     #: each forward-selection round's candidates, best first (the first round's is the
     #: ranking; a later round's names are "chosen+other", screened on top of the selection)
     rounds: list[list[str]] = field(default_factory=list)
+    #: the exchange steps' tests (:func:`swap_step`): earlier choices replaced in turn
+    swaps: list[dict[str, Any]] = field(default_factory=list)
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -1327,6 +1353,7 @@ class Diagnosis:
             "chosen": self.chosen,
             "lookalikes": self.lookalikes,
             "selection_rounds": self.rounds,
+            "selection_swaps": self.swaps,
             "ranking": self.ranking,
             "failure_windows": self.baseline.windows,
             "timing": self.timings,
@@ -1693,6 +1720,213 @@ def lowering(trial: list[dict[str, Any]], current_bins: np.ndarray, all_blocks: 
             and float(np.asarray(r["bins"])[all_blocks].sum()) < total]
 
 
+def without(current: Candidate, best: dict[str, float], drop: str,
+            singles: dict[str, Candidate]) -> Candidate:
+    """The selection ``current`` (a combined candidate, knobs ``"a:param"``) without the
+    effect ``drop``: the other effects' knobs at their fitted ``best`` values, all of them
+    refitted with whatever is combined onto it (:func:`combine`)."""
+    keep = [n for n in current.effect.split("+") if n != drop]
+    knobs = [replace(k, default=min(max(best.get(k.name, k.default), k.lo), k.hi))
+             for k in current.knobs if k.name.rpartition(":")[0] in keep]
+    return Candidate("+".join(keep), knobs,
+                     "; and ".join(singles[n].explanation for n in keep),
+                     "; ".join(singles[n].signature for n in keep), n_new=len(knobs))
+
+
+def swap_test(res: dict[str, Any], current_res: dict[str, Any], kept_bins: np.ndarray | None,
+              all_blocks: np.ndarray, counts: np.ndarray, rng: np.random.Generator,
+              opt: DiagnoseOptions, first: bool = False) -> dict[str, Any]:
+    """Does the joint fit ``res`` (the selection with one earlier choice replaced) explain
+    the run better than the selection ``current_res``? (With ``first``: a first round's
+    runner-up against its leader, ``kept_bins`` the baseline's.) Held (``better``):
+
+    - ``lower``: its squared error over all blocks is lower (:func:`gain` against what the
+      selection leaves), and so is the held-out error;
+    - ``outside``: outside the line transients, where the model's form is good, it is lower
+      with confidence (block bootstrap: lower bound > 0). Not over all blocks: in a few
+      transients (water hammer after a valve switching) a lag that smooths them can leave
+      much less than the true delay, and those decide the bootstrap of the whole run
+      (seed 5 below: dead time and friction against the time constant, gain 0.85 with
+      lower bound -0.43 over all blocks, 0.70 and 0.48 outside the transients); a
+      compensation improves the transients only and fails here;
+    - ``pays``: the replacing effect passes the forward selection's test on top of the
+      choices kept (:func:`_step` against their own fit ``kept_bins``, the stricter bound of
+      a later step): it is a finding there, not only a better joint fit.
+
+    Why the squared error and not the part score (:func:`part_score`) that ranks: two
+    look-alikes (a valve dead time and a spool time constant both put the rod behind the
+    command) differ where they act, at the valve switchings; a lag that smooths every
+    transient a little lowers the geometric mean over parts more than a delay that fixes
+    the few parts it acts in (lumped data, seed 5: a 28.6 ms dead time under Stribeck
+    friction left 142 noise floors held out against the time constant's 243, part scores
+    0.37 against 0.24). Between two sets whose members each passed the selection's test,
+    the one that leaves less error, and significantly less where the model's form is good,
+    is the better explanation."""
+    g_all = gain(current_res["bins"], res["bins"], all_blocks, rng, opt.bootstrap,
+                 opt.confidence)
+    g_out = gain(current_res["bins"], res["bins"], all_blocks[:, :1], rng, opt.bootstrap,
+                 opt.confidence)
+    out = {"effects": res["effect"], "replaces": current_res["effect"],
+           "error_after": round(res["error_after"], 4),
+           "error_after_selection": round(current_res["error_after"], 4),
+           "gain": round(g_all[0], 4), "gain_lower": round(g_all[1], 4),
+           "gain_outside_transients": round(g_out[0], 4),
+           "gain_outside_lower": round(g_out[1], 4)}
+    out["lower"] = bool(g_all[0] > 0.0 and res["error_after"] < current_res["error_after"])
+    out["outside"] = bool(g_out[1] > 0.0)
+    if kept_bins is not None:
+        step = _step(res, kept_bins, math.nan, all_blocks, counts, rng, opt, first=first)
+        out["pays"] = step["significant"]
+        out["part_score_on_kept"] = step["part_score"]
+        out["part_score_on_kept_upper"] = step["part_score_upper"]
+    else:
+        out["pays"] = False
+    out["better"] = bool(out["lower"] and out["outside"] and out["pays"])
+    return out
+
+
+def exchange(trial: list[dict[str, Any]], best: dict[str, Any] | None,
+             current_bins: np.ndarray, all_blocks: np.ndarray, counts: np.ndarray,
+             rng: np.random.Generator, opt: DiagnoseOptions, first: bool, log
+             ) -> tuple[dict[str, Any] | None, list[dict[str, Any]]]:
+    """A selection round's choice tested against its refined runners-up that leave less
+    held-out error (at most ``swap`` of them, least error first): one replaces the choice
+    ``best`` when it passes the round's test itself and :func:`swap_test` against it (its
+    squared error lower, and significantly so outside the line transients). With no
+    choice (the round's two best by part score failed), the refined fit with the least
+    held-out error is tested once, by the round's test alone.
+
+    The rounds order by part score; where it and the held-out error disagree strongly the
+    look-alike that removes the error where it acts may be the one the part score puts
+    behind (lumped data, seed 5: a 28.6 ms valve dead time left 142 noise floors held out
+    against the spool time constant's 243, part scores 0.37 and 0.24; the time constant was
+    selected, and nothing passed on top of it). Returns the choice (``best`` or the
+    replacement) and the tests made."""
+    tests: list[dict[str, Any]] = []
+    if opt.swap <= 0:
+        return best, tests
+    ref_err = best["error_after"] if best is not None else math.inf
+    runners = sorted((r for r in trial if r is not best and r.get("refined")
+                      and r.get("bins") is not None and r["error_after"] < ref_err),
+                     key=lambda r: r["error_after"])[: opt.swap if best is not None else 1]
+    for res in runners:
+        if best is not None:
+            test = swap_test(res, best, current_bins, all_blocks, counts, rng, opt, first)
+        else:
+            step = _step(res, current_bins, math.nan, all_blocks, counts, rng, opt, first)
+            test = {"effects": res["effect"], "replaces": None,
+                    "error_after": round(res["error_after"], 4), "pays": step["significant"],
+                    "part_score": step["part_score"],
+                    "part_score_upper": step["part_score_upper"],
+                    "better": step["significant"]}
+        tests.append(test)
+        log(f"exchange: {res['effect']} held-out {test['error_after']:.4g} against "
+            f"{ref_err:.4g}, pays {test['pays']} -> "
+            f"{'chosen' if test['better'] else 'not chosen'}")
+        if test["better"]:
+            return res, tests
+    return best, tests
+
+
+def exchange_path(current_res: dict[str, Any], found: list[dict[str, Any]],
+                  singles: dict[str, Candidate], pool_order: list[str], base_bins: np.ndarray,
+                  sims: _Sims, opt: DiagnoseOptions, log, rng: np.random.Generator,
+                  all_blocks: np.ndarray, counts: np.ndarray
+                  ) -> tuple[Candidate | None, dict[str, Any] | None, list[dict[str, Any]]]:
+    """When nothing passes on top of a single first choice: the path through a first-round
+    runner-up that leaves less held-out error and passes the first round's test itself (at
+    most ``swap`` of them, least error first). Every other candidate is screened on top of
+    it as a selection round does; the best that passes the round's test there makes a pair,
+    and the pair replaces the single choice when it explains the run better
+    (:func:`swap_test`: its squared error lower, and significantly so outside the line
+    transients).
+
+    Two look-alikes that each explain a part of the run alone are told apart by what a
+    second effect adds to them: lumped data, seed 5, a 28.6 ms valve dead time with Stribeck
+    friction: the spool time constant (held-out 243 noise floors) led the dead time (142) by
+    part score and nothing passed on top of it; alone against each other neither is
+    significantly better (the time constant absorbs the friction's part on the fitted
+    blocks); on top of the dead time a friction force passes and the pair leaves 85."""
+    tests: list[dict[str, Any]] = []
+    lead = current_res["effect"]
+    runners = sorted((r for r in found if r["effect"] != lead and r.get("refined")
+                      and r.get("bins") is not None
+                      and r["error_after"] < current_res["error_after"]),
+                     key=lambda r: r["error_after"])
+    tried = 0
+    for alt in runners:
+        if tried >= opt.swap:
+            break
+        if not _step(alt, base_bins, math.nan, all_blocks, counts, rng, opt)["significant"]:
+            continue
+        tried += 1
+        others = [n for n in pool_order if n != alt["effect"]]
+        joint = [combine(singles[alt["effect"]], alt["params"], singles[n]) for n in others]
+        log(f"exchange path: {len(joint)} candidates screened on top of {alt['effect']} "
+            f"(held-out {alt['error_after']:.4g} against {lead}'s "
+            f"{current_res['error_after']:.4g})")
+        sub = DiagnoseOptions(**{**opt.__dict__, "refine": opt.second})
+        trial = [r for r in _search(joint, sub, sims, log, alt["bins"]) if "params" in r]
+        ordered = lowering(sorted(trial, key=lambda r: (r.get("order", math.inf),
+                                                        _held_score(r["bins"], alt["bins"]))),
+                           alt["bins"], all_blocks)[:2]
+        for res in ordered:
+            test = swap_test(res, current_res, alt["bins"], all_blocks, counts, rng, opt)
+            tests.append(test)
+            log(f"exchange path: {res['effect']} held-out {test['error_after']:.4g} against "
+                f"{test['error_after_selection']:.4g}, pays {test['pays']} -> "
+                f"{'chosen' if test['better'] else 'not chosen'}")
+            if test["better"]:
+                if "apply" in res:
+                    res.pop("apply")()
+                return next(c for c in joint if c.effect == res["effect"]), res, tests
+    return None, None, tests
+
+
+def swap_step(current: Candidate, current_res: dict[str, Any], singles: dict[str, Candidate],
+              fitted: dict[frozenset, dict[str, Any]], pool_order: list[str], sims: _Sims,
+              opt: DiagnoseOptions, log, rng: np.random.Generator, all_blocks: np.ndarray,
+              counts: np.ndarray) -> tuple[Candidate, dict[str, Any], list[dict[str, Any]]]:
+    """Stepwise selection's exchange step, after a later round has added an effect: each
+    earlier choice is replaced in turn by the ``swap`` best candidates of the first ranking
+    that are not chosen (its look-alikes are among them: what the first round preferred
+    against the baseline alone may be the wrong one once a second effect is in), the set
+    refitted jointly, and the better set kept (:func:`swap_test`). ``fitted``: fits of sets
+    of effects by their names (the first round's, the later rounds' joint ones), for the
+    test that a replacing effect pays on top of the choices kept. Returns the (possibly
+    new) selection, its fit and the tests made."""
+    chosen = current.effect.split("+")
+    tests: list[dict[str, Any]] = []
+    if len(chosen) < 2 or opt.swap <= 0:
+        return current, current_res, tests
+    for drop in chosen[:-1]:  # (the last one was chosen on top of all the others)
+        alternatives = [n for n in pool_order if n not in chosen][: opt.swap]
+        if not alternatives:
+            break
+        reduced = without(current, current_res["params"], drop, singles)
+        joint = [combine(reduced, current_res["params"], singles[n]) for n in alternatives]
+        log(f"swap: {drop} in {current.effect} replaced by {', '.join(alternatives)} in turn")
+        sub = DiagnoseOptions(**{**opt.__dict__, "refine": len(joint),
+                                 "hopeless": math.inf})
+        trial = [r for r in _search(joint, sub, sims, log, current_res["bins"])
+                 if "params" in r]
+        kept = fitted.get(frozenset(reduced.effect.split("+")))
+        kept_bins = kept["bins"] if kept is not None and kept.get("refined") else None
+        for res in sorted(trial, key=lambda r: r["error_after"]):
+            test = swap_test(res, current_res, kept_bins, all_blocks, counts, rng, opt)
+            tests.append(test)
+            log(f"swap: {res['effect']} held-out {test['error_after']:.4g} against "
+                f"{test['error_after_selection']:.4g}, gain {test['gain']:.3f} (lower "
+                f"{test['gain_lower']:.3f}, outside {test['gain_outside_transients']:.3f}), "
+                f"pays {test['pays']} -> {'swapped' if test['better'] else 'kept'}")
+            if test["better"]:
+                if "apply" in res:  # its values on the whole run (_search)
+                    res.pop("apply")()
+                cand = next(c for c in joint if c.effect == res["effect"])
+                return cand, res, tests
+    return current, current_res, tests
+
+
 def _entry(res: dict[str, Any], e_before_held: float) -> dict[str, Any]:
     """One row of the ranking, from a fit's result."""
     return {
@@ -2022,7 +2256,12 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
         current_res: dict[str, Any] | None = None
         steps: list[dict[str, Any]] = []
         rounds: list[list[str]] = []
+        swaps: list[dict[str, Any]] = []
+        pathed = False  # (exchange_path: once)
         pool_order = [r["effect"] for r in ranking]
+        # fits of sets of effects by their names, for the exchange step (swap_step)
+        fitted: dict[frozenset, dict[str, Any]] = {frozenset([r["effect"]]): r
+                                                   for r in found}
         for _ in range(opt.max_effects):
             if current is None:
                 trial = [by_name[n] for n in pool_order[:2]]
@@ -2041,6 +2280,7 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
                 sub = DiagnoseOptions(**{**opt.__dict__, "refine": opt.second})
                 trial = [r for r in _search(joint, sub, sims, log, current_bins)
                          if "params" in r]
+                fitted.update({frozenset(r["effect"].split("+")): r for r in trial})
             if not trial:
                 break
             best, step = None, None
@@ -2070,9 +2310,34 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
                     break
                 # (the next one is judged too: its point score is higher, but its bound can
                 # be lower; on MOC data a leak's was, behind a line_friction of wide bound)
+            # exchange: a runner-up of this round that leaves significantly less error
+            refined = [r for r in found if r.get("refined")] if current is None else trial
+            best, tests = exchange(refined, best, current_bins, all_blocks, counts, rng, opt,
+                                   current is None, log)
+            swaps += tests
+            pathed_now = False
+            if best is None and current is not None and "+" not in current.effect \
+                    and not pathed:  # nothing on top of the first choice: another path
+                pathed = pathed_now = True
+                alt, best, tests = exchange_path(current_res, found, cand_by_name, pool_order,
+                                                 base_bins, sims, opt, log, rng, all_blocks,
+                                                 counts)
+                swaps += tests
+                if alt is not None:
+                    cand_by_name[alt.effect] = alt
             if best is None:
                 break
+            if "apply" in best:  # (a replacement's values on the whole run)
+                best.pop("apply")()
             current, current_res = cand_by_name[best["effect"]], best
+            if "+" in best["effect"] and not pathed_now:  # exchange step: does an earlier
+                # choice still belong? (a pair from exchange_path was compared already)
+                current, current_res, tests = swap_step(
+                    current, current_res, cand_by_name, fitted, pool_order, sims, opt, log,
+                    rng, all_blocks, counts)
+                swaps += tests
+                cand_by_name[current.effect] = current
+                best = current_res
             current_bins, current_err = best["bins"], best["error_after"]
             if current_err <= 2.0 * opt.explained:  # what is left is about the noise: an
                 break  # effect of plausible size leaves far more than that
@@ -2119,7 +2384,7 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
                "simulations": sims.count,
                "simulations_ranking": sum(r["sims"] for r in ranking)}
     return Diagnosis(base, ranking, verdict, summary, noise, timings, selected, mismatch,
-                     steps, selected_entry if selected else None, alike, rounds)
+                     steps, selected_entry if selected else None, alike, rounds, swaps)
 
 
 def _nests(rich: str, simple: str) -> bool:
