@@ -102,6 +102,7 @@ def test_the_type_key_is_numbas_reading_of_the_arguments():
     values = [None, True, 3, 2.5, np.int64(4), np.float64(1.0), np.zeros((2, 3)),
               np.zeros((2, 3), order="F"), np.zeros((4, 4))[:, 1], np.zeros((3, 1)), ro,
               np.zeros(0), np.zeros((0, 1)), np.zeros((2, 2, 2), dtype=np.int64),
+              np.zeros(3, dtype=np.uint64),
               (np.zeros(2), None, (1, 2.0)), ()]
     for v in values:
         assert native.type_key((v,)) == native.numba_type_key(numba.typeof(v)), v

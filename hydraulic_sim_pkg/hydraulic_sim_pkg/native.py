@@ -61,7 +61,7 @@ def directory() -> Path:
 
 
 # -- argument types and slots ----------------------------------------------------------------
-_DTYPES = {np.dtype(np.float64): "d", np.dtype(np.int64): "q"}
+_DTYPES = {np.dtype(np.float64): "d", np.dtype(np.int64): "q", np.dtype(np.uint64): "Q"}
 
 
 def _type_key(v, out: list[str]) -> bool:
@@ -116,7 +116,7 @@ def numba_type_key(t) -> str | None:
     if t == types.float64:
         return "d"
     if isinstance(t, types.Array):
-        ch = {types.float64: "d", types.int64: "q"}.get(t.dtype)
+        ch = {types.float64: "d", types.int64: "q", types.uint64: "Q"}.get(t.dtype)
         if ch is None:
             return None
         return f"a{ch}{t.ndim}{t.layout}{'w' if t.mutable else 'r'}{'a' if t.aligned else 'u'}"

@@ -85,13 +85,14 @@ def _bind_null_laws() -> None:
 KINDS, OUTS, INS = _kinds.KINDS, _kinds.OUTS, _kinds.INS
 
 
-def _loop(k0, k1, h, pt, ptf, conn, lst, lpar, lzs, pumps, valves, tanks, cyls, n_cyl, teles,
+def _loop(k0, k1, h, pt, conn, lst, lpar, lzs, pumps, valves, tanks, cyls, n_cyl, teles,
           gnone, impacts, rams, tubes, rec_ports, port_rec, laws, claw, lp, ls, inp, routes,
           recs, vpumps, sensors, pctrls, fctrls, emus, every, spare):
     """Steps ``k0 .. k1-1``: each component's own kernel on the network's port table.
     Returns -1, or (j << 40) + k for cylinder j (ram cylinder j - ``n_cyl``) whose state left
-    the finite range at step k. Column q of ``port_rec`` records element ``rec_ports[q]`` of
-    ``ptf``, the port table ``pt`` flattened (a view of it); ``conn``'s port rows and
+    the finite range at step k. Column q of ``port_rec`` records ``pt[rec_ports[q, 0],
+    rec_ports[q, 1]]`` (no view of ``pt`` among the arguments: the native library's check at
+    exit runs on copies, which a view would not follow); ``conn``'s port rows and
     ``rec_ports`` are unsigned, so indexing with them tests for no negative index (numba
     wraps signed ones around). Each kind of component comes as the tuple of its rows,
     or None for a rig with none of that kind: numba then compiles a loop without its kernel
@@ -210,7 +211,7 @@ def _loop(k0, k1, h, pt, ptf, conn, lst, lpar, lzs, pumps, valves, tanks, cyls, 
             L.half_push(lst, lpar, 2 * m, k, pt[ib, P_E] - lzs[m] * pt[ib, P_F])
             L.half_push(lst, lpar, 2 * m + 1, k, pt[ia, P_E] - lzs[m] * pt[ia, P_F])
         for q in range(rec_ports.shape[0]):
-            port_rec[w, q] = ptf[rec_ports[q]]
+            port_rec[w, q] = pt[rec_ports[q, 0], rec_ports[q, 1]]
     return -1
 
 
@@ -463,14 +464,14 @@ def run_compiled(rig, comps: list, n_steps: int, h: float,
                                              getattr(lay, alias[f"{name}.{tag}"])]
                     else:
                         rec_ports_list.append((index[id(p)], col))
-    rec_ports = np.array([i * pt.shape[1] + col for i, col in rec_ports_list], dtype=np.uint64)
+    rec_ports = np.array(rec_ports_list, dtype=np.uint64).reshape(-1, 2)
     port_rec = buffers.zeros((spare + 1, len(rec_ports_list)), touch=True)
     for q, (i, col) in enumerate(rec_ports_list):
         port_rec[0, q] = pt[i, col]
 
     # zero steps first: loads (or compiles) the loop outside the timing, so ``wall`` is the
     # simulation's own
-    args = (h, pt, pt.reshape(-1), conn, lst, lpar, lzs,
+    args = (h, pt, conn, lst, lpar, lzs,
             (pports, pp, pst, prec) if pumps else None,
             (vports, vp, vst, dead, vrec, vin) if valves else None,
             (tports, tp, tst, trec) if tanks else None,
