@@ -35,6 +35,29 @@ BAR = 1.0e5
 P_ATM = 101_325.0
 
 
+def read_rows(path: str) -> tuple[np.ndarray, np.ndarray]:
+    """``t [s], p [Pa absolute]`` rows of a CSV file; a header line (any line before the
+    first numeric one) is skipped. A bad row ends in an error naming the file and line."""
+    t: list[float] = []
+    p: list[float] = []
+    with open(path, encoding="utf-8") as f:
+        for n, line in enumerate(f, 1):
+            cells = [c.strip() for c in line.split(",")]
+            if not line.strip() or line.lstrip().startswith("#"):
+                continue
+            try:
+                t.append(float(cells[0]))
+                p.append(float(cells[1]))
+            except (ValueError, IndexError):
+                if not t:
+                    continue  # a header
+                sys.exit(f"example_driver: {path}, line {n}: expected 't, p' numbers, "
+                         f"got {line.strip()!r}")
+    if len(t) < 2:
+        sys.exit(f"example_driver: {path}: fewer than two 't, p' rows")
+    return np.asarray(t), np.asarray(p)
+
+
 class Source:
     """The hardware: a pressure [Pa absolute] at sample time ``t`` [s from the start]."""
 
@@ -42,8 +65,7 @@ class Source:
         self.constant = constant_pa
         self.t = self.p = None
         if follow:
-            data = np.loadtxt(follow, delimiter=",", ndmin=2)
-            self.t, self.p = data[:, 0], data[:, 1]
+            self.t, self.p = read_rows(follow)
 
     def read(self, t: float) -> float:
         if self.t is None:

@@ -125,3 +125,19 @@ def test_a_driver_with_mismatched_qos_is_reported_by_topic(tmp_path: Path) -> No
     assert any("/sensor/pressure" in e for e in got["qos_events"])
     msgs = read_bag(bag, ["/sensor/pressure"])["/sensor/pressure"]
     assert len(msgs) > 0 and msgs[0][1].fluid_pressure == pytest.approx(101325 + 5e5)
+
+
+def test_the_driver_reads_a_csv_with_a_header_and_names_a_bad_row(tmp_path: Path) -> None:
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("example_driver", DRIVER)
+    drv = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(drv)
+    good = tmp_path / "run.csv"
+    good.write_text("t,p\n0.0,101325\n0.001,2.0e5\n")  # as numpy.savetxt(header=...) writes
+    t, p = drv.read_rows(str(good))
+    assert t.tolist() == [0.0, 0.001] and p.tolist() == [101325.0, 2.0e5]
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t,p\n0.0,101325\n0.001,n/a\n")
+    with pytest.raises(SystemExit, match=r"bad\.csv, line 3: expected 't, p' numbers"):
+        drv.read_rows(str(bad))
