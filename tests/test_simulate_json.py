@@ -64,3 +64,19 @@ def test_servo_lever_poles_are_json(capsys):
     poles = m["characteristics"]["poles"]
     assert all(set(p) == {"re", "im"} for p in poles)
     assert any(p["im"] != 0.0 for p in poles)  # the complex pair
+
+
+def test_a_reader_that_stops_early_ends_no_traceback():
+    """``hydrig simulate --json | head -c 20``: the pipe closes under the writer."""
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen(
+        [sys.executable, "-c", "import sys; from hydraulic_sim_pkg.cli import main; "
+         "sys.exit(main())", "simulate", str(CONFIG_DIR / "thesis_rig.yaml"),
+         "--duration", "0.2", "--json"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.close()  # the reader is gone before a byte is written
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=600) == 141, err
+    assert "Traceback" not in err and "BrokenPipe" not in err, err
