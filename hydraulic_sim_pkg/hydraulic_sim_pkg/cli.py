@@ -46,7 +46,9 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
-        return int(args.func(args) or 0)
+        code = int(args.func(args) or 0)
+        sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's exit
+        return code
     except HydrigError as exc:
         print(f"hydrig {args.command}: error: {exc}", file=sys.stderr)
         return 1
