@@ -15,6 +15,18 @@ a machine shared with other work the CPU figure is the one to quote (the wall fi
 counts the time the thread waited for a core). For scale: Hopsan 2.24 (C++, TLM) ran the
 thesis rig for 20 s at 1e-4 s in 0.032 s on this machine (629x real time).
 
+The ``probe s`` column is the CPU time of a fixed pure-Python loop (:func:`probe`, no numba,
+no memory traffic) run just before the case's best run: the speed the machine gave the
+process at that moment. The shared 2-core VM runs in two states, whatever the code: the
+probe takes about 0.024 s in the fast one and 0.050 s in the slow one, and the 0.1 ms
+thesis loop 0.025-0.030 s and 0.042-0.060 s with it (330 runs, 2026-12-24: correlation
+0.86 between a run's loop and its probe; 74 of the 101 slow runs came after a slow probe,
+the others after a switch between the two; a separate process probing every 0.1 s slowed
+2.1x at the same moments). The state moves from run to run within one process, whatever
+the layout of the arrays (fixed addresses under ``setarch -R``), the processor (``taskset``),
+the JIT or the native library. So a loop figure is only comparable with one of the same
+state: quote it with its probe, and compare code side by side in one sitting.
+
 ``--record-every N`` (with ``--loop-only``) runs every case a second time recording the
 signals at every N-th exchange step only (``run(..., record_every=N)``; ``0``: onto a 1 kHz
 grid, N = 1 ms / h), the two runs alternating, and prints it below the case with its time
@@ -48,6 +60,16 @@ CONFIG = ROOT / "hydraulic_sim_pkg" / "config" / "thesis_rig.yaml"
 CONFIGS = ROOT / "hydraulic_sim_pkg" / "config"
 
 
+def probe(n: int = 300_000) -> float:
+    """CPU seconds of the simulating thread for ``n`` float additions in plain Python: the
+    machine's momentary speed (module docstring), no numba, no memory beyond a few objects."""
+    c0 = time.thread_time()
+    x = 0.0
+    for i in range(n):
+        x += i * 0.5
+    return time.thread_time() - c0
+
+
 def loop_only(duration: float, repeat: int, record_every: int | None = None) -> None:
     """The compiled loop's own time per run and per exchange step, best of ``repeat``: CPU
     seconds of the simulating thread (``Result.info["cpu_time_s"]``, what a shared machine
@@ -65,7 +87,7 @@ def loop_only(duration: float, repeat: int, record_every: int | None = None) -> 
     print(f"compiled loop only (with the transducer's block), {duration:g} s simulated, best "
           f"of {repeat}; for scale: Hopsan 2.24 ran the thesis rig at 0.1 ms at 629x here")
     print(f"{'run':28s} {'engine':>8s} {'CPU s':>7s} {'x real':>7s} {'wall s':>7s} "
-          f"{'x real':>7s} {'ns/step':>8s}  per step vs the thesis rig")
+          f"{'x real':>7s} {'ns/step':>8s} {'probe s':>7s}  per step vs the thesis rig")
     per_step: dict[float, float] = {}
     for label, path, overrides in cases:
         cfg = load_config(path, overrides)
@@ -76,11 +98,15 @@ def loop_only(duration: float, repeat: int, record_every: int | None = None) -> 
             everies.append(record_every or max(1, round(1e-3 / h)))
         cpu = dict.fromkeys(everies, math.inf)
         wall = dict.fromkeys(everies, math.inf)
+        speed = dict.fromkeys(everies, math.nan)  # the probe before the best run
         for _ in range(repeat):  # one result alive at a time (its memory is reused)
             for every in everies:  # alternating, so both see the same machine
                 res = None
+                before = probe()
                 res = run(cfg, duration, record_every=every)
-                cpu[every] = min(cpu[every], res.info.get("cpu_time_s", res.wall_time))
+                c = res.info.get("cpu_time_s", res.wall_time)
+                if c < cpu[every]:
+                    cpu[every], speed[every] = c, before
                 wall[every] = min(wall[every], res.wall_time)
         for every in everies:
             ns = cpu[every] / res.info["steps"] * 1e9
@@ -93,7 +119,7 @@ def loop_only(duration: float, repeat: int, record_every: int | None = None) -> 
                 name = f"  recorded every {every} steps"
             print(f"{name:28s} {res.info['engine']:>8s} {cpu[every]:7.4f} "
                   f"{duration / cpu[every]:7.0f} {wall[every]:7.4f} "
-                  f"{duration / wall[every]:7.0f} {ns:8.0f}{ratio}")
+                  f"{duration / wall[every]:7.0f} {ns:8.0f} {speed[every]:7.4f}{ratio}")
 
 
 def reference(cfg, duration: float, rtol: float):
