@@ -94,8 +94,12 @@ from .component import Port
 # ring's index mask (its length is the power of two >= n, so a slot is ``k & mask``, not a
 # division), fractional-delay section (b0, b1, a1), friction section (b0, b1, a1); each
 # section is y = b0 x + b1 x_prev - a1 y_prev, skipped when it is the identity (b0 = 1,
-# b1 = a1 = 0: the same number); which sections are on: ``H_ON`` (``ON_DELAY + ON_FRICTION``,
-# set by :meth:`Line.half_params`), one test per step instead of three per section
+# b1 = a1 = 0: the same number); the fractional delay's a1 is always 0 (``1 - alpha``,
+# ``alpha``, 0), so :func:`half_arrive` steps it as the FIR y = b0 x + b1 x_prev (the same
+# number: a1 y_prev is a zero; two loads, a product, a difference and a store fewer per
+# half line and step) and leaves its y_prev slot unused; which sections are on: ``H_ON``
+# (``ON_DELAY + ON_FRICTION``, set by :meth:`Line.half_params`), one test per step instead
+# of three per section
 H_N, H_MASK, H_B0D, H_B1D, H_A1D, H_B0F, H_B1F, H_A1F, H_ON = range(9)
 N_HPAR = 9
 ON_DELAY, ON_FRICTION = 1.0, 2.0
@@ -121,10 +125,9 @@ def half_arrive(st: np.ndarray, par: np.ndarray, i: int, k: int) -> float:
     if on == 0.0:  # whole steps, no friction: the ring's wave itself
         return d
     y = d
-    if on != ON_FRICTION:  # the fractional delay
-        y = par[i, H_B0D] * d + par[i, H_B1D] * st[i, S_XD] - par[i, H_A1D] * st[i, S_YD]
+    if on != ON_FRICTION:  # the fractional delay: an FIR section (its a1 is 0, no y_prev)
+        y = par[i, H_B0D] * d + par[i, H_B1D] * st[i, S_XD]
         st[i, S_XD] = d
-        st[i, S_YD] = y
     c = y
     if on != ON_DELAY:  # the wall friction
         c = par[i, H_B0F] * y + par[i, H_B1F] * st[i, S_XF] - par[i, H_A1F] * st[i, S_YF]
