@@ -18,11 +18,12 @@ thesis rig for 20 s at 1e-4 s in 0.032 s on this machine (629x real time).
 The ``probe s`` column is the CPU time of a fixed pure-Python loop (:func:`probe`, no numba,
 no memory traffic) run just before the case's best run: the speed the machine gave the
 process at that moment. The shared 2-core VM runs in two states, whatever the code: the
-probe takes about 0.024 s in the fast one and 0.050 s in the slow one, and the 0.1 ms
-thesis loop 0.025-0.030 s and 0.042-0.060 s with it (330 runs, 2026-12-24: correlation
-0.86 between a run's loop and its probe; 74 of the 101 slow runs came after a slow probe,
-the others after a switch between the two; a separate process probing every 0.1 s slowed
-2.1x at the same moments). The state moves from run to run within one process, whatever
+probe takes about 0.011 s in the fast one and 0.020 s in the slow one, and the 0.1 ms
+thesis loop 0.025-0.030 s and 0.042-0.060 s with it (330 runs of a script with the same
+probe on module globals, 0.024 s and 0.050 s there, 2026-12-24: correlation 0.86 between a
+run's loop and its probe; 74 of the 101 slow runs came after a slow probe, the others after
+a switch between the two; a separate process probing every 0.1 s slowed 2.1x at the same
+moments). The state moves from run to run within one process, whatever
 the layout of the arrays (fixed addresses under ``setarch -R``), the processor (``taskset``),
 the JIT or the native library. So a loop figure is only comparable with one of the same
 state: quote it with its probe, and compare code side by side in one sitting.
