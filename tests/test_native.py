@@ -123,12 +123,11 @@ print("numba" in sys.modules, json.dumps(keep, sort_keys=True))
 """
 
 
-# the HIL testbed's metrics step its flow controller from Python (``sim.hil``): numba
-@pytest.mark.parametrize(("config", "numba_left"), [
-    ("thesis_rig.yaml", "False"), ("thesis_impact.yaml", "False"),
-    ("telescopic_rig.yaml", "False"), ("hil_testbed.yaml", "True")])
-def test_a_warm_simulate_imports_no_numba_and_gives_the_jits_numbers(tmp_path, config,
-                                                                    numba_left):
+# the HIL testbed's metrics drive its flow controller and pump (``sim.hil``) in one entry
+# function with a library of its own (``FlowController.drive``), not step by step from Python
+@pytest.mark.parametrize("config", ["thesis_rig.yaml", "thesis_impact.yaml",
+                                    "telescopic_rig.yaml", "hil_testbed.yaml"])
+def test_a_warm_simulate_imports_no_numba_and_gives_the_jits_numbers(tmp_path, config):
     from conftest import CONFIG_DIR
 
     def run(**env) -> tuple[str, str]:
@@ -142,4 +141,4 @@ def test_a_warm_simulate_imports_no_numba_and_gives_the_jits_numbers(tmp_path, c
     jit_flag, jit_metrics = run(HYDRIG_AOT="0")
     assert jit_flag == "True"
     assert run() == ("True", jit_metrics)  # the JIT; the libraries linked at exit
-    assert run() == (numba_left, jit_metrics)  # the libraries: numba never imported
+    assert run() == ("False", jit_metrics)  # the libraries: numba never imported

@@ -14,7 +14,9 @@ delivers it. ``measured: false`` (the seed's port B, whose flow is not measured)
 the integral out. Output ``displacement_command`` [m^3/rev], clipped to +-max_displacement.
 
 The equations are :func:`flow_controller_step`, compiled, called by
-:meth:`FlowController.step` and by the in-process compiled loop alike.
+:meth:`FlowController.step` and by the in-process compiled loop alike;
+:func:`flow_loop_steps` steps it with the pump it commands in one compiled call
+(:meth:`FlowController.drive`: the flow loop's frequency response, ``sim.hil``).
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from .component import Component
 from .jit import JIT, kernel
 from .layout import layout, pack, param_layout
 from .params import ParamSet, nonneg, param, positive
+from .variable_pump import VPUMP_OUT, VariablePump, variable_pump_step
 
 
 @dataclass(frozen=True)
@@ -67,8 +70,29 @@ def flow_controller_step(prm: np.ndarray, st: np.ndarray, out: np.ndarray, q_ref
     out[FCTRL_OUT.displacement_command] = min(max(d, -d_max), d_max)
 
 
+def flow_loop_steps(prm: np.ndarray, st: np.ndarray, out: np.ndarray, pt: np.ndarray,
+                    pump_prm: np.ndarray, pump_st: np.ndarray, ring: np.ndarray,
+                    pump_out: np.ndarray, ref: np.ndarray, pressure: float, h: float,
+                    q: np.ndarray) -> None:
+    """``ref.size`` exchange steps of the controller (rows ``prm``, ``st``, ``out``) and the
+    variable pump it commands (its port row 0 of ``pt``, rows ``pump_prm``, ``pump_st``,
+    ``ring``, ``pump_out``; ``physics.variable_pump``) at the constant port ``pressure``:
+    the reference ``ref[k - 1]`` (one step late, as a signal in the rig) and the flow the pump
+    delivered at the step before; ``q[k]`` gets the pump's flow of step ``k``, sign
+    included. The same calls, in the same order, as stepping the two components."""
+    q_meas = 0.0
+    for k in range(ref.size):
+        flow_controller_step(prm, st, out, ref[k - 1] if k else ref[0], q_meas, pressure, h)
+        variable_pump_step(pt, 0, pump_prm, pump_st, ring, pump_out,
+                           out[FCTRL_OUT.displacement_command], h)
+        q_meas = pump_out[VPUMP_OUT.q]
+        q[k] = q_meas
+
+
 if JIT:
     flow_controller_step = kernel(flow_controller_step)
+    # (native: a warm ``hydrig simulate`` of the HIL testbed runs it without numba)
+    flow_loop_steps = kernel(flow_loop_steps, network=True, native=True)
 
 
 class FlowController(Component):
@@ -96,3 +120,16 @@ class FlowController(Component):
         flow_controller_step(self.param_row, self.state_row, self._out, i["q_ref"],
                              i["q_meas"], i["pressure"], h)
         self.outputs["displacement_command"] = float(self._out[FCTRL_OUT.displacement_command])
+
+    def drive(self, pump: VariablePump, ref: np.ndarray, pressure: float,
+              h: float) -> np.ndarray:
+        """The flow [m^3/s] ``pump`` delivers at each of ``ref.size`` exchange steps ``h`` of
+        this controller commanding it from the flow reference ``ref`` (one step late) at the
+        constant measured ``pressure``, its port as it is set (:func:`flow_loop_steps`)."""
+        pump.prepare(h)
+        q = np.empty(ref.size)
+        flow_loop_steps(self.param_row, self.state_row, self._out, pump.ports_in(),
+                        pump.param_row, pump.state_row, pump.ring, pump._out,
+                        np.ascontiguousarray(ref, dtype=float), pressure, h, q)
+        pump.ports_out()
+        return q

@@ -104,17 +104,7 @@ def flow_loop_response(rig, controller: str, pump: str, pressure: float = 10e6 +
     t = np.arange(n) * h
     ref = q_mean + amp * np.sum(np.sin(2 * np.pi * freqs[:, None] * t[None, :]
                                        + phases[:, None]), axis=0)
-    out = np.empty(n)
-    q_meas = 0.0
-    for k in range(n):
-        ctrl.inputs["q_ref"] = ref[k - 1] if k else ref[0]
-        ctrl.inputs["q_meas"] = q_meas
-        ctrl.inputs["pressure"] = pressure
-        ctrl.step(k * h, h)
-        pmp.inputs["displacement_command"] = ctrl.outputs["displacement_command"]
-        pmp.step(k * h, h)
-        q_meas = pmp.outputs["q"]
-        out[k] = sign * q_meas
+    out = sign * ctrl.drive(pmp, ref, pressure, h)
     sel = t >= settle
     tt = t[sel]
     basis = np.exp(-2j * np.pi * freqs[:, None] * tt[None, :])
