@@ -56,6 +56,19 @@ def test_a_node_says_it_is_starting_within_a_second() -> None:
     assert took < 1.0, took
 
 
+def test_a_node_started_alone_says_what_it_waits_for_before_it_gives_up() -> None:
+    # no neighbour: a notice naming the topic after WAIT_NOTICE_S (5 s), the error at the
+    # start timeout
+    got = run(exe("pump_node"), "--ros-args", "-p", f"config:={CONFIG}",
+              "-p", "start_timeout:=8", timeout=120)
+    assert got.returncode == 1, got.stderr
+    lines = got.stderr.splitlines()
+    notice = next(i for i, line in enumerate(lines) if "waiting 5 s for a publisher on" in line)
+    assert "valve/ports_block" in lines[notice] and "rig_params" in lines[notice]
+    error = next(i for i, line in enumerate(lines) if "timed out after 8 s" in line)
+    assert notice < error and "Traceback" not in got.stderr
+
+
 def test_unknown_parameters_are_refused_with_the_known_ones() -> None:
     got = run(exe("actuator_node"), "--ros-args", "-p", f"config:={CONFIG}",
               "-p", "area_a:=0.01", "-p", "clock:=false")

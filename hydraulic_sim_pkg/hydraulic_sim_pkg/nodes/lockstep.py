@@ -99,6 +99,9 @@ from .rosutil import (
 
 NAN = math.nan
 POLL_S = 0.1  # wait-set timeout: how often a waiting node checks its neighbours are alive
+#: at start, a node still waiting for its neighbours says so after this many seconds, then
+#: every ``3 *`` as long, until its ``start_timeout`` ends the wait
+WAIT_NOTICE_S = 5.0
 
 
 def split_list(text: str, sep: str = ",") -> list[str]:
@@ -629,20 +632,35 @@ class LockstepNode(ReportingNode):
         def missing() -> list[str]:
             return [t for t in inputs if self.count_publishers(t) == 0]
 
-        deadline = time.monotonic() + self.start_timeout
-        while missing():
+        start = time.monotonic()
+        notice = start + WAIT_NOTICE_S
+        while gone := missing():
             if Stop.requested:
                 raise Interrupted
-            if time.monotonic() > deadline:
+            now = time.monotonic()
+            if now > start + self.start_timeout:
                 raise GraphError(f"node {self.me}: timed out after {self.start_timeout:g} s "
-                                 f"waiting for a publisher on {', '.join(missing())} (its "
+                                 f"waiting for a publisher on {', '.join(gone)} (its "
                                  f"neighbours not started; at step 1 of {self.n_steps})")
+            if now > notice:
+                notice = self._say_waiting(start, now, f"a publisher on {', '.join(gone)}")
             time.sleep(0.05)
+
+    def _say_waiting(self, start: float, now: float, what: str) -> float:
+        """Log that this node still waits for ``what`` at start (a node started alone, or
+        beside a neighbour still loading or compiling its model); returns the next notice's
+        time."""
+        self.get_logger().info(
+            f"waiting {now - start:.0f} s for {what}: start the rig's other nodes (rig_params "
+            f"CONFIG lists them) or run the whole graph (run_rig.sh CONFIG); gives up after "
+            f"{self.start_timeout:g} s (-p start_timeout:=...)")
+        return now + 3.0 * (now - start)
 
     # -- start -------------------------------------------------------------------------------
     def _barrier(self) -> float:
         """The clock master waits until every lockstep component publishes; returns t0."""
-        deadline = time.monotonic() + self.start_timeout
+        start = time.monotonic()
+        deadline, notice = start + self.start_timeout, start + WAIT_NOTICE_S
         ready_topic = self.resolve_topic_name(topics.LOCKSTEP_READY)
         while True:
             # a node is ready once it has built its rig, compiled, made its publishers and
@@ -657,9 +675,12 @@ class LockstepNode(ReportingNode):
                 break
             if Stop.requested:
                 raise Interrupted
-            if time.monotonic() > deadline:
+            now = time.monotonic()
+            if now > deadline:
                 raise GraphError(f"node {self.me}: timed out after {self.start_timeout:g} s "
                                  f"waiting for {', '.join(missing)} to start")
+            if now > notice:
+                notice = self._say_waiting(start, now, f"{', '.join(missing)} to start")
             time.sleep(0.05)
         # let the late joiners' subscriptions match (transient local covers the rest)
         time.sleep(0.3)
