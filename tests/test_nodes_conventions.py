@@ -69,6 +69,31 @@ def test_a_node_started_alone_says_what_it_waits_for_before_it_gives_up() -> Non
     assert notice < error and "Traceback" not in got.stderr
 
 
+# a node's main in a process that says at exit which kernels' numba dispatchers it made
+MADE = """
+import atexit, sys
+from hydraulic_sim_pkg.physics import jit
+from hydraulic_sim_pkg.nodes.lockstep import main_for
+atexit.register(lambda: print("MADE", ",".join(sorted(k.__name__ for k in jit._LAZY
+                                                      if k._disp is not None)), file=sys.stderr))
+sys.exit(main_for("lockstep", (), sys.argv))
+"""
+
+
+def test_a_node_of_compiled_blocks_loads_no_kernel_of_its_components() -> None:
+    # its block function holds them inlined: a step kernel's own dispatcher (each compiled
+    # on its own after a kernel edit, minutes in a node of four components, past its
+    # neighbours' start timeout) is never called
+    import sys
+
+    got = run(sys.executable, "-c", MADE, "--ros-args", "-r", "__node:=pump",
+              "-p", f"config:={CONFIG}", "-p", "components:=pump,valve,cylinder,tank",
+              "-p", "start_timeout:=1", timeout=600)
+    assert "in compiled blocks" in got.stderr, got.stderr
+    made = next(line for line in got.stderr.splitlines() if line.startswith("MADE"))
+    assert made == "MADE ", made
+
+
 def test_unknown_parameters_are_refused_with_the_known_ones() -> None:
     got = run(exe("actuator_node"), "--ros-args", "-p", f"config:={CONFIG}",
               "-p", "area_a:=0.01", "-p", "clock:=false")

@@ -209,7 +209,6 @@ class LockstepNode(ReportingNode):
         self.is_clock_master = has_command if clock in ("auto", "false", "0", "no") else (
             clock in ("true", "1", "yes"))
         self.publishes_clock = self.is_clock_master and clock not in ("false", "0", "no")
-        self._warm_up(cfg)
         self.publish_raw = bool(p("publish_raw").value)
         self.publish_hosted = bool(p("publish_hosted").value)
         self.clock_every = max(1, int(p("clock_every").value))
@@ -237,6 +236,8 @@ class LockstepNode(ReportingNode):
                     self.block -= 1
         if why is None:
             self._make_fast()
+        else:  # (the compiled blocks step no component's own kernels: nothing to load)
+            self._warm_up(cfg)
         self.get_logger().info(
             f"stepping {', '.join(c.name for c in self.plan.local)}: {self.n_steps} steps of "
             f"{self.h * 1e3:g} ms, {'real time' if self.realtime else 'as fast as possible'}, "
