@@ -32,6 +32,7 @@ from __future__ import annotations
 import argparse
 import multiprocessing
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -61,10 +62,18 @@ def run_graph(config: str, duration: float, realtime: bool, step: float | None,
     cmd += extra or []
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                ROS_DOMAIN_ID=os.environ.get("ROS_DOMAIN_ID", str(1 + os.getpid() % 100)))
-    proc = subprocess.run(cmd, env=env, capture_output=True, text=True,
-                          timeout=duration * 60 + 120)
+    # (a cold numba cache: the launcher compiles the block loop first, minutes under load)
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    try:
+        _, err = proc.communicate(timeout=duration * 60 + 600)
+    except subprocess.TimeoutExpired:
+        # SIGINT, as Ctrl-C: the launcher stops its nodes (a SIGKILL left them orphaned)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+        sys.exit(f"bench_graph: the graph did not end in time:\n{err[-2000:]}")
     if proc.returncode != 0:
-        sys.exit(f"bench_graph: the graph failed:\n{proc.stderr[-2000:]}")
+        sys.exit(f"bench_graph: the graph failed:\n{err[-2000:]}")
     return {k: v for k, v in summaries(log_dir).items() if "steps" in v}
 
 
