@@ -148,7 +148,8 @@ def test_custom_data_read_from_the_bag_metadata(tmp_path: Path) -> None:
     run = from_bag(path)  # the Float64 log times less the origin: on the stamps' time base
     np.testing.assert_allclose(run.signals["valve/command"].t, np.arange(5) * 1e-3,
                                atol=1e-12)
-    np.testing.assert_allclose(run.signals["sensor"].t, np.arange(5) * 1e-3, atol=1e-12)
+    np.testing.assert_allclose(run.signals["cylinder/port_a"].t, np.arange(5) * 1e-3,
+                               atol=1e-12)  # /sensor/pressure: the signal it measures
     with BagWriter(tmp_path / "plain") as bag:
         bag.add_connection("/x", FLOAT64)
     assert bag_custom_data(tmp_path / "plain") == {}
@@ -205,3 +206,43 @@ def test_a_graph_bag_read_as_a_measurement_through_the_configs_signals(tmp_path:
     np.testing.assert_allclose(s.t, [1e-3, 2e-3, 3e-3], atol=1e-12)  # sim time, from 0
     assert any("/flow_b/q_ref" in n for n in run.notes)
     assert any("entry p of /supply_pump/ports" in n for n in run.notes)
+
+
+def test_the_graphs_transducer_topic_is_read_as_the_rig_signal_it_measures(tmp_path: Path
+                                                                             ) -> None:
+    # a bag of the thesis rig's graph: /sensor/pressure (the emulator) is cylinder/port_a by
+    # the channel map's topics column (it was a signal 'sensor', which compare refused:
+    # "no model signal for measured sensor"); a rig signal's own topic is kept as it is
+    from hydraulic_sim_pkg.analysis.measurement import from_bag
+
+    stamps = (np.arange(5) * 1_000_000).tolist()
+    path = tmp_path / "graph"
+    with BagWriter(path) as bag:
+        bag.add_connection("/sensor/pressure", FLUID_PRESSURE)
+        bag.write_many_raw("/sensor/pressure", stamps,
+                           fluid_pressure_cdr(stamps, [2e5] * 5, "cylinder.p_a"))
+    run = from_bag(path)
+    assert list(run.signals) == ["cylinder/port_a"]
+    assert np.allclose(run.signals["cylinder/port_a"].values, 2e5)
+    assert any("/sensor/pressure" in n for n in run.notes)
+    both = tmp_path / "both"
+    with BagWriter(both) as bag:
+        for topic in ("/sensor/pressure", "/cylinder/port_a/pressure"):
+            bag.add_connection(topic, FLUID_PRESSURE)
+            bag.write_many_raw(topic, stamps, fluid_pressure_cdr(stamps, [3e5] * 5, "x"))
+    assert sorted(from_bag(both).signals) == ["cylinder/port_a", "sensor"]
+
+
+def test_a_rig_signal_the_bag_lacks_is_named(tmp_path: Path) -> None:
+    # a graph run with --absent sensor and no driver: no topic of cylinder/port_a; compare
+    # went on with the other signals and said nothing of it
+    from hydraulic_sim_pkg.analysis.measurement import from_bag
+
+    path = tmp_path / "nodriver"
+    with BagWriter(path) as bag:
+        bag.add_connection("/valve/command", FLOAT64)
+        bag.write_many_raw("/valve/command", [0, 1_000_000], float64_cdr([0.0, 1.0]))
+    run = from_bag(path)
+    assert list(run.signals) == ["valve/command"]
+    missing = [n for n in run.notes if n.startswith("cylinder/port_a: not in the bag")]
+    assert len(missing) == 1 and "/sensor/pressure" in missing[0], run.notes

@@ -103,7 +103,7 @@ def test_recorded_bag_reads_its_time_origin_from_the_metadata(graph_bag) -> None
                       meta["rosbag2_bagfile_information"]["custom_data"].items()}
     assert int(custom["hydrig.sim_time_origin_ns"]) > 1.7e18
     run = from_bag(graph_bag)
-    cmd, p = run.signals["valve/command"], run.signals["sensor"]
+    cmd, p = run.signals["valve/command"], run.signals["cylinder/port_a"]
     n = round(GRAPH_DURATION / 1e-3)
     assert cmd.t.size == n
     np.testing.assert_allclose(cmd.t, np.arange(n) * 1e-3, atol=1e-9)  # steps 1 .. n

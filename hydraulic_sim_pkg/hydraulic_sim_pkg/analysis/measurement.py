@@ -87,7 +87,8 @@ def hydac_run(path: str | Path, meas, map_path: str | Path | None = None) -> Mea
     return MeasuredRun(str(path), signals, meta, list(meas.repairs) + list(meas.notes))
 
 
-def from_bag(path: str | Path, model_signals: dict[str, str] | None = None) -> MeasuredRun:
+def from_bag(path: str | Path, model_signals: dict[str, str] | None = None,
+             map_path: str | Path | None = None) -> MeasuredRun:
     """Read a rosbag2: FluidPressure topics ``/<signal>/pressure`` and Float64 topics
     ``/<signal>`` become signals; time from the messages' stamps (the bag's log time for
     Float64, less the run's wall-clock origin ``hydrig.sim_time_origin_ns`` when the
@@ -99,7 +100,13 @@ def from_bag(path: str | Path, model_signals: dict[str, str] | None = None) -> M
     contract's sensor topics (the seed 004 testbed): a rig signal the bag lacks is taken
     from entry ``output`` of the component's ``/<component>/ports`` JointState (stamped in
     sim time), and the Float64 topics that are no rig signal of it (the graph's scalar
-    inputs, ``/<component>/<input>``) are left out, with a note."""
+    inputs, ``/<component>/<input>``) are left out, with a note.
+
+    A FluidPressure topic that the channel map's ``topics`` column (``map_path``, default
+    the reference rig's) lists for a rig signal the bag has no topic of is that signal, with
+    a note: the graph's transducer, ``/sensor/pressure``, is ``cylinder/port_a`` (as
+    ``hydrig compare --model`` reads it). A rig signal of that column the bag has nothing
+    of is named in a note (it is not compared)."""
     from ..io.bagfile import bag_custom_data, bag_topics, read_bag, read_fluid_pressure
 
     path = Path(path)
@@ -140,8 +147,15 @@ def from_bag(path: str | Path, model_signals: dict[str, str] | None = None) -> M
                        f"{', '.join(f'{k} [{v}]' for k, v in types.items()) or 'none'})")
     t0 = min(starts)
     signals: dict[str, Series] = {}
+    from ..io.channel_map import load_channel_map
+
+    listed = load_channel_map(map_path).topics
+    alias = _pressure_aliases(fp, have, listed)
     for topic, (t, p) in fp.items():
         name = topic.strip("/").removesuffix("/pressure")
+        if topic in alias:
+            name = alias[topic]
+            notes.append(f"{name}: {topic} (the channel map's topics)")
         signals[name] = Series(t - t0, p, "Pa")
     for topic, msgs in raw.items():
         t = np.array([s - origin_ns for s, _ in msgs], dtype=float) * 1e-9 - t0
@@ -153,7 +167,27 @@ def from_bag(path: str | Path, model_signals: dict[str, str] | None = None) -> M
         unit = ("V" if name == "valve/command" else "m" if name.endswith("position") else
                 "Pa" if name.endswith("pressure") or "/port_" in name else "1")
         signals[name] = Series(t - t0, v, unit)
+    for name, topics in listed.items():  # (a driver that never published, a topic renamed)
+        if name not in signals:
+            notes.append(f"{name}: not in the bag (no topic "
+                         f"{', '.join('/' + t.partition(':')[0] for t in topics)}): not "
+                         "compared")
     return MeasuredRun(str(path), signals, notes=notes)
+
+
+def _pressure_aliases(fp: dict, have: set[str], listed: dict[str, tuple[str, ...]]
+                      ) -> dict[str, str]:
+    """FluidPressure topic -> the rig signal the channel map's ``topics`` column
+    (``listed``) gives it (its first listed topic in the bag), for the signals the bag has
+    no topic of."""
+    out: dict[str, str] = {}
+    for signal, topics in listed.items():
+        if signal in have:
+            continue
+        found = next((f"/{t}" for t in topics if f"/{t}" in fp and f"/{t}" not in out), None)
+        if found is not None and found.strip("/").removesuffix("/pressure") != signal:
+            out[found] = signal
+    return out
 
 
 def load_measured(path: str | Path, map_path: str | Path | None = None,
@@ -164,5 +198,5 @@ def load_measured(path: str | Path, map_path: str | Path | None = None,
     if not path.exists():
         raise ConfigError("no such measurement file or bag", source=str(path))
     if path.is_dir() or path.suffix in (".mcap", ".db3"):
-        return from_bag(path, model_signals)
+        return from_bag(path, model_signals, map_path)
     return from_hydac(path, map_path)
