@@ -246,3 +246,27 @@ def test_a_rig_signal_the_bag_lacks_is_named(tmp_path: Path) -> None:
     assert list(run.signals) == ["valve/command"]
     missing = [n for n in run.notes if n.startswith("cylinder/port_a: not in the bag")]
     assert len(missing) == 1 and "/sensor/pressure" in missing[0], run.notes
+
+
+def test_a_drivers_wall_clock_stamps_are_put_on_the_runs_sim_time(tmp_path: Path) -> None:
+    # run_rig.sh --absent sensor --record with example_driver.py: the driver stamps with the
+    # wall clock, the graph in sim time; read as one, the record was 1.8e9 s long and
+    # compare ended in numpy's MemoryError (13 TiB for its grid)
+    from hydraulic_sim_pkg.analysis.measurement import from_bag
+
+    origin = 1_798_141_074_293_610_496
+    stamps = [1_000_000 * j for j in range(1, 6)]
+    path = tmp_path / "driver"
+    with BagWriter(path) as bag:
+        bag.add_connection("/valve/command", FLOAT64)
+        bag.add_connection("/sensor/pressure", FLUID_PRESSURE)
+        bag.set_custom_data("hydrig.sim_time_origin_ns", str(origin))
+        bag.write_many_raw("/valve/command", [origin + s for s in stamps],
+                           float64_cdr([0.0] * 5))
+        bag.write_many_raw("/sensor/pressure", [origin + s for s in stamps],
+                           fluid_pressure_cdr([origin + s for s in stamps], [1e5] * 5, "drv"))
+    run = from_bag(path)
+    p = run.signals["cylinder/port_a"]
+    np.testing.assert_allclose(p.t, run.signals["valve/command"].t, atol=1e-6)
+    assert run.duration < 1.0
+    assert any("wall-clock stamps" in n for n in run.notes)

@@ -112,9 +112,16 @@ def from_bag(path: str | Path, model_signals: dict[str, str] | None = None,
     path = Path(path)
     types = bag_topics(path)
     origin_ns = int(bag_custom_data(path).get("hydrig.sim_time_origin_ns", 0) or 0)
+    fp_notes: list[str] = []
     fp = read_fluid_pressure(path)
+    for topic, (t, p) in list(fp.items()):
+        if origin_ns and t.size and t[0] > 0.5e-9 * origin_ns:
+            # a driver's wall-clock stamps (the graph's own are sim time): on the sim-time
+            # base of the run, as the recorder and the monitor map them
+            fp[topic] = (t - 1e-9 * origin_ns, p)
+            fp_notes.append(f"{topic}: wall-clock stamps, less the run's start (sim time)")
     floats = [t for t, mt in types.items() if mt == "std_msgs/msg/Float64"]
-    notes: list[str] = []
+    notes: list[str] = fp_notes
     if model_signals is not None:
         left = [t for t in floats if t.strip("/") not in model_signals]
         floats = [t for t in floats if t not in left]
