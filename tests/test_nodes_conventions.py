@@ -56,6 +56,44 @@ def test_a_node_says_it_is_starting_within_a_second() -> None:
     assert took < 1.0, took
 
 
+def test_a_node_started_alone_says_what_it_waits_for_before_it_gives_up() -> None:
+    # no neighbour: a notice naming the topic after WAIT_NOTICE_S (5 s), the error at the
+    # start timeout
+    got = run(exe("pump_node"), "--ros-args", "-p", f"config:={CONFIG}",
+              "-p", "start_timeout:=8", timeout=120)
+    assert got.returncode == 1, got.stderr
+    lines = got.stderr.splitlines()
+    notice = next(i for i, line in enumerate(lines) if "waiting 5 s for a publisher on" in line)
+    assert "valve/ports_block" in lines[notice] and "rig_params" in lines[notice]
+    error = next(i for i, line in enumerate(lines) if "timed out after 8 s" in line)
+    assert notice < error and "Traceback" not in got.stderr
+
+
+# a node's main in a process that says at exit which kernels' numba dispatchers it made
+MADE = """
+import atexit, sys
+from hydraulic_sim_pkg.physics import jit
+from hydraulic_sim_pkg.nodes.lockstep import main_for
+atexit.register(lambda: print("MADE", ",".join(sorted(k.__name__ for k in jit._LAZY
+                                                      if k._disp is not None)), file=sys.stderr))
+sys.exit(main_for("lockstep", (), sys.argv))
+"""
+
+
+def test_a_node_of_compiled_blocks_loads_no_kernel_of_its_components() -> None:
+    # its block function holds them inlined: a step kernel's own dispatcher (each compiled
+    # on its own after a kernel edit, minutes in a node of four components, past its
+    # neighbours' start timeout) is never called
+    import sys
+
+    got = run(sys.executable, "-c", MADE, "--ros-args", "-r", "__node:=pump",
+              "-p", f"config:={CONFIG}", "-p", "components:=pump,valve,cylinder,tank",
+              "-p", "start_timeout:=1", timeout=600)
+    assert "in compiled blocks" in got.stderr, got.stderr
+    made = next(line for line in got.stderr.splitlines() if line.startswith("MADE"))
+    assert made == "MADE ", made
+
+
 def test_unknown_parameters_are_refused_with_the_known_ones() -> None:
     got = run(exe("actuator_node"), "--ros-args", "-p", f"config:={CONFIG}",
               "-p", "area_a:=0.01", "-p", "clock:=false")
