@@ -4,14 +4,14 @@ quantisation, a logger start offset), diagnose, and print per case where the hid
 ranks, the top three, the verdict, fitted against hidden values, the noise floors and the
 time; then the figures of issue 9's "Done when".
 
-    python bringup_scripts/bench_identify.py [--truth own|lumped|moc|moc-nofriction]
+    python bringup_scripts/bench_identify.py [--truth own|lumped|moc|moc-nofriction|pi]
         [--seeds 1] [--effects E ...] [--pairs A+B ...] [--random-pairs N]
         [--not-in-library [E ...]] [--no-none] [--analog-command] [--json FILE]
         [--truth-step 1e-4 --model-step 1e-4] [--geometry known|unknown|default]
         [--hidden EFFECT.PARAM=VALUE ...] [--option NAME=VALUE ...]
 
---truth own (default) hides the effects in the project's own model; lumped, moc and
-moc-nofriction use the independent truth generator of the tests (tests/truthgen: other
+--truth own (default) hides the effects in the project's own model; lumped, moc,
+moc-nofriction and pi use the independent truth generator of the tests (tests/truthgen: other
 model forms, so the data carry model-form mismatch as a real rig's do). Every run ends with
 the no-effect case (nothing hidden: the diagnosis must claim nothing) unless --no-none.
 
@@ -55,7 +55,7 @@ from hydraulic_sim_pkg.analysis.diagnose import DiagnoseOptions  # noqa: E402
 from hydraulic_sim_pkg.analysis.identify import hideable, run_case, summary  # noqa: E402
 from hydraulic_sim_pkg.sim.config import load_config  # noqa: E402
 
-GEN_TRUTHS = ("lumped", "moc", "moc-nofriction")
+GEN_TRUTHS = ("lumped", "moc", "moc-nofriction", "pi")
 
 
 def _fmt_fit(case) -> str:

@@ -259,3 +259,34 @@ def test_export_reads_back_through_the_projects_reader(tmp_path):
     ext = u[(t_u > 2.0 - off) & (t_u < 4.0 - off)]
     assert np.median(ext) == pytest.approx(10.005, abs=0.003)  # over the 10 V range
     assert 1e-3 < np.std(u[:2000]) < 4e-3  # a noisy analogue channel
+
+
+def test_pi_form_runs_and_agrees_with_the_other_forms(spec, base):
+    # the third form (hoses as R-L-C pi-segments, Murnaghan oil, second-order spool, pump
+    # ripple, poppet relief, BDF2): the same steady levels as the lumped form where the
+    # hoses' laminar drop (~1 bar at 33 L/min, which the lumped form lacks) is small beside
+    # them, and the same extension and retraction speeds
+    tr = simulate("pi", {}, spec=spec)
+    assert tr.extra["unconverged_steps"] == 0
+    for t in (3.0, 5.2, 7.0):
+        for slot in (P.Y_PA, P.Y_PB):
+            mine, theirs = at(tr, t, slot) - P.P_ATM, at(base, t, slot) - P.P_ATM
+            if abs(theirs) > 50 * BAR:
+                assert mine == pytest.approx(theirs, rel=0.02), (t, slot)
+            else:  # extension (2-3 bar) and the B side at the end stop
+                assert abs(mine - theirs) < 1.5 * BAR, (t, slot)
+        assert at(tr, t, P.Y_V) == pytest.approx(at(base, t, P.Y_V), rel=0.02, abs=1e-4), t
+
+    def reach(trace, x):
+        return trace.t[np.argmax(trace.y[:, P.Y_X] >= x)]
+
+    full = 0.999 * spec.stroke
+    assert reach(tr, full) - reach(tr, 0.01) == pytest.approx(
+        reach(base, full) - reach(base, 0.01), rel=0.005)
+    # the nine-piston ripple: the supply's pressure at the relief swings at 2 z n (432 Hz)
+    hold = (tr.t > 5.0) & (tr.t < 5.2)
+    pp = tr.y[hold, P.Y_PP]
+    spectrum = np.abs(np.fft.rfft(pp - pp.mean()))
+    freq = np.fft.rfftfreq(pp.size, tr.dt)
+    assert freq[np.argmax(spectrum)] == pytest.approx(2 * 9 * spec.pump_speed / (2 * math.pi),
+                                                      rel=0.02)

@@ -33,7 +33,9 @@ from .rigspec import RigSpec, load_rig
 __all__ = ["NOT_IN_LIBRARY", "TRUTHS", "Dataset", "Trace", "default_config", "draw",
            "effect_names", "load_rig", "make", "simulate"]
 
-TRUTHS = ("lumped", "moc", "moc-nofriction")
+TRUTHS = ("lumped", "moc", "moc-nofriction", "pi")
+#: each form's default step [s] (the pi form's is its implicit integrator's)
+DEFAULT_STEP = {"lumped": 2.0e-5, "moc": 2.0e-5, "moc-nofriction": 2.0e-5, "pi": 5.0e-5}
 REPO = Path(__file__).resolve().parents[2]
 
 
@@ -78,9 +80,13 @@ def initial_state(spec: RigSpec, k: np.ndarray) -> np.ndarray:
 
 def simulate(truth: str, hidden: dict[str, dict[str, Any]] | None = None, *,
              config: str | Path | None = None, spec: RigSpec | None = None,
-             dt: float = 2.0e-5, duration: float | None = None, base_air: float = 2e-4,
-             record_every: int = 1) -> Trace:
-    """Run the ``truth`` form (``lumped``, ``moc``, ``moc-nofriction``) with ``hidden``."""
+             dt: float | None = None, duration: float | None = None,
+             base_air: float = 2e-4, record_every: int = 1) -> Trace:
+    """Run the ``truth`` form (``lumped``, ``moc``, ``moc-nofriction``, ``pi``) with
+    ``hidden``; ``dt`` the step (default: the form's, ``DEFAULT_STEP``)."""
+    if truth not in TRUTHS:
+        raise ValueError(f"unknown truth {truth!r}; one of {', '.join(TRUTHS)}")
+    dt = DEFAULT_STEP[truth] if dt is None else dt
     hidden = {n: dict(p) for n, p in (hidden or {}).items()}
     spec = spec or load_rig(config or default_config())
     k = parameter_vector(spec, hidden, base_air=base_air)
@@ -101,6 +107,10 @@ def simulate(truth: str, hidden: dict[str, dict[str, Any]] | None = None, *,
 
         out, extra = run_moc(spec, y0, k, ct, cu, dt, n_steps,
                              friction=truth == "moc")
+    elif truth == "pi":
+        from .pinet import run_pi
+
+        out, extra = run_pi(spec, y0, k, ct, cu, dt, n_steps)
     else:
         raise ValueError(f"unknown truth {truth!r}; one of {', '.join(TRUTHS)}")
     t = np.arange(n_steps + 1) * dt
@@ -148,7 +158,7 @@ def _jsonable(value: Any) -> Any:
 def make(truth: str = "lumped", hidden: dict[str, dict[str, Any]] | None = None, *,
          seed: int = 0, effects: tuple[str, ...] | list[str] = (), offset: float | None = None,
          analog_command: bool = False, config: str | Path | None = None,
-         dt: float = 2.0e-5, rate: float = 1.0e4) -> Dataset:
+         dt: float | None = None, rate: float = 1.0e4) -> Dataset:
     """A dataset: ``hidden`` values as given, plus random draws (``seed``) for each name in
     ``effects``; a logger start ``offset`` (default: drawn in 0.05-0.25 s, off the 1 ms
     grid)."""

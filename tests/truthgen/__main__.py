@@ -41,7 +41,7 @@ def main(argv: list[str] | None = None) -> int:
     mk.add_argument("--analog-command", action="store_true",
                     help="log the command through a noisy 12-bit analogue input")
     mk.add_argument("--config", help="rig YAML (default: thesis_ident.yaml)")
-    mk.add_argument("--dt", type=float, default=2e-5, help="truth step [s] (default 2e-5)")
+    mk.add_argument("--dt", type=float, help="truth step [s] (default 2e-5; pi: 5e-5)")
     mk.add_argument("--rate", type=float, default=1e4, help="logger rate [Hz] (default 1e4)")
     mk.add_argument("--name", default="export", help="file stem (default: export)")
     mk.add_argument("--out", required=True, help="output directory")

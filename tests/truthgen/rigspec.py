@@ -122,6 +122,7 @@ class RigSpec:
     enabled: dict[str, dict[str, Any]] = field(default_factory=dict)
     sensor_noise: float = 0.05e5  # Pa
     sample_rate: float = 1.0e4  # Hz
+    pump_speed: float = 150.8  # rad/s (the pi form's flow ripple)
 
     @property
     def dynamic_viscosity(self) -> float:
@@ -209,4 +210,5 @@ def load_rig(path: str | Path) -> RigSpec:
         enabled=enabled,
         sensor_noise=_get(sensor, "noise_std", 0.05e5, "sensor"),
         sample_rate=_get(sensor, "sample_rate", 1e4, "sensor"),
+        pump_speed=speed,
     )

@@ -17,19 +17,27 @@ import numpy as np
 from . import TRUTHS, make
 from .hidden import draw
 
+IMPLICIT = ("pi",)  # forms with a stiff implicit integrator (no finer step for the contact)
+
+
+#: library effects for what a form always has (not hidden; see TruthGenerator.structural)
+STRUCTURAL = {"moc": ("line_friction",), "pi": ("line_friction", "hose_compliance")}
+
 
 class TruthGenerator:
-    """``identify.Generator`` over a truth form (``lumped``, ``moc``, ``moc-nofriction``).
+    """``identify.Generator`` over a truth form (``lumped``, ``moc``, ``moc-nofriction``,
+    ``pi``).
 
     ``analog_command``: the command channel through a noisy analogue input; ``keep``: a
     directory to keep each case's files in (default: a temporary one, removed);
     ``contact_dt``: the step for runs with the telescopic coupling hidden (default: ``dt``;
     the 2e-5 s step is not converged when a large stage nearly stalls the rod: README,
-    "Known limit of the 2e-5 s step")."""
+    "Known limit of the 2e-5 s step"; the ``pi`` form's implicit integrator needs no finer
+    step there and ignores it); ``dt`` default: the form's (``truthgen.DEFAULT_STEP``)."""
 
     def __init__(self, truth: str = "lumped", *, analog_command: bool = False,
                  keep: str | Path | None = None, config: str | Path | None = None,
-                 dt: float = 2.0e-5, contact_dt: float | None = None) -> None:
+                 dt: float | None = None, contact_dt: float | None = None) -> None:
         if truth not in TRUTHS:
             raise ValueError(f"unknown truth {truth!r}; one of {', '.join(TRUTHS)}")
         self.truth = truth
@@ -38,7 +46,7 @@ class TruthGenerator:
         self.keep = Path(keep) if keep else None
         self.config = config
         self.dt = dt
-        self.contact_dt = contact_dt
+        self.contact_dt = None if truth in IMPLICIT else contact_dt
         self.last: Any = None  # the last Dataset made
 
     #: the generator's hidden air sits in the cylinder chambers only, in both forms; the
@@ -50,10 +58,11 @@ class TruthGenerator:
 
     @property
     def structural(self) -> tuple[str, ...]:
-        """Library effects for what this form always has (not hidden): the MOC's hose wall
-        friction is ``line_friction``; a model without it may select it, and the bench
-        reports the hidden effect's rank beside it as well."""
-        return ("line_friction",) if self.truth == "moc" else ()
+        """Library effects for what this form always has (not hidden): the MOC's and the pi
+        form's hose wall friction is ``line_friction``, the pi form's hose walls
+        ``hose_compliance``; a model without them may select them, and the bench reports
+        the hidden effect's rank beside them as well."""
+        return STRUCTURAL.get(self.truth, ())
 
     def found_as(self, effect: str) -> tuple[str, ...]:
         """The library effects that name the hidden ``effect`` (``identify.Generator``)."""
