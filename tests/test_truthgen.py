@@ -20,7 +20,7 @@ from conftest import CONFIG_DIR, REPO
 if str(REPO) not in sys.path:  # the generator is imported as tests.truthgen (numba caches)
     sys.path.insert(0, str(REPO))
 
-from tests.truthgen import lumped, make, simulate
+from tests.truthgen import initial_state, lumped, make, pinet, simulate
 from tests.truthgen import parts as P
 from tests.truthgen.moc import single_line
 from tests.truthgen.rigspec import load_rig, si
@@ -290,3 +290,31 @@ def test_pi_form_runs_and_agrees_with_the_other_forms(spec, base):
     freq = np.fft.rfftfreq(pp.size, tr.dt)
     assert freq[np.argmax(spectrum)] == pytest.approx(2 * 9 * spec.pump_speed / (2 * math.pi),
                                                       rel=0.02)
+
+
+def test_pi_form_conserves_the_oil(spec):
+    # as the lumped form's: the oil held in the hose nodes and chambers against the flows
+    # integrated through the pump, relief, slip, tank and leaks, through the extension and the
+    # hold (the valve's switchings at 5.3 and 5.7 s cavitate the hoses' valve ends, where the
+    # vapour floor adds up to ~6e-5 of the pumped volume)
+    hidden = {"internal_leakage": {"coefficient": 4e-12}, "external_leakage":
+              {"coefficient_a": 3e-12, "coefficient_b": 2e-12},
+              "pump_volumetric_efficiency": {"efficiency_at_rated": 0.85},
+              "entrained_air": {"air_fraction": 0.02}}
+    from tests.truthgen.hidden import parameter_vector
+
+    k = parameter_vector(spec, hidden)
+    dt = 5e-5
+    out, extra = pinet.run_pi(spec, initial_state(spec, k), k, np.asarray(spec.command_times),
+                              np.asarray(spec.command_values), dt, round(5.25 / dt),
+                              full=True)
+    e = extra["coefficients"]
+    m0 = pinet.content(out[0], k, e)
+    pumped = out[-1, P.Y_MPUMP]
+    assert pumped > 2e-3
+    for i in np.linspace(0, out.shape[0] - 1, 8).astype(int)[1:]:
+        y = out[i]
+        stored = pinet.content(y, k, e) - m0
+        through = y[P.Y_MPUMP] - y[P.Y_MRELIEF] - y[P.Y_MSLIP] - y[P.Y_MTANK] - y[P.Y_MEXT]
+        assert stored == pytest.approx(through, abs=1e-6 * pumped), i * dt
+    assert out[-1, P.Y_MEXT] > 0.0 and out[-1, P.Y_MRELIEF] > 0.0

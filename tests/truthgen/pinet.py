@@ -388,6 +388,28 @@ def integrate(y0, k, e, ct, cu, h, n_steps, atol, out):
     return refresh, fallback, failed
 
 
+def content(y: np.ndarray, k: np.ndarray, e: np.ndarray) -> float:
+    """Reference volume of oil held in the hose nodes and the chambers (a full state)."""
+    be0, k1, wall = e[E_BE0], e[E_K1], e[E_BEW]
+    xb, xc = k[P.K_XAIR_BASE], k[P.K_XAIR_CH]
+
+    def held(p: float, vol: float, x0: float, w: float) -> float:
+        grown = vol * (1.0 + (p - P.P_ATM) / w) if w > 0.0 else vol
+        return grown / spec_volume(p, x0, be0, k1)
+
+    total = held(y[P.Y_PP], 0.5 * e[E_VN], xb, wall)
+    for h in range(4):
+        for j in range(N_SEG):
+            node = j + 1 if h == 0 else j
+            vol = e[E_VN + h] * (1.0 if 0 < node < N_SEG else 0.5)
+            total += held(y[p_slot(h, j)], vol, xb, wall)
+    total += held(y[P.Y_PA], 0.5 * e[E_VN + 1], xb, wall)
+    total += held(y[P.Y_PB], 0.5 * e[E_VN + 2], xb, wall)
+    total += held(y[P.Y_PA], k[P.K_V0A] + k[P.K_AA] * y[P.Y_X], xc, 0.0)
+    total += held(y[P.Y_PB], k[P.K_V0B] + k[P.K_AB] * (k[P.K_S] - y[P.Y_X]), xc, 0.0)
+    return total
+
+
 def extra_coefficients(spec: RigSpec, k: np.ndarray) -> np.ndarray:
     """The pi form's own coefficients (hoses, oil law, relief, pump speed, spool damping)."""
     e = np.zeros(N_E)
@@ -425,16 +447,18 @@ def tolerances(k: np.ndarray) -> np.ndarray:
 
 
 def run_pi(spec: RigSpec, y0: np.ndarray, k: np.ndarray, ct: np.ndarray, cu: np.ndarray,
-           dt: float, n_steps: int) -> tuple[np.ndarray, dict]:
+           dt: float, n_steps: int, full: bool = False) -> tuple[np.ndarray, dict]:
     """The rig in the pi form from the parts' initial state ``y0``; hose nodes start at the
-    initial pressure, at rest."""
+    initial pressure, at rest. ``full``: every state (the hose nodes too), not only the
+    parts' ``N_Y``."""
     e = extra_coefficients(spec, k)
     y = np.zeros(N_STATE)
     y[: P.N_Y] = y0
     for h in range(4):
         for j in range(N_SEG):
             y[p_slot(h, j)] = spec.initial_pressure if h < 3 else k[P.K_PTANK]
-    out = np.empty((n_steps + 1, P.N_Y))
+    out = np.empty((n_steps + 1, N_STATE if full else P.N_Y))
     refresh, fallback, failed = integrate(y, k, e, ct, cu, dt, n_steps, tolerances(k), out)
     return out, {"segments": N_SEG, "jacobians": int(refresh), "substep_fallbacks":
-                 int(fallback), "unconverged_steps": int(failed), "relief_kr": float(e[E_KR])}
+                 int(fallback), "unconverged_steps": int(failed), "relief_kr": float(e[E_KR]),
+                 "coefficients": e}
