@@ -129,3 +129,33 @@ def test_a_dead_time_under_friction_is_not_left_behind_a_spool_lag():
         d.summary
     fitted = d.selected[0]["params"]["dead_time"]
     assert fitted == pytest.approx(hidden["valve_dead_time"]["dead_time"], rel=0.2)
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(900)
+def test_two_effects_that_mask_each_other_are_selected_as_a_pair():
+    # bench_identify --truth lumped --first-seed 5 --random-pairs 2, the second pair: a
+    # 28.6 ms valve dead time with a -7.7 % sensor gain. Alone, neither passes the first
+    # round: the gain's bound outside the line transients is spread by the delay's error
+    # (0.79 > 0.75), the dead time fitted under the gain's error leaves 1.7 times the
+    # typical part's error though it leaves the least held-out error. Screened on top of
+    # the dead time, the gain makes a pair that passes as a set, each effect on top of the
+    # other (masked_pair). Before: nothing selected ("not in library").
+    from conftest import generator_diagnosis
+
+    hidden, _, d = generator_diagnosis(["valve_dead_time", "sensor_gain"], 5 * 101 + 7,
+                                       ("valve_dead_time", "sensor_gain",
+                                        "valve_time_constant"), bootstrap=1000)
+    print(d.summary, d.steps, d.swaps)
+    alone = [s for s in d.steps if "+" not in s["effects"]]
+    assert alone and not any(s["significant"] for s in alone), alone  # (nothing alone)
+    pair = [t for t in d.swaps if t["effects"] == "valve_dead_time+sensor_gain"]
+    assert pair and pair[0]["better"], d.swaps
+    # (a spool time constant follows on top: 6.7 ms beside a 23.4 ms dead time, the
+    # generator's continuous spool lag, which the model lacks)
+    assert {"valve_dead_time", "sensor_gain"} <= {s["effect"] for s in d.selected}, d.summary
+    by = {s["effect"]: s["params"] for s in d.selected}
+    assert by["sensor_gain"]["gain_error"] == pytest.approx(
+        hidden["sensor_gain"]["gain_error"], rel=0.1)
+    assert by["valve_dead_time"]["dead_time"] == pytest.approx(
+        hidden["valve_dead_time"]["dead_time"], rel=0.25)

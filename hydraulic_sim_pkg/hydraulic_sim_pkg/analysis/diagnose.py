@@ -1883,6 +1883,75 @@ def exchange_path(current_res: dict[str, Any], found: list[dict[str, Any]],
     return None, None, tests
 
 
+def masked_pair(found: list[dict[str, Any]], singles: dict[str, Candidate],
+                pool_order: list[str], base_bins: np.ndarray, sims: _Sims,
+                opt: DiagnoseOptions, log, rng: np.random.Generator, all_blocks: np.ndarray,
+                counts: np.ndarray
+                ) -> tuple[Candidate | None, dict[str, Any] | None, list[dict[str, Any]]]:
+    """When nothing passes the first round: two effects hidden together, each judged alone
+    against a residual the other dominates. Every other candidate is screened on top of the
+    refined first-round fits that lower the whole run's error most (at most ``swap`` of
+    them, least held-out error first); a pair is chosen when it passes the first round's
+    test against the baseline as a set, and each of its effects passes a later round's
+    test (the stricter bound) on top of the other one's own fit: neither is a compensation
+    riding on the other.
+
+    Lumped data, seed 5, a 28.6 ms valve dead time with a -7.7 % sensor gain: the dead time
+    alone leaves the least held-out error (234 noise floors against the time constant's
+    320, the baseline's 539) but, fitted under the gain's error on every pressure sample,
+    it leaves 1.7 times the typical part's error; the gain alone, part score 0.25, fails
+    the bound outside the line transients (0.79 > 0.75) because the delay's error spreads
+    it; the time constant (0.87) too. Nothing was selected."""
+    tests: list[dict[str, Any]] = []
+    by_name = {r["effect"]: r for r in found}
+    total = float(base_bins[all_blocks].sum())
+    runners = sorted((r for r in found if r.get("refined") and r.get("bins") is not None
+                      and float(np.asarray(r["bins"])[all_blocks].sum()) < total),
+                     key=lambda r: r["error_after"])[: opt.swap]
+    for alt in runners:
+        others = [n for n in pool_order if n != alt["effect"]]
+        joint = [combine(singles[alt["effect"]], alt["params"], singles[n]) for n in others]
+        log(f"masked pair: nothing passed alone; {len(joint)} candidates screened on top of "
+            f"{alt['effect']} (held-out {alt['error_after']:.4g})")
+        sub = DiagnoseOptions(**{**opt.__dict__, "refine": opt.second})
+        trial = [r for r in _search(joint, sub, sims, log, alt["bins"]) if "params" in r]
+        ordered = lowering(sorted(trial, key=lambda r: (r.get("order", math.inf),
+                                                        _held_score(r["bins"], alt["bins"]))),
+                           alt["bins"], all_blocks)[:2]
+        for res in ordered:
+            new = res["effect"].split("+")[-1]
+            alone = by_name.get(new)
+            pair = _step(res, base_bins, math.nan, all_blocks, counts, rng, opt)
+            on_alt = _step(res, alt["bins"], math.nan, all_blocks, counts, rng, opt,
+                           first=False)
+            on_new = (_step(res, alone["bins"], math.nan, all_blocks, counts, rng, opt,
+                            first=False)
+                      if alone is not None and alone.get("bins") is not None else None)
+            test = {"effects": res["effect"], "replaces": None,
+                    "error_after": round(res["error_after"], 4),
+                    "part_score": pair["part_score"],
+                    "part_score_upper": pair["part_score_upper"],
+                    "part_score_on_first": on_alt["part_score"],
+                    "part_score_on_first_upper": on_alt["part_score_upper"],
+                    "part_score_on_second": on_new["part_score"] if on_new else None,
+                    "part_score_on_second_upper": (on_new["part_score_upper"] if on_new
+                                                   else None),
+                    "pays": bool(on_alt["significant"] and on_new is not None
+                                 and on_new["significant"])}
+            test["better"] = bool(pair["significant"] and test["pays"])
+            tests.append(test)
+            log(f"masked pair: {res['effect']} held-out {test['error_after']:.4g}, part score "
+                f"{pair['part_score']:.3f} (upper {pair['part_score_upper']:.3f}), on "
+                f"{alt['effect']} {on_alt['part_score_upper']:.3f}, on {new} "
+                f"{test['part_score_on_second_upper']} -> "
+                f"{'chosen' if test['better'] else 'not chosen'}")
+            if test["better"]:
+                if "apply" in res:
+                    res.pop("apply")()
+                return next(c for c in joint if c.effect == res["effect"]), res, tests
+    return None, None, tests
+
+
 def swap_step(current: Candidate, current_res: dict[str, Any], singles: dict[str, Candidate],
               fitted: dict[frozenset, dict[str, Any]], pool_order: list[str], sims: _Sims,
               opt: DiagnoseOptions, log, rng: np.random.Generator, all_blocks: np.ndarray,
@@ -2322,6 +2391,13 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
                 alt, best, tests = exchange_path(current_res, found, cand_by_name, pool_order,
                                                  base_bins, sims, opt, log, rng, all_blocks,
                                                  counts)
+                swaps += tests
+                if alt is not None:
+                    cand_by_name[alt.effect] = alt
+            elif best is None and current is None and not pathed:  # nothing alone: a pair
+                pathed = pathed_now = True  # whose effects mask each other (masked_pair)
+                alt, best, tests = masked_pair(found, cand_by_name, pool_order, base_bins,
+                                               sims, opt, log, rng, all_blocks, counts)
                 swaps += tests
                 if alt is not None:
                     cand_by_name[alt.effect] = alt

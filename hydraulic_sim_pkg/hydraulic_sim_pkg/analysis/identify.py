@@ -134,6 +134,10 @@ class Case:
     beside: list[str] = field(default_factory=list)  # the structural effects left out
     #: the forward selection's steps (Diagnosis.steps: each tried fit's figures, decision)
     steps: list[dict[str, Any]] = field(default_factory=list)
+    #: the forward selection's rounds (Diagnosis.rounds: each round's fits, best first) and
+    #: exchange tests (Diagnosis.swaps), to tell why a hidden effect was not selected
+    rounds: list[list[str]] = field(default_factory=list)
+    swaps: list[dict[str, Any]] = field(default_factory=list)
 
     @property
     def claims(self) -> bool:
@@ -241,7 +245,8 @@ def run_case(cfg: RigConfig, hidden: str | tuple[str, ...] | list[str] | None, s
                 time.perf_counter() - t0, diag.ranking[:5], truth_name, names, ranks,
                 ranked[:3], fitted, dict(diag.noise_floor),
                 all(n in registered for n in names), named_all, diag.summary, selected,
-                found_as, beside_best, beside, list(diag.steps))
+                found_as, beside_best, beside, list(diag.steps), list(diag.rounds),
+                list(diag.swaps))
 
 
 def _says_not_in_library(c: Case) -> bool:
