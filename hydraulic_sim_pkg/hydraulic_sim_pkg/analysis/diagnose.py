@@ -79,7 +79,10 @@ enable and that have something to act on in the rig. For each:
    significantly less error outside the line transients (:func:`exchange`); when nothing
    passes on top of a single first choice, the path through such a first-round runner-up
    is screened (:func:`exchange_path`: two look-alikes that each explain a part of the run
-   are told apart by what a second effect adds to them); after a later round adds an
+   are told apart by what a second effect adds to them); when nothing passes the first
+   round alone, pairs are screened on top of the refined fits that lower the run's error
+   most (:func:`masked_pair`: two effects hidden together, each fitted alone under the
+   other's error, pass as a set, each on top of the other); after a later round adds an
    effect, each earlier choice is tried replaced by the first ranking's best others, the
    set refitted jointly (:func:`swap_step`). The tests are in ``Diagnosis.swaps``.
 
