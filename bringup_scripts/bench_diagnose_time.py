@@ -41,16 +41,22 @@ def _cpu() -> float:
     return me.ru_utime + me.ru_stime + ch.ru_utime + ch.ru_stime
 
 
-def _make(directory: Path, effect: str, seed: int) -> str:
+def _load() -> float:
+    """The 1-minute load average (the other jobs beside the measured one)."""
+    return float(Path("/proc/loadavg").read_text().split()[0])
+
+
+def _make(directory: Path, effect: str, seed: int, truth: str = "lumped") -> str:
     """The case's export (made unless it is there): its stem."""
-    import numpy as np
-
-    from tests.truthgen.source import TruthGenerator
-
     case_seed = seed * 101 + 7
-    stem = f"lumped_{effect}_{case_seed}"
+    stem = f"{truth}_{effect}_{case_seed}"
     if not (directory / f"{stem}.txt").is_file():
-        gen = TruthGenerator("lumped", keep=directory)
+        import numpy as np
+
+        from tests.truthgen.source import TruthGenerator
+
+        # (bench_identify's: the telescopic coupling's runs at 5e-6 s)
+        gen = TruthGenerator(truth, keep=directory, contact_dt=5e-6)
         names = [] if effect == "none" else effect.split("+")
         rng = np.random.default_rng(case_seed)  # as identify.run_case draws
         drawn = {n: gen.draw(n, rng) for n in names}
@@ -98,6 +104,8 @@ def main() -> int:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--dir", default="/tmp/diag_cases", help="the case files (made if missing)")
     ap.add_argument("--effects", nargs="+", default=DEFAULT, help="hidden effects ('none')")
+    ap.add_argument("--truth", default="lumped", choices=("lumped", "moc", "moc-nofriction"),
+                    help="the truth generator's form")
     ap.add_argument("--seed", type=int, default=1, help="as bench_identify's --first-seed")
     ap.add_argument("--step", type=float, default=None, help="the model's exchange step")
     ap.add_argument("--workers", type=int, default=0, help="processes (0: one per core)")
@@ -116,7 +124,7 @@ def main() -> int:
 
     directory = Path(args.dir)
     directory.mkdir(parents=True, exist_ok=True)
-    stems = [_make(directory, e, args.seed) for e in args.effects]
+    stems = [_make(directory, e, args.seed, args.truth) for e in args.effects]
     overrides = [f"exchange_step={args.step}"] if args.step else None
     cfg = load_config(root / "hydraulic_sim_pkg/config/thesis_ident.yaml", overrides)
     c0, w0 = _cpu(), time.perf_counter()
@@ -125,7 +133,8 @@ def main() -> int:
     run(cfg, 0.1)  # the compiled loop loaded from numba's cache
     print(f"tree {root}; step {cfg.get('exchange_step')} s; start-up (scipy.stats, loop "
           f"cache) {_cpu() - c0:.2f} s CPU, {time.perf_counter() - w0:.2f} s wall", flush=True)
-    print(f"{'case':40s} {'CPU s':>7s} {'wall s':>7s} {'sims':>6s}  verdict | top three")
+    print(f"{'case':40s} {'CPU s':>7s} {'wall s':>7s} {'sims':>6s}  verdict | top three | "
+          "load (1 min) at the end")
     before = json.loads(Path(args.against).read_text()) if args.against else None
     cases = []
     for stem in stems:
@@ -136,7 +145,7 @@ def main() -> int:
         fp = fingerprint(diag)
         sims = diag.timings.get("simulations")
         case = {"case": stem, "cpu_s": round(cpu, 2), "wall_s": round(wall, 2),
-                "simulations": sims, "fingerprint": fp}
+                "load": _load(), "simulations": sims, "fingerprint": fp}
         cases.append(case)
         top = ", ".join(r["effect"] for r in diag.ranking[:3])
         note = ""
@@ -146,7 +155,8 @@ def main() -> int:
             note = (f" | before {old['cpu_s']:.1f} s CPU, {old['simulations']} sims; "
                     if old else " | ") + ("same results" if not diff else
                                           f"{len(diff)} differences: {'; '.join(diff[:4])}")
-        print(f"{stem:40s} {cpu:7.1f} {wall:7.1f} {sims:6d}  {diag.verdict} | {top}{note}",
+        print(f"{stem:40s} {cpu:7.1f} {wall:7.1f} {sims:6d}  {diag.verdict} | {top}{note} "
+              f"| load {case['load']:.1f}",
               flush=True)
     cpus = sorted(c["cpu_s"] for c in cases)
     median = float(np.median(cpus))
