@@ -35,10 +35,16 @@ ROOT = Path(__file__).resolve().parents[1]
 DEFAULT = ["sensor_gain", "internal_leakage", "valve_dead_time", "telescopic_coupling", "none"]
 
 
-def _cpu() -> float:
+def _cpu_split() -> tuple[float, float]:
+    """CPU seconds (user + sys) of this process and of its finished worker processes (a
+    pool's workers count once it is shut down, as the diagnosis does at its end)."""
     me = resource.getrusage(resource.RUSAGE_SELF)
     ch = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return me.ru_utime + me.ru_stime + ch.ru_utime + ch.ru_stime
+    return me.ru_utime + me.ru_stime, ch.ru_utime + ch.ru_stime
+
+
+def _cpu() -> float:
+    return sum(_cpu_split())
 
 
 def _load() -> float:
@@ -139,12 +145,14 @@ def main() -> int:
     cases = []
     for stem in stems:
         measured = from_hydac(directory / f"{stem}.txt", directory / f"{stem}_map.yaml")
-        c0, w0 = _cpu(), time.perf_counter()
+        (p0, k0), w0 = _cpu_split(), time.perf_counter()
         diag = diagnose(measured, cfg, DiagnoseOptions(workers=args.workers))
-        cpu, wall = _cpu() - c0, time.perf_counter() - w0
+        (p1, k1), wall = _cpu_split(), time.perf_counter() - w0
+        cpu = (p1 - p0) + (k1 - k0)
         fp = fingerprint(diag)
         sims = diag.timings.get("simulations")
         case = {"case": stem, "cpu_s": round(cpu, 2), "wall_s": round(wall, 2),
+                "cpu_parent_s": round(p1 - p0, 2), "cpu_workers_s": round(k1 - k0, 2),
                 "load": _load(), "simulations": sims, "fingerprint": fp}
         cases.append(case)
         top = ", ".join(r["effect"] for r in diag.ranking[:3])
@@ -156,7 +164,7 @@ def main() -> int:
                     if old else " | ") + ("same results" if not diff else
                                           f"{len(diff)} differences: {'; '.join(diff[:4])}")
         print(f"{stem:40s} {cpu:7.1f} {wall:7.1f} {sims:6d}  {diag.verdict} | {top}{note} "
-              f"| load {case['load']:.1f}",
+              f"| parent {p1 - p0:.1f} s, workers {k1 - k0:.1f} s | load {case['load']:.1f}",
               flush=True)
     cpus = sorted(c["cpu_s"] for c in cases)
     median = float(np.median(cpus))

@@ -662,9 +662,12 @@ def _split(r: np.ndarray, i0: int, i1: int, min_len: int, depth: int = 0) -> lis
     return _split(r, i0, cut, min_len, depth + 1) + _split(r, cut, i1, min_len, depth + 1)
 
 
-def failure_windows(ev: Evaluation, labels: np.ndarray) -> list[dict[str, Any]]:
+def failure_windows(ev: Evaluation, labels: np.ndarray, signatures: bool = True
+                    ) -> list[dict[str, Any]]:
     """Windows where the smoothed residual exceeds the threshold; a window is cut where the
-    phase changes and where the residual steps (so each window has one signature)."""
+    phase changes and where the residual steps (so each window has one signature).
+    ``signatures=False``: the windows without their ``signature`` (the diagnosis asks only
+    which windows are still open after a fit; the signatures were ~70 % of the time)."""
     opt = ev.target.options
     n_s = max(1, round(opt.smooth * opt.rate))
     out = []
@@ -702,8 +705,9 @@ def failure_windows(ev: Evaluation, labels: np.ndarray) -> list[dict[str, Any]]:
                 "rms": round(float(np.sqrt(np.mean(seg ** 2))) / scale, 5),
                 "unit": "bar" if unit == "Pa" else unit,
                 "noise_floors": round(float(np.sqrt(np.mean(seg ** 2))) / sigma, 2),
-                "signature": signature(ev, name, sel),
             })
+            if signatures:
+                out[-1]["signature"] = signature(ev, name, sel)
     out.sort(key=lambda w: -w["noise_floors"])
     return out
 

@@ -2357,7 +2357,7 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
             continue
         ev = out[3]
         fixed = []
-        new_windows = failure_windows(ev, phases(ev))
+        new_windows = failure_windows(ev, phases(ev), signatures=False)  # (open or not)
         for i, w in enumerate(base.windows):
             still = any(n["signal"] == w["signal"] and n["t_start"] <= w["t_end"]
                         and n["t_end"] >= w["t_start"] for n in new_windows)
