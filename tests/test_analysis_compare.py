@@ -63,6 +63,17 @@ def test_shipped_example_shows_where_and_how_the_thesis_model_fails(example_comp
     assert phases["rest"] < 0.05 and phases["motion"] > 10  # bar
 
 
+def test_windows_without_signatures_are_the_same_windows(example_comparison):
+    """The diagnosis asks only which windows are still open (``signatures=False``): the
+    same windows, field for field, as compare's, less the signature."""
+    from hydraulic_sim_pkg.analysis.compare import failure_windows
+
+    c = example_comparison
+    bare = failure_windows(c.evaluation, c.labels, signatures=False)
+    assert len(c.windows) > 3
+    assert bare == [{k: v for k, v in w.items() if k != "signature"} for w in c.windows]
+
+
 def test_bag_and_logger_file_of_the_same_run_compare_alike(thesis_cfg, example_comparison):
     from_b = compare(from_bag(EXAMPLE_BAG), thesis_cfg)
     a = example_comparison.metrics["signals"]["cylinder/port_a"]
