@@ -2,18 +2,21 @@
 """CPU seconds of one diagnosis with every candidate, per case, and what it found.
 
 The cases are logger exports of the independent truth generator (``tests/truthgen``, as
-``bench_identify.py --truth lumped`` makes them: 8 s runs of thesis_ident, case seed
-``seed * 101 + 7``, the hidden values drawn as there); they are made once into ``--dir``
-and reused, so that two source trees can be timed on the same files side by side.
+``bench_identify.py --truth lumped`` (or ``--truth moc``) makes them: 8 s runs of
+thesis_ident, case seed ``seed * 101 + 7``, the hidden values drawn as there); they are
+made once into ``--dir`` and reused, so that two source trees can be timed on the same files
+side by side.
 
 For each case it prints the CPU seconds of the diagnosis (this process and its worker
-processes, user + sys: on a shared machine the wall time says more about the other jobs),
-the wall seconds, the simulations run, the verdict and the top three; ``--json`` writes
-every case's figures and a fingerprint of its results (ranking, fitted and applied values,
-the selection's steps, the verdict) and ``--against FILE`` compares the fingerprints with an
-earlier run's (the same results, to a relative 1e-9, or the differences).
+processes, user + sys, and the two apart: on a shared machine the wall time says more about
+the other jobs; the 1-minute load average beside it), the wall seconds, the simulations run,
+the verdict and the top three; ``--json`` writes every case's figures and a fingerprint of
+its results (ranking, fitted and applied values, the selection's steps, the verdict) and
+``--against FILE`` compares the fingerprints with an earlier run's (the same results, to a
+relative 1e-9, or the differences).
 
     python bringup_scripts/bench_diagnose_time.py [--dir /tmp/diag_cases] [--step 1e-3]
+        [--truth lumped|moc]
         [--effects sensor_gain internal_leakage ...] [--seed 1] [--workers 0]
         [--json out.json] [--against before.json] [--root OTHER_TREE]
 
