@@ -2,18 +2,21 @@
 """CPU seconds of one diagnosis with every candidate, per case, and what it found.
 
 The cases are logger exports of the independent truth generator (``tests/truthgen``, as
-``bench_identify.py --truth lumped`` makes them: 8 s runs of thesis_ident, case seed
-``seed * 101 + 7``, the hidden values drawn as there); they are made once into ``--dir``
-and reused, so that two source trees can be timed on the same files side by side.
+``bench_identify.py --truth lumped`` (or ``--truth moc``) makes them: 8 s runs of
+thesis_ident, case seed ``seed * 101 + 7``, the hidden values drawn as there); they are
+made once into ``--dir`` and reused, so that two source trees can be timed on the same files
+side by side.
 
 For each case it prints the CPU seconds of the diagnosis (this process and its worker
-processes, user + sys: on a shared machine the wall time says more about the other jobs),
-the wall seconds, the simulations run, the verdict and the top three; ``--json`` writes
-every case's figures and a fingerprint of its results (ranking, fitted and applied values,
-the selection's steps, the verdict) and ``--against FILE`` compares the fingerprints with an
-earlier run's (the same results, to a relative 1e-9, or the differences).
+processes, user + sys, and the two apart: on a shared machine the wall time says more about
+the other jobs; the 1-minute load average beside it), the wall seconds, the simulations run,
+the verdict and the top three; ``--json`` writes every case's figures and a fingerprint of
+its results (ranking, fitted and applied values, the selection's steps, the verdict) and
+``--against FILE`` compares the fingerprints with an earlier run's (the same results, to a
+relative 1e-9, or the differences).
 
     python bringup_scripts/bench_diagnose_time.py [--dir /tmp/diag_cases] [--step 1e-3]
+        [--truth lumped|moc]
         [--effects sensor_gain internal_leakage ...] [--seed 1] [--workers 0]
         [--json out.json] [--against before.json] [--root OTHER_TREE]
 
@@ -35,22 +38,34 @@ ROOT = Path(__file__).resolve().parents[1]
 DEFAULT = ["sensor_gain", "internal_leakage", "valve_dead_time", "telescopic_coupling", "none"]
 
 
-def _cpu() -> float:
+def _cpu_split() -> tuple[float, float]:
+    """CPU seconds (user + sys) of this process and of its finished worker processes (a
+    pool's workers count once it is shut down, as the diagnosis does at its end)."""
     me = resource.getrusage(resource.RUSAGE_SELF)
     ch = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return me.ru_utime + me.ru_stime + ch.ru_utime + ch.ru_stime
+    return me.ru_utime + me.ru_stime, ch.ru_utime + ch.ru_stime
 
 
-def _make(directory: Path, effect: str, seed: int) -> str:
+def _cpu() -> float:
+    return sum(_cpu_split())
+
+
+def _load() -> float:
+    """The 1-minute load average (the other jobs beside the measured one)."""
+    return float(Path("/proc/loadavg").read_text().split()[0])
+
+
+def _make(directory: Path, effect: str, seed: int, truth: str = "lumped") -> str:
     """The case's export (made unless it is there): its stem."""
-    import numpy as np
-
-    from tests.truthgen.source import TruthGenerator
-
     case_seed = seed * 101 + 7
-    stem = f"lumped_{effect}_{case_seed}"
+    stem = f"{truth}_{effect}_{case_seed}"
     if not (directory / f"{stem}.txt").is_file():
-        gen = TruthGenerator("lumped", keep=directory)
+        import numpy as np
+
+        from tests.truthgen.source import TruthGenerator
+
+        # (bench_identify's: the telescopic coupling's runs at 5e-6 s)
+        gen = TruthGenerator(truth, keep=directory, contact_dt=5e-6)
         names = [] if effect == "none" else effect.split("+")
         rng = np.random.default_rng(case_seed)  # as identify.run_case draws
         drawn = {n: gen.draw(n, rng) for n in names}
@@ -98,6 +113,8 @@ def main() -> int:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--dir", default="/tmp/diag_cases", help="the case files (made if missing)")
     ap.add_argument("--effects", nargs="+", default=DEFAULT, help="hidden effects ('none')")
+    ap.add_argument("--truth", default="lumped", choices=("lumped", "moc", "moc-nofriction"),
+                    help="the truth generator's form")
     ap.add_argument("--seed", type=int, default=1, help="as bench_identify's --first-seed")
     ap.add_argument("--step", type=float, default=None, help="the model's exchange step")
     ap.add_argument("--workers", type=int, default=0, help="processes (0: one per core)")
@@ -116,7 +133,7 @@ def main() -> int:
 
     directory = Path(args.dir)
     directory.mkdir(parents=True, exist_ok=True)
-    stems = [_make(directory, e, args.seed) for e in args.effects]
+    stems = [_make(directory, e, args.seed, args.truth) for e in args.effects]
     overrides = [f"exchange_step={args.step}"] if args.step else None
     cfg = load_config(root / "hydraulic_sim_pkg/config/thesis_ident.yaml", overrides)
     c0, w0 = _cpu(), time.perf_counter()
@@ -125,18 +142,21 @@ def main() -> int:
     run(cfg, 0.1)  # the compiled loop loaded from numba's cache
     print(f"tree {root}; step {cfg.get('exchange_step')} s; start-up (scipy.stats, loop "
           f"cache) {_cpu() - c0:.2f} s CPU, {time.perf_counter() - w0:.2f} s wall", flush=True)
-    print(f"{'case':40s} {'CPU s':>7s} {'wall s':>7s} {'sims':>6s}  verdict | top three")
+    print(f"{'case':40s} {'CPU s':>7s} {'wall s':>7s} {'sims':>6s}  verdict | top three | "
+          "load (1 min) at the end")
     before = json.loads(Path(args.against).read_text()) if args.against else None
     cases = []
     for stem in stems:
         measured = from_hydac(directory / f"{stem}.txt", directory / f"{stem}_map.yaml")
-        c0, w0 = _cpu(), time.perf_counter()
+        (p0, k0), w0 = _cpu_split(), time.perf_counter()
         diag = diagnose(measured, cfg, DiagnoseOptions(workers=args.workers))
-        cpu, wall = _cpu() - c0, time.perf_counter() - w0
+        (p1, k1), wall = _cpu_split(), time.perf_counter() - w0
+        cpu = (p1 - p0) + (k1 - k0)
         fp = fingerprint(diag)
         sims = diag.timings.get("simulations")
         case = {"case": stem, "cpu_s": round(cpu, 2), "wall_s": round(wall, 2),
-                "simulations": sims, "fingerprint": fp}
+                "cpu_parent_s": round(p1 - p0, 2), "cpu_workers_s": round(k1 - k0, 2),
+                "load": _load(), "simulations": sims, "fingerprint": fp}
         cases.append(case)
         top = ", ".join(r["effect"] for r in diag.ranking[:3])
         note = ""
@@ -146,7 +166,8 @@ def main() -> int:
             note = (f" | before {old['cpu_s']:.1f} s CPU, {old['simulations']} sims; "
                     if old else " | ") + ("same results" if not diff else
                                           f"{len(diff)} differences: {'; '.join(diff[:4])}")
-        print(f"{stem:40s} {cpu:7.1f} {wall:7.1f} {sims:6d}  {diag.verdict} | {top}{note}",
+        print(f"{stem:40s} {cpu:7.1f} {wall:7.1f} {sims:6d}  {diag.verdict} | {top}{note} "
+              f"| parent {p1 - p0:.1f} s, workers {k1 - k0:.1f} s | load {case['load']:.1f}",
               flush=True)
     cpus = sorted(c["cpu_s"] for c in cases)
     median = float(np.median(cpus))
