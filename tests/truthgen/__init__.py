@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import time
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -155,7 +156,9 @@ def make(truth: str = "lumped", hidden: dict[str, dict[str, Any]] | None = None,
     rng = np.random.default_rng([seed, 31337])
     hid = {n: dict(p) for n, p in (hidden or {}).items()}
     for name in effects:
-        hid[name] = {**draw(name, rng), **hid.get(name, {})}
+        # each effect from its own stream (keyed on the name): cases of one seed share none
+        erng = np.random.default_rng([seed, 31337, zlib.crc32(name.encode())])
+        hid[name] = {**draw(name, erng), **hid.get(name, {})}
     if offset is None:
         offset = float(rng.uniform(0.05, 0.25))
         if abs(offset * 1e3 - round(offset * 1e3)) < 0.05:  # keep it off the 1 ms grid

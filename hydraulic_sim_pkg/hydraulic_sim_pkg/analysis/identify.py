@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 import time
+import zlib
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -63,6 +64,13 @@ PLAUSIBLE: dict[str, dict[str, tuple[float, float]]] = {
 }
 
 CHANNELS = ("cylinder/port_a", "cylinder/port_b", "cylinder/position", "valve/command")
+
+
+def effect_rng(seed: int, effect: str) -> np.random.Generator:
+    """The random stream of one hidden effect of a case: its own per effect (keyed on the
+    name), so that two cases of one seed do not share values (Stribeck and LuGre had the
+    same F_c and F_s when both were drawn from the case's one stream)."""
+    return np.random.default_rng([seed, zlib.crc32(effect.encode())])
 
 
 def draw(effect: str, rng: np.random.Generator) -> dict[str, float]:
@@ -169,7 +177,7 @@ def run_case(cfg: RigConfig, hidden: str | tuple[str, ...] | list[str] | None, s
     names = _hidden_names(hidden)
     rng = np.random.default_rng(seed)
     gen = truth if truth is not None and not isinstance(truth, RigConfig) else None
-    drawn = {n: (gen.draw(n, rng) if gen else draw(n, rng)) for n in names}
+    drawn = {n: (gen.draw if gen else draw)(n, effect_rng(seed, n)) for n in names}
     offset = float(rng.uniform(0.05, 0.25))
     for n, values in (fixed or {}).items():
         if n in drawn:
