@@ -259,3 +259,20 @@ def test_export_reads_back_through_the_projects_reader(tmp_path):
     ext = u[(t_u > 2.0 - off) & (t_u < 4.0 - off)]
     assert np.median(ext) == pytest.approx(10.005, abs=0.003)  # over the 10 V range
     assert 1e-3 < np.std(u[:2000]) < 4e-3  # a noisy analogue channel
+
+
+def test_each_hidden_effect_of_a_case_has_its_own_draw():
+    # the bench drew every effect of a case from the case's one stream: the hidden Stribeck
+    # and LuGre laws of a seed had the same F_c and F_s (seed 6: 350 / 1316 N both), so
+    # any rule gave both the same answer; each effect now has its own stream of the seed
+    from hydraulic_sim_pkg.analysis.identify import effect_rng
+
+    from tests.truthgen.hidden import draw
+
+    for seed in (108, 613, 714, 815):  # bench_identify's run seeds (seed * 101 + 7)
+        s = draw("stribeck_friction", effect_rng(seed, "stribeck_friction"))
+        g = draw("lugre_friction", effect_rng(seed, "lugre_friction"))
+        assert s["coulomb_force"] != g["coulomb_force"]
+        assert s["static_force"] != g["static_force"]
+        # the same stream whatever else the case hides (a pair draws each as a single)
+        assert draw("stribeck_friction", effect_rng(seed, "stribeck_friction")) == s
