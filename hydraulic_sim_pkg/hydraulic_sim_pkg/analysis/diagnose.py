@@ -99,7 +99,7 @@ and of what kind. Where only structural effects (``Effect.structural``: the hose
 friction) are selected, a force that the piston's balance in steady motion still lacks
 (:mod:`.remainder`: no line loss gives one) makes it *partly explained* or *not in library*
 (:func:`structural_remainder`); the same force starts the friction laws screened on top of
-such an effect (:func:`_add_force_hints`).
+such an effect (:func:`_add_force_hints`) and orders them (:func:`prefer_force_balance`).
 
 Parallel work: every stage hands all the simulations it can run at once to a process pool
 (all candidates' scan points together; a local scan's points; a Jacobian's columns), and the
@@ -2122,6 +2122,78 @@ def _add_force_hints(joint: list[Candidate], current: Candidate,
                                     ("extension", "retraction") if d in rem) + ")")
 
 
+#: prefer_force_balance: a law leaving a mean force above this many noise floors of the
+#: force (sigma_F per sample) is outranked by one that leaves at most a third of it (the
+#: no-effect runs of both truth generators leave 0.3)
+BALANCE_FLOORS = 1.0
+
+
+def prefer_force_balance(ordered: list[dict[str, Any]], current: Candidate,
+                         events: np.ndarray, opt: DiagnoseOptions, log=None
+                         ) -> list[dict[str, Any]]:
+    """A selection round on top of a structural effect (``Effect.structural``): the
+    friction laws among its best ``second`` fits (``hints.FORCE_LAWS``)
+    ordered by the force each leaves on the piston in steady motion
+    (:func:`.remainder.force_remainder`, RMS over the two directions): when the best
+    ranked law leaves more than ``BALANCE_FLOORS`` noise floors of the force, the best
+    ranked one that leaves at most a third of that takes its place (the others keep their
+    order).
+
+    The held-out error cannot tell the laws apart there: what is left after the hoses'
+    friction is mostly the line model's form, and the retraction's speed, which every
+    force and the hoses' resistance move, dominates it (moc seed 5, hidden Stribeck F_c
+    153 N: a viscous force of 2046 N s/m scores 0.200 on the held-out blocks and leaves 40
+    N extending and -25 N retracting; the Stribeck law at the hidden values scores 0.288
+    and leaves 0.5 and 1.1 N; the no-effect runs leave 1-3.6 N). The force balance is
+    independent of the hoses, so it is the friction law's own signature. Measured limit
+    (moc seed 5, all candidates): it did not put the hidden law first; the least squares pulls every
+    refined law off the balance by the same retraction speed (the seal force fitted
+    from its balanced start left 32 and 44 N), so the refined laws differ in it by less
+    than a factor 3, and the viscous force (Stribeck hidden) or the seal force (LuGre
+    hidden) was selected beside ``line_friction``. It decides a case (moc bench, seed 6 of
+    the 2026-12-24 draws, seven friction cases instrumented: 15 rounds, one reordered): a
+    hidden viscous force of 4526 N s/m, round 2 on top of ``line_friction``, the seal force
+    ranked first leaving 13.0 / -11.3 N, the viscous law 3.2 / 2.1 N: the viscous law moved
+    first and was selected (4526 fitted 4520)."""
+    from .hints import FORCE_LAWS
+    from .remainder import force_remainder
+
+    if not any(registry.get(n).structural for n in current.effect.split("+")):
+        return ordered
+    laws = [i for i, r in enumerate(ordered[: opt.second])
+            if r["effect"].split("+")[-1] in FORCE_LAWS]
+    if len(laws) < 2:
+        return ordered
+    misfit: dict[int, float] = {}
+    sigma = math.inf
+    for i in laws:
+        out = _evaluate(ordered[i]["effect"], ordered[i]["params"])
+        rem = force_remainder(out[3], events) if out is not None else None
+        forces = [rem[d]["force_n"] for d in ("extension", "retraction") if rem and d in rem]
+        if forces:
+            misfit[i] = float(np.sqrt(np.mean(np.square(forces))))
+            sigma = rem["sigma_force_n"]
+            ordered[i]["force_left_n"] = [rem[d]["force_n"] for d in ("extension",
+                                                                     "retraction") if d in rem]
+    first = laws[0]
+    if first not in misfit or misfit[first] <= BALANCE_FLOORS * sigma:
+        return ordered
+    better = [i for i in laws if i in misfit and misfit[i] <= misfit[first] / 3.0]
+    if not better:
+        return ordered
+    pick = better[0]
+    out = list(ordered)
+    moved = out.pop(pick)
+    out.insert(first, moved)
+    moved["force_balance"] = (f"ahead of {ordered[first]['effect']}, which leaves "
+                              f"{misfit[first]:.0f} N of the piston's force balance in "
+                              f"steady motion (this one {misfit[pick]:.1f} N)")
+    if log is not None:
+        log(f"force balance: {moved['effect']} ({misfit[pick]:.1f} N left) ahead of "
+            f"{ordered[first]['effect']} ({misfit[first]:.0f} N left)")
+    return out
+
+
 def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
              compare_options: CompareOptions | None = None, progress: bool = False
              ) -> Diagnosis:
@@ -2218,6 +2290,8 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
             best, step = None, None
             ordered = sorted(trial, key=lambda r: (r.get("order", math.inf),
                                                    _held_score(r["bins"], current_bins)))
+            if current is not None:  # (a friction law that balances the piston's forces)
+                ordered = prefer_force_balance(ordered, current, events, opt, log)
             rounds.append([r["effect"] for r in ordered])
             if current is not None:  # the two best that lower what is left
                 ordered = lowering(ordered, current_bins, all_blocks)

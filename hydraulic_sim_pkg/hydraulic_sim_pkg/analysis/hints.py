@@ -197,6 +197,10 @@ def scan_hints(effect: str, ev: Evaluation) -> list[dict[str, float]]:
 
 # -- force hints: a friction law's levels from the piston's force balance ------------------
 
+#: the friction laws :func:`force_hints` starts from the force balance
+FORCE_LAWS = ("coulomb_friction", "viscous_friction", "stribeck_friction", "lugre_friction",
+              "seal_pressure_friction")
+
 def _speed_law(remainder: dict, viscous: float | None) -> tuple[float, float] | None:
     """(level, viscous coefficient) of a steady friction ``F(v) = F_c + b v`` through the
     force a model lacks against the motion in each direction of steady motion
