@@ -318,3 +318,20 @@ def test_pi_form_conserves_the_oil(spec):
         through = y[P.Y_MPUMP] - y[P.Y_MRELIEF] - y[P.Y_MSLIP] - y[P.Y_MTANK] - y[P.Y_MEXT]
         assert stored == pytest.approx(through, abs=1e-6 * pumped), i * dt
     assert out[-1, P.Y_MEXT] > 0.0 and out[-1, P.Y_MRELIEF] > 0.0
+
+
+def test_each_hidden_effect_of_a_case_has_its_own_draw():
+    # the bench drew every effect of a case from the case's one stream: the hidden Stribeck
+    # and LuGre laws of a seed had the same F_c and F_s (seed 6: 350 / 1316 N both), so
+    # any rule gave both the same answer; each effect now has its own stream of the seed
+    from hydraulic_sim_pkg.analysis.identify import effect_rng
+
+    from tests.truthgen.hidden import draw
+
+    for seed in (108, 613, 714, 815):  # bench_identify's run seeds (seed * 101 + 7)
+        s = draw("stribeck_friction", effect_rng(seed, "stribeck_friction"))
+        g = draw("lugre_friction", effect_rng(seed, "lugre_friction"))
+        assert s["coulomb_force"] != g["coulomb_force"]
+        assert s["static_force"] != g["static_force"]
+        # the same stream whatever else the case hides (a pair draws each as a single)
+        assert draw("stribeck_friction", effect_rng(seed, "stribeck_friction")) == s

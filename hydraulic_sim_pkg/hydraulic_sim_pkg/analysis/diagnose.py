@@ -2222,7 +2222,11 @@ def prefer_force_balance(ordered: list[dict[str, Any]], current: Candidate,
     refined law off the balance by the same retraction speed (the seal force fitted
     from its balanced start left 32 and 44 N), so the refined laws differ in it by less
     than a factor 3, and the viscous force (Stribeck hidden) or the seal force (LuGre
-    hidden) was selected beside ``line_friction``."""
+    hidden) was selected beside ``line_friction``. It decides a case (moc bench, seed 6 of
+    the 2026-12-24 draws, seven friction cases instrumented: 15 rounds, one reordered): a
+    hidden viscous force of 4526 N s/m, round 2 on top of ``line_friction``, the seal force
+    ranked first leaving 13.0 / -11.3 N, the viscous law 3.2 / 2.1 N: the viscous law moved
+    first and was selected (4526 fitted 4520)."""
     from .hints import FORCE_LAWS
     from .remainder import force_remainder
 
