@@ -251,3 +251,28 @@ def test_a_graph_bag_held_at_ambient_before_the_pump_builds_up_is_not_clipped(tm
     delay = summary["timing"]["buildup_delay_s_measured"]
     assert delay is not None and delay == pytest.approx(
         summary["timing"]["buildup_delay_s_model"], abs=2e-3)
+
+
+def test_a_gap_in_the_logged_samples_is_reported_and_left_out(ident_cfg):
+    # a logger that lost 0.2 s of samples (a buffer, a paused recording): the comparison
+    # must not interpolate a straight line across the gap as if it had been measured
+    from hydraulic_sim_pkg.analysis.compare import prepare, sample_gaps
+
+    syn = measure(ident_cfg, {}, offset=0.131, seed=5, channels=CHANNELS)
+    clean = prepare(syn.measured, ident_cfg)
+    t = syn.measured.signals["cylinder/port_a"].t
+    keep = (t < 1.0) | (t >= 1.2)
+    for name, s in list(syn.measured.signals.items()):
+        syn.measured.signals[name] = Series(s.t[keep], s.values[keep], s.unit)
+    assert [(round(a, 3), round(b, 3)) for _, a, b in sample_gaps(t[keep], 2e-3)] == [
+        (round(float(t[~keep][0] - (t[1] - t[0])), 3), round(float(t[keep & (t >= 1.2)][0]), 3))]
+    assert not sample_gaps(np.delete(t, 500), 2e-3), "one missing sample is interpolated"
+    target = prepare(syn.measured, ident_cfg)
+    notes = " ".join(target.notes)
+    assert "channel cylinder/port_a" in notes and "missing in 1 gap(s)" in notes
+    g = target.grid
+    for name in target.names:
+        obs = target.observed[name]
+        assert np.isnan(obs[(g > 1.0) & (g < 1.2)]).all()
+        outside = (g < 0.99) | (g > 1.21)
+        assert np.array_equal(np.isnan(obs[outside]), np.isnan(clean.observed[name][outside]))

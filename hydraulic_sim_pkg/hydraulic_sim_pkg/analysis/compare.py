@@ -155,6 +155,25 @@ def clipped_spans(y: np.ndarray, limits: tuple[float, float, float],
     return out
 
 
+def sample_gaps(t: np.ndarray, min_gap: float = 0.0, factor: float = 1.5
+                ) -> list[tuple[int, float, float]]:
+    """Gaps in a record's time stamps: ``(index before, time before, time after)`` [s].
+
+    A logger samples at a fixed period; a step between consecutive samples longer than
+    ``factor`` times the median step means samples are missing there (a lost buffer, a
+    paused recording, a record put together from pieces). Interpolating across it would
+    invent the signal in between, so :func:`prepare` leaves the gap out of the comparison.
+    Only steps longer than ``min_gap`` [s] count (:func:`prepare`: two grid intervals, so
+    that a single missing sample, or a bag's jittery stamps, is interpolated as before)."""
+    t = np.asarray(t, dtype=float)
+    if t.size < 3:
+        return []
+    step = np.diff(t)
+    period = float(np.median(step))
+    idx = np.flatnonzero(step > max(factor * period, min_gap))
+    return [(int(i), float(t[i]), float(t[i + 1])) for i in idx]
+
+
 @dataclass(frozen=True)
 class CommandChanges:
     """A logged command as a piecewise-constant profile (see :func:`command_changes`)."""
@@ -454,6 +473,21 @@ def prepare(measured: MeasuredRun, cfg: RigConfig, options: CompareOptions | Non
                      f"from t = {float(ser.t[a]):.4f} to {float(ser.t[b - 1]):.4f} s): the "
                      "input is clipped at its range end there; those samples are left out "
                      "of the comparison")
+    for n in names:  # samples missing: the gap is not interpolated (see sample_gaps)
+        gaps = sample_gaps(measured.signals[n].t, 2.0 / opt.rate)
+        if not gaps:
+            continue
+        dt = 1.0 / opt.rate  # (and the grid points whose moving mean reaches across it)
+        for _, t0, t1 in gaps:
+            observed[n][(grid > t0 - dt) & (grid < t1 + dt)] = np.nan
+        ser = measured.signals[n]
+        period = float(np.median(np.diff(ser.t)))
+        missing = sum(round((t1 - t0) / period) - 1 for _, t0, t1 in gaps)
+        _, t0, t1 = max(gaps, key=lambda g: g[2] - g[1])
+        notes.append(f"{measured.source}, channel {n}: about {missing} samples missing in "
+                     f"{len(gaps)} gap(s) of the time stamps (the longest from t = {t0:.4f} "
+                     f"to {t1:.4f} s, sampling period {period:.4g} s): the gaps are left out "
+                     "of the comparison, not interpolated")
     finite = np.isfinite(observed[names[0]])
     t_first = float(grid[np.argmax(finite)]) if finite.any() else 0.0
     quiet = (grid > t_first + opt.skip_start) & (grid < t_cmd - 0.02)
