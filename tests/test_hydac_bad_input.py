@@ -67,6 +67,30 @@ def test_bad_cells_name_the_line(tmp_path: Path, line: int, text: str, expect: s
     assert expect in str(err)
 
 
+@pytest.mark.parametrize(
+    ("text", "expect"),
+    [
+        ("0,0003;;40,3", "missing value in column 'A: P1 [bar]' (expected a number) at time "
+         "0.0003 s"),
+        ("0,0003;OVL;40,3", "non-numeric cell 'OVL' in column 'A: P1 [bar]'"),
+        ("0,0003;15,5", "2 fields, expected 3"),
+    ],
+)
+def test_bad_cells_name_the_channel_and_the_time(tmp_path: Path, text: str, expect: str
+                                                 ) -> None:
+    # a logger's user looks a bad value up by its moment in the record (the line alone
+    # needs an editor that counts lines of a file of millions)
+    err = _error(tmp_path, _with_data_line(12, text))
+    assert err.line == 12 and expect in str(err) and "at time 0.0003 s" in str(err)
+
+
+def test_a_bad_cell_of_a_clock_time_file_names_the_clock_time(tmp_path: Path) -> None:
+    text = GOOD.replace("Time [s]", "Time").replace("0,000", "14:03:12,000")
+    err = _error(tmp_path, text.replace("14:03:12,0003;15,5", "14:03:12,0003;OVL"))
+    assert err.line == 12 and "'OVL' in column 'A: P1 [bar]'" in str(err)
+    assert "at time 14:03:12,0003" in str(err)
+
+
 def test_duplicated_time_stamp(tmp_path: Path) -> None:
     err = _error(tmp_path, _with_data_line(12, "0,0002;15,5;40,3"))
     assert err.line == 12 and "repeats" in str(err)

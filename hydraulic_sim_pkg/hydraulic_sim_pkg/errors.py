@@ -33,6 +33,7 @@ class LoggerFileError(HydrigError):
     def __init__(self, message: str, *, path: str | None = None, line: int | None = None) -> None:
         self.path = path
         self.line = line
+        self.message = message
         where = str(path) if path else ""
         if line is not None:
             where = f"{where}:{line}" if where else f"line {line}"

@@ -409,13 +409,21 @@ class HydacFile:
             cells = line.split(d.separator)
             if len(cells) != self._ncols:
                 raise LoggerFileError(
-                    f"{len(cells)} fields, expected {self._ncols} ({', '.join(names)})",
+                    f"{len(cells)} fields, expected {self._ncols} ({', '.join(names)})"
+                    f"{self._line_time(cells)}",
                     path=self.path,
                     line=lineno,
                 )
             first = 0 if d.time_format in ("s", "ms") else self.header.time_columns
             for col in range(first, self._ncols):
-                self._check_cell(self._field(cells[col], names[col], lineno), names[col], lineno)
+                try:
+                    self._check_cell(self._field(cells[col], names[col], lineno), names[col],
+                                     lineno)
+                except LoggerFileError as exc:
+                    if col < self.header.time_columns:
+                        raise
+                    raise LoggerFileError(f"{exc.message}{self._line_time(cells)}",
+                                          path=self.path, line=lineno) from None
             if d.time_format == "clock":
                 try:
                     clock_seconds(self._field(cells[0], names[0], lineno))
@@ -426,6 +434,20 @@ class HydacFile:
                         path=self.path,
                         line=lineno,
                     ) from None
+
+    def _line_time(self, cells: list[str]) -> str:
+        """``" at time ..."``: where a bad value sits in the record, from its line's time
+        column as written (a logger's user looks for the moment, not the line); "" when
+        that column is not readable either."""
+        nt = self.header.time_columns
+        stamp = " ".join(c.strip().strip('"') for c in cells[:nt])
+        if self.dialect.time_format in ("s", "ms"):
+            try:
+                value = float(stamp.replace(self.dialect.decimal, ".")) * self._time_scale
+            except ValueError:
+                return ""
+            return f" at time {value:.6g} s of the record" if np.isfinite(value) else ""
+        return f" at time {stamp}" if stamp else ""
 
     def _field(self, cell: str, name: str, lineno: int) -> str:
         """A cell without its surrounding blanks and double quotes (misplaced quotes refused)."""
