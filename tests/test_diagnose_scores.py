@@ -179,3 +179,32 @@ def test_a_later_round_tests_the_fits_that_lower_what_is_left():
              {"effect": "a+none", "bins": None},
              {"effect": "a+lowest", "bins": np.full(8, 2e2)}]
     assert [r["effect"] for r in lowering(trial, left, BLOCKS)] == ["a+lower", "a+lowest"]
+
+
+def test_a_delay_within_one_exchange_step_is_no_finding(monkeypatch):
+    # moc data with the config's line_friction and nothing hidden: a valve dead time of
+    # 0.5 ms (its search range's lower bound) took a quarter of the error in the line
+    # transients and was claimed; a delay within one exchange step is the model's own
+    # timing (the couplings pass waves on at whole steps), not the rig's
+    from types import SimpleNamespace
+
+    from hydraulic_sim_pkg.analysis import diagnose as dg
+
+    monkeypatch.setattr(dg, "_TARGET", SimpleNamespace(config={"exchange_step": 1e-3}))
+    base = np.full(8, 1e4)
+    better = np.full(8, 2e2)  # every block loses most of its error: a strong gain
+    opt = dg.DiagnoseOptions()
+
+    def step(dead_time: float) -> dict:
+        res = {"effect": "valve_dead_time", "params": {"dead_time": dead_time},
+               "bins": better, "error_after": 3.0}
+        return dg._step(res, base, 10.0, BLOCKS, COUNTS, np.random.default_rng(0), opt)
+
+    assert step(0.05)["significant"], "a 50 ms dead time is a finding"
+    short = step(5e-4)
+    assert not short["significant"] and "exchange step" in short["note"]
+    assert dg.within_time_resolution("valve_dead_time+sensor_offset",
+                                     {"valve_dead_time:dead_time": 1e-3,
+                                      "sensor_offset:offset": 1e3}, 1e-3) == [
+        "valve_dead_time:dead_time"]
+    assert not dg.within_time_resolution("valve_dead_time", {"dead_time": 2e-3}, 1e-3)

@@ -1414,7 +1414,41 @@ def _step(res: dict[str, Any], current_bins: np.ndarray, current_err: float,
         step["note"] = ("the line transients ask for another value than the rest of the run "
                         f"({cons['best_inside']} against {cons['best_outside']}): its value "
                         "is set partly by the model's form")
+    _unresolved_delay(step, res)
     return step
+
+
+def within_time_resolution(effect: str, params: dict[str, Any], step: float) -> list[str]:
+    """The fitted delays (``Effect.stepped_params``) of ``effect`` (``a+b``: each) that are
+    at most one exchange ``step`` [s]: the model cannot tell such a delay from its own
+    timing (each TLM coupling passes its waves on at whole exchange steps, so the model's
+    responses after a switching are placed within a step of the data's, whatever the rig),
+    so a gain from it is the model's discretisation and line form, not a finding (moc data
+    with the config's line_friction, nothing hidden: a 0.5 ms dead time at its lower bound
+    selected, 43 -> 32 noise floors)."""
+    names = effect.split("+")
+    out = []
+    for key, value in params.items():
+        name, _, param = key.rpartition(":")
+        eff = name or names[0]
+        if eff in registry.available() and param in registry.get(eff).stepped_params \
+                and step > 0.0 and float(value) <= step * (1.0 + 1e-9):
+            out.append(key)
+    return out
+
+
+def _unresolved_delay(step: dict[str, Any], res: dict[str, Any]) -> bool:
+    """Mark ``step`` not significant when its fit is a delay within the model's time
+    resolution (:func:`within_time_resolution`); True when it did."""
+    h = float(_TARGET.config.get("exchange_step", 0.0) or 0.0) if _TARGET is not None \
+        else 0.0
+    short = within_time_resolution(res["effect"], res.get("params") or {}, h)
+    if not short:
+        return False
+    step["significant"] = False
+    step["note"] = (f"{', '.join(short)} fitted within one exchange step ({h:g} s): a delay "
+                    "the model cannot resolve, not a finding")
+    return True
 
 
 def event_mask(ev, labels: np.ndarray, window: float) -> np.ndarray:
@@ -1685,7 +1719,7 @@ def _localized_step(step: dict[str, Any], res: dict[str, Any], current_bins: np.
     is the one the run outside the line transients asks for (:func:`outside_honoured`).
     ``ref_ev``: the current selection's model."""
     if step["significant"] or not step.get("localized_point") or ref_ev is None \
-            or _PARTS is None:
+            or _PARTS is None or _unresolved_delay(step, res):
         return
     step["outside_honoured"] = outside_honoured(res, opt.consistency_tolerance)
     if not step["outside_honoured"]:
