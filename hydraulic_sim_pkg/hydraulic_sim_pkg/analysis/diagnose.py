@@ -146,6 +146,8 @@ class DiagnoseOptions:
     refine_factor: float = 10.0  # ... stops the refinement of candidates this much worse
     max_nfev: int = 24
     block: float = 0.5  # s
+    block_phase: bool = False  # place the blocks so the motion onsets alternate between the
+    #                            fitted and the held-out blocks (block_phase())
     adequate: float = 1.5  # noise floors
     explained: float = 1.5  # noise floors
     workers: int = 0  # 0: one per core
@@ -1171,6 +1173,29 @@ def _onsets(ev, rest: float = 0.05, still: float = 1e-4) -> list[float]:
         elif not moving[i] and moving[i - 1]:
             since = t[i]
     return out
+
+
+def block_phase(onsets: list[float], block: float, margin: float = ONSET_WINDOW,
+                steps: int = 50) -> float:
+    """A shift ``phi`` in [0, ``block``) of the block grid ``floor((t - phi) / block)`` that puts
+    the motion ``onsets`` alternately into fitted (even) and held-out (odd) blocks, each at
+    least ``margin`` from a block edge where possible (its ringing in one block); the
+    smallest such shift. With blocks from the record's start, the thesis profile's
+    extension onset fell into a held-out block for every logger start in 0.05-0.25 s (98-100 %
+    of what tells a Stribeck hump from a seal-friction level, on lumped-generator data): the
+    friction laws were fitted on data without a breakaway and judged on the breakaways."""
+    if not onsets:
+        return 0.0
+    t = np.sort(np.asarray(onsets, dtype=float))
+    best, best_key = 0.0, None
+    for phi in np.arange(steps) * block / steps:
+        k = np.floor((t - phi) / block).astype(int)
+        alternate = int(np.sum(k[1:] % 2 != k[:-1] % 2)) + int(k[0] % 2 == 0)
+        edge = float(np.min(np.minimum((t - phi) - k * block, (k + 1) * block - (t - phi))))
+        key = (alternate, edge >= margin, min(edge, margin))
+        if best_key is None or key > best_key:
+            best, best_key = float(phi), key
+    return best
 
 
 def _ringing(ev, onsets: list[float], observed: bool = False) -> np.ndarray:
@@ -2276,6 +2301,10 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
     base = compare(measured, cfg, compare_options)
     target = base.evaluation.target
     blocks = np.floor(target.grid / opt.block).astype(int)
+    if opt.block_phase and blocks.size:
+        phase = block_phase(_onsets(base.evaluation), opt.block)
+        blocks = np.floor((target.grid - phase) / opt.block).astype(int)
+        blocks -= 2 * (int(blocks.min()) // 2)  # from 0 or 1, parity kept
     masks = (blocks % 2 == 0, blocks % 2 == 1)
     events = event_mask(base.evaluation, base.labels, opt.event_window)
     bins = 2 * blocks + events.astype(int)
