@@ -7,7 +7,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from hydraulic_sim_pkg.analysis.diagnose import DiagnoseOptions, _Fit, candidates, combine
+from hydraulic_sim_pkg.analysis.diagnose import DiagnoseOptions, candidates, combine
+from hydraulic_sim_pkg.analysis.fitting import _Fit
 from hydraulic_sim_pkg.sim.config import load_config
 
 CONFIG = Path(__file__).resolve().parents[1] / "hydraulic_sim_pkg" / "config" / "thesis_ident.yaml"
@@ -50,7 +51,9 @@ def test_a_static_friction_level_is_fitted_above_the_sliding_level():
     excess >= 0 (``Effect.excess_params``): no point of the global stage is an inverted
     Stribeck curve (F_s < F_c, friction rising with speed; a LuGre fit on independent data
     landed there), and the nested limit (no breakaway hump) is the excess' lower end."""
-    from hydraulic_sim_pkg.analysis.diagnose import EXCESS, _Fit, parts, physical
+    from hydraulic_sim_pkg.analysis.candidate import EXCESS
+    from hydraulic_sim_pkg.analysis.diagnose import parts, physical
+    from hydraulic_sim_pkg.analysis.fitting import _Fit
 
     cfg = load_config(CONFIG)
     cands = {c.effect: c for c in candidates(cfg)}

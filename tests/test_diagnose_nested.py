@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 from conftest import CONFIG_DIR, generator_diagnosis
 from hydraulic_sim_pkg.analysis import diagnose as D
+from hydraulic_sim_pkg.analysis import evaluation, nesting, state
 from hydraulic_sim_pkg.analysis.diagnose import DiagnoseOptions
 from hydraulic_sim_pkg.physics.effects.base import nested_effects
 from hydraulic_sim_pkg.sim.config import load_config
@@ -36,13 +37,13 @@ def test_the_friction_laws_declare_what_they_nest():
     assert nested_effects("stribeck_friction") == {"coulomb_friction"}
     assert nested_effects("seal_pressure_friction") == {"coulomb_friction"}
     assert nested_effects("coulomb_friction") == set()
-    assert D._nests("lugre_friction", "stribeck_friction")
-    assert D._nests("lugre_friction", "coulomb_friction")  # transitively
-    assert D._nests("a+lugre_friction", "a+stribeck_friction")  # a forward-selection step
-    assert not D._nests("stribeck_friction", "lugre_friction")
-    assert not D._nests("seal_pressure_friction", "stribeck_friction")
-    assert "rigid bristles" in D._nest_limit("lugre_friction", "coulomb_friction")
-    assert "F = sigma2 v" in D._nest_limit("lugre_friction", "viscous_friction")
+    assert nesting._nests("lugre_friction", "stribeck_friction")
+    assert nesting._nests("lugre_friction", "coulomb_friction")  # transitively
+    assert nesting._nests("a+lugre_friction", "a+stribeck_friction")  # a forward-selection step
+    assert not nesting._nests("stribeck_friction", "lugre_friction")
+    assert not nesting._nests("seal_pressure_friction", "stribeck_friction")
+    assert "rigid bristles" in nesting._nest_limit("lugre_friction", "coulomb_friction")
+    assert "F = sigma2 v" in nesting._nest_limit("lugre_friction", "viscous_friction")
 
 
 def test_each_of_two_nested_laws_starts_at_the_others_fitted_point():
@@ -53,26 +54,26 @@ def test_each_of_two_nested_laws_starts_at_the_others_fitted_point():
     lugre, stribeck = cands["lugre_friction"], cands["stribeck_friction"]
     # the richer law at the nested one's limit: a viscous force is LuGre without a Coulomb
     # level (at the knobs' lower ends) and sigma2 = b; the command timing goes along
-    viscous_fit = {"coefficient": 3826.0, D.SHIFT: 1e-4}
-    point = D.nest_point(viscous_fit, "viscous_friction", lugre, cfg)
+    viscous_fit = {"coefficient": 3826.0, evaluation.SHIFT: 1e-4}
+    point = nesting.nest_point(viscous_fit, "viscous_friction", lugre, cfg)
     low = {k.name: k.lo for k in lugre.knobs}
-    assert point["viscous_coefficient"] == 3826.0 and point[D.SHIFT] == 1e-4
+    assert point["viscous_coefficient"] == 3826.0 and point[evaluation.SHIFT] == 1e-4
     assert point["coulomb_force"] == low["coulomb_force"]
     assert point["static_force_excess"] == low["static_force_excess"]
     # a Stribeck fit in LuGre: the same curve, sigma2 = the Stribeck law's own b (1000)
     stribeck_fit = {"coulomb_force": 216.0, "static_force_excess": 889.0,
                     "stribeck_velocity": 0.0015}
-    assert D.nest_point(stribeck_fit, "stribeck_friction", lugre, cfg) == {
+    assert nesting.nest_point(stribeck_fit, "stribeck_friction", lugre, cfg) == {
         **stribeck_fit, "viscous_coefficient": 1000.0}
     # and back: the nested law at the richer one's curve (its own limit values dropped)
     lugre_fit = {"coulomb_force": 375.0, "static_force_excess": 1213.0,
                  "stribeck_velocity": 0.054, "viscous_coefficient": 69.0}
-    assert D.nest_point(lugre_fit, "lugre_friction", stribeck, cfg) == {
+    assert nesting.nest_point(lugre_fit, "lugre_friction", stribeck, cfg) == {
         "coulomb_force": 375.0, "static_force_excess": 1213.0, "stribeck_velocity": 0.054}
-    assert D.nest_point(lugre_fit, "lugre_friction", cands["viscous_friction"], cfg) == {
+    assert nesting.nest_point(lugre_fit, "lugre_friction", cands["viscous_friction"], cfg) == {
         "coefficient": 69.0}
     # laws that do not nest each other have no such point
-    assert D.nest_point(stribeck_fit, "stribeck_friction",
+    assert nesting.nest_point(stribeck_fit, "stribeck_friction",
                         cands["seal_pressure_friction"], cfg) is None
 
 
@@ -91,16 +92,16 @@ def test_a_richer_law_must_be_significantly_better_on_held_out_blocks(monkeypatc
     noisy[2 * 3] = simple[2 * 3] * 1.6
     # better in every held-out block: significant
     better = simple * 0.6
-    monkeypatch.setattr(D, "_PARTS", _with_parts(n, simple * 2.0))
+    monkeypatch.setattr(state, "_PARTS", _with_parts(n, simple * 2.0))
     opt = DiagnoseOptions(bootstrap=500)
     fits = [("lugre_friction", noisy, 0.50), ("stribeck_friction", simple, 0.51)]
-    order = D.prefer_nested(fits, None, opt)
+    order = nesting.prefer_nested(fits, None, opt)
     assert [o[0] for o in order] == ["stribeck_friction", "lugre_friction"]
     note = order[0][1]
     assert note["nested_in"] == "lugre_friction" and note["part_score_upper"] >= 1.0
     fits = [("lugre_friction", better, 0.3), ("stribeck_friction", simple, 0.51)]
     logged: list[str] = []
-    order = D.prefer_nested(fits, None, opt, logged.append)
+    order = nesting.prefer_nested(fits, None, opt, logged.append)
     assert [o[0] for o in order] == ["lugre_friction", "stribeck_friction"]
     assert all(o[1] is None for o in order)
     # the held-out score of the pair is logged when the richer law earns its place too
@@ -110,11 +111,11 @@ def test_a_richer_law_must_be_significantly_better_on_held_out_blocks(monkeypatc
     # the richer law goes behind the simpler one; a third law between them keeps its place
     fits = [("lugre_friction", noisy, 0.50), ("seal_pressure_friction", better, 0.505),
             ("stribeck_friction", simple, 0.51)]
-    assert [o[0] for o in D.prefer_nested(fits, None, opt)] == [
+    assert [o[0] for o in nesting.prefer_nested(fits, None, opt)] == [
         "seal_pressure_friction", "stribeck_friction", "lugre_friction"]
     # laws that do not nest each other keep the part-score order
     fits = [("seal_pressure_friction", noisy, 0.50), ("stribeck_friction", simple, 0.51)]
-    assert [o[0] for o in D.prefer_nested(fits, None, opt)] == [
+    assert [o[0] for o in nesting.prefer_nested(fits, None, opt)] == [
         "seal_pressure_friction", "stribeck_friction"]
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hydraulic_sim_pkg.analysis.diagnose import consistency, gain, part_score
+from hydraulic_sim_pkg.analysis.significance import consistency, gain, part_score
 
 BLOCKS = np.array([[0, 1], [2, 3], [4, 5], [6, 7]])  # (outside, inside) bins of 4 blocks
 COUNTS = np.full(8, 100.0)  # samples per bin
@@ -53,25 +53,26 @@ def test_consistency_flags_a_value_the_rest_of_the_run_rejects():
 def test_ranking_and_applied_leader_share_one_unrounded_key(monkeypatch):
     from types import SimpleNamespace
 
-    from hydraulic_sim_pkg.analysis import diagnose
+    from hydraulic_sim_pkg.analysis import evaluation, state
 
     base = np.full(8, 1e4)
-    monkeypatch.setattr(diagnose, "_PARTS", (base, COUNTS, BLOCKS[::2], BLOCKS[1::2]))
+    monkeypatch.setattr(state, "_PARTS", (base, COUNTS, BLOCKS[::2], BLOCKS[1::2]))
     # two candidates whose held-out part scores differ only after the 4th decimal (the
     # ranking rows' rounding): the later one is better, and it must lead both the ranking
     # and the choice of the values applied (before, the rounded sort kept the earlier one)
     bins = [np.full(8, 1e4) * 0.01235, np.full(8, 1e4) * 0.01231]
-    scores = [diagnose._held_score(b) for b in bins]
+    scores = [evaluation._held_score(b) for b in bins]
     assert round(scores[0], 4) == round(scores[1], 4) and scores[1] < scores[0]
     fits = [SimpleNamespace(best={"bins": b, "error_after": 1.0}) for b in bins]
-    assert min(fits, key=diagnose._rank_key) is fits[1]
+    assert min(fits, key=evaluation._rank_key) is fits[1]
     # a forward-selection step judges against what the selection leaves, not the baseline
     left = np.full(8, 1e4) * 0.02
-    assert diagnose._held_score(bins[1], left) > scores[1]
+    assert evaluation._held_score(bins[1], left) > scores[1]
 
 
 def _localized(current, cand, change, counts=COUNTS):
-    from hydraulic_sim_pkg.analysis.diagnose import DiagnoseOptions, localized_evidence
+    from hydraulic_sim_pkg.analysis.diagnose import DiagnoseOptions
+    from hydraulic_sim_pkg.analysis.significance import localized_evidence
 
     return localized_evidence(np.asarray(current, float), np.asarray(cand, float),
                               np.asarray(change, float), counts, BLOCKS[::2], BLOCKS[1::2],
@@ -155,7 +156,7 @@ def _history(best_out: float, best_in: float):
 
 
 def test_a_localized_fit_may_follow_the_run_outside_the_transients_only():
-    from hydraulic_sim_pkg.analysis.diagnose import outside_honoured
+    from hydraulic_sim_pkg.analysis.significance import outside_honoured
 
     # the transients (where the line model's form is wrong) want x = 2, the rest x = 1:
     # consistency() calls that inconsistent; the fit at x = 1 follows the rest of the run
@@ -169,7 +170,7 @@ def test_a_localized_fit_may_follow_the_run_outside_the_transients_only():
 
 
 def test_a_later_round_tests_the_fits_that_lower_what_is_left():
-    from hydraulic_sim_pkg.analysis.diagnose import lowering
+    from hydraulic_sim_pkg.analysis.significance import lowering
 
     left = np.full(8, 1e3)
     # best by part score first, but the first two raise the whole run's error
@@ -189,8 +190,9 @@ def test_a_delay_within_one_exchange_step_is_no_finding(monkeypatch):
     from types import SimpleNamespace
 
     from hydraulic_sim_pkg.analysis import diagnose as dg
+    from hydraulic_sim_pkg.analysis import selection, state
 
-    monkeypatch.setattr(dg, "_TARGET", SimpleNamespace(config={"exchange_step": 1e-3}))
+    monkeypatch.setattr(state, "_TARGET", SimpleNamespace(config={"exchange_step": 1e-3}))
     base = np.full(8, 1e4)
     better = np.full(8, 2e2)  # every block loses most of its error: a strong gain
     opt = dg.DiagnoseOptions()
@@ -198,13 +200,13 @@ def test_a_delay_within_one_exchange_step_is_no_finding(monkeypatch):
     def step(dead_time: float) -> dict:
         res = {"effect": "valve_dead_time", "params": {"dead_time": dead_time},
                "bins": better, "error_after": 3.0}
-        return dg._step(res, base, 10.0, BLOCKS, COUNTS, np.random.default_rng(0), opt)
+        return selection._step(res, base, 10.0, BLOCKS, COUNTS, np.random.default_rng(0), opt)
 
     assert step(0.05)["significant"], "a 50 ms dead time is a finding"
     short = step(5e-4)
     assert not short["significant"] and "exchange step" in short["note"]
-    assert dg.within_time_resolution("valve_dead_time+sensor_offset",
+    assert selection.within_time_resolution("valve_dead_time+sensor_offset",
                                      {"valve_dead_time:dead_time": 1e-3,
                                       "sensor_offset:offset": 1e3}, 1e-3) == [
         "valve_dead_time:dead_time"]
-    assert not dg.within_time_resolution("valve_dead_time", {"dead_time": 2e-3}, 1e-3)
+    assert not selection.within_time_resolution("valve_dead_time", {"dead_time": 2e-3}, 1e-3)

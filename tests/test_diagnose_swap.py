@@ -15,15 +15,8 @@ import sys
 import numpy as np
 import pytest
 from conftest import CONFIG_DIR, REPO
-from hydraulic_sim_pkg.analysis.diagnose import (
-    Candidate,
-    DiagnoseOptions,
-    Knob,
-    combine,
-    diagnose,
-    swap_test,
-    without,
-)
+from hydraulic_sim_pkg.analysis.diagnose import Candidate, DiagnoseOptions, Knob, combine, diagnose
+from hydraulic_sim_pkg.analysis.selection import swap_test, without
 from hydraulic_sim_pkg.sim.config import load_config
 
 if str(REPO) not in sys.path:  # the generator is imported as tests.truthgen

@@ -146,15 +146,16 @@ def _fit_on(measured, cfg, hints=()):
     """A telescopic candidate's fit on the whole run of ``measured`` (the values applied),
     with the diagnosis' blocks and bins set up as ``diagnose`` does."""
     from hydraulic_sim_pkg.analysis import diagnose as D
+    from hydraulic_sim_pkg.analysis import evaluation, fitting, significance, state
 
     base = compare(measured, cfg)
     target, opt = base.evaluation.target, D.DiagnoseOptions()
     blocks = np.floor(target.grid / opt.block).astype(int)
-    events = D.event_mask(base.evaluation, base.labels, opt.event_window)
-    D._init(target, (blocks % 2 == 0, blocks % 2 == 1), 2 * blocks + events.astype(int))
+    events = significance.event_mask(base.evaluation, base.labels, opt.event_window)
+    state._init(target, (blocks % 2 == 0, blocks % 2 == 1), 2 * blocks + events.astype(int))
     (cand,) = [c for c in candidates(cfg) if c.effect == "telescopic_coupling"]
     cand.hints = list(hints)
-    return D._Fit(cand, opt, objective="all"), D._Sims(None)
+    return fitting._Fit(cand, opt, objective="all"), evaluation._Sims(None)
 
 
 @pytest.mark.timeout(300)

@@ -41,7 +41,8 @@ def beyond(diag, measured, out: Path, compare_options, propose: bool, advise: bo
         start = base
         if diag.chosen:  # what the selected effects leave is what is still missing
             from .compare import compare
-            from .diagnose import SHIFT, _values, parts
+            from .diagnose import parts
+            from .evaluation import SHIFT, _values
 
             cfg = base.evaluation.target.config
             for name, params in parts(diag.chosen["effect"], {

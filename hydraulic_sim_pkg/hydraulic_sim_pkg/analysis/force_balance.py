@@ -1,0 +1,202 @@
+"""The piston's force balance in steady motion (:mod:`.remainder`): friction hints after a
+structural effect, the order of the friction laws, and the verdict when a force is left.
+
+Part of the diagnosis (:mod:`.diagnose`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..physics.effects import registry
+from .candidate import _resolved
+from .compare import Comparison
+from .evaluation import _evaluate, _reference_ev
+from .significance import stop_mask
+
+if TYPE_CHECKING:
+    from .candidate import Candidate, DiagnoseOptions
+
+
+def _add_force_hints(joint: list[Candidate], current: Candidate,
+                     current_res: dict[str, Any], base: Comparison, events: np.ndarray,
+                     log=None) -> None:
+    """Starting points for the friction laws screened on top of a selection that holds a
+    structural effect (``Effect.structural``: the hoses' wall friction), from the force
+    the current model lacks against the rod's motion (:func:`.remainder.force_remainder`,
+    :func:`.hints.force_hints`), with the structural effect's knobs back at the config's
+    values (its defaults: the configured hoses' laminar resistance).
+
+    A missing friction costs speed in the meter-out retraction, and the hose resistance
+    fitted alone takes that speed (moc data with a hidden Stribeck law of F_c 153 N: a
+    resistance factor of 1.18, where the no-effect runs fit about 1); from there, adding
+    the right friction makes the fit worse (32.6 against 24.3 noise floors on the fitted
+    blocks) and no point of the friction's global stage is better, so the law ranked 10th
+    and was never refined. The force balance does not see the hoses (a line loss moves
+    both port pressures so that it holds), so it gives the friction's level whatever the
+    fitted resistance, and from the hoses' own resistance the joint fit starts where both
+    are right (21.6). The hint only adds points (``_Fit.hint_search``)."""
+    from .hints import force_hints
+    from .remainder import force_remainder
+
+    structural = [n for n in current.effect.split("+") if registry.get(n).structural]
+    if not structural:
+        return
+    ev = _reference_ev(base, current.effect, current_res)
+    rem = force_remainder(ev, events) if ev is not None else None
+    if not rem:
+        return
+    cfg = base.evaluation.target.config
+    reset: dict[str, float] = {}
+    for k in joint[0].knobs if joint else []:
+        name, _, param = k.name.rpartition(":")
+        if name in structural and not param.endswith("]"):
+            reset[k.name] = float(_resolved(name, {}, cfg)[param])
+    for c in joint:
+        new = c.effect.split("+")[-1]
+        entry = (cfg.get("effects") or {}).get(new) or {}
+        names = {k.name for k in c.knobs}
+        for hint in force_hints(new, rem, entry):
+            point = {f"{new}:{p}": v for p, v in hint.items() if f"{new}:{p}" in names}
+            if point:
+                c.hints = [*c.hints, {**point, **{k: v for k, v in reset.items()
+                                                   if k in names}}]
+                if log is not None:
+                    log(f"force hint {c.effect:30s} {point} (lacking "
+                        + ", ".join(f"{d} {rem[d]['force_n']:.0f} N" for d in
+                                    ("extension", "retraction") if d in rem) + ")")
+
+
+#: prefer_force_balance: a law leaving a mean force above this many noise floors of the
+#: force (sigma_F per sample) is outranked by one that leaves at most a third of it (the
+#: no-effect runs of both truth generators leave 0.3)
+BALANCE_FLOORS = 1.0
+
+
+def prefer_force_balance(ordered: list[dict[str, Any]], current: Candidate,
+                         events: np.ndarray, opt: DiagnoseOptions, log=None
+                         ) -> list[dict[str, Any]]:
+    """A selection round on top of a structural effect (``Effect.structural``): the
+    friction laws among its best ``second`` fits (``hints.FORCE_LAWS``)
+    ordered by the force each leaves on the piston in steady motion
+    (:func:`.remainder.force_remainder`, RMS over the two directions): when the best
+    ranked law leaves more than ``BALANCE_FLOORS`` noise floors of the force, the best
+    ranked one that leaves at most a third of that takes its place (the others keep their
+    order).
+
+    The held-out error cannot tell the laws apart there: what is left after the hoses'
+    friction is mostly the line model's form, and the retraction's speed, which every
+    force and the hoses' resistance move, dominates it (moc seed 5, hidden Stribeck F_c
+    153 N: a viscous force of 2046 N s/m scores 0.200 on the held-out blocks and leaves 40
+    N extending and -25 N retracting; the Stribeck law at the hidden values scores 0.288
+    and leaves 0.5 and 1.1 N; the no-effect runs leave 1-3.6 N). The force balance is
+    independent of the hoses, so it is the friction law's own signature. Measured limit
+    (moc seed 5, all candidates): it did not put the hidden law first; the least squares pulls every
+    refined law off the balance by the same retraction speed (the seal force fitted
+    from its balanced start left 32 and 44 N), so the refined laws differ in it by less
+    than a factor 3, and the viscous force (Stribeck hidden) or the seal force (LuGre
+    hidden) was selected beside ``line_friction``. It decides a case (moc bench, seed 6 of
+    the 2026-12-24 draws, seven friction cases instrumented: 15 rounds, one reordered): a
+    hidden viscous force of 4526 N s/m, round 2 on top of ``line_friction``, the seal force
+    ranked first leaving 13.0 / -11.3 N, the viscous law 3.2 / 2.1 N: the viscous law moved
+    first and was selected (4526 fitted 4520)."""
+    from .hints import FORCE_LAWS
+    from .remainder import force_remainder
+
+    if not any(registry.get(n).structural for n in current.effect.split("+")):
+        return ordered
+    laws = [i for i, r in enumerate(ordered[: opt.second])
+            if r["effect"].split("+")[-1] in FORCE_LAWS]
+    if len(laws) < 2:
+        return ordered
+    misfit: dict[int, float] = {}
+    sigma = math.inf
+    for i in laws:
+        out = _evaluate(ordered[i]["effect"], ordered[i]["params"])
+        rem = force_remainder(out[3], events) if out is not None else None
+        forces = [rem[d]["force_n"] for d in ("extension", "retraction") if rem and d in rem]
+        if forces:
+            misfit[i] = float(np.sqrt(np.mean(np.square(forces))))
+            sigma = rem["sigma_force_n"]
+            ordered[i]["force_left_n"] = [rem[d]["force_n"] for d in ("extension",
+                                                                     "retraction") if d in rem]
+    first = laws[0]
+    if first not in misfit or misfit[first] <= BALANCE_FLOORS * sigma:
+        return ordered
+    better = [i for i in laws if i in misfit and misfit[i] <= misfit[first] / 3.0]
+    if not better:
+        return ordered
+    pick = better[0]
+    out = list(ordered)
+    moved = out.pop(pick)
+    out.insert(first, moved)
+    moved["force_balance"] = (f"ahead of {ordered[first]['effect']}, which leaves "
+                              f"{misfit[first]:.0f} N of the piston's force balance in "
+                              f"steady motion (this one {misfit[pick]:.1f} N)")
+    if log is not None:
+        log(f"force balance: {moved['effect']} ({misfit[pick]:.1f} N left) ahead of "
+            f"{ordered[first]['effect']} ({misfit[first]:.0f} N left)")
+    return out
+
+
+def structural_remainder(verdict: str, summary: str, selected: list[dict[str, Any]],
+                         final_ev, events: np.ndarray, mismatch: dict[str, Any],
+                         opt: DiagnoseOptions) -> tuple[str, str]:
+    """The verdict once more where only structural effects were selected
+    (``Effect.structural``: the hoses' wall friction, model form that every rig has).
+
+    Such an effect explains a share of any run: that it was selected says nothing about
+    whether something else is missing as well. What a line loss cannot explain is a force
+    on the piston: in steady motion it moves both port pressures so that the piston's
+    force balance holds (:mod:`.remainder`). So the force the final model lacks against
+    the rod's motion (``mismatch["force_remainder"]``, recorded whenever something is selected) is
+    judged (:func:`.remainder.judge`: above 3 noise floors of the force and 2 % of the
+    force the chambers carry): where it is significant, an "explained" that rests on
+    structural effects alone becomes *partly explained* (a level over the whole stroke: a
+    friction or load that the library has, which the search did not fit), or *not in
+    library* (a force over a part of the stroke only: no library effect gives one). On moc
+    data with nothing hidden the force left is 1-3 N (0.3 noise floors, seeds 1-5), with a
+    hidden Stribeck or LuGre law 240-330 N, with a friction band 650-950 N over 9 cm of
+    the stroke; line transients (``events``, and the final model's own stops) are left
+    out."""
+    from .remainder import force_remainder, judge
+
+    if final_ev is None:
+        return verdict, summary
+    rem = force_remainder(final_ev, events | stop_mask(final_ev, opt.event_window))
+    if rem is None:
+        return verdict, summary
+    found = judge(rem, opt.form_tolerance)
+    mismatch["force_remainder"] = {**rem, **found}
+    names = [s["effect"] for s in selected]
+    if verdict != "explained" or not names or not found["significant"] or not all(
+            registry.get(n).structural for n in names):
+        return verdict, summary
+    what = " + ".join(names)
+    parts_ = []
+    for d in found["directions"]:
+        r = rem[d]
+        where = (f" over x = {r['stretch_m'][0]:.3g}-{r['stretch_m'][1]:.3g} m"
+                 if "stretch_m" in r else "")
+        peak = max((b[2] for b in r["bands"]), key=abs)
+        parts_.append(f"{d} {r['force_n']:.0f} N on average ({r['noise_floors']:.3g} noise "
+                      f"floors of the force; up to {peak:.0f} N{where}) at "
+                      f"{1e3 * r['speed_m_s']:.0f} mm/s")
+    lacking = "; ".join(parts_)
+    left = mismatch.get("error_elsewhere")
+    head = (f"{what} explains the hoses' share of the error, but a force on the piston that "
+            f"no line loss gives remains ({left} noise floors outside the line transients): "
+            f"in steady motion the measured pressures push against the rod's motion "
+            f"harder than the model's: {lacking}")
+    if found["localized"]:
+        return ("not in library", head + "; it acts over a part of the stroke only, which "
+                "no effect in the library gives (a friction band, a scored tube, a load from "
+                "a position on): the missing effect is not in the library yet")
+    kind = ("a friction against the motion (Coulomb, Stribeck, LuGre, viscous, seal) that "
+            "the search did not fit" if found["against"] else
+            "a force of one sign whichever way the rod moves: a load the model lacks, or "
+            "an offset of a pressure transducer")
+    return ("partly explained", head + f"; over the whole stroke: {kind}")

@@ -1,0 +1,458 @@
+"""Forward and stepwise selection: the test a candidate passes on top of the chosen effects,
+the exchange of a round's choice for a runner-up, the swap of an earlier choice.
+
+Part of the diagnosis (:mod:`.diagnose`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..physics.effects import registry
+from . import state
+from .candidate import Candidate, DiagnoseOptions, combine, physical
+from .evaluation import SHIFT, _evaluate, _held_score
+from .fitting import _search
+from .significance import (
+    consistency,
+    gain,
+    localized_evidence,
+    lowering,
+    outside_honoured,
+    part_score,
+)
+from .state import _change_bins
+
+if TYPE_CHECKING:
+    from .evaluation import _Sims
+
+
+def _step(res: dict[str, Any], current_bins: np.ndarray, current_err: float,
+          all_blocks: np.ndarray, counts: np.ndarray, rng: np.random.Generator,
+          opt: DiagnoseOptions, first: bool = True) -> dict[str, Any]:
+    """One forward-selection step's figures and decision for the fit ``res``.
+
+    The confidence bounds resample all blocks (the fit has one to a few parameters against
+    thousands of samples, so the fitted blocks are no optimistic sample; the held-out ones
+    alone are too few for a stable bound)."""
+    g = {k: gain(current_bins, res["bins"], sel, rng, opt.bootstrap, opt.confidence)
+         for k, sel in (("all", all_blocks), ("outside", all_blocks[:, :1]),
+                        ("inside", all_blocks[:, 1:]))}
+    score, upper = part_score(current_bins, res["bins"], counts, all_blocks, rng,
+                              opt.bootstrap, opt.confidence)
+    s_out, up_out = part_score(current_bins, res["bins"], counts, all_blocks[:, :1], rng,
+                               opt.bootstrap, opt.confidence)
+    cons = consistency(res.get("history", []), opt.consistency_tolerance)
+    step = {"effects": res["effect"], "error_before": round(current_err, 4),
+            "error_after": round(res["error_after"], 4),
+            "part_score": round(score, 4), "part_score_upper": round(upper, 4),
+            "part_score_outside_transients": round(s_out, 4),
+            "part_score_outside_upper": round(up_out, 4),
+            "gain": round(g["all"][0], 4), "gain_lower": round(g["all"][1], 4),
+            "gain_outside_transients": round(g["outside"][0], 4),
+            "gain_in_transients": round(g["inside"][0], 4), "consistency": cons}
+    # significant: the typical part of the run loses a share of its error, with confidence
+    # (part_score), and so does the typical part outside the line transients, where the
+    # model's form is good; or it removes most of the whole run's squared error, and half of
+    # it with confidence (strong_gain: the compensations seen for a mismatched line model
+    # remove 30-40 %)
+    # after the first effect what is left is mostly the model's form, and a candidate
+    # that absorbs a part of it removes up to ~40 % of a typical part's error (independent
+    # data with hose friction: a valve dead time at its lower bound, then some air, upper
+    # bounds 0.61 and 0.68); a second real effect leaves far less (a 1.3 bar offset under a
+    # leak: upper bound 0.15), so later steps are held to the stricter bound
+    limit = opt.max_part_score if first else opt.max_part_score_next
+    step["part_score_limit"] = limit
+    found = upper <= limit and g["all"][0] > 0.0
+    outside = up_out <= limit
+    strong = g["all"][0] >= opt.strong_gain and g["all"][1] >= opt.strong_gain_lower
+    step["significant"] = bool((found and outside) or strong)
+    # a gain whose bound fails: maybe evidence in a few windows (_localized_step). Not
+    # only a strong one: where an effect acts in a few windows, the error elsewhere (the
+    # model's form) sets the whole run's share, not the effect (a cushion fitted to 3 % on
+    # lumped data removed 36 % of it)
+    step["strong_point"] = bool(g["all"][0] >= opt.strong_gain)
+    step["localized_point"] = bool(g["all"][0] > 0.0)
+    if found and not step["significant"]:
+        step["note"] = ("compensation: it improves the line transients only"
+                        + ("" if cons["consistent"] else ", and they ask for another value "
+                           "than the rest of the run"))
+    elif step["significant"] and not cons["consistent"]:
+        step["note"] = ("the line transients ask for another value than the rest of the run "
+                        f"({cons['best_inside']} against {cons['best_outside']}): its value "
+                        "is set partly by the model's form")
+    _unresolved_delay(step, res)
+    return step
+
+
+def within_time_resolution(effect: str, params: dict[str, Any], step: float) -> list[str]:
+    """The fitted delays (``Effect.stepped_params``) of ``effect`` (``a+b``: each) that are
+    at most one exchange ``step`` [s]: the model cannot tell such a delay from its own
+    timing (each TLM coupling passes its waves on at whole exchange steps, so the model's
+    responses after a switching are placed within a step of the data's, whatever the rig),
+    so a gain from it is the model's discretisation and line form, not a finding (moc data
+    with the config's line_friction, nothing hidden: a 0.5 ms dead time at its lower bound
+    selected, 43 -> 32 noise floors)."""
+    names = effect.split("+")
+    out = []
+    for key, value in params.items():
+        name, _, param = key.rpartition(":")
+        eff = name or names[0]
+        if eff in registry.available() and param in registry.get(eff).stepped_params \
+                and step > 0.0 and float(value) <= step * (1.0 + 1e-9):
+            out.append(key)
+    return out
+
+
+def _unresolved_delay(step: dict[str, Any], res: dict[str, Any]) -> bool:
+    """Mark ``step`` not significant when its fit is a delay within the model's time
+    resolution (:func:`within_time_resolution`); True when it did."""
+    h = float(state._TARGET.config.get("exchange_step", 0.0) or 0.0) if state._TARGET is not None \
+        else 0.0
+    short = within_time_resolution(res["effect"], res.get("params") or {}, h)
+    if not short:
+        return False
+    step["significant"] = False
+    step["note"] = (f"{', '.join(short)} fitted within one exchange step ({h:g} s): a delay "
+                    "the model cannot resolve, not a finding")
+    return True
+
+
+def _localized_step(step: dict[str, Any], res: dict[str, Any], current_bins: np.ndarray,
+                    ref_ev, counts: np.ndarray, opt: DiagnoseOptions) -> None:
+    """A forward-selection step with a gain that failed the block bootstrap
+    (``step["localized_point"]``) is judged by :func:`localized_evidence` on the windows
+    the fitted effect acts in; it is then significant when that holds and the fit's value
+    is the one the run outside the line transients asks for (:func:`outside_honoured`).
+    ``ref_ev``: the current selection's model."""
+    if step["significant"] or not step.get("localized_point") or ref_ev is None \
+            or state._PARTS is None or _unresolved_delay(step, res):
+        return
+    step["outside_honoured"] = outside_honoured(res, opt.consistency_tolerance)
+    if not step["outside_honoured"]:
+        return
+    out = _evaluate(res["effect"], res["params"])
+    change = _change_bins(out[3], ref_ev) if out is not None else None
+    if change is None:
+        return
+    _, _, fit_blocks, held_blocks = state._PARTS
+    loc = localized_evidence(current_bins, res["bins"], change, counts, fit_blocks,
+                             held_blocks, opt)
+    step["localized"] = loc
+    if loc["holds"]:
+        step["significant"] = True
+        step.pop("note", None)
+        step["note"] = (f"localized: its evidence lies in {loc['footprint_bins']} bins where "
+                        f"it acts ({loc['held_out_bins']} held out, where it removes "
+                        f"{loc['removed_share']:.0%} of the error above the noise)")
+
+
+def _entry(res: dict[str, Any], e_before_held: float) -> dict[str, Any]:
+    """One row of the ranking, from a fit's result."""
+    return {
+        "effect": res["effect"],
+        "error_before": round(e_before_held, 4),
+        "error_after": round(res["error_after"], 4),
+        "error_removed_percent": round(100 * (1 - res["error_after"] / e_before_held), 2)
+        if e_before_held > 0 else 0.0,
+        **({"part_score": round(res["part_score"], 4)} if "part_score" in res else {}),
+        "params": {k: float(f"{v:.6g}") for k, v in physical(
+            res["effect"], res["params"]).items() if k != SHIFT},
+        "command_shift_s": float(f"{res['params'].get(SHIFT, 0.0):.4g}"),
+        "uncertainty": {k: float(f"{v:.3g}") for k, v in res.get("uncertainty", {}).items()},
+        "at_bound": res.get("at_bound", []),
+        "refined": res["refined"],
+        "sims": res["sims"],
+        **({"params_applied": {k: float(f"{v:.10g}") for k, v in physical(
+            res["effect"], res["applied"]["params"]).items() if k != SHIFT},
+            "command_shift_applied_s": float(
+                f"{res['applied']['params'].get(SHIFT, 0.0):.6g}"),
+            "error_after_applied": round(res["applied"]["error_all"], 4)}
+           if "applied" in res else {}),
+        **({"nested": res["nested"]} if res.get("nested") else {}),
+        **({"breakaway": res.get("applied", res).get("breakaway", res.get("breakaway"))}
+           if res.get("breakaway") or res.get("applied", {}).get("breakaway") else {}),
+        "seconds": res["seconds"],
+        "explanation": res["explanation"],
+        "signature": res["signature"],
+    }
+
+
+def without(current: Candidate, best: dict[str, float], drop: str,
+            singles: dict[str, Candidate]) -> Candidate:
+    """The selection ``current`` (a combined candidate, knobs ``"a:param"``) without the
+    effect ``drop``: the other effects' knobs at their fitted ``best`` values, all of them
+    refitted with whatever is combined onto it (:func:`combine`)."""
+    keep = [n for n in current.effect.split("+") if n != drop]
+    knobs = [replace(k, default=min(max(best.get(k.name, k.default), k.lo), k.hi))
+             for k in current.knobs if k.name.rpartition(":")[0] in keep]
+    return Candidate("+".join(keep), knobs,
+                     "; and ".join(singles[n].explanation for n in keep),
+                     "; ".join(singles[n].signature for n in keep), n_new=len(knobs))
+
+
+def swap_test(res: dict[str, Any], current_res: dict[str, Any], kept_bins: np.ndarray | None,
+              all_blocks: np.ndarray, counts: np.ndarray, rng: np.random.Generator,
+              opt: DiagnoseOptions, first: bool = False) -> dict[str, Any]:
+    """Does the joint fit ``res`` (the selection with one earlier choice replaced) explain
+    the run better than the selection ``current_res``? (With ``first``: a first round's
+    runner-up against its leader, ``kept_bins`` the baseline's.) Held (``better``):
+
+    - ``lower``: its squared error over all blocks is lower (:func:`gain` against what the
+      selection leaves), and so is the held-out error;
+    - ``outside``: outside the line transients, where the model's form is good, it is lower
+      with confidence (block bootstrap: lower bound > 0). Not over all blocks: in a few
+      transients (water hammer after a valve switching) a lag that smooths them can leave
+      much less than the true delay, and those decide the bootstrap of the whole run
+      (seed 5 below: dead time and friction against the time constant, gain 0.85 with
+      lower bound -0.43 over all blocks, 0.70 and 0.48 outside the transients); a
+      compensation improves the transients only and fails here;
+    - ``pays``: the replacing effect passes the forward selection's test on top of the
+      choices kept (:func:`_step` against their own fit ``kept_bins``, the stricter bound of
+      a later step): it is a finding there, not only a better joint fit.
+
+    Why the squared error and not the part score (:func:`part_score`) that ranks: two
+    look-alikes (a valve dead time and a spool time constant both put the rod behind the
+    command) differ where they act, at the valve switchings; a lag that smooths every
+    transient a little lowers the geometric mean over parts more than a delay that fixes
+    the few parts it acts in (lumped data, seed 5: a 28.6 ms dead time under Stribeck
+    friction left 142 noise floors held out against the time constant's 243, part scores
+    0.37 against 0.24). Between two sets whose members each passed the selection's test,
+    the one that leaves less error, and significantly less where the model's form is good,
+    is the better explanation."""
+    g_all = gain(current_res["bins"], res["bins"], all_blocks, rng, opt.bootstrap,
+                 opt.confidence)
+    g_out = gain(current_res["bins"], res["bins"], all_blocks[:, :1], rng, opt.bootstrap,
+                 opt.confidence)
+    out = {"effects": res["effect"], "replaces": current_res["effect"],
+           "error_after": round(res["error_after"], 4),
+           "error_after_selection": round(current_res["error_after"], 4),
+           "gain": round(g_all[0], 4), "gain_lower": round(g_all[1], 4),
+           "gain_outside_transients": round(g_out[0], 4),
+           "gain_outside_lower": round(g_out[1], 4)}
+    out["lower"] = bool(g_all[0] > 0.0 and res["error_after"] < current_res["error_after"])
+    out["outside"] = bool(g_out[1] > 0.0)
+    if kept_bins is not None:
+        step = _step(res, kept_bins, math.nan, all_blocks, counts, rng, opt, first=first)
+        out["pays"] = step["significant"]
+        out["part_score_on_kept"] = step["part_score"]
+        out["part_score_on_kept_upper"] = step["part_score_upper"]
+    else:
+        out["pays"] = False
+    out["better"] = bool(out["lower"] and out["outside"] and out["pays"])
+    return out
+
+
+def exchange(trial: list[dict[str, Any]], best: dict[str, Any] | None,
+             current_bins: np.ndarray, all_blocks: np.ndarray, counts: np.ndarray,
+             rng: np.random.Generator, opt: DiagnoseOptions, first: bool, log
+             ) -> tuple[dict[str, Any] | None, list[dict[str, Any]]]:
+    """A selection round's choice tested against its refined runners-up that leave less
+    held-out error (at most ``swap`` of them, least error first): one replaces the choice
+    ``best`` when it passes the round's test itself and :func:`swap_test` against it (its
+    squared error lower, and significantly so outside the line transients). With no
+    choice (the round's two best by part score failed), the refined fit with the least
+    held-out error is tested once, by the round's test alone.
+
+    The rounds order by part score; where it and the held-out error disagree strongly the
+    look-alike that removes the error where it acts may be the one the part score puts
+    behind (lumped data, seed 5: a 28.6 ms valve dead time left 142 noise floors held out
+    against the spool time constant's 243, part scores 0.37 and 0.24; the time constant was
+    selected, and nothing passed on top of it). Returns the choice (``best`` or the
+    replacement) and the tests made."""
+    tests: list[dict[str, Any]] = []
+    if opt.swap <= 0:
+        return best, tests
+    ref_err = best["error_after"] if best is not None else math.inf
+    runners = sorted((r for r in trial if r is not best and r.get("refined")
+                      and r.get("bins") is not None and r["error_after"] < ref_err),
+                     key=lambda r: r["error_after"])[: opt.swap if best is not None else 1]
+    for res in runners:
+        if best is not None:
+            test = swap_test(res, best, current_bins, all_blocks, counts, rng, opt, first)
+        else:
+            step = _step(res, current_bins, math.nan, all_blocks, counts, rng, opt, first)
+            test = {"effects": res["effect"], "replaces": None,
+                    "error_after": round(res["error_after"], 4), "pays": step["significant"],
+                    "part_score": step["part_score"],
+                    "part_score_upper": step["part_score_upper"],
+                    "better": step["significant"]}
+        tests.append(test)
+        log(f"exchange: {res['effect']} held-out {test['error_after']:.4g} against "
+            f"{ref_err:.4g}, pays {test['pays']} -> "
+            f"{'chosen' if test['better'] else 'not chosen'}")
+        if test["better"]:
+            return res, tests
+    return best, tests
+
+
+def exchange_path(current_res: dict[str, Any], found: list[dict[str, Any]],
+                  singles: dict[str, Candidate], pool_order: list[str], base_bins: np.ndarray,
+                  sims: _Sims, opt: DiagnoseOptions, log, rng: np.random.Generator,
+                  all_blocks: np.ndarray, counts: np.ndarray
+                  ) -> tuple[Candidate | None, dict[str, Any] | None, list[dict[str, Any]]]:
+    """When nothing passes on top of a single first choice: the path through a first-round
+    runner-up that leaves less held-out error and passes the first round's test itself (at
+    most ``swap`` of them, least error first). Every other candidate is screened on top of
+    it as a selection round does; the best that passes the round's test there makes a pair,
+    and the pair replaces the single choice when it explains the run better
+    (:func:`swap_test`: its squared error lower, and significantly so outside the line
+    transients).
+
+    Two look-alikes that each explain a part of the run alone are told apart by what a
+    second effect adds to them: lumped data, seed 5, a 28.6 ms valve dead time with Stribeck
+    friction: the spool time constant (held-out 243 noise floors) led the dead time (142) by
+    part score and nothing passed on top of it; alone against each other neither is
+    significantly better (the time constant absorbs the friction's part on the fitted
+    blocks); on top of the dead time a friction force passes and the pair leaves 85."""
+    tests: list[dict[str, Any]] = []
+    lead = current_res["effect"]
+    runners = sorted((r for r in found if r["effect"] != lead and r.get("refined")
+                      and r.get("bins") is not None
+                      and r["error_after"] < current_res["error_after"]),
+                     key=lambda r: r["error_after"])
+    tried = 0
+    for alt in runners:
+        if tried >= opt.swap:
+            break
+        if not _step(alt, base_bins, math.nan, all_blocks, counts, rng, opt)["significant"]:
+            continue
+        tried += 1
+        others = [n for n in pool_order if n != alt["effect"]]
+        joint = [combine(singles[alt["effect"]], alt["params"], singles[n]) for n in others]
+        log(f"exchange path: {len(joint)} candidates screened on top of {alt['effect']} "
+            f"(held-out {alt['error_after']:.4g} against {lead}'s "
+            f"{current_res['error_after']:.4g})")
+        sub = DiagnoseOptions(**{**opt.__dict__, "refine": opt.second})
+        trial = [r for r in _search(joint, sub, sims, log, alt["bins"]) if "params" in r]
+        ordered = lowering(sorted(trial, key=lambda r: (r.get("order", math.inf),
+                                                        _held_score(r["bins"], alt["bins"]))),
+                           alt["bins"], all_blocks)[:2]
+        for res in ordered:
+            test = swap_test(res, current_res, alt["bins"], all_blocks, counts, rng, opt)
+            tests.append(test)
+            log(f"exchange path: {res['effect']} held-out {test['error_after']:.4g} against "
+                f"{test['error_after_selection']:.4g}, pays {test['pays']} -> "
+                f"{'chosen' if test['better'] else 'not chosen'}")
+            if test["better"]:
+                if "apply" in res:
+                    res.pop("apply")()
+                return next(c for c in joint if c.effect == res["effect"]), res, tests
+    return None, None, tests
+
+
+def masked_pair(found: list[dict[str, Any]], singles: dict[str, Candidate],
+                pool_order: list[str], base_bins: np.ndarray, sims: _Sims,
+                opt: DiagnoseOptions, log, rng: np.random.Generator, all_blocks: np.ndarray,
+                counts: np.ndarray
+                ) -> tuple[Candidate | None, dict[str, Any] | None, list[dict[str, Any]]]:
+    """When nothing passes the first round: two effects hidden together, each judged alone
+    against a residual the other dominates. Every other candidate is screened on top of the
+    refined first-round fits that lower the whole run's error most (at most ``swap`` of
+    them, least held-out error first); a pair is chosen when it passes the first round's
+    test against the baseline as a set, and each of its effects passes a later round's
+    test (the stricter bound) on top of the other one's own fit: neither is a compensation
+    riding on the other.
+
+    Lumped data, seed 5, a 28.6 ms valve dead time with a -7.7 % sensor gain: the dead time
+    alone leaves the least held-out error (234 noise floors against the time constant's
+    320, the baseline's 539) but, fitted under the gain's error on every pressure sample,
+    it leaves 1.7 times the typical part's error; the gain alone, part score 0.25, fails
+    the bound outside the line transients (0.79 > 0.75) because the delay's error spreads
+    it; the time constant (0.87) too. Nothing was selected."""
+    tests: list[dict[str, Any]] = []
+    by_name = {r["effect"]: r for r in found}
+    total = float(base_bins[all_blocks].sum())
+    runners = sorted((r for r in found if r.get("refined") and r.get("bins") is not None
+                      and float(np.asarray(r["bins"])[all_blocks].sum()) < total),
+                     key=lambda r: r["error_after"])[: opt.swap]
+    for alt in runners:
+        others = [n for n in pool_order if n != alt["effect"]]
+        joint = [combine(singles[alt["effect"]], alt["params"], singles[n]) for n in others]
+        log(f"masked pair: nothing passed alone; {len(joint)} candidates screened on top of "
+            f"{alt['effect']} (held-out {alt['error_after']:.4g})")
+        sub = DiagnoseOptions(**{**opt.__dict__, "refine": opt.second})
+        trial = [r for r in _search(joint, sub, sims, log, alt["bins"]) if "params" in r]
+        ordered = lowering(sorted(trial, key=lambda r: (r.get("order", math.inf),
+                                                        _held_score(r["bins"], alt["bins"]))),
+                           alt["bins"], all_blocks)[:2]
+        for res in ordered:
+            new = res["effect"].split("+")[-1]
+            alone = by_name.get(new)
+            pair = _step(res, base_bins, math.nan, all_blocks, counts, rng, opt)
+            on_alt = _step(res, alt["bins"], math.nan, all_blocks, counts, rng, opt,
+                           first=False)
+            on_new = (_step(res, alone["bins"], math.nan, all_blocks, counts, rng, opt,
+                            first=False)
+                      if alone is not None and alone.get("bins") is not None else None)
+            test = {"effects": res["effect"], "replaces": None,
+                    "error_after": round(res["error_after"], 4),
+                    "part_score": pair["part_score"],
+                    "part_score_upper": pair["part_score_upper"],
+                    "part_score_on_first": on_alt["part_score"],
+                    "part_score_on_first_upper": on_alt["part_score_upper"],
+                    "part_score_on_second": on_new["part_score"] if on_new else None,
+                    "part_score_on_second_upper": (on_new["part_score_upper"] if on_new
+                                                   else None),
+                    "pays": bool(on_alt["significant"] and on_new is not None
+                                 and on_new["significant"])}
+            test["better"] = bool(pair["significant"] and test["pays"])
+            tests.append(test)
+            log(f"masked pair: {res['effect']} held-out {test['error_after']:.4g}, part score "
+                f"{pair['part_score']:.3f} (upper {pair['part_score_upper']:.3f}), on "
+                f"{alt['effect']} {on_alt['part_score_upper']:.3f}, on {new} "
+                f"{test['part_score_on_second_upper']} -> "
+                f"{'chosen' if test['better'] else 'not chosen'}")
+            if test["better"]:
+                if "apply" in res:
+                    res.pop("apply")()
+                return next(c for c in joint if c.effect == res["effect"]), res, tests
+    return None, None, tests
+
+
+def swap_step(current: Candidate, current_res: dict[str, Any], singles: dict[str, Candidate],
+              fitted: dict[frozenset, dict[str, Any]], pool_order: list[str], sims: _Sims,
+              opt: DiagnoseOptions, log, rng: np.random.Generator, all_blocks: np.ndarray,
+              counts: np.ndarray) -> tuple[Candidate, dict[str, Any], list[dict[str, Any]]]:
+    """Stepwise selection's exchange step, after a later round has added an effect: each
+    earlier choice is replaced in turn by the ``swap`` best candidates of the first ranking
+    that are not chosen (its look-alikes are among them: what the first round preferred
+    against the baseline alone may be the wrong one once a second effect is in), the set
+    refitted jointly, and the better set kept (:func:`swap_test`). ``fitted``: fits of sets
+    of effects by their names (the first round's, the later rounds' joint ones), for the
+    test that a replacing effect pays on top of the choices kept. Returns the (possibly
+    new) selection, its fit and the tests made."""
+    chosen = current.effect.split("+")
+    tests: list[dict[str, Any]] = []
+    if len(chosen) < 2 or opt.swap <= 0:
+        return current, current_res, tests
+    for drop in chosen[:-1]:  # (the last one was chosen on top of all the others)
+        alternatives = [n for n in pool_order if n not in chosen][: opt.swap]
+        if not alternatives:
+            break
+        reduced = without(current, current_res["params"], drop, singles)
+        joint = [combine(reduced, current_res["params"], singles[n]) for n in alternatives]
+        log(f"swap: {drop} in {current.effect} replaced by {', '.join(alternatives)} in turn")
+        sub = DiagnoseOptions(**{**opt.__dict__, "refine": len(joint),
+                                 "hopeless": math.inf})
+        trial = [r for r in _search(joint, sub, sims, log, current_res["bins"])
+                 if "params" in r]
+        kept = fitted.get(frozenset(reduced.effect.split("+")))
+        kept_bins = kept["bins"] if kept is not None and kept.get("refined") else None
+        for res in sorted(trial, key=lambda r: r["error_after"]):
+            test = swap_test(res, current_res, kept_bins, all_blocks, counts, rng, opt)
+            tests.append(test)
+            log(f"swap: {res['effect']} held-out {test['error_after']:.4g} against "
+                f"{test['error_after_selection']:.4g}, gain {test['gain']:.3f} (lower "
+                f"{test['gain_lower']:.3f}, outside {test['gain_outside_transients']:.3f}), "
+                f"pays {test['pays']} -> {'swapped' if test['better'] else 'kept'}")
+            if test["better"]:
+                if "apply" in res:  # its values on the whole run (_search)
+                    res.pop("apply")()
+                cand = next(c for c in joint if c.effect == res["effect"])
+                return cand, res, tests
+    return current, current_res, tests
