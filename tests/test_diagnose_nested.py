@@ -3,7 +3,7 @@
 Coulomb is Stribeck with ``static_force = coulomb_force``; Stribeck is LuGre with rigid
 bristles; Coulomb is the seal force without its pressure term (``Effect.nests``). A richer
 law fits more parameters and so always gains on the blocks it is fitted on; the diagnosis
-(``diagnose.prefer_nested``) ranks the simpler one first unless the richer one leaves less
+(``nesting.prefer_nested``) ranks the simpler one first unless the richer one leaves less
 of the typical held-out part's error with confidence (block bootstrap), and names the
 richer one as a look-alike the run cannot separate from it.
 
@@ -12,7 +12,7 @@ start of the extension, as the energy of the oil column's ringing (lumped truth,
 N: 1.3 bar RMS over 50 ms, the model at the true F_s 1.6 bar, at F_s = F_c 0.23 bar); the
 ringing's phase is the line model's, so point by point the true F_s fits no better than
 none, and neither do LuGre's bristles: the nested law must come first. The static level is
-taken from the ringing's energy (``diagnose.fit_breakaway``).
+taken from the ringing's energy (``breakaway.fit_breakaway``).
 """
 
 from __future__ import annotations

@@ -4,8 +4,8 @@ The first round chooses against the baseline alone; with a second effect in, a l
 the first choice can explain the run better (a valve dead time and a spool time constant
 both put the rod behind the command: on lumped data, seed 5, the time constant led the
 first round and was selected under Stribeck friction although the hidden dead time's joint
-fit left 142 noise floors held out against 243). ``diagnose.swap_step`` refits the set with
-each earlier choice replaced and keeps the better set (``diagnose.swap_test``).
+fit left 142 noise floors held out against 243). ``selection.swap_step`` refits the set with
+each earlier choice replaced and keeps the better set (``selection.swap_test``).
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ stays high elsewhere, with other minima where a wrong return conductance and a w
 trade (a Latin hypercube of 18 points over three decades of contact and two of
 conductance found a contact of 141 mm and 1.6e-8 for 25.9 mm and 7.8e-8 on the lumped
 generator's seed 3). A hint is a partial parameter point; the global stage adds it, with
-each other parameter scanned across its range (``diagnose._Fit.scan_points``), beside its
+each other parameter scanned across its range (``fitting._Fit.scan_points``), beside its
 Latin hypercube: a hint can only add points, never remove any.
 
 Each hint function takes the baseline :class:`~.compare.Evaluation` and returns a list of
@@ -257,7 +257,7 @@ def force_hints(effect: str, remainder: dict | None, entry: dict | None = None
     Stribeck velocity the hump is gone); ``lugre_friction``: ``F_c`` and ``sigma2`` from
     the two directions' speeds; ``seal_pressure_friction``: ``F_0`` and ``k_p`` from their
     chamber pressures. The breakaway level and the Stribeck velocity are left to the scan
-    (``_Fit.hint_search``) and to ``diagnose.fit_breakaway``. Empty for other effects and
+    (``_Fit.hint_search``) and to ``breakaway.fit_breakaway``. Empty for other effects and
     when no force is missing against the motion."""
     entry = entry or {}
     if not remainder or not any(k in remainder for k in ("extension", "retraction")):

@@ -79,17 +79,17 @@ class Effect:
     #: simpler effects this one contains as a limit of its own parameters (``{name: the
     #: limit}``: Stribeck with ``static_force = coulomb_force`` is Coulomb). The diagnosis
     #: ranks the simpler one first when this one is not significantly better on held-out
-    #: data (``analysis.diagnose.prefer_nested``); transitive (:func:`nested_effects`)
+    #: data (``analysis.nesting.prefer_nested``); transitive (:func:`nested_effects`)
     nests: ClassVar[dict[str, str]] = {}
     #: the nested law's parameters in this one's, where the names differ (``{nested: {own
     #: parameter: the nested law's parameter it takes, or the value at the limit}}``; the
     #: parameters of the same name are the same): the diagnosis starts either fit at the
-    #: other's fitted point (``analysis.diagnose.nest_point``)
+    #: other's fitted point (``analysis.nesting.nest_point``)
     nest_values: ClassVar[dict[str, dict[str, str | float]]] = {}
     #: parameters a run shows only through the ringing that a breakaway excites when the
     #: rod starts to move (the static friction level): the diagnosis takes them from the
     #: ringing's energy, where the pointwise fit leaves them free
-    #: (``analysis.diagnose.fit_breakaway``)
+    #: (``analysis.breakaway.fit_breakaway``)
     breakaway_params: ClassVar[tuple[str, ...]] = ()
     #: parameters the diagnosis fits as an excess over another one (``{param: over}``):
     #: ``param = over + param_excess`` with the excess >= 0 searched in log space, so that
@@ -102,12 +102,12 @@ class Effect:
     #: spacing at which the values applied scan them on the whole run: the fit sees the
     #: even blocks only, and a place that falls in a held-out block (a telescopic contact
     #: near the stroke's start, reached before the first block boundary) is invisible to it
-    #: (``analysis.diagnose._Fit.place_scan``)
+    #: (``analysis.fitting._Fit.place_scan``)
     placed_params: ClassVar[dict[str, tuple[float, float]]] = {}
     #: model form rather than a fault: physics that every rig of the kind has and a model
     #: may leave out (the hoses' wall friction), so that a diagnosis selects it beside a
     #: missing effect, never in its place: what remains once only such effects are in is
-    #: judged against what they cannot explain (``analysis.diagnose.structural_remainder``)
+    #: judged against what they cannot explain (``analysis.force_balance.structural_remainder``)
     structural: ClassVar[bool] = False
 
     @classmethod
