@@ -184,7 +184,7 @@ def main() -> int:
             if hidden is None and args.no_none:
                 continue
             c = run_case(cfg, hidden, seed * 101 + 7, DiagnoseOptions(**options), truth=truth,
-                         known=known_params, fixed=fixed)
+                         known=known_params, fixed=fixed, own_streams=True)
             cases.append(c)
             rank = "/".join(str(r or "-") for r in c.ranks.values()) or "-"
             if c.beside:

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import json
 import time
-import zlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -166,9 +165,7 @@ def make(truth: str = "lumped", hidden: dict[str, dict[str, Any]] | None = None,
     rng = np.random.default_rng([seed, 31337])
     hid = {n: dict(p) for n, p in (hidden or {}).items()}
     for name in effects:
-        # each effect from its own stream (keyed on the name): cases of one seed share none
-        erng = np.random.default_rng([seed, 31337, zlib.crc32(name.encode())])
-        hid[name] = {**draw(name, erng), **hid.get(name, {})}
+        hid[name] = {**draw(name, rng), **hid.get(name, {})}
     if offset is None:
         offset = float(rng.uniform(0.05, 0.25))
         if abs(offset * 1e3 - round(offset * 1e3)) < 0.05:  # keep it off the 1 ms grid

@@ -71,14 +71,15 @@ class TruthGenerator:
     def draw(self, effect: str, rng: np.random.Generator) -> dict[str, Any]:
         return draw(effect, rng)
 
-    def draw_and_measure(self, effects: Sequence[str], seed: int):
+    def draw_and_measure(self, effects: Sequence[str], seed: int, own_streams: bool = False):
         """(drawn, measured): ``effects`` hidden with values drawn as
-        ``analysis.identify.run_case`` draws them (each effect from its own stream of
-        ``seed``, the logger's start offset from ``seed``'s) and the run measured with them."""
+        ``analysis.identify.run_case`` draws them (from ``seed``'s one stream, each effect's
+        draw and then the logger's start offset; with ``own_streams`` each effect from its own
+        stream of ``seed``) and the run measured with them."""
         from hydraulic_sim_pkg.analysis.identify import effect_rng
 
         rng = np.random.default_rng(seed)
-        drawn = {n: self.draw(n, effect_rng(seed, n)) for n in effects}
+        drawn = {n: self.draw(n, effect_rng(seed, n) if own_streams else rng) for n in effects}
         return drawn, self.measure(drawn, seed, float(rng.uniform(0.05, 0.25)))
 
     def measure(self, hidden: dict[str, dict[str, Any]], seed: int, offset: float):

@@ -164,9 +164,14 @@ def run_case(cfg: RigConfig, hidden: str | tuple[str, ...] | list[str] | None, s
              options: DiagnoseOptions | None = None,
              truth: RigConfig | Generator | None = None,
              known: dict[str, tuple[str, ...]] | None = None,
-             fixed: dict[str, dict[str, Any]] | None = None) -> Case:
+             fixed: dict[str, dict[str, Any]] | None = None,
+             own_streams: bool = False) -> Case:
     """Hide ``hidden`` (a name, "a+b" or a tuple for two, None for nothing) in ``truth``
     (default: ``cfg`` itself), measure, diagnose with ``cfg``.
+
+    ``own_streams``: each hidden effect drawn from its own stream of ``seed``
+    (:func:`effect_rng`), as ``bench_identify.py`` draws them, so that the cases of one seed
+    share no values; else from the case's one stream (the tests' cases were drawn so).
 
     ``known``: effect -> parameters the user knows (a telescopic cylinder's stage geometry,
     read off its drawing): the diagnosis' config entry of that effect (disabled) carries
@@ -181,7 +186,8 @@ def run_case(cfg: RigConfig, hidden: str | tuple[str, ...] | list[str] | None, s
     names = _hidden_names(hidden)
     rng = np.random.default_rng(seed)
     gen = truth if truth is not None and not isinstance(truth, RigConfig) else None
-    drawn = {n: (gen.draw if gen else draw)(n, effect_rng(seed, n)) for n in names}
+    drawn = {n: (gen.draw if gen else draw)(n, effect_rng(seed, n) if own_streams else rng)
+             for n in names}
     offset = float(rng.uniform(0.05, 0.25))
     for n, values in (fixed or {}).items():
         if n in drawn:
