@@ -290,6 +290,23 @@ def exchange(trial: list[dict[str, Any]], best: dict[str, Any] | None,
     return best, tests
 
 
+def _on_top(alt: dict[str, Any], singles: dict[str, Candidate], pool_order: list[str],
+            sims: _Sims, opt: DiagnoseOptions, log, all_blocks: np.ndarray, message: str
+            ) -> tuple[list[Candidate], list[dict[str, Any]]]:
+    """Every other candidate screened on top of the fit ``alt`` as a selection round screens
+    them (``second`` refined): (the joint candidates, the best two that lower the error, in
+    the round's order). ``message`` is logged with ``{n}``, the number screened."""
+    others = [n for n in pool_order if n != alt["effect"]]
+    joint = [combine(singles[alt["effect"]], alt["params"], singles[n]) for n in others]
+    log(message.format(n=len(joint)))
+    sub = DiagnoseOptions(**{**opt.__dict__, "refine": opt.second})
+    trial = [r for r in _search(joint, sub, sims, log, alt["bins"]) if "params" in r]
+    ordered = lowering(sorted(trial, key=lambda r: (r.get("order", math.inf),
+                                                    _held_score(r["bins"], alt["bins"]))),
+                       alt["bins"], all_blocks)[:2]
+    return joint, ordered
+
+
 def exchange_path(current_res: dict[str, Any], found: list[dict[str, Any]],
                   singles: dict[str, Candidate], pool_order: list[str], base_bins: np.ndarray,
                   sims: _Sims, opt: DiagnoseOptions, log, rng: np.random.Generator,
@@ -322,16 +339,10 @@ def exchange_path(current_res: dict[str, Any], found: list[dict[str, Any]],
         if not _step(alt, base_bins, math.nan, all_blocks, counts, rng, opt)["significant"]:
             continue
         tried += 1
-        others = [n for n in pool_order if n != alt["effect"]]
-        joint = [combine(singles[alt["effect"]], alt["params"], singles[n]) for n in others]
-        log(f"exchange path: {len(joint)} candidates screened on top of {alt['effect']} "
-            f"(held-out {alt['error_after']:.4g} against {lead}'s "
-            f"{current_res['error_after']:.4g})")
-        sub = DiagnoseOptions(**{**opt.__dict__, "refine": opt.second})
-        trial = [r for r in _search(joint, sub, sims, log, alt["bins"]) if "params" in r]
-        ordered = lowering(sorted(trial, key=lambda r: (r.get("order", math.inf),
-                                                        _held_score(r["bins"], alt["bins"]))),
-                           alt["bins"], all_blocks)[:2]
+        joint, ordered = _on_top(alt, singles, pool_order, sims, opt, log, all_blocks,
+                                 f"exchange path: {{n}} candidates screened on top of "
+                                 f"{alt['effect']} (held-out {alt['error_after']:.4g} "
+                                 f"against {lead}'s {current_res['error_after']:.4g})")
         for res in ordered:
             test = swap_test(res, current_res, alt["bins"], all_blocks, counts, rng, opt)
             tests.append(test)
@@ -371,15 +382,9 @@ def masked_pair(found: list[dict[str, Any]], singles: dict[str, Candidate],
                       and float(np.asarray(r["bins"])[all_blocks].sum()) < total),
                      key=lambda r: r["error_after"])[: opt.swap]
     for alt in runners:
-        others = [n for n in pool_order if n != alt["effect"]]
-        joint = [combine(singles[alt["effect"]], alt["params"], singles[n]) for n in others]
-        log(f"masked pair: nothing passed alone; {len(joint)} candidates screened on top of "
-            f"{alt['effect']} (held-out {alt['error_after']:.4g})")
-        sub = DiagnoseOptions(**{**opt.__dict__, "refine": opt.second})
-        trial = [r for r in _search(joint, sub, sims, log, alt["bins"]) if "params" in r]
-        ordered = lowering(sorted(trial, key=lambda r: (r.get("order", math.inf),
-                                                        _held_score(r["bins"], alt["bins"]))),
-                           alt["bins"], all_blocks)[:2]
+        joint, ordered = _on_top(alt, singles, pool_order, sims, opt, log, all_blocks,
+                                 f"masked pair: nothing passed alone; {{n}} candidates screened "
+                                 f"on top of {alt['effect']} (held-out {alt['error_after']:.4g})")
         for res in ordered:
             new = res["effect"].split("+")[-1]
             alone = by_name.get(new)
