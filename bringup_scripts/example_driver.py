@@ -83,6 +83,8 @@ def wait_start(node: Node, timeout: float) -> float:
                      reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
     node.create_subscription(Float64, "lockstep/start", lambda m: got.append(m.data), qos)
+    node.get_logger().info(f"waiting for {node.resolve_topic_name('lockstep/start')} "
+                           f"(at most {timeout:g} s)")
     end = time.monotonic() + timeout
     while not got:
         if time.monotonic() > end:

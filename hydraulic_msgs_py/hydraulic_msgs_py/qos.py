@@ -4,8 +4,10 @@
   system default policies: reliable, volatile (``SENSOR_PUBLISH``), with a depth of 1000
   instead of 10 so that a recorder taking 1 kHz streams loses nothing.
 - Consumers of sensor data (the residual monitor, plots) subscribe with the sensor-data
-  profile: best effort, volatile (``SENSOR_SUBSCRIBE``; depth raised to 100 so a 1 kHz stream
-  survives a slow consumer's hiccup). Best effort matches both reliable and best-effort
+  profile: best effort, volatile (``SENSOR_SUBSCRIBE``; depth raised to 5000 so a 1 kHz stream
+  survives a consumer's stall, or a driver's burst, of up to 5 s: with 100, the residual
+  monitor beside a real-time graph on a busy 2-core machine lost 5-40 % of the samples of a
+  driver that caught up on a 1-2 s backlog; 1000 still lost some). Best effort matches both reliable and best-effort
   publishers, so a consumer never blocks or loses the match.
 - The co-simulation exchange (``<component>/ports``, ``<component>/samples/<signal>``,
   ``lockstep/start``) is reliable, transient local, keep last 1000 (``EXCHANGE``): no message
@@ -47,7 +49,7 @@ SENSOR_PUBLISH = QoSProfile(
 
 SENSOR_SUBSCRIBE = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
-    depth=100,
+    depth=5000,
     reliability=ReliabilityPolicy.BEST_EFFORT,
     durability=DurabilityPolicy.VOLATILE,
 )

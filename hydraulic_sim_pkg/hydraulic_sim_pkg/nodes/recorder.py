@@ -25,7 +25,10 @@ its log time is its stamp), the clock of ``/clock``, the end of the step for sam
 ``n * exchange_step`` for the n-th message of a headerless per-step topic (``step_topics``:
 the valve command), and the latest sim time seen for other headerless topics. So the bag
 starts at the run's wall-clock start, and log time - origin = the stamps' sim time.
-Ctrl-C / SIGTERM drain what has arrived and close the bag; ``HYDRIG_READY`` is printed once
+Ctrl-C / SIGTERM drain what has arrived and close the bag; a real driver's samples acquired
+before the stop that are still on their way (a driver that started late and is catching up,
+a busy machine) are waited for: up to ``stop_drain_s``, until each wall-clock-stamped stream
+has reached the stop or been silent for ``stop_quiet_s``. ``HYDRIG_READY`` is printed once
 subscribed.
 
 Overruns: the lockstep nodes' real-time overrun counts, read off their ``diagnostics``
@@ -62,6 +65,9 @@ PARAMETERS = (
     ("step_topics", "", "headerless topics published once per exchange step (comma sep.)"),
     ("wall_tolerance_s", 10.0, "s: a stamp this close to the wall clock is a wall stamp"),
     ("discover_period_s", 0.1, "s between graph scans in all mode"),
+    ("stop_drain_s", 5.0, "s at most, after a stop, to keep taking a wall-clock-stamped stream "
+                          "(a real driver) that is still behind the stop"),
+    ("stop_quiet_s", 1.0, "s of silence after which a stream behind the stop is over"),
     ("origin_timeout_s", 60.0, "s to hold messages for lockstep/start (the run's origin); "
                                "then, or at a stop, the recorder's start is the origin"),
 )
@@ -348,6 +354,40 @@ class Recorder:
                     self.held.append((st, bytes(data)))
         return got
 
+    def behind(self, stop_ns: int) -> list[Stream]:
+        """The wall-clock-stamped streams (real drivers) whose latest sample was acquired
+        before ``stop_ns`` [wall clock, ns since the epoch]."""
+        if self.origin_ns is None:
+            return []
+        return [st for st in self.streams if st.clock.counts["wall"] > 0
+                and self.origin_ns + st.latest_ns < stop_ns]
+
+    def finish(self, stop_ns: int) -> None:
+        """After a stop: take what has arrived, and what real drivers acquired before the stop
+        and is still on its way (module docstring)."""
+        start = now = time.monotonic()
+        quiet_since = start
+        counts = {st.resolved: st.count for st in self.streams}
+        while now - start < self.par["stop_drain_s"]:
+            if self.drain():
+                quiet_since = now
+            elif not self.behind(stop_ns) or now - quiet_since > self.par["stop_quiet_s"]:
+                break
+            else:
+                self.ws.wait(0.05)
+            now = time.monotonic()
+        late = {st.resolved: st.count - counts[st.resolved] for st in self.streams
+                if st.clock.counts["wall"] > 0 and st.count > counts[st.resolved]}
+        if late:
+            self.log.info("after the stop, kept " + ", ".join(
+                f"{n} message(s) of {t}" for t, n in late.items())
+                + " acquired before it (a driver behind the graph)")
+        if now - start >= self.par["stop_drain_s"] and (left := self.behind(stop_ns)):
+            self.log.warning(f"closed {self.par['stop_drain_s']:g} s after the stop with "
+                             + ", ".join(f"{st.resolved} still "
+                                         f"{(stop_ns - self.origin_ns - st.latest_ns) * 1e-9:.3f}"
+                                         " s behind it" for st in left))
+
     def publish_progress(self) -> None:
         # the lockstep's own streams; a FluidPressure stream once it proved sim-stamped
         # (the emulator; a real driver is not held back by the graph)
@@ -400,10 +440,8 @@ def record(node: Node, serve: Callable[[], None]) -> int:
                 rec.discover()
             if got == 0:
                 rec.ws.wait(0.05)
-        # stopped: take what has already arrived, then close the bag
-        end = time.monotonic() + 1.0
-        while time.monotonic() < end and rec.drain():
-            pass
+        # stopped: take what has arrived and what a late driver acquired before the stop
+        rec.finish(time.time_ns())
         if rec.origin_ns is None and rec.held:
             rec.set_origin(round(rec.t_ready * 1e9))
             rec.drain()

@@ -57,6 +57,9 @@ PARAMETERS = (
     ("error_pa", 0.0, "Pa; > 0: absolute ERROR level instead of error_floors"),
     ("window_s", 1.0, "s of sim time the RMS is taken over"),
     ("wall_tolerance_s", 10.0, "s: a stamp this close to the wall clock is a wall stamp"),
+    ("stop_drain_s", 5.0, "s at most, after a stop, to wait for a driver still behind the "
+                          "model's last sample"),
+    ("stop_quiet_s", 1.0, "s of silence after which that driver is over"),
 )
 
 LEVEL_TEXT = ("ok", "pressure error high", "pressure error alarm")
@@ -299,7 +302,9 @@ def monitor(node: Node, serve: Callable[[], None]) -> int:
         elif kind != NEITHER:
             core.add_measured(sim_ns * 1e-9, p)
 
-    while not Stop.requested:
+    def poll() -> bool:
+        """Take what has arrived, compare; True if anything came."""
+        nonlocal held_since
         got = False
         while (data := ws.take(s_start)) is not None:
             clock.set_start(cdr.decode_float64(data))
@@ -323,12 +328,28 @@ def monitor(node: Node, serve: Callable[[], None]) -> int:
             held_since = time.monotonic()
         for err in core.compare():
             pub.publish(cdr.float64_cdr(err))
+        return got
+
+    while not Stop.requested:
+        got = poll()
         now = time.monotonic()
         if now - last > 0.5:
             last = now
             report()
         if not got:
             ws.wait(0.1)
+    # stopped: take what has arrived, and wait (bounded) for a driver still behind the
+    # model's last sample (one that started late and catches up on its backlog)
+    start = quiet = time.monotonic()
+    while time.monotonic() - start < par["stop_drain_s"]:
+        if poll():
+            quiet = time.monotonic()
+        elif (not core.model_t or time.monotonic() - quiet > par["stop_quiet_s"]
+              or (core.pending[-1][0] if core.pending else core.latest_t)
+              >= core.model_t[-1] - 1.5 / core.out_rate):
+            break
+        else:
+            ws.wait(0.05)
     report(final=True)
     print_summary({"node": "residual_monitor", "samples": core.n, "rms_pa": core.rms,
                    "max_abs_pa": core.max, "noise_floor_pa": core.floor, "warn_pa": core.warn,
