@@ -287,3 +287,18 @@ def test_a_gap_in_the_logged_samples_is_reported_and_left_out(ident_cfg):
         assert np.isnan(obs[(g > 1.0) & (g < 1.2)]).all()
         outside = (g < 0.99) | (g > 1.21)
         assert np.array_equal(np.isnan(obs[outside]), np.isnan(clean.observed[name][outside]))
+
+
+def test_a_noise_free_channel_gets_a_converters_noise_floor_not_zero(ident_cfg):
+    # noise-free data (a model's own output, a graph bag of the ports): the position's
+    # record has no noise at all, its robust floor is ~1e-18 m, and every error read as
+    # 1e10+ noise floors (seen on a graph bag: 6.86e10); no record is finer than a 24-bit
+    # converter over its span
+    syn = measure(ident_cfg, {"sensor_offset": {"offset": 2e5}}, noise=0.0,
+                  position_noise=0.0, seed=3, channels=CHANNELS)
+    c = compare(syn.measured, ident_cfg)
+    pos = syn.measured.signals["cylinder/position"].values
+    finest = float(np.ptp(pos)) * 2.0 ** -24 / np.sqrt(12.0)
+    assert c.evaluation.target.noise["cylinder/position"] == pytest.approx(finest, rel=0.05)
+    assert [n for n in c.metrics["notes"] if "below a 24-bit converter" in n]
+    assert c.metrics["signals"]["cylinder/position"]["error_noise_floors"] < 1e5

@@ -511,6 +511,15 @@ def prepare(measured: MeasuredRun, cfg: RigConfig, options: CompareOptions | Non
                 sigma = 1e3 if unit == "Pa" else 1e-4
                 notes.append(f"{n}: no quiet phase and no measurable noise; noise floor "
                              f"assumed {sigma:g} {unit}")
+        finite_n = observed[n][np.isfinite(observed[n])]
+        span = float(np.ptp(finite_n)) if finite_n.size else 0.0
+        finest = span * 2.0 ** -24 / np.sqrt(12.0)  # a 24-bit converter over the record
+        if 0.0 < sigma < finest:
+            unit = measured.signals[n].unit
+            notes.append(f"{n}: noise floor {sigma:.3g} {unit} is below a 24-bit "
+                         f"converter's over the record's span (noise-free data, a model's "
+                         f"own output?): {finest:.3g} {unit} is used")
+            sigma = finest
         noise[n] = sigma
     target = Target(measured, cfg, opt, grid, names, observed, noise, replayed, notes,
                     command_shift=opt.command_shift)
