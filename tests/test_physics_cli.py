@@ -76,6 +76,8 @@ def test_set_of_an_out_of_range_value_fails(capsys):
                                 "--set", "cylinder.area_a=-1")
     assert rc == 1
     assert "components.cylinder.area_a" in err and "out of range" in err
+    # the override is blamed, not the file (which holds a valid area)
+    assert "--set cylinder.area_a=-1 (over" in err, err
 
 
 def test_effects_json_lists_the_library(capsys):

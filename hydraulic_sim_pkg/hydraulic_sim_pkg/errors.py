@@ -19,6 +19,7 @@ class ConfigError(HydrigError):
     ) -> None:
         self.source = source
         self.key = key
+        self.message = message
         where = ", ".join(part for part in (source, key and f"key '{key}'") if part)
         super().__init__(f"{where}: {message}" if where else message)
 

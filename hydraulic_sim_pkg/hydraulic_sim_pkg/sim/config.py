@@ -49,6 +49,7 @@ class RigConfig:
     raw: dict[str, Any]
     source: str = "<memory>"
     overrides: list[str] = field(default_factory=list)
+    set_keys: dict[str, str] = field(default_factory=dict)  # full dotted key -> its --set
 
     @property
     def name(self) -> str:
@@ -71,7 +72,16 @@ class RigConfig:
         return hashlib.sha256(text.encode()).hexdigest()[:12]
 
     def copy(self) -> RigConfig:
-        return RigConfig(copy.deepcopy(self.raw), self.source, list(self.overrides))
+        return RigConfig(copy.deepcopy(self.raw), self.source, list(self.overrides),
+                         dict(self.set_keys))
+
+    def override_of(self, key: str | None) -> str | None:
+        """The ``--set`` item that gave ``key`` (or a mapping above it) its value, if any."""
+        while key:
+            if key in self.set_keys:
+                return self.set_keys[key]
+            key = key.rpartition(".")[0]
+        return None
 
     def with_effect(self, name: str, enabled: bool = True, **params: Any) -> RigConfig:
         """A copy with effect ``name`` switched and its parameters set."""
@@ -152,3 +162,4 @@ def apply_override(cfg: RigConfig, item: str) -> None:
         node = nxt
     node[parts[-1]] = value
     cfg.overrides.append(item)
+    cfg.set_keys[".".join(parts)] = item

@@ -109,7 +109,18 @@ def _float(cfg: RigConfig, key: str, default: float, unit: str) -> float:
 
 
 def build_rig(cfg: RigConfig) -> Rig:
-    """Validate ``cfg`` and build every component, line, signal and effect."""
+    """Validate ``cfg`` and build every component, line, signal and effect. An invalid value
+    that a ``--set`` gave is blamed on that override, not on the file."""
+    try:
+        return _build_rig(cfg)
+    except ConfigError as exc:
+        if (item := cfg.override_of(exc.key)) is None:
+            raise
+        raise ConfigError(exc.message, source=f"--set {item} (over {cfg.source})",
+                          key=exc.key) from exc
+
+
+def _build_rig(cfg: RigConfig) -> Rig:
     src = cfg.source
     if cfg.model != "network":
         raise ConfigError(f"model '{cfg.model}' is not a component network; run it with "
