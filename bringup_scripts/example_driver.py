@@ -6,7 +6,8 @@ clock at acquisition. Use it as the template for a driver of a real DAQ (replace
 
     bringup_scripts/run_rig.sh CONFIG --realtime --absent sensor --monitor --record out/run
     python bringup_scripts/example_driver.py --constant-bar 8.2 --offset-bar 3 --noise-bar 0.05
-    python bringup_scripts/example_driver.py --follow run.csv --sync --offset-bar 3
+    python bringup_scripts/example_driver.py --follow run.csv --sync --offset-bar 3 \
+        --wait-subscribers 2
 
 ``--follow CSV`` reads ``t [s], p [Pa absolute]`` rows (a recorded run) and plays them as
 the "hardware": with ``--sync`` it waits for the graph's ``lockstep/start`` (the wall time
@@ -14,7 +15,9 @@ of sim time 0, published by the clock master in real-time mode) so that row ``t`
 wall time ``start + t``, as a rig driven by the graph's valve command would respond.
 ``--offset-bar`` / ``--noise-bar`` inject a zero offset and white noise; ``--qos
 best_effort`` publishes like many vendor drivers do (the recorder reports it by topic and
-records best effort). It imports nothing from this project.
+records best effort). ``--wait-subscribers N`` holds the first sample until N subscriptions
+have matched (a live DAQ does not wait: what is published before discovery has matched a
+subscriber never reaches it). It imports nothing from this project.
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from typing import Any
 
 import numpy as np
 import rclpy
@@ -94,6 +98,17 @@ def wait_start(node: Node, timeout: float) -> float:
     return got[0]
 
 
+def wait_subscribers(node: Node, pub: Any, n: int, timeout: float) -> None:
+    """Until ``pub`` has matched ``n`` subscriptions (a volatile publisher's earlier samples
+    never reach a subscription that matches later)."""
+    end = time.monotonic() + timeout
+    while pub.get_subscription_count() < n:
+        if time.monotonic() > end:
+            raise SystemExit(f"example_driver: {pub.get_subscription_count()} of {n} "
+                             f"subscriber(s) on {pub.topic_name} within {timeout:g} s")
+        rclpy.spin_once(node, timeout_sec=0.05)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="example_driver.py", description=__doc__.splitlines()[0])
     ap.add_argument("--topic", default="sensor/pressure")
@@ -110,6 +125,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--qos", choices=("reliable", "best_effort"), default="reliable")
     ap.add_argument("--start-timeout", type=float, default=60.0, help="s")
+    ap.add_argument("--wait-subscribers", type=int, default=0, metavar="N",
+                    help="before the first sample, wait (up to --start-timeout) until N "
+                    "subscriptions have matched (0: publish at once, as a live DAQ does: what "
+                    "is published before DDS discovery has matched a subscriber is not "
+                    "delivered to it, 0.2-1 s of samples on a busy machine)")
     a, ros_args = ap.parse_known_args(argv)
     rclpy.init(args=[sys.argv[0], *ros_args])
     node = Node("example_driver")
@@ -120,7 +140,9 @@ def main(argv: list[str] | None = None) -> int:
     pub = node.create_publisher(FluidPressure, a.topic, qos)
     source = Source(P_ATM + a.constant_bar * BAR, a.follow)
     rng = np.random.default_rng(a.seed)
-    t0 = wait_start(node, a.start_timeout) if a.sync else time.time()
+    t0 = wait_start(node, a.start_timeout) if a.sync else None
+    wait_subscribers(node, pub, a.wait_subscribers, a.start_timeout)
+    t0 = time.time() if t0 is None else t0
     duration = a.duration or source.end() or float("inf")
     node.get_logger().info(f"publishing {node.resolve_topic_name(a.topic)} at {a.rate:g} Hz "
                            f"({a.qos}), wall-clock stamps, offset {a.offset_bar:g} bar, "
