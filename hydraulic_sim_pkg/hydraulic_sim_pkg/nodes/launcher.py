@@ -47,6 +47,7 @@ from .params import (
     plan_processes,
     write_params,
 )
+from .signals import killable
 
 PACKAGE = "hydraulic_sim_pkg"
 
@@ -264,7 +265,8 @@ def launch(a: argparse.Namespace) -> int:
 
     threading.Thread(target=_say_compiling, daemon=True).start()
     try:
-        took = warm()  # once here, not in every node at once (a cold numba cache)
+        with killable():  # Ctrl-C during a cold compile stops at once, not after it
+            took = warm()  # once here, not in every node at once (a cold numba cache)
     finally:
         done.set()
     if took > 2.0:

@@ -96,6 +96,7 @@ from .rosutil import (
     run_main,
     wait_until,
 )
+from .signals import killable
 
 NAN = math.nan
 POLL_S = 0.1  # wait-set timeout: how often a waiting node checks its neighbours are alive
@@ -234,10 +235,11 @@ class LockstepNode(ReportingNode):
                 self.block = min(self.block, self.clock_every)
                 while self.clock_every % self.block:  # each block starts on a /clock step
                     self.block -= 1
-        if why is None:
-            self._make_fast()
-        else:  # (the compiled blocks step no component's own kernels: nothing to load)
-            self._warm_up(cfg)
+        with killable():  # a compile on a cold cache: a stop ends the process at once
+            if why is None:
+                self._make_fast()
+            else:  # (the compiled blocks step no component's own kernels: nothing to load)
+                self._warm_up(cfg)
         self.get_logger().info(
             f"stepping {', '.join(c.name for c in self.plan.local)}: {self.n_steps} steps of "
             f"{self.h * 1e3:g} ms, {'real time' if self.realtime else 'as fast as possible'}, "
