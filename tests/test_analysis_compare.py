@@ -302,3 +302,29 @@ def test_a_noise_free_channel_gets_a_converters_noise_floor_not_zero(ident_cfg):
     assert c.evaluation.target.noise["cylinder/position"] == pytest.approx(finest, rel=0.05)
     assert [n for n in c.metrics["notes"] if "below a 24-bit converter" in n]
     assert c.metrics["signals"]["cylinder/position"]["error_noise_floors"] < 1e5
+
+
+def test_a_command_switch_inside_a_gap_is_reported_and_replayed_in_its_middle(ident_cfg):
+    # the logger lost 0.2 s of every channel around the valve's opening at 1.0 s: the
+    # switching time is known only to lie in the gap; replayed at the first sample after it
+    # the model would open up to 0.2 s late without a word
+    from hydraulic_sim_pkg.analysis.compare import changes_in_gaps, command_sequence, prepare
+
+    syn = measure(ident_cfg, {}, offset=0.131, seed=5, channels=CHANNELS)
+    cmd0 = syn.measured.signals["valve/command"]
+    on = float(cmd0.t[np.argmax(cmd0.values > 5.0)])  # the opening, first sample at 10 V
+    t = syn.measured.signals["cylinder/port_a"].t
+    keep = (t < on - 0.05) | (t >= on + 0.15)
+    for name, s in list(syn.measured.signals.items()):
+        syn.measured.signals[name] = Series(s.t[keep], s.values[keep], s.unit)
+    cmd = syn.measured.signals["valve/command"]
+    (_, a, b, v0, v1), = changes_in_gaps(cmd)
+    assert a < on < b and (v0, v1) == (0.0, 10.0)
+    times, values = command_sequence(cmd)
+    k = values.index(10.0)
+    assert times[k] == pytest.approx((a + b) / 2) and abs(times[k] - on) < (b - a) / 2
+    notes = " ".join(prepare(syn.measured, ident_cfg).notes)
+    assert "changed from 0 to 10 V inside a gap" in notes, notes
+    # without a gap nothing is said and the switch stays at its first sample
+    assert changes_in_gaps(cmd0) == []
+    assert command_sequence(cmd0)[0][1] == pytest.approx(on)

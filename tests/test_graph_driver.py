@@ -42,14 +42,19 @@ def finish(proc: subprocess.Popen, timeout: float) -> str:
     try:
         out, _ = proc.communicate(timeout=timeout)
     finally:
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
-            try:
-                proc.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait(timeout=10)
+        stop(proc)
     return out
+
+
+def stop(proc: subprocess.Popen) -> None:
+    """SIGINT if still running; killed if that does not end it within 20 s."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(timeout=10)
 
 
 def test_a_wall_clock_driver_is_compared_and_recorded(tmp_path: Path) -> None:
@@ -216,19 +221,13 @@ def test_a_driver_behind_the_stop_is_recorded_whole(tmp_path: Path) -> None:
         # the run began 1 s ago: the driver catches up on 1000 samples, then plays 1000
         start(["-c", START_PUBLISHER, "1.0"], tmp_path / "start.log")
         wait_for(dlog, "publishing")
-        stop = time.time()
+        stopped_at = time.time()
         rec.send_signal(signal.SIGINT)  # the stop, with the backlog on its way
         rec.wait(timeout=30)
         driver.wait(timeout=30)
     finally:
         for p in procs:
-            if p.poll() is None:
-                p.send_signal(signal.SIGINT)
-            try:
-                p.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
+            stop(p)
     assert "sent 2000" in dlog.read_text(), dlog.read_text()
     got = summary(rec_log)
     msgs = read_bag(bag, ["/sensor/pressure"])["/sensor/pressure"]
@@ -237,4 +236,4 @@ def test_a_driver_behind_the_stop_is_recorded_whole(tmp_path: Path) -> None:
     values = np.array([m.fluid_pressure for _, m in msgs])
     # every sample acquired before the stop, none missing: samples 1, 2, ..., past the stop
     np.testing.assert_allclose(values, 101325 + 1e5 * t[:len(values)])
-    assert len(msgs) == 2000 or stamps[-1] >= stop, (len(msgs), stamps[-1] - stop)
+    assert len(msgs) == 2000 or stamps[-1] >= stopped_at, (len(msgs), stamps[-1] - stopped_at)

@@ -268,8 +268,23 @@ def command_sequence(cmd: Series, tol: float = 5e-3, shift: float = 0.0
     each leading candidate, as the one baseline parameter a logger always leaves uncertain).
     """
     ch = command_changes(cmd, tol)
-    times = [max(0.0, float(cmd.t[i]) + (shift if i else 0.0)) for i in ch.index]
+    hidden = {i: (a + b) / 2 for i, a, b, *_ in changes_in_gaps(cmd, ch)}
+    times = [max(0.0, hidden.get(int(i), float(cmd.t[i]) + (shift if i else 0.0)))
+             for i in ch.index]
     return times, [float(x) for x in ch.values]
+
+
+def changes_in_gaps(cmd: Series, ch: CommandChanges | None = None
+                    ) -> list[tuple[int, float, float, float, float]]:
+    """Command changes that happened in a gap of the record: ``(index first seen, time
+    before the gap, time after it, level before, level after)``. Where the logger lost
+    samples, a switching's time is known only to lie in the gap: :func:`command_sequence`
+    puts it in the gap's middle (at most half the gap off) and :func:`prepare` says so."""
+    ch = command_changes(cmd) if ch is None else ch
+    t = np.asarray(cmd.t, dtype=float)
+    before = {i for i, _, _ in sample_gaps(t)}
+    return [(int(i), float(t[i - 1]), float(t[i]), float(ch.values[k - 1]), float(ch.values[k]))
+            for k, i in enumerate(ch.index) if k and int(i) - 1 in before]
 
 
 def _component(cfg: RigConfig, kind: str) -> str | None:
@@ -437,6 +452,12 @@ def prepare(measured: MeasuredRun, cfg: RigConfig, options: CompareOptions | Non
             notes.append(f"{measured.source}, channel valve/command: {count} samples beyond "
                          f"the command range {COMMAND_RANGE[0]:g}..{COMMAND_RANGE[1]:g} V "
                          f"(worst {worst:.4g} V at t = {at:.4f} s), clipped to it")
+        for _, a, b, v0, v1 in changes_in_gaps(cmd, ch):
+            notes.append(f"{measured.source}, channel valve/command: the command changed from "
+                         f"{v0:.4g} to {v1:.4g} V inside a gap of the record (t = {a:.4f} to "
+                         f"{b:.4f} s): its time is not known to better than that; the model "
+                         f"switches in the gap's middle, {(a + b) / 2:.4f} s, so the residual "
+                         f"after it carries up to {(b - a) / 2 * 1e3:.3g} ms of timing error")
         if ch.noise > 0.0:
             notes.append(f"valve/command is noisy ({ch.noise * 1e3:.2g} mV): replayed as "
                          f"{ch.index.size} levels (changes over {ch.threshold * 1e3:.2g} mV "
