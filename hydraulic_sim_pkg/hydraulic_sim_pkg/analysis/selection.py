@@ -24,6 +24,7 @@ from .significance import (
     lowering,
     outside_honoured,
     part_score,
+    split_halves,
 )
 from .state import _change_bins
 
@@ -47,6 +48,12 @@ def _step(res: dict[str, Any], current_bins: np.ndarray, current_err: float,
     s_out, up_out = part_score(current_bins, res["bins"], counts, all_blocks[:, :1], rng,
                                opt.bootstrap, opt.confidence)
     cons = consistency(res.get("history", []), opt.consistency_tolerance)
+    # (its own resampling stream: the selection's draws, and so its other bounds, stay as
+    # they were)
+    split = (split_halves(res, current_bins, state._PARTS[2], state._PARTS[3],
+                          np.random.default_rng(54321), opt.bootstrap, opt.confidence,
+                          opt.consistency_tolerance)
+             if state._PARTS is not None else None)
     step = {"effects": res["effect"], "error_before": round(current_err, 4),
             "error_after": round(res["error_after"], 4),
             "part_score": round(score, 4), "part_score_upper": round(upper, 4),
@@ -54,7 +61,8 @@ def _step(res: dict[str, Any], current_bins: np.ndarray, current_err: float,
             "part_score_outside_upper": round(up_out, 4),
             "gain": round(g["all"][0], 4), "gain_lower": round(g["all"][1], 4),
             "gain_outside_transients": round(g["outside"][0], 4),
-            "gain_in_transients": round(g["inside"][0], 4), "consistency": cons}
+            "gain_in_transients": round(g["inside"][0], 4), "consistency": cons,
+            "split": split, "at_bound": list(res.get("at_bound", []))}
     # significant: the typical part of the run loses a share of its error, with confidence
     # (part_score), and so does the typical part outside the line transients, where the
     # model's form is good; or it removes most of the whole run's squared error, and half of
@@ -71,6 +79,8 @@ def _step(res: dict[str, Any], current_bins: np.ndarray, current_err: float,
     outside = up_out <= limit
     strong = g["all"][0] >= opt.strong_gain and g["all"][1] >= opt.strong_gain_lower
     step["significant"] = bool((found and outside) or strong)
+    if not first and opt.held_split and not step["significant"]:
+        _held_split(step, upper, up_out, g["all"][0], res, opt)
     # a gain whose bound fails: maybe evidence in a few windows (_localized_step). Not
     # only a strong one: where an effect acts in a few windows, the error elsewhere (the
     # model's form) sets the whole run's share, not the effect (a cushion fitted to 3 % on
@@ -87,6 +97,33 @@ def _step(res: dict[str, Any], current_bins: np.ndarray, current_err: float,
                         "is set partly by the model's form")
     _unresolved_delay(step, res)
     return step
+
+
+def _held_split(step: dict[str, Any], upper: float, up_out: float, g_all: float,
+                res: dict[str, Any], opt: DiagnoseOptions) -> None:
+    """A later effect that fails the stricter bound (``max_part_score_next``) of the typical
+    part's error over the whole run, but not the first round's (``max_part_score``), is
+    significant when the rest holds: outside the line transients, where the model's form is
+    good, it passes the stricter bound; the held-out half of the run, which the fit never
+    saw, loses error with confidence (block bootstrap over those blocks alone), and the
+    value the fit set is the one that half asks for (:func:`split_halves`); and no fitted
+    parameter sits on a bound of its range. Why not the part score alone: under a first
+    effect, what is left is partly the model's form, and a true second effect leaves about
+    as much of the typical part as a compensation does (lumped data, seed 7: a friction
+    force under a valve lag 0.37, upper 0.52; a compensation 0.42); but a compensation is
+    set by the particulars of the transients in the blocks it was fitted on, or pins a
+    bound, and the other half asks for another value or loses nothing for sure."""
+    split = step.get("split")
+    if split is None or g_all <= 0.0 or upper > opt.max_part_score \
+            or up_out > opt.max_part_score_next or res.get("at_bound"):
+        return
+    if split["held_gain_lower"] > 0.0 and split["held_honoured"]:
+        step["significant"] = True
+        step["held_split"] = True
+        step["note"] = (f"the typical part keeps {step['part_score']:.2f} (upper {upper:.2f}) "
+                        f"of its error; outside the line transients upper {up_out:.2f}, and "
+                        f"the held-out half loses {split['held_gain']:.0%} (lower "
+                        f"{split['held_gain_lower']:.0%}) at the value the fit set")
 
 
 def within_time_resolution(effect: str, params: dict[str, Any], step: float) -> list[str]:

@@ -256,6 +256,46 @@ def outside_honoured(res: dict[str, Any], tolerance: float) -> bool:
     return bool(at_fit <= float(out_sse.min()) * (1.0 + tolerance) + slack)
 
 
+def split_halves(res: dict[str, Any], current: np.ndarray, fit_blocks: np.ndarray,
+                 held_blocks: np.ndarray, rng: np.random.Generator, n_boot: int,
+                 confidence: float, tolerance: float) -> dict[str, Any]:
+    """Do the two halves of the run (the fitted blocks and the held-out ones) ask for the
+    fit's value, and does the held-out half, which the fit never saw, lose error with
+    confidence? The tests of a later effect beside the part score, whose bound a true
+    second effect and a compensation both come near (:func:`.selection._held_split`).
+
+    - ``held_gain``, ``held_gain_lower``: the share of the held-out blocks' squared error
+      the fit removes from ``current`` (what the selection leaves) and its lower bound
+      (block bootstrap over the held-out blocks alone, :func:`gain`);
+    - ``held_share``: of all points the fit simulated (``res["history"]``, per-bin errors
+      of the whole run), the most any removes from the held-out blocks' error, and the
+      share of that the fitted point removes; ``held_honoured`` when it is at least
+      ``1 - tolerance``. A physical effect has one value for the whole run, so the half
+      that did not set it is served by it too; a fit that absorbs the model's form in the
+      fitted blocks' transients (each half holds other valve switchings and end stops) is
+      set by their particulars, and the other half asks for another value. (A share of
+      what can be removed, not of the held-out error: the transients that no value
+      changes would hide a drift in the sum.)"""
+    hist = res.get("history") or []
+    h = held_blocks.ravel()
+    g = gain(current, res["bins"], held_blocks, rng, n_boot, confidence)
+    out: dict[str, Any] = {"held_gain": round(g[0], 4), "held_gain_lower": round(g[1], 4),
+                           "held_honoured": True}
+    if len(hist) < 3:
+        return out
+    held = np.array([b[h].sum() for _, b in hist])
+    before = float(current[h].sum())
+    i_held = int(np.argmin(held))
+    most = before - float(held[i_held])
+    at_fit = before - float(np.asarray(res["bins"])[h].sum())
+    out["held_best"] = {k: float(f"{v:.4g}") for k, v in hist[i_held][0].items()}
+    if most <= 0.0:
+        return out
+    out["held_share"] = round(at_fit / most, 4)
+    out["held_honoured"] = bool(at_fit >= (1.0 - tolerance) * most)
+    return out
+
+
 def lowering(trial: list[dict[str, Any]], current_bins: np.ndarray, all_blocks: np.ndarray
              ) -> list[dict[str, Any]]:
     """The fits of a later selection round (best first) that lower the whole run's squared
