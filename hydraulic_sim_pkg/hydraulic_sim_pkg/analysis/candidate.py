@@ -46,7 +46,7 @@ class DiagnoseOptions:
     max_part_score: float = 0.75  # an effect must leave at most this share of the typical
     #                               part's squared error (part_score), with confidence ...
     max_part_score_next: float = 0.5  # the same for the second and third effect
-    held_split: bool = True  # ... or max_part_score with the split-halves test (selection._step)
+    held_split: bool = True  # ... or max_part_score and the held-out half (selection._held_split)
     strong_gain: float = 0.75  # ... outside the transients too, unless it removes this
     strong_gain_lower: float = 0.5  # share of all of it (and this share with confidence)
     consistency_tolerance: float = 0.25  # see consistency()

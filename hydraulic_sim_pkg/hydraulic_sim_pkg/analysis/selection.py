@@ -101,29 +101,35 @@ def _step(res: dict[str, Any], current_bins: np.ndarray, current_err: float,
 
 def _held_split(step: dict[str, Any], upper: float, up_out: float, g_all: float,
                 res: dict[str, Any], opt: DiagnoseOptions) -> None:
-    """A later effect that fails the stricter bound (``max_part_score_next``) of the typical
-    part's error over the whole run, but not the first round's (``max_part_score``), is
-    significant when the rest holds: outside the line transients, where the model's form is
-    good, it passes the stricter bound; the held-out half of the run, which the fit never
-    saw, loses error with confidence (block bootstrap over those blocks alone), and the
-    value the fit set is the one that half asks for (:func:`split_halves`); and no fitted
-    parameter sits on a bound of its range. Why not the part score alone: under a first
-    effect, what is left is partly the model's form, and a true second effect leaves about
-    as much of the typical part as a compensation does (lumped data, seed 7: a friction
-    force under a valve lag 0.37, upper 0.52; a compensation 0.42); but a compensation is
-    set by the particulars of the transients in the blocks it was fitted on, or pins a
-    bound, and the other half asks for another value or loses nothing for sure."""
+    """A later effect that fails the stricter bound (``max_part_score_next``) but passes the
+    first round's test (the typical part, and the typical part outside the line transients,
+    keep at most ``max_part_score`` of their error, with confidence; the whole run's error
+    falls) is significant when the held-out half of the run, which the fit never saw,
+    loses error with confidence on its own (block bootstrap over those blocks alone,
+    :func:`split_halves`) and no fitted parameter sits on a bound of its range.
+
+    Why not the part score alone: under a first effect, what is left is partly the model's
+    form, and a true second effect can leave as much of the typical part as a compensation
+    (lumped data: a 74 N seal friction under a valve overlap, seed 9, upper 0.61, 0.61
+    outside the transients). What told them apart on the runs measured (lumped pairs seeds
+    7-9, no-effect runs of both generators, seed 7): the compensations on top of a first
+    effect that came within the first round's bound lost nothing for sure on the held-out
+    half (lower bounds -1.38 to -0.06: an offset or air on top of a lag and a friction, a
+    dead time on top of the moc's line friction) or pinned a bound (LuGre's static excess,
+    air); the true second effects 0.02-0.89. (Whether the held-out half asks for the
+    fitted value, ``held_share``, is recorded, not tested: a true offset under a dead time
+    kept 0.52, the held-out half moving the dead time.)"""
     split = step.get("split")
     if split is None or g_all <= 0.0 or upper > opt.max_part_score \
-            or up_out > opt.max_part_score_next or res.get("at_bound"):
+            or up_out > opt.max_part_score or res.get("at_bound"):
         return
-    if split["held_gain_lower"] > 0.0 and split["held_honoured"]:
+    if split["held_gain_lower"] > 0.0:
         step["significant"] = True
         step["held_split"] = True
         step["note"] = (f"the typical part keeps {step['part_score']:.2f} (upper {upper:.2f}) "
-                        f"of its error; outside the line transients upper {up_out:.2f}, and "
-                        f"the held-out half loses {split['held_gain']:.0%} (lower "
-                        f"{split['held_gain_lower']:.0%}) at the value the fit set")
+                        f"of its error, outside the line transients upper {up_out:.2f}; the "
+                        f"held-out half loses {split['held_gain']:.0%} (lower "
+                        f"{split['held_gain_lower']:.0%})")
 
 
 def within_time_resolution(effect: str, params: dict[str, Any], step: float) -> list[str]:
