@@ -1,5 +1,6 @@
-"""A later effect near the stricter part-score bound, told from a compensation by the two
-halves of the run (selection._held_split, significance.split_halves), on hand-made bin sums."""
+"""A later effect between the stricter part-score bound and the first round's, told from a
+compensation by the held-out half of the run alone (selection._held_split,
+significance.split_halves), on hand-made bin sums."""
 
 from __future__ import annotations
 
@@ -65,8 +66,10 @@ def test_a_later_effect_near_the_bound_passes_on_both_halves_of_the_run():
 
 
 def test_a_compensation_near_the_bound_stays_out():
-    # the held-out half asks for another value than the fitted one
+    # the held-out half asks for another value than the fitted one: at the fitted value it
+    # loses nothing there for sure (the fitted half alone carries the gain)
     drift, _ = _run(held_wants=2.5)
+    assert drift["split"]["held_gain_lower"] <= 0.0
     assert not drift["significant"]
     # or the fit pins a bound of its range
     pinned, _ = _run(held_wants=1.0, at_bound=["b:x"])

@@ -73,7 +73,9 @@ enable and that have something to act on in the rig. For each:
    leaves), the best ``second`` refitted with all parameters of the chosen effects
    together, and the best is selected by the same test against what is left, with the
    stricter bound ``max_part_score_next`` (what is left is mostly the model's form, and
-   compensating fits remove up to ~40 % of it); up to ``max_effects`` effects.
+   compensating fits remove up to ~40 % of it), or with the first round's bound when the
+   held-out half alone loses error with confidence and no parameter is on a bound
+   (:func:`.selection._held_split`); up to ``max_effects`` effects.
    Stepwise, not only forward (``swap`` alternatives each): a round's choice gives way to
    a refined runner-up that leaves less held-out error, passes the round's test and leaves
    significantly less error outside the line transients (:func:`exchange`); when nothing
