@@ -111,12 +111,13 @@ def _held_split(step: dict[str, Any], upper: float, up_out: float, g_all: float,
     Why not the part score alone: under a first effect, what is left is partly the model's
     form, and a true second effect can leave as much of the typical part as a compensation
     (lumped data: a 74 N seal friction under a valve overlap, seed 9, upper 0.61, 0.61
-    outside the transients). What told them apart on the runs measured (lumped pairs seeds
-    7-9, no-effect runs of both generators, seed 7): the compensations on top of a first
-    effect that came within the first round's bound lost nothing for sure on the held-out
-    half (lower bounds -1.38 to -0.06: an offset or air on top of a lag and a friction, a
-    dead time on top of the moc's line friction) or pinned a bound (LuGre's static excess,
-    air); the true second effects 0.02-0.89. (Whether the held-out half asks for the
+    outside the transients; a -2.8 % sensor gain under an external leak, seed 10, 0.54 and
+    0.50). What told them apart on the runs measured (lumped pairs seeds 7-10, no-effect
+    runs of both generators, seeds 7-8): the compensations on top of a first effect that
+    came within the first round's bound lost nothing for sure on the held-out half (lower
+    bounds -1.38 to -0.06: an offset or air on top of a lag and a friction, a dead time on
+    top of the moc's line friction) or pinned a bound (LuGre's static excess, air); the
+    true second effects 0.02-0.89 (the gain 0.07). (Whether the held-out half asks for the
     fitted value, ``held_share``, is recorded, not tested: a true offset under a dead time
     kept 0.52, the held-out half moving the dead time.)"""
     split = step.get("split")
