@@ -113,10 +113,62 @@ def test_a_richer_law_must_be_significantly_better_on_held_out_blocks(monkeypatc
             ("stribeck_friction", simple, 0.51)]
     assert [o[0] for o in nesting.prefer_nested(fits, None, opt)] == [
         "seal_pressure_friction", "stribeck_friction", "lugre_friction"]
-    # laws that do not nest each other keep the part-score order
+    # laws that do not nest each other and that the part score cannot tell apart go by the
+    # held-out squared error (nesting.lookalike_laws: noisy leaves more in one block)
     fits = [("seal_pressure_friction", noisy, 0.50), ("stribeck_friction", simple, 0.51)]
     assert [o[0] for o in nesting.prefer_nested(fits, None, opt)] == [
+        "stribeck_friction", "seal_pressure_friction"]
+    # ... but keep the part-score order when the better one is so with confidence
+    fits = [("seal_pressure_friction", better, 0.3), ("stribeck_friction", simple, 0.51)]
+    assert [o[0] for o in nesting.prefer_nested(fits, None, opt)] == [
         "seal_pressure_friction", "stribeck_friction"]
+
+
+def test_lookalike_friction_laws_go_by_the_held_out_squared_error(monkeypatch):
+    # two friction laws that are the same model but in a few windows (the motion onsets,
+    # where a breakaway or a speed-proportional force shows): one scores a little better by
+    # the part score (the geometric mean over parts, which discounts a few windows), the
+    # other leaves clearly less error in the few held-out bins where they differ. Lumped
+    # data, seed 8: Stribeck hidden, the seal force at its pressure coefficient's bound
+    # (a Coulomb level) led by part score 0.376 against 0.382, held-out error 43.4 against
+    # 42.7 noise floors
+    rng = np.random.default_rng(2)
+    n = 16
+    base = 4000.0 * (1.0 + rng.random(2 * n))
+    onsets = [2 * k + 1 for k in (1, 5)]  # two held-out onsets: transients, large errors
+    base[onsets] *= 30.0
+    coulomb = 0.4 * base  # nearly the same model everywhere ...
+    breakaway = coulomb * 1.03
+    breakaway[onsets] = 0.85 * coulomb[onsets]  # ... but at the onsets, where it removes more
+    monkeypatch.setattr(state, "_PARTS", _with_parts(n, base))
+    opt = DiagnoseOptions(bootstrap=500)
+    score = {name: evaluation.part_score(base, bins, *state._PARTS[1:2], state._PARTS[3])[0]
+             for name, bins in (("seal", coulomb), ("stribeck", breakaway))}
+    assert score["seal"] < score["stribeck"]  # the part score alone puts the seal force first
+    fits = [("valve_overlap", 0.2 * base, 0.2),  # a better non-friction candidate keeps its
+            ("seal_pressure_friction", coulomb, score["seal"]),  # place
+            ("internal_leakage", 0.41 * base, 0.41),
+            ("stribeck_friction", breakaway, score["stribeck"])]
+    logged: list[str] = []
+    order = [o[0] for o in nesting.prefer_nested(fits, None, opt, logged.append)]
+    assert order == ["valve_overlap", "stribeck_friction", "internal_leakage",
+                     "seal_pressure_friction"]
+    assert any("look-alike laws: stribeck_friction ahead of seal_pressure_friction" in m
+               for m in logged)
+    # the same two after a selection (a later round's joint candidates), ordered alike;
+    # laws on top of another selection are not in the group
+    fits = [("line_friction+seal_pressure_friction", coulomb, score["seal"]),
+            ("line_friction+stribeck_friction", breakaway, score["stribeck"]),
+            ("valve_overlap+viscous_friction", 0.1 * coulomb, score["seal"] * 1.5)]
+    order = [o[0] for o in nesting.prefer_nested(fits, None, opt)]
+    assert order == ["line_friction+stribeck_friction", "line_friction+seal_pressure_friction",
+                     "valve_overlap+viscous_friction"]
+    # a richer law with less squared error but not significantly better stays behind the
+    # law it nests (the nested rule has the last word)
+    fits = [("stribeck_friction", coulomb, score["seal"]),
+            ("lugre_friction", breakaway, score["stribeck"])]
+    order = nesting.prefer_nested(fits, None, opt)
+    assert [o[0] for o in order] == ["stribeck_friction", "lugre_friction"]
 
 
 @pytest.mark.slow

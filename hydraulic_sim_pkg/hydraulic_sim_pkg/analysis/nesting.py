@@ -137,34 +137,107 @@ def prefer_nested(fits: list[tuple[str, np.ndarray | None, float]],
         return [(f[0], None) for f in order]
     _, counts, _, held = state._PARTS
     rng = np.random.default_rng(4242)
-    for _ in range(len(order) ** 2):  # nesting is a strict order: this ends
-        moved = False
-        for i, (rich, rich_bins, _) in enumerate(order):
-            for j in range(i + 1, len(order)):
-                simple, simple_bins, _ = order[j]
-                if simple_bins is None or rich_bins is None or not _nests(rich, simple):
-                    continue
-                score, upper = part_score(simple_bins, rich_bins, counts, held, rng,
-                                          opt.bootstrap, opt.confidence)
-                if upper < 1.0:
+    # the simpler law first; then the friction laws the part score cannot tell apart
+    # by their squared error (lookalike_laws), and the nested rule once more on that
+    for settled in (False, True):
+        if settled:
+            order = lookalike_laws(order, opt, log)
+        for _ in range(len(order) ** 2):  # nesting is a strict order: this ends
+            moved = False
+            for i, (rich, rich_bins, _) in enumerate(order):
+                for j in range(i + 1, len(order)):
+                    simple, simple_bins, _ = order[j]
+                    if simple_bins is None or rich_bins is None or not _nests(rich, simple):
+                        continue
+                    score, upper = part_score(simple_bins, rich_bins, counts, held, rng,
+                                              opt.bootstrap, opt.confidence)
+                    if upper < 1.0:
+                        if log is not None and not settled:
+                            log(f"nested: {rich} ahead of {simple} (which it nests; held-out "
+                                f"part score {score:.3f}, upper {upper:.3f}: significantly "
+                                "better)")
+                        continue  # the richer law earns its parameters
+                    notes[simple] = {"nested_in": rich, "part_score": round(score, 4),
+                                     "part_score_upper": round(upper, 4),
+                                     "limit": _nest_limit(rich, simple)}
                     if log is not None:
-                        log(f"nested: {rich} ahead of {simple} (which it nests; held-out part "
-                            f"score {score:.3f}, upper {upper:.3f}: significantly better)")
-                    continue  # the richer law earns its parameters
-                notes[simple] = {"nested_in": rich, "part_score": round(score, 4),
-                                 "part_score_upper": round(upper, 4),
-                                 "limit": _nest_limit(rich, simple)}
-                if log is not None:
-                    log(f"nested: {simple} ahead of {rich} (which nests it; held-out part "
-                        f"score {score:.3f}, upper {upper:.3f}: not significantly better)")
-                order.insert(j, order.pop(i))  # the richer law just behind the simpler
-                moved = True
+                        log(f"nested: {simple} ahead of {rich} (which nests it; held-out part "
+                            f"score {score:.3f}, upper {upper:.3f}: not significantly better)")
+                    order.insert(j, order.pop(i))  # the richer law just behind the simpler
+                    moved = True
+                    break
+                if moved:
+                    break
+            if not moved:
                 break
-            if moved:
-                break
-        if not moved:
-            break
     return [(f[0], notes.get(f[0])) for f in order]
+
+
+def lookalike_laws(order: list[tuple[str, np.ndarray | None, float]], opt: DiagnoseOptions,
+                   log=None) -> list[tuple[str, np.ndarray | None, float]]:
+    """The friction laws of a round (``hints.FORCE_LAWS``, each added to the same selection)
+    that the held-out part score cannot tell from the best of them, reordered among their
+    places by the held-out squared error each leaves (least first); the other candidates
+    keep their places. ``order``: (candidate, per-bin error, part score), by part score.
+
+    A friction law acts on one force, the piston's friction, and on a rig that moves at one
+    speed per direction every law fits the same steady levels: two fitted laws are then the
+    same model over most of the run, and differ where a law's own signature lies, in a few
+    windows (the motion onsets: a breakaway, a pressure- or speed-proportional force while
+    the speed or the pressures change). The part score (the geometric mean over parts) is
+    made to discount a few windows, so that the line transients cannot outvote an effect
+    that removes the error from every other part; between such look-alikes it has nothing
+    left to protect, and their order by it is set by those few windows at a discount. The
+    squared error weighs them in full. A law is in the group when the best law's held-out
+    part score against it is not below 1 with confidence (block bootstrap over the held-out
+    blocks, ``opt.confidence``: the best law is not significantly better). The nested rule
+    (:func:`prefer_nested`) then still puts a simpler law ahead of a richer one that is
+    not significantly better.
+
+    Lumped data, seed 8 (bench draw): a hidden Stribeck law, the seal force at its pressure
+    coefficient's lower bound (a Coulomb level: 149 N for F_c 148 N) led with part score
+    0.376 against Stribeck's 0.382 (upper bound of the pair 1.009), held-out errors 43.40
+    and 42.71 noise floors; a hidden viscous force of 2331 N s/m, Stribeck at a 12 N
+    breakaway (a Coulomb level) led with 0.174 against 0.188 (upper 1.100), held-out 43.98
+    against the viscous law's 42.55."""
+    from .hints import FORCE_LAWS
+
+    _, counts, _, held = state._PARTS
+
+    def split(name: str) -> tuple[str, str]:
+        rest, _, law = name.rpartition("+")
+        return rest, law
+
+    laws = [i for i, f in enumerate(order) if split(f[0])[1] in FORCE_LAWS
+            and f[1] is not None]
+    if len(laws) < 2:
+        return order
+    lead = order[laws[0]]
+    rest = split(lead[0])[0]
+    rng = np.random.default_rng(4243)
+    group = [laws[0]]
+    for i in laws[1:]:
+        if split(order[i][0])[0] != rest:
+            continue
+        _, upper = part_score(order[i][1], lead[1], counts, held, rng, opt.bootstrap,
+                              opt.confidence)
+        if upper >= 1.0:  # the best law is not significantly better than this one
+            group.append(i)
+    if len(group) < 2:
+        return order
+
+    def sse(f: tuple[str, np.ndarray | None, float]) -> float:
+        return float(np.asarray(f[1])[held].sum())
+
+    members = sorted((order[i] for i in group), key=sse)
+    out = list(order)
+    for i, f in zip(group, members, strict=True):
+        out[i] = f
+    if out[laws[0]][0] != lead[0] and log is not None:
+        log(f"look-alike laws: {out[laws[0]][0]} ahead of {lead[0]} (held-out part scores "
+            f"{out[laws[0]][2]:.3f} and {lead[2]:.3f}, not significantly apart; held-out "
+            f"squared error {sse(out[laws[0]]):.4g} against {sse(lead):.4g})")
+    return out
 
 
 def _nest_limit(rich: str, simple: str) -> str:
