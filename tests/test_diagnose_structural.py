@@ -56,6 +56,55 @@ def test_friction_laws_start_from_the_force_balance():
     assert force_hints("internal_leakage", rem) == []
 
 
+def _lacking(ext: float, ret: float) -> dict:
+    """A force remainder (remainder.force_remainder) of ``ext`` / ``ret`` N against the
+    motion at the rig's two speeds, a level over the whole stroke."""
+    out: dict = {"sigma_force_n": 10.0}
+    for d, f, v, pa, pb, level in (("extension", ext, 0.112, 4.3e5, 4.3e5, 1.7e3),
+                                   ("retraction", ret, 0.172, 9.9e6, 1.64e7, 9.8e4)):
+        out[d] = {"force_n": f, "speed_m_s": v, "pressure_a_pa": pa, "pressure_b_pa": pb,
+                  "force_level_n": level,
+                  "bands": [[0.05 * i, 0.05 * (i + 1), f] for i in range(8)]}
+    return out
+
+
+def test_a_law_with_one_steady_parameter_that_meets_the_force_balance_leads():
+    # moc seed 6 of the bench on top of line_friction, a hidden Stribeck law (F_c 145.3 N,
+    # b 1000 N s/m): the balance lacks 254 N extending, 318 N retracting; the seal force
+    # (level and pressure coefficient: two steady parameters, it meets any two forces) led
+    # by part score, held-out error 39.84 against Stribeck's 39.00 and viscous 38.75
+    from hydraulic_sim_pkg.analysis.force_balance import balance_misfit, prefer_balanced_law
+
+    rem = _lacking(254.0, 318.0)
+    assert balance_misfit("stribeck_friction", rem) == pytest.approx(2.0, abs=1.5)
+    assert balance_misfit("viscous_friction", rem) > 20.0  # b v cannot meet both
+    assert balance_misfit("seal_pressure_friction", rem) is None  # meets any pair
+    rows = [{"effect": f"line_friction+{n}", "error_after": e, "refined": True}
+            for n, e in (("seal_pressure_friction", 39.84), ("viscous_friction", 38.75),
+                         ("stribeck_friction", 39.00), ("lugre_friction", 38.17))]
+    opt = DiagnoseOptions()
+    out = prefer_balanced_law([dict(r) for r in rows], rem, {}, opt)
+    assert [r["effect"] for r in out][:2] == ["line_friction+stribeck_friction",
+                                              "line_friction+seal_pressure_friction"]
+    assert "one steady parameter" in out[0]["force_balance"]
+    # not when it leaves more held-out error than the leader
+    worse = [dict(r, error_after=40.5) if "stribeck" in r["effect"] else dict(r) for r in rows]
+    assert [r["effect"] for r in prefer_balanced_law(worse, rem, {}, opt)] == [
+        r["effect"] for r in rows]
+    # a viscous force hidden (b 2300 N s/m: 258 / 396 N): the viscous law, not Stribeck
+    rem = _lacking(258.0, 396.0)
+    rows = [{"effect": n, "error_after": e, "refined": True}
+            for n, e in (("stribeck_friction", 43.98), ("seal_pressure_friction", 43.36),
+                         ("viscous_friction", 42.55))]
+    assert prefer_balanced_law([dict(r) for r in rows], rem, {}, opt)[0]["effect"] == \
+        "viscous_friction"
+    # nothing lacking (a no-effect run leaves ~3 N): the order stays
+    rows = [{"effect": n, "error_after": e, "refined": True}
+            for n, e in (("seal_pressure_friction", 40.0), ("stribeck_friction", 39.0))]
+    assert [r["effect"] for r in prefer_balanced_law(rows, _lacking(3.0, 2.0), {}, opt)] == [
+        "seal_pressure_friction", "stribeck_friction"]
+
+
 @pytest.mark.slow
 @pytest.mark.timeout(600)
 def test_nothing_hidden_beside_line_friction_stays_explained(cfg):

@@ -149,8 +149,14 @@ from .candidate import (  # the public API, with the rest
 from .compare import CompareOptions, Comparison, Target, compare, failure_windows, phases
 from .evaluation import SHIFT, _evaluate, _held_score, _reference_ev, _Sims, _values
 from .fitting import _search
-from .force_balance import _add_force_hints, prefer_force_balance, structural_remainder
+from .force_balance import (
+    _add_force_hints,
+    prefer_balanced_law,
+    prefer_force_balance,
+    structural_remainder,
+)
 from .nesting import _differ_note, _nested_summary, lookalikes
+from .remainder import force_remainder
 from .selection import (
     _entry,
     _localized_step,
@@ -405,6 +411,8 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
             r["part_score"] = _held_score(r["bins"])
         # unrounded, as _search chose its leader (and a nested law first: prefer_nested)
         found.sort(key=lambda r: (r.get("order", math.inf), r["part_score"]))
+        found = prefer_balanced_law(found, force_remainder(base.evaluation, events),
+                                    cfg.get("effects") or {}, opt, log)
         ranking = [_entry(r, e_before_held) for r in found]
         by_name = {r["effect"]: r for r in found}
         cand_by_name = {c.effect: c for c in cands}
@@ -448,6 +456,10 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
                                                    _held_score(r["bins"], current_bins)))
             if current is not None:  # (a friction law that balances the piston's forces)
                 ordered = prefer_force_balance(ordered, current, events, opt, log)
+                ref_ev = _reference_ev(base, current.effect, current_res)
+                ordered = prefer_balanced_law(
+                    ordered, force_remainder(ref_ev, events) if ref_ev is not None else None,
+                    cfg.get("effects") or {}, opt, log)
             rounds.append([r["effect"] for r in ordered])
             if current is not None:  # the two best that lower what is left
                 ordered = lowering(ordered, current_bins, all_blocks)

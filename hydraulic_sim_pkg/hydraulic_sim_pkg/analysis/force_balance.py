@@ -142,6 +142,112 @@ def prefer_force_balance(ordered: list[dict[str, Any]], current: Candidate,
     return out
 
 
+#: the friction laws' parameters that set their force in steady motion (the rest, a
+#: breakaway level, a Stribeck velocity, bristles, act at the onsets; Stribeck's viscous
+#: term is not fitted): a law with one is tested by the two directions' forces, a law with
+#: two meets any pair of them
+STEADY_PARAMS = {"coulomb_friction": 1, "viscous_friction": 1, "stribeck_friction": 1,
+                 "lugre_friction": 2, "seal_pressure_friction": 2}
+
+
+def balance_misfit(law: str, rem: dict[str, Any], entry: dict[str, Any] | None = None
+                   ) -> float | None:
+    """RMS over the two directions of steady motion of the force that ``law``'s steady curve
+    through the force balance (its force hint, :func:`.hints.force_hints`) leaves of the
+    force ``rem`` (:func:`.remainder.force_remainder`) lacks; None for a law with two
+    steady parameters (``STEADY_PARAMS``: it meets both directions whatever the data) or
+    without both directions or a hint."""
+    from .hints import _spec_default, force_hints
+
+    if STEADY_PARAMS.get(law) != 1 or not all(d in rem for d in ("extension", "retraction")):
+        return None
+    hints = force_hints(law, rem, entry)
+    if not hints:
+        return None
+    h = hints[0]
+    b = (h.get("coefficient", 0.0) if law == "viscous_friction" else
+         _spec_default(law, "viscous_coefficient", entry or {})
+         if law == "stribeck_friction" else 0.0)
+    level = h.get("coulomb_force", 0.0)
+    left = [rem[d]["force_n"] - (level + b * rem[d]["speed_m_s"])
+            for d in ("extension", "retraction")]
+    return float(np.sqrt(np.mean(np.square(left))))
+
+
+def prefer_balanced_law(ordered: list[dict[str, Any]], rem: dict[str, Any] | None,
+                        cfg_effects: dict[str, Any], opt: DiagnoseOptions, log=None
+                        ) -> list[dict[str, Any]]:
+    """A round's friction laws (``hints.FORCE_LAWS``, added to the same selection, among
+    its best ``second``) judged by the piston's force balance in steady motion: when the
+    reference model (the baseline, or the current selection) lacks a force against the
+    motion (``rem``, :func:`.remainder.force_remainder`, significant by
+    :func:`.remainder.judge`), a law with one steady parameter (``STEADY_PARAMS``) whose
+    curve meets that force in both directions within ``BALANCE_FLOORS`` noise floors of
+    the force (:func:`balance_misfit`) takes the place of the best-ranked law when that
+    one is not such a law, and the balanced one leaves no more held-out error.
+
+    On a rig that moves at one speed per direction the balance gives two forces: a law with
+    two steady parameters (a seal force's level and pressure coefficient, LuGre's F_c and
+    sigma2) meets any two, so they do not test it; a law with one (Coulomb, a viscous
+    force, Stribeck with its given viscous term) is tested by the second and passes or
+    fails. The held-out part score cannot tell these laws apart where the model's form
+    differs from the rig: a second steady parameter that is free takes up some of the line
+    model's form (moc data, seed 6 of the bench, a hidden Stribeck law of F_c 145.3 N, on
+    top of ``line_friction``: the seal force at a pressure coefficient of 3.3e-6 N/Pa, a
+    Coulomb level of 239 N with 87 N more in the retraction, led with part score 0.277
+    against 0.299, held-out error 39.8 noise floors; the Stribeck law 39.0; the force
+    balance asks for F_c 145.65 N with Stribeck's b and is met within 2 N, a viscous force
+    misses it by ~27 N)."""
+    from .hints import FORCE_LAWS
+    from .remainder import judge
+
+    if not rem or not all(d in rem for d in ("extension", "retraction")):
+        return ordered
+    found = judge(dict(rem), opt.form_tolerance)
+    if not found["significant"] or not found["against"] or found["localized"]:
+        return ordered
+
+    def split(name: str) -> tuple[str, str]:
+        rest, _, law = name.rpartition("+")
+        return rest, law
+
+    laws = [i for i, r in enumerate(ordered[: opt.second]) if split(r["effect"])[1] in FORCE_LAWS]
+    if len(laws) < 2:
+        return ordered
+    first = laws[0]
+    prefix = split(ordered[first]["effect"])[0]
+    sigma = float(rem.get("sigma_force_n", 0.0))
+    limit = BALANCE_FLOORS * sigma
+
+    def misfit(i: int) -> float | None:
+        law = split(ordered[i]["effect"])[1]
+        return balance_misfit(law, rem, (cfg_effects or {}).get(law) or {})
+
+    lead = misfit(first)
+    if lead is not None and lead <= limit:
+        return ordered
+    better = [i for i in laws[1:] if split(ordered[i]["effect"])[0] == prefix
+              and ordered[i].get("refined")
+              and ordered[i]["error_after"] <= ordered[first]["error_after"]
+              and (m := misfit(i)) is not None and m <= limit]
+    if not better:
+        return ordered
+    pick = better[0]
+    out = list(ordered)
+    moved = out.pop(pick)
+    out.insert(first, moved)
+    moved["force_balance"] = (
+        f"ahead of {ordered[first]['effect']}: its steady curve meets the force the piston's "
+        f"balance lacks in both directions within {misfit(pick):.1f} N (one steady parameter; "
+        f"{ordered[first]['effect']} "
+        + (f"misses it by {lead:.0f} N" if lead is not None else "has two, which meet any "
+           "pair") + f"), and it leaves no more held-out error ({moved['error_after']:.4g} "
+        f"against {ordered[first]['error_after']:.4g} noise floors)")
+    if log is not None:
+        log(f"force balance: {moved['effect']} {moved['force_balance']}")
+    return out
+
+
 def structural_remainder(verdict: str, summary: str, selected: list[dict[str, Any]],
                          final_ev, events: np.ndarray, mismatch: dict[str, Any],
                          opt: DiagnoseOptions) -> tuple[str, str]:
