@@ -150,6 +150,7 @@ from .compare import CompareOptions, Comparison, Target, compare, failure_window
 from .evaluation import SHIFT, _evaluate, _held_score, _reference_ev, _Sims, _values
 from .fitting import _search
 from .force_balance import (
+    _add_baseline_force_hints,
     _add_force_hints,
     prefer_balanced_law,
     prefer_force_balance,
@@ -392,6 +393,7 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
                          noise, {"total_s": round(time.perf_counter() - t_start, 2),
                                  "workers": workers, "candidates": len(cands),
                                  "simulations": 0})
+    _add_baseline_force_hints(cands, base, events, opt, log)
     n_blocks = int(blocks.max()) + 1
     held_blocks = np.array([[2 * k, 2 * k + 1] for k in range(1, n_blocks, 2)])
     fit_blocks = np.array([[2 * k, 2 * k + 1] for k in range(0, n_blocks, 2)])

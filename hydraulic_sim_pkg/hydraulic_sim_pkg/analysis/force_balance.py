@@ -70,6 +70,45 @@ def _add_force_hints(joint: list[Candidate], current: Candidate,
                                     ("extension", "retraction") if d in rem) + ")")
 
 
+def _add_baseline_force_hints(cands: list[Candidate], base: Comparison, events: np.ndarray,
+                              opt: DiagnoseOptions, log=None) -> None:
+    """Starting points for the first round's friction laws (``hints.FORCE_LAWS``) from the
+    force the baseline lacks against the rod's motion in steady motion
+    (:func:`.remainder.force_remainder`, :func:`.hints.force_hints`), when that force is a
+    finding (:func:`.remainder.judge`: significant, against the motion both ways, a level
+    over the whole stroke). As after a structural effect (:func:`_add_force_hints`), the
+    balance gives a law's steady level whatever else the fit trades it against; the hint
+    only adds points (``_Fit.hint_search``). Lumped data, seed 7 of the bench, a hidden
+    Stribeck law of F_c 391 N: the balance lacks 500 N extending and 564 N retracting,
+    i.e. F_c 389 N with Stribeck's b, met within 1.1 N; the fit without the hint ended at
+    F_c 248 N with v_s at 1.3 mm/s, leaving 46.4 noise floors held out against the seal
+    force's 40.7."""
+    from .hints import FORCE_LAWS, force_hints
+    from .remainder import force_remainder, judge
+
+    rem = force_remainder(base.evaluation, events)
+    if not rem:
+        return
+    found = judge({k: dict(v) if isinstance(v, dict) else v for k, v in rem.items()},
+                  opt.form_tolerance)
+    if not found["significant"] or not found["against"] or found["localized"]:
+        return
+    cfg = base.evaluation.target.config
+    for c in cands:
+        if c.effect not in FORCE_LAWS:
+            continue
+        entry = (cfg.get("effects") or {}).get(c.effect) or {}
+        names = {k.name for k in c.knobs}
+        for hint in force_hints(c.effect, rem, entry):
+            point = {p: v for p, v in hint.items() if p in names}
+            if point:
+                c.hints = [*c.hints, point]
+                if log is not None:
+                    log(f"force hint {c.effect:30s} {point} (lacking "
+                        + ", ".join(f"{d} {rem[d]['force_n']:.0f} N" for d in
+                                    ("extension", "retraction") if d in rem) + ")")
+
+
 #: prefer_force_balance: a law leaving a mean force above this many noise floors of the
 #: force (sigma_F per sample) is outranked by one that leaves at most a third of it (the
 #: no-effect runs of both truth generators leave 0.3)
