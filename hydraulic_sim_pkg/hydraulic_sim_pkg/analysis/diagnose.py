@@ -415,6 +415,8 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
         found.sort(key=lambda r: (r.get("order", math.inf), r["part_score"]))
         found = prefer_balanced_law(found, force_remainder(base.evaluation, events),
                                     cfg.get("effects") or {}, opt, log)
+        for pos, r in enumerate(found):  # (the selection's rounds sort by it)
+            r["order"] = pos
         ranking = [_entry(r, e_before_held) for r in found]
         by_name = {r["effect"]: r for r in found}
         cand_by_name = {c.effect: c for c in cands}
