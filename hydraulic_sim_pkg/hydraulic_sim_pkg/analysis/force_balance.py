@@ -109,6 +109,16 @@ def _add_baseline_force_hints(cands: list[Candidate], base: Comparison, events: 
                                     ("extension", "retraction") if d in rem) + ")")
 
 
+def _moved(ordered: list[dict[str, Any]], pick: int, first: int
+           ) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    """``ordered`` with its entry ``pick`` moved to place ``first`` (the others keep their
+    order), and that entry."""
+    out = list(ordered)
+    moved = out.pop(pick)
+    out.insert(first, moved)
+    return out, moved
+
+
 #: prefer_force_balance: a law leaving a mean force above this many noise floors of the
 #: force (sigma_F per sample) is outranked by one that leaves at most a third of it (the
 #: no-effect runs of both truth generators leave 0.3)
@@ -169,9 +179,7 @@ def prefer_force_balance(ordered: list[dict[str, Any]], current: Candidate,
     if not better:
         return ordered
     pick = better[0]
-    out = list(ordered)
-    moved = out.pop(pick)
-    out.insert(first, moved)
+    out, moved = _moved(ordered, pick, first)
     moved["force_balance"] = (f"ahead of {ordered[first]['effect']}, which leaves "
                               f"{misfit[first]:.0f} N of the piston's force balance in "
                               f"steady motion (this one {misfit[pick]:.1f} N)")
@@ -272,9 +280,7 @@ def prefer_balanced_law(ordered: list[dict[str, Any]], rem: dict[str, Any] | Non
     if not better:
         return ordered
     pick = better[0]
-    out = list(ordered)
-    moved = out.pop(pick)
-    out.insert(first, moved)
+    out, moved = _moved(ordered, pick, first)
     moved["force_balance"] = (
         f"ahead of {ordered[first]['effect']}: its steady curve meets the force the piston's "
         f"balance lacks in both directions within {misfit(pick):.1f} N (one steady parameter; "
