@@ -182,6 +182,23 @@ def test_a_later_round_tests_the_fits_that_lower_what_is_left():
     assert [r["effect"] for r in lowering(trial, left, BLOCKS)] == ["a+lower", "a+lowest"]
 
 
+
+def test_the_first_round_tests_the_best_fits_that_lower_the_run_s_error():
+    # lumped data, seed 8: the ranking's first two (by the typical part's error) raised the
+    # whole run's error, and the hidden sensor lag, 3rd, was never tested
+    from hydraulic_sim_pkg.analysis.significance import first_round
+
+    base = np.full(8, 1e3)
+    ranked = [{"effect": "oil", "bins": np.r_[np.full(7, 4e2), 1e4]},  # typical part down
+              {"effect": "leak", "bins": np.r_[np.full(7, 9e2), 3e3]},
+              {"effect": "lag", "bins": np.r_[np.full(7, 1e3), 2e2]},  # one transient
+              {"effect": "offset", "bins": np.full(8, 9.9e2)},
+              {"effect": "gain", "bins": np.full(8, 9.8e2)}]
+    assert [r["effect"] for r in first_round(ranked, base, BLOCKS)] == ["lag", "offset"]
+    # none lowers it: the first two all the same (the selection then looks for a pair)
+    worse = [{"effect": n, "bins": np.full(8, 2e3)} for n in ("a", "b", "c")]
+    assert [r["effect"] for r in first_round(worse, base, BLOCKS)] == ["a", "b"]
+
 def test_a_delay_within_one_exchange_step_is_no_finding(monkeypatch):
     # moc data with the config's line_friction and nothing hidden: a valve dead time of
     # 0.5 ms (its search range's lower bound) took a quarter of the error in the line

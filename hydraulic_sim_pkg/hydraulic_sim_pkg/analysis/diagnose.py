@@ -160,7 +160,7 @@ from .selection import (
     masked_pair,
     swap_step,
 )
-from .significance import event_mask, lowering, stop_mask
+from .significance import event_mask, first_round, lowering, stop_mask
 from .state import _bin_sse, _init
 
 __all__ = ["Candidate", "DiagnoseOptions", "Diagnosis", "Knob", "apply", "candidates",
@@ -423,8 +423,9 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
         fitted: dict[frozenset, dict[str, Any]] = {frozenset([r["effect"]]): r
                                                    for r in found}
         for _ in range(opt.max_effects):
-            if current is None:
-                trial = [by_name[n] for n in pool_order[:2]]
+            if current is None:  # the ranking's best two that lower the run's error
+                trial = first_round([by_name[n] for n in pool_order], current_bins,
+                                    all_blocks)
             else:
                 # every other candidate is screened again on top of the selection (the
                 # first ranking was made against the baseline, where the first effect's

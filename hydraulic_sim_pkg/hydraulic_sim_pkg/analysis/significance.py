@@ -268,3 +268,19 @@ def lowering(trial: list[dict[str, Any]], current_bins: np.ndarray, all_blocks: 
     total = float(current_bins[all_blocks].sum())
     return [r for r in trial if r.get("bins") is not None
             and float(np.asarray(r["bins"])[all_blocks].sum()) < total]
+
+
+def first_round(ranked: list[dict[str, Any]], base_bins: np.ndarray, all_blocks: np.ndarray
+                ) -> list[dict[str, Any]]:
+    """The fits the first selection round tests: the ranking's (``ranked``, best first) best
+    two that lower the whole run's squared error (:func:`lowering`), as the later rounds
+    test theirs; when none does, its first two (nothing can pass then, and the selection
+    looks for a pair whose effects mask each other).
+
+    Only a fit that lowers the run's error can pass the step (its gain must be positive).
+    The ranking is by what a fit leaves of the typical part, and a candidate that acts on
+    the whole run can lower that while it raises the transients' error by more than it
+    takes off the rest, as a compensation does: on lumped data (seed 8) the first two,
+    oil temperature and an external leak, raised the run's error by 79 % and 10 %, and
+    the hidden 6.5 ms sensor lag, 3rd, which lowered it, was never tested."""
+    return lowering(ranked, base_bins, all_blocks)[:2] or ranked[:2]
