@@ -199,6 +199,23 @@ def test_the_first_round_tests_the_best_fits_that_lower_the_run_s_error():
     worse = [{"effect": n, "bins": np.full(8, 2e3)} for n in ("a", "b", "c")]
     assert [r["effect"] for r in first_round(worse, base, BLOCKS)] == ["a", "b"]
 
+
+def test_a_footprint_the_fitted_blocks_hardly_saw_is_told():
+    # lumped data, seed 8: the valve switchings where a sensor lag acts fell mostly into
+    # held-out blocks; the lag was fitted on the one small switching the fitted blocks held
+    from hydraulic_sim_pkg.analysis.selection import unseen_footprint
+
+    fit, held = BLOCKS[0::2], BLOCKS[1::2]  # blocks 0, 2 fitted; 1, 3 held out
+    change = np.zeros(8)
+    change[[1, 3, 7]] = [2e2, 5e4, 8e4]  # transient bins of blocks 0, 1, 3
+    assert unseen_footprint(change, COUNTS, fit, held)
+    change[[1, 5]] = [9e4, 6e4]  # now most of it in fitted blocks 0 and 2
+    assert not unseen_footprint(change, COUNTS, fit, held)
+    # a change within one noise floor per sample is no footprint: the held-out blocks' four
+    # bins of 90 (100 samples each) do not outweigh a fitted bin of 150
+    faint = np.array([150.0, 0.0, 90.0, 90.0, 0.0, 0.0, 90.0, 90.0])
+    assert not unseen_footprint(faint, COUNTS, fit, held)
+
 def test_a_delay_within_one_exchange_step_is_no_finding(monkeypatch):
     # moc data with the config's line_friction and nothing hidden: a valve dead time of
     # 0.5 ms (its search range's lower bound) took a quarter of the error in the line

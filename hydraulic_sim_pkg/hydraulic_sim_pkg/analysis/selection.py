@@ -143,12 +143,71 @@ def _localized_step(step: dict[str, Any], res: dict[str, Any], current_bins: np.
     loc = localized_evidence(current_bins, res["bins"], change, counts, fit_blocks,
                              held_blocks, opt)
     step["localized"] = loc
+    if not loc["holds"] and unseen_footprint(change, counts, fit_blocks, held_blocks):
+        loc = _footprint_refit(step, res, current_bins, ref_ev, counts, opt) or loc
     if loc["holds"]:
         step["significant"] = True
         step.pop("note", None)
         step["note"] = (f"localized: its evidence lies in {loc['footprint_bins']} bins where "
                         f"it acts ({loc['held_out_bins']} held out, where it removes "
-                        f"{loc['removed_share']:.0%} of the error above the noise)")
+                        f"{loc['removed_share']:.0%} of the error above the noise)"
+                        + (f"; its value set on every window where it acts "
+                           f"{loc['set_on_footprint']}, most of them held out"
+                           if "set_on_footprint" in loc else ""))
+
+
+def unseen_footprint(change: np.ndarray, counts: np.ndarray, fit_blocks: np.ndarray,
+                     held_blocks: np.ndarray) -> bool:
+    """Did the fitted blocks see less of the fitted effect's footprint than the held-out
+    ones? ``change``: its squared change of the model's outputs per bin (noise floors),
+    summed over the footprint's bins (where it exceeds one noise floor per sample) of each.
+    An effect that acts in a few windows (a sensor lag at the valve switchings) has its
+    value set by the fitted blocks' windows alone; when the block grid puts most of them
+    into held-out blocks, the fitted ones carry little of its signature and the value is
+    set by the error of a model-form mismatch there instead (lumped data, seed 8: a
+    6.5 ms sensor lag fitted at 13.2 ms, where the held-out switchings, 99.9 % of the
+    footprint's error, ask for 6.3 ms)."""
+    foot = change > counts
+    fit_bins, held_bins = fit_blocks.ravel(), held_blocks.ravel()
+    seen = float(change[fit_bins][foot[fit_bins]].sum())
+    unseen = float(change[held_bins][foot[held_bins]].sum())
+    return unseen > seen
+
+
+def _footprint_refit(step: dict[str, Any], res: dict[str, Any], current_bins: np.ndarray,
+                     ref_ev, counts: np.ndarray, opt: DiagnoseOptions
+                     ) -> dict[str, Any] | None:
+    """The localized evidence (:func:`localized_evidence`) of the point of the fit's history
+    with the least error over the whole run, for a fit whose footprint the fitted blocks
+    hardly saw (:func:`unseen_footprint`): its value set on every window where it acts,
+    as a leader's applied values are (the selection's bootstrap, too, draws from all
+    blocks: one to a few parameters against thousands of samples make no optimistic
+    sample). That point must honour the run outside the line transients
+    (:func:`outside_honoured`) and be no delay within the time resolution; when its
+    evidence holds, it replaces the fit in ``res`` (values, bins, errors). None when there
+    is no such other point."""
+    history = res.get("history") or []
+    if not history:
+        return None
+    values, bins = min(history, key=lambda h: float(np.sum(h[1])))
+    if values == res["params"] or within_time_resolution(
+            res["effect"], values, float(state._TARGET.config.get("exchange_step", 0.0) or 0.0)):
+        return None
+    alt = {**res, "params": dict(values), "bins": bins}
+    if not outside_honoured(alt, opt.consistency_tolerance):
+        return None
+    out = _evaluate(res["effect"], values)
+    change = _change_bins(out[3], ref_ev) if out is not None else None
+    if change is None:
+        return None
+    _, _, fit_blocks, held_blocks = state._PARTS
+    loc = localized_evidence(current_bins, bins, change, counts, fit_blocks, held_blocks,
+                             opt)
+    loc["set_on_footprint"] = {k: float(f"{v:.4g}") for k, v in values.items()}
+    if loc["holds"]:
+        res.update(params=dict(values), bins=bins, error_after=out[2],
+                   error_all=out[3].error())
+    return loc
 
 
 def _entry(res: dict[str, Any], e_before_held: float) -> dict[str, Any]:
