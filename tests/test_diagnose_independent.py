@@ -149,6 +149,21 @@ def test_an_end_cushion_that_removes_a_part_of_the_error_is_explained(cfg):
     assert fitted == pytest.approx(drawn["end_cushion"]["damping"], rel=0.1)
 
 
+
+def test_a_sensor_lag_whose_switchings_were_held_out_is_selected(cfg):
+    # the bench's lumped seed 8 (6.5 ms): the valve switchings where a lag acts fell into
+    # held-out blocks but one small one, the fitted blocks set it to 13.2 ms, and it failed
+    # the localized test there (nothing selected); set on every window where it acts, the
+    # held-out switchings' own choice, it holds
+    case = run_case(cfg, "sensor_lag", 8 * 101 + 7, DiagnoseOptions(candidates=LOCALIZED),
+                    truth=TruthGenerator("lumped"), own_streams=True)
+    assert case.selected == ["sensor_lag"] and case.verdict == "explained", case.summary
+    step = case.steps[0]
+    assert step["localized"]["holds"] and "set_on_footprint" in step["localized"], step
+    assert not step["localized"]["at_fitted_value"]["holds"], step
+    hidden, fitted = case.fitted["sensor_lag"]["time_constant"]
+    assert fitted == pytest.approx(hidden, rel=0.1)
+
 def test_nothing_hidden_gives_no_localized_claim(cfg):
     _, diag = _diagnosed(cfg, [], 310, LOCALIZED)
     assert diag.selected == [] and diag.verdict == "no effect found", diag.summary

@@ -144,7 +144,9 @@ def _localized_step(step: dict[str, Any], res: dict[str, Any], current_bins: np.
                              held_blocks, opt)
     step["localized"] = loc
     if not loc["holds"] and unseen_footprint(change, counts, fit_blocks, held_blocks):
-        loc = _footprint_refit(step, res, current_bins, ref_ev, counts, opt) or loc
+        refit = _footprint_refit(res, current_bins, ref_ev, counts, opt)
+        if refit is not None:  # (the fitted value's evidence kept beside it)
+            loc = step["localized"] = {**refit, "at_fitted_value": loc}
     if loc["holds"]:
         step["significant"] = True
         step.pop("note", None)
@@ -174,9 +176,8 @@ def unseen_footprint(change: np.ndarray, counts: np.ndarray, fit_blocks: np.ndar
     return unseen > seen
 
 
-def _footprint_refit(step: dict[str, Any], res: dict[str, Any], current_bins: np.ndarray,
-                     ref_ev, counts: np.ndarray, opt: DiagnoseOptions
-                     ) -> dict[str, Any] | None:
+def _footprint_refit(res: dict[str, Any], current_bins: np.ndarray, ref_ev,
+                     counts: np.ndarray, opt: DiagnoseOptions) -> dict[str, Any] | None:
     """The localized evidence (:func:`localized_evidence`) of the point of the fit's history
     with the least error over the whole run, for a fit whose footprint the fitted blocks
     hardly saw (:func:`unseen_footprint`): its value set on every window where it acts,
