@@ -7,8 +7,8 @@
   profile: best effort, volatile (``SENSOR_SUBSCRIBE``; depth raised to 5000 so a 1 kHz stream
   survives a consumer's stall, or a driver's burst, of up to 5 s: with 100, the residual
   monitor beside a real-time graph on a busy 2-core machine lost 5-40 % of the samples of a
-  driver that caught up on a 1-2 s backlog; 1000 still lost some). Best effort matches both reliable and best-effort
-  publishers, so a consumer never blocks or loses the match.
+  driver that caught up on a 1-2 s backlog; 1000 still lost some). Best effort matches both
+  reliable and best-effort publishers, so a consumer never blocks or loses the match.
 - The co-simulation exchange (``<component>/ports``, ``<component>/samples/<signal>``,
   ``lockstep/start``) is reliable, transient local, keep last 1000 (``EXCHANGE``): no message
   may be lost in lockstep, a node that joins late still gets every step it missed (a node
