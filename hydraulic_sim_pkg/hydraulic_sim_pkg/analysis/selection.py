@@ -398,6 +398,13 @@ def exchange(trial: list[dict[str, Any]], best: dict[str, Any] | None,
     return best, tests
 
 
+def _chosen(res: dict[str, Any], joint: list[Candidate]) -> Candidate:
+    """The joint candidate of a chosen alternative, its fitted values applied."""
+    if "apply" in res:
+        res.pop("apply")()
+    return next(c for c in joint if c.effect == res["effect"])
+
+
 def _on_top(alt: dict[str, Any], singles: dict[str, Candidate], pool_order: list[str],
             sims: _Sims, opt: DiagnoseOptions, log, all_blocks: np.ndarray, message: str
             ) -> tuple[list[Candidate], list[dict[str, Any]]]:
@@ -458,9 +465,7 @@ def exchange_path(current_res: dict[str, Any], found: list[dict[str, Any]],
                 f"{test['error_after_selection']:.4g}, pays {test['pays']} -> "
                 f"{'chosen' if test['better'] else 'not chosen'}")
             if test["better"]:
-                if "apply" in res:
-                    res.pop("apply")()
-                return next(c for c in joint if c.effect == res["effect"]), res, tests
+                return _chosen(res, joint), res, tests
     return None, None, tests
 
 
@@ -521,9 +526,7 @@ def masked_pair(found: list[dict[str, Any]], singles: dict[str, Candidate],
                 f"{test['part_score_on_second_upper']} -> "
                 f"{'chosen' if test['better'] else 'not chosen'}")
             if test["better"]:
-                if "apply" in res:
-                    res.pop("apply")()
-                return next(c for c in joint if c.effect == res["effect"]), res, tests
+                return _chosen(res, joint), res, tests
     return None, None, tests
 
 
