@@ -15,14 +15,12 @@ moc-nofriction and pi use the independent truth generator of the tests (tests/tr
 model forms, so the data carry model-form mismatch as a real rig's do). Every run ends with
 the no-effect case (nothing hidden: the diagnosis must claim nothing) unless --no-none.
 
-Ranks: "rank" is the hidden effect's place in the diagnosis' ranking of every candidate (the
-raw rank). On --truth moc the data always carry the hoses' wall friction; a model without
-`line_friction` may rank and select it above the hidden effect, so a second figure, after
-"|", is the rank among the other candidates when the diagnosis selected line_friction (a
-structural effect the model lacks, not a false finding): when it selected line_friction
-first, the hidden effect's place in the next selection round (every other candidate
-screened again on top of line_friction); the summary gives both, and
-counts the no-effect runs that claim something other than a structural effect. A hidden
+Ranks: "rank" is the hidden effect's place in the ranking the diagnosis reports. On --truth
+moc the data always carry the hoses' wall friction; a model without `line_friction` selects
+it, and the diagnosis reports it apart as model form (``Diagnosis.model_form``: a structural
+effect, not a missing one) and ranks the missing effects as screened on top of it; the case
+line then shows "model form: line_friction", and after "|" the hidden effect's place in the
+first ranking (every candidate alone against the baseline, where line_friction leads). A hidden
 effect of the generator that more than one library effect names is found by either
 (entrained_air: the generator's air sits in the chambers only, so the library's
 entrained_air or chamber_air); the case line says which ("as chamber_air").
@@ -188,28 +186,29 @@ def main() -> int:
             cases.append(c)
             rank = "/".join(str(r or "-") for r in c.ranks.values()) or "-"
             if c.beside:
-                rank += f"|{c.rank_beside_structural or '-'}"
+                rank += f"|{c.rank_first_round or '-'}"
             alias = [f"as {f}" for n, f in c.found_as.items() if f and f != n]
             print(f"{hidden or '(none)':34s} {seed:4d} {rank:>5s} {c.verdict:16s} "
                   f"{c.error_before:8.3g} {c.error_after or float('nan'):8.3g} "
                   f"{c.error_applied or float('nan'):8.3g} {c.seconds:6.1f}  "
                   f"{', '.join(c.top3)} | selected: {'+'.join(c.selected) or '-'}"
+                  f"{' (model form: ' + '+'.join(c.beside) + ')' if c.beside else ''}"
                   f"{' (' + ', '.join(alias) + ')' if alias else ''} | "
                   f"{_fmt_fit(c)} | {_fmt_noise(c)}", flush=True)
     s = summary(cases)
     print(f"\nhidden effect first: {s['hidden_first_percent']} % of {s['single']}, top three: "
           f"{s['top3_percent']} %, 'explained' for {s['explained_of_correct_leaders_percent']} "
           f"% of the correct leaders")
-    print(f"hidden effect first among the candidates but a selected structural effect the "
-          f"model lacks (line_friction on moc): {s['hidden_first_beside_structural_percent']} %")
-    print(f"hidden effect selected: {s['hidden_selected_percent']} %, and nothing else (but "
-          f"line_friction): {s['selected_only_hidden_percent']} %")
+    print(f"hidden effect first in the first ranking (each candidate alone against the "
+          f"baseline): {s['hidden_first_in_first_round_percent']} %")
+    print(f"hidden effect selected: {s['hidden_selected_percent']} %, and nothing else: "
+          f"{s['selected_only_hidden_percent']} %")
     print(f"no-effect runs: {s['no_effect_runs']}, claiming an effect: {s['no_effect_claims']} "
-          f"(other than a structural one: {s['no_effect_claims_beside_structural']}), "
+          f"(naming model form: {s['no_effect_model_form']}), "
           f"their mismatch: {s['no_effect_error_noise_floors']} noise floors")
     if s["not_in_library_runs"]:
         print(f"not in library: {s['not_in_library_said']} of {s['not_in_library_runs']} said so "
-              "(or partly explained by line_friction alone, on moc)")
+              "(or partly explained with model form alone selected, on moc)")
     if s["pairs"]:
         print(f"pairs with both named: {s['pairs_named_both_percent']} % of {s['pairs']}")
     print(f"{time.perf_counter() - t0:.0f} s in all, median "

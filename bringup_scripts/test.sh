@@ -12,7 +12,7 @@ echo "test: ruff check"
 ruff check hydraulic_sim_pkg hydraulic_msgs_py tests bringup_scripts
 echo "test: pytest (ROS_DOMAIN_ID=$ROS_DOMAIN_ID, discovery range $ROS_AUTOMATIC_DISCOVERY_RANGE)"
 set +e
-python -m pytest -q -p no:cacheprovider "$@" tests
+python -m pytest -q -p no:cacheprovider --durations=30 "$@" tests
 rc=$?
 set -e
 if [ $rc = 5 ]; then echo "test: pytest collected no tests" >&2; exit 1; fi

@@ -49,7 +49,8 @@ def test_hidden_effects_rank_first_and_their_fit_brings_the_error_to_the_noise(c
     leaders = [c for c in cases if c.rank == 1]
     for c in leaders:
         assert c.error_applied is not None, table
-        assert c.verdict == "explained", table
+        # (a hidden line_friction: "no effect found", reported as model form)
+        assert c.explained, table
     # once applied, the error is within 1.5 noise floors for at least 90 % of the leaders
     # (measured: 19 of 19 with chamber_air, the 20th case, LuGre, ranks 3rd behind seal_pressure and
     # Stribeck; it was 85 % before two fixes):

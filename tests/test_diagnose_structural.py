@@ -105,12 +105,61 @@ def test_a_law_with_one_steady_parameter_that_meets_the_force_balance_leads():
         "seal_pressure_friction", "stribeck_friction"]
 
 
+def _fit(effect: str, err: float, params: dict) -> dict:
+    return {"effect": effect, "error_after": err, "params": params, "refined": True,
+            "sims": 10, "seconds": 1.0, "explanation": "", "signature": ""}
+
+
+def test_a_structural_effect_is_reported_apart_and_the_rest_ranked_on_top_of_it():
+    from hydraulic_sim_pkg.analysis.model_form import missing_ranking, verdict_apart
+    from hydraulic_sim_pkg.analysis.selection import _entry
+
+    first = [_entry(_fit("line_friction", 40.0, {"resistance_factor": 1.2}), 300.0),
+             _entry(_fit("valve_overlap", 120.0, {"overlap": 0.1}), 300.0),
+             _entry(_fit("sensor_gain", 150.0, {"gain_error": 0.03}), 300.0)]
+    beside = ("line_friction", [
+        _fit("line_friction+sensor_gain", 5.0, {"sensor_gain:gain_error": 0.028,
+                                                "line_friction:resistance_factor": 1.1}),
+        _fit("line_friction+valve_overlap", 35.0, {"valve_overlap:overlap": 0.01,
+                                                   "line_friction:resistance_factor": 1.2})],
+        40.0)
+    rows = missing_ranking(first, ["line_friction"], beside)
+    assert [r["effect"] for r in rows] == ["sensor_gain", "valve_overlap"]
+    assert rows[0]["params"] == {"gain_error": 0.028}
+    assert rows[0]["model_form"] == {"line_friction:resistance_factor": 1.1}
+    assert rows[0]["error_before"] == 40.0 and rows[0]["error_removed_percent"] == 87.5
+    assert "span" in rows[0]["explanation"]  # the effect's own, not the pair's
+    # no round on top of it (nothing left to screen): the first ranking without it
+    assert [r["effect"] for r in missing_ranking(first, ["line_friction"], None)] == [
+        "valve_overlap", "sensor_gain"]
+    form = {"effect": "line_friction", "params": {"resistance_factor": 1.1},
+            "explanation": "wall friction"}
+    gain = {"effect": "sensor_gain", "params": {"gain_error": 0.028}, "explanation": "gain"}
+    # only model form selected: no missing effect is claimed
+    v, summary, missing, model_form = verdict_apart("explained", "missing: line_friction",
+                                                    [form], 300.0, 40.0)
+    assert v == "no effect found" and missing == [] and model_form == [form]
+    assert "model form: the model lacks line_friction" in summary
+    # beside a missing effect the verdict stays, and both are named
+    v, summary, missing, model_form = verdict_apart("explained", "missing: sensor_gain",
+                                                    [form, gain], 300.0, 5.0)
+    assert v == "explained" and missing == [gain] and model_form == [form]
+    assert summary.startswith("missing: sensor_gain") and "line_friction" in summary
+    # a force no line loss gives (structural_remainder): something else is missing
+    v, *_ = verdict_apart("partly explained", "a force remains", [form], 300.0, 40.0)
+    assert v == "partly explained"
+
+
 @pytest.mark.slow
 @pytest.mark.timeout(600)
-def test_nothing_hidden_beside_line_friction_stays_explained(cfg):
+def test_nothing_hidden_beside_line_friction_claims_nothing(cfg):
+    # the hoses' wall friction the model lacks is selected and reported as model form
+    # (analysis.model_form), not as a missing effect: "no effect found"
     case = run_case(cfg, None, SEED, DiagnoseOptions(candidates=("line_friction",)),
                     truth=TruthGenerator("moc"))
-    assert case.selected == ["line_friction"] and case.verdict == "explained", case.summary
+    assert case.beside == ["line_friction"] and case.selected == [], case.summary
+    assert case.verdict == "no effect found" and not case.claims, case.summary
+    assert "model form: the model lacks line_friction" in case.summary
 
 
 @pytest.mark.slow
@@ -120,6 +169,25 @@ def test_a_friction_band_beside_line_friction_is_not_in_library(cfg):
     # line_friction alone was selected and the verdict was "explained"
     case = run_case(cfg, "friction_band", SEED, DiagnoseOptions(candidates=("line_friction",)),
                     truth=TruthGenerator("moc"))
-    assert case.selected == ["line_friction"], case.summary
+    assert case.beside == ["line_friction"] and case.selected == [], case.summary
     assert case.verdict == "not in library", case.summary
     assert "part of the stroke" in case.summary
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(900)
+def test_the_missing_effect_is_ranked_on_top_of_the_model_form(cfg):
+    # moc data with a hidden sensor gain error: the hoses' friction the model lacks leads
+    # the first ranking; it is reported as model form and the gain error leads the ranking
+    # of the missing effects, fitted on top of it (analysis.model_form)
+    opt = DiagnoseOptions(candidates=("line_friction", "sensor_gain", "valve_overlap",
+                                      "sensor_offset"))
+    case = run_case(cfg, "sensor_gain", SEED, opt, truth=TruthGenerator("moc"),
+                    own_streams=True)
+    assert case.beside == ["line_friction"], case.summary
+    assert case.rank == 1 and case.leader == "sensor_gain", (case.ranking, case.summary)
+    assert case.rank_first_round and case.rank_first_round > 1, "line_friction led"
+    assert case.selected == ["sensor_gain"] and case.verdict == "explained", case.summary
+    assert "line_friction" not in [r["effect"] for r in case.ranking]
+    hidden, fitted = case.fitted["sensor_gain"]["gain_error"]
+    assert fitted == pytest.approx(hidden, rel=0.2)

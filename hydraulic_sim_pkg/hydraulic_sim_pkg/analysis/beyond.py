@@ -69,10 +69,11 @@ def beyond(diag, measured, out: Path, compare_options, propose: bool, advise: bo
         from .advise import advise as run_advise
         from .identifiability import identifiability
 
-        fits = [(r["effect"], r.get("params_applied", r["params"])) for r in diag.ranking
+        first = diag.first_ranking or diag.ranking  # (each fitted alone on the baseline)
+        fits = [(r["effect"], r.get("params_applied", r["params"])) for r in first
                 if "+" not in r["effect"]]
         ident = identifiability(base, fits, at_bound={r["effect"]: r.get("at_bound", [])
-                                                      for r in diag.ranking})
+                                                      for r in first})
         result["identifiability"] = ident.as_dict()
         advice = run_advise(base, ident, out)
         for i, a in enumerate(advice):

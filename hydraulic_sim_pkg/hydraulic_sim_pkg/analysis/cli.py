@@ -69,7 +69,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--config hydraulic_sim_pkg/config/thesis_rig.yaml --apply\n\n"
         "verdicts: adequate; explained (with the structural mismatch left); partly "
         "explained;\n  no effect found (what is left is line transients or numerical); "
-        "not in library\n\nafter 'not in library' or 'partly explained' (or with --propose): "
+        "not in library\n  (a structural effect, the hoses' wall friction, is reported apart as "
+        "'model form';\n  the ranking is then of the missing effects fitted on top of it)"
+        "\n\nafter 'not in library' or 'partly explained' (or with --propose): "
         "the terms fitted to the\n  residual force/flow, written as a plug-in effect file; "
         "with --advise: the\n  candidates this run cannot tell apart and the test run that "
         "would (README,\n  'Beyond the library')",
@@ -261,7 +263,8 @@ def cmd_diagnose(args) -> int:
     run_compare(measured, cfg, out, "before", _options(args, cfg))
     diag = diagnose(measured, cfg, opt, _options(args, cfg), progress=not args.quiet)
     result = diag.as_dict()
-    if args.apply and diag.chosen and diag.verdict in ("explained", "partly explained"):
+    if args.apply and diag.chosen and (diag.verdict in ("explained", "partly explained")
+                                       or diag.model_form):
         best = diag.chosen
         path = out / f"{Path(cfg.source).stem}+{best['effect']}.yaml"
         new = apply(cfg, best, path)
@@ -286,6 +289,9 @@ def cmd_diagnose(args) -> int:
         print()
         return 0
     print(f"diagnosis: {result['verdict']}: {result['summary']}")
+    for f in result.get("model_form", []):
+        print(f"  model form: {f['effect']} {f['params']} (structural: every rig's hoses have "
+              "it; the ranking below is of the missing effects on top of it)")
     for st in result.get("selection_steps", []):
         print(f"  selection: {st['effects']:40s} held-out {st['error_before']:.4g} -> "
               f"{st['error_after']:.4g} noise floors; leaves {100 * st['part_score']:.0f} % "

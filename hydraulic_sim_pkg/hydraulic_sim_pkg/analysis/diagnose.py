@@ -105,6 +105,11 @@ friction) are selected, a force that the piston's balance in steady motion still
 (:mod:`.remainder`: no line loss gives one) makes it *partly explained* or *not in library*
 (:func:`structural_remainder`); the same force starts the friction laws screened on top of
 such an effect (:func:`_add_force_hints`) and orders them (:func:`prefer_force_balance`).
+A selected structural effect is reported apart, as ``model_form`` (:mod:`.model_form`): the
+missing effects (``selected``) and their ``ranking`` are those screened on top of it (the
+first ranking against the baseline is ``first_ranking``), and with nothing else selected
+"explained" becomes *no effect found* (the model lacks the hoses' losses; no missing effect
+is claimed).
 
 Parallel work: every stage hands all the simulations it can run at once to a process pool
 (all candidates' scan points together; a local scan's points; a Jacobian's columns), and the
@@ -158,6 +163,7 @@ from .force_balance import (
     prefer_force_balance,
     structural_remainder,
 )
+from .model_form import is_structural, missing_ranking, verdict_apart
 from .nesting import _differ_note, _nested_summary, lookalikes
 from .remainder import force_remainder
 from .selection import (
@@ -226,6 +232,16 @@ class Diagnosis:
     rounds: list[list[str]] = field(default_factory=list)
     #: the exchange steps' tests (:func:`swap_step`): earlier choices replaced in turn
     swaps: list[dict[str, Any]] = field(default_factory=list)
+    #: the candidates fitted alone against the baseline, best first (``ranking`` is this,
+    #: or, where a structural effect was selected, the missing effects ranked on top of it)
+    first_ranking: list[dict[str, Any]] | None = None
+    #: the selected structural effects (:mod:`.model_form`: the hoses' wall friction that
+    #: a lossless line model lacks): model form, not counted among the missing ``selected``
+    model_form: list[dict[str, Any]] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        if self.first_ranking is None:
+            self.first_ranking = self.ranking
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -242,6 +258,8 @@ class Diagnosis:
             "selection_rounds": self.rounds,
             "selection_swaps": self.swaps,
             "ranking": self.ranking,
+            "model_form": self.model_form,
+            "first_ranking": self.first_ranking,
             "failure_windows": self.baseline.windows,
             "timing": self.timings,
         }
@@ -432,6 +450,7 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
         rounds: list[list[str]] = []
         swaps: list[dict[str, Any]] = []
         pathed = False  # (exchange_path: once)
+        beside = None  # the round on top of a structural first choice (model_form)
         pool_order = [r["effect"] for r in ranking]
         # fits of sets of effects by their names, for the exchange step (swap_step)
         fitted: dict[frozenset, dict[str, Any]] = {frozenset([r["effect"]]): r
@@ -468,6 +487,8 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
                     ordered, force_remainder(ref_ev, events) if ref_ev is not None else None,
                     cfg.get("effects") or {}, opt, log)
             rounds.append([r["effect"] for r in ordered])
+            if current is not None and beside is None and is_structural(current.effect):
+                beside = (current.effect, list(ordered), current_err)
             if current is not None:  # the two best that lower what is left
                 ordered = lowering(ordered, current_bins, all_blocks)
             ordered = ordered[:2]
@@ -569,8 +590,14 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
                "candidates": len(cands),
                "simulations": sims.count,
                "simulations_ranking": sum(r["sims"] for r in ranking)}
-    return Diagnosis(base, ranking, verdict, summary, noise, timings, selected, mismatch,
-                     steps, selected_entry if selected else None, alike, rounds, swaps)
+    # a structural effect (the hoses' wall friction) is model form, reported apart (model_form)
+    verdict, summary, missing, form = verdict_apart(
+        verdict, summary, selected, e_before_held,
+        selected_entry["error_after"] if selected_entry else None)
+    shown = missing_ranking(ranking, [s["effect"] for s in form], beside) if form else ranking
+    return Diagnosis(base, shown, verdict, summary, noise, timings, missing, mismatch,
+                     steps, selected_entry if selected else None, alike, rounds, swaps,
+                     first_ranking=ranking, model_form=form)
 
 
 def _verdict(base: Comparison, opt: DiagnoseOptions, ranking: list[dict[str, Any]],
@@ -618,8 +645,10 @@ def _verdict(base: Comparison, opt: DiagnoseOptions, ranking: list[dict[str, Any
     mismatch = {"error": err_all, "error_in_line_transients": round(final_ev.error(events), 3),
                 "error_elsewhere": round(final_ev.error(~events), 3), "windows": attr}
     unknown = [w for w in attr if w.get("kind") == "unknown"]
-    what = " + ".join(names)
-    expl = "; ".join(f"{s['effect']}: {s['explanation']}" for s in selected)
+    # the missing effects by name; a structural one is model form (.model_form says so)
+    said = [s for s in selected if not is_structural(s["effect"])] or selected
+    what = " + ".join(s["effect"] for s in said)
+    expl = "; ".join(f"{s['effect']}: {s['explanation']}" for s in said)
     if err_all <= opt.explained or min(chosen["error_after"], chosen.get(
             "error_after_applied", math.inf)) <= opt.explained:
         return ("explained", f"missing: {what} ({expl}); it brings the held-out error from "

@@ -136,10 +136,11 @@ class Case:
     selected: list[str] = field(default_factory=list)  # the effects the diagnosis selected
     #: hidden name -> the library effect that ranked best of those that name it
     found_as: dict[str, str | None] = field(default_factory=dict)
-    #: ``rank`` among the candidates other than the generator's structural effects the
-    #: model lacks and the diagnosis selected (``Generator.structural``; None: as ``rank``)
-    rank_beside_structural: int | None = None
-    beside: list[str] = field(default_factory=list)  # the structural effects left out
+    #: ``rank`` in the first ranking (each candidate alone against the baseline); ``rank``
+    #: is in the ranking the diagnosis reports: the missing effects, screened on top of a
+    #: selected structural effect (``Diagnosis.model_form``) when there is one
+    rank_first_round: int | None = None
+    beside: list[str] = field(default_factory=list)  # Diagnosis.model_form's effects
     #: the forward selection's steps (Diagnosis.steps: each tried fit's figures, decision)
     steps: list[dict[str, Any]] = field(default_factory=list)
     #: the forward selection's rounds (Diagnosis.rounds: each round's fits, best first) and
@@ -150,6 +151,15 @@ class Case:
     @property
     def claims(self) -> bool:
         return self.verdict in CLAIMS
+
+    @property
+    def explained(self) -> bool:
+        """The verdict "explained", or, for a hidden structural effect (``line_friction``
+        hidden in the own model), "no effect found" with it reported as model form (no
+        missing effect, the model's form corrected: ``analysis.model_form``)."""
+        return self.verdict == "explained" or (
+            self.verdict == "no effect found" and bool(self.hidden_names)
+            and set(self.hidden_names) <= set(self.beside))
 
 
 def _hidden_names(hidden: str | tuple[str, ...] | list[str] | None) -> list[str]:
@@ -206,28 +216,31 @@ def run_case(cfg: RigConfig, hidden: str | tuple[str, ...] | list[str] | None, s
                            channels=CHANNELS).measured
         truth_name = "own"
     diag = diagnose(measured, cfg, options or DiagnoseOptions())
-    ranked = [r["effect"] for r in diag.ranking]
     accept = {n: _found_as(gen, n) for n in names}
-    found_as = {n: min((a for a in accept[n] if a in ranked), key=ranked.index, default=None)
-                for n in names}
-    ranks = {n: (ranked.index(found_as[n]) + 1 if found_as[n] else None) for n in names}
+    form = [s["effect"] for s in diag.model_form]
+    # the ranking the diagnosis reports (the missing effects, on top of a selected structural
+    # effect: analysis.model_form); a hidden structural effect (line_friction hidden in the
+    # own model) is reported as model form, and its place is in the first ranking
+    rows = {n: diag.first_ranking if all(a in registry.available()
+                                          and registry.get(a).structural for a in accept[n])
+            else diag.ranking for n in names}
+    found_as, ranks = {}, {}
+    for n in names:
+        ranked_n = [r["effect"] for r in rows[n]]
+        found_as[n] = min((a for a in accept[n] if a in ranked_n), key=ranked_n.index,
+                          default=None)
+        ranks[n] = ranked_n.index(found_as[n]) + 1 if found_as[n] else None
+    ranked = [r["effect"] for r in diag.ranking]
     best = min((r for r in ranks.values() if r), default=None)
-    selected = [s["effect"] for s in diag.selected]
-    named = {a for n in names for a in accept[n]}
-    beside = [s for s in getattr(gen, "structural", ()) if s in selected and s not in named]
-    rest = [r for r in ranked if r not in beside]
-    beside_best = min((rest.index(found_as[n]) + 1 for n in names if found_as[n]),
-                      default=None)
-    if selected and selected[0] in beside and len(diag.rounds) > 1:
-        # the structural effect was selected first: the hidden one's place is in the next
-        # round, screened on top of it (the first ranking was made against a baseline whose
-        # error the missing hose friction dominates)
-        later = [e.split("+")[-1].split(":")[0] for e in diag.rounds[1]]
-        places = [later.index(a) + 1 for n in names for a in accept[n] if a in later]
-        beside_best = min(places, default=beside_best)
-    rank_entry = diag.ranking[best - 1] if best else None
+    best_name = min((n for n in names if ranks[n]), key=lambda n: ranks[n], default=None)
+    selected = [s["effect"] for s in diag.selected] + [f for f in form if any(
+        f in accept[n] for n in names)]
+    first = [r["effect"] for r in diag.first_ranking]
+    first_best = min((first.index(a) + 1 for n in names for a in accept[n] if a in first),
+                     default=None)
+    rank_entry = rows[best_name][best - 1] if best else None
     after = rank_entry["error_after"] if rank_entry else None
-    applied = diag.ranking[0].get("error_after_applied") if best == 1 else None
+    applied = rank_entry.get("error_after_applied") if best == 1 else None
     # the values fitted: a selected effect's from the selection's joint fit (all chosen
     # effects refitted together, Diagnosis.chosen: what ``apply`` writes), else its own fit
     # in the first ranking
@@ -244,7 +257,7 @@ def run_case(cfg: RigConfig, hidden: str | tuple[str, ...] | list[str] | None, s
             if own is not None:
                 values = joint[own]
             else:
-                entry = diag.ranking[ranks[n] - 1]
+                entry = rows[n][ranks[n] - 1]
                 values = entry.get("params_applied", entry["params"])
             fitted[n] = {p: (drawn[n][p], values[p]) for p in values if p in drawn[n]}
             for p in values:  # an element of a tuple parameter: "stage_areas[2]"
@@ -259,19 +272,18 @@ def run_case(cfg: RigConfig, hidden: str | tuple[str, ...] | list[str] | None, s
                 time.perf_counter() - t0, diag.ranking[:5], truth_name, names, ranks,
                 ranked[:3], fitted, dict(diag.noise_floor),
                 all(n in registered for n in names), named_all, diag.summary, selected,
-                found_as, beside_best, beside, list(diag.steps), list(diag.rounds),
+                found_as, first_best, form, list(diag.steps), list(diag.rounds),
                 list(diag.swaps))
 
 
 def _says_not_in_library(c: Case) -> bool:
     """The diagnosis of a run with an effect the library lacks says so: "not in library",
-    or, where it selected only the structural effect the model lacks (``line_friction`` on
-    moc data, :attr:`Case.beside`), "partly explained" (that effect explains a share, and
-    failure windows of unknown kind remain: something else is missing as well)."""
+    or, where it selected only a structural effect the model lacks (``line_friction`` on
+    moc data, :attr:`Case.beside`: model form), "partly explained" (that effect explains a
+    share, and failure windows of unknown kind remain: something else is missing as well)."""
     if c.verdict == "not in library":
         return True
-    return (c.verdict == "partly explained" and bool(c.selected)
-            and set(c.selected) <= set(c.beside))
+    return c.verdict == "partly explained" and not c.selected and bool(c.beside)
 
 
 def summary(cases: list[Case]) -> dict[str, Any]:
@@ -288,24 +300,23 @@ def summary(cases: list[Case]) -> dict[str, Any]:
     return {
         "single": len(single),
         "hidden_first_percent": pct(sum(c.rank == 1 for c in single), len(single)),
-        # the same, not counting a structural effect of the generator the model lacks (the
-        # MOC's hose wall friction: line_friction) when the diagnosis selected it
-        "hidden_first_beside_structural_percent": pct(
-            sum(c.rank_beside_structural == 1 for c in single), len(single)),
+        # in the first ranking (each candidate alone against the baseline: on moc data a
+        # missing line_friction leads it)
+        "hidden_first_in_first_round_percent": pct(
+            sum(c.rank_first_round == 1 for c in single), len(single)),
         "top3_percent": pct(sum(c.rank is not None and c.rank <= 3 for c in single),
                             len(single)),
         "explained_of_correct_leaders_percent": pct(
-            sum(c.verdict == "explained" for c in leaders), len(leaders)),
+            sum(c.explained for c in leaders), len(leaders)),
         "hidden_selected_percent": pct(sum(c.named_all for c in single), len(single)),
         "selected_only_hidden_percent": pct(
-            sum(c.named_all and set(c.selected) <= set(c.hidden_names) | {"line_friction"}
+            sum(c.named_all and set(c.selected) <= set(c.hidden_names)
                 | {f for f in c.found_as.values() if f} for c in single), len(single)),
         "no_effect_runs": len(none),
         "no_effect_claims": sum(c.claims for c in none),
-        # the same, not counting a claim that selected only structural effects of the
-        # generator (Generator.structural: the MOC's hose friction) the model lacks
-        "no_effect_claims_beside_structural": sum(
-            c.claims and bool(set(c.selected) - set(c.beside)) for c in none),
+        # those that name model form (Diagnosis.model_form: a structural effect the model
+        # lacks, the MOC's hose friction), which is not a claim
+        "no_effect_model_form": sum(bool(c.beside) for c in none),
         "no_effect_error_noise_floors": [round(c.error_before, 1) for c in none],
         "not_in_library_runs": len(outside),
         "not_in_library_said": sum(_says_not_in_library(c) for c in outside),

@@ -117,7 +117,9 @@ def write_report(out_dir: str | Path, output: str | Path | None = None) -> Path:
         ax.set_xscale("log")
         ax.set_xlabel("held-out error after fitting [noise floors]")
         ax.legend(fontsize=8)
-        ax.set_title("Which effect is missing: each candidate fitted, ranked on held-out data")
+        form = " + ".join(f["effect"] for f in diag.get("model_form") or [])
+        ax.set_title("Which effect is missing: each candidate fitted, ranked on held-out data"
+                     + (f" (on top of the model form: {form})" if form else ""))
         fig.tight_layout()
         rows = "".join(
             f"<tr><td>{i + 1}</td><td>{html.escape(r['effect'])}</td>"
@@ -125,8 +127,15 @@ def write_report(out_dir: str | Path, output: str | Path | None = None) -> Path:
             f"<td>{html.escape(json.dumps(r['params']))}</td>"
             f"<td>{html.escape(json.dumps(r.get('uncertainty', {})))}</td>"
             f"<td>{html.escape(r['explanation'])}</td></tr>" for i, r in enumerate(rk))
+        form_rows = "".join(
+            f"<li>{html.escape(f['effect'])}: {html.escape(json.dumps(f['params']))} "
+            f"({html.escape(f['explanation'])})</li>" for f in diag.get("model_form") or [])
         parts.append(f"<h2>Diagnosis: {html.escape(diag['verdict'])}</h2><p>"
-                     f"{html.escape(diag['summary'])}</p><img src=\"{_png(fig)}\">"
+                     f"{html.escape(diag['summary'])}</p>"
+                     + (f"<p>Model form (structural: every rig's hoses have it; reported apart "
+                        f"from the missing effects, which are ranked on top of it):</p><ul>"
+                        f"{form_rows}</ul>" if form_rows else "")
+                     + f"<img src=\"{_png(fig)}\">"
                      "<table><tr><th>#</th><th>effect</th><th>error after</th><th>removed</th>"
                      f"<th>fitted</th><th>± (1 sd)</th><th>physics</th></tr>{rows}</table>")
         steps = diag.get("selection_steps") or []

@@ -1,0 +1,99 @@
+"""Structural effects reported apart from the missing effects.
+
+A *structural* effect (``Effect.structural``: the hoses' laminar wall friction,
+``line_friction``) is model form that every rig has and a lossless line model lacks on any
+rig. When the forward selection chooses one, it is a correction of the model's form, not the
+physical effect the user is looking for: on data from distributed hoses with wall friction it
+removes ~90 % of the error whatever else is missing, and it leads the first ranking (made
+against a baseline whose error the missing hose losses dominate) on every such run. So the
+diagnosis reports it as ``model_form`` and ranks the missing effects as they were screened
+*on top of it* (the selection's next round: every other candidate refitted together with
+the structural effect), which is the ranking a user with hose losses in the model would see.
+The first ranking against the baseline stays in ``first_ranking``.
+
+With nothing but structural effects selected, "explained" becomes *no effect found*: the
+model lacks the hoses' losses (said in the summary, and ``--apply`` writes them), and no
+missing effect is claimed. "partly explained" and "not in library" (a force that no line loss
+gives, ``force_balance.structural_remainder``) stay: something else is missing as well.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from ..physics.effects import registry
+from .selection import _entry
+
+
+def is_structural(effect: str) -> bool:
+    """True when every effect of ``effect`` (``"a+b"``) is structural."""
+    return all(registry.get(n).structural for n in effect.split("+"))
+
+
+def beside_entry(res: dict[str, Any], prefix: str, error_before: float) -> dict[str, Any]:
+    """A ranking row of a fit ``prefix+X`` (``X`` screened on top of the structural
+    effects ``prefix``) as ``X``'s row: its own parameters; the structural ones refitted with
+    it in ``model_form``; errors against what ``prefix`` alone leaves (``error_before``)."""
+    row = _entry(res, error_before)
+    name = res["effect"][len(prefix) + 1:]
+
+    def own(d: dict[str, Any]) -> dict[str, Any]:
+        return {k.split(":", 1)[1]: v for k, v in d.items() if k.startswith(name + ":")}
+
+    row["model_form"] = {k: v for k, v in row["params"].items() if not k.startswith(name + ":")}
+    row["effect"] = name
+    row["params"] = own(row["params"])
+    row["uncertainty"] = own(row["uncertainty"])
+    row["at_bound"] = [k.split(":", 1)[1] if k.startswith(name + ":") else k
+                       for k in row["at_bound"]]
+    if "params_applied" in row:
+        row["params_applied"] = own(row["params_applied"])
+    eff = registry.get(name)
+    row["explanation"], row["signature"] = eff.explanation, eff.signature
+    return row
+
+
+def missing_ranking(first: list[dict[str, Any]], structural: list[str],
+                    beside: tuple[str, list[dict[str, Any]], float] | None
+                    ) -> list[dict[str, Any]]:
+    """The missing effects, best first: the round screened on top of the selected
+    structural effects ``structural`` (``beside``: their combined name, that round's fits in
+    its order, the held-out error they leave), when the selection chose them first, then the
+    first ranking's other rows; else the first ranking without them."""
+    rows: list[dict[str, Any]] = []
+    if beside is not None and set(beside[0].split("+")) == set(structural):
+        prefix, fits, err = beside
+        rows = [beside_entry(r, prefix, err) for r in fits
+                if r["effect"].startswith(prefix + "+") and "params" in r]
+    named = {r["effect"] for r in rows}
+    return rows + [r for r in first if r["effect"] not in named
+                   and not is_structural(r["effect"])]
+
+
+def verdict_apart(verdict: str, summary: str, selected: list[dict[str, Any]],
+                  e_before_held: float, error_after: float | None
+                  ) -> tuple[str, str, list[dict[str, Any]], list[dict[str, Any]]]:
+    """``(verdict, summary, missing, model_form)``: the selected effects split into the
+    missing ones and the structural ones, and the verdict once more (module doc)."""
+    form = [s for s in selected if registry.get(s["effect"]).structural]
+    missing = [s for s in selected if not registry.get(s["effect"]).structural]
+    if not form:
+        return verdict, summary, missing, form
+    what = " + ".join(s["effect"] for s in form)
+    fitted = "; ".join(f"{s['effect']} " + ", ".join(f"{k} {v:.3g}"
+                                                     for k, v in s["params"].items())
+                       for s in form)
+    note = (f"model form: the model lacks {what} ({fitted}; "
+            + "; ".join(s["explanation"] for s in form)
+            + "), which every rig's hoses have; it is reported apart from the missing "
+            "effects, and the missing effects are ranked on top of it")
+    if missing or verdict != "explained":
+        return verdict, f"{summary}; {note}", missing, form
+    after = f" to {error_after:.3g}" if error_after is not None else ""
+    return ("no effect found",
+            f"no missing effect found: {note}. With it the held-out error falls from "
+            f"{e_before_held:.3g}{after} noise floors and what is left is structural "
+            "mismatch (in the line transients after valve switchings and end stops, "
+            "numerical, or within the model form's share of the signals' levels: see "
+            f"`mismatch`); enable {what} in the config (`hydrig diagnose --apply` writes "
+            "it)", missing, form)
