@@ -150,6 +150,19 @@ def test_a_structural_effect_is_reported_apart_and_the_rest_ranked_on_top_of_it(
     assert v == "partly explained"
 
 
+def test_the_reported_ranking_leads_with_the_selection_then_the_fits_that_lower_the_error():
+    from hydraulic_sim_pkg.analysis.model_form import reported
+
+    rows = [{"effect": "oil_temperature", "error_before": 97.0, "error_after": 132.0},
+            {"effect": "external_leakage", "error_before": 97.0, "error_after": 90.0},
+            {"effect": "sensor_lag", "error_before": 97.0, "error_after": 41.0},
+            {"effect": "valve_overlap", "error_before": 97.0, "error_after": 97.0}]
+    lag = {"effect": "sensor_lag"}
+    assert [r["effect"] for r in reported(rows, [lag])] == [
+        "sensor_lag", "external_leakage", "oil_temperature", "valve_overlap"]
+    assert [r["effect"] for r in reported(rows, [])][:2] == ["external_leakage", "sensor_lag"]
+
+
 @pytest.mark.slow
 @pytest.mark.timeout(600)
 def test_nothing_hidden_beside_line_friction_claims_nothing(cfg):

@@ -109,7 +109,8 @@ A selected structural effect is reported apart, as ``model_form`` (:mod:`.model_
 missing effects (``selected``) and their ``ranking`` are those screened on top of it (the
 first ranking against the baseline is ``first_ranking``), and with nothing else selected
 "explained" becomes *no effect found* (the model lacks the hoses' losses; no missing effect
-is claimed).
+is claimed). The reported ranking leads with the selected effects, then the fits that lower
+the held-out error (:func:`.model_form.reported`).
 
 Parallel work: every stage hands all the simulations it can run at once to a process pool
 (all candidates' scan points together; a local scan's points; a Jacobian's columns), and the
@@ -163,7 +164,7 @@ from .force_balance import (
     prefer_force_balance,
     structural_remainder,
 )
-from .model_form import is_structural, missing_ranking, verdict_apart
+from .model_form import is_structural, missing_ranking, reported, verdict_apart
 from .nesting import _differ_note, _nested_summary, lookalikes
 from .remainder import force_remainder
 from .selection import (
@@ -594,7 +595,8 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
     verdict, summary, missing, form = verdict_apart(
         verdict, summary, selected, e_before_held,
         selected_entry["error_after"] if selected_entry else None)
-    shown = missing_ranking(ranking, [s["effect"] for s in form], beside) if form else ranking
+    shown = reported(missing_ranking(ranking, [s["effect"] for s in form], beside)
+                     if form else ranking, missing)
     return Diagnosis(base, shown, verdict, summary, noise, timings, missing, mismatch,
                      steps, selected_entry if selected else None, alike, rounds, swaps,
                      first_ranking=ranking, model_form=form)

@@ -9,7 +9,8 @@ against a baseline whose error the missing hose losses dominate) on every such r
 diagnosis reports it as ``model_form`` and ranks the missing effects as they were screened
 *on top of it* (the selection's next round: every other candidate refitted together with
 the structural effect), which is the ranking a user with hose losses in the model would see.
-The first ranking against the baseline stays in ``first_ranking``.
+The first ranking against the baseline stays in ``first_ranking``. The reported ranking
+leads with the selected effects (:func:`reported`).
 
 With nothing but structural effects selected, "explained" becomes *no effect found*: the
 model lacks the hoses' losses (said in the summary, and ``--apply`` writes them), and no
@@ -68,6 +69,22 @@ def missing_ranking(first: list[dict[str, Any]], structural: list[str],
     named = {r["effect"] for r in rows}
     return rows + [r for r in first if r["effect"] not in named
                    and not is_structural(r["effect"])]
+
+
+def reported(rows: list[dict[str, Any]], selected: list[dict[str, Any]]
+             ) -> list[dict[str, Any]]:
+    """The ranking as the diagnosis reports it: the selected missing effects first, in the
+    order the forward selection chose them (its tests are the diagnosis' answer; a ranking
+    led by another candidate would contradict the verdict), then the candidates whose fit
+    lowers the held-out error, then those whose fit raises it (they explain nothing: an oil
+    temperature fitted to a lag's error can lead the part score and still raise the held-out
+    error by a third), each group in its order."""
+    names = [s["effect"] for s in selected]
+    chosen = sorted((r for r in rows if r["effect"] in names),
+                    key=lambda r: names.index(r["effect"]))
+    rest = [r for r in rows if r["effect"] not in names]
+    return (chosen + [r for r in rest if r["error_after"] < r["error_before"]]
+            + [r for r in rest if not r["error_after"] < r["error_before"]])
 
 
 def verdict_apart(verdict: str, summary: str, selected: list[dict[str, Any]],
