@@ -104,6 +104,7 @@ def test_a_running_lockstep_node_answers_parameter_requests_and_refuses_a_set():
     # the pump alone: it waits for its neighbours, which never come, so it stays up
     with running("from hydraulic_sim_pkg.nodes.entry import pump_node; pump_node()",
                  "-p", f"config:={CONFIG}", "-p", "component:=pump",
+                 "-p", "overrides:=pump.displacement=8e-6",
                  "-p", "step_timeout:=60.0") as ctx:
         probe = Probe(ctx, "/pump")
         names = probe.call("list", ListParameters.Request()).result.names
@@ -118,6 +119,20 @@ def test_a_running_lockstep_node_answers_parameter_requests_and_refuses_a_set():
         assert not result.successful and "read-only" in result.reason
         again = probe.call("get", GetParameters.Request(names=["clock_every"])).values[0]
         assert again.integer_value == 10
+        # the component's values from the config (an override's too), read-only, with
+        # where they come from
+        assert {"pump.displacement", "pump.speed", "pump.type"} <= set(names)
+        got = probe.call("get", GetParameters.Request(names=["pump.displacement",
+                                                             "pump.speed"])).values
+        assert got[0].double_value == 8.0e-6 and got[1].string_value == "1440 rpm"
+        desc = probe.call("describe", DescribeParameters.Request(names=["pump.displacement"]))
+        assert desc.descriptors[0].read_only
+        assert "overrides" in desc.descriptors[0].description
+        new = Parameter(name="pump.displacement", value=ParameterValue(
+            type=ParameterType.PARAMETER_DOUBLE, double_value=1e-5))
+        result = probe.call("set", SetParameters.Request(parameters=[new])).results[0]
+        assert not result.successful and "read-only" in result.reason
+        assert not any(n.startswith("cylinder.") for n in names)  # another node's
         # a bad request is answered (by rclpy's own error handling) and the service goes on
         probe.call("get", GetParameters.Request(names=["no_such_parameter"]))
         assert probe.call("list", ListParameters.Request()).result.names == names

@@ -91,6 +91,7 @@ from .rosutil import (
     ServiceThread,
     Stop,
     declare_all,
+    declare_component_values,
     print_summary,
     publisher_nodes,
     run_main,
@@ -173,6 +174,8 @@ class LockstepNode(ReportingNode):
         self.window = int(p("window").value)
         self.plan: Plan = make_plan(self.rig, comps, window=self.window, absent=self.absent,
                                     node=self.me)
+        # the components' values, read-only: ros2 param list/get show them
+        declare_component_values(self, cfg, comps)
         self.block = lookahead(self.plan, self.window)
         if int(p("lookahead").value) > 0:
             self.block = min(self.block, int(p("lookahead").value))

@@ -8,6 +8,7 @@ subscriptions' handles.
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import json
 import signal
@@ -68,6 +69,38 @@ def declare_fixed(node: Node, name: str, default: Any, description: str = "") ->
         node._parameter_overrides[name] = _coerced(node.get_name(), name, default, given)
     return node.declare_parameter(
         name, default, ParameterDescriptor(read_only=True, description=description))
+
+
+def declare_component_values(node: Node, cfg: Any, components: Sequence[str]) -> list[str]:
+    """Declare the config's values of the node's ``components`` as read-only parameters
+    ``<component>.<key>`` (numbers, booleans, strings with their units as the YAML gives
+    them, lists of numbers), so that ``ros2 param list/get`` show the physical values a node
+    runs with, and ``ros2 param set`` on one is refused as read-only with a description that
+    says where it comes from and how to change it (the ``overrides`` parameter at start; the
+    component values are the config's, not the node's). Returns the names declared."""
+    from rcl_interfaces.msg import ParameterDescriptor
+
+    out = []
+    comps = (cfg.raw.get("components") or {}) if hasattr(cfg, "raw") else {}
+    for comp in components:
+        for key, value in (comps.get(comp) or {}).items():
+            if isinstance(value, list) and value and all(
+                    isinstance(v, int | float) and not isinstance(v, bool) for v in value):
+                value = [float(v) for v in value]
+            elif isinstance(value, str):  # (an override's "8e-6" is the number it gives)
+                with contextlib.suppress(ValueError):
+                    value = float(value)
+            elif not isinstance(value, bool | int | float):
+                continue
+            name = f"{comp}.{key}"
+            if node.has_parameter(name):
+                continue
+            text = (f"components.{comp}.{key} of {cfg.source}; read once at start: change it "
+                    f"with -p overrides:='{comp}.{key}=VALUE' (or in the YAML)")
+            node.declare_parameter(name, value, ParameterDescriptor(read_only=True,
+                                                                    description=text))
+            out.append(name)
+    return out
 
 
 def _coerced(node: str, name: str, default: Any, given: Parameter) -> Parameter:
