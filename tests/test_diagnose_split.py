@@ -74,3 +74,12 @@ def test_a_compensation_near_the_bound_stays_out():
     # or the fit pins a bound of its range
     pinned, _ = _run(held_wants=1.0, at_bound=["b:x"])
     assert not pinned["significant"]
+
+
+def test_an_earlier_choice_on_a_bound_does_not_switch_the_test_off():
+    # the selection's own parameter (moc: line_friction's frequency factor) on its bound was
+    # there before; only the new effect's parameters pinned on a bound mark a compensation
+    earlier, _ = _run(held_wants=1.0, at_bound=["a:y"])
+    assert earlier["significant"] and earlier.get("held_split")
+    pinned, _ = _run(held_wants=1.0, at_bound=["a:y", "b:x"])
+    assert not pinned["significant"]

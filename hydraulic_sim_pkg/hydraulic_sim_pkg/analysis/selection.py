@@ -106,7 +106,8 @@ def _held_split(step: dict[str, Any], upper: float, up_out: float, g_all: float,
     keep at most ``max_part_score`` of their error, with confidence; the whole run's error
     falls) is significant when the held-out half of the run, which the fit never saw,
     loses error with confidence on its own (block bootstrap over those blocks alone,
-    :func:`split_halves`) and no fitted parameter sits on a bound of its range.
+    :func:`split_halves`) and no parameter of the effect it adds sits on a bound of its
+    range (:func:`_new_at_bound`).
 
     Why not the part score alone: under a first effect, what is left is partly the model's
     form, and a true second effect can leave as much of the typical part as a compensation
@@ -122,7 +123,7 @@ def _held_split(step: dict[str, Any], upper: float, up_out: float, g_all: float,
     kept 0.52, the held-out half moving the dead time.)"""
     split = step.get("split")
     if split is None or g_all <= 0.0 or upper > opt.max_part_score \
-            or up_out > opt.max_part_score or res.get("at_bound"):
+            or up_out > opt.max_part_score or _new_at_bound(res):
         return
     if split["held_gain_lower"] > 0.0:
         step["significant"] = True
@@ -131,6 +132,18 @@ def _held_split(step: dict[str, Any], upper: float, up_out: float, g_all: float,
                         f"of its error, outside the line transients upper {up_out:.2f}; the "
                         f"held-out half loses {split['held_gain']:.0%} (lower "
                         f"{split['held_gain_lower']:.0%})")
+
+
+def _new_at_bound(res: dict[str, Any]) -> list[str]:
+    """The fitted parameters on a bound of their range that belong to the effect ``res``
+    adds (the last of its names, :func:`.candidate.combine`): a compensation pins its own
+    range (LuGre's static excess, air). An earlier choice's parameter on a bound was there
+    when it was chosen and says nothing about the new one (moc data: the hoses'
+    ``line_friction:frequency_factor`` sits on its bound in most fits, which switched this
+    test off for every effect on top of it)."""
+    new = res["effect"].split("+")[-1]
+    return [k for k in res.get("at_bound", []) if k.partition(":")[0] == new
+            or ":" not in k]
 
 
 def within_time_resolution(effect: str, params: dict[str, Any], step: float) -> list[str]:
