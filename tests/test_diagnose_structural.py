@@ -107,6 +107,31 @@ def test_a_law_with_one_steady_parameter_that_meets_the_force_balance_leads():
 
 @pytest.mark.slow
 @pytest.mark.timeout(600)
+def test_a_friction_laws_steady_knobs_are_moved_to_carry_what_the_balance_lacks():
+    # what a fitted law leaves of the balance (lumped seed 10, a hidden Stribeck law fitted at
+    # F_c 43 N: 51 N extending at 0.109 m/s, 92 N retracting at 0.175 m/s)
+    from hydraulic_sim_pkg.analysis.candidate import Knob
+    from hydraulic_sim_pkg.analysis.force_balance import _balanced_step, _left
+
+    left = _left(_lacking(51.0, 92.0))
+    level = Knob("coulomb_force", 0.0, 3000.0, 300.0, False)
+    slope = Knob("viscous_coefficient", 0.0, 3e4, 500.0, False)
+    # a level alone: the mean of the two (no slope to meet both)
+    point = _balanced_step([(level, "level")], {"coulomb_force": 43.0}, left)
+    assert point["coulomb_force"] == pytest.approx(43.0 + 71.5)
+    # a level and a slope (LuGre's F_c, sigma2): both forces met exactly
+    point = _balanced_step([(level, "level"), (slope, "speed")],
+                           {"coulomb_force": 43.0, "viscous_coefficient": 500.0}, left)
+    b = (92.0 - 51.0) / (0.172 - 0.112)
+    assert point["viscous_coefficient"] == pytest.approx(500.0 + b)
+    assert point["coulomb_force"] == pytest.approx(43.0 + 51.0 - b * 0.112)
+    # within the knob's bounds (a law with too much friction is not taken below zero)
+    point = _balanced_step([(level, "level")], {"coulomb_force": 20.0},
+                           _left(_lacking(-60.0, -40.0)))
+    assert point["coulomb_force"] == 0.0
+    assert _left({"extension": _lacking(1.0, 1.0)["extension"]}) is None  # one direction
+
+
 def test_nothing_hidden_beside_line_friction_stays_explained(cfg):
     case = run_case(cfg, None, SEED, DiagnoseOptions(candidates=("line_friction",)),
                     truth=TruthGenerator("moc"))

@@ -404,6 +404,7 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
         target.names)
     base_bins = _bin_sse(base.evaluation)
     state._PARTS = (base_bins, counts, fit_blocks, held_blocks)
+    state._EVENTS = events  # (the friction laws' force balance: force_balance.balance_fit)
     pool = (ProcessPoolExecutor(max_workers=workers, mp_context=get_context("fork"),
                                 initializer=_init, initargs=(target, masks, bins))
             if workers > 1 else None)
@@ -533,7 +534,7 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
             out = _evaluate(selected_entry["effect"], _values(selected_entry))
             final_ev = out[3] if out is not None else None
     finally:
-        state._PARTS = None
+        state._PARTS = state._EVENTS = None
         if pool is not None:
             pool.shutdown()
     # which baseline failure windows the leading candidates fix

@@ -18,6 +18,7 @@ from . import state
 from .breakaway import fit_breakaway
 from .candidate import _resolved, parts
 from .evaluation import SHIFT, _rank_key
+from .force_balance import balance_fit
 from .nesting import _nested_starts, prefer_nested
 from .significance import part_score
 
@@ -597,7 +598,10 @@ def _search(cands: list[Candidate], opt: DiagnoseOptions, sims: _Sims, log,
         close = top
     each(lambda f: f.finish(sims), close)
     each(lambda f: f.finish(sims), _nested_starts(close, fits, sims, log))
+    each(lambda f: balance_fit(f, sims, log), top)  # (friction laws: the steady balance)
     each(lambda f: fit_breakaway(f, sims, log), close)
+    each(lambda f: balance_fit(f, sims, log, scan=False),  # (the static level moved it)
+         [f for f in close if "breakaway" in f.best])
     for f in top:
         log(f"refined {f.cand.effect:28s} error {f.best.get('error_after', math.inf):10.4g}")
     results = [f.result() for f in fits]
@@ -626,6 +630,7 @@ def _search(cands: list[Candidate], opt: DiagnoseOptions, sims: _Sims, log,
                     final.whole_steps(sims)
                     final.shift(sims)
                     fit_breakaway(final, sims, log)
+                    balance_fit(final, sims, log)
                     res["applied"] = dict(final.best)
                     res["sims"] += final.sims
                     res["seconds"] = round(res["seconds"] + final.seconds, 2)

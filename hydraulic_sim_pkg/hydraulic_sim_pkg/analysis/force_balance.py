@@ -12,13 +12,16 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..physics.effects import registry
-from .candidate import _resolved
+from . import state
+from .candidate import EXCESS, _resolved
 from .compare import Comparison
 from .evaluation import _evaluate, _reference_ev
 from .significance import stop_mask
 
 if TYPE_CHECKING:
-    from .candidate import Candidate, DiagnoseOptions
+    from .candidate import Candidate, DiagnoseOptions, Knob
+    from .evaluation import _Sims
+    from .fitting import _Fit
 
 
 def _add_force_hints(joint: list[Candidate], current: Candidate,
@@ -351,3 +354,155 @@ def structural_remainder(verdict: str, summary: str, selected: list[dict[str, An
             "a force of one sign whichever way the rod moves: a load the model lacks, or "
             "an offset of a pressure transducer")
     return ("partly explained", head + f"; over the whole stroke: {kind}")
+
+
+#: the knobs of each friction law that set its force in steady motion, and what each one
+#: multiplies there (its regressor over the two directions of steady motion: 1 for a
+#: level, the measured speed for a viscous coefficient, the gauge chamber pressures' sum
+#: for a seal's pressure coefficient); the first is the level a one-direction solve keeps
+STEADY_KNOBS = {"coulomb_friction": (("coulomb_force", "level"),),
+                "viscous_friction": (("coefficient", "speed"),),
+                "stribeck_friction": (("coulomb_force", "level"),),
+                "lugre_friction": (("coulomb_force", "level"), ("viscous_coefficient", "speed")),
+                "seal_pressure_friction": (("base_force", "level"),
+                                           ("pressure_coefficient", "pressure"))}
+
+
+def _left(rem: dict[str, Any] | None) -> list[tuple[float, dict[str, float]]] | None:
+    """(force lacking against the motion [N], regressors) per direction of steady motion."""
+    from ..units import P_ATM
+
+    if not rem or not all(d in rem for d in ("extension", "retraction")):
+        return None
+    return [(rem[d]["force_n"], {"level": 1.0, "speed": rem[d]["speed_m_s"],
+                                 "pressure": max(rem[d]["pressure_a_pa"] - P_ATM, 0.0)
+                                 + max(rem[d]["pressure_b_pa"] - P_ATM, 0.0)})
+            for d in ("extension", "retraction")]
+
+
+def _balance_task(args: tuple[str | None, dict[str, float]]):
+    """:func:`.evaluation._sim_task`, and the force the model still lacks in steady motion
+    (:func:`_left`, outside the line transients ``state._EVENTS``) with its noise floor."""
+    import time
+
+    from .remainder import force_remainder
+    from .state import _bin_sse
+
+    t0 = time.process_time()
+    out = _evaluate(*args)
+    if out is None:
+        return None
+    r, e_fit, e_held, ev = out
+    rem = force_remainder(ev, state._EVENTS)
+    return ((r, e_fit, e_held, ev.error(), time.process_time() - t0, _bin_sse(ev)),
+            _left(rem), float(rem["sigma_force_n"]) if rem else math.inf)
+
+
+def _balanced_step(knobs: list[tuple[Knob, str]], point: dict[str, float],
+                   left: list[tuple[float, dict[str, float]]]) -> dict[str, float]:
+    """``point`` with its steady knobs moved by the least-squares increments that carry the
+    force ``left`` lacks in both directions (exact for two knobs whose regressors differ by
+    a fifth; else the first, a level or a slope, alone), within the knobs' bounds."""
+    f = np.array([row[0] for row in left])
+    cols = [np.array([row[1][reg] for row in left]) for _, reg in knobs]
+    if len(cols) == 2 and abs(cols[1][0] - cols[1][1]) <= 0.2 * max(np.abs(cols[1])):
+        knobs, cols = knobs[:1], cols[:1]
+    step = np.linalg.lstsq(np.column_stack(cols), f, rcond=None)[0]
+    out = dict(point)
+    for (k, _), d in zip(knobs, step, strict=True):
+        out[k.name] = min(max(float(point[k.name]) + float(d), k.lo), k.hi)
+    return out
+
+
+def balance_fit(f: _Fit, sims: _Sims, log=None, scan: bool = True) -> None:
+    """A friction law's fit held to the piston's force balance in steady motion.
+
+    In steady motion the force a friction law adds is what the measured chamber pressures
+    say the piston's balance lacks (:mod:`.remainder`; a line loss moves both ports so that
+    it holds, whatever the line model), and the mean over thousands of samples measures it
+    to about a newton. The pointwise least squares does not keep to it: the pressures'
+    residual is dominated by the line transients, where the model's form differs from the
+    rig, and the law's steady level is traded for a little less of that (lumped data, seed
+    10 of the bench, a hidden Stribeck law of F_c 142 N: fitted F_c 43 N with v_s on its
+    bound, leaving 51 and 92 N of the balance in the two directions, fitted-block error
+    15.02 against 16.59 at the hidden values, held-out 38.14 against 37.23; the seal force
+    and a viscous force likewise left 62-96 N). So where the fitted law leaves more than
+    ``BALANCE_FLOORS`` noise floors of the force (RMS over the two directions), its steady
+    knobs (``STEADY_KNOBS``) are set to carry what is left (:func:`_balanced_step`, twice:
+    the model's speed moves a little), and with ``scan`` every other new knob but the
+    breakaway level (the Stribeck velocity; ``breakaway.fit_breakaway`` places the static
+    level from the ringing) is scanned over its range with the steady knobs balanced at
+    each point, the best by the fit's objective kept. The law then carries what the balance
+    measures and the search only chooses what the transients show; a law that cannot meet
+    the two directions' forces (a viscous force through the origin where a level is
+    lacking) keeps the least-squares compromise and the error that costs it. The fit's best
+    is replaced (``balanced`` in its result) even though its objective is higher."""
+    law = f.cand.effect.split("+")[-1]
+    if not f.opt.balance_fit or law not in STEADY_KNOBS or state._EVENTS is None \
+            or "params" not in f.best:
+        return
+    prefix = f"{law}:" if "+" in f.cand.effect else ""
+    new = f.cand.knobs[: f.cand.n_new]
+    by_name = {k.name: k for k in new}
+    steady = [(by_name[prefix + p], reg) for p, reg in STEADY_KNOBS[law] if prefix + p in by_name]
+    if not steady:
+        return
+    skip = {prefix + p for p in (*registry.get(law).breakaway_params, *[
+        p + EXCESS for p in registry.get(law).breakaway_params])}
+    held = {k.name for k, _ in steady} | skip
+    others = [k for k in new if k.name not in held] if scan else []
+    at = 3 if f.objective == "all" else 1  # the objective in _balance_task's first part
+
+    def run(points: list[dict[str, float]]) -> list:
+        tasks = [(f.cand.effect, p) for p in points]
+        sims.count += len(tasks)
+        outs = (list(sims.pool.map(_balance_task, tasks)) if sims.pool is not None
+                else [_balance_task(t) for t in tasks])
+        f.record(points, [o[0] if o is not None else None for o in outs])
+        return outs
+
+    def rms(o) -> float:
+        return float(np.sqrt(np.mean([x[0] ** 2 for x in o[1]]))) if o and o[1] else math.inf
+
+    def balanced(points: list[dict[str, float]], outs: list) -> list[tuple[dict, Any]]:
+        pairs = list(zip(points, outs, strict=True))
+        for _ in range(2):
+            todo = [i for i, (p, o) in enumerate(pairs) if o is not None and o[1] is not None
+                    and rms(o) > 0.1 * BALANCE_FLOORS * o[2]]
+            if not todo:
+                break
+            pts = [_balanced_step(steady, pairs[i][0], pairs[i][1][1]) for i in todo]
+            for i, p, o in zip(todo, pts, run(pts), strict=True):
+                if o is not None and rms(o) < rms(pairs[i][1]):
+                    pairs[i] = (p, o)
+        return [(p, o) for p, o in pairs if o is not None]
+
+    start = dict(f.best["params"])
+    out0 = run([start])[0]
+    if out0 is None or out0[1] is None or rms(out0) <= BALANCE_FLOORS * out0[2]:
+        return
+    cands = balanced([start], [out0])
+    best = min(cands, key=lambda po: po[1][0][at], default=None)
+    for k in others:
+        if best is None:
+            break
+        pts = [{**best[0], k.name: k.from_u(float(u))}
+               for u in np.linspace(k.to_u(k.lo), k.to_u(k.hi), f.opt.scan)]
+        # (a point no worse balanced than the best so far: a law that cannot meet both
+        # directions is not led back off the balance by its other knobs)
+        limit = max(BALANCE_FLOORS * best[1][2], 1.1 * rms(best[1]))
+        best = min([best, *[po for po in balanced(pts, run(pts)) if rms(po[1]) <= limit]],
+                   key=lambda po: po[1][0][at])
+    if best is None:
+        return
+    p, o = best
+    _, e_fit, e_held, e_all, _, bins = o[0]
+    f.best = {"params": dict(p), "error_fit": e_all if f.objective == "all" else e_fit,
+              "error_after": e_held, "error_all": e_all, "bins": bins,
+              "balanced": {"left_before_n": [round(x[0], 1) for x in out0[1]],
+                           "left_n": [round(x[0], 1) for x in o[1]],
+                           "knobs": [k.name for k, _ in steady]}}
+    if log is not None:
+        log(f"force balance {f.cand.effect:26s} steady knobs to the balance: left "
+            f"{f.best['balanced']['left_before_n']} -> {f.best['balanced']['left_n']} N, "
+            f"error {e_held:.4g} held out")

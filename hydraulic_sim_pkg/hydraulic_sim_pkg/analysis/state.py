@@ -16,6 +16,8 @@ _BINS: np.ndarray | None = None  # per grid point: 2 * block + (1 in a line tran
 #: (baseline bin SSE, samples per bin, fit blocks' bins, held-out blocks' bins) for ranking
 #: by parts (parent process only)
 _PARTS: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
+#: the baseline's line transients (diagnose.event_mask), left out of the force balance
+_EVENTS: np.ndarray | None = None
 
 
 def _init(target: Target, masks: tuple[np.ndarray, np.ndarray],
