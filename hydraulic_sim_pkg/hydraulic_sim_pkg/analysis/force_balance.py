@@ -16,7 +16,7 @@ from . import state
 from .candidate import EXCESS, _resolved
 from .compare import Comparison
 from .evaluation import _evaluate, _reference_ev
-from .significance import stop_mask
+from .significance import part_score, stop_mask
 
 if TYPE_CHECKING:
     from .candidate import Candidate, DiagnoseOptions, Knob
@@ -224,6 +224,42 @@ def balance_misfit(law: str, rem: dict[str, Any], entry: dict[str, Any] | None =
     return float(np.sqrt(np.mean(np.square(left))))
 
 
+def _carrying_law(ordered: list[dict[str, Any]], laws: list[int], prefix: str, limit: float,
+                  misfit, opt: DiagnoseOptions) -> int | None:
+    """:func:`prefer_balanced_law` when its leader has one steady parameter and misses the
+    balance: the first other law of the round (the same selection before it, refined) that
+    carries the force the balance lacks in both directions within ``limit`` (a law with one
+    steady parameter by its curve, :func:`balance_misfit`; one with two by what its fitted
+    model leaves, which :func:`balance_fit` set) and that the held-out data do not reject
+    against the leader (the leader's held-out part score against it has an upper bound >= 1
+    at ``opt.confidence``, as :func:`.nesting.lookalike_laws` groups them), else None."""
+    from .remainder import force_remainder
+
+    if state._PARTS is None or state._EVENTS is None:
+        return None
+    _, counts, _, held = state._PARTS
+    lead = ordered[laws[0]]
+    rng = np.random.default_rng(4243)
+    for i in laws[1:]:
+        r = ordered[i]
+        if r["effect"].rpartition("+")[0] != prefix or not r.get("refined") or \
+                r.get("bins") is None or lead.get("bins") is None:
+            continue
+        m = misfit(i)
+        if m is None:  # two steady parameters: what the fitted model leaves
+            out = _evaluate(r["effect"], r["params"])
+            rem = force_remainder(out[3], state._EVENTS) if out is not None else None
+            rows = _left(rem)
+            m = float(np.sqrt(np.mean([f * f for f, _ in rows]))) if rows else None
+        if m is None or m > limit:
+            continue
+        _, upper = part_score(r["bins"], lead["bins"], counts, held, rng, opt.bootstrap,
+                              opt.confidence)
+        if upper >= 1.0:
+            return i
+    return None
+
+
 def prefer_balanced_law(ordered: list[dict[str, Any]], rem: dict[str, Any] | None,
                         cfg_effects: dict[str, Any], opt: DiagnoseOptions, log=None
                         ) -> list[dict[str, Any]]:
@@ -276,6 +312,19 @@ def prefer_balanced_law(ordered: list[dict[str, Any]], rem: dict[str, Any] | Non
     lead = misfit(first)
     if lead is not None and lead <= limit:
         return ordered
+    if lead is not None and opt.balance_fit:  # (the leader cannot meet the balance)
+        pick = _carrying_law(ordered, laws, prefix, limit, misfit, opt)
+        if pick is not None:
+            out, moved = _moved(ordered, pick, first)
+            moved["force_balance"] = (
+                f"ahead of {ordered[first]['effect']}, whose steady curve cannot meet the "
+                f"force the piston's balance lacks in both directions (it misses it by "
+                f"{lead:.0f} N); this one carries it and is not significantly worse on "
+                f"held-out data ({moved['error_after']:.4g} against "
+                f"{ordered[first]['error_after']:.4g} noise floors)")
+            if log is not None:
+                log(f"force balance: {moved['effect']} {moved['force_balance']}")
+            return out
     better = [i for i in laws[1:] if split(ordered[i]["effect"])[0] == prefix
               and ordered[i].get("refined")
               and ordered[i]["error_after"] <= ordered[first]["error_after"]
