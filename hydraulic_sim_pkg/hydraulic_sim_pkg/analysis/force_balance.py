@@ -183,6 +183,7 @@ def prefer_force_balance(ordered: list[dict[str, Any]], current: Candidate,
         return ordered
     pick = better[0]
     out, moved = _moved(ordered, pick, first)
+    moved["balanced_over"] = ordered[first]["effect"]  # (selection.exchange)
     moved["force_balance"] = (f"ahead of {ordered[first]['effect']}, which leaves "
                               f"{misfit[first]:.0f} N of the piston's force balance in "
                               f"steady motion (this one {misfit[pick]:.1f} N)")
@@ -316,6 +317,7 @@ def prefer_balanced_law(ordered: list[dict[str, Any]], rem: dict[str, Any] | Non
         pick = _carrying_law(ordered, laws, prefix, limit, misfit, opt)
         if pick is not None:
             out, moved = _moved(ordered, pick, first)
+            moved["balanced_over"] = ordered[first]["effect"]  # (selection.exchange)
             moved["force_balance"] = (
                 f"ahead of {ordered[first]['effect']}, whose steady curve cannot meet the "
                 f"force the piston's balance lacks in both directions (it misses it by "

@@ -375,9 +375,12 @@ def exchange(trial: list[dict[str, Any]], best: dict[str, Any] | None,
     # (not a richer law that nests the choice and was found not significantly better on
     # held-out data: nesting.prefer_nested's null hypothesis stands)
     richer = (best.get("nested") or {}).get("nested_in") if best is not None else None
+    # (nor the friction law that the piston's force balance put behind it:
+    # force_balance.prefer_balanced_law, a law whose steady curve cannot meet it)
+    behind = best.get("balanced_over") if best is not None else None
     runners = sorted((r for r in trial if r is not best and r.get("refined")
                       and r.get("bins") is not None and r["error_after"] < ref_err
-                      and r["effect"] != richer),
+                      and r["effect"] not in (richer, behind)),
                      key=lambda r: r["error_after"])[: opt.swap if best is not None else 1]
     for res in runners:
         if best is not None:
