@@ -284,7 +284,15 @@ def prefer_balanced_law(ordered: list[dict[str, Any]], rem: dict[str, Any] | Non
     Coulomb level of 239 N with 87 N more in the retraction, led with part score 0.277
     against 0.299, held-out error 39.8 noise floors; the Stribeck law 39.0; the force
     balance asks for F_c 145.65 N with Stribeck's b and is met within 2 N, a viscous force
-    misses it by ~27 N)."""
+    misses it by ~27 N).
+
+    The other way round (``opt.balance_fit``): a leading law with one steady parameter
+    whose curve misses the balance by more than the limit gives way to the first law of
+    the round that carries it and that the held-out data do not reject against the leader
+    (:func:`_carrying_law`). Lumped data, seed 10 of the bench, a hidden LuGre law of F_c
+    386 N and sigma2 2111 N s/m (617 N lacking at 0.109 m/s, 750 N at 0.174 m/s): Stribeck
+    at F_c 541 N with its given b misses both by 34 N, yet led on held-out error (36.35
+    against LuGre's 37.38 at F_c 395 N, sigma2 2040 N s/m, which carries the balance)."""
     from .hints import FORCE_LAWS
     from .remainder import judge
 
