@@ -238,13 +238,10 @@ def _carrying_law(ordered: list[dict[str, Any]], laws: list[int], prefix: str, l
 
     if state._PARTS is None or state._EVENTS is None:
         return None
-    _, counts, _, held = state._PARTS
     lead = ordered[laws[0]]
-    rng = np.random.default_rng(4243)
     for i in laws[1:]:
         r = ordered[i]
-        if r["effect"].rpartition("+")[0] != prefix or not r.get("refined") or \
-                r.get("bins") is None or lead.get("bins") is None:
+        if r["effect"].rpartition("+")[0] != prefix or not r.get("refined"):
             continue
         m = misfit(i)
         if m is None:  # two steady parameters: what the fitted model leaves
@@ -252,13 +249,21 @@ def _carrying_law(ordered: list[dict[str, Any]], laws: list[int], prefix: str, l
             rem = force_remainder(out[3], state._EVENTS) if out is not None else None
             rows = _left(rem)
             m = float(np.sqrt(np.mean([f * f for f, _ in rows]))) if rows else None
-        if m is None or m > limit:
-            continue
-        _, upper = part_score(r["bins"], lead["bins"], counts, held, rng, opt.bootstrap,
-                              opt.confidence)
-        if upper >= 1.0:
+        if m is not None and m <= limit and _not_rejected(r, lead, opt):
             return i
     return None
+
+
+def _not_rejected(r: dict[str, Any], lead: dict[str, Any], opt: DiagnoseOptions) -> bool:
+    """The held-out data do not reject ``r`` against ``lead``: the lead's held-out part
+    score against it has an upper bound >= 1 at ``opt.confidence`` (block bootstrap), as
+    :func:`.nesting.lookalike_laws` groups the friction laws."""
+    if state._PARTS is None or r.get("bins") is None or lead.get("bins") is None:
+        return False
+    _, counts, _, held = state._PARTS
+    _, upper = part_score(r["bins"], lead["bins"], counts, held, np.random.default_rng(4243),
+                          opt.bootstrap, opt.confidence)
+    return upper >= 1.0
 
 
 def prefer_balanced_law(ordered: list[dict[str, Any]], rem: dict[str, Any] | None,
@@ -337,7 +342,8 @@ def prefer_balanced_law(ordered: list[dict[str, Any]], rem: dict[str, Any] | Non
             return out
     better = [i for i in laws[1:] if split(ordered[i]["effect"])[0] == prefix
               and ordered[i].get("refined")
-              and ordered[i]["error_after"] <= ordered[first]["error_after"]
+              and (ordered[i]["error_after"] <= ordered[first]["error_after"]
+                   or (opt.balance_fit and _not_rejected(ordered[i], ordered[first], opt)))
               and (m := misfit(i)) is not None and m <= limit]
     if not better:
         return ordered
