@@ -349,13 +349,15 @@ def prefer_balanced_law(ordered: list[dict[str, Any]], rem: dict[str, Any] | Non
         return ordered
     pick = better[0]
     out, moved = _moved(ordered, pick, first)
+    moved["balanced_over"] = ordered[first]["effect"]  # (selection.exchange)
     moved["force_balance"] = (
         f"ahead of {ordered[first]['effect']}: its steady curve meets the force the piston's "
         f"balance lacks in both directions within {misfit(pick):.1f} N (one steady parameter; "
         f"{ordered[first]['effect']} "
         + (f"misses it by {lead:.0f} N" if lead is not None else "has two, which meet any "
-           "pair") + f"), and it leaves no more held-out error ({moved['error_after']:.4g} "
-        f"against {ordered[first]['error_after']:.4g} noise floors)")
+           "pair") + f"), and the held-out data do not prefer the other significantly "
+        f"({moved['error_after']:.4g} against {ordered[first]['error_after']:.4g} noise "
+        "floors)")
     if log is not None:
         log(f"force balance: {moved['effect']} {moved['force_balance']}")
     return out
