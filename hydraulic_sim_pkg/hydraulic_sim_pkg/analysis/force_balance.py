@@ -564,8 +564,9 @@ def balance_fit(f: _Fit, sims: _Sims, log=None, scan: bool = True) -> None:
         return
     p, o = best
     _, e_fit, e_held, e_all, _, bins = o[0]
+    kept = {"breakaway": f.best["breakaway"]} if "breakaway" in f.best else {}
     f.best = {"params": dict(p), "error_fit": e_all if f.objective == "all" else e_fit,
-              "error_after": e_held, "error_all": e_all, "bins": bins,
+              "error_after": e_held, "error_all": e_all, "bins": bins, **kept,
               "balanced": {"left_before_n": [round(x[0], 1) for x in out0[1]],
                            "left_n": [round(x[0], 1) for x in o[1]],
                            "knobs": [k.name for k, _ in steady]}}
