@@ -32,8 +32,8 @@ def test_lugre_leads_or_is_named_as_a_lookalike_of_the_seal_force():
     # scores stay within a few per cent of each other either way
     _, opt, d = generator_diagnosis(["lugre_friction"], SEED,
                                     ("lugre_friction", "seal_pressure_friction"))
-    leader = d.ranking[0]["effect"]
-    print(d.summary, d.lookalikes, [(r["effect"], r["part_score"]) for r in d.ranking])
+    leader = d.first_ranking[0]["effect"]
+    print(d.summary, d.lookalikes, [(r["effect"], r["part_score"]) for r in d.first_ranking])
     assert d.selected and d.selected[0]["effect"] == leader, d.summary
     named = {a["effect"] for a in d.lookalikes}
     assert leader == "lugre_friction" or "lugre_friction" in named, (d.summary, d.ranking)

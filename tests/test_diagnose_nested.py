@@ -177,8 +177,8 @@ def test_stribeck_in_independent_data_is_not_taken_for_lugre():
     hidden, _, d = generator_diagnosis(["stribeck_friction"], SEED,
                                        ("stribeck_friction", "lugre_friction"),
                                        bootstrap=1000)
-    print(d.summary, [(r["effect"], r["part_score"], r.get("nested")) for r in d.ranking])
-    first, second = d.ranking[0], d.ranking[1]
+    print(d.summary, [(r["effect"], r["part_score"], r.get("nested")) for r in d.first_ranking])
+    first, second = d.first_ranking[0], d.first_ranking[1]
     assert first["effect"] == "stribeck_friction", d.summary
     if second["part_score"] < first["part_score"]:  # LuGre scored better, yet not enough
         assert first["nested"]["nested_in"] == "lugre_friction"
@@ -202,8 +202,8 @@ def test_a_viscous_force_is_not_taken_for_lugre():
     # before LuGre declared that it nests the viscous law, it was named
     hidden, _, d = generator_diagnosis(["viscous_friction"], 5 * 101 + 7,
                                        ("viscous_friction", "lugre_friction"))
-    print(d.summary, [(r["effect"], r["part_score"], r.get("nested")) for r in d.ranking])
-    first = d.ranking[0]
+    print(d.summary, [(r["effect"], r["part_score"], r.get("nested")) for r in d.first_ranking])
+    first = d.first_ranking[0]
     assert first["effect"] == "viscous_friction", d.summary
     assert d.selected and d.selected[0]["effect"] == "viscous_friction"
     b = hidden["viscous_friction"]["coefficient"]

@@ -114,7 +114,7 @@ def test_a_dead_time_under_friction_is_not_left_behind_a_spool_lag():
                           simplex=0, polish_rounds=2, passes=1, bootstrap=1000)
     d = diagnose(measured, cfg, opt)
     print(d.summary, d.swaps)
-    assert d.ranking[0]["effect"] == "valve_time_constant"  # (the part score's leader)
+    assert d.first_ranking[0]["effect"] == "valve_time_constant"  # (the part score's leader)
     assert d.steps[0]["effects"] == "valve_time_constant" and d.steps[0]["significant"]
     path = [t for t in d.swaps if t["replaces"] == "valve_time_constant" and t["better"]]
     assert path and path[0]["effects"] == "valve_dead_time+viscous_friction", d.swaps
