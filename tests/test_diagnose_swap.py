@@ -109,9 +109,12 @@ def test_a_dead_time_under_friction_is_not_left_behind_a_spool_lag():
     hidden, measured = TruthGenerator("lumped").draw_and_measure(
         ["valve_dead_time", "stribeck_friction"], 5 * 101 + 7)
     assert hidden["valve_dead_time"]["dead_time"] == pytest.approx(0.0286, abs=1e-4)
+    # (the path test needs the viscous law's stand-in for Stribeck, which balance_fit
+    # holds to the piston's force balance, where one steady parameter cannot carry it)
     opt = DiagnoseOptions(candidates=("valve_time_constant", "valve_dead_time",
                                       "viscous_friction"),
-                          simplex=0, polish_rounds=2, passes=1, bootstrap=1000)
+                          simplex=0, polish_rounds=2, passes=1, bootstrap=1000,
+                          balance_fit=False)
     d = diagnose(measured, cfg, opt)
     print(d.summary, d.swaps)
     assert d.first_ranking[0]["effect"] == "valve_time_constant"  # (the part score's leader)

@@ -47,11 +47,9 @@ class DiagnoseOptions:
     #                               part's squared error (part_score), with confidence ...
     max_part_score_next: float = 0.5  # the same for the second and third effect
     held_split: bool = True  # ... or max_part_score and the held-out half (selection._held_split)
-    balance_fit: bool = False  # friction laws' steady knobs held to the piston's force
-    #                            balance (force_balance.balance_fit; off: with it on,
-    #                            test_stribeck_in_independent_data_is_not_taken_for_lugre
-    #                            and test_a_dead_time_under_friction_is_not_left_behind_a_
-    #                            spool_lag fail, see the session-13 laws3 report)
+    balance_fit: bool = True  # friction laws' steady knobs held to the piston's force
+    #                           balance (force_balance.balance_fit; README, "Friction laws
+    #                           held to the force balance")
     strong_gain: float = 0.75  # ... outside the transients too, unless it removes this
     strong_gain_lower: float = 0.5  # share of all of it (and this share with confidence)
     consistency_tolerance: float = 0.25  # see consistency()
