@@ -181,3 +181,24 @@ def test_a_dead_time_under_a_pump_slip_is_not_read_as_a_spool_lag(cfg):
     assert sorted(case.selected) == ["pump_volumetric_efficiency", "valve_dead_time"], \
         case.summary
     assert case.verdict == "explained", case.summary
+
+
+FRICTION_LAWS = ("stribeck_friction", "viscous_friction", "lugre_friction",
+                 "seal_pressure_friction")
+
+
+def test_a_stribeck_law_under_a_dead_time_is_not_taken_for_a_viscous_force(cfg):
+    # lumped seed 9 of the pairs bench: a Stribeck law (F_c 354 N) under a 124.8 ms valve
+    # dead time. On top of the dead time the Stribeck law held to the force balance kept
+    # the joint least squares' dead time of 128 ms (whole-run error 87.7 noise floors, 56.9
+    # at 124.8 ms) and a viscous force, which misses the balance by ~80 N, was selected;
+    # force_balance.balance_fit now chooses the dead time again with the law balanced
+    opt = DiagnoseOptions(candidates=("valve_dead_time", "valve_time_constant",
+                                      *FRICTION_LAWS))
+    case = run_case(cfg, "stribeck_friction+valve_dead_time", 9 * 101 + 7, options=opt,
+                    truth=TruthGenerator("lumped"), own_streams=True)
+    assert sorted(case.selected) == ["stribeck_friction", "valve_dead_time"], case.summary
+    hidden, fitted = case.fitted["stribeck_friction"]["coulomb_force"]
+    assert fitted == pytest.approx(hidden, rel=0.1)
+    hidden, fitted = case.fitted["valve_dead_time"]["dead_time"]
+    assert fitted == pytest.approx(hidden, rel=0.02)

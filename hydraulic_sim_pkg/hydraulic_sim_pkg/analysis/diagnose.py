@@ -168,9 +168,11 @@ from .model_form import is_structural, missing_ranking, reported, verdict_apart
 from .nesting import _differ_note, _nested_summary, lookalikes
 from .remainder import force_remainder
 from .selection import (
+    RoundHooks,
     _entry,
     _localized_step,
     _step,
+    balanced_on_top,
     exchange,
     exchange_path,
     masked_pair,
@@ -452,6 +454,19 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
         rounds: list[list[str]] = []
         swaps: list[dict[str, Any]] = []
         pathed = False  # (exchange_path: once)
+
+        def order_laws(ordered: list[dict[str, Any]], cand: Candidate,
+                       res: dict[str, Any]) -> list[dict[str, Any]]:
+            ordered = prefer_force_balance(ordered, cand, events, opt, log)
+            ref_ev = _reference_ev(base, cand.effect, res)
+            rem = force_remainder(ref_ev, events) if ref_ev is not None else None
+            ordered = prefer_balanced_law(ordered, rem, cfg.get("effects") or {}, opt, log)
+            return balanced_on_top(ordered, rem, cfg.get("effects") or {}, opt, log)
+
+        hooks = RoundHooks(
+            lambda joint, cand, res: _add_force_hints(joint, cand, res, base, events, log,
+                                                      opt),
+            order_laws)
         beside = None  # the round on top of a structural first choice (model_form)
         pool_order = [r["effect"] for r in ranking]
         # fits of sets of effects by their names, for the exchange step (swap_step)
@@ -471,7 +486,7 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
                 if not joint:
                     break
                 cand_by_name.update({c.effect: c for c in joint})
-                _add_force_hints(joint, current, current_res, base, events, log)
+                hooks.hints(joint, current, current_res)
                 log(f"on top of {current.effect}: {len(joint)} candidates screened again")
                 sub = DiagnoseOptions(**{**opt.__dict__, "refine": opt.second})
                 trial = [r for r in _search(joint, sub, sims, log, current_bins)
@@ -483,11 +498,7 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
             ordered = sorted(trial, key=lambda r: (r.get("order", math.inf),
                                                    _held_score(r["bins"], current_bins)))
             if current is not None:  # (a friction law that balances the piston's forces)
-                ordered = prefer_force_balance(ordered, current, events, opt, log)
-                ref_ev = _reference_ev(base, current.effect, current_res)
-                ordered = prefer_balanced_law(
-                    ordered, force_remainder(ref_ev, events) if ref_ev is not None else None,
-                    cfg.get("effects") or {}, opt, log)
+                ordered = hooks.order(ordered, current, current_res)
             rounds.append([r["effect"] for r in ordered])
             if current is not None and beside is None and is_structural(current.effect):
                 beside = (current.effect, list(ordered), current_err)
@@ -523,14 +534,14 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
                 pathed = pathed_now = True
                 alt, best, tests = exchange_path(current_res, found, cand_by_name, pool_order,
                                                  base_bins, sims, opt, log, rng, all_blocks,
-                                                 counts)
+                                                 counts, hooks)
                 swaps += tests
                 if alt is not None:
                     cand_by_name[alt.effect] = alt
             elif best is None and current is None and not pathed:  # nothing alone: a pair
                 pathed = pathed_now = True  # whose effects mask each other (masked_pair)
                 alt, best, tests = masked_pair(found, cand_by_name, pool_order, base_bins,
-                                               sims, opt, log, rng, all_blocks, counts)
+                                               sims, opt, log, rng, all_blocks, counts, hooks)
                 swaps += tests
                 if alt is not None:
                     cand_by_name[alt.effect] = alt

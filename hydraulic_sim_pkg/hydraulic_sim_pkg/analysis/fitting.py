@@ -603,7 +603,9 @@ def _search(cands: list[Candidate], opt: DiagnoseOptions, sims: _Sims, log,
     each(lambda f: balance_fit(f, sims, log, scan=False),  # (the static level moved it)
          [f for f in close if "breakaway" in f.best])
     for f in top:
-        log(f"refined {f.cand.effect:28s} error {f.best.get('error_after', math.inf):10.4g}")
+        log(f"refined {f.cand.effect:28s} error {f.best.get('error_after', math.inf):10.4g}"
+            + (" at " + ", ".join(f"{k} {v:.4g}" for k, v in f.best["params"].items())
+               if "params" in f.best else ""))
     results = [f.result() for f in fits]
     # the leader's values for applying: polished once more on the whole run (the ranking
     # stays on held-out data; an event seen only in held-out blocks, such as the end-stop

@@ -26,12 +26,25 @@ if TYPE_CHECKING:
 
 def _add_force_hints(joint: list[Candidate], current: Candidate,
                      current_res: dict[str, Any], base: Comparison, events: np.ndarray,
-                     log=None) -> None:
-    """Starting points for the friction laws screened on top of a selection that holds a
-    structural effect (``Effect.structural``: the hoses' wall friction), from the force
-    the current model lacks against the rod's motion (:func:`.remainder.force_remainder`,
-    :func:`.hints.force_hints`), with the structural effect's knobs back at the config's
-    values (its defaults: the configured hoses' laminar resistance).
+                     log=None, opt: DiagnoseOptions | None = None) -> None:
+    """Starting points for the friction laws screened on top of the current selection, from
+    the force the current model lacks against the rod's motion
+    (:func:`.remainder.force_remainder`, :func:`.hints.force_hints`): on top of a
+    structural effect (``Effect.structural``: the hoses' wall friction) always, with the
+    structural effect's knobs back at the config's values (its defaults: the configured
+    hoses' laminar resistance); on top of any other selection when that force is a finding
+    (:func:`.remainder.judge` with ``opt.form_tolerance``: significant, against the motion
+    both ways, a level over the whole stroke), as for the first round
+    (:func:`_add_baseline_force_hints`).
+
+    On top of a non-structural first effect the laws started from their defaults only: a
+    valve, leak, pump or sensor effect leaves the piston's steady force balance as it is
+    (it moves the flows and the timing, not the force the chambers carry against the rod
+    at a steady speed), so what the current model lacks there is the hidden friction's
+    level at each direction's speed. Lumped data, pairs of seeds 7-10: a hidden Stribeck
+    law (F_c 148-391 N) under a pump efficiency, a valve time constant or a dead time, and
+    a LuGre law under entrained air: a viscous or seal force was selected beside the first
+    effect, the Stribeck/LuGre fit on top of it never near the hidden level.
 
     A missing friction costs speed in the meter-out retraction, and the hose resistance
     fitted alone takes that speed (moc data with a hidden Stribeck law of F_c 153 N: a
@@ -43,15 +56,20 @@ def _add_force_hints(joint: list[Candidate], current: Candidate,
     fitted resistance, and from the hoses' own resistance the joint fit starts where both
     are right (21.6). The hint only adds points (``_Fit.hint_search``)."""
     from .hints import force_hints
-    from .remainder import force_remainder
+    from .remainder import force_remainder, judge
 
     structural = [n for n in current.effect.split("+") if registry.get(n).structural]
-    if not structural:
+    if not structural and opt is None:
         return
     ev = _reference_ev(base, current.effect, current_res)
     rem = force_remainder(ev, events) if ev is not None else None
     if not rem:
         return
+    if not structural:
+        found = judge({k: dict(v) if isinstance(v, dict) else v for k, v in rem.items()},
+                      opt.form_tolerance)
+        if not found["significant"] or not found["against"] or found["localized"]:
+            return
     cfg = base.evaluation.target.config
     reset: dict[str, float] = {}
     for k in joint[0].knobs if joint else []:
@@ -325,12 +343,14 @@ def prefer_balanced_law(ordered: list[dict[str, Any]], rem: dict[str, Any] | Non
 
     lead = misfit(first)
     if lead is not None and lead <= limit:
+        ordered[first]["balance_met"] = round(lead, 1)  # (selection.exchange)
         return ordered
     if lead is not None and opt.balance_fit:  # (the leader cannot meet the balance)
         pick = _carrying_law(ordered, laws, prefix, limit, misfit, opt)
         if pick is not None:
             out, moved = _moved(ordered, pick, first)
             moved["balanced_over"] = ordered[first]["effect"]  # (selection.exchange)
+            moved["balance_met"] = True
             moved["force_balance"] = (
                 f"ahead of {ordered[first]['effect']}, whose steady curve cannot meet the "
                 f"force the piston's balance lacks in both directions (it misses it by "
@@ -350,6 +370,7 @@ def prefer_balanced_law(ordered: list[dict[str, Any]], rem: dict[str, Any] | Non
     pick = better[0]
     out, moved = _moved(ordered, pick, first)
     moved["balanced_over"] = ordered[first]["effect"]  # (selection.exchange)
+    moved["balance_met"] = round(misfit(pick), 1)
     moved["force_balance"] = (
         f"ahead of {ordered[first]['effect']}: its steady curve meets the force the piston's "
         f"balance lacks in both directions within {misfit(pick):.1f} N (one steady parameter; "
@@ -481,6 +502,19 @@ def _balanced_step(knobs: list[tuple[Knob, str]], point: dict[str, float],
     return out
 
 
+#: balance_fit: the local scans of the earlier selection's knobs, either side of their value,
+#: as shares of each knob's range (in its search coordinate ``u``)
+EARLIER_SPANS = (0.05, 0.01)
+
+
+def _earlier_knobs(f: _Fit) -> list:
+    """The knobs of the effects selected before the law (a joint fit on top of them), which
+    the joint least squares moved together with the law's level off the balance."""
+    if "+" not in f.cand.effect:
+        return []
+    return [k for k in f.cand.knobs[f.cand.n_new:] if k.name != "command_shift"]
+
+
 def balance_fit(f: _Fit, sims: _Sims, log=None, scan: bool = True) -> None:
     """A friction law's fit held to the piston's force balance in steady motion.
 
@@ -499,10 +533,17 @@ def balance_fit(f: _Fit, sims: _Sims, log=None, scan: bool = True) -> None:
     the model's speed moves a little), and with ``scan`` every other new knob but the
     breakaway level (the Stribeck velocity; ``breakaway.fit_breakaway`` places the static
     level from the ringing) is scanned over its range with the steady knobs balanced at
-    each point, the best by the fit's objective kept. The law then carries what the balance
-    measures and the search only chooses what the transients show; a law that cannot meet
-    the two directions' forces (a viscous force through the origin where a level is
-    lacking) keeps the least-squares compromise and the error that costs it. The fit's best
+    each point, the best by the fit's objective kept; on top of a selection, the earlier
+    effects' knobs (:func:`_earlier_knobs`) are then scanned locally (``EARLIER_SPANS``)
+    with the steady knobs balanced at each point: the joint least squares moved them with
+    the law's level off the balance (lumped data, a hidden Stribeck law of F_c 354 N under
+    a valve dead time of 124.8 ms, seed 9 of the pairs: on top of the dead time the
+    Stribeck law balanced at F_c 355.8 N kept the joint fit's dead time of 128.0 ms, whole
+    run error 87.7 noise floors, 56.9 at 124.8 ms; a viscous force at 126.1 ms left 42.5
+    held out against the Stribeck law's 76.6 and was selected). The law then carries what
+    the balance measures and the search only chooses what the transients show; a law that
+    cannot meet the two directions' forces (a viscous force through the origin where a level
+    is lacking) keeps the least-squares compromise and the error that costs it. The fit's best
     is replaced (``balanced`` in its result) even though its objective is higher."""
     law = f.cand.effect.split("+")[-1]
     if not f.opt.balance_fit or law not in STEADY_KNOBS or state._EVENTS is None \
@@ -560,6 +601,18 @@ def balance_fit(f: _Fit, sims: _Sims, log=None, scan: bool = True) -> None:
         limit = max(BALANCE_FLOORS * best[1][2], 1.1 * rms(best[1]))
         best = min([best, *[po for po in balanced(pts, run(pts)) if rms(po[1]) <= limit]],
                    key=lambda po: po[1][0][at])
+    for k in _earlier_knobs(f) if scan else []:
+        for width in EARLIER_SPANS:  # (a coarse then a fine local scan)
+            if best is None:
+                break
+            u0 = k.to_u(best[0][k.name])
+            span = width * (k.to_u(k.hi) - k.to_u(k.lo))
+            pts = [{**best[0], k.name: k.from_u(float(u))}
+                   for u in np.linspace(u0 - span, u0 + span, f.opt.local_scan)
+                   if k.to_u(k.lo) <= u <= k.to_u(k.hi) and u != u0]
+            limit = max(BALANCE_FLOORS * best[1][2], 1.1 * rms(best[1]))
+            best = min([best, *[po for po in balanced(pts, run(pts)) if rms(po[1]) <= limit]],
+                       key=lambda po: po[1][0][at])
     if best is None:
         return
     p, o = best
@@ -573,4 +626,5 @@ def balance_fit(f: _Fit, sims: _Sims, log=None, scan: bool = True) -> None:
     if log is not None:
         log(f"force balance {f.cand.effect:26s} steady knobs to the balance: left "
             f"{f.best['balanced']['left_before_n']} -> {f.best['balanced']['left_n']} N, "
-            f"error {e_held:.4g} held out")
+            f"error {e_held:.4g} held out at "
+            + ", ".join(f"{k} {v:.4g}" for k, v in p.items()))

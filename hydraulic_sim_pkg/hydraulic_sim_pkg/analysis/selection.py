@@ -7,7 +7,8 @@ Part of the diagnosis (:mod:`.diagnose`).
 from __future__ import annotations
 
 import math
-from dataclasses import replace
+from collections.abc import Callable
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -379,8 +380,15 @@ def exchange(trial: list[dict[str, Any]], best: dict[str, Any] | None,
     look-alike that removes the error where it acts may be the one the part score puts
     behind (lumped data, seed 5: a 28.6 ms valve dead time left 142 noise floors held out
     against the spool time constant's 243, part scores 0.37 and 0.24; the time constant was
-    selected, and nothing passed on top of it). Returns the choice (``best`` or the
-    replacement) and the tests made."""
+    selected, and nothing passed on top of it). A friction law that the piston's force
+    balance chose or found met (``balance_met``, :func:`.force_balance.prefer_balanced_law`)
+    is not exchanged for another friction law on the same selection: where both carry the
+    balance, what tells them apart is their transients, a share of the line model's form
+    (lumped data, seed 8 of the pairs, a Stribeck law of F_c 148 N under a pump slip:
+    balanced at F_c 153.5 N it left 40.11 noise floors held out, LuGre 39.73, and LuGre was
+    chosen; the whole-run errors at the hidden values, at either fit and at a Stribeck law
+    without its hump were 27.5-27.7). Returns the choice (``best`` or the replacement) and
+    the tests made."""
     tests: list[dict[str, Any]] = []
     if opt.swap <= 0:
         return best, tests
@@ -391,9 +399,14 @@ def exchange(trial: list[dict[str, Any]], best: dict[str, Any] | None,
     # (nor the friction law that the piston's force balance put behind it:
     # force_balance.prefer_balanced_law, a law whose steady curve cannot meet it)
     behind = best.get("balanced_over") if best is not None else None
+    # (nor another friction law on the same selection when the choice is a law the balance
+    # chose or found met: force_balance.prefer_balanced_law's ``balance_met``; the laws'
+    # transients differ by a share of the line model's form, not by the friction's)
+    law_kept = best is not None and best.get("balance_met") is not None
     runners = sorted((r for r in trial if r is not best and r.get("refined")
                       and r.get("bins") is not None and r["error_after"] < ref_err
-                      and r["effect"] not in (richer, behind)),
+                      and r["effect"] not in (richer, behind)
+                      and not (law_kept and _same_law_slot(r["effect"], best["effect"]))),
                      key=lambda r: r["error_after"])[: opt.swap if best is not None else 1]
     for res in runners:
         if best is not None:
@@ -414,6 +427,16 @@ def exchange(trial: list[dict[str, Any]], best: dict[str, Any] | None,
     return best, tests
 
 
+def _same_law_slot(effect: str, choice: str) -> bool:
+    """``effect`` adds a friction law (``hints.FORCE_LAWS``) to the selection that
+    ``choice`` adds one to."""
+    from .hints import FORCE_LAWS
+
+    rest, _, law = effect.rpartition("+")
+    return law in FORCE_LAWS and rest == choice.rpartition("+")[0] \
+        and choice.rpartition("+")[2] in FORCE_LAWS
+
+
 def _chosen(res: dict[str, Any], joint: list[Candidate]) -> Candidate:
     """The joint candidate of a chosen alternative, its fitted values applied."""
     if "apply" in res:
@@ -421,27 +444,52 @@ def _chosen(res: dict[str, Any], joint: list[Candidate]) -> Candidate:
     return next(c for c in joint if c.effect == res["effect"])
 
 
+@dataclass(frozen=True)
+class RoundHooks:
+    """What a selection round does besides the search to the candidates screened on top of
+    a fit (``cand`` with its result ``res``), so that every round on top of a fit judges
+    alike (``diagnose``'s rounds, :func:`exchange_path`, :func:`masked_pair`):
+    ``hints(joint, cand, res)`` adds starting points (the friction laws' force hints,
+    :func:`.force_balance._add_force_hints`), ``order(ordered, cand, res)`` returns the
+    round's order with the friction laws judged by the piston's force balance
+    (:func:`.force_balance.prefer_balanced_law` and its kin)."""
+
+    hints: Callable[[list[Candidate], Candidate, dict[str, Any]], None]
+    order: Callable[[list[dict[str, Any]], Candidate, dict[str, Any]], list[dict[str, Any]]]
+
+
 def _on_top(alt: dict[str, Any], singles: dict[str, Candidate], pool_order: list[str],
-            sims: _Sims, opt: DiagnoseOptions, log, all_blocks: np.ndarray, message: str
+            sims: _Sims, opt: DiagnoseOptions, log, all_blocks: np.ndarray, message: str,
+            hooks: RoundHooks | None = None
             ) -> tuple[list[Candidate], list[dict[str, Any]]]:
     """Every other candidate screened on top of the fit ``alt`` as a selection round screens
-    them (``second`` refined): (the joint candidates, the best two that lower the error, in
-    the round's order). ``message`` is logged with ``{n}``, the number screened."""
+    them (``second`` refined, ``hooks``): (the joint candidates, the best two that lower the
+    error, in the round's order). ``message`` is logged with ``{n}``, the number screened.
+
+    Without the round's force balance here a path's friction law was chosen by held-out
+    error alone (lumped data, seed 9 of the pairs: a LuGre law of F_c 136 N and sigma2 2542
+    N s/m under 0.63 % entrained air; on top of the air a viscous force, missing the
+    balance by 36 and -22 N, left 53.9 noise floors held out against LuGre's 58.5 and
+    was selected)."""
     others = [n for n in pool_order if n != alt["effect"]]
-    joint = [combine(singles[alt["effect"]], alt["params"], singles[n]) for n in others]
+    cand = singles[alt["effect"]]
+    joint = [combine(cand, alt["params"], singles[n]) for n in others]
+    if hooks is not None:
+        hooks.hints(joint, cand, alt)
     log(message.format(n=len(joint)))
     sub = DiagnoseOptions(**{**opt.__dict__, "refine": opt.second})
     trial = [r for r in _search(joint, sub, sims, log, alt["bins"]) if "params" in r]
-    ordered = lowering(sorted(trial, key=lambda r: (r.get("order", math.inf),
-                                                    _held_score(r["bins"], alt["bins"]))),
-                       alt["bins"], all_blocks)[:2]
-    return joint, ordered
+    ordered = sorted(trial, key=lambda r: (r.get("order", math.inf),
+                                           _held_score(r["bins"], alt["bins"])))
+    if hooks is not None:
+        ordered = hooks.order(ordered, cand, alt)
+    return joint, lowering(ordered, alt["bins"], all_blocks)[:2]
 
 
 def exchange_path(current_res: dict[str, Any], found: list[dict[str, Any]],
                   singles: dict[str, Candidate], pool_order: list[str], base_bins: np.ndarray,
                   sims: _Sims, opt: DiagnoseOptions, log, rng: np.random.Generator,
-                  all_blocks: np.ndarray, counts: np.ndarray
+                  all_blocks: np.ndarray, counts: np.ndarray, hooks: RoundHooks | None = None
                   ) -> tuple[Candidate | None, dict[str, Any] | None, list[dict[str, Any]]]:
     """When nothing passes on top of a single first choice: the path through a first-round
     runner-up that leaves less held-out error and passes the first round's test itself (at
@@ -473,7 +521,8 @@ def exchange_path(current_res: dict[str, Any], found: list[dict[str, Any]],
         joint, ordered = _on_top(alt, singles, pool_order, sims, opt, log, all_blocks,
                                  f"exchange path: {{n}} candidates screened on top of "
                                  f"{alt['effect']} (held-out {alt['error_after']:.4g} "
-                                 f"against {lead}'s {current_res['error_after']:.4g})")
+                                 f"against {lead}'s {current_res['error_after']:.4g})",
+                                 hooks)
         for res in ordered:
             test = swap_test(res, current_res, alt["bins"], all_blocks, counts, rng, opt)
             tests.append(test)
@@ -488,7 +537,7 @@ def exchange_path(current_res: dict[str, Any], found: list[dict[str, Any]],
 def masked_pair(found: list[dict[str, Any]], singles: dict[str, Candidate],
                 pool_order: list[str], base_bins: np.ndarray, sims: _Sims,
                 opt: DiagnoseOptions, log, rng: np.random.Generator, all_blocks: np.ndarray,
-                counts: np.ndarray
+                counts: np.ndarray, hooks: RoundHooks | None = None
                 ) -> tuple[Candidate | None, dict[str, Any] | None, list[dict[str, Any]]]:
     """When nothing passes the first round: two effects hidden together, each judged alone
     against a residual the other dominates. Every other candidate is screened on top of the
@@ -513,7 +562,8 @@ def masked_pair(found: list[dict[str, Any]], singles: dict[str, Candidate],
     for alt in runners:
         joint, ordered = _on_top(alt, singles, pool_order, sims, opt, log, all_blocks,
                                  f"masked pair: nothing passed alone; {{n}} candidates screened "
-                                 f"on top of {alt['effect']} (held-out {alt['error_after']:.4g})")
+                                 f"on top of {alt['effect']} (held-out {alt['error_after']:.4g})",
+                                 hooks)
         for res in ordered:
             new = res["effect"].split("+")[-1]
             alone = by_name.get(new)
@@ -588,3 +638,80 @@ def swap_step(current: Candidate, current_res: dict[str, Any], singles: dict[str
                 cand = next(c for c in joint if c.effect == res["effect"])
                 return cand, res, tests
     return current, current_res, tests
+
+
+def balanced_on_top(ordered: list[dict[str, Any]], rem: dict[str, Any] | None,
+                    cfg_effects: dict[str, Any], opt: DiagnoseOptions, log=None
+                    ) -> list[dict[str, Any]]:
+    """A later round's friction laws (``hints.FORCE_LAWS``, among its best ``second``) when
+    the best-ranked one has two steady parameters (``force_balance.STEADY_PARAMS``: a seal
+    force's level and pressure coefficient, LuGre's F_c and sigma2, which meet any pair of
+    forces) or one whose curve misses the balance by more than ``BALANCE_FLOORS`` noise
+    floors of the force: a refined law with one steady parameter whose curve meets the force the
+    current selection's piston balance lacks in both directions
+    (:func:`.force_balance.balance_misfit` within ``BALANCE_FLOORS`` noise floors of the
+    force; ``rem`` significant by :func:`.remainder.judge`) takes its place when the
+    two-parameter law does not leave significantly less held-out error (block bootstrap
+    over the held-out blocks: the lower bound of the share it removes from the
+    one-parameter law's error is <= 0).
+
+    :func:`.force_balance.prefer_balanced_law` asks for no more held-out error at all.
+    That fits a first round, where the friction is most of the error; on top of a first
+    effect what is left is mostly the model's form, and the second steady parameter takes
+    a share of it that the balance does not ask for (lumped data, seed 8 of the bench, a
+    hidden Stribeck law of F_c 148 N under a pump efficiency of 0.906: the balance lacks
+    257 N extending and 315 N retracting; refined on top of the pump, the seal force left
+    37.8 noise floors held out, the viscous and Stribeck laws 40.1, of 42.7; the seal force
+    was selected; a Stribeck law of F_c 354 N under a valve dead time, seed 9: a viscous
+    force, whose curve through the origin cannot meet the two directions' forces, was
+    selected)."""
+    from .force_balance import BALANCE_FLOORS, STEADY_PARAMS, _moved, balance_misfit
+    from .hints import FORCE_LAWS
+    from .remainder import judge
+
+    if not rem or state._PARTS is None or not all(d in rem for d in ("extension",
+                                                                      "retraction")):
+        return ordered
+    found = judge({k: dict(v) if isinstance(v, dict) else v for k, v in rem.items()},
+                  opt.form_tolerance)
+    if not found["significant"] or not found["against"] or found["localized"]:
+        return ordered
+    laws = [i for i, r in enumerate(ordered[: opt.second])
+            if r["effect"].rpartition("+")[2] in FORCE_LAWS]
+    if len(laws) < 2:
+        return ordered
+    first = laws[0]
+    lead = ordered[first]
+    prefix, _, law = lead["effect"].rpartition("+")
+    limit = BALANCE_FLOORS * float(rem.get("sigma_force_n", 0.0))
+    own = balance_misfit(law, rem, (cfg_effects or {}).get(law) or {})
+    if STEADY_PARAMS.get(law) not in (1, 2) or lead.get("bins") is None or (
+            own is not None and own <= limit):
+        return ordered
+    held = state._PARTS[3]
+    rng = np.random.default_rng(24680)
+    for i in laws[1:]:
+        r = ordered[i]
+        rest, _, name = r["effect"].rpartition("+")
+        if rest != prefix or not r.get("refined") or r.get("bins") is None:
+            continue
+        m = balance_misfit(name, rem, (cfg_effects or {}).get(name) or {})
+        if m is None or m > limit:
+            continue
+        g, lower = gain(np.asarray(r["bins"]), np.asarray(lead["bins"]), held, rng,
+                        opt.bootstrap, opt.confidence)
+        if lower > 0.0:
+            continue
+        out, moved = _moved(ordered, i, first)
+        moved["balance_met"] = round(m, 1)
+        moved["force_balance"] = (
+            f"ahead of {lead['effect']} ("
+            + ("two steady parameters, which meet any pair of forces" if own is None else
+               f"its curve misses the balance by {own:.0f} N")
+            + "): its steady curve meets the force the piston's balance lacks in both "
+            f"directions within {m:.1f} N; {law} removes {g:.0%} of its held-out error, not "
+            f"significantly (lower bound {lower:.0%})")
+        if log is not None:
+            log(f"force balance on top: {moved['effect']} {moved['force_balance']}")
+        return out
+    return ordered
