@@ -5,6 +5,7 @@ significantly lower (selection.balanced_on_top), on hand-made bin sums."""
 from __future__ import annotations
 
 import numpy as np
+from balance_helpers import lacking
 from hydraulic_sim_pkg.analysis import state
 from hydraulic_sim_pkg.analysis.candidate import DiagnoseOptions
 from hydraulic_sim_pkg.analysis.selection import balanced_on_top, exchange
@@ -12,18 +13,6 @@ from hydraulic_sim_pkg.analysis.selection import balanced_on_top, exchange
 N_BLOCKS = 16
 ALL = np.array([[2 * k, 2 * k + 1] for k in range(N_BLOCKS)])
 FIT, HELD = ALL[0::2], ALL[1::2]
-
-
-def _lacking(ext: float, ret: float) -> dict:
-    """A force remainder of ``ext`` / ``ret`` N against the motion at the rig's two speeds,
-    a level over the whole stroke (the rig's speeds and pressures)."""
-    out: dict = {"sigma_force_n": 10.0}
-    for d, f, v, pa, pb, level in (("extension", ext, 0.112, 4.3e5, 4.3e5, 1.7e3),
-                                   ("retraction", ret, 0.172, 9.9e6, 1.64e7, 9.8e4)):
-        out[d] = {"force_n": f, "speed_m_s": v, "pressure_a_pa": pa, "pressure_b_pa": pb,
-                  "force_level_n": level,
-                  "bands": [[0.05 * i, 0.05 * (i + 1), f] for i in range(8)]}
-    return out
 
 
 def _rows(seal_share: np.ndarray) -> list[dict]:
@@ -52,19 +41,19 @@ def test_a_balanced_law_leads_a_seal_force_not_significantly_better():
     # the Stribeck law's steady curve meets the balance (F_c 149 N with its b: 261 / 321 N);
     # the seal force leaves 6 % less held-out error, but block by block either way
     share = np.where(np.arange(N_BLOCKS) % 4 < 2, 0.7, 1.18)
-    assert _order(_rows(share), _lacking(261.0, 321.0))[0] == "stribeck_friction"
+    assert _order(_rows(share), lacking(261.0, 321.0))[0] == "stribeck_friction"
 
 
 def test_a_seal_force_significantly_better_keeps_its_place():
     share = np.full(N_BLOCKS, 0.6)
-    assert _order(_rows(share), _lacking(261.0, 321.0))[0] == "seal_pressure_friction"
+    assert _order(_rows(share), lacking(261.0, 321.0))[0] == "seal_pressure_friction"
 
 
 def test_no_force_lacking_or_one_the_law_misses_keeps_the_order():
     share = np.where(np.arange(N_BLOCKS) % 4 < 2, 0.7, 1.18)
-    assert _order(_rows(share), _lacking(3.0, 2.0))[0] == "seal_pressure_friction"
+    assert _order(_rows(share), lacking(3.0, 2.0))[0] == "seal_pressure_friction"
     # 150 N extending, 600 N retracting: no Stribeck level with its b meets both
-    assert _order(_rows(share), _lacking(150.0, 600.0))[0] == "seal_pressure_friction"
+    assert _order(_rows(share), lacking(150.0, 600.0))[0] == "seal_pressure_friction"
 
 
 def test_a_balanced_law_leads_a_one_parameter_law_that_misses_the_balance():
@@ -75,13 +64,13 @@ def test_a_balanced_law_leads_a_one_parameter_law_that_misses_the_balance():
     rows[0]["effect"] = "valve_dead_time+viscous_friction"
     for r in rows[1:]:
         r["effect"] = "valve_dead_time+" + r["effect"].rpartition("+")[2]
-    assert _order(rows, _lacking(466.0, 526.0))[0] == "stribeck_friction"
+    assert _order(rows, lacking(466.0, 526.0))[0] == "stribeck_friction"
     # a viscous force hidden (b 2300 N s/m: 258 / 396 N): the viscous law keeps its place
     rows = _rows(share)
     rows[0]["effect"] = "valve_dead_time+viscous_friction"
     for r in rows[1:]:
         r["effect"] = "valve_dead_time+" + r["effect"].rpartition("+")[2]
-    assert _order(rows, _lacking(258.0, 396.0))[0] == "viscous_friction"
+    assert _order(rows, lacking(258.0, 396.0))[0] == "viscous_friction"
 
 
 def _exchanged(best: dict, runners: list[dict]) -> list[str]:

@@ -16,6 +16,7 @@ from __future__ import annotations
 import sys
 
 import pytest
+from balance_helpers import lacking
 from conftest import CONFIG_DIR, REPO
 from hydraulic_sim_pkg.analysis.diagnose import DiagnoseOptions
 from hydraulic_sim_pkg.analysis.hints import force_hints
@@ -56,18 +57,6 @@ def test_friction_laws_start_from_the_force_balance():
     assert force_hints("internal_leakage", rem) == []
 
 
-def _lacking(ext: float, ret: float) -> dict:
-    """A force remainder (remainder.force_remainder) of ``ext`` / ``ret`` N against the
-    motion at the rig's two speeds, a level over the whole stroke."""
-    out: dict = {"sigma_force_n": 10.0}
-    for d, f, v, pa, pb, level in (("extension", ext, 0.112, 4.3e5, 4.3e5, 1.7e3),
-                                   ("retraction", ret, 0.172, 9.9e6, 1.64e7, 9.8e4)):
-        out[d] = {"force_n": f, "speed_m_s": v, "pressure_a_pa": pa, "pressure_b_pa": pb,
-                  "force_level_n": level,
-                  "bands": [[0.05 * i, 0.05 * (i + 1), f] for i in range(8)]}
-    return out
-
-
 def test_a_law_with_one_steady_parameter_that_meets_the_force_balance_leads():
     # moc seed 6 of the bench on top of line_friction, a hidden Stribeck law (F_c 145.3 N,
     # b 1000 N s/m): the balance lacks 254 N extending, 318 N retracting; the seal force
@@ -75,7 +64,7 @@ def test_a_law_with_one_steady_parameter_that_meets_the_force_balance_leads():
     # by part score, held-out error 39.84 against Stribeck's 39.00 and viscous 38.75
     from hydraulic_sim_pkg.analysis.force_balance import balance_misfit, prefer_balanced_law
 
-    rem = _lacking(254.0, 318.0)
+    rem = lacking(254.0, 318.0)
     assert balance_misfit("stribeck_friction", rem) == pytest.approx(2.0, abs=1.5)
     assert balance_misfit("viscous_friction", rem) > 20.0  # b v cannot meet both
     assert balance_misfit("seal_pressure_friction", rem) is None  # meets any pair
@@ -92,7 +81,7 @@ def test_a_law_with_one_steady_parameter_that_meets_the_force_balance_leads():
     assert [r["effect"] for r in prefer_balanced_law(worse, rem, {}, opt)] == [
         r["effect"] for r in rows]
     # a viscous force hidden (b 2300 N s/m: 258 / 396 N): the viscous law, not Stribeck
-    rem = _lacking(258.0, 396.0)
+    rem = lacking(258.0, 396.0)
     rows = [{"effect": n, "error_after": e, "refined": True}
             for n, e in (("stribeck_friction", 43.98), ("seal_pressure_friction", 43.36),
                          ("viscous_friction", 42.55))]
@@ -101,7 +90,7 @@ def test_a_law_with_one_steady_parameter_that_meets_the_force_balance_leads():
     # nothing lacking (a no-effect run leaves ~3 N): the order stays
     rows = [{"effect": n, "error_after": e, "refined": True}
             for n, e in (("seal_pressure_friction", 40.0), ("stribeck_friction", 39.0))]
-    assert [r["effect"] for r in prefer_balanced_law(rows, _lacking(3.0, 2.0), {}, opt)] == [
+    assert [r["effect"] for r in prefer_balanced_law(rows, lacking(3.0, 2.0), {}, opt)] == [
         "seal_pressure_friction", "stribeck_friction"]
 
 
@@ -169,7 +158,7 @@ def test_a_friction_laws_steady_knobs_are_moved_to_carry_what_the_balance_lacks(
     from hydraulic_sim_pkg.analysis.candidate import Knob
     from hydraulic_sim_pkg.analysis.force_balance import _balanced_step, _left
 
-    left = _left(_lacking(51.0, 92.0))
+    left = _left(lacking(51.0, 92.0))
     level = Knob("coulomb_force", 0.0, 3000.0, 300.0, False)
     slope = Knob("viscous_coefficient", 0.0, 3e4, 500.0, False)
     # a level alone: the mean of the two (no slope to meet both)
@@ -183,9 +172,9 @@ def test_a_friction_laws_steady_knobs_are_moved_to_carry_what_the_balance_lacks(
     assert point["coulomb_force"] == pytest.approx(43.0 + 51.0 - b * 0.112)
     # within the knob's bounds (a law with too much friction is not taken below zero)
     point = _balanced_step([(level, "level")], {"coulomb_force": 20.0},
-                           _left(_lacking(-60.0, -40.0)))
+                           _left(lacking(-60.0, -40.0)))
     assert point["coulomb_force"] == 0.0
-    assert _left({"extension": _lacking(1.0, 1.0)["extension"]}) is None  # one direction
+    assert _left({"extension": lacking(1.0, 1.0)["extension"]}) is None  # one direction
 
 
 @pytest.mark.slow
