@@ -99,3 +99,15 @@ def test_the_exchange_keeps_a_law_the_force_balance_chose_against_other_laws():
     assert "pump_volumetric_efficiency+valve_overlap" in tested  # (not a friction law)
     del stribeck["balance_met"]
     assert "pump_volumetric_efficiency+lugre_friction" in _exchanged(stribeck, [lugre])
+
+
+def test_the_exchange_does_not_take_a_fit_on_a_bound_of_its_range():
+    # lumped seed 12 of the pairs: a spool time constant chosen first, then exchanged for an
+    # oil temperature at its upper bound (393.1 K), which hid the entrained air
+    rows = _rows(np.full(N_BLOCKS, 1.0))
+    choice, runner = rows[2], rows[1]
+    runner["error_after"] = 30.0
+    runner["at_bound"] = ["overlap"]
+    assert _exchanged(choice, [runner]) == []
+    del runner["at_bound"]
+    assert _exchanged(choice, [runner]) == ["pump_volumetric_efficiency+valve_overlap"]

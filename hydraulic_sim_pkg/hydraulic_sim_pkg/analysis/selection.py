@@ -387,8 +387,13 @@ def exchange(trial: list[dict[str, Any]], best: dict[str, Any] | None,
     (lumped data, seed 8 of the pairs, a Stribeck law of F_c 148 N under a pump slip:
     balanced at F_c 153.5 N it left 40.11 noise floors held out, LuGre 39.73, and LuGre was
     chosen; the whole-run errors at the hidden values, at either fit and at a Stribeck law
-    without its hump were 27.5-27.7). Returns the choice (``best`` or the replacement) and
-    the tests made."""
+    without its hump were 27.5-27.7). Nor a runner-up whose own parameter sits on a bound of
+    its range (:func:`_new_at_bound`: a compensation pins its range; lumped data, seed 12 of
+    the pairs, 0.59 % entrained air and a 24.5 ms spool time constant: the time constant
+    was chosen first, then exchanged for an oil temperature of 393.1 K, its upper bound,
+    248 against 271 held out, and nothing passed on top of it; kept, the air passed on top
+    of the time constant and the pair left 50). Returns the choice (``best`` or the
+    replacement) and the tests made."""
     tests: list[dict[str, Any]] = []
     if opt.swap <= 0:
         return best, tests
@@ -406,7 +411,8 @@ def exchange(trial: list[dict[str, Any]], best: dict[str, Any] | None,
     runners = sorted((r for r in trial if r is not best and r.get("refined")
                       and r.get("bins") is not None and r["error_after"] < ref_err
                       and r["effect"] not in (richer, behind)
-                      and not (law_kept and _same_law_slot(r["effect"], best["effect"]))),
+                      and not (law_kept and _same_law_slot(r["effect"], best["effect"]))
+                      and not _new_at_bound(r)),
                      key=lambda r: r["error_after"])[: opt.swap if best is not None else 1]
     for res in runners:
         if best is not None:
