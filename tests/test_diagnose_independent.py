@@ -202,3 +202,24 @@ def test_a_stribeck_law_under_a_dead_time_is_not_taken_for_a_viscous_force(cfg):
     assert fitted == pytest.approx(hidden, rel=0.1)
     hidden, fitted = case.fitted["valve_dead_time"]["dead_time"]
     assert fitted == pytest.approx(hidden, rel=0.02)
+
+
+def test_two_effects_that_mask_each_other_alone_are_selected_as_a_pair(cfg):
+    # lumped seed 8 of the pairs bench: an external leak (7.05e-13 m^3/(s Pa)) with a valve
+    # time constant of 14.0 ms. Alone each removes 25 % and 8 % of the error, neither
+    # significantly; the pair removes 91 % (lower bound 81 %), but the time constant on top
+    # of the leak's own fit "only" 88 % with a lower bound of 43 %, under the later rounds'
+    # strong-gain bound of 50 %: nothing was selected ("not in library").
+    # selection._member_pays takes a member that removes most of what the other leaves
+    opt = DiagnoseOptions(candidates=("external_leakage", "valve_time_constant",
+                                      "valve_dead_time", "chamber_air", "internal_leakage"))
+    case = run_case(cfg, "external_leakage+valve_time_constant", 8 * 101 + 7, options=opt,
+                    truth=TruthGenerator("lumped"), own_streams=True)
+    assert sorted(case.selected) == ["external_leakage", "valve_time_constant"], case.summary
+    assert case.verdict == "explained", case.summary
+    hidden, fitted = case.fitted["external_leakage"]["coefficient_a"]
+    assert fitted == pytest.approx(hidden, rel=0.1)
+    hidden, fitted = case.fitted["valve_time_constant"]["time_constant"]
+    assert fitted == pytest.approx(hidden, rel=0.1)
+    masked = [s for s in case.swaps if s.get("part_score_on_second") is not None]
+    assert any(s["better"] for s in masked), masked

@@ -540,6 +540,26 @@ def exchange_path(current_res: dict[str, Any], found: list[dict[str, Any]],
     return None, None, tests
 
 
+def _member_pays(step: dict[str, Any], opt: DiagnoseOptions) -> bool:
+    """:func:`masked_pair`: one effect of a pair that passes the first round's test as a set,
+    on top of the other one's own fit (``step``, a later round's :func:`_step`): significant
+    by that round's test, or it removes most of what the other leaves (``strong_gain``)
+    with a lower bound above zero (block bootstrap over all blocks).
+
+    The later rounds' strong gain asks for a lower bound of ``strong_gain_lower`` because a
+    compensation of the model's form on top of one effect removes 30-40 % of what is left;
+    a pair that removes ``strong_gain`` of the baseline's error with that confidence as a
+    set is no such compensation, and each of its effects is tested only for being needed
+    beside the other. Lumped data, pairs of seed 8, an external leak of 7.05e-13 m^3/(s Pa)
+    with a valve time constant of 14.0 ms (each alone: 25 % and 8 % of the error, neither
+    significant): the pair removes 91 % (lower bound 81 %), fitted 6.92e-13 and 13.6 ms; the
+    time constant on top of the leak's own fit 88 % (lower bound 43 %), the leak on top of
+    the time constant 90 % (81 %); the pairs screened on top of some air, where nothing is
+    hidden in the air: 1-9 %."""
+    return bool(step["significant"] or (step["gain"] >= opt.strong_gain
+                                        and step["gain_lower"] > 0.0))
+
+
 def masked_pair(found: list[dict[str, Any]], singles: dict[str, Candidate],
                 pool_order: list[str], base_bins: np.ndarray, sims: _Sims,
                 opt: DiagnoseOptions, log, rng: np.random.Generator, all_blocks: np.ndarray,
@@ -550,8 +570,8 @@ def masked_pair(found: list[dict[str, Any]], singles: dict[str, Candidate],
     refined first-round fits that lower the whole run's error most (at most ``swap`` of
     them, least held-out error first); a pair is chosen when it passes the first round's
     test against the baseline as a set, and each of its effects passes a later round's
-    test (the stricter bound) on top of the other one's own fit: neither is a compensation
-    riding on the other.
+    test (the stricter bound) on top of the other one's own fit, or removes most of what
+    that fit leaves (:func:`_member_pays`): neither is a compensation riding on the other.
 
     Lumped data, seed 5, a 28.6 ms valve dead time with a -7.7 % sensor gain: the dead time
     alone leaves the least held-out error (234 noise floors against the time constant's
@@ -588,8 +608,8 @@ def masked_pair(found: list[dict[str, Any]], singles: dict[str, Candidate],
                     "part_score_on_second": on_new["part_score"] if on_new else None,
                     "part_score_on_second_upper": (on_new["part_score_upper"] if on_new
                                                    else None),
-                    "pays": bool(on_alt["significant"] and on_new is not None
-                                 and on_new["significant"])}
+                    "pays": bool(_member_pays(on_alt, opt) and on_new is not None
+                                 and _member_pays(on_new, opt))}
             test["better"] = bool(pair["significant"] and test["pays"])
             tests.append(test)
             log(f"masked pair: {res['effect']} held-out {test['error_after']:.4g}, part score "
