@@ -292,6 +292,11 @@ def combine(current: Candidate, best: dict[str, float], new: Candidate) -> Candi
                      f"{current.signature}; {new.signature}", n_new=len(new.knobs))
 
 
+def fmt_values(values: dict[str, float]) -> str:
+    """Knob values for the progress log: ``name value`` (4 significant digits), comma-joined."""
+    return ", ".join(f"{k} {v:.4g}" for k, v in values.items())
+
+
 def _resolved(name: str, given: dict[str, Any], cfg: RigConfig) -> dict[str, Any]:
     """Every parameter of effect ``name``: ``given`` (knob values, tuples whole, as
     :func:`parts` makes them), else the config entry's value, else the default."""

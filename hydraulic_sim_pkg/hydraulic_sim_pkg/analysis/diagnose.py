@@ -464,8 +464,8 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
             return balanced_on_top(ordered, rem, cfg.get("effects") or {}, opt, log)
 
         hooks = RoundHooks(
-            lambda joint, cand, res: _add_force_hints(joint, cand, res, base, events, log,
-                                                      opt),
+            lambda joint, cand, res: _add_force_hints(joint, cand, res, base, events, opt,
+                                                      log),
             order_laws)
         beside = None  # the round on top of a structural first choice (model_form)
         pool_order = [r["effect"] for r in ranking]

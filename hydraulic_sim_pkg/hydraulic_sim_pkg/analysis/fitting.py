@@ -16,7 +16,7 @@ from scipy.optimize import least_squares, minimize
 from ..physics.effects import registry
 from . import state
 from .breakaway import fit_breakaway
-from .candidate import _resolved, parts
+from .candidate import _resolved, fmt_values, parts
 from .evaluation import SHIFT, _rank_key
 from .force_balance import balance_fit
 from .nesting import _nested_starts, prefer_nested
@@ -604,8 +604,7 @@ def _search(cands: list[Candidate], opt: DiagnoseOptions, sims: _Sims, log,
          [f for f in close if "breakaway" in f.best])
     for f in top:
         log(f"refined {f.cand.effect:28s} error {f.best.get('error_after', math.inf):10.4g}"
-            + (" at " + ", ".join(f"{k} {v:.4g}" for k, v in f.best["params"].items())
-               if "params" in f.best else ""))
+            + (" at " + fmt_values(f.best["params"]) if "params" in f.best else ""))
     results = [f.result() for f in fits]
     # the leader's values for applying: polished once more on the whole run (the ranking
     # stays on held-out data; an event seen only in held-out blocks, such as the end-stop

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..physics.effects import registry
 from . import state
-from .candidate import EXCESS, _resolved
+from .candidate import EXCESS, _resolved, fmt_values
 from .compare import Comparison
 from .evaluation import _evaluate, _reference_ev
 from .significance import part_score, stop_mask
@@ -26,7 +26,7 @@ if TYPE_CHECKING:
 
 def _add_force_hints(joint: list[Candidate], current: Candidate,
                      current_res: dict[str, Any], base: Comparison, events: np.ndarray,
-                     log=None, opt: DiagnoseOptions | None = None) -> None:
+                     opt: DiagnoseOptions, log=None) -> None:
     """Starting points for the friction laws screened on top of the current selection, from
     the force the current model lacks against the rod's motion
     (:func:`.remainder.force_remainder`, :func:`.hints.force_hints`): on top of a
@@ -59,8 +59,6 @@ def _add_force_hints(joint: list[Candidate], current: Candidate,
     from .remainder import force_remainder, judge
 
     structural = [n for n in current.effect.split("+") if registry.get(n).structural]
-    if not structural and opt is None:
-        return
     ev = _reference_ev(base, current.effect, current_res)
     rem = force_remainder(ev, events) if ev is not None else None
     if not rem:
@@ -627,4 +625,4 @@ def balance_fit(f: _Fit, sims: _Sims, log=None, scan: bool = True) -> None:
         log(f"force balance {f.cand.effect:26s} steady knobs to the balance: left "
             f"{f.best['balanced']['left_before_n']} -> {f.best['balanced']['left_n']} N, "
             f"error {e_held:.4g} held out at "
-            + ", ".join(f"{k} {v:.4g}" for k, v in p.items()))
+            + fmt_values(p))
