@@ -223,3 +223,23 @@ def test_two_effects_that_mask_each_other_alone_are_selected_as_a_pair(cfg):
     assert fitted == pytest.approx(hidden, rel=0.1)
     masked = [s for s in case.swaps if s.get("part_score_on_second") is not None]
     assert any(s["better"] for s in masked), masked
+
+
+def test_a_lugre_law_under_air_is_selected_or_named_beside_the_seal_force(cfg):
+    # lumped seed 9 of the pairs bench: LuGre (F_c 136 N, sigma2 2542 N s/m) under 0.63 %
+    # entrained air. On top of the air the seal force and LuGre both meet the force balance
+    # (two steady parameters each, one speed per direction) and leave 58.0 and 58.5 noise
+    # floors held out; the seal force was selected with no word of LuGre. Either answer is
+    # honest only with the other named: diagnose._round_rows gives the later round's laws
+    # to the look-alike test
+    opt = DiagnoseOptions(candidates=("entrained_air", "chamber_air", "valve_time_constant",
+                                      *FRICTION_LAWS))
+    case = run_case(cfg, "lugre_friction+entrained_air", 9 * 101 + 7, options=opt,
+                    truth=TruthGenerator("lumped"), own_streams=True)
+    air = {"entrained_air", "chamber_air"} & set(case.selected)
+    assert air and len(case.selected) == 2, case.summary
+    law = (set(case.selected) - air).pop()
+    assert law in FRICTION_LAWS, case.summary
+    if law != "lugre_friction":
+        assert "cannot be told from lugre_friction on top of the same effects" in \
+            case.summary, case.summary

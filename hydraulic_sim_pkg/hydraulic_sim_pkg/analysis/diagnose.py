@@ -454,6 +454,7 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
         rounds: list[list[str]] = []
         swaps: list[dict[str, Any]] = []
         pathed = False  # (exchange_path: once)
+        round_of: dict[str, tuple[list[dict[str, Any]], np.ndarray]] = {}
 
         def order_laws(ordered: list[dict[str, Any]], cand: Candidate,
                        res: dict[str, Any]) -> list[dict[str, Any]]:
@@ -461,7 +462,10 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
             ref_ev = _reference_ev(base, cand.effect, res)
             rem = force_remainder(ref_ev, events) if ref_ev is not None else None
             ordered = prefer_balanced_law(ordered, rem, cfg.get("effects") or {}, opt, log)
-            return balanced_on_top(ordered, rem, cfg.get("effects") or {}, opt, log)
+            ordered = balanced_on_top(ordered, rem, cfg.get("effects") or {}, opt, log)
+            # (a later round's look-alike laws: _round_rows)
+            round_of.update({r["effect"]: (list(ordered), res["bins"]) for r in ordered})
+            return ordered
 
         hooks = RoundHooks(
             lambda joint, cand, res: _add_force_hints(joint, cand, res, base, events, opt,
@@ -562,6 +566,8 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
             if current_err <= 2.0 * opt.explained:  # what is left is about the noise: an
                 break  # effect of plausible size leaves far more than that
         selected_entry = _entry(current_res, e_before_held) if current_res else None
+        later = (_round_rows(current_res, round_of, e_before_held)
+                 if current_res is not None else [])
         final_ev = None
         if selected_entry is not None:
             out = _evaluate(selected_entry["effect"], _values(selected_entry))
@@ -591,12 +597,19 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
                                             mismatch, opt)
     alike = lookalikes(ranking, opt) if selected and ranking and \
         ranking[0]["effect"] == selected[0]["effect"] else []
+    if not alike and selected and later:  # a friction law chosen on top of other effects
+        alike = [{**a, "effect": a["effect"].rpartition("+")[2],
+                  "on_top_of": a["effect"].rpartition("+")[0]} for a in lookalikes(later, opt)]
     if alike:
         summary += "; on this run it cannot be told from " + ", ".join(
-            f"{a['effect']} (held-out part score within {a['part_score_margin']:.0%}, the "
+            f"{a['effect']}{' on top of the same effects' if a.get('on_top_of') else ''} "
+            f"(held-out part score within {a['part_score_margin']:.0%}, the "
             f"two fitted models {a['distance']:.3g} noise floors apart{_differ_note(a)})"
-            for a in alike) + \
-            ": `hydrig diagnose --advise` proposes a test run that separates them"
+            for a in alike) + (
+            ": at one speed per direction the two laws meet the piston's force balance "
+            "alike; a run at a second speed tells them apart (`hydrig diagnose --advise` "
+            "proposes one for the laws alone)" if alike[0].get("on_top_of") else
+            ": `hydrig diagnose --advise` proposes a test run that separates them")
     if selected:
         summary += _nested_summary(ranking, opt)
     timings = {"total_s": round(time.perf_counter() - t_start, 2), "workers": workers,
@@ -612,6 +625,39 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
     return Diagnosis(base, shown, verdict, summary, noise, timings, missing, mismatch,
                      steps, selected_entry if selected else None, alike, rounds, swaps,
                      first_ranking=ranking, model_form=form)
+
+
+def _round_rows(chosen: dict[str, Any], round_of: dict[str, tuple[list[dict[str, Any]],
+                                                                  np.ndarray]],
+                e_before_held: float) -> list[dict[str, Any]]:
+    """The later round that added the friction law ``chosen`` ends with (``hints.FORCE_LAWS``)
+    as a ranking for :func:`.nesting.lookalikes`: ``chosen`` first, then the round's other
+    refined friction laws on top of the same effects by their held-out part score against
+    what the round started from; empty when ``chosen`` did not end with a friction law
+    added in a later round.
+
+    On a rig that moves at one speed per direction, two friction laws with two steady
+    parameters each meet the force balance alike (lumped data, pairs of seed 9: a LuGre law
+    under 0.63 % entrained air; on top of the air the seal force left 58.0 noise floors held
+    out, LuGre 58.5, and the seal force was selected): the first round's look-alike test
+    then names the other as one this run cannot tell apart, and a later round's choice
+    gets the same."""
+    from .hints import FORCE_LAWS
+
+    prefix, _, law = chosen["effect"].rpartition("+")
+    if not prefix or law not in FORCE_LAWS or chosen["effect"] not in round_of:
+        return []
+    results, ref_bins = round_of[chosen["effect"]]
+    rows = []
+    for r in results:
+        rest, _, other = r["effect"].rpartition("+")
+        if r["effect"] == chosen["effect"] or (rest == prefix and other in FORCE_LAWS
+                                               and r.get("refined")
+                                               and r.get("bins") is not None):
+            rows.append({**_entry(r, e_before_held),
+                         "part_score": _held_score(r["bins"], ref_bins)})
+    rows.sort(key=lambda e: (e["effect"] != chosen["effect"], e["part_score"]))
+    return rows if rows and rows[0]["effect"] == chosen["effect"] else []
 
 
 def _verdict(base: Comparison, opt: DiagnoseOptions, ranking: list[dict[str, Any]],
