@@ -210,7 +210,7 @@ def test_two_effects_that_mask_each_other_alone_are_selected_as_a_pair(cfg):
     # significantly; the pair removes 91 % (lower bound 81 %), but the time constant on top
     # of the leak's own fit "only" 88 % with a lower bound of 43 %, under the later rounds'
     # strong-gain bound of 50 %: nothing was selected ("not in library").
-    # selection._member_pays takes a member that removes most of what the other leaves
+    # selection._step: a later step with a strong gain needs a lower bound above zero only
     opt = DiagnoseOptions(candidates=("external_leakage", "valve_time_constant",
                                       "valve_dead_time", "chamber_air", "internal_leakage"))
     case = run_case(cfg, "external_leakage+valve_time_constant", 8 * 101 + 7, options=opt,
@@ -243,3 +243,22 @@ def test_a_lugre_law_under_air_is_selected_or_named_beside_the_seal_force(cfg):
     if law != "lugre_friction":
         assert "cannot be told from lugre_friction on top of the same effects" in \
             case.summary, case.summary
+
+
+def test_a_small_leak_under_a_dead_time_is_selected_on_its_strong_gain(cfg):
+    # lumped seed 10 of the pairs bench: an internal leak of 5.6e-13 m^3/(s Pa) under a
+    # 59 ms valve dead time. On top of the dead time the leak removes 87 % of what is left,
+    # but its evidence lies in a few blocks (lower bound 30 %, part score upper 0.75): the
+    # dead time alone was selected. selection._step: a later step's strong gain needs a
+    # lower bound above zero only (DiagnoseOptions.strong_gain_lower_next)
+    opt = DiagnoseOptions(candidates=("valve_dead_time", "valve_time_constant",
+                                      "internal_leakage", "external_leakage",
+                                      "hose_compliance"))
+    case = run_case(cfg, "internal_leakage+valve_dead_time", 10 * 101 + 7, options=opt,
+                    truth=TruthGenerator("lumped"), own_streams=True)
+    assert sorted(case.selected) == ["internal_leakage", "valve_dead_time"], case.summary
+    assert case.verdict == "explained", case.summary
+    hidden, fitted = case.fitted["internal_leakage"]["coefficient"]
+    assert fitted == pytest.approx(hidden, rel=0.2)
+    hidden, fitted = case.fitted["valve_dead_time"]["dead_time"]
+    assert fitted == pytest.approx(hidden, rel=0.02)

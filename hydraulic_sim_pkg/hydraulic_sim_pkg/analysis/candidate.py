@@ -52,6 +52,8 @@ class DiagnoseOptions:
     #                           held to the force balance")
     strong_gain: float = 0.75  # ... outside the transients too, unless it removes this
     strong_gain_lower: float = 0.5  # share of all of it (and this share with confidence)
+    strong_gain_lower_next: float = 0.0  # the same bound for the second and third effect
+    #                                      (selection._step: what strong means there)
     consistency_tolerance: float = 0.25  # see consistency()
     confidence: float = 0.95  # ... with this confidence (block bootstrap)
     max_effects: int = 3  # forward selection: at most this many effects together

@@ -40,7 +40,22 @@ def _step(res: dict[str, Any], current_bins: np.ndarray, current_err: float,
 
     The confidence bounds resample all blocks (the fit has one to a few parameters against
     thousands of samples, so the fitted blocks are no optimistic sample; the held-out ones
-    alone are too few for a stable bound)."""
+    alone are too few for a stable bound).
+
+    A strong gain (``strong_gain`` of the whole run's squared error removed) is significant
+    whatever the part scores; in the first round with a lower bound of
+    ``strong_gain_lower``, in later rounds with one above ``strong_gain_lower_next`` (0).
+    On top of a first effect a compensation of the model's form removes up to about two
+    thirds of what is left (69 bench runs of both truth generators, sessions 14-15: 146
+    later steps; the largest gain of an effect not hidden that failed the tests 0.66, a
+    chamber air on top of a pump slip and the hoses' friction, moc), while a true effect
+    whose evidence lies in a few blocks (a leak at the end stops, a lag at the switchings)
+    removes most of it with a wide bound: lumped pairs seed 10, a 5.6e-13 m^3/(s Pa)
+    internal leak under a 59 ms dead time, 87 % (lower bound 30 %, part score upper 0.75);
+    moc pairs seed 7, a 1.09e-12 leak on top of a dead time and a valve overlap, 90 %
+    (9 %); lumped pairs seed 8, a 14 ms valve time constant on top of an external leak of
+    7.05e-13 m^3/(s Pa) that neither passed alone (:func:`masked_pair`), 88 % (43 %).
+    Neither was selected with the first round's bound of 50 %."""
     g = {k: gain(current_bins, res["bins"], sel, rng, opt.bootstrap, opt.confidence)
          for k, sel in (("all", all_blocks), ("outside", all_blocks[:, :1]),
                         ("inside", all_blocks[:, 1:]))}
@@ -78,7 +93,11 @@ def _step(res: dict[str, Any], current_bins: np.ndarray, current_err: float,
     step["part_score_limit"] = limit
     found = upper <= limit and g["all"][0] > 0.0
     outside = up_out <= limit
-    strong = g["all"][0] >= opt.strong_gain and g["all"][1] >= opt.strong_gain_lower
+    # on top of a first effect a strong gain needs only a lower bound above zero (see the
+    # docstring)
+    strong = g["all"][0] >= opt.strong_gain and (
+        g["all"][1] >= opt.strong_gain_lower if first
+        else g["all"][1] > opt.strong_gain_lower_next)
     step["significant"] = bool((found and outside) or strong)
     if not first and opt.held_split and not step["significant"]:
         _held_split(step, upper, up_out, g["all"][0], res, opt)
@@ -540,26 +559,6 @@ def exchange_path(current_res: dict[str, Any], found: list[dict[str, Any]],
     return None, None, tests
 
 
-def _member_pays(step: dict[str, Any], opt: DiagnoseOptions) -> bool:
-    """:func:`masked_pair`: one effect of a pair that passes the first round's test as a set,
-    on top of the other one's own fit (``step``, a later round's :func:`_step`): significant
-    by that round's test, or it removes most of what the other leaves (``strong_gain``)
-    with a lower bound above zero (block bootstrap over all blocks).
-
-    The later rounds' strong gain asks for a lower bound of ``strong_gain_lower`` because a
-    compensation of the model's form on top of one effect removes 30-40 % of what is left;
-    a pair that removes ``strong_gain`` of the baseline's error with that confidence as a
-    set is no such compensation, and each of its effects is tested only for being needed
-    beside the other. Lumped data, pairs of seed 8, an external leak of 7.05e-13 m^3/(s Pa)
-    with a valve time constant of 14.0 ms (each alone: 25 % and 8 % of the error, neither
-    significant): the pair removes 91 % (lower bound 81 %), fitted 6.92e-13 and 13.6 ms; the
-    time constant on top of the leak's own fit 88 % (lower bound 43 %), the leak on top of
-    the time constant 90 % (81 %); the pairs screened on top of some air, where nothing is
-    hidden in the air: 1-9 %."""
-    return bool(step["significant"] or (step["gain"] >= opt.strong_gain
-                                        and step["gain_lower"] > 0.0))
-
-
 def masked_pair(found: list[dict[str, Any]], singles: dict[str, Candidate],
                 pool_order: list[str], base_bins: np.ndarray, sims: _Sims,
                 opt: DiagnoseOptions, log, rng: np.random.Generator, all_blocks: np.ndarray,
@@ -570,8 +569,8 @@ def masked_pair(found: list[dict[str, Any]], singles: dict[str, Candidate],
     refined first-round fits that lower the whole run's error most (at most ``swap`` of
     them, least held-out error first); a pair is chosen when it passes the first round's
     test against the baseline as a set, and each of its effects passes a later round's
-    test (the stricter bound) on top of the other one's own fit, or removes most of what
-    that fit leaves (:func:`_member_pays`): neither is a compensation riding on the other.
+    test (the stricter bound; a strong gain with a lower bound above zero, :func:`_step`)
+    on top of the other one's own fit: neither is a compensation riding on the other.
 
     Lumped data, seed 5, a 28.6 ms valve dead time with a -7.7 % sensor gain: the dead time
     alone leaves the least held-out error (234 noise floors against the time constant's
@@ -608,8 +607,8 @@ def masked_pair(found: list[dict[str, Any]], singles: dict[str, Candidate],
                     "part_score_on_second": on_new["part_score"] if on_new else None,
                     "part_score_on_second_upper": (on_new["part_score_upper"] if on_new
                                                    else None),
-                    "pays": bool(_member_pays(on_alt, opt) and on_new is not None
-                                 and _member_pays(on_new, opt))}
+                    "pays": bool(on_alt["significant"] and on_new is not None
+                                 and on_new["significant"])}
             test["better"] = bool(pair["significant"] and test["pays"])
             tests.append(test)
             log(f"masked pair: {res['effect']} held-out {test['error_after']:.4g}, part score "
