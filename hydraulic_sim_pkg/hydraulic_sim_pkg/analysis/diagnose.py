@@ -633,8 +633,10 @@ def _round_rows(chosen: dict[str, Any], round_of: dict[str, tuple[list[dict[str,
     """The later round that added the friction law ``chosen`` ends with (``hints.FORCE_LAWS``)
     as a ranking for :func:`.nesting.lookalikes`: ``chosen`` first, then the round's other
     refined friction laws on top of the same effects by their held-out part score against
-    what the round started from; empty when ``chosen`` did not end with a friction law
-    added in a later round.
+    what the round started from, but for those that nest it (LuGre nests Stribeck and a
+    viscous force: the nested rule chose the simpler law on purpose,
+    :func:`.nesting.prefer_nested`); empty when ``chosen`` did not end with a friction
+    law added in a later round.
 
     On a rig that moves at one speed per direction, two friction laws with two steady
     parameters each meet the force balance alike (lumped data, pairs of seed 9: a LuGre law
@@ -642,6 +644,7 @@ def _round_rows(chosen: dict[str, Any], round_of: dict[str, tuple[list[dict[str,
     out, LuGre 58.5, and the seal force was selected): the first round's look-alike test
     then names the other as one this run cannot tell apart, and a later round's choice
     gets the same."""
+    from ..physics.effects.base import nested_effects
     from .hints import FORCE_LAWS
 
     prefix, _, law = chosen["effect"].rpartition("+")
@@ -652,6 +655,7 @@ def _round_rows(chosen: dict[str, Any], round_of: dict[str, tuple[list[dict[str,
     for r in results:
         rest, _, other = r["effect"].rpartition("+")
         if r["effect"] == chosen["effect"] or (rest == prefix and other in FORCE_LAWS
+                                               and law not in nested_effects(other)
                                                and r.get("refined")
                                                and r.get("bins") is not None):
             rows.append({**_entry(r, e_before_held),

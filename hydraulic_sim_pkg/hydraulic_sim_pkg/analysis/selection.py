@@ -55,7 +55,7 @@ def _step(res: dict[str, Any], current_bins: np.ndarray, current_err: float,
     moc pairs seed 7, a 1.09e-12 leak on top of a dead time and a valve overlap, 90 %
     (9 %); lumped pairs seed 8, a 14 ms valve time constant on top of an external leak of
     7.05e-13 m^3/(s Pa) that neither passed alone (:func:`masked_pair`), 88 % (43 %).
-    Neither was selected with the first round's bound of 50 %."""
+    None was selected with the first round's bound of 50 %."""
     g = {k: gain(current_bins, res["bins"], sel, rng, opt.bootstrap, opt.confidence)
          for k, sel in (("all", all_blocks), ("outside", all_blocks[:, :1]),
                         ("inside", all_blocks[:, 1:]))}
