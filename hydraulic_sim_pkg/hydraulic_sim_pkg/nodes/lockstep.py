@@ -68,6 +68,7 @@ from hydraulic_msgs_py import cdr, qos, topics
 
 from ..errors import GraphError
 from ..physics.line import half_arrive, half_push, line_arrive, line_push
+from ..sim import node_loop
 from ..sim.config import load_config
 from ..sim.node_loop import NodeLoop, inner_lines, ring_size, why_not
 from ..sim.rig import Rig, build_rig
@@ -418,7 +419,13 @@ class LockstepNode(ReportingNode):
         fast = NodeLoop(self.plan, self.h, self.n_steps, self.block, widths, ring, ports,
                         self.in_lines)
         fast.set_remote_scalar_columns([(ri, idx) for _, _, ri, idx, _ in self.in_scalars])
+        node_loop.compile_notice = lambda: self.get_logger().info(
+            "compiling the node's block stepper (sim.node_loop; the disk cache is cold: the "
+            "first start after an install or a change of the physics, about a minute, more "
+            "with several nodes compiling at once; rig_launch compiles it once before it "
+            "starts the nodes)")
         fast.warm_up()
+        node_loop.compile_notice = None
         # the per-step scalar topics read the source's column of its rows
         self._scalar_source, self._scalar_col = {}, {}
         for outputs, key, _ in self.out_scalars:

@@ -30,7 +30,7 @@ components as before.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -177,8 +177,19 @@ def _block(k0, k1, h, pt, lst, lpar, rp, rzs, rbuf, il, ilzs, inp, rsc, rinit, c
     return -1
 
 
+#: called once before the block function compiles in a process (a cold disk cache: the
+#: first start after an install or a change of the physics), e.g. a node's log line
+compile_notice: Callable[[], None] | None = None
+
+
+def _before_block_compile() -> None:
+    if compile_notice is not None:
+        compile_notice()
+    _bind_null_laws()
+
+
 if K.JIT:
-    _block = K.jit(_block, network=True, before_compile=_bind_null_laws)
+    _block = K.jit(_block, network=True, before_compile=_before_block_compile)
 
 
 def _rows(rows: list[np.ndarray], n: int) -> np.ndarray:
