@@ -73,6 +73,12 @@ echo "setup: building the colcon workspace ros_ws/ ..."
   colcon build --symlink-install --event-handlers console_direct- >"$root/ros_ws/colcon-build.log" 2>&1 \
     || { echo "setup: colcon build failed; see ros_ws/colcon-build.log" >&2; tail -20 "$root/ros_ws/colcon-build.log" >&2; exit 5; }
 )
+# the graph nodes' block stepper (sim.node_loop), compiled once into numba's disk cache:
+# cold, every node started by hand compiles it at once (a minute each; session 15)
+echo "setup: compiling the graph nodes' block stepper (numba, about a minute, cached) ..."
+secs=$("$venv/bin/python" -c 'from hydraulic_sim_pkg.sim.node_loop import warm; print(f"{warm():.0f}")') \
+  && echo "setup: block stepper ready (${secs} s)" \
+  || echo "setup: warning: the block stepper did not compile here; each node compiles it at its first start" >&2
 echo "$stamp" >"$venv/.setup-stamp"
 
 cat <<MSG
