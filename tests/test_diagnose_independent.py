@@ -204,6 +204,16 @@ def test_a_stribeck_law_under_a_dead_time_is_not_taken_for_a_viscous_force(cfg):
     assert fitted == pytest.approx(hidden, rel=0.02)
 
 
+def _assert_both_explained(case, fits: dict[str, tuple[str, float]]) -> None:
+    """Exactly the hidden effects selected, "explained", each ``effect: (param, rel)``
+    fitted within ``rel`` of its hidden value."""
+    assert sorted(case.selected) == sorted(fits), case.summary
+    assert case.verdict == "explained", case.summary
+    for effect, (param, rel) in fits.items():
+        hidden, fitted = case.fitted[effect][param]
+        assert fitted == pytest.approx(hidden, rel=rel), (effect, param)
+
+
 def test_two_effects_that_mask_each_other_alone_are_selected_as_a_pair(cfg):
     # lumped seed 8 of the pairs bench: an external leak (7.05e-13 m^3/(s Pa)) with a valve
     # time constant of 14.0 ms. Alone each removes 25 % and 8 % of the error, neither
@@ -215,12 +225,8 @@ def test_two_effects_that_mask_each_other_alone_are_selected_as_a_pair(cfg):
                                       "valve_dead_time", "chamber_air", "internal_leakage"))
     case = run_case(cfg, "external_leakage+valve_time_constant", 8 * 101 + 7, options=opt,
                     truth=TruthGenerator("lumped"), own_streams=True)
-    assert sorted(case.selected) == ["external_leakage", "valve_time_constant"], case.summary
-    assert case.verdict == "explained", case.summary
-    hidden, fitted = case.fitted["external_leakage"]["coefficient_a"]
-    assert fitted == pytest.approx(hidden, rel=0.1)
-    hidden, fitted = case.fitted["valve_time_constant"]["time_constant"]
-    assert fitted == pytest.approx(hidden, rel=0.1)
+    _assert_both_explained(case, {"external_leakage": ("coefficient_a", 0.1),
+                                  "valve_time_constant": ("time_constant", 0.1)})
     masked = [s for s in case.swaps if s.get("part_score_on_second") is not None]
     assert any(s["better"] for s in masked), masked
 
@@ -256,9 +262,5 @@ def test_a_small_leak_under_a_dead_time_is_selected_on_its_strong_gain(cfg):
                                       "hose_compliance"))
     case = run_case(cfg, "internal_leakage+valve_dead_time", 10 * 101 + 7, options=opt,
                     truth=TruthGenerator("lumped"), own_streams=True)
-    assert sorted(case.selected) == ["internal_leakage", "valve_dead_time"], case.summary
-    assert case.verdict == "explained", case.summary
-    hidden, fitted = case.fitted["internal_leakage"]["coefficient"]
-    assert fitted == pytest.approx(hidden, rel=0.2)
-    hidden, fitted = case.fitted["valve_dead_time"]["dead_time"]
-    assert fitted == pytest.approx(hidden, rel=0.02)
+    _assert_both_explained(case, {"internal_leakage": ("coefficient", 0.2),
+                                  "valve_dead_time": ("dead_time", 0.02)})
