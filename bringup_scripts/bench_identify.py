@@ -212,7 +212,8 @@ def main() -> int:
     if s["pairs"]:
         print(f"pairs with both named: {s['pairs_named_both_percent']} % of {s['pairs']}")
     print(f"{time.perf_counter() - t0:.0f} s in all, median "
-          f"{s['median_seconds'] or float('nan'):.1f} s per case")
+          f"{s['median_seconds'] or float('nan'):.1f} s per diagnosis (making the run: "
+          f"{s['median_made_seconds'] or float('nan'):.1f} s more)")
     if args.json:
         Path(args.json).write_text(json.dumps({"summary": s, "truth": args.truth,
                                                "geometry": args.geometry,

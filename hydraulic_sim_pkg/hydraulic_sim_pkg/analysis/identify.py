@@ -122,7 +122,7 @@ class Case:
     error_before: float
     error_after: float | None  # held-out error of the hidden effect, fitted
     error_applied: float | None  # whole-run error once applied (when it leads)
-    seconds: float
+    seconds: float  # the diagnosis alone (not the making of the measurement)
     ranking: list[dict[str, Any]]
     truth: str = "own"
     hidden_names: list[str] = field(default_factory=list)
@@ -147,6 +147,7 @@ class Case:
     #: exchange tests (Diagnosis.swaps), to tell why a hidden effect was not selected
     rounds: list[list[str]] = field(default_factory=list)
     swaps: list[dict[str, Any]] = field(default_factory=list)
+    made_seconds: float = 0.0  # the making of the measurement (the truth's run)
 
     @property
     def claims(self) -> bool:
@@ -215,7 +216,12 @@ def run_case(cfg: RigConfig, hidden: str | tuple[str, ...] | list[str] | None, s
         measured = measure(truth or cfg, drawn, offset=offset, seed=seed,
                            channels=CHANNELS).measured
         truth_name = "own"
+    # (the diagnosis is timed alone: the moc generator takes 4-5 s to make a run, which
+    # a user's measurement does not)
+    made = time.perf_counter() - t0
+    t0 = time.perf_counter()
     diag = diagnose(measured, cfg, options or DiagnoseOptions())
+    seconds = time.perf_counter() - t0
     accept = {n: _found_as(gen, n) for n in names}
     form = [s["effect"] for s in diag.model_form]
     # the ranking the diagnosis reports (the missing effects, on top of a selected structural
@@ -269,11 +275,11 @@ def run_case(cfg: RigConfig, hidden: str | tuple[str, ...] | list[str] | None, s
     label = "+".join(names) if names else None
     return Case(label, drawn[names[0]] if len(names) == 1 else drawn, best, diag.verdict,
                 ranked[0] if ranked else None, diag.baseline.metrics["error"], after, applied,
-                time.perf_counter() - t0, diag.ranking[:5], truth_name, names, ranks,
+                seconds, diag.ranking[:5], truth_name, names, ranks,
                 ranked[:3], fitted, dict(diag.noise_floor),
                 all(n in registered for n in names), named_all, diag.summary, selected,
                 found_as, first_best, form, list(diag.steps), list(diag.rounds),
-                list(diag.swaps))
+                list(diag.swaps), made)
 
 
 def _says_not_in_library(c: Case) -> bool:
@@ -323,6 +329,8 @@ def summary(cases: list[Case]) -> dict[str, Any]:
         "pairs": len(pairs),
         "pairs_named_both_percent": pct(sum(c.named_all for c in pairs), len(pairs)),
         "median_seconds": float(np.median([c.seconds for c in cases])) if cases else None,
+        "median_made_seconds": float(np.median([c.made_seconds for c in cases]))
+        if cases else None,
     }
 
 
