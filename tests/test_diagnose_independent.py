@@ -264,3 +264,20 @@ def test_a_small_leak_under_a_dead_time_is_selected_on_its_strong_gain(cfg):
                     truth=TruthGenerator("lumped"), own_streams=True)
     _assert_both_explained(case, {"internal_leakage": ("coefficient", 0.2),
                                   "valve_dead_time": ("dead_time", 0.02)})
+
+
+def test_a_dead_time_that_leaves_a_quarter_of_the_lags_error_replaces_it(cfg):
+    # lumped seed 11 of the singles bench: a 26.1 ms valve dead time. The spool lag leads
+    # the first round on the typical part (0.13 against 1.31) but leaves 241 noise floors
+    # held out against the dead time's 64; outside the transients the dead-time model's
+    # extension runs 0.4 mm behind the data (the oil the two models' pump lines spill over
+    # the relief while the valve is shut differs), so the exchange's bound there failed and
+    # the lag was reported "explained". selection.swap_test: DiagnoseOptions.exchange_dominant
+    opt = DiagnoseOptions(candidates=("valve_dead_time", "valve_time_constant",
+                                      "valve_overlap", "hose_compliance"))
+    case = run_case(cfg, "valve_dead_time", 11 * 101 + 7, options=opt,
+                    truth=TruthGenerator("lumped"), own_streams=True)
+    assert case.selected == ["valve_dead_time"], case.summary
+    assert case.verdict == "explained", case.summary
+    hidden, fitted = case.fitted["valve_dead_time"]["dead_time"]
+    assert fitted == pytest.approx(hidden, rel=0.1)

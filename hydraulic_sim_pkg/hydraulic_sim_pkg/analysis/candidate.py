@@ -60,6 +60,9 @@ class DiagnoseOptions:
     second: int = 6  # candidates refined on top of the current selection (all are screened;
     #                  with 4 a viscous force under a valve lag was screened 5th and never
     #                  refined: lumped-generator pairs named both in 3 of 5, with 6 in 7 of 8)
+    exchange_dominant: float = 0.5  # exchange (swap_test): a runner-up that leaves at most
+    #                                 this share of the choice's held-out error need not be
+    #                                 better outside the transients too
     swap: int = 2  # exchange step (swap_step): each earlier choice is tried replaced by this
     #                many of the first ranking's best candidates not chosen (0: none)
     bootstrap: int = 2000  # resamplings of the held-out blocks

@@ -380,7 +380,17 @@ def swap_test(res: dict[str, Any], current_res: dict[str, Any], kept_bins: np.nd
         out["part_score_on_kept_upper"] = step["part_score_upper"]
     else:
         out["pays"] = False
-    out["better"] = bool(out["lower"] and out["outside"] and out["pays"])
+    # or at most ``exchange_dominant`` of the choice's held-out error: where the replacing
+    # effect acts at the valve switchings and the model's form shifts what follows, the
+    # bound outside the transients is the form's, not the effect's (lumped data, seed 11:
+    # a 26.1 ms dead time fitted to 24.8 ms left 63.9 noise floors held out against the
+    # spool lag's 241, 106 against 359 in the transients; outside them the dead-time
+    # model's extension ran 0.4 mm behind the data, the oil its pump line spilled over the
+    # relief while the valve was still shut (the two models' pump lines differ there), an
+    # offset the lag, which never shuts the valve, does not make: gain outside -2.1)
+    out["dominant"] = bool(res["error_after"]
+                           <= opt.exchange_dominant * current_res["error_after"])
+    out["better"] = bool(out["lower"] and (out["outside"] or out["dominant"]) and out["pays"])
     return out
 
 
@@ -444,8 +454,11 @@ def exchange(trial: list[dict[str, Any]], best: dict[str, Any] | None,
                     "part_score_upper": step["part_score_upper"],
                     "better": step["significant"]}
         tests.append(test)
+        figures = (f", gain {test['gain']:.3f} (lower {test['gain_lower']:.3f}, outside the "
+                   f"transients {test['gain_outside_transients']:.3f}, lower "
+                   f"{test['gain_outside_lower']:.3f})" if "gain" in test else "")
         log(f"exchange: {res['effect']} held-out {test['error_after']:.4g} against "
-            f"{ref_err:.4g}, pays {test['pays']} -> "
+            f"{ref_err:.4g}{figures}, pays {test['pays']} -> "
             f"{'chosen' if test['better'] else 'not chosen'}")
         if test["better"]:
             return res, tests
