@@ -281,3 +281,15 @@ def test_a_dead_time_that_leaves_a_quarter_of_the_lags_error_replaces_it(cfg):
     assert case.verdict == "explained", case.summary
     hidden, fitted = case.fitted["valve_dead_time"]["dead_time"]
     assert fitted == pytest.approx(hidden, rel=0.1)
+
+
+def test_a_leak_of_another_law_is_not_explained_by_the_librarys_leak(cfg):
+    # lumped seed 11 of the not-in-library bench: an external leak that opens above 48 bar.
+    # external_leakage removes 96 % of the squared error, in a few blocks, and leaves the
+    # typical part outside the line transients 2.2 times its error; it was selected on its
+    # strong gain and reported "explained". selection._step: DiagnoseOptions.max_outside_growth
+    opt = DiagnoseOptions(candidates=("external_leakage", "oil_temperature", "sensor_gain"))
+    case = run_case(cfg, "threshold_leak", 11 * 101 + 7, options=opt,
+                    truth=TruthGenerator("lumped"), own_streams=True)
+    assert case.verdict == "not in library", case.summary
+    assert "external_leakage removes" in case.summary and "another law" in case.summary

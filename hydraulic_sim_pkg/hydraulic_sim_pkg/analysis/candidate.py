@@ -54,6 +54,9 @@ class DiagnoseOptions:
     strong_gain_lower: float = 0.5  # share of all of it (and this share with confidence)
     strong_gain_lower_next: float = 0.0  # the same bound for the second and third effect
     #                                      (selection._step: what strong means there)
+    max_outside_growth: float = 1.5  # a strong gain is no finding where outside the
+    #                                  transients the typical part keeps more than this
+    #                                  times its error (selection._step: another form)
     consistency_tolerance: float = 0.25  # see consistency()
     confidence: float = 0.95  # ... with this confidence (block bootstrap)
     max_effects: int = 3  # forward selection: at most this many effects together

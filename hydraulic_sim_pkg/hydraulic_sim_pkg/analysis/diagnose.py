@@ -595,6 +595,12 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
         base, opt, ranking, selected_entry, final_ev, events, e_before_held)
     verdict, summary = structural_remainder(verdict, summary, selected, final_ev, events,
                                             mismatch, opt)
+    kin = next((st for st in steps if st.get("other_form")), None)
+    if verdict == "not in library" and kin is not None:  # (selection._step: another form)
+        summary += (f"; {kin['effects']} removes {kin['gain']:.0%} of the squared error, in "
+                    "a few blocks, but leaves the typical part outside the line transients "
+                    f"{kin['part_score_outside_transients']:.2f} times its error: the missing "
+                    "effect may be of its kind with another law")
     alike = lookalikes(ranking, opt) if selected and ranking and \
         ranking[0]["effect"] == selected[0]["effect"] else []
     if not alike and selected and later:  # a friction law chosen on top of other effects

@@ -55,7 +55,17 @@ def _step(res: dict[str, Any], current_bins: np.ndarray, current_err: float,
     moc pairs seed 7, a 1.09e-12 leak on top of a dead time and a valve overlap, 90 %
     (9 %); lumped pairs seed 8, a 14 ms valve time constant on top of an external leak of
     7.05e-13 m^3/(s Pa) that neither passed alone (:func:`masked_pair`), 88 % (43 %).
-    None was selected with the first round's bound of 50 %."""
+    None was selected with the first round's bound of 50 %.
+
+    Not a strong gain whose typical part outside the line transients keeps more than
+    ``max_outside_growth`` times its error (``part_score_outside_transients``): the effect
+    removes a large error in a few blocks and makes the quiet part of the run worse, so the
+    data ask for an effect of its kind with another law (``other_form``; not tried again
+    by :func:`_localized_step`). Lumped data, seed 11 of the singles bench: an external leak
+    that opens above 48 bar (not in the library), taken up by ``external_leakage`` (96 %
+    of the squared error, the typical part outside the transients 2.2 times worse) and
+    reported "explained"; the true effects selected in 103 bench steps (sessions 14-16,
+    both generators) kept at most 1.02 there."""
     g = {k: gain(current_bins, res["bins"], sel, rng, opt.bootstrap, opt.confidence)
          for k, sel in (("all", all_blocks), ("outside", all_blocks[:, :1]),
                         ("inside", all_blocks[:, 1:]))}
@@ -98,6 +108,10 @@ def _step(res: dict[str, Any], current_bins: np.ndarray, current_err: float,
     strong = g["all"][0] >= opt.strong_gain and (
         g["all"][1] >= opt.strong_gain_lower if first
         else g["all"][1] > opt.strong_gain_lower_next)
+    other_form = strong and s_out > opt.max_outside_growth
+    if other_form:
+        strong = False
+        step["other_form"] = True
     step["significant"] = bool((found and outside) or strong)
     if not first and opt.held_split and not step["significant"]:
         _held_split(step, upper, up_out, g["all"][0], res, opt)
@@ -107,7 +121,11 @@ def _step(res: dict[str, Any], current_bins: np.ndarray, current_err: float,
     # lumped data removed 36 % of it)
     step["strong_point"] = bool(g["all"][0] >= opt.strong_gain)
     step["localized_point"] = bool(g["all"][0] > 0.0)
-    if found and not step["significant"]:
+    if other_form and not step["significant"]:
+        step["note"] = (f"another form: it removes {g['all'][0]:.0%} of the squared error, "
+                        "in a few blocks, while outside the line transients the typical "
+                        f"part keeps {s_out:.2f} times its error")
+    elif found and not step["significant"]:
         step["note"] = ("compensation: it improves the line transients only"
                         + ("" if cons["consistent"] else ", and they ask for another value "
                            "than the rest of the run"))
@@ -207,6 +225,7 @@ def _localized_step(step: dict[str, Any], res: dict[str, Any], current_bins: np.
     is the one the run outside the line transients asks for (:func:`outside_honoured`).
     ``ref_ev``: the current selection's model."""
     if step["significant"] or not step.get("localized_point") or ref_ev is None \
+            or step.get("other_form") \
             or state._PARTS is None or _unresolved_delay(step, res):
         return
     step["outside_honoured"] = outside_honoured(res, opt.consistency_tolerance)
