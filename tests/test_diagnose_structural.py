@@ -218,3 +218,22 @@ def test_the_missing_effect_is_ranked_on_top_of_the_model_form(cfg):
     assert "line_friction" not in [r["effect"] for r in case.ranking]
     hidden, fitted = case.fitted["sensor_gain"]["gain_error"]
     assert fitted == pytest.approx(hidden, rel=0.2)
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(900)
+def test_a_dead_time_behind_the_lag_is_tried_in_its_place_once_the_model_form_is_in(cfg):
+    # moc seed 12 of the singles bench: a 23.4 ms valve dead time. Without the hoses'
+    # friction the spool lag leads the first round (the dead time ranks behind the overlap
+    # and the friction laws), line_friction is added on top of it, and the exchange step
+    # tried only the first ranking's two best in the lag's place: the lag was reported
+    # "explained". selection.swap_step: the effects on the same component are tried too
+    opt = DiagnoseOptions(candidates=("valve_time_constant", "valve_dead_time",
+                                      "line_friction", "valve_overlap", "viscous_friction",
+                                      "seal_pressure_friction", "lugre_friction"))
+    case = run_case(cfg, "valve_dead_time", 12 * 101 + 7, opt, truth=TruthGenerator("moc"),
+                    own_streams=True)
+    assert case.beside == ["line_friction"], case.summary
+    assert case.selected == ["valve_dead_time"] and case.verdict == "explained", case.summary
+    hidden, fitted = case.fitted["valve_dead_time"]["dead_time"]
+    assert fitted == pytest.approx(hidden, rel=0.1)

@@ -660,7 +660,11 @@ def swap_step(current: Candidate, current_res: dict[str, Any], singles: dict[str
     """Stepwise selection's exchange step, after a later round has added an effect: each
     earlier choice is replaced in turn by the ``swap`` best candidates of the first ranking
     that are not chosen (its look-alikes are among them: what the first round preferred
-    against the baseline alone may be the wrong one once a second effect is in), the set
+    against the baseline alone may be the wrong one once a second effect is in) and by as
+    many more that act on the same component (:func:`_same_target`; moc data, seed 12 of the
+    singles: a 23.4 ms valve dead time ranked 5th alone, behind the spool lag that the hoses'
+    missing friction favours; the lag was chosen, then ``line_friction`` on top, and only
+    the overlap and a viscous force were tried in its place), the set
     refitted jointly, and the better set kept (:func:`swap_test`). ``fitted``: fits of sets
     of effects by their names (the first round's, the later rounds' joint ones), for the
     test that a replacing effect pays on top of the choices kept. Returns the (possibly
@@ -671,6 +675,10 @@ def swap_step(current: Candidate, current_res: dict[str, Any], singles: dict[str
         return current, current_res, tests
     for drop in chosen[:-1]:  # (the last one was chosen on top of all the others)
         alternatives = [n for n in pool_order if n not in chosen][: opt.swap]
+        # and as many of those that act on the same component (its look-alikes by their
+        # physics, wherever the first ranking put them)
+        alternatives += [n for n in pool_order if n not in chosen and n not in alternatives
+                         and _same_target(n, drop)][: opt.swap]
         if not alternatives:
             break
         reduced = without(current, current_res["params"], drop, singles)
@@ -695,6 +703,12 @@ def swap_step(current: Candidate, current_res: dict[str, Any], singles: dict[str
                 cand = next(c for c in joint if c.effect == res["effect"])
                 return cand, res, tests
     return current, current_res, tests
+
+
+def _same_target(a: str, b: str) -> bool:
+    """Effects ``a`` and ``b`` act on the same kind of component (``Effect.target``)."""
+    known = registry.available()
+    return a in known and b in known and registry.get(a).target == registry.get(b).target
 
 
 def balanced_on_top(ordered: list[dict[str, Any]], rem: dict[str, Any] | None,
