@@ -63,6 +63,8 @@ class DiagnoseOptions:
     second: int = 6  # candidates refined on top of the current selection (all are screened;
     #                  with 4 a viscous force under a valve lag was screened 5th and never
     #                  refined: lumped-generator pairs named both in 3 of 5, with 6 in 7 of 8)
+    model_form_first: bool = True  # a structural fit that passes a round's test as well as
+    #                                its choice goes first (selection.model_form_first)
     exchange_dominant: float = 0.5  # exchange (swap_test): a runner-up that leaves at most
     #                                 this share of the choice's held-out error need not be
     #                                 better outside the transients too

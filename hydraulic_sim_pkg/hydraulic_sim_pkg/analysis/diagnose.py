@@ -176,6 +176,7 @@ from .selection import (
     exchange,
     exchange_path,
     masked_pair,
+    model_form_first,
     swap_step,
 )
 from .significance import event_mask, first_round, lowering, stop_mask
@@ -529,9 +530,16 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
                 # be lower; on MOC data a leak's was, behind a line_friction of wide bound)
             # exchange: a runner-up of this round that leaves significantly less error
             refined = [r for r in found if r.get("refined")] if current is None else trial
-            best, tests = exchange(refined, best, current_bins, all_blocks, counts, rng, opt,
-                                   current is None, log)
-            swaps += tests
+            form = (model_form_first(refined, best, current_bins, current_err, all_blocks,
+                                     counts, rng, opt, current is None, log)
+                    if best is not None and opt.model_form_first else None)
+            if form is not None:  # (its own kind: not exchanged for a look-alike)
+                best = form[0]
+                steps.append(form[1])
+            else:
+                best, tests = exchange(refined, best, current_bins, all_blocks, counts, rng,
+                                       opt, current is None, log)
+                swaps += tests
             pathed_now = False
             if best is None and current is not None and "+" not in current.effect \
                     and not pathed:  # nothing on top of the first choice: another path

@@ -675,10 +675,13 @@ def swap_step(current: Candidate, current_res: dict[str, Any], singles: dict[str
         return current, current_res, tests
     for drop in chosen[:-1]:  # (the last one was chosen on top of all the others)
         alternatives = [n for n in pool_order if n not in chosen][: opt.swap]
-        # and as many of those that act on the same component (its look-alikes by their
-        # physics, wherever the first ranking put them)
+        # and as many of those that act on the same valve or sensor (its look-alikes by
+        # their physics, wherever the first ranking put them: a delay, a lag and a dead
+        # band, or a lag, an offset and a gain; the cylinder's friction laws, leaks and
+        # loads are told apart by the force balance and their footprints)
         alternatives += [n for n in pool_order if n not in chosen and n not in alternatives
-                         and _same_target(n, drop)][: opt.swap]
+                         and _same_target(n, drop)
+                         and registry.get(drop).target in ("valve", "sensor")][: opt.swap]
         if not alternatives:
             break
         reduced = without(current, current_res["params"], drop, singles)
@@ -703,6 +706,43 @@ def swap_step(current: Candidate, current_res: dict[str, Any], singles: dict[str
                 cand = next(c for c in joint if c.effect == res["effect"])
                 return cand, res, tests
     return current, current_res, tests
+
+
+def model_form_first(trial: list[dict[str, Any]], best: dict[str, Any],
+                     current_bins: np.ndarray, current_err: float, all_blocks: np.ndarray,
+                     counts: np.ndarray, rng: np.random.Generator, opt: DiagnoseOptions,
+                     first: bool, log) -> tuple[dict[str, Any], dict[str, Any]] | None:
+    """A round's structural fit (``Effect.structural``: the hoses' wall friction, which
+    every rig's hoses have) that passes the round's test as well as its choice ``best``
+    is chosen first; the choice is screened again on top of it in the next round (where it
+    stays when it is a finding, and drops out when it only stood in for the model's form).
+    Returns the structural fit and its step's figures, or None.
+
+    Moc data (hoses with wall friction, the model without): a fitted valve overlap of
+    0.07-0.16 V takes up the hoses' pressure losses; chosen before the hoses' friction, it
+    stays beside it (seed 12 of the singles, a telescopic coupling fitted to 0.3 %, then
+    the overlap on top: "partly explained"; seed 7 of the pairs, an internal leak under a
+    dead time beside an overlap of 0.08 V)."""
+    from .model_form import is_structural
+
+    new = best["effect"].rpartition("+")[2]
+    if is_structural(new):
+        return None
+    prefix = best["effect"].rpartition("+")[0]
+    forms = [r for r in trial if r is not best and r.get("refined")
+             and r.get("bins") is not None and r["effect"].rpartition("+")[0] == prefix
+             and is_structural(r["effect"].rpartition("+")[2])]
+    for res in sorted(forms, key=lambda r: r["error_after"]):
+        step = _step(res, current_bins, current_err, all_blocks, counts, rng, opt, first)
+        log(f"model form first: {res['effect']} part score {step['part_score']:.3f} (upper "
+            f"{step['part_score_upper']:.3f}), gain {step['gain']:.3f} -> "
+            f"{'chosen before ' + new if step['significant'] else 'not significant'}")
+        if step["significant"]:
+            if "apply" in res:  # its values on the whole run (_search)
+                res.pop("apply")()
+            step["model_form_first"] = best["effect"]
+            return res, step
+    return None
 
 
 def _same_target(a: str, b: str) -> bool:
