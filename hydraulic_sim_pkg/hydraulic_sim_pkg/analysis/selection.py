@@ -734,10 +734,17 @@ def model_form_first(trial: list[dict[str, Any]], best: dict[str, Any],
              and is_structural(r["effect"].rpartition("+")[2])]
     for res in sorted(forms, key=lambda r: r["error_after"]):
         step = _step(res, current_bins, current_err, all_blocks, counts, rng, opt, first)
+        # (and the typical part loses error: a line loss acts on every part of the run; one
+        # that makes the typical part worse stands in for something else: lumped data, no
+        # hose friction, seed 12 of the singles: beside a seal friction it kept 1.15 of the
+        # typical part's error on a strong gain, then the seal on top of it gained nothing
+        # and the run was left at 140 noise floors against the seal's 40.8 alone; on moc
+        # data 0.33-0.90)
+        ok = step["significant"] and step["part_score"] <= 1.0
         log(f"model form first: {res['effect']} part score {step['part_score']:.3f} (upper "
             f"{step['part_score_upper']:.3f}), gain {step['gain']:.3f} -> "
-            f"{'chosen before ' + new if step['significant'] else 'not significant'}")
-        if step["significant"]:
+            f"{'chosen before ' + new if ok else 'not first'}")
+        if ok:
             if "apply" in res:  # its values on the whole run (_search)
                 res.pop("apply")()
             step["model_form_first"] = best["effect"]
