@@ -65,7 +65,7 @@ class DiagnoseOptions:
     #                  refined: lumped-generator pairs named both in 3 of 5, with 6 in 7 of 8)
     model_form_first: bool = True  # a structural fit that passes a round's test as well as
     #                                its choice goes first (selection.model_form_first)
-    exchange_dominant: float = 0.5  # exchange (swap_test): a runner-up that leaves at most
+    exchange_dominant: float = 0.5  # first-round exchange (swap_test): a runner-up leaving
     #                                 this share of the choice's held-out error need not be
     #                                 better outside the transients too
     swap: int = 2  # exchange step (swap_step): each earlier choice is tried replaced by this

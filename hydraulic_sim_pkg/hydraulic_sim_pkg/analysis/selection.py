@@ -399,7 +399,8 @@ def swap_test(res: dict[str, Any], current_res: dict[str, Any], kept_bins: np.nd
         out["part_score_on_kept_upper"] = step["part_score_upper"]
     else:
         out["pays"] = False
-    # or at most ``exchange_dominant`` of the choice's held-out error: where the replacing
+    # or, in the first round (two single effects against the baseline), at most
+    # ``exchange_dominant`` of the choice's held-out error: where the replacing
     # effect acts at the valve switchings and the model's form shifts what follows, the
     # bound outside the transients is the form's, not the effect's (lumped data, seed 11:
     # a 26.1 ms dead time fitted to 24.8 ms left 63.9 noise floors held out against the
@@ -407,7 +408,7 @@ def swap_test(res: dict[str, Any], current_res: dict[str, Any], kept_bins: np.nd
     # model's extension ran 0.4 mm behind the data, the oil its pump line spilled over the
     # relief while the valve was still shut (the two models' pump lines differ there), an
     # offset the lag, which never shuts the valve, does not make: gain outside -2.1)
-    out["dominant"] = bool(res["error_after"]
+    out["dominant"] = bool(first and res["error_after"]
                            <= opt.exchange_dominant * current_res["error_after"])
     out["better"] = bool(out["lower"] and (out["outside"] or out["dominant"]) and out["pays"])
     return out
