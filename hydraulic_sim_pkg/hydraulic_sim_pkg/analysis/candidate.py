@@ -66,7 +66,7 @@ class DiagnoseOptions:
     model_form_first: bool = True  # a structural fit that passes a round's test as well as
     #                                its choice goes first (selection.model_form_first)
     exchange_dominant: float = 0.5  # first-round exchange (swap_test): a runner-up leaving
-    #                                 this share of the choice's held-out error need not be
+    #                                 at most this share of the choice's held-out error need not be
     #                                 better outside the transients too
     swap: int = 2  # exchange step (swap_step): each earlier choice is tried replaced by this
     #                many of the first ranking's best candidates not chosen (0: none)
