@@ -242,19 +242,19 @@ def test_a_dead_time_behind_the_lag_is_tried_in_its_place_once_the_model_form_is
 @pytest.mark.slow
 @pytest.mark.timeout(900)
 def test_the_model_form_goes_first_when_it_passes_beside_the_first_choice(cfg):
-    # moc seed 11 of the singles bench: a seal friction of 73 N + 2.6e-4 N/Pa. Alone it
-    # leads the first round, and line_friction passes there as well; chosen first
-    # (selection.model_form_first), the hoses' friction is reported as model form and the
-    # seal force is ranked and refitted on top of it: its held-out error there is what is
-    # left of the run (before: 249 noise floors, the figure against the baseline alone)
-    opt = DiagnoseOptions(candidates=("seal_pressure_friction", "line_friction",
-                                      "valve_overlap", "valve_time_constant"))
-    case = run_case(cfg, "seal_pressure_friction", 11 * 101 + 7, opt,
+    # moc seed 11 of the singles bench: a 25.4 ms spool time constant. Alone it leads the
+    # first round, and line_friction passes there as well; a valve overlap was then chosen
+    # on top of the lag, standing in for the hoses' friction, and the run read "partly
+    # explained". Chosen first (selection.model_form_first), the hoses' friction is
+    # reported as model form and the lag is ranked and refitted on top of it
+    opt = DiagnoseOptions(candidates=("valve_time_constant", "line_friction",
+                                      "valve_overlap", "valve_dead_time"))
+    case = run_case(cfg, "valve_time_constant", 11 * 101 + 7, opt,
                     truth=TruthGenerator("moc"), own_streams=True)
     assert case.beside == ["line_friction"], case.summary
-    assert case.selected == ["seal_pressure_friction"] and case.verdict == "explained"
+    assert case.selected == ["valve_time_constant"] and case.verdict == "explained"
     assert [s.get("model_form_first") for s in case.steps[:2]] == [
-        None, "seal_pressure_friction"]
+        None, "valve_time_constant"]
     assert case.rank == 1 and case.error_after < 60.0, case.ranking
-    hidden, fitted = case.fitted["seal_pressure_friction"]["pressure_coefficient"]
-    assert fitted == pytest.approx(hidden, rel=0.05)
+    hidden, fitted = case.fitted["valve_time_constant"]["time_constant"]
+    assert fitted == pytest.approx(hidden, rel=0.1)

@@ -721,13 +721,20 @@ def model_form_first(trial: list[dict[str, Any]], best: dict[str, Any],
 
     Moc data (hoses with wall friction, the model without): a fitted valve overlap of
     0.07-0.16 V takes up the hoses' pressure losses; chosen before the hoses' friction, it
-    stays beside it (seed 12 of the singles, a telescopic coupling fitted to 0.3 %, then
-    the overlap on top: "partly explained"; seed 7 of the pairs, an internal leak under a
-    dead time beside an overlap of 0.08 V)."""
+    stays beside it (seed 11 of the singles, a 25.4 ms spool lag and then an overlap on top:
+    "partly explained"; with the hoses' friction first the lag alone, "explained"; seed 12,
+    a telescopic coupling fitted to 0.3 %, then the overlap on top; seed 7 of the pairs, an
+    internal leak under a dead time beside an overlap of 0.08 V)."""
+    from .hints import FORCE_LAWS
     from .model_form import is_structural
 
     new = best["effect"].rpartition("+")[2]
-    if is_structural(new):
+    # (not beside a friction law: in steady motion a line loss and a piston friction both
+    # raise the pressure the motion needs, and what tells them apart is the piston's force
+    # balance (force_balance), not the part score: lumped data, no hose friction, pairs seed
+    # 11, an end cushion with a Stribeck law: line_friction went first beside the law and
+    # took its place)
+    if is_structural(new) or new in FORCE_LAWS:
         return None
     prefix = best["effect"].rpartition("+")[0]
     forms = [r for r in trial if r is not best and r.get("refined")
