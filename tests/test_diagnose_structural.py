@@ -231,12 +231,7 @@ def test_a_dead_time_behind_the_lag_is_tried_in_its_place_once_the_model_form_is
     opt = DiagnoseOptions(candidates=("valve_time_constant", "valve_dead_time",
                                       "line_friction", "valve_overlap", "viscous_friction",
                                       "seal_pressure_friction", "lugre_friction"))
-    case = run_case(cfg, "valve_dead_time", 12 * 101 + 7, opt, truth=TruthGenerator("moc"),
-                    own_streams=True)
-    assert case.beside == ["line_friction"], case.summary
-    assert case.selected == ["valve_dead_time"] and case.verdict == "explained", case.summary
-    hidden, fitted = case.fitted["valve_dead_time"]["dead_time"]
-    assert fitted == pytest.approx(hidden, rel=0.1)
+    _explained_beside_the_model_form(cfg, "valve_dead_time", "dead_time", 12, opt)
 
 
 @pytest.mark.slow
@@ -249,12 +244,21 @@ def test_the_model_form_goes_first_when_it_passes_beside_the_first_choice(cfg):
     # reported as model form and the lag is ranked and refitted on top of it
     opt = DiagnoseOptions(candidates=("valve_time_constant", "line_friction",
                                       "valve_overlap", "valve_dead_time"))
-    case = run_case(cfg, "valve_time_constant", 11 * 101 + 7, opt,
-                    truth=TruthGenerator("moc"), own_streams=True)
-    assert case.beside == ["line_friction"], case.summary
-    assert case.selected == ["valve_time_constant"] and case.verdict == "explained"
+    case = _explained_beside_the_model_form(cfg, "valve_time_constant", "time_constant", 11,
+                                            opt)
     assert [s.get("model_form_first") for s in case.steps[:2]] == [
         None, "valve_time_constant"]
     assert case.rank == 1 and case.error_after < 60.0, case.ranking
-    hidden, fitted = case.fitted["valve_time_constant"]["time_constant"]
-    assert fitted == pytest.approx(hidden, rel=0.1)
+
+
+def _explained_beside_the_model_form(cfg, hidden: str, param: str, seed: int, opt):
+    """The moc generator's run of ``hidden`` (bench seed ``seed``) diagnosed with ``opt``:
+    ``line_friction`` reported as model form, ``hidden`` alone selected and "explained",
+    its ``param`` fitted within 10 %."""
+    case = run_case(cfg, hidden, seed * 101 + 7, opt, truth=TruthGenerator("moc"),
+                    own_streams=True)
+    assert case.beside == ["line_friction"], case.summary
+    assert case.selected == [hidden] and case.verdict == "explained", case.summary
+    true, fitted = case.fitted[hidden][param]
+    assert fitted == pytest.approx(true, rel=0.1)
+    return case
