@@ -85,6 +85,7 @@ class DiagnoseOptions:
     #                                 removed, a cushion or leak fitted to no-effect data
     #                                 0.13-0.18) ...
     localized_footprint: float = 0.5  # ... on a footprint of at most this share of the
+    #                                   run's samples
 
 
 @dataclass

@@ -624,7 +624,13 @@ def _search(cands: list[Candidate], opt: DiagnoseOptions, sims: _Sims, log,
 
             def applied() -> None:
                 final = _Fit(lead.cand, opt, objective="all")
-                final.run(sims, [dict(lead.best["params"])])
+                # from the better of the fit's best and the point a selection step judged it
+                # at (selection._footprint_refit: the fit's history point set on every
+                # window where it acts)
+                starts = [dict(lead.best["params"])]
+                if res.get("params") and res["params"] != starts[0]:
+                    starts.append(dict(res["params"]))
+                final.run(sims, starts)
                 if "params" in final.best:
                     final.place_scan(sims)
                     final.polish(sims, 2.0 * final._spacing() / max(opt.local_scan - 1, 1) / 4.0)
