@@ -268,7 +268,11 @@ def command_sequence(cmd: Series, tol: float = 5e-3, shift: float = 0.0
     each leading candidate, as the one baseline parameter a logger always leaves uncertain).
     """
     ch = command_changes(cmd, tol)
-    hidden = {i: (a + b) / 2 for i, a, b, *_ in changes_in_gaps(cmd, ch)}
+    cached = getattr(cmd, "_in_gaps", None)  # (the record's gaps: once per record)
+    if cached is None or cached[0] is not ch:
+        cached = (ch, {i: (a + b) / 2 for i, a, b, *_ in changes_in_gaps(cmd, ch)})
+        object.__setattr__(cmd, "_in_gaps", cached)
+    hidden = cached[1]
     times = [max(0.0, hidden.get(int(i), float(cmd.t[i]) + (shift if i else 0.0)))
              for i in ch.index]
     return times, [float(x) for x in ch.values]

@@ -134,6 +134,7 @@ import os
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from multiprocessing import get_context
 from typing import Any
@@ -383,6 +384,28 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
              ) -> Diagnosis:
     """Fit every candidate effect to ``measured``, rank them, select the missing ones
     (see the module doc)."""
+    with _one_blas_thread():
+        return _diagnose(measured, cfg, options, compare_options, progress)
+
+
+@contextmanager
+def _one_blas_thread():
+    """This process' linear algebra (the least squares of the refined fits, in threads) on
+    one BLAS thread: OpenBLAS' own threads spin while they wait and take the cores from the
+    simulation workers (moc seed 12, a sensor offset, 2 cores: this process' CPU 19-21 s
+    -> 10.2 s, the diagnosis 33.5-37.4 s -> 29.4 s, the same 3305 simulations). Without
+    threadpoolctl (bringup_scripts/requirements.txt) nothing is limited."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:
+        yield
+        return
+    with threadpool_limits(limits=1, user_api="blas"):
+        yield
+
+
+def _diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None,
+              compare_options: CompareOptions | None, progress: bool) -> Diagnosis:
     opt = options or DiagnoseOptions()
     t_start = time.perf_counter()
     base = compare(measured, cfg, compare_options)

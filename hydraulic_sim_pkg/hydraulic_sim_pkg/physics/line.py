@@ -81,6 +81,7 @@ shorter, which makes the link's stiffness ``Zc / h``.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -273,10 +274,12 @@ def laminar_attenuation(omega: float, length: float, radius: float, nu: float,
     return complex((s / a) / np.sqrt(1.0 - 2.0 * ratio / k) * length)
 
 
+@functools.lru_cache(maxsize=256)
 def quarter_wave_mode(length: float, radius: float, nu: float, a: float) -> complex:
     """The first mode ``s1 = -sigma + j omega`` [1/s] of a laminar line from a stiff volume
     to a closed end: the root of ``cosh(Gamma(s) L) = 0`` next to ``j pi a / (2 L)``
-    (complex Newton iteration on ``Gamma(s) L = j pi / 2``)."""
+    (complex Newton iteration on ``Gamma(s) L = j pi / 2``). Kept per line (a pure
+    function of the four; a fit rebuilds the rig for every point with the same hoses)."""
     s = 0.5j * math.pi * a / length
     for _ in range(30):
         f = laminar_attenuation(s / 1j, length, radius, nu, a) - 0.5j * math.pi
