@@ -150,6 +150,21 @@ def test_an_end_cushion_that_removes_a_part_of_the_error_is_explained(cfg):
 
 
 
+def test_an_end_cushion_fitted_at_another_command_timing_is_judged_where_the_run_asks(cfg):
+    # the bench's lumped seed 13 (66.9e3 N s/m): the fitted blocks set the damping to
+    # 71.3e3 at the command's timing 0, where the run outside the line transients asks for
+    # 68.7e3 at -75 us (outside_honoured fails: 0.84 of the squared error removed, bound
+    # 0.26), and the localized test was not tried: "not in library". Judged at the fit's
+    # point that the whole run asks for (selection._footprint_refit), it holds
+    case = run_case(cfg, "end_cushion", 13 * 101 + 7, DiagnoseOptions(candidates=LOCALIZED),
+                    truth=TruthGenerator("lumped"), own_streams=True)
+    assert case.selected == ["end_cushion"] and case.verdict == "explained", case.summary
+    step = case.steps[0]
+    assert not step["outside_honoured"] and step["localized"]["holds"], step
+    hidden, fitted = case.fitted["end_cushion"]["damping"]
+    assert fitted == pytest.approx(hidden, rel=0.1)
+
+
 def test_a_sensor_lag_whose_switchings_were_held_out_is_selected(cfg):
     # the bench's lumped seed 8 (6.5 ms): the valve switchings where a lag acts fell into
     # held-out blocks but one small one, the fitted blocks set it to 13.2 ms, and it failed

@@ -230,6 +230,14 @@ def _localized_step(step: dict[str, Any], res: dict[str, Any], current_bins: np.
         return
     step["outside_honoured"] = outside_honoured(res, opt.consistency_tolerance)
     if not step["outside_honoured"]:
+        # the fitted blocks' value is not the one the run outside the line transients asks
+        # for: the fit's point that the whole run asks for is judged instead (lumped seed
+        # 13, an end cushion: fitted 71.3e3 at the command's timing 0, the run outside the
+        # transients asks for 68.7e3 at -75 us, hidden 66.9e3; "not in library")
+        refit = _footprint_refit(res, current_bins, ref_ev, counts, opt)
+        if refit is not None:
+            step["localized"] = refit
+            _localized_holds(step, refit)
         return
     out = _evaluate(res["effect"], res["params"])
     change = _change_bins(out[3], ref_ev) if out is not None else None
@@ -243,6 +251,11 @@ def _localized_step(step: dict[str, Any], res: dict[str, Any], current_bins: np.
         refit = _footprint_refit(res, current_bins, ref_ev, counts, opt)
         if refit is not None:  # (the fitted value's evidence kept beside it)
             loc = step["localized"] = {**refit, "at_fitted_value": loc}
+    _localized_holds(step, loc)
+
+
+def _localized_holds(step: dict[str, Any], loc: dict[str, Any]) -> None:
+    """Mark ``step`` significant when its localized evidence ``loc`` holds."""
     if loc["holds"]:
         step["significant"] = True
         step.pop("note", None)
@@ -250,8 +263,7 @@ def _localized_step(step: dict[str, Any], res: dict[str, Any], current_bins: np.
                         f"it acts ({loc['held_out_bins']} held out, where it removes "
                         f"{loc['removed_share']:.0%} of the error above the noise)"
                         + (f"; its value set on every window where it acts "
-                           f"{loc['set_on_footprint']}, most of them held out"
-                           if "set_on_footprint" in loc else ""))
+                           f"{loc['set_on_footprint']}" if "set_on_footprint" in loc else ""))
 
 
 def unseen_footprint(change: np.ndarray, counts: np.ndarray, fit_blocks: np.ndarray,
