@@ -392,9 +392,10 @@ def diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None = None,
 def _one_blas_thread():
     """This process' linear algebra (the least squares of the refined fits, in threads) on
     one BLAS thread: OpenBLAS' own threads spin while they wait and take the cores from the
-    simulation workers (moc seed 12, a sensor offset, 2 cores: this process' CPU 19-21 s
-    -> 10.2 s, the diagnosis 33.5-37.4 s -> 29.4 s, the same 3305 simulations). Without
-    threadpoolctl (bringup_scripts/requirements.txt) nothing is limited."""
+    simulation workers (moc seed 12, a sensor offset, 2 cores, alternating A/B: this
+    process' CPU 21 s -> 8 s, the diagnosis 36.1 and 37.7 s -> 28.6 and 29.0 s, the same
+    3305 simulations). Without threadpoolctl (bringup_scripts/requirements.txt) nothing is
+    limited."""
     try:
         from threadpoolctl import threadpool_limits
     except ImportError:
