@@ -236,6 +236,38 @@ def test_a_dead_time_behind_the_lag_is_tried_in_its_place_once_the_model_form_is
 
 @pytest.mark.slow
 @pytest.mark.timeout(900)
+def test_a_runner_up_that_fails_alone_beside_the_missing_hose_friction_gets_its_path(cfg):
+    # moc seed 13 of the singles bench: a 41.9 ms valve dead time. A valve overlap (a
+    # stand-in for the hoses' friction) is chosen first; the dead time leaves less held-out
+    # error alone (354 noise floors) than the spool lag (359) but fails the first round's
+    # test, so the exchange path went through the lag alone: the lag was reported
+    # "explained" (selection.exchange_path: the least-error runner-up is tried too, and must
+    # pay on top of the second effect's own fit)
+    opt = DiagnoseOptions(candidates=("valve_dead_time", "valve_time_constant",
+                                      "valve_overlap", "line_friction"))
+    case = _explained_beside_the_model_form(cfg, "valve_dead_time", "dead_time", 13, opt)
+    assert case.rank == 1, case.ranking
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(900)
+def test_beside_the_model_form_a_flow_effect_also_starts_from_its_own_fit(cfg):
+    # moc seed 13 of the singles bench: a pump slip (efficiency 0.916). The hoses' friction
+    # fitted alone takes 3.5 times the laminar resistance (the rod slower both ways) and is
+    # chosen first as the model form; the slip's fit on top of it, that resistance held
+    # through the global stage, ended at 3.45, leaving 215 noise floors held out against the
+    # slip's 107 alone, and a valve overlap was selected beside the slip
+    # (model_form.alone_starts: the slip's own fit with the hoses at their laminar value)
+    opt = DiagnoseOptions(candidates=("pump_volumetric_efficiency", "line_friction",
+                                      "valve_overlap", "hose_compliance"))
+    case = _explained_beside_the_model_form(cfg, "pump_volumetric_efficiency",
+                                            "efficiency_at_rated", 13, opt)
+    true, fitted = case.fitted["pump_volumetric_efficiency"]["efficiency_at_rated"]
+    assert 1.0 - fitted == pytest.approx(1.0 - true, rel=0.05)  # the slip itself
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(900)
 def test_the_model_form_goes_first_when_it_passes_beside_the_first_choice(cfg):
     # moc seed 11 of the singles bench: a 25.4 ms spool time constant. Alone it leads the
     # first round, and line_friction passes there as well; a valve overlap was then chosen

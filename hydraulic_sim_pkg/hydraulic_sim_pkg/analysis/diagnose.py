@@ -165,7 +165,7 @@ from .force_balance import (
     prefer_force_balance,
     structural_remainder,
 )
-from .model_form import is_structural, missing_ranking, reported, verdict_apart
+from .model_form import alone_starts, is_structural, missing_ranking, reported, verdict_apart
 from .nesting import _differ_note, _nested_summary, lookalikes
 from .remainder import force_remainder
 from .selection import (
@@ -492,10 +492,11 @@ def _diagnose(measured, cfg: RigConfig, options: DiagnoseOptions | None,
             round_of.update({r["effect"]: (list(ordered), res["bins"]) for r in ordered})
             return ordered
 
-        hooks = RoundHooks(
-            lambda joint, cand, res: _add_force_hints(joint, cand, res, base, events, opt,
-                                                      log),
-            order_laws)
+        def round_hints(joint: list[Candidate], cand: Candidate, res: dict[str, Any]) -> None:
+            _add_force_hints(joint, cand, res, base, events, opt, log)
+            alone_starts(joint, cand, by_name, cfg, log)
+
+        hooks = RoundHooks(round_hints, order_laws)
         beside = None  # the round on top of a structural first choice (model_form)
         pool_order = [r["effect"] for r in ranking]
         # fits of sets of effects by their names, for the exchange step (swap_step)

@@ -23,12 +23,49 @@ from __future__ import annotations
 from typing import Any
 
 from ..physics.effects import registry
+from .candidate import Candidate, _resolved, fmt_values
 from .selection import _entry
 
 
 def is_structural(effect: str) -> bool:
     """True when every effect of ``effect`` (``"a+b"``) is structural."""
     return all(registry.get(n).structural for n in effect.split("+"))
+
+
+def alone_starts(joint: list[Candidate], current: Candidate,
+                 alone: dict[str, dict[str, Any]], cfg: Any, log=None) -> None:
+    """On top of a structural selection (``current``, :func:`is_structural`), each
+    candidate of ``joint`` (``"current+X"``) also starts from ``X``'s own fit alone (its
+    first-round result in ``alone``) with the structural effect's knobs back at the
+    config's values (the configured hoses' laminar resistance): a point of its global
+    stage (``Candidate.hints``; ``_Fit.hint_search``).
+
+    Fitted alone, the structural effect takes up what the missing effect does to the
+    same signals where it can: moc data, seed 13, a pump slip of 0.916: the hoses'
+    resistance alone fitted 3.5 times the laminar value (the rod slower in both
+    directions), chosen first as the model form; the slip's global stage on top of it,
+    with that resistance held, and the least squares from its best point ended at
+    resistance 3.45 and the slip at 0.918, leaving 215 noise floors held out against the
+    slip's 107 alone, and the exchange replaced the hoses' friction by a valve overlap.
+    """
+    if not is_structural(current.effect):
+        return
+    structural = current.effect.split("+")
+    for c in joint:
+        new = c.effect.split("+")[-1]
+        res = alone.get(new) or {}
+        params = res.get("params") or {}
+        names = [k.name for k in c.knobs]
+        point = {f"{new}:{p}": float(v) for p, v in params.items() if f"{new}:{p}" in names}
+        if not point:
+            continue
+        for name in names:
+            owner, _, param = name.rpartition(":")
+            if owner in structural and not param.endswith("]"):
+                point[name] = float(_resolved(owner, {}, cfg)[param])
+        c.hints = [*c.hints, point]
+        if log is not None:
+            log(f"alone start {c.effect:30s} {fmt_values(point)}")
 
 
 def beside_entry(res: dict[str, Any], prefix: str, error_before: float) -> dict[str, Any]:

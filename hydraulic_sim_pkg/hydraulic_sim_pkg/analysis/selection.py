@@ -577,17 +577,26 @@ def exchange_path(current_res: dict[str, Any], found: list[dict[str, Any]],
     blocks); on top of the dead time a friction force passes and the pair leaves 85."""
     tests: list[dict[str, Any]] = []
     lead = current_res["effect"]
+    by_name = {r["effect"]: r for r in found}
     runners = sorted((r for r in found if r["effect"] != lead and r.get("refined")
                       and r.get("bins") is not None
                       and r["error_after"] < current_res["error_after"]),
                      key=lambda r: r["error_after"])
     tried = 0
-    for alt in runners:
+    for i, alt in enumerate(runners):
         if tried >= opt.swap:
             break
-        if not _step(alt, base_bins, math.nan, all_blocks, counts, rng, opt)["significant"]:
+        alone = _step(alt, base_bins, math.nan, all_blocks, counts, rng, opt)["significant"]
+        if not alone and i > 0:
             continue
-        tried += 1
+        # the runner-up that leaves the least held-out error is tried even when it fails
+        # alone, as the two effects of a masked pair are (masked_pair): then it must also
+        # pay on top of the other effect's own fit. Moc data, seed 13: a 41.9 ms valve dead
+        # time left 354 noise floors held out alone (the spool lag 359, the valve overlap
+        # that stood in for the hoses' friction 567) but failed the first round's test
+        # beside the hoses' missing friction; the path went through the lag and read
+        # "explained" by the lag
+        tried += int(alone)
         joint, ordered = _on_top(alt, singles, pool_order, sims, opt, log, all_blocks,
                                  f"exchange path: {{n}} candidates screened on top of "
                                  f"{alt['effect']} (held-out {alt['error_after']:.4g} "
@@ -595,6 +604,13 @@ def exchange_path(current_res: dict[str, Any], found: list[dict[str, Any]],
                                  hooks)
         for res in ordered:
             test = swap_test(res, current_res, alt["bins"], all_blocks, counts, rng, opt)
+            if not alone:
+                own = by_name.get(res["effect"].split("+")[-1])
+                on_new = (_step(res, own["bins"], math.nan, all_blocks, counts, rng, opt,
+                                first=False)
+                          if own is not None and own.get("bins") is not None else None)
+                test["runner_pays_on_second"] = bool(on_new and on_new["significant"])
+                test["better"] = test["better"] and test["runner_pays_on_second"]
             tests.append(test)
             log(f"exchange path: {res['effect']} held-out {test['error_after']:.4g} against "
                 f"{test['error_after_selection']:.4g}, pays {test['pays']} -> "
